@@ -1,0 +1,89 @@
+"""Start and stop the project's ROS 2 executables as processes (no ``ros2 launch`` here).
+
+Executables are resolved through the ament index exactly as ``ros2 run`` does:
+the first prefix in ``AMENT_PREFIX_PATH`` that registers the package in
+``share/ament_index/resource_index/packages`` holds ``lib/<package>/<executable>``.
+Every process started here is stopped by PID.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import IO, Mapping, Sequence
+
+#: variables every process of this project must have (DDS traffic stays on loopback)
+DDS_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+class ExecutableNotFound(LookupError):
+    """The package or its executable is not in any prefix of AMENT_PREFIX_PATH."""
+
+
+def find_executable(package: str, executable: str) -> Path:
+    """Path of ``executable`` of ``package``, looked up like ``ros2 run``."""
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    for prefix in prefixes:
+        if (Path(prefix) / "share/ament_index/resource_index/packages" / package).exists():
+            exe = Path(prefix) / "lib" / package / executable
+            if exe.is_file() and os.access(exe, os.X_OK):
+                return exe
+            available = sorted(p.name for p in (Path(prefix) / "lib" / package).glob("*")
+                               if p.is_file())
+            raise ExecutableNotFound(
+                f"package {package!r} has no executable {executable!r} (has: {available})")
+    raise ExecutableNotFound(f"package {package!r} not found in AMENT_PREFIX_PATH")
+
+
+def node_env(extra: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment for a node process: ours, plus the DDS settings, plus ``extra``."""
+    env = dict(os.environ)
+    env.update(DDS_ENV)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    if extra:
+        env.update(extra)
+    return env
+
+
+def start(package: str, executable: str, args: Sequence[str] = (),
+          env: Mapping[str, str] | None = None, log: IO | None = None) -> subprocess.Popen:
+    """Start ``ros2 run package executable args...`` as a child process."""
+    exe = find_executable(package, executable)
+    return subprocess.Popen([str(exe), *args], env=node_env(env),
+                            stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def stop(proc: subprocess.Popen, timeout: float = 5.0) -> int:
+    """Stop a child by PID: SIGINT, then SIGTERM, then SIGKILL; return its exit code."""
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+        if proc.poll() is not None:
+            break
+        try:
+            os.kill(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(wait)
+        except subprocess.TimeoutExpired:
+            continue
+    return proc.wait()
+
+
+def stop_all(procs: Sequence[subprocess.Popen], timeout: float = 5.0) -> None:
+    """Stop several children (SIGINT to all first, so they shut down in parallel)."""
+    for p in procs:
+        if p.poll() is None:
+            try:
+                os.kill(p.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    deadline = time.monotonic() + timeout
+    for p in procs:
+        try:
+            p.wait(max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+        stop(p, timeout=0.5)

@@ -1,0 +1,36 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "drill_bringup"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={package_name: ["scenarios/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="drill-sim maintainers",
+    maintainer_email="drill-sim@example.org",
+    description="Scenarios, orchestration, MCAP recording, replay and reports for the drill-string simulator.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "scenario = drill_bringup.scenario_runner:main",
+            "paper_offline = drill_bringup.paper_offline:main",
+            "record = drill_bringup.recorder_node:main",
+            "replay = drill_bringup.replay_node:main",
+            "report = drill_bringup.report:main",
+            "bag_recover = drill_bringup.bag_recover:main",
+            "hil_regression = drill_bringup.hil_regression:main",
+        ],
+    },
+)

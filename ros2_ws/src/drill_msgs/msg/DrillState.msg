@@ -1,0 +1,31 @@
+# State of the simulated drill-string as the rig's sensors report it.
+# SI units: rad, rad/s, N*m, N. Bodies are ordered table first, bit last:
+# [rotary table, pipe 1 .. pipe n, drill collar, bit] (n + 3 bodies, paper Eq. (1)).
+
+# Friction phases of the bit-rock interface (paper Eq. (2), zeta -> 0 limit)
+uint8 PHASE_STICK=0          # bit at rest, bit_torque equals the reaction torque
+uint8 PHASE_STICK_TO_SLIP=1  # the bit broke loose during the last integration step
+uint8 PHASE_SLIP=2           # bit rotating, velocity-weakening dry friction
+
+# Plant faults (bit mask)
+uint32 FAULT_NONE=0
+uint32 FAULT_COMMAND_TIMEOUT=1   # watchdog: no valid command in time, fallback torque applied
+uint32 FAULT_COMMAND_REJECTED=2  # a command was rejected since the last state (non-finite, unknown sender)
+uint32 FAULT_TORQUE_SATURATED=4  # the actuator limited the commanded torque
+uint32 FAULT_WOB_REJECTED=8      # a weight-on-bit request was rejected since the last state
+
+std_msgs/Header header       # stamp = simulated time of this state
+uint64 sequence              # 0, 1, 2, ... one per published state
+
+float64[] angles             # [rad] absolute angles phi of all n+3 bodies (measured)
+float64[] velocities         # [rad/s] angular velocities of all n+3 bodies (measured)
+
+float64 table_speed          # [rad/s] rotary-table speed (measured)
+float64 bit_speed            # [rad/s] bit speed (measured)
+float64 bit_torque           # [N*m] bit-rock friction torque T_b (true)
+float64 weight_on_bit        # [N] weight on bit in force
+float64 commanded_torque     # [N*m] torque of the command in force (zero-order hold)
+float64 applied_torque       # [N*m] torque acting on the table after delay, rate limit and saturation
+uint8 friction_phase         # one of PHASE_*
+string active_controller     # name of the controller that drives the plant
+uint32 faults                # bit mask of FAULT_*

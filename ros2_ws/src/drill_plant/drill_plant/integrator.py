@@ -1,0 +1,259 @@
+"""Hybrid fixed-step RK4 integrator with exact stick/slip switching.
+
+Between switching instants the smooth dynamics are integrated with classic
+RK4. After every step the guard of each simulation is checked:
+
+* slipping in direction d: ``g = d * omega_b`` must stay >= 0 (the bit stops or
+  reverses when it reaches 0);
+* stuck: ``g = tau_s - |tau_r|`` must stay >= 0 (the bit breaks loose).
+
+When a guard turns negative, the instant inside the step is located by the
+Illinois (modified regula-falsi) method on RK4 sub-steps from the start of the
+step, the mode is switched there and the rest of the step is integrated. A
+stuck bit has omega_b = 0 exactly and T_b = tau_r, so it stays exactly at rest.
+
+Everything is vectorised over a leading batch axis; a single simulation is a
+batch of one.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .friction import PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP, slip_friction_torque
+from .model import DrillStringModel
+
+#: default integration step [s]: omega_max*h = 0.02 for the Liu string (docs/model.md)
+DEFAULT_STEP = 1e-2
+_MAX_EVENTS_PER_STEP = 16
+_LOCATE_TOL = 1e-13
+_LOCATE_MAX_ITER = 80
+
+
+@dataclass
+class HybridState:
+    """Mutable batch state of the hybrid system.
+
+    Attributes
+    ----------
+    x : ndarray, shape (B, 2N + 3)
+        Integrator state, layout of :mod:`drill_plant.model`.
+    stuck : ndarray of bool, shape (B,)
+        Bit in the stick phase (omega_b == 0 exactly).
+    direction : ndarray, shape (B,)
+        Slip direction +1 / -1 (kept while stuck: the last one).
+    """
+
+    x: np.ndarray
+    stuck: np.ndarray
+    direction: np.ndarray
+
+    @classmethod
+    def from_state(cls, x0: np.ndarray, batch: int | None = None) -> "HybridState":
+        """Batch state from X (shape (M,) repeated ``batch`` times, or (B, M)).
+
+        A bit at rest starts stuck (it breaks loose at the first step if
+        |tau_r| > tau_s); a moving bit slips in the direction of its speed.
+        """
+        x = np.array(x0, dtype=float, ndmin=2)
+        if batch is not None and x.shape[0] == 1:
+            x = np.repeat(x, batch, axis=0)
+        nb = (x.shape[1] - 3) // 2
+        wb = x[:, 2 * nb - 1]
+        return cls(x, wb == 0.0, np.where(wb < 0, -1.0, 1.0))
+
+    @property
+    def batch(self) -> int:
+        return self.x.shape[0]
+
+
+class HybridIntegrator:
+    """Integrates the drill-string of Eq. (1) with bit friction Eq. (2).
+
+    Parameters
+    ----------
+    model : DrillStringModel
+    step : float
+        Largest RK4 step [s]; an interval given to :meth:`advance` is split
+        into equal steps no longer than this.
+    """
+
+    def __init__(self, model: DrillStringModel, step: float = DEFAULT_STEP) -> None:
+        if not (math.isfinite(step) and step > 0):
+            raise ValueError(f"integration step must be > 0, got {step!r}")
+        self.model = model
+        self.step = float(step)
+        self._n = model.n_bodies
+        self._inv_inertia = 1.0 / model.inertia
+        n = model.n_bodies
+        self._coupling = np.zeros((2 * n, 2 * n))
+        self._coupling[:n, :n] = -model.stiffness
+        self._coupling[n:, :n] = -model.damping
+        self._coupling[n:, n:] = model.damping
+        p = model.params
+        self._bit_radius = p.bit_radius
+        self._mu_c = p.coulomb_friction_coefficient
+        self._dmu = p.static_friction_coefficient - p.coulomb_friction_coefficient
+        self._decay = -p.friction_decay_rate / p.friction_velocity
+        self._tau_s_per_newton = model.params.static_friction_coefficient * model.params.bit_radius
+
+    # -- dynamics -----------------------------------------------------------
+    def rhs(self, x: np.ndarray, torque: np.ndarray, wob: np.ndarray,
+            stuck: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Time derivative of the batch state X (with the modes held fixed)."""
+        return self._rhs(x, torque, self._bit_radius * wob, stuck, direction, bool(np.any(stuck)))
+
+    def _rhs(self, x, torque, rw, stuck, direction, any_stuck):
+        # one product gives the internal torques -(Kq + Cw) and Cw (for the dissipation)
+        n = self._n
+        y = x[:, :2 * n] @ self._coupling
+        w = x[:, n:2 * n]
+        wb = x[:, 2 * n - 1]
+        t_b = direction * rw * (self._mu_c + self._dmu * np.exp(self._decay * direction * wb))
+        if any_stuck:
+            t_b = np.where(stuck, y[:, n - 1], t_b)
+        dx = np.empty_like(x)
+        dx[:, :n] = w
+        np.multiply(y[:, :n], self._inv_inertia, out=dx[:, n:2 * n])
+        dx[:, n] += torque * self._inv_inertia[0]
+        dx[:, 2 * n - 1] -= t_b * self._inv_inertia[-1]
+        if any_stuck:
+            dx[stuck, 2 * n - 1] = 0.0
+        dx[:, 2 * n] = torque * x[:, n]
+        dx[:, 2 * n + 1] = np.einsum("ij,ij->i", y[:, n:], w)
+        dx[:, 2 * n + 2] = t_b * wb
+        return dx
+
+    def rk4(self, x: np.ndarray, h: np.ndarray, torque: np.ndarray, wob: np.ndarray,
+            stuck: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """One classic RK4 step of length h (shape (B,)) with fixed modes."""
+        hc = h[:, None]
+        half = 0.5 * hc
+        rw = self._bit_radius * wob
+        a = bool(np.any(stuck))
+        k1 = self._rhs(x, torque, rw, stuck, direction, a)
+        k2 = self._rhs(x + half * k1, torque, rw, stuck, direction, a)
+        k3 = self._rhs(x + half * k2, torque, rw, stuck, direction, a)
+        k4 = self._rhs(x + hc * k3, torque, rw, stuck, direction, a)
+        return x + (hc / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    def reaction_torque(self, x: np.ndarray) -> np.ndarray:
+        """tau_r of every simulation in the batch [N m]."""
+        n = self._n
+        return self.model.reaction_torque(x[:, :n], x[:, n:2 * n])
+
+    def bit_torque(self, state: HybridState, wob: np.ndarray) -> np.ndarray:
+        """Friction torque T_b of Eq. (2) in the current modes [N m]."""
+        n = self._n
+        tau_r = self.reaction_torque(state.x)
+        slip = slip_friction_torque(self.model.params, state.x[:, 2 * n - 1], wob, state.direction)
+        return np.where(state.stuck, tau_r, slip)
+
+    # -- switching ----------------------------------------------------------
+    def _guard(self, x: np.ndarray, stuck: np.ndarray, direction: np.ndarray,
+               tau_s: np.ndarray) -> np.ndarray:
+        slip_g = direction * x[:, 2 * self._n - 1]
+        stick_g = tau_s - np.abs(self.reaction_torque(x))
+        return np.where(stuck, stick_g, slip_g)
+
+    def _switch(self, x: np.ndarray, stuck: np.ndarray, direction: np.ndarray,
+                tau_s: np.ndarray) -> np.ndarray:
+        """Apply the mode change at a located event (in place); return broke-loose flags."""
+        was_stuck = stuck.copy()
+        x[:, 2 * self._n - 1] = np.where(was_stuck, x[:, 2 * self._n - 1], 0.0)
+        tau_r = self.reaction_torque(x)
+        sticks = ~was_stuck & (np.abs(tau_r) <= tau_s)
+        stuck[:] = sticks
+        direction[:] = np.where(sticks, direction, np.where(tau_r < 0, -1.0, 1.0))
+        return was_stuck
+
+    def _locate(self, x0, h, torque, wob, stuck, direction, tau_s, g1):
+        """Illinois root-finding of the guard on sub-steps; return theta in (0, 1]."""
+        lo = np.zeros_like(h)
+        hi = np.ones_like(h)
+        glo = np.maximum(self._guard(x0, stuck, direction, tau_s), 0.0)
+        ghi = g1.copy()
+        side = np.zeros(h.shape, dtype=np.int8)
+        for _ in range(_LOCATE_MAX_ITER):
+            if np.all(hi - lo <= _LOCATE_TOL):
+                break
+            denom = ghi - glo
+            theta = np.where(denom != 0, hi - ghi * (hi - lo) / np.where(denom != 0, denom, 1.0),
+                             0.5 * (lo + hi))
+            bad = ~((theta > lo) & (theta < hi))
+            theta = np.where(bad, 0.5 * (lo + hi), theta)
+            g = self._guard(self.rk4(x0, theta * h, torque, wob, stuck, direction),
+                            stuck, direction, tau_s)
+            neg = g < 0
+            glo = np.where(neg & (side == 1), 0.5 * glo, glo)
+            ghi = np.where(~neg & (side == -1), 0.5 * ghi, ghi)
+            hi, ghi = np.where(neg, theta, hi), np.where(neg, g, ghi)
+            lo, glo = np.where(neg, lo, theta), np.where(neg, glo, g)
+            side = np.where(neg, 1, -1).astype(np.int8)
+        return hi
+
+    def _step(self, state: HybridState, h: float, torque: np.ndarray,
+              wob: np.ndarray) -> np.ndarray:
+        tau_s = self._tau_s_per_newton * wob
+        broke = np.zeros(state.batch, dtype=bool)
+        # a WOB step or an initial condition may already exceed static friction
+        if state.stuck.any():
+            loose = state.stuck & (np.abs(self.reaction_torque(state.x)) > tau_s)
+            if loose.any():
+                broke |= loose
+                self._switch_subset(state, np.flatnonzero(loose), tau_s)
+        remaining = np.full(state.batch, h)
+        idx = None  # all simulations
+        for _ in range(_MAX_EVENTS_PER_STEP):
+            sel = slice(None) if idx is None else idx
+            x0, st, d = state.x[sel], state.stuck[sel], state.direction[sel]
+            u, wb, ts, rem = torque[sel], wob[sel], tau_s[sel], remaining[sel]
+            x1 = self.rk4(x0, rem, u, wb, st, d)
+            g1 = self._guard(x1, st, d, ts)
+            ok = g1 >= 0
+            if ok.all():
+                state.x[sel] = x1
+                return broke
+            all_idx = np.arange(state.batch) if idx is None else idx
+            state.x[all_idx[ok]] = x1[ok]
+            remaining[all_idx[ok]] = 0.0
+            ev = ~ok
+            idx = all_idx[ev]
+            theta = self._locate(x0[ev], rem[ev], u[ev], wb[ev], st[ev], d[ev], ts[ev], g1[ev])
+            xe = self.rk4(x0[ev], theta * rem[ev], u[ev], wb[ev], st[ev], d[ev])
+            st_e, d_e = st[ev].copy(), d[ev].copy()
+            broke[idx] |= self._switch(xe, st_e, d_e, ts[ev])
+            state.x[idx], state.stuck[idx], state.direction[idx] = xe, st_e, d_e
+            remaining[idx] = rem[ev] * (1.0 - theta)
+            keep = remaining[idx] > 0
+            idx = idx[keep]
+            if idx.size == 0:
+                return broke
+        return broke
+
+    def _switch_subset(self, state: HybridState, idx: np.ndarray, tau_s: np.ndarray) -> None:
+        x, st, d = state.x[idx], state.stuck[idx], state.direction[idx]
+        self._switch(x, st, d, tau_s[idx])
+        state.x[idx], state.stuck[idx], state.direction[idx] = x, st, d
+
+    def advance(self, state: HybridState, duration: float, torque: np.ndarray | float,
+                wob: np.ndarray | float) -> np.ndarray:
+        """Advance every simulation by ``duration`` [s] at constant torque and WOB.
+
+        Returns
+        -------
+        ndarray of int, shape (B,)
+            Friction phase at the end: PHASE_STICK, PHASE_STICK_TO_SLIP (broke
+            loose during the interval and slipping now) or PHASE_SLIP.
+        """
+        b = state.batch
+        u = np.broadcast_to(np.asarray(torque, dtype=float), (b,))
+        w = np.broadcast_to(np.asarray(wob, dtype=float), (b,))
+        n_steps = max(1, math.ceil(duration / self.step - 1e-9))
+        h = duration / n_steps
+        broke = np.zeros(b, dtype=bool)
+        for _ in range(n_steps):
+            broke |= self._step(state, h, u, w)
+        return np.where(state.stuck, PHASE_STICK, np.where(broke, PHASE_STICK_TO_SLIP, PHASE_SLIP))

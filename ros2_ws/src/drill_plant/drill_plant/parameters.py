@@ -1,0 +1,177 @@
+"""Physical parameters of the lumped drill-string, loaded from YAML presets.
+
+All values are SI: kg*m^2, N*m*s/rad, N*m/rad, m, N. The names follow the
+paper's Table 1 (symbol in brackets).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+PRESET_DIR = Path(__file__).resolve().parent / "presets"
+
+PIPE_VALUES = ("per_pipe", "split")
+
+
+class ParameterError(ValueError):
+    """A parameter set is invalid; the message names the field and the value."""
+
+
+@dataclass(frozen=True)
+class DrillStringParameters:
+    """Lumped-parameter drill-string of paper Eq. (1).
+
+    Attributes
+    ----------
+    n_pipes : int
+        Number of drill-pipe bodies n (N = n + 3 bodies in all).
+    pipe_values : str
+        ``"per_pipe"``: every pipe has ``pipe_inertia``, ``pipe_stiffness``,
+        ``pipe_damping`` (the literal Eq. (1)). ``"split"``: the one pipe of
+        Table 1 is split into n equal segments (J/n, n*k, n*c).
+    table_inertia : float
+        Rotary-table inertia J_t [kg m^2].
+    pipe_inertia, collar_inertia, bit_inertia : float
+        J_p (J_1 in Table 1), J_r, J_b [kg m^2].
+    table_viscous_damping : float
+        c_rt, viscous damping of the top drive [N m s/rad].
+    pipe_damping, pipe_collar_damping, collar_bit_damping : float
+        c_p, c_r, c_b, torsional damping between bodies [N m s/rad].
+    bit_viscous_damping : float
+        c_rb, viscous damping of the mud on the bit [N m s/rad].
+    pipe_stiffness, pipe_collar_stiffness, collar_bit_stiffness : float
+        k_p, k_r, k_b [N m/rad].
+    static_friction_coefficient, coulomb_friction_coefficient : float
+        mu_sb, mu_cb [-].
+    friction_decay_rate : float
+        gamma_b in (0, 1] [-].
+    friction_velocity : float
+        v_f [rad/s].
+    bit_radius : float
+        R_b [m].
+    weight_on_bit : float
+        W_ob [N] (Table 1 gives kN).
+    """
+
+    n_pipes: int
+    table_inertia: float
+    pipe_inertia: float
+    collar_inertia: float
+    bit_inertia: float
+    table_viscous_damping: float
+    pipe_damping: float
+    pipe_collar_damping: float
+    collar_bit_damping: float
+    bit_viscous_damping: float
+    pipe_stiffness: float
+    pipe_collar_stiffness: float
+    collar_bit_stiffness: float
+    static_friction_coefficient: float
+    coulomb_friction_coefficient: float
+    friction_decay_rate: float
+    friction_velocity: float
+    bit_radius: float
+    weight_on_bit: float
+    pipe_values: str = "per_pipe"
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    @property
+    def n_bodies(self) -> int:
+        """Number of bodies N = n + 3."""
+        return self.n_pipes + 3
+
+    def static_friction_torque(self, weight_on_bit: float | None = None) -> float:
+        """tau_s = mu_sb R_b W_ob [N m]."""
+        w = self.weight_on_bit if weight_on_bit is None else weight_on_bit
+        return self.static_friction_coefficient * self.bit_radius * w
+
+    def replace(self, **changes: Any) -> "DrillStringParameters":
+        """Copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict, the YAML layout."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "parameters") -> "DrillStringParameters":
+        """Build from a mapping; unknown or missing keys raise ParameterError."""
+        if not isinstance(data, Mapping):
+            raise ParameterError(f"{source}: expected a mapping of parameters, got {type(data).__name__}")
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ParameterError(f"{source}: unknown parameter(s) {unknown}; known: {sorted(names)}")
+        required = {f.name for f in fields(cls) if f.default is dataclasses.MISSING}
+        missing = sorted(required - set(data))
+        if missing:
+            raise ParameterError(f"{source}: missing parameter(s) {missing}")
+        return cls(**dict(data))
+
+
+def _validate(p: DrillStringParameters) -> None:
+    n = p.n_pipes
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ParameterError(f"n_pipes must be an integer >= 1, got {n!r}")
+    if p.pipe_values not in PIPE_VALUES:
+        raise ParameterError(f"pipe_values must be one of {PIPE_VALUES}, got {p.pipe_values!r}")
+    positive = ("table_inertia", "pipe_inertia", "collar_inertia", "bit_inertia",
+                "pipe_stiffness", "pipe_collar_stiffness", "collar_bit_stiffness",
+                "bit_radius", "friction_velocity", "static_friction_coefficient")
+    non_negative = ("table_viscous_damping", "pipe_damping", "pipe_collar_damping",
+                    "collar_bit_damping", "bit_viscous_damping",
+                    "coulomb_friction_coefficient", "weight_on_bit", "friction_decay_rate")
+    for f in fields(p):
+        if f.name in ("n_pipes", "pipe_values"):
+            continue
+        v = getattr(p, f.name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ParameterError(f"{f.name} must be a finite number, got {v!r}")
+        if f.name in positive and v <= 0:
+            raise ParameterError(f"{f.name} must be > 0, got {v!r}")
+        if f.name in non_negative and v < 0:
+            raise ParameterError(f"{f.name} must be >= 0, got {v!r}")
+    if p.coulomb_friction_coefficient > p.static_friction_coefficient:
+        raise ParameterError(
+            f"coulomb_friction_coefficient ({p.coulomb_friction_coefficient}) must not exceed "
+            f"static_friction_coefficient ({p.static_friction_coefficient})")
+
+
+def available_presets() -> list[str]:
+    """Names of the YAML presets shipped with the package."""
+    return sorted(f.stem for f in PRESET_DIR.glob("*.yaml"))
+
+
+def load_parameters(source: str | Path, **overrides: Any) -> DrillStringParameters:
+    """Load a preset by name (``"liu"``) or a YAML file path, then apply overrides.
+
+    Raises
+    ------
+    ParameterError
+        Unknown preset, unreadable or broken YAML, or an invalid value.
+    """
+    path = Path(source)
+    if not path.suffix:
+        path = PRESET_DIR / f"{source}.yaml"
+        if not path.exists():
+            raise ParameterError(f"unknown preset {str(source)!r}; available: {available_presets()}")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"broken YAML in {path}: {exc}") from exc
+    if isinstance(data, Mapping) and "drill_string" in data:
+        data = data["drill_string"]
+    if not isinstance(data, Mapping):
+        raise ParameterError(f"{path}: expected a mapping of parameters")
+    merged = {k: v for k, v in data.items() if k != "description"}
+    merged.update(overrides)
+    return DrillStringParameters.from_dict(merged, source=str(path))

@@ -1,0 +1,21 @@
+description: "Navarro-Lopez & Cortes 4-DOF drill-string (see shared/paper/NOTES.md)"
+n_pipes: 1
+pipe_values: per_pipe
+table_inertia: 930.0
+pipe_inertia: 2782.25
+collar_inertia: 750.0
+bit_inertia: 471.9698
+table_viscous_damping: 425.0
+pipe_damping: 139.6126
+pipe_collar_damping: 190.0
+collar_bit_damping: 181.49
+bit_viscous_damping: 50.0
+pipe_stiffness: 698.063
+pipe_collar_stiffness: 1080.0
+collar_bit_stiffness: 907.48
+static_friction_coefficient: 0.8
+coulomb_friction_coefficient: 0.5
+friction_decay_rate: 0.9
+friction_velocity: 1.0
+bit_radius: 0.155575
+weight_on_bit: 97347.0
