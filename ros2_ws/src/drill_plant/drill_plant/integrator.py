@@ -44,11 +44,22 @@ class HybridState:
         Bit in the stick phase (omega_b == 0 exactly).
     direction : ndarray, shape (B,)
         Slip direction +1 / -1 (kept while stuck: the last one).
+    time : ndarray, shape (B,)
+        Simulated time of each simulation [s].
+    events : list or None
+        When a list, every switch is appended as ``(index, time, kind)`` with
+        kind ``"stick"``, ``"reverse"`` or ``"slip_onset"``.
     """
 
     x: np.ndarray
     stuck: np.ndarray
     direction: np.ndarray
+    time: np.ndarray | None = None
+    events: list | None = None
+
+    def __post_init__(self) -> None:
+        if self.time is None:
+            self.time = np.zeros(self.x.shape[0])
 
     @classmethod
     def from_state(cls, x0: np.ndarray, batch: int | None = None) -> "HybridState":
@@ -159,14 +170,20 @@ class HybridIntegrator:
         return np.where(stuck, stick_g, slip_g)
 
     def _switch(self, x: np.ndarray, stuck: np.ndarray, direction: np.ndarray,
-                tau_s: np.ndarray) -> np.ndarray:
+                tau_s: np.ndarray, events: list | None = None, index: np.ndarray | None = None,
+                times: np.ndarray | None = None) -> np.ndarray:
         """Apply the mode change at a located event (in place); return broke-loose flags."""
         was_stuck = stuck.copy()
+        old_direction = direction.copy()
         x[:, 2 * self._n - 1] = np.where(was_stuck, x[:, 2 * self._n - 1], 0.0)
         tau_r = self.reaction_torque(x)
         sticks = ~was_stuck & (np.abs(tau_r) <= tau_s)
         stuck[:] = sticks
         direction[:] = np.where(sticks, direction, np.where(tau_r < 0, -1.0, 1.0))
+        if events is not None:
+            for i, t, ws, st, d0, d1 in zip(index, times, was_stuck, sticks, old_direction, direction):
+                kind = "slip_onset" if ws else ("stick" if st else ("reverse" if d1 != d0 else "slip"))
+                events.append((int(i), float(t), kind))
         return was_stuck
 
     def _locate(self, x0, h, torque, wob, stuck, direction, tau_s, g1):
@@ -203,7 +220,10 @@ class HybridIntegrator:
             loose = state.stuck & (np.abs(self.reaction_torque(state.x)) > tau_s)
             if loose.any():
                 broke |= loose
-                self._switch_subset(state, np.flatnonzero(loose), tau_s)
+                idx = np.flatnonzero(loose)
+                x, st, d = state.x[idx], state.stuck[idx], state.direction[idx]
+                self._switch(x, st, d, tau_s[idx], state.events, idx, state.time[idx])
+                state.x[idx], state.stuck[idx], state.direction[idx] = x, st, d
         remaining = np.full(state.batch, h)
         idx = None  # all simulations
         for _ in range(_MAX_EVENTS_PER_STEP):
@@ -215,7 +235,7 @@ class HybridIntegrator:
             ok = g1 >= 0
             if ok.all():
                 state.x[sel] = x1
-                return broke
+                break
             all_idx = np.arange(state.batch) if idx is None else idx
             state.x[all_idx[ok]] = x1[ok]
             remaining[all_idx[ok]] = 0.0
@@ -224,19 +244,16 @@ class HybridIntegrator:
             theta = self._locate(x0[ev], rem[ev], u[ev], wb[ev], st[ev], d[ev], ts[ev], g1[ev])
             xe = self.rk4(x0[ev], theta * rem[ev], u[ev], wb[ev], st[ev], d[ev])
             st_e, d_e = st[ev].copy(), d[ev].copy()
-            broke[idx] |= self._switch(xe, st_e, d_e, ts[ev])
+            t_ev = state.time[idx] + h - rem[ev] + theta * rem[ev] if state.events is not None else None
+            broke[idx] |= self._switch(xe, st_e, d_e, ts[ev], state.events, idx, t_ev)
             state.x[idx], state.stuck[idx], state.direction[idx] = xe, st_e, d_e
             remaining[idx] = rem[ev] * (1.0 - theta)
             keep = remaining[idx] > 0
             idx = idx[keep]
             if idx.size == 0:
-                return broke
+                break
+        state.time += h
         return broke
-
-    def _switch_subset(self, state: HybridState, idx: np.ndarray, tau_s: np.ndarray) -> None:
-        x, st, d = state.x[idx], state.stuck[idx], state.direction[idx]
-        self._switch(x, st, d, tau_s[idx])
-        state.x[idx], state.stuck[idx], state.direction[idx] = x, st, d
 
     def advance(self, state: HybridState, duration: float, torque: np.ndarray | float,
                 wob: np.ndarray | float) -> np.ndarray:

@@ -1,0 +1,149 @@
+"""Hybrid integrator: convergence, agreement with an event-driven scipy solution, energy, sticking."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from drill_plant.friction import PHASE_STICK
+from drill_plant.integrator import HybridIntegrator, HybridState
+from drill_plant.model import DrillStringModel
+from drill_plant.parameters import load_parameters
+from drill_plant.simulate import simulate, simulate_batch
+
+P = load_parameters("liu")
+M = DrillStringModel.from_parameters(P)
+U_STICK_SLIP = 3300.0
+
+
+def run(step, duration, torque=U_STICK_SLIP, params=P, events=False):
+    m = DrillStringModel.from_parameters(params)
+    integ = HybridIntegrator(m, step)
+    state = HybridState.from_state(m.initial_state())
+    if events:
+        state.events = []
+    integ.advance(state, duration, torque, params.weight_on_bit)
+    return m, state
+
+
+def scipy_reference(duration, torque=U_STICK_SLIP, params=P):
+    """Independent event-driven solution: DOP853 per mode, terminal events at the switches."""
+    m = DrillStringModel.from_parameters(params)
+    n = m.n_bodies
+    J, C, K = m.inertia, m.damping, m.stiffness
+    W = params.weight_on_bit
+    tau_s = params.static_friction_torque()
+
+    def reaction(y):
+        q, w = y[:n], y[n:]
+        return -(C[-1] @ w + K[-1] @ q)
+
+    def f(t, y, mode):
+        q, w = y[:n], y[n:]
+        force = -(C @ w + K @ q)
+        force[0] += torque
+        if mode == 0:
+            t_b = force[-1]
+        else:
+            mu = params.coulomb_friction_coefficient + (params.static_friction_coefficient
+                  - params.coulomb_friction_coefficient) * np.exp(
+                      -params.friction_decay_rate * mode * w[-1] / params.friction_velocity)
+            t_b = mode * mu * params.bit_radius * W
+        force[-1] -= t_b
+        acc = force / J
+        if mode == 0:
+            acc[-1] = 0.0
+        return np.concatenate([w, acc])
+
+    t, y, mode = 0.0, np.zeros(2 * n), 0
+    onsets, sticks = [], []
+    while t < duration:
+        if mode == 0:
+            ev = lambda t, y, mode: abs(reaction(y)) - tau_s  # noqa: E731
+        else:
+            ev = lambda t, y, mode: y[2 * n - 1]  # noqa: E731
+        ev.terminal = True
+        ev.direction = 1 if mode == 0 else -mode
+        sol = solve_ivp(f, (t, duration), y, method="DOP853", rtol=1e-12, atol=1e-12,
+                        events=ev, args=(mode,))
+        t, y = sol.t[-1], sol.y[:, -1].copy()
+        if sol.status != 1:
+            break
+        if mode == 0:
+            mode = 1 if reaction(y) > 0 else -1
+            onsets.append(t)
+        else:
+            y[2 * n - 1] = 0.0
+            if abs(reaction(y)) <= tau_s:
+                mode = 0
+                sticks.append(t)
+            else:
+                mode = 1 if reaction(y) > 0 else -1
+    return np.array(onsets), np.array(sticks), y
+
+
+def test_slip_onsets_and_period_agree_with_event_driven_scipy():
+    onsets_ref, sticks_ref, y_ref = scipy_reference(60.0)
+    _, state = run(0.01, 60.0, events=True)
+    onsets = np.array([t for _, t, k in state.events if k == "slip_onset"])
+    sticks = np.array([t for _, t, k in state.events if k == "stick"])
+    assert len(onsets) == len(onsets_ref) >= 5
+    assert len(sticks) == len(sticks_ref)
+    np.testing.assert_allclose(onsets, onsets_ref, rtol=1e-6)
+    np.testing.assert_allclose(sticks, sticks_ref, rtol=1e-6)
+    period, period_ref = np.diff(onsets)[-1], np.diff(onsets_ref)[-1]
+    assert abs(period - period_ref) / period_ref < 1e-6
+    np.testing.assert_allclose(state.x[0, :2 * M.n_bodies], y_ref, rtol=1e-6, atol=1e-6)
+
+
+def test_fourth_order_convergence_through_events():
+    _, ref = run(0.0025, 20.0)
+    errs = []
+    for h in (0.04, 0.02, 0.01):
+        _, s = run(h, 20.0)
+        errs.append(np.max(np.abs(s.x[0, :8] - ref.x[0, :8])))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    # observed order of the hybrid scheme (classic RK4 with located switches)
+    assert np.all(orders > 3.5), (errs, orders)
+    assert errs[-1] < 1e-7
+
+
+@pytest.mark.parametrize("torque,preset", [(3300.0, "liu"), (3500.0, "liu_n4"), (9000.0, "navarro_lopez_4dof")])
+def test_energy_balance(torque, preset):
+    m, s = run(0.01, 80.0, torque, load_parameters(preset))
+    nb = m.n_bodies
+    x = s.x[0]
+    w_in, visc, fric = x[2 * nb:]
+    stored = m.kinetic_energy(x[nb:2 * nb]) + m.elastic_energy(x[:nb])
+    assert abs(w_in - stored - visc - fric) / w_in < 1e-6
+    assert fric > 0 and visc > 0
+
+
+def test_stuck_bit_stays_exactly_at_rest():
+    # a torque step overshoots at the bit by up to 2x: 1500 N m never reaches tau_s = 3600 N m
+    res = simulate(P, 1500.0, 60.0)
+    assert np.all(res.bit_speed == 0.0)
+    assert np.all(res.angles[:, -1] == 0.0)
+    assert np.all(res.phase == PHASE_STICK)
+    # reaction torque reaches the applied torque but never tau_s
+    assert np.max(np.abs(res.bit_torque)) <= P.static_friction_torque()
+
+
+def test_wob_step_down_breaks_a_stuck_bit_loose():
+    # settled at tau_r = 1500 N m; 10 kN gives tau_s = 1200 N m
+    res = simulate(P, 1500.0, 60.0, wob_steps=[(30.0, 10000.0)])
+    before, after = res.time < 30.0, res.time > 31.0
+    assert np.all(res.bit_speed[before] == 0.0)
+    assert np.max(res.bit_speed[after]) > 0.5
+    assert res.weight_on_bit[-1] == 10000.0
+
+
+def test_batch_equals_single_runs():
+    torques = np.array([3000.0, 3300.0, 8000.0])
+    b = simulate_batch(P, torques, 30.0, record_period=0.01)
+    for j, u in enumerate(torques):
+        r = simulate(P, float(u), 30.0)
+        np.testing.assert_allclose(b.bit_speed[:, j], r.bit_speed, rtol=0, atol=1e-9)
+
+
+def test_step_must_be_positive():
+    with pytest.raises(ValueError, match="integration step"):
+        HybridIntegrator(M, 0.0)
