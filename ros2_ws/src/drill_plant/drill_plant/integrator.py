@@ -13,7 +13,9 @@ step, the mode is switched there and the rest of the step is integrated. A
 stuck bit has omega_b = 0 exactly and T_b = tau_r, so it stays exactly at rest.
 
 Everything is vectorised over a leading batch axis; a single simulation is a
-batch of one.
+batch of one. Regular steps use :class:`StageRK4`, the same RK4 step written as
+a few matrix products (the modes fixed, the system is linear but for the
+scalar bit friction); sub-steps at switches use the right-hand side directly.
 """
 from __future__ import annotations
 
@@ -80,6 +82,62 @@ class HybridState:
         return self.x.shape[0]
 
 
+class StageRK4:
+    """Classic RK4 for one fixed mode and one step size, as matrix products.
+
+    With the modes fixed, ``X' = A X + b u + s T_b(omega_b)``: only the scalar
+    friction torque is nonlinear (slip), or absent (stick: the bit-speed row
+    of A is zero, so the bit stays exactly at rest). Every RK4 stage state is
+    then affine in (X, u, T_1..T_4): ``X_j = P_j X + Q_j u + R_j F``. A step is
+    four scalar friction evaluations and three small products.
+
+    Parameters
+    ----------
+    a, b, s : ndarray
+        Linear dynamics (2N, 2N), torque input (2N,), friction input (2N,).
+    bit_speed_index : int
+    h : float
+        Step size [s].
+    """
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, s: np.ndarray, bit_speed_index: int,
+                 h: float) -> None:
+        m = a.shape[0]
+        eye = np.eye(m)
+        stages_p, stages_q, stages_r = [eye], [np.zeros(m)], [np.zeros((m, 4))]
+        k_p, k_q, k_r = [], [], []
+        for j in range(4):
+            kp, kq, kr = a @ stages_p[j], a @ stages_q[j] + b, a @ stages_r[j]
+            kr[:, j] += s
+            k_p.append(kp), k_q.append(kq), k_r.append(kr)
+            if j < 3:
+                c = (0.5, 0.5, 1.0)[j] * h
+                stages_p.append(eye + c * kp)
+                stages_q.append(c * kq)
+                stages_r.append(c * kr)
+        wts = (1.0, 2.0, 2.0, 1.0)
+        self.h = h
+        self.p_t = (eye + h / 6 * sum(w * k for w, k in zip(wts, k_p))).T.copy()
+        self.q = h / 6 * sum(w * k for w, k in zip(wts, k_q))
+        self.r_t = (h / 6 * sum(w * k for w, k in zip(wts, k_r))).T.copy()
+        wb = bit_speed_index
+        self.alpha = np.stack([sp[wb] for sp in stages_p], axis=1)
+        self.beta = np.array([sq[wb] for sq in stages_q])
+        self.gamma = np.array([sr[wb] for sr in stages_r])
+        self.gamma_list = self.gamma.tolist()
+        n = m // 2
+        # one product gives the new state and the four stage velocities (for the
+        # dissipation quadrature): columns [X_new | w_1 | w_2 | w_3 | w_4]
+        p_new = eye + h / 6 * sum(w * k for w, k in zip(wts, k_p))
+        q_new = h / 6 * sum(w * k for w, k in zip(wts, k_q))
+        r_new = h / 6 * sum(w * k for w, k in zip(wts, k_r))
+        self.p_t = np.vstack([p_new] + [sp[n:] for sp in stages_p]).T.copy()
+        self.q = np.concatenate([q_new] + [sq[n:] for sq in stages_q])
+        self.r_t = np.vstack([r_new] + [sr[n:] for sr in stages_r]).T.copy()
+        self.weights = np.array(wts) * h / 6
+        self.size = m
+
+
 class HybridIntegrator:
     """Integrates the drill-string of Eq. (1) with bit friction Eq. (2).
 
@@ -108,6 +166,18 @@ class HybridIntegrator:
         self._mu_c = p.coulomb_friction_coefficient
         self._dmu = p.static_friction_coefficient - p.coulomb_friction_coefficient
         self._decay = -p.friction_decay_rate / p.friction_velocity
+        a = np.zeros((2 * n, 2 * n))
+        a[:n, n:] = np.eye(n)
+        a[n:, :n] = -model.stiffness * self._inv_inertia[:, None]
+        a[n:, n:] = -model.damping * self._inv_inertia[:, None]
+        b = np.zeros(2 * n)
+        b[n] = self._inv_inertia[0]
+        fric = np.zeros(2 * n)
+        fric[2 * n - 1] = -self._inv_inertia[-1]
+        a_stick = a.copy()
+        a_stick[2 * n - 1] = 0.0
+        self._linear = (a, b, fric, a_stick)
+        self._stage_cache: dict[float, tuple[StageRK4, StageRK4]] = {}
         self._tau_s_per_newton = model.params.static_friction_coefficient * model.params.bit_radius
 
     # -- dynamics -----------------------------------------------------------
@@ -150,6 +220,62 @@ class HybridIntegrator:
         k4 = self._rhs(x + hc * k3, torque, rw, stuck, direction, a)
         return x + (hc / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
+    def _stages(self, h: float) -> tuple[StageRK4, StageRK4]:
+        pair = self._stage_cache.get(h)
+        if pair is None:
+            a, b, fric, a_stick = self._linear
+            wb = 2 * self._n - 1
+            pair = (StageRK4(a, b, fric, wb, h), StageRK4(a_stick, b, np.zeros_like(fric), wb, h))
+            if len(self._stage_cache) > 16:
+                self._stage_cache.clear()
+            self._stage_cache[h] = pair
+        return pair
+
+    def _stage_step(self, st: StageRK4, x: np.ndarray, torque: np.ndarray, rw: np.ndarray,
+                    direction: np.ndarray, slipping: bool) -> np.ndarray:
+        n, m = self._n, st.size
+        xs = x[:, :m]
+        z = xs @ st.alpha + torque[:, None] * st.beta
+        f = np.zeros_like(z)
+        if slipping and x.shape[0] == 1:
+            # a batch of one: the sequential stage friction in Python floats is 10x cheaper
+            zl, g = z[0].tolist(), st.gamma_list
+            drw, dk = float(direction[0] * rw[0]), float(direction[0]) * self._decay
+            fl = [0.0, 0.0, 0.0, 0.0]
+            for j in range(4):
+                zj = zl[j] + sum(g[j][i] * fl[i] for i in range(j))
+                zl[j] = zj
+                fl[j] = drw * (self._mu_c + self._dmu * math.exp(dk * zj))
+            z[0], f[0] = zl, fl
+        elif slipping:
+            drw = direction * rw
+            dk = direction * self._decay
+            for j in range(4):
+                if j:
+                    z[:, j] += f[:, :j] @ st.gamma[j, :j]
+                f[:, j] = drw * (self._mu_c + self._dmu * np.exp(dk * z[:, j]))
+        y = xs @ st.p_t + torque[:, None] * st.q + f @ st.r_t
+        w = y[:, m:].reshape(-1, 4, n)
+        dissipation = np.sum((w @ self.model.damping) * w, axis=2) @ st.weights
+        out = np.empty_like(x)
+        out[:, :m] = y[:, :m]
+        out[:, m] = x[:, m] + torque * (y[:, 0] - xs[:, 0])
+        out[:, m + 1] = x[:, m + 1] + dissipation
+        out[:, m + 2] = x[:, m + 2] + (f * z) @ st.weights
+        return out
+
+    def fast_rk4(self, x: np.ndarray, h: float, torque: np.ndarray, wob: np.ndarray,
+                 stuck: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """The RK4 step of :meth:`rk4` for one step size h, through :class:`StageRK4`."""
+        slip_st, stick_st = self._stages(h)
+        rw = self._bit_radius * wob
+        if not stuck.any():
+            return self._stage_step(slip_st, x, torque, rw, direction, True)
+        if stuck.all():
+            return self._stage_step(stick_st, x, torque, rw, direction, False)
+        return np.where(stuck[:, None], self._stage_step(stick_st, x, torque, rw, direction, False),
+                        self._stage_step(slip_st, x, torque, rw, direction, True))
+
     def reaction_torque(self, x: np.ndarray) -> np.ndarray:
         """tau_r of every simulation in the batch [N m]."""
         n = self._n
@@ -166,8 +292,9 @@ class HybridIntegrator:
     def _guard(self, x: np.ndarray, stuck: np.ndarray, direction: np.ndarray,
                tau_s: np.ndarray) -> np.ndarray:
         slip_g = direction * x[:, 2 * self._n - 1]
-        stick_g = tau_s - np.abs(self.reaction_torque(x))
-        return np.where(stuck, stick_g, slip_g)
+        if not stuck.any():
+            return slip_g
+        return np.where(stuck, tau_s - np.abs(self.reaction_torque(x)), slip_g)
 
     def _switch(self, x: np.ndarray, stuck: np.ndarray, direction: np.ndarray,
                 tau_s: np.ndarray, events: list | None = None, index: np.ndarray | None = None,
@@ -211,45 +338,53 @@ class HybridIntegrator:
             side = np.where(neg, 1, -1).astype(np.int8)
         return hi
 
-    def _step(self, state: HybridState, h: float, torque: np.ndarray,
-              wob: np.ndarray) -> np.ndarray:
-        tau_s = self._tau_s_per_newton * wob
-        broke = np.zeros(state.batch, dtype=bool)
-        # a WOB step or an initial condition may already exceed static friction
+    def _step(self, state: HybridState, h: float, torque: np.ndarray, wob: np.ndarray,
+              tau_s: np.ndarray) -> np.ndarray | None:
+        """One step of length h; return the broke-loose flags (None: nobody broke loose)."""
+        broke = None
         if state.stuck.any():
+            # a WOB step or an initial condition may already exceed static friction
             loose = state.stuck & (np.abs(self.reaction_torque(state.x)) > tau_s)
             if loose.any():
-                broke |= loose
+                broke = loose
                 idx = np.flatnonzero(loose)
                 x, st, d = state.x[idx], state.stuck[idx], state.direction[idx]
                 self._switch(x, st, d, tau_s[idx], state.events, idx, state.time[idx])
                 state.x[idx], state.stuck[idx], state.direction[idx] = x, st, d
-        remaining = np.full(state.batch, h)
-        idx = None  # all simulations
+        x1 = self.fast_rk4(state.x, h, torque, wob, state.stuck, state.direction)
+        g1 = self._guard(x1, state.stuck, state.direction, tau_s)
+        ok = g1 >= 0
+        if ok.all():
+            state.x = x1
+            state.time += h
+            return broke
+        broke = np.zeros(state.batch, dtype=bool) if broke is None else broke
+        remaining = np.where(ok, 0.0, h)
+        idx = np.flatnonzero(~ok)
+        x0 = state.x[idx]
+        state.x[ok] = x1[ok]
+        g1 = g1[idx]
         for _ in range(_MAX_EVENTS_PER_STEP):
-            sel = slice(None) if idx is None else idx
-            x0, st, d = state.x[sel], state.stuck[sel], state.direction[sel]
-            u, wb, ts, rem = torque[sel], wob[sel], tau_s[sel], remaining[sel]
-            x1 = self.rk4(x0, rem, u, wb, st, d)
-            g1 = self._guard(x1, st, d, ts)
-            ok = g1 >= 0
-            if ok.all():
-                state.x[sel] = x1
-                break
-            all_idx = np.arange(state.batch) if idx is None else idx
-            state.x[all_idx[ok]] = x1[ok]
-            remaining[all_idx[ok]] = 0.0
-            ev = ~ok
-            idx = all_idx[ev]
-            theta = self._locate(x0[ev], rem[ev], u[ev], wb[ev], st[ev], d[ev], ts[ev], g1[ev])
-            xe = self.rk4(x0[ev], theta * rem[ev], u[ev], wb[ev], st[ev], d[ev])
-            st_e, d_e = st[ev].copy(), d[ev].copy()
-            t_ev = state.time[idx] + h - rem[ev] + theta * rem[ev] if state.events is not None else None
-            broke[idx] |= self._switch(xe, st_e, d_e, ts[ev], state.events, idx, t_ev)
+            st, d = state.stuck[idx], state.direction[idx]
+            u, wb, ts, rem = torque[idx], wob[idx], tau_s[idx], remaining[idx]
+            theta = self._locate(x0, rem, u, wb, st, d, ts, g1)
+            xe = self.rk4(x0, theta * rem, u, wb, st, d)
+            st_e, d_e = st.copy(), d.copy()
+            t_ev = state.time[idx] + h - rem + theta * rem if state.events is not None else None
+            broke[idx] |= self._switch(xe, st_e, d_e, ts, state.events, idx, t_ev)
             state.x[idx], state.stuck[idx], state.direction[idx] = xe, st_e, d_e
-            remaining[idx] = rem[ev] * (1.0 - theta)
-            keep = remaining[idx] > 0
-            idx = idx[keep]
+            remaining[idx] = rem * (1.0 - theta)
+            idx = idx[remaining[idx] > 0]
+            if idx.size == 0:
+                break
+            # the rest of the step in the new modes; another switch is located likewise
+            x0, st, d, rem = state.x[idx], state.stuck[idx], state.direction[idx], remaining[idx]
+            x1 = self.rk4(x0, rem, torque[idx], wob[idx], st, d)
+            g1 = self._guard(x1, st, d, tau_s[idx])
+            ok = g1 >= 0
+            state.x[idx[ok]] = x1[ok]
+            remaining[idx[ok]] = 0.0
+            x0, g1, idx = x0[~ok], g1[~ok], idx[~ok]
             if idx.size == 0:
                 break
         state.time += h
@@ -266,11 +401,18 @@ class HybridIntegrator:
             loose during the interval and slipping now) or PHASE_SLIP.
         """
         b = state.batch
-        u = np.broadcast_to(np.asarray(torque, dtype=float), (b,))
-        w = np.broadcast_to(np.asarray(wob, dtype=float), (b,))
+        u = np.asarray(torque, dtype=float).reshape(-1)
+        w = np.asarray(wob, dtype=float).reshape(-1)
+        u = u if u.size == b else np.full(b, u[0])
+        w = w if w.size == b else np.full(b, w[0])
+        tau_s = self._tau_s_per_newton * w
         n_steps = max(1, math.ceil(duration / self.step - 1e-9))
         h = duration / n_steps
-        broke = np.zeros(b, dtype=bool)
+        broke = None
         for _ in range(n_steps):
-            broke |= self._step(state, h, u, w)
+            b_k = self._step(state, h, u, w, tau_s)
+            if b_k is not None:
+                broke = b_k if broke is None else broke | b_k
+        if broke is None:
+            return np.where(state.stuck, PHASE_STICK, PHASE_SLIP)
         return np.where(state.stuck, PHASE_STICK, np.where(broke, PHASE_STICK_TO_SLIP, PHASE_SLIP))
