@@ -25,7 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "scenario = drill_bringup.scenario_runner:main",
-            "paper_offline = drill_bringup.paper_offline:main",
+            "paper = drill_bringup.paper:main",
             "record = drill_bringup.recorder_node:main",
             "replay = drill_bringup.replay_node:main",
             "report = drill_bringup.report:main",

@@ -245,7 +245,7 @@ class HybridIntegrator:
             for j in range(4):
                 zj = zl[j] + sum(g[j][i] * fl[i] for i in range(j))
                 zl[j] = zj
-                fl[j] = drw * (self._mu_c + self._dmu * math.exp(dk * zj))
+                fl[j] = drw * (self._mu_c + self._dmu * math.exp(min(dk * zj, 700.0)))
             z[0], f[0] = zl, fl
         elif slipping:
             drw = direction * rw

@@ -1,0 +1,231 @@
+"""Scenarios: a plant, named controllers and a timeline, from YAML; run offline or through ROS.
+
+A scenario file::
+
+    name: fig9_smc3
+    description: "..."
+    plant: {preset: liu, overrides: {}, step: 0.01}
+    duration: 200.0            # [s]
+    control_period: 0.01       # [s]
+    controllers:               # name -> law and its parameters
+      constant: {law: constant, params: {torque: 3300.0}}
+      smc3: {law: smc3}
+    timeline:                  # applied at the first control instant at or after `time`
+      - {time: 0.0, activate: constant}
+      - {time: 33.0, activate: smc3}
+      - {time: 150.0, weight_on_bit: 40000.0}
+
+The offline run (:func:`run_offline`) and the ROS runner use the same object,
+so a figure made either way comes from the same definition.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from drill_controller.base import ConfigError, ControlLaw, Measurement
+from drill_controller.metrics import compute_metrics
+from drill_controller.registry import make_law
+from drill_plant.parameters import DrillStringParameters, ParameterError, load_parameters
+from drill_plant.simulate import SimulationResult, simulate
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+
+class ScenarioError(ValueError):
+    """A scenario file is invalid; the message says where."""
+
+
+@dataclass(frozen=True)
+class TimelineEvent:
+    """One timed action: activate a controller or set the weight on bit [N]."""
+
+    time: float
+    activate: str | None = None
+    weight_on_bit: float | None = None
+
+
+@dataclass
+class Scenario:
+    name: str
+    description: str
+    preset: str
+    plant_overrides: dict[str, Any]
+    step: float
+    duration: float
+    control_period: float
+    controllers: dict[str, dict[str, Any]]
+    timeline: list[TimelineEvent]
+    source: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def parameters(self) -> DrillStringParameters:
+        return load_parameters(self.preset, **self.plant_overrides)
+
+    def make_controller(self, name: str) -> ControlLaw:
+        spec = self.controllers[name]
+        return make_law(spec["law"], spec.get("params") or {}, name=name)
+
+    @property
+    def activations(self) -> list[TimelineEvent]:
+        return [e for e in self.timeline if e.activate]
+
+    @property
+    def wob_steps(self) -> list[tuple[float, float]]:
+        return [(e.time, e.weight_on_bit) for e in self.timeline if e.weight_on_bit is not None]
+
+    @property
+    def switch_on(self) -> float:
+        """Time of the last controller activation (the controller under test)."""
+        acts = self.activations
+        return acts[-1].time if acts else 0.0
+
+    @property
+    def controller_under_test(self) -> str:
+        return self.activations[-1].activate
+
+    def target_speed(self) -> float:
+        law = self.make_controller(self.controller_under_test)
+        return float(getattr(law, "target_speed", math.nan))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "description": self.description,
+                "plant": {"preset": self.preset, "overrides": self.plant_overrides, "step": self.step},
+                "duration": self.duration, "control_period": self.control_period,
+                "controllers": self.controllers,
+                "timeline": [{k: v for k, v in vars(e).items() if v is not None} for e in self.timeline],
+                **self.extra}
+
+
+def available_scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def _number(where: str, v: Any, minimum: float | None = None, strict: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ScenarioError(f"{where} must be a finite number, got {v!r}")
+    if minimum is not None and (v < minimum or (strict and v == minimum)):
+        raise ScenarioError(f"{where} must be {'>' if strict else '>='} {minimum}, got {v!r}")
+    return float(v)
+
+
+def load_scenario(source: str | Path) -> Scenario:
+    """Load a shipped scenario by name or a YAML file; validate it completely.
+
+    Raises
+    ------
+    ScenarioError
+        Broken YAML, unknown keys, unknown controllers or laws, bad values.
+    """
+    path = Path(source)
+    if not path.suffix:
+        path = SCENARIO_DIR / f"{source}.yaml"
+        if not path.exists():
+            raise ScenarioError(f"unknown scenario {str(source)!r}; available: {available_scenarios()}")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario {path}: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"broken YAML in {path}: {exc}") from exc
+    return scenario_from_dict(data, str(path))
+
+
+def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"{source}: expected a mapping")
+    known = {"name", "description", "plant", "duration", "control_period", "controllers",
+             "timeline", "paper"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ScenarioError(f"{source}: unknown key(s) {unknown}; known: {sorted(known)}")
+    plant = data.get("plant") or {}
+    if not isinstance(plant, Mapping) or set(plant) - {"preset", "overrides", "step"}:
+        raise ScenarioError(f"{source}: plant takes preset, overrides, step")
+    controllers = data.get("controllers") or {}
+    if not isinstance(controllers, Mapping) or not controllers:
+        raise ScenarioError(f"{source}: controllers must name at least one controller")
+    timeline = []
+    for i, ev in enumerate(data.get("timeline") or []):
+        where = f"{source}: timeline[{i}]"
+        if not isinstance(ev, Mapping) or "time" not in ev or set(ev) - {"time", "activate", "weight_on_bit"}:
+            raise ScenarioError(f"{where}: expected {{time, activate | weight_on_bit}}, got {ev!r}")
+        t = _number(f"{where}.time", ev["time"], 0.0)
+        act = ev.get("activate")
+        if act is not None and act not in controllers:
+            raise ScenarioError(f"{where}: activates unknown controller {act!r}; defined: {sorted(controllers)}")
+        wob = ev.get("weight_on_bit")
+        if wob is not None:
+            wob = _number(f"{where}.weight_on_bit", wob, 0.0)
+        if act is None and wob is None:
+            raise ScenarioError(f"{where}: needs activate or weight_on_bit")
+        timeline.append(TimelineEvent(t, act, wob))
+    timeline.sort(key=lambda e: e.time)
+    if not any(e.activate for e in timeline):
+        raise ScenarioError(f"{source}: the timeline activates no controller")
+    sc = Scenario(
+        name=str(data.get("name") or Path(source).stem),
+        description=str(data.get("description", "")),
+        preset=str(plant.get("preset", "liu")),
+        plant_overrides=dict(plant.get("overrides") or {}),
+        step=_number(f"{source}: plant.step", plant.get("step", 0.01), 0.0, strict=True),
+        duration=_number(f"{source}: duration", data.get("duration", 200.0), 0.0, strict=True),
+        control_period=_number(f"{source}: control_period", data.get("control_period", 0.01), 0.0, strict=True),
+        controllers={k: dict(v) for k, v in controllers.items()},
+        timeline=timeline, source=source,
+        extra={"paper": data["paper"]} if "paper" in data else {},
+    )
+    try:
+        sc.parameters()
+        for name, spec in sc.controllers.items():
+            if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params"}:
+                raise ScenarioError(f"{source}: controllers.{name} takes law and params")
+            sc.make_controller(name)
+    except (ParameterError, ConfigError) as exc:
+        raise ScenarioError(f"{source}: {exc}") from exc
+    return sc
+
+
+@dataclass
+class ScenarioRun:
+    scenario: Scenario
+    result: SimulationResult
+    active: np.ndarray  # controller name at each sample
+
+    def metrics(self) -> dict[str, Any]:
+        r, sc = self.result, self.scenario
+        return compute_metrics(r.time, r.table_speed, r.bit_speed, r.torque, r.phase,
+                               sc.target_speed(), sc.switch_on,
+                               r.diagnostics.get("sliding_surface"), sc.control_period)
+
+
+def run_offline(sc: Scenario) -> ScenarioRun:
+    """Run a scenario with the offline engine (same laws, same timeline, no ROS)."""
+    laws = {name: sc.make_controller(name) for name in sc.controllers}
+    acts = sc.activations
+    state = {"next": 0, "law": None, "name": "", "last": 0.0}
+    names: list[str] = []
+
+    def source(t: float, angles: np.ndarray, velocities: np.ndarray):
+        while state["next"] < len(acts) and acts[state["next"]].time <= t + 1e-9:
+            name = acts[state["next"]].activate
+            state["next"] += 1
+            m = Measurement(t, angles, velocities, applied_torque=state["last"])
+            state["law"], state["name"] = laws[name], name
+            state["law"].reset(m)
+        names.append(state["name"])
+        law = state["law"]
+        if law is None:
+            return 0.0, {}
+        cmd = law.update(Measurement(t, angles, velocities))
+        state["last"] = cmd.torque
+        return cmd.torque, cmd.diagnostics()
+
+    result = simulate(sc.parameters(), source, sc.duration, sc.control_period, sc.step,
+                      wob_steps=sc.wob_steps)
+    return ScenarioRun(sc, result, np.array(names, dtype=object))

@@ -1,0 +1,189 @@
+"""Interface shared by every control law: sampled-data, reset on activation, limits.
+
+A law sees a :class:`Measurement` at each control instant and returns a
+:class:`Command`. Integrals inside laws run from the activation instant and
+use the measurement timestamps, never the wall clock.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What a controller receives from the rig's sensors (SI units).
+
+    Attributes
+    ----------
+    time : float
+        Measurement time [s] (simulated time).
+    angles : ndarray (N,)
+        Absolute angles [rad], table first, bit last.
+    velocities : ndarray (N,)
+        Angular velocities [rad/s], same order.
+    applied_torque : float
+        Torque acting on the table at that instant [N m] (for bumpless start).
+    """
+
+    time: float
+    angles: np.ndarray
+    velocities: np.ndarray
+    applied_torque: float = 0.0
+
+    @property
+    def table_speed(self) -> float:
+        """x1 = dphi_t/dt [rad/s]."""
+        return float(self.velocities[0])
+
+    @property
+    def table_twist(self) -> float:
+        """x2 = phi_t - phi_1 [rad]."""
+        return float(self.angles[0] - self.angles[1])
+
+    @property
+    def pipe_speed(self) -> float:
+        """x3 = dphi_1/dt, first pipe [rad/s]."""
+        return float(self.velocities[1])
+
+    @property
+    def bit_speed(self) -> float:
+        """x_{2n+5} = dphi_b/dt [rad/s]."""
+        return float(self.velocities[-1])
+
+    def is_finite(self) -> bool:
+        return (math.isfinite(self.time) and bool(np.all(np.isfinite(self.angles)))
+                and bool(np.all(np.isfinite(self.velocities))) and len(self.velocities) >= 3
+                and len(self.angles) == len(self.velocities))
+
+
+@dataclass(frozen=True)
+class Command:
+    """A torque command and the law's diagnostics.
+
+    Attributes
+    ----------
+    torque : float
+        Commanded table torque u [N m], after the law's limits.
+    sliding_surface : float
+        s of Eq. (6) [rad/s] (0 for laws without one).
+    equivalent : float
+        u_eq [N m] (PI laws: proportional part).
+    switching : float
+        u_sw [N m] (PI laws: integral part).
+    input_rejected : bool
+        The measurement was not finite; the last torque is held.
+    """
+
+    torque: float
+    sliding_surface: float = 0.0
+    equivalent: float = 0.0
+    switching: float = 0.0
+    input_rejected: bool = False
+
+    def diagnostics(self) -> dict[str, float]:
+        return {"sliding_surface": self.sliding_surface, "equivalent": self.equivalent,
+                "switching": self.switching}
+
+
+class ConfigError(ValueError):
+    """Invalid controller configuration; the message names the parameter."""
+
+
+@dataclass
+class TorqueLimits:
+    """Actuator limits a law applies to its own output.
+
+    Attributes
+    ----------
+    max_torque : float
+        Upper limit [N m] (inf: none).
+    min_torque : float
+        Lower limit [N m] (-inf: none).
+    max_rate : float
+        Largest |du/dt| [N m/s] (inf: none).
+    """
+
+    max_torque: float = math.inf
+    min_torque: float = -math.inf
+    max_rate: float = math.inf
+
+    def __post_init__(self) -> None:
+        for name in ("max_torque", "min_torque", "max_rate"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
+                raise ConfigError(f"{name} must be a number, got {v!r}")
+        if self.min_torque > self.max_torque:
+            raise ConfigError(f"min_torque ({self.min_torque}) > max_torque ({self.max_torque})")
+        if self.max_rate <= 0:
+            raise ConfigError(f"max_rate must be > 0, got {self.max_rate!r}")
+
+    def apply(self, u: float, last: float | None, dt: float) -> float:
+        if last is not None and math.isfinite(self.max_rate) and dt > 0:
+            step = self.max_rate * dt
+            u = min(max(u, last - step), last + step)
+        return min(max(u, self.min_torque), self.max_torque)
+
+
+@dataclass
+class ControlLaw:
+    """Base class: subclasses implement :meth:`_reset` and :meth:`_compute`.
+
+    ``update`` enforces the shared rules: the first update after ``reset``
+    starts the integrals at the activation time; a non-finite measurement or
+    result holds the last torque and says so; the limits are applied last.
+    """
+
+    name: str = "law"
+    limits: TorqueLimits = field(default_factory=TorqueLimits)
+
+    def __post_init__(self) -> None:
+        self._last_time: float | None = None
+        self._last_torque: float | None = None
+
+    def reset(self, measurement: Measurement) -> None:
+        """Activate at ``measurement.time``: integrals restart from zero there."""
+        self._last_time = float(measurement.time)
+        self._last_torque = measurement.applied_torque if math.isfinite(
+            measurement.applied_torque) else 0.0
+        self._reset(measurement)
+
+    def update(self, measurement: Measurement) -> Command:
+        """Command for one control instant."""
+        if self._last_time is None:
+            self.reset(measurement)
+        held = self._last_torque if self._last_torque is not None else 0.0
+        if not measurement.is_finite():
+            return Command(held, input_rejected=True)
+        dt = max(0.0, float(measurement.time) - self._last_time)
+        cmd = self._compute(measurement, dt)
+        if not all(math.isfinite(v) for v in (cmd.torque, cmd.sliding_surface,
+                                              cmd.equivalent, cmd.switching)):
+            return Command(held, input_rejected=True)
+        u = self.limits.apply(cmd.torque, self._last_torque, dt)
+        self._last_time, self._last_torque = float(measurement.time), u
+        self._saturated(u != cmd.torque)
+        if u != cmd.torque:
+            cmd = Command(u, cmd.sliding_surface, cmd.equivalent, cmd.switching)
+        return cmd
+
+    # -- for subclasses ---------------------------------------------------
+    def _reset(self, measurement: Measurement) -> None:
+        pass
+
+    def _compute(self, m: Measurement, dt: float) -> Command:
+        raise NotImplementedError
+
+    def _saturated(self, saturated: bool) -> None:
+        """Hook for anti-windup."""
+
+
+def torque_source(law: ControlLaw) -> Callable[[float, np.ndarray, np.ndarray], tuple]:
+    """Adapter: a law as a torque source of :func:`drill_plant.simulate.simulate`."""
+    def source(t: float, angles: np.ndarray, velocities: np.ndarray):
+        cmd = law.update(Measurement(t, angles, velocities))
+        return cmd.torque, cmd.diagnostics()
+    return source

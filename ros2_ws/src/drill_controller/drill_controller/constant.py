@@ -1,0 +1,23 @@
+"""Open-loop constant torque (the regime before the paper's switch-on at 33 s)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .base import Command, ConfigError, ControlLaw, Measurement
+
+
+@dataclass
+class ConstantTorque(ControlLaw):
+    """u = torque [N m]."""
+
+    name: str = "constant"
+    torque: float = 3300.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not math.isfinite(self.torque):
+            raise ConfigError(f"torque must be finite, got {self.torque!r}")
+
+    def _compute(self, m: Measurement, dt: float) -> Command:
+        return Command(self.torque)

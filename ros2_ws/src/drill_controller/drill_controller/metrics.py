@@ -1,0 +1,83 @@
+"""Metrics of a run, shared by the offline tables and the bag reports.
+
+Definitions (SI units; ``window`` = 20 s unless stated):
+
+* settling time: the last instant after switch-on at which
+  |omega_t - Omega_d| >= 0.05 rad/s (table) or |omega_b - Omega_d| >= 0.01 rad/s
+  (bit), measured from switch-on; None if the run ends outside the band;
+* stick events: entries into the stick phase after switch-on;
+* stuck fraction: share of samples after switch-on with the bit stuck;
+* SSI: (max omega_b - min omega_b) / (2 mean omega_b) over the last window
+  (inf when the mean is 0);
+* final |s|: |s| at the last sample, and its max over the last window;
+* chattering: total variation of the torque per second and the torque
+  peak-to-peak over the last window.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+PHASE_STICK = 0  # drill_msgs/DrillState.PHASE_STICK
+TABLE_BAND = 0.05
+BIT_BAND = 0.01
+
+
+def _last_violation(time: np.ndarray, error: np.ndarray, band: float, t_on: float) -> float | None:
+    after = time >= t_on
+    bad = np.flatnonzero(after & (np.abs(error) >= band))
+    if bad.size == 0:
+        return 0.0
+    if bad[-1] == len(time) - 1:
+        return None
+    return float(time[bad[-1] + 1] - t_on)
+
+
+def stick_slip_index(bit_speed: np.ndarray) -> float:
+    """(max - min) / (2 mean) of the bit speed [-]."""
+    mean = float(np.mean(bit_speed))
+    spread = float(np.max(bit_speed) - np.min(bit_speed))
+    return spread / (2 * mean) if mean > 0 else math.inf
+
+
+def compute_metrics(time: np.ndarray, table_speed: np.ndarray, bit_speed: np.ndarray,
+                    torque: np.ndarray, phase: np.ndarray, target_speed: float,
+                    switch_on: float = 0.0, sliding_surface: np.ndarray | None = None,
+                    control_period: float | None = None, window: float = 20.0) -> dict[str, Any]:
+    """All metrics of one run as a flat dict (see module docstring)."""
+    time = np.asarray(time, dtype=float)
+    after = time >= switch_on
+    last = time >= time[-1] - window
+    ts = _last_violation(time, np.asarray(table_speed) - target_speed, TABLE_BAND, switch_on)
+    tb = _last_violation(time, np.asarray(bit_speed) - target_speed, BIT_BAND, switch_on)
+    stuck = np.asarray(phase) == PHASE_STICK
+    entries = stuck[1:] & ~stuck[:-1] & after[1:]
+    tq = np.asarray(torque, dtype=float)[last]
+    span = float(time[last][-1] - time[last][0]) or 1.0
+    out: dict[str, Any] = {
+        "target_speed": float(target_speed),
+        "switch_on": float(switch_on),
+        "control_period": control_period,
+        "settling_time_table": ts,
+        "settling_time_bit": tb,
+        "settling_time": None if ts is None or tb is None else max(ts, tb),
+        "stick_events_after_switch_on": int(np.sum(entries)),
+        "stuck_fraction_after_switch_on": float(np.mean(stuck[after])) if after.any() else 0.0,
+        "ssi_last_window": stick_slip_index(np.asarray(bit_speed)[last]),
+        "bit_speed_mean_last_window": float(np.mean(np.asarray(bit_speed)[last])),
+        "table_speed_mean_last_window": float(np.mean(np.asarray(table_speed)[last])),
+        "torque_total_variation_per_s": float(np.sum(np.abs(np.diff(tq))) / span),
+        "torque_peak_to_peak": float(np.ptp(tq)),
+        "torque_mean_last_window": float(np.mean(tq)),
+    }
+    before = time < switch_on
+    if before.sum() > 1:
+        pre = before & (time >= max(time[0], switch_on - window))
+        out["ssi_before_switch_on"] = stick_slip_index(np.asarray(bit_speed)[pre])
+    if sliding_surface is not None:
+        s = np.abs(np.asarray(sliding_surface, dtype=float))
+        out["final_abs_s"] = float(s[-1])
+        out["max_abs_s_last_window"] = float(np.nanmax(s[last]))
+    return out

@@ -1,0 +1,94 @@
+"""Control laws by name, built from plain mappings (YAML or ROS parameters) with validation."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .base import ConfigError, ControlLaw, TorqueLimits
+from .constant import ConstantTorque
+from .industrial import SoftTorque, StiffPI, ZTorque
+from .smc import SMC1, SMC2, SMC3, Baseline, Estimates
+
+LAWS: dict[str, type[ControlLaw]] = {
+    "constant": ConstantTorque,
+    "smc1": SMC1,
+    "smc2": SMC2,
+    "smc3": SMC3,
+    "baseline": Baseline,
+    "stiff_pi": StiffPI,
+    "soft_torque": SoftTorque,
+    "z_torque": ZTorque,
+}
+
+_NESTED = {"estimates": Estimates, "limits": TorqueLimits}
+
+
+def law_parameters(law: str) -> dict[str, Any]:
+    """Default parameters of a law as a flat mapping (nested ones as dicts)."""
+    cls = _law_class(law)
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if f.name == "name":
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        out[f.name] = dataclasses.asdict(default) if dataclasses.is_dataclass(default) else default
+    return out
+
+
+def _law_class(law: str) -> type[ControlLaw]:
+    try:
+        return LAWS[law]
+    except KeyError:
+        raise ConfigError(f"unknown controller {law!r}; known: {sorted(LAWS)}") from None
+
+
+def make_law(law: str, params: Mapping[str, Any] | None = None, name: str | None = None) -> ControlLaw:
+    """Build law ``law`` with ``params`` (defaults for what is missing).
+
+    Raises
+    ------
+    ConfigError
+        Unknown law, unknown parameter, or an invalid value (named).
+    """
+    cls = _law_class(law)
+    params = dict(params or {})
+    known = {f.name for f in dataclasses.fields(cls)} - {"name"}
+    unknown = sorted(set(params) - known)
+    if unknown:
+        raise ConfigError(f"{law}: unknown parameter(s) {unknown}; known: {sorted(known)}")
+    kwargs: dict[str, Any] = {}
+    for key, value in params.items():
+        if key in _NESTED and isinstance(value, Mapping):
+            sub = _NESTED[key]
+            sub_known = {f.name for f in dataclasses.fields(sub)}
+            bad = sorted(set(value) - sub_known)
+            if bad:
+                raise ConfigError(f"{law}: unknown {key} parameter(s) {bad}; known: {sorted(sub_known)}")
+            value = sub(**{k: (float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+                           for k, v in value.items()})
+        elif isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        kwargs[key] = value
+    try:
+        return cls(name=name or law, **kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"{law}: {exc}") from exc
+
+
+def load_gains(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a YAML file mapping law name -> parameters; validated by building each law."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"broken YAML in {path}: {exc}") from exc
+    if not isinstance(data, Mapping) or not all(isinstance(v, Mapping) for v in data.values()):
+        raise ConfigError(f"{path}: expected a mapping of controller name -> parameters")
+    for law, params in data.items():
+        make_law(law, params)
+    return {k: dict(v) for k, v in data.items()}

@@ -1,0 +1,226 @@
+"""The paper's sliding-mode controllers (Section 3, Eqs. (29)-(33)) and the baseline.
+
+All share the surface of Eq. (29), integrated from the activation instant::
+
+    s = (x1 - Omega_d) + lambda * int (x1 - Omega_d) dt + lambda * int (x1 - x_b) dt
+
+and the equivalent control of Eq. (30) from the estimated parameters::
+
+    u_eq = (c_p + c_rt) x1 - c_p x3 + k_p x2 - J_t lambda (x1 - Omega_d) - J_t lambda (x1 - x_b)
+
+(x1 table speed, x2 = phi_t - phi_1, x3 first-pipe speed, x_b bit speed; hats
+omitted). They differ in the switching control u_sw.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .base import Command, ConfigError, ControlLaw, Measurement
+
+
+@dataclass
+class Estimates:
+    """Estimated parameters and uncertainty bounds (Table 2).
+
+    Attributes
+    ----------
+    table_inertia : float
+        J_t-hat [kg m^2].
+    pipe_stiffness : float
+        k_p-hat [N m/rad].
+    pipe_damping : float
+        c_p-hat [N m s/rad].
+    table_viscous_damping : float
+        c_rt-hat [N m s/rad].
+    bound_table_inertia, bound_pipe_stiffness, bound_pipe_damping, bound_table_viscous_damping : float
+        M_jt, M_kp, M_cp, M_crt: bounds on |estimate - true value|.
+    """
+
+    table_inertia: float = 800.0
+    pipe_stiffness: float = 630.0
+    pipe_damping: float = 120.0
+    table_viscous_damping: float = 350.0
+    bound_table_inertia: float = 150.0
+    bound_pipe_stiffness: float = 100.0
+    bound_pipe_damping: float = 40.0
+    bound_table_viscous_damping: float = 70.0
+
+    def __post_init__(self) -> None:
+        for name, v in vars(self).items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ConfigError(f"estimates.{name} must be a finite number >= 0, got {v!r}")
+        if self.table_inertia <= 0:
+            raise ConfigError(f"estimates.table_inertia must be > 0, got {self.table_inertia!r}")
+
+
+def _positive(name: str, v: float, allow_zero: bool = False) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
+            or (v == 0 and not allow_zero):
+        raise ConfigError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}")
+
+
+@dataclass
+class SlidingModeBase(ControlLaw):
+    """Surface (29) and equivalent control (30); subclasses give u_sw.
+
+    Attributes
+    ----------
+    target_speed : float
+        Omega_d [rad/s].
+    surface_gain : float
+        lambda [1/s].
+    estimates : Estimates
+    """
+
+    target_speed: float = 3.0
+    surface_gain: float = 0.3
+    estimates: Estimates = field(default_factory=Estimates)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("surface_gain", self.surface_gain)
+        if not math.isfinite(self.target_speed):
+            raise ConfigError(f"target_speed must be finite, got {self.target_speed!r}")
+        self._int_speed_error = 0.0
+        self._int_table_bit = 0.0
+
+    def _reset(self, m: Measurement) -> None:
+        self._int_speed_error = 0.0
+        self._int_table_bit = 0.0
+
+    def sliding_surface(self, m: Measurement, dt: float) -> float:
+        """Advance the surface integrals by dt and return s (Eq. (29))."""
+        x1, xb = m.table_speed, m.bit_speed
+        self._int_speed_error += dt * (x1 - self.target_speed)
+        self._int_table_bit += dt * (x1 - xb)
+        lam = self.surface_gain
+        return (x1 - self.target_speed) + lam * self._int_speed_error + lam * self._int_table_bit
+
+    def equivalent_control(self, m: Measurement) -> float:
+        """u_eq of Eq. (30)."""
+        e, lam = self.estimates, self.surface_gain
+        x1, x2, x3, xb = m.table_speed, m.table_twist, m.pipe_speed, m.bit_speed
+        return ((e.pipe_damping + e.table_viscous_damping) * x1 - e.pipe_damping * x3
+                + e.pipe_stiffness * x2 - e.table_inertia * lam * (x1 - self.target_speed)
+                - e.table_inertia * lam * (x1 - xb))
+
+    def reaching_gain(self, m: Measurement, eta: float) -> float:
+        """sigma of Eq. (13)."""
+        e, lam = self.estimates, self.surface_gain
+        x1, x2, x3, xb = m.table_speed, m.table_twist, m.pipe_speed, m.bit_speed
+        return (e.bound_pipe_damping * abs(x1 - x3) + e.bound_table_viscous_damping * abs(x1)
+                + e.bound_pipe_stiffness * abs(x2) + e.bound_table_inertia * lam * abs(x1 - self.target_speed)
+                + e.bound_table_inertia * lam * abs(x1 - xb) + eta)
+
+    def _compute(self, m: Measurement, dt: float) -> Command:
+        s = self.sliding_surface(m, dt)
+        u_eq = self.equivalent_control(m)
+        u_sw = self.switching_control(m, s, dt)
+        return Command(u_eq + u_sw, s, u_eq, u_sw)
+
+    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
+        raise NotImplementedError
+
+
+@dataclass
+class SMC1(SlidingModeBase):
+    """SMC-I: u_sw = -sigma sgn(s), Eq. (31). Chatters at any sample period."""
+
+    name: str = "smc1"
+    eta: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("eta", self.eta)
+
+    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
+        sgn = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
+        return -self.reaching_gain(m, self.eta) * sgn
+
+
+@dataclass
+class SMC2(SlidingModeBase):
+    """SMC-II: u_sw = -sigma s / (|s| + delta) - kappa s, Eq. (32)."""
+
+    name: str = "smc2"
+    eta: float = 1.0
+    delta: float = 0.1
+    kappa: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("eta", self.eta)
+        _positive("delta", self.delta)
+        _positive("kappa", self.kappa, allow_zero=True)
+
+    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
+        return -self.reaching_gain(m, self.eta) * s / (abs(s) + self.delta) - self.kappa * s
+
+
+TABLE_TERMS = ("speed", "angle")
+
+
+@dataclass
+class SMC3(SlidingModeBase):
+    """SMC-III, Eq. (33): every bound term fades with exp(-delta2 * int |term| dt).
+
+    ``table_term="speed"`` uses M_crt |x1| (Eq. (24), the default);
+    ``"angle"`` the literal M_crt |phi_t| of Eq. (33) (see docs).
+    """
+
+    name: str = "smc3"
+    delta1: float = 1e-2
+    delta2: float = 1e-5
+    kappa: float = 1.0
+    table_term: str = "speed"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("delta1", self.delta1)
+        _positive("delta2", self.delta2, allow_zero=True)
+        _positive("kappa", self.kappa, allow_zero=True)
+        if self.table_term not in TABLE_TERMS:
+            raise ConfigError(f"table_term must be one of {TABLE_TERMS}, got {self.table_term!r}")
+        self._fade_integrals = [0.0] * 5
+
+    def _reset(self, m: Measurement) -> None:
+        super()._reset(m)
+        self._fade_integrals = [0.0] * 5
+
+    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
+        e, lam = self.estimates, self.surface_gain
+        x1, x2, x3, xb = m.table_speed, m.table_twist, m.pipe_speed, m.bit_speed
+        table = abs(x1) if self.table_term == "speed" else abs(float(m.angles[0]))
+        terms = (abs(x1 - x3), table, abs(x2), lam * abs(x1 - self.target_speed), lam * abs(x1 - xb))
+        bounds = (e.bound_pipe_damping, e.bound_table_viscous_damping, e.bound_pipe_stiffness,
+                  e.bound_table_inertia, e.bound_table_inertia)
+        ratio = s / (abs(s) + self.delta1)
+        u = -self.kappa * s
+        for i, (bound, term) in enumerate(zip(bounds, terms)):
+            self._fade_integrals[i] += dt * term
+            u -= bound * term * ratio * math.exp(-self.delta2 * self._fade_integrals[i])
+        return u
+
+
+@dataclass
+class Baseline(SlidingModeBase):
+    """Reconstruction of the sliding-mode controller of the paper's ref. [5].
+
+    Labelled reconstruction (the exact law of Navarro-Lopez & Liceaga-Castro
+    2009 is not available to us): the same surface and equivalent control,
+    with a fixed switching gain W that is not derived from the uncertainty
+    bounds: u_sw = -W s / (|s| + delta).
+    """
+
+    name: str = "baseline"
+    switching_gain: float = 300.0
+    delta: float = 0.1
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("switching_gain", self.switching_gain, allow_zero=True)
+        _positive("delta", self.delta)
+
+    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
+        return -self.switching_gain * s / (abs(s) + self.delta)
