@@ -185,7 +185,6 @@ class ZTorque(SpeedPI):
         self._accel_f = 0.0
         self._torque_lp = 0.0
         self._torque_mean = u
-        self._drive = u
 
     def speed_error(self, m: Measurement, dt: float) -> float:
         if dt > 0:
@@ -193,7 +192,8 @@ class ZTorque(SpeedPI):
             raw_acc = (self._speed_f - self._prev_speed_f) / dt
             self._accel_f = _lowpass(self._accel_f, raw_acc, dt, self.acceleration_filter)
             self._prev_speed_f = self._speed_f
-            pipe_torque = self._drive - self.top_drive_inertia * self._accel_f
+            # the motor torque is what was last applied (after the limits), not the raw PI output
+            pipe_torque = self._last_torque - self.top_drive_inertia * self._accel_f
             self._torque_mean = _lowpass(self._torque_mean, pipe_torque, dt, self.torque_highpass)
             self._torque_lp = _lowpass(self._torque_lp, pipe_torque - self._torque_mean, dt,
                                        self.torque_lowpass)
@@ -202,5 +202,5 @@ class ZTorque(SpeedPI):
 
     def _compute(self, m: Measurement, dt: float) -> Command:
         cmd = super()._compute(m, dt)
-        self._drive = _lowpass(self._drive, cmd.torque, dt, self.drive_filter)
-        return Command(self._drive, 0.0, cmd.equivalent, cmd.switching)
+        drive = _lowpass(self._last_torque, cmd.torque, dt, self.drive_filter)
+        return Command(drive, 0.0, cmd.equivalent, cmd.switching)
