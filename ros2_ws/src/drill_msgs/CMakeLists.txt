@@ -9,6 +9,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DrillState.msg"
   "msg/TorqueCommand.msg"
   "srv/SwitchController.srv"
+  "srv/SetWeightOnBit.srv"
   DEPENDENCIES std_msgs
 )
 
