@@ -9,6 +9,7 @@
 
   <depend>rclpy</depend>
   <depend>std_msgs</depend>
+  <depend>std_srvs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>drill_plant</depend>
   <depend>drill_controller</depend>

@@ -9,6 +9,7 @@
 
   <depend>rclpy</depend>
   <depend>std_msgs</depend>
+  <depend>std_srvs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>drill_msgs</depend>
   <exec_depend>python3-numpy</exec_depend>

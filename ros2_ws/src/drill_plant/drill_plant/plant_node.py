@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, HistoryPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
+from std_srvs.srv import Trigger
 
 from drill_msgs.msg import DrillState, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
@@ -50,6 +51,7 @@ PARAMETERS = {
     "initial_controller": ("constant", "name of the controller active at start"),
     "initial_torque": (0.0, "torque before the first command [N m]"),
     "start_timeout": (10.0, "lockstep mode: wall time to wait for the active controller to appear [s]"),
+    "wait_for_start": (False, "hold state 0 until /drill/start (std_srvs/Trigger) is called"),
     "command_timeout": (0.0, "watchdog: simulated time without a valid command [s] (0: 3 periods)"),
     "fallback": ("hold", "watchdog fallback: hold, zero or constant"),
     "fallback_torque": (0.0, "torque of the constant fallback [N m]"),
@@ -109,15 +111,18 @@ class PlantNode(Node):
         self._fallback_logged = False
         self._awaiting = False
         self._wait_start = 0.0
-        self._switch_requested: dict[str, float] = {}
+        self._switch_pending: tuple[str, float, int] | None = None
 
-        self._started = not self.lockstep
+        self._started = False
         self._start_wall = time.monotonic()
-        if not self.lockstep:
-            self.begin_cycle()
+        self._start_allowed = not p["wait_for_start"]
+        self.create_service(Trigger, "/drill/start", self.on_start)
         if self.lockstep:
             self.create_timer(min(0.05, p["lockstep_timeout"] / 4), self.on_lockstep_watch)
         else:
+            if self._start_allowed:
+                self._started = True
+                self.begin_cycle()
             self.create_timer(period / p["real_time_factor"], self.on_realtime_tick)
         self.get_logger().info(
             f"plant {p['preset']} n={params.n_pipes} WOB={self.rt.weight_on_bit:g} N, "
@@ -128,9 +133,8 @@ class PlantNode(Node):
         """Apply due events and publish state k."""
         for kind, value in self.rt.apply_due_events():
             if kind == "switch":
-                t0 = self._switch_requested.pop(value, None)
-                took = f" ({(time.monotonic() - t0) * 1e3:.1f} ms after the request)" if t0 else ""
-                self.get_logger().info(f"controller {value!r} active from t = {self.rt.time:.3f} s{took}")
+                self._switch_pending = (value, time.monotonic(), self.rt.k)
+                self.get_logger().info(f"controller {value!r} active from t = {self.rt.time:.3f} s")
                 self.active_pub.publish(String(data=value))
             else:
                 self.get_logger().info(f"weight on bit {value:g} N from t = {self.rt.time:.3f} s")
@@ -185,12 +189,21 @@ class PlantNode(Node):
         self.clock_pub.publish(clock)
         self.state_pub.publish(msg)
 
+    def on_start(self, req: Trigger.Request, res: Trigger.Response):
+        res.success, res.message = not self._started, "started" if not self._started else "already running"
+        self._start_allowed = True
+        self._start_wall = time.monotonic()
+        if not self.lockstep and not self._started:
+            self._started = True
+            self.begin_cycle()
+        return res
+
     def on_realtime_tick(self) -> None:
-        if not self.done:
+        if self._started and not self.done:
             self.end_cycle()
 
     def on_lockstep_watch(self) -> None:
-        if not self._started:
+        if not self._started and self._start_allowed:
             # lockstep starts once the active controller listens and answers
             ready = (self.rt.active_controller in self.get_node_names()
                      and self.count_publishers("/drill/torque_cmd") > 0
@@ -199,7 +212,7 @@ class PlantNode(Node):
                 self._started = True
                 self.begin_cycle()
             return
-        if self._awaiting and not self.done and \
+        if self._started and self._awaiting and not self.done and \
                 time.monotonic() - self._wait_start > self.cfg["lockstep_timeout"]:
             self.end_cycle(timed_out=True)
 
@@ -213,6 +226,12 @@ class PlantNode(Node):
         if reason is not None and msg.controller == rt.active_controller:
             self.get_logger().warning(f"command rejected: {reason}", throttle_duration_sec=1.0)
             return
+        if reason is None and self._switch_pending and self._switch_pending[0] == msg.controller:
+            name, t0, k0 = self._switch_pending
+            self._switch_pending = None
+            self.get_logger().info(
+                f"switch to {name!r} completed: first command {(time.monotonic() - t0) * 1e3:.2f} ms "
+                f"after the boundary, answering state {msg.state_sequence} (switch state {k0})")
         if reason is None and self.lockstep and self._awaiting:
             self.end_cycle()
 
@@ -243,7 +262,6 @@ class PlantNode(Node):
             res.ok, res.message = False, f"controller {target!r} is not running (strict switch)"
         else:
             t = rt.request_switch(target, req.activate_at)
-            self._switch_requested[target] = time.monotonic()
             res.ok, res.switch_time = True, t
             res.message = f"{target!r} active from t = {t:.3f} s"
         res.active_controller = rt.active_controller

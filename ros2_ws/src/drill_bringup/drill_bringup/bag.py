@@ -1,0 +1,238 @@
+"""rosbag2 bags in MCAP, without rosbag2_py: write, read, recover.
+
+A bag is a folder ``<name>/`` with ``metadata.yaml`` (rosbag2 version 9,
+storage ``mcap``) and ``<name>_0.mcap`` (profile ``ros2``, schemas
+``ros2msg`` with every dependency, messages ``cdr``, zstd chunks, indexes).
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator
+
+import yaml
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Message, Schema
+from mcap.writer import CompressionType, IndexType, Writer
+
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+              "int32", "uint32", "int64", "uint64", "string", "wstring"}
+SEPARATOR = "=" * 80
+
+
+class BagError(RuntimeError):
+    """A bag cannot be read or written; the message says why."""
+
+
+def _share_dirs() -> list[Path]:
+    return [Path(p) / "share" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+
+
+def msg_definition_text(type_name: str) -> str:
+    """Text of ``pkg/msg/Type.msg`` from the ament prefixes (``pkg/Type`` or ``pkg/msg/Type``)."""
+    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
+    for share in _share_dirs():
+        f = share / pkg / "msg" / f"{name}.msg"
+        if f.exists():
+            return f.read_text()
+    raise BagError(f"message definition {type_name} not found in AMENT_PREFIX_PATH")
+
+
+def ros2msg_schema(type_name: str) -> str:
+    """The ``ros2msg`` schema text: the definition, then every dependency once."""
+    pkg = type_name.split("/")[0]
+    main = msg_definition_text(type_name)
+    seen: list[str] = []
+    todo = _dependencies(main, pkg)
+    while todo:
+        dep = todo.pop(0)
+        if dep in seen:
+            continue
+        seen.append(dep)
+        todo += _dependencies(msg_definition_text(dep), dep.split("/")[0])
+    parts = [main.rstrip("\n")]
+    for dep in seen:
+        parts += [SEPARATOR, f"MSG: {dep}", msg_definition_text(dep).rstrip("\n")]
+    return "\n".join(parts) + "\n"
+
+
+def _dependencies(text: str, pkg: str) -> list[str]:
+    deps = []
+    for line in text.splitlines():
+        parts = line.split("#", 1)[0].split()
+        if len(parts) < 2 or "=" in parts[1]:
+            continue  # blank, comment or constant
+        typ = re.sub(r"<=\d+", "", re.sub(r"\[.*?\]", "", parts[0]))
+        if typ in PRIMITIVES:
+            continue
+        if typ == "Header":
+            typ = "std_msgs/Header"
+        deps.append(typ if "/" in typ else f"{pkg}/{typ}")
+    return deps
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str  # pkg/msg/Type
+    qos: str = "[]"
+    count: int = 0
+    channel_id: int = 0
+
+
+class BagWriter:
+    """Write a rosbag2-layout MCAP bag from serialized (CDR) messages."""
+
+    def __init__(self, folder: str | Path, metadata: dict[str, str] | None = None,
+                 chunk_size: int = 256 * 1024) -> None:
+        self.folder = Path(folder)
+        if self.folder.exists() and any(self.folder.iterdir()):
+            raise BagError(f"bag folder {self.folder} exists and is not empty")
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.name = self.folder.name
+        self.path = self.folder / f"{self.name}_0.mcap"
+        self._f = open(self.path, "wb")
+        self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.ZSTD,
+                         index_types=IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA)
+        self._w.start(profile="ros2", library="drill_bringup.bag")
+        self.topics: dict[str, TopicInfo] = {}
+        self.first_ns: int | None = None
+        self.last_ns = 0
+        self.closed = False
+        if metadata:
+            self._w.add_metadata("drill_run", {k: str(v) for k, v in metadata.items()})
+
+    def add_topic(self, name: str, type_name: str, qos_yaml: str = "[]") -> None:
+        type_name = type_name if "/msg/" in type_name else type_name.replace("/", "/msg/", 1)
+        schema_id = self._w.register_schema(type_name, "ros2msg", ros2msg_schema(type_name).encode())
+        cid = self._w.register_channel(name, "cdr", schema_id, {"offered_qos_profiles": qos_yaml})
+        self.topics[name] = TopicInfo(name, type_name, qos_yaml, 0, cid)
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        t = self.topics[topic]
+        self._w.add_message(t.channel_id, log_time_ns, data, publish_time_ns or log_time_ns, t.count)
+        t.count += 1
+        self.first_ns = log_time_ns if self.first_ns is None else min(self.first_ns, log_time_ns)
+        self.last_ns = max(self.last_ns, log_time_ns)
+
+    def close(self) -> Path:
+        if not self.closed:
+            self._w.finish()
+            self._f.close()
+            self.closed = True
+            write_metadata(self.folder, list(self.topics.values()), self.first_ns or 0, self.last_ns)
+        return self.folder
+
+
+def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns: int) -> Path:
+    name = folder.name
+    total = sum(t.count for t in topics)
+    info = {
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": max(0, last_ns - first_ns)},
+        "starting_time": {"nanoseconds_since_epoch": first_ns},
+        "message_count": total,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
+                                "offered_qos_profiles": t.qos, "type_description_hash": ""},
+             "message_count": t.count} for t in topics],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f"{name}_0.mcap"],
+        "files": [{"path": f"{name}_0.mcap", "starting_time": {"nanoseconds_since_epoch": first_ns},
+                   "duration": {"nanoseconds": max(0, last_ns - first_ns)}, "message_count": total}],
+        "custom_data": {},
+        "ros_distro": "kilted",
+    }
+    path = folder / "metadata.yaml"
+    path.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    return path
+
+
+def mcap_file(bag: str | Path) -> Path:
+    bag = Path(bag)
+    if bag.is_file():
+        return bag
+    files = sorted(bag.glob("*.mcap"))
+    if not files:
+        raise BagError(f"no .mcap file in {bag}")
+    return files[0]
+
+
+def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, Any, int]]:
+    """(topic, decoded message, log time ns) in log-time order, via mcap-ros2-support."""
+    from mcap_ros2.decoder import DecoderFactory
+    path = mcap_file(bag)
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            for _schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+                yield channel.topic, decoded, message.log_time
+    except BagError:
+        raise
+    except Exception as exc:  # truncated or corrupt file
+        raise BagError(f"cannot read {path}: {exc} (a recorder killed mid-run? "
+                       f"run: ros2 run drill_bringup bag_recover {Path(bag)})") from exc
+
+
+def read_run_metadata(bag: str | Path) -> dict[str, str]:
+    with open(mcap_file(bag), "rb") as f:
+        for m in make_reader(f).iter_metadata():
+            if m.name == "drill_run":
+                return dict(m.metadata)
+    return {}
+
+
+def recover(bag: str | Path, out: str | Path | None = None) -> tuple[Path, int]:
+    """Rebuild a readable bag from a truncated MCAP: every complete record is kept.
+
+    Returns the recovered bag folder and the number of messages saved.
+    """
+    src = mcap_file(bag)
+    folder = Path(out) if out else src.parent.with_name(src.parent.name + "_recovered")
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    writer: BagWriter | None = None
+    id_map: dict[int, str] = {}
+    count = 0
+    with open(src, "rb") as f:
+        try:
+            for rec in StreamReader(f, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    ch = channels.get(rec.channel_id)
+                    if ch is None:
+                        continue
+                    if writer is None:
+                        writer = BagWriter(folder)
+                    if rec.channel_id not in id_map:
+                        writer.add_topic(ch.topic, schemas[ch.schema_id].name,
+                                         ch.metadata.get("offered_qos_profiles", "[]"))
+                        id_map[rec.channel_id] = ch.topic
+                    writer.write(ch.topic, rec.data, rec.log_time, rec.publish_time)
+                    count += 1
+        except Exception:  # the truncated tail: keep what was complete
+            pass
+    if writer is None:
+        raise BagError(f"nothing recoverable in {src}")
+    writer.close()
+    return folder, count
+
+
+def bag_summary(bag: str | Path) -> dict[str, Any]:
+    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return {"messages": meta["message_count"],
+            "topics": {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]},
+            "duration_s": meta["duration"]["nanoseconds"] * 1e-9}
+
+
+def dumps(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, default=str)

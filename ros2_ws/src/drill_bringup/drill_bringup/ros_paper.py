@@ -1,0 +1,26 @@
+"""The paper's scenarios through the ROS graph (lockstep), read back from their bags."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .figures import RunTrace
+from .report import load_run, run_metrics
+from .scenario import load_scenario
+from .scenario_runner import run_scenario
+
+
+def ros_runner(bags: Path) -> Callable[[str], tuple[RunTrace, np.ndarray, dict]]:
+    """A runner for :func:`drill_bringup.paper.run_all`: scenario name -> (trace, phase, metrics)."""
+    def run(name: str):
+        bag = bags / "paper" / name
+        if bag.exists():
+            import shutil
+            shutil.rmtree(bag)
+        run_scenario(load_scenario(name), "lockstep", bag)
+        trace, phase, meta = load_run(bag)
+        trace.label = name
+        return trace, phase, run_metrics(trace, phase, meta)
+    return run
