@@ -179,8 +179,9 @@ class PlantRuntime:
 
     def request_switch(self, controller: str, at_time: float | None = None) -> float:
         """Schedule the active controller to change; return the switch time [s]."""
-        t = self.time if at_time is None or at_time <= self.time else at_time
-        # at a control-cycle boundary
+        # state k is out already: the earliest boundary is t_k+1
+        earliest = self.time + self.control_period
+        t = earliest if at_time is None or at_time < earliest else at_time
         t = math.ceil(t / self.control_period - 1e-9) * self.control_period
         self._schedule(t, "switch", controller)
         return t
@@ -287,7 +288,6 @@ class PlantRuntime:
         return angles, velocities
 
     def take_faults(self) -> int:
-        """Faults since the last call (the timeout fault stays while in fallback)."""
-        f = self.faults
-        self.faults = FAULT_COMMAND_TIMEOUT if self.in_fallback else 0
+        """Faults since the last call (every step in fallback sets the timeout fault again)."""
+        f, self.faults = self.faults, 0
         return f

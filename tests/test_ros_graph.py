@@ -1,0 +1,150 @@
+"""Integration: the plant and controller nodes as real processes, seen as a user sees them."""
+import math
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from drill_msgs.msg import DrillState, TorqueCommand
+from drill_msgs.srv import SwitchController
+from graph import LATCHED, QOS, Graph, Listener, stamp
+
+pytestmark = pytest.mark.ros
+
+STATE = {"/drill/state": (DrillState, QOS)}
+PLANT_RT = ["--ros-args", "-p", "initial_controller:=constant", "-p", "initial_torque:=6000.0"]
+
+
+@pytest.fixture
+def listener():
+    lis = Listener({**STATE, "/drill/torque_cmd": (TorqueCommand, QOS), "/clock": (Clock, QOS)},
+                   use_sim_time=True)
+    yield lis
+    lis.close()
+
+
+def test_plant_publishes_at_its_rate_and_clock_drives_sim_time(tmp_path, listener):
+    with Graph(tmp_path) as g:
+        g.start("plant", "drill_plant", "plant", *PLANT_RT)
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+        listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 20, "states")
+        n0, w0 = len(listener.get("/drill/state")), time.monotonic()
+        time.sleep(2.0)
+        n1, w1 = len(listener.get("/drill/state")), time.monotonic()
+        states = listener.get("/drill/state")
+        rate = (n1 - n0) / (w1 - w0)
+        assert 85 < rate < 115, f"publish rate {rate:.1f} Hz, expected 100"
+        dt = np.diff([stamp(m) for m in states[-100:]])
+        np.testing.assert_allclose(dt, 0.01, atol=1e-6)
+        assert np.all(np.diff([m.sequence for m in states]) == 1)
+        # a node with use_sim_time follows /clock
+        now = listener.node.get_clock().now().nanoseconds * 1e-9
+        assert abs(now - stamp(listener.get("/drill/state")[-1])) < 0.2
+        assert listener.get("/clock")
+        cmds = listener.get("/drill/torque_cmd")
+        assert cmds and cmds[-1].controller == "constant" and cmds[-1].torque == 6000.0
+        assert states[-1].applied_torque == 6000.0 and states[-1].active_controller == "constant"
+
+
+def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, listener):
+    with Graph(tmp_path) as g:
+        g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "fallback:=constant",
+                "-p", "fallback_torque:=1000.0")
+        c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+        listener.wait_for(lambda: any(m.applied_torque == 6000.0 for m in listener.get("/drill/state")),
+                          20, "torque from the controller")
+        os.kill(c.pid, signal.SIGKILL)
+        c.wait(5)
+        t_kill = stamp(listener.get("/drill/state")[-1])
+        listener.wait_for(lambda: any(m.faults & DrillState.FAULT_COMMAND_TIMEOUT
+                                      for m in listener.get("/drill/state")), 10, "timeout fault")
+        faulted = [m for m in listener.get("/drill/state") if m.faults & DrillState.FAULT_COMMAND_TIMEOUT]
+        assert stamp(faulted[0]) - t_kill < 0.2  # 3 control periods + delivery
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 1000.0, 5, "fallback")
+        assert g.procs["plant"].poll() is None, "the plant must survive"
+        g.start("constant2", "drill_controller", "constant", "--ros-args", "-p", "torque:=5000.0")
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 5000.0, 20, "recovery")
+        last = listener.get("/drill/state")[-1]
+        assert not last.faults & DrillState.FAULT_COMMAND_TIMEOUT
+        assert "fallback" in g.log("plant") and "normal operation" in g.log("plant")
+
+
+def test_wob_step_by_topic_and_rejections(tmp_path, listener):
+    with Graph(tmp_path) as g:
+        g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "real_time_factor:=8.0")
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+        listener.wait_for(lambda: listener.get("/drill/state") and stamp(listener.get("/drill/state")[-1]) > 40
+                          and listener.get("/drill/state")[-1].friction_phase == DrillState.PHASE_SLIP,
+                          60, "steady rotation")
+        pub = listener.publisher(Float64, "/drill/wob")
+        before = listener.get("/drill/state")[-1]
+        assert before.weight_on_bit == 30000.0 and before.friction_phase == DrillState.PHASE_SLIP
+        for bad in (float("nan"), -5.0, 1e9, float("inf")):
+            pub.publish(Float64(data=bad))
+        listener.wait_for(lambda: any(m.faults & DrillState.FAULT_WOB_REJECTED
+                                      for m in listener.get("/drill/state")), 10, "rejection fault")
+        time.sleep(0.3)
+        assert all(m.weight_on_bit == 30000.0 for m in listener.get("/drill/state"))
+        assert all(math.isfinite(m.bit_torque) for m in listener.get("/drill/state"))
+        pub.publish(Float64(data=40000.0))
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].weight_on_bit == 40000.0, 10, "WOB step")
+        time.sleep(0.2)
+        after = listener.get("/drill/state")[-1]
+        # slipping: T_b = mu_b(w_b) R_b W, so the torque rises with W right away
+        assert after.bit_torque > before.bit_torque * 1.2
+        log = g.log("plant")
+        assert log.count("/drill/wob rejected") == 4 and "must be finite" in log and "above the limit" in log
+
+
+def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
+    with Graph(tmp_path) as g:
+        g.start("plant", "drill_plant", "plant", *PLANT_RT)
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+        g.start("smc3", "drill_controller", "smc3")
+        listener.wait_for(lambda: len(listener.get("/drill/state")) > 100, 30, "states")
+        res = listener.call(SwitchController, "/drill/switch_controller",
+                            SwitchController.Request(activate_controller="nope", strictness=2))
+        assert not res.ok and "not running" in res.message
+        res = listener.call(SwitchController, "/drill/switch_controller",
+                            SwitchController.Request(activate_controller="smc3", strictness=2))
+        assert res.ok, res.message
+        listener.wait_for(lambda: any(m.active_controller == "smc3" for m in listener.get("/drill/state")),
+                          5, "switch")
+        time.sleep(0.3)
+        states = listener.get("/drill/state")
+        k = next(m.sequence for m in states if m.active_controller == "smc3")
+        assert abs(stamp(next(m for m in states if m.sequence == k)) - res.switch_time) < 1e-9
+        cmds = {(c.state_sequence, c.controller): c for c in listener.get("/drill/torque_cmd")}
+        assert (k, "smc3") in cmds, "the incoming controller answers the first state that names it"
+        assert (k, "constant") not in cmds, "the outgoing controller stops at the boundary"
+        nxt = next(m for m in states if m.sequence == k + 1)
+        assert nxt.applied_torque == pytest.approx(cmds[(k, "smc3")].torque)
+        assert "switch to 'smc3' completed" in g.log("plant")
+
+
+@pytest.mark.parametrize("args,match", [
+    (["-p", "preset:=nope"], "unknown preset 'nope'"),
+    (["-p", "clock_mode:=fast"], "clock_mode must be realtime or lockstep"),
+    (["-p", "publish_rate:=-1.0"], "publish_rate must be > 0"),
+    (["-p", "fallback:=panic"], "fallback must be one of"),
+])
+def test_plant_bad_parameters_fail_at_start_with_a_named_message(tmp_path, args, match):
+    with Graph(tmp_path) as g:
+        p = g.start("plant", "drill_plant", "plant", "--ros-args", *args)
+        assert p.wait(20) == 2
+        assert match in g.log("plant")
+
+
+@pytest.mark.parametrize("exe,args,match", [
+    ("smc2", ["-p", "delta:=-1.0"], "delta must be a finite number > 0"),
+    ("smc3", ["-p", "table_term:=torque"], "table_term must be one of"),
+])
+def test_controller_bad_gain_fails_with_a_named_message(tmp_path, exe, args, match):
+    with Graph(tmp_path) as g:
+        p = g.start(exe, "drill_controller", exe, "--ros-args", *args)
+        assert p.wait(20) == 2
+        assert match in g.log(exe)
