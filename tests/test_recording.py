@@ -1,0 +1,123 @@
+"""Integration: scenarios through the ROS graph, recorded bags, determinism, recovery, reports."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from drill_bringup.bag import BagError, read_messages, recover
+from drill_bringup.report import load_run, run_metrics
+from drill_bringup.scenario import load_scenario, run_offline, scenario_from_dict
+from drill_bringup.scenario_runner import run_scenario
+from graph import Graph
+
+pytestmark = pytest.mark.ros
+
+SHORT = {
+    "name": "short_switch_wob", "description": "test", "duration": 20.0, "control_period": 0.01,
+    "plant": {"preset": "liu", "step": 0.01},
+    "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}},
+            "smc3": {"law": "smc3"}},
+    "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 5.0, "activate": "smc3"},
+                 {"time": 12.0, "weight_on_bit": 40000.0}],
+}
+
+
+def states_of(bag):
+    return [m for t, m, _ in read_messages(bag, ["/drill/state"])]
+
+
+def test_lockstep_runs_are_bit_identical_and_follow_the_timeline(tmp_path):
+    sc = scenario_from_dict(SHORT)
+    streams = []
+    for i in range(2):
+        bag = run_scenario(sc, "lockstep", tmp_path / f"run{i}")
+        st = states_of(bag)
+        assert [m.sequence for m in st] == list(range(2001))
+        streams.append([(m.sequence, tuple(m.angles), tuple(m.velocities), m.applied_torque,
+                         m.bit_torque, m.weight_on_bit, m.active_controller) for m in st])
+    assert streams[0] == streams[1]
+    st = states_of(tmp_path / "run0")
+    first_smc3 = next(m for m in st if m.active_controller == "smc3")
+    assert first_smc3.sequence == 500
+    first_wob = next(m for m in st if m.weight_on_bit == 40000.0)
+    assert first_wob.sequence == 1200
+    cmds = {(m.state_sequence, m.controller) for _, m, _ in read_messages(tmp_path / "run0", ["/drill/torque_cmd"])}
+    assert (500, "smc3") in cmds and (500, "constant") not in cmds and (499, "constant") in cmds
+
+
+def test_fig9_through_ros_matches_the_offline_run(tmp_path):
+    sc = load_scenario("fig9_smc3")
+    bag = run_scenario(sc, "lockstep", tmp_path / "fig9")
+    trace, phase, meta = load_run(bag)
+    ros = run_metrics(trace, phase, meta)
+    off_run = run_offline(sc)
+    off = off_run.metrics()
+    # same engine and laws; the only difference is time through ns stamps (1e-9 s)
+    np.testing.assert_allclose(trace.bit_speed, off_run.result.bit_speed, rtol=0, atol=1e-8)
+    assert ros["settling_time"] == pytest.approx(off["settling_time"], abs=0.011)
+    assert ros["stick_events_after_switch_on"] == off["stick_events_after_switch_on"]
+    for key in ("final_abs_s", "torque_peak_to_peak", "ssi_last_window", "bit_speed_mean_last_window"):
+        assert ros[key] == pytest.approx(off[key], rel=1e-6, abs=1e-9), key
+    assert json.loads(meta["scenario"])["name"] == "fig9_smc3" and meta["git_revision"]
+
+
+def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
+    sc = scenario_from_dict({**SHORT, "duration": 5.0, "control_period": 0.001,
+                             "timeline": [{"time": 0.0, "activate": "constant"}]})
+    bag = run_scenario(sc, "lockstep", tmp_path / "khz")
+    seqs = [m.sequence for m in states_of(bag)]
+    assert seqs == list(range(5001))
+    cmd_seqs = sorted(m.state_sequence for _, m, _ in read_messages(bag, ["/drill/torque_cmd"]))
+    assert cmd_seqs == list(range(5001))
+    # rosbags (independent reader) sees the same counts
+    from rosbags.rosbag2 import Reader
+    with Reader(bag) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        assert counts["/drill/state"] == 5001 and counts["/drill/torque_cmd"] == 5001
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    doctor = subprocess.run([str(Path(sys.executable).parent / "pymcap-cli"), "doctor",
+                             str(bag / "khz_0.mcap")], capture_output=True, text=True)
+    assert doctor.returncode == 0, doctor.stdout + doctor.stderr
+
+
+def test_killed_recorder_is_recoverable(tmp_path):
+    bag = tmp_path / "killed"
+    with Graph(tmp_path) as g:
+        rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+        g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=1000.0",
+                "-p", "initial_torque:=3300.0")
+        g.start("constant", "drill_controller", "constant")
+        time.sleep(6.0)
+        os.kill(rec.pid, signal.SIGKILL)
+        rec.wait(5)
+    assert not (bag / "metadata.yaml").exists()
+    with pytest.raises(BagError, match="bag_recover"):
+        list(read_messages(bag))
+    folder, count = recover(bag, tmp_path / "recovered")
+    st = states_of(folder)
+    assert count > 1000 and len(st) > 500
+    seq = [m.sequence for m in st]
+    assert seq == list(range(seq[0], seq[0] + len(seq))), "a contiguous prefix, nothing reordered"
+
+
+def test_scenario_errors_are_clear(tmp_path):
+    from drill_bringup.scenario import ScenarioError
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\ncontrollers: {a: {law: smc9}}\ntimeline: [{time: 0, activate: a}]\n")
+    with pytest.raises(ScenarioError, match="unknown controller 'smc9'"):
+        load_scenario(bad)
+    bad.write_text("timeline: [\n")
+    with pytest.raises(ScenarioError, match="broken YAML"):
+        load_scenario(bad)
+    with pytest.raises(ScenarioError, match="activates unknown controller 'b'"):
+        scenario_from_dict({**SHORT, "timeline": [{"time": 0.0, "activate": "b"}]})
+    with pytest.raises(ScenarioError, match="weight_on_bit must be >= 0"):
+        scenario_from_dict({**SHORT, "timeline": SHORT["timeline"] + [{"time": 1.0, "weight_on_bit": -1.0}]})
