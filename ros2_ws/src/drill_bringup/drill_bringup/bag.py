@@ -42,6 +42,18 @@ def msg_definition_text(type_name: str) -> str:
     raise BagError(f"message definition {type_name} not found in AMENT_PREFIX_PATH")
 
 
+def type_hash(type_name: str) -> str:
+    """RIHS01 type hash from the type description JSON that rosidl installs beside the .msg."""
+    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
+    for share in _share_dirs():
+        f = share / pkg / "msg" / f"{name}.json"
+        if f.exists():
+            for entry in json.loads(f.read_text()).get("type_hashes", []):
+                if entry["type_name"] == f"{pkg}/msg/{name}":
+                    return entry["hash_string"]
+    return ""
+
+
 def ros2msg_schema(type_name: str) -> str:
     """The ``ros2msg`` schema text: the definition, then every dependency once."""
     pkg = type_name.split("/")[0]
@@ -82,6 +94,7 @@ class TopicInfo:
     qos: str = "[]"
     count: int = 0
     channel_id: int = 0
+    type_hash: str = ""
 
 
 class BagWriter:
@@ -110,7 +123,7 @@ class BagWriter:
         type_name = type_name if "/msg/" in type_name else type_name.replace("/", "/msg/", 1)
         schema_id = self._w.register_schema(type_name, "ros2msg", ros2msg_schema(type_name).encode())
         cid = self._w.register_channel(name, "cdr", schema_id, {"offered_qos_profiles": qos_yaml})
-        self.topics[name] = TopicInfo(name, type_name, qos_yaml, 0, cid)
+        self.topics[name] = TopicInfo(name, type_name, qos_yaml, 0, cid, type_hash(type_name))
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         t = self.topics[topic]
@@ -139,7 +152,7 @@ def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns
         "message_count": total,
         "topics_with_message_count": [
             {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.qos, "type_description_hash": ""},
+                                "offered_qos_profiles": t.qos, "type_description_hash": t.type_hash},
              "message_count": t.count} for t in topics],
         "compression_format": "",
         "compression_mode": "",

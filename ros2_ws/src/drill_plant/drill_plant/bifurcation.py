@@ -33,7 +33,7 @@ def torque_grid(tau_s: float, resolution: float, low: float = 0.4, high: float =
 
 
 def sweep_one(preset: str, wob: float, torques: np.ndarray, duration: float, discard: float,
-              step: float, show_progress: bool) -> dict:
+              step: float, show_progress: bool, steady_tolerance: float = 0.01) -> dict:
     params = load_parameters(preset, weight_on_bit=wob)
     prog = Progress(f"WOB {wob / 1e3:g} kN") if show_progress else None
     res = simulate_batch(params, torques, duration, record_period=0.05, record_from=discard,
@@ -42,7 +42,7 @@ def sweep_one(preset: str, wob: float, torques: np.ndarray, duration: float, dis
     interior = (w[1:-1] > w[:-2]) & (w[1:-1] >= w[2:]) | (w[1:-1] < w[:-2]) & (w[1:-1] <= w[2:])
     extrema = [np.unique(np.round(np.concatenate([w[1:-1, j][interior[:, j]], [w[:, j].min(), w[:, j].max()]]), 4))
                for j in range(len(torques))]
-    return {"wob": wob, "torques": torques.tolist(), "regimes": classify_regimes(w, res.phase).tolist(),
+    return {"wob": wob, "torques": torques.tolist(), "regimes": classify_regimes(w, res.phase, steady_tolerance).tolist(),
             "extrema": [e.tolist() for e in extrema]}
 
 
@@ -66,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resolution", type=float, default=25.0, help="torque step [N m]")
     ap.add_argument("--step", type=float, default=0.02, help="integration step [s]")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--steady-tolerance", type=float, default=0.01,
+                    help="max - min of the bit speed below which a run counts as steady [rad/s]")
     ap.add_argument("--out", default="out/fig4_bifurcation.png")
     args = ap.parse_args(argv)
     try:
@@ -75,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     t0 = time.perf_counter()
     jobs = [(args.preset, w, torque_grid(params.static_friction_torque(w), args.resolution),
-             args.duration, args.discard, args.step, i == 0) for i, w in enumerate(args.wob)]
+             args.duration, args.discard, args.step, i == 0, args.steady_tolerance)
+            for i, w in enumerate(args.wob)]
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         results = list(pool.map(sweep_one, *zip(*jobs)))
     wall = time.perf_counter() - t0

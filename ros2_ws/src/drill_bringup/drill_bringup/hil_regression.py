@@ -1,0 +1,79 @@
+"""HIL regression: replay a bag's states into a controller node and compare its torques.
+
+``ros2 run drill_bringup hil_regression bags/<name> --controller smc3 [--tolerance 1e-6]``
+
+Starts the controller node (gains from the scenario stored in the bag),
+feeds it every recorded ``/drill/state`` in order (waiting for each answer,
+like the lockstep plant), and compares its torque with the recorded command
+for the same state. Exit code 1 when the largest difference exceeds the
+tolerance.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import rclpy
+
+from drill_msgs.msg import DrillState, TorqueCommand
+
+from . import processes
+from .bag import BagError, read_messages, read_run_metadata
+from .recorder_node import DEEP
+from .scenario_runner import controller_args
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("bag")
+    ap.add_argument("--controller", required=True, help="controller name in the bag's scenario")
+    ap.add_argument("--tolerance", type=float, default=1e-6, help="largest |torque difference| [N m]")
+    args = ap.parse_args(argv)
+    try:
+        meta = read_run_metadata(args.bag)
+        spec = json.loads(meta["scenario"])["controllers"][args.controller]
+        states = [m for _, m, _ in read_messages(args.bag, ["/drill/state"])]
+        recorded = {m.state_sequence: m.torque for _, m, _ in read_messages(args.bag, ["/drill/torque_cmd"])
+                    if m.controller == args.controller}
+    except (BagError, KeyError) as exc:
+        print(f"hil_regression: cannot use {args.bag}: {exc}", file=sys.stderr)
+        return 2
+    proc = processes.start("drill_controller", spec["law"], controller_args(args.controller, spec))
+    rclpy.init()
+    node = rclpy.create_node("drill_hil_regression")
+    answers: dict[int, float] = {}
+    node.create_subscription(TorqueCommand, "/drill/torque_cmd",
+                             lambda m: answers.__setitem__(m.state_sequence, m.torque), DEEP)
+    pub = node.create_publisher(DrillState, "/drill/state", DEEP)
+    worst, compared = 0.0, 0
+    try:
+        deadline = time.monotonic() + 20
+        while (pub.get_subscription_count() == 0 or node.count_publishers("/drill/torque_cmd") == 0) \
+                and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for st in states:
+            pub.publish(st)
+            if st.active_controller != args.controller:
+                continue
+            t_end = time.monotonic() + 2.0
+            while st.sequence not in answers and time.monotonic() < t_end:
+                rclpy.spin_once(node, timeout_sec=0.01)
+            if st.sequence in answers and st.sequence in recorded:
+                worst = max(worst, abs(answers[st.sequence] - recorded[st.sequence]))
+                compared += 1
+    finally:
+        processes.stop(proc)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(json.dumps({"compared": compared, "recorded": len(recorded), "max_abs_difference": worst,
+                      "tolerance": args.tolerance}))
+    if compared == 0 or compared < len(recorded) or worst > args.tolerance:
+        print("hil_regression: FAILED", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""Replay: ``ros2 run drill_bringup replay bags/<name> [--rate 2] [--topics /drill/state] [--remap a:=b] [--loop]``.
+
+Republishes the recorded messages (the stored CDR bytes, unchanged) with
+their original timing scaled by ``--rate``; ``/clock`` comes from the bag.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.serialization import deserialize_message
+
+from .bag import BagError, mcap_file
+from .recorder_node import TOPICS
+
+
+def load_raw(bag: str, topics: list[str] | None) -> list[tuple[int, str, bytes]]:
+    from mcap.reader import make_reader
+    out = []
+    try:
+        with open(mcap_file(bag), "rb") as f:
+            for _s, ch, msg in make_reader(f).iter_messages(topics=topics, log_time_order=True):
+                out.append((msg.log_time, ch.topic, msg.data))
+    except Exception as exc:
+        raise BagError(f"cannot read {bag}: {exc}") from exc
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("bag")
+    ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (0: as fast as possible)")
+    ap.add_argument("--topics", nargs="*", default=None, help="topics to replay (default: all known)")
+    ap.add_argument("--remap", nargs="*", default=[], help="from:=to topic remappings")
+    ap.add_argument("--loop", action="store_true")
+    args, ros_args = ap.parse_known_args(argv if argv is not None else sys.argv[1:])
+    try:
+        msgs = load_raw(args.bag, args.topics)
+    except BagError as exc:
+        print(f"replay: {exc}", file=sys.stderr)
+        return 1
+    remap = dict(r.split(":=", 1) for r in args.remap)
+    rclpy.init(args=["replay", *ros_args])
+    node = rclpy.create_node("drill_replay")
+    pubs = {}
+    for topic in {t for _, t, _ in msgs}:
+        if topic in TOPICS:
+            typ, _name, qos = TOPICS[topic]
+            pubs[topic] = node.create_publisher(typ, remap.get(topic, topic), qos)
+    time.sleep(1.0)  # discovery
+    try:
+        while True:
+            t0_bag, t0 = msgs[0][0], time.monotonic()
+            for t, topic, data in msgs:
+                if topic not in pubs:
+                    continue
+                if args.rate > 0:
+                    delay = (t - t0_bag) * 1e-9 / args.rate - (time.monotonic() - t0)
+                    if delay > 0:
+                        time.sleep(delay)
+                pubs[topic].publish(deserialize_message(data, TOPICS[topic][0]))
+                rclpy.spin_once(node, timeout_sec=0)
+            if not args.loop:
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
