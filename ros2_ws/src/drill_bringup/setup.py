@@ -31,6 +31,8 @@ setup(
             "report = drill_bringup.report:main",
             "bag_recover = drill_bringup.bag_recover:main",
             "hil_regression = drill_bringup.hil_regression:main",
+            "bench = drill_bringup.bench:main",
+            "beyond = drill_bringup.beyond:main",
         ],
     },
 )

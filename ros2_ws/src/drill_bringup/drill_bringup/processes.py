@@ -56,6 +56,15 @@ def start(package: str, executable: str, args: Sequence[str] = (),
                             start_new_session=True)
 
 
+def start_module(module: str, args: Sequence[str] = (), env: Mapping[str, str] | None = None,
+                 log: IO | None = None) -> subprocess.Popen:
+    """Start ``python -m module args...`` (helpers that are not ROS executables)."""
+    import sys
+    return subprocess.Popen([sys.executable, "-m", module, *args], env=node_env(env),
+                            stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
 def stop(proc: subprocess.Popen, timeout: float = 5.0) -> int:
     """Stop a child by PID: SIGINT, then SIGTERM, then SIGKILL; return its exit code."""
     for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):

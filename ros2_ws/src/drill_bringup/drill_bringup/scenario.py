@@ -229,3 +229,51 @@ def run_offline(sc: Scenario) -> ScenarioRun:
     result = simulate(sc.parameters(), source, sc.duration, sc.control_period, sc.step,
                       wob_steps=sc.wob_steps)
     return ScenarioRun(sc, result, np.array(names, dtype=object))
+
+
+def run_device(sc: Scenario, realism: Any = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Run a scenario through :class:`drill_plant.runtime.PlantRuntime` without ROS.
+
+    The plant node's cycle (events, measurement with noise, command, delay,
+    rate limit, saturation, integration), so the realism options can be
+    studied offline. Metrics are computed on the true states.
+    """
+    from drill_plant.runtime import PlantRuntime, Realism, Watchdog
+    period = sc.control_period
+    rt = PlantRuntime(sc.parameters(), period, sc.step, realism or Realism(),
+                      Watchdog(command_timeout=3 * period), active_controller=sc.activations[0].activate)
+    for ev in sc.timeline:
+        if ev.activate and ev is not sc.activations[0]:
+            rt.request_switch(ev.activate, ev.time)
+        if ev.weight_on_bit is not None:
+            rt.request_wob(ev.weight_on_bit, ev.time)
+    laws = {name: sc.make_controller(name) for name in sc.controllers}
+    n = int(round(sc.duration / period))
+    rows = {k: np.empty(n + 1) for k in ("time", "table_speed", "bit_speed", "torque", "applied", "s")}
+    phase = np.empty(n + 1, dtype=np.int8)
+    active = None
+    for k in range(n + 1):
+        rt.apply_due_events()
+        t = rt.time
+        angles, velocities = rt.measurement()
+        if rt.active_controller != active:
+            active = rt.active_controller
+            laws[active].reset(Measurement(t, angles, velocities, rt.applied_torque))
+        cmd = laws[active].update(Measurement(t, angles, velocities))
+        true_a, true_v = rt.true_state()
+        rows["time"][k], rows["table_speed"][k], rows["bit_speed"][k] = t, true_v[0], true_v[-1]
+        rows["torque"][k], rows["s"][k], phase[k] = cmd.torque, cmd.sliding_surface, rt.phase
+        rt.submit_command(cmd.torque, active, t)
+        if k < n:
+            try:
+                rt.advance()
+            except FloatingPointError:
+                for key in rows:
+                    rows[key] = rows[key][:k + 1]
+                phase = phase[:k + 1]
+                break
+        rows["applied"][k] = rt.applied_torque
+    metrics = compute_metrics(rows["time"], rows["table_speed"], rows["bit_speed"], rows["applied"], phase,
+                              sc.target_speed(), sc.switch_on, rows["s"], period)
+    rows["phase"] = phase
+    return rows, metrics

@@ -122,6 +122,7 @@ class PlantNode(Node):
         else:
             if self._start_allowed:
                 self._started = True
+                self._start_wall = time.monotonic()
                 self.begin_cycle()
             self.create_timer(period / p["real_time_factor"], self.on_realtime_tick)
         self.get_logger().info(
@@ -195,12 +196,19 @@ class PlantNode(Node):
         self._start_wall = time.monotonic()
         if not self.lockstep and not self._started:
             self._started = True
+            self._start_wall = time.monotonic()
             self.begin_cycle()
         return res
 
     def on_realtime_tick(self) -> None:
-        if self._started and not self.done:
+        if not self._started or self.done:
+            return
+        # keep simulated time on the wall clock: a late tick catches up (at most 10 steps)
+        due = (time.monotonic() - self._start_wall) * self.cfg["real_time_factor"] / self.rt.control_period
+        for _ in range(max(1, min(10, int(due) - self.rt.k))):
             self.end_cycle()
+            if self.done:
+                break
 
     def on_lockstep_watch(self) -> None:
         if not self._started and self._start_allowed:

@@ -1,12 +1,12 @@
 """Hybrid integrator: convergence, agreement with an event-driven scipy solution, energy, sticking."""
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from drill_plant.friction import PHASE_STICK
 from drill_plant.integrator import HybridIntegrator, HybridState
 from drill_plant.model import DrillStringModel
 from drill_plant.parameters import load_parameters
+from drill_plant.reference import EventDrivenReference
 from drill_plant.simulate import simulate, simulate_batch
 
 P = load_parameters("liu")
@@ -25,59 +25,9 @@ def run(step, duration, torque=U_STICK_SLIP, params=P, events=False):
 
 
 def scipy_reference(duration, torque=U_STICK_SLIP, params=P):
-    """Independent event-driven solution: DOP853 per mode, terminal events at the switches."""
-    m = DrillStringModel.from_parameters(params)
-    n = m.n_bodies
-    J, C, K = m.inertia, m.damping, m.stiffness
-    W = params.weight_on_bit
-    tau_s = params.static_friction_torque()
-
-    def reaction(y):
-        q, w = y[:n], y[n:]
-        return -(C[-1] @ w + K[-1] @ q)
-
-    def f(t, y, mode):
-        q, w = y[:n], y[n:]
-        force = -(C @ w + K @ q)
-        force[0] += torque
-        if mode == 0:
-            t_b = force[-1]
-        else:
-            mu = params.coulomb_friction_coefficient + (params.static_friction_coefficient
-                  - params.coulomb_friction_coefficient) * np.exp(
-                      -params.friction_decay_rate * mode * w[-1] / params.friction_velocity)
-            t_b = mode * mu * params.bit_radius * W
-        force[-1] -= t_b
-        acc = force / J
-        if mode == 0:
-            acc[-1] = 0.0
-        return np.concatenate([w, acc])
-
-    t, y, mode = 0.0, np.zeros(2 * n), 0
-    onsets, sticks = [], []
-    while t < duration:
-        if mode == 0:
-            ev = lambda t, y, mode: abs(reaction(y)) - tau_s  # noqa: E731
-        else:
-            ev = lambda t, y, mode: y[2 * n - 1]  # noqa: E731
-        ev.terminal = True
-        ev.direction = 1 if mode == 0 else -mode
-        sol = solve_ivp(f, (t, duration), y, method="DOP853", rtol=1e-12, atol=1e-12,
-                        events=ev, args=(mode,))
-        t, y = sol.t[-1], sol.y[:, -1].copy()
-        if sol.status != 1:
-            break
-        if mode == 0:
-            mode = 1 if reaction(y) > 0 else -1
-            onsets.append(t)
-        else:
-            y[2 * n - 1] = 0.0
-            if abs(reaction(y)) <= tau_s:
-                mode = 0
-                sticks.append(t)
-            else:
-                mode = 1 if reaction(y) > 0 else -1
-    return np.array(onsets), np.array(sticks), y
+    ref = EventDrivenReference(params)
+    ref.advance(duration, torque)
+    return np.array(ref.onsets), np.array(ref.sticks), ref.y
 
 
 def test_slip_onsets_and_period_agree_with_event_driven_scipy():

@@ -1,0 +1,406 @@
+"""One benchmark command: ``ros2 run drill_bringup bench [--smoke] [--out docs]`` (``make bench``).
+
+Measures every stage, each next to a baseline measured in the same run, and
+writes ``benchmarks.md`` and ``benchmarks.json``. ``--smoke`` runs tiny
+versions of every stage (seconds; used by the test suite so this cannot rot).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from drill_controller.base import torque_source
+from drill_controller.registry import make_law
+from drill_plant.parameters import load_parameters
+from drill_plant.reference import closed_loop_reference
+from drill_plant.simulate import simulate, simulate_batch
+
+from . import processes
+
+
+def machine() -> dict:
+    cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")),
+               platform.processor())
+    versions = {}
+    for dist in ("ros-rclpy", "ros-rmw-fastrtps-cpp", "ros-fastdds", "numpy", "scipy", "mcap"):
+        try:
+            versions[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[dist] = "?"
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "kernel": platform.release(), "versions": versions,
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "host": platform.node()}
+
+
+def spread(samples: list[float]) -> dict:
+    a = np.asarray(samples, dtype=float)
+    return {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()), "n": len(a)}
+
+
+def timed(fn, reps: int, warmup: int = 1) -> list[float]:
+    for _ in range(warmup):
+        fn()
+    out = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+# -- offline engine -------------------------------------------------------------
+def bench_offline(smoke: bool) -> dict:
+    p = load_parameters("liu")
+    duration = 2.0 if smoke else 200.0
+    res = {}
+    for period in (0.001, 0.01):
+        ours = timed(lambda: simulate(p, torque_source(make_law("smc3")), duration, period), 1 if smoke else 3)
+        t0 = time.perf_counter()
+        closed_loop_reference(p, torque_source(make_law("smc3")), duration, period)
+        scipy_wall = time.perf_counter() - t0
+        res[f"{1 / period:.0f} Hz"] = {"duration_s": duration, "ours_s": spread(ours), "scipy_solve_ivp_s": scipy_wall,
+                                       "speedup_vs_scipy": scipy_wall / np.median(ours)}
+    b = 8 if smoke else 256
+    dur = 5.0 if smoke else 60.0
+    torques = np.linspace(2500.0, 9000.0, b)
+    batch = timed(lambda: simulate_batch(p, torques, dur, record_period=0.05), 1, 0)[0]
+    singles = timed(lambda: [simulate_batch(p, torques[j:j + 1], dur, record_period=0.05)
+                             for j in range(0, b, max(1, b // 4))], 1, 0)[0]
+    n_single = len(range(0, b, max(1, b // 4)))
+    res["batch"] = {"batch": b, "duration_s": dur, "batched_sim_s_per_wall_s": b * dur / batch,
+                    "single_sim_s_per_wall_s": n_single * dur / singles,
+                    "ratio": (b * dur / batch) / (n_single * dur / singles)}
+    return res
+
+
+def profile_offline(smoke: bool) -> list[dict]:
+    """Where the time of a 1 kHz closed-loop run goes: the top functions by own time."""
+    import cProfile
+    import pstats
+    p = load_parameters("liu")
+    prof = cProfile.Profile()
+    prof.enable()
+    simulate(p, torque_source(make_law("smc3")), 1.0 if smoke else 10.0, 0.001)
+    prof.disable()
+    st = pstats.Stats(prof)
+    total = sum(v[2] for v in st.stats.values())
+    rows = sorted(((v[2], v[0], f"{Path(k[0]).name}:{k[2]}") for k, v in st.stats.items()), reverse=True)[:8]
+    return [{"function": name, "calls": calls, "own_share": own / total} for own, calls, name in rows]
+
+
+def bench_fig4(smoke: bool, out: Path) -> dict:
+    exe = processes.find_executable("drill_plant", "bifurcation")
+    args = ["--out", str(out / "fig4_bench.png")]
+    if smoke:
+        args += ["--wob", "30000", "--duration", "4", "--discard", "2", "--resolution", "500"]
+    t0 = time.perf_counter()
+    subprocess.run([str(exe), *args], check=True, capture_output=True, env=processes.node_env())
+    return {"wall_s": time.perf_counter() - t0, "default": not smoke}
+
+
+# -- ROS graph --------------------------------------------------------------------
+class _Procs:
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir, self.procs, self.logs = log_dir, {}, []
+
+    def start(self, tag, pkg, exe, *args):
+        log = open(self.log_dir / f"{tag}.log", "w")
+        self.logs.append(log)
+        self.procs[tag] = processes.start(pkg, exe, list(args), log=log)
+        return self.procs[tag]
+
+    def close(self):
+        processes.stop_all(list(self.procs.values()))
+        for log in self.logs:
+            log.close()
+
+
+class _Listener:
+    """Receive times of states and commands, on a background thread."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from drill_msgs.msg import DrillState, TorqueCommand
+        from .recorder_node import DEEP
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node("bench_listener", context=self.ctx)
+        self.states: dict[int, float] = {}
+        self.cmds: dict[int, float] = {}
+        self.node.create_subscription(DrillState, "/drill/state",
+                                      lambda m: self.states.setdefault(m.sequence, time.perf_counter()), DEEP)
+        self.node.create_subscription(TorqueCommand, "/drill/torque_cmd",
+                                      lambda m: self.cmds.setdefault(m.state_sequence, time.perf_counter()), DEEP)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.stop = False
+        self.th = threading.Thread(target=self._spin, daemon=True)
+        self.th.start()
+
+    def _spin(self):
+        while not self.stop:
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def close(self):
+        self.stop = True
+        self.th.join(2)
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.ctx)
+
+
+def _cpu(pid: int) -> float:
+    import psutil
+    t = psutil.Process(pid).cpu_times()
+    return t.user + t.system
+
+
+def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
+    steps = 300 if smoke else 3000
+    pr = _Procs(log_dir)
+    lis = _Listener()
+    try:
+        pr.start("constant", "drill_controller", "constant")
+        plant = pr.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
+                         "-p", f"duration:={steps * 0.01}", "-p", "initial_torque:=3300.0")
+        plant.wait(120)
+        time.sleep(0.3)
+        t = sorted(lis.states.values())
+        rate = (len(t) - 1) / (t[-1] - t[0])
+    finally:
+        lis.close()
+        pr.close()
+    pong = processes.start_module("drill_bringup.pingpong", ["pong"])
+    try:
+        out = subprocess.run([sys.executable, "-m", "drill_bringup.pingpong", "ping", str(steps)],
+                             capture_output=True, text=True, env=processes.node_env(), timeout=120)
+        ping = float(out.stdout.strip().splitlines()[-1])
+    finally:
+        processes.stop(pong)
+    return {"steps": steps, "lockstep_steps_per_s": rate, "pingpong_round_trips_per_s": ping,
+            "ratio": rate / ping}
+
+
+def bench_realtime(rate: float, seconds: float, log_dir: Path) -> dict:
+    pr = _Procs(log_dir)
+    lis = _Listener()
+    try:
+        c = pr.start(f"constant_{rate:g}", "drill_controller", "constant")
+        time.sleep(1.0)
+        p = pr.start(f"plant_{rate:g}", "drill_plant", "plant", "--ros-args", "-p", f"publish_rate:={rate}",
+                     "-p", "initial_torque:=3300.0")
+        time.sleep(2.0)
+        cpu0 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
+        k0, w0 = len(lis.states), time.perf_counter()
+        time.sleep(seconds)
+        cpu1 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
+        k1, w1 = len(lis.states), time.perf_counter()
+        seqs = sorted(s for s, t in lis.states.items() if w0 <= t <= w1)
+        times = np.array([lis.states[s] for s in seqs])
+        jitter = np.abs(np.diff(times) - 1.0 / rate) * 1e3
+        lat = np.array([lis.cmds[s] - lis.states[s] for s in seqs if s in lis.cmds]) * 1e3
+    finally:
+        lis.close()
+        pr.close()
+    wall = w1 - w0
+    return {"rate_hz": rate, "achieved_hz": (k1 - k0) / wall,
+            "period_jitter_ms": {"p50": float(np.percentile(jitter, 50)), "p99": float(np.percentile(jitter, 99)),
+                                 "max": float(jitter.max())},
+            "state_to_command_ms": {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99))},
+            "cpu_percent": {k: 100 * (cpu1[k] - cpu0[k]) / wall for k in cpu0}}
+
+
+def bench_recorder(smoke: bool, out: Path) -> dict:
+    from .scenario import scenario_from_dict
+    from .scenario_runner import run_scenario
+    from .bag import bag_summary
+    duration = 3.0 if smoke else 20.0
+    sc = scenario_from_dict({"name": "bench_1khz", "duration": duration, "control_period": 0.001,
+                             "controllers": {"constant": {"law": "constant"}},
+                             "timeline": [{"time": 0.0, "activate": "constant"}]})
+    bag = out / "bench_1khz"
+    t0 = time.perf_counter()
+    run_scenario(sc, "lockstep", bag)
+    wall = time.perf_counter() - t0
+    summ = bag_summary(bag)
+    expected = int(round(duration / 0.001)) + 1
+    size = sum(f.stat().st_size for f in bag.glob("*.mcap"))
+    return {"duration_s": duration, "states_recorded": summ["topics"]["/drill/state"],
+            "states_published": expected, "commands_recorded": summ["topics"]["/drill/torque_cmd"],
+            "lost": expected - summ["topics"]["/drill/state"],
+            "messages_per_wall_s": summ["messages"] / wall,
+            "bag_bytes_per_sim_minute_1khz": size / duration * 60}
+
+
+def bench_report(smoke: bool, out: Path) -> dict:
+    """Report time for a 300 s bag (written from an offline run, 100 Hz), vs reading alone."""
+    from rclpy.serialization import serialize_message
+    from drill_msgs.msg import DrillState, TorqueCommand
+    from .bag import BagWriter, read_messages
+    from .report import main as report_main
+    duration = 30.0 if smoke else 300.0
+    r = simulate(load_parameters("liu"), torque_source(make_law("smc3")), duration, 0.01)
+    bag = out / "bench_report"
+    w = BagWriter(bag)
+    w.add_topic("/drill/state", "drill_msgs/msg/DrillState")
+    w.add_topic("/drill/torque_cmd", "drill_msgs/msg/TorqueCommand")
+    for k, t in enumerate(r.time):
+        s = DrillState(sequence=k, angles=r.angles[k].tolist(), velocities=r.velocities[k].tolist(),
+                       table_speed=float(r.table_speed[k]), bit_speed=float(r.bit_speed[k]),
+                       friction_phase=int(r.phase[k]), active_controller="smc3")
+        s.header.stamp.sec, s.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9)) % 10**9
+        c = TorqueCommand(state_sequence=k, torque=float(r.torque[k]), controller="smc3")
+        ns = int(t * 1e9)
+        w.write("/drill/state", serialize_message(s), ns)
+        w.write("/drill/torque_cmd", serialize_message(c), ns)
+    w.close()
+    read = timed(lambda: sum(1 for _ in read_messages(bag)), 1, 0)[0]
+    rep = timed(lambda: report_main([str(bag), "--out", str(out / "bench_report_out"), "--target-speed", "3"]), 1, 0)[0]
+    return {"duration_s": duration, "report_s": rep, "read_only_s": read, "ratio": rep / read}
+
+
+def bench_memory(smoke: bool, log_dir: Path) -> dict:
+    import psutil
+    sim_minutes = 0.2 if smoke else 10.0
+    pr = _Procs(log_dir)
+    samples: dict[str, list[tuple[float, float]]] = {"plant": [], "controller": [], "recorder": []}
+    try:
+        rec = pr.start("recorder_mem", "drill_bringup", "record", "--ros-args", "-p",
+                       f"bag:={log_dir / 'bench_memory_bag'}")
+        c = pr.start("constant_mem", "drill_controller", "constant")
+        time.sleep(1.0)
+        p = pr.start("plant_mem", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
+                     "-p", f"duration:={sim_minutes * 60}", "-p", "initial_torque:=3300.0")
+        t0 = time.perf_counter()
+        while p.poll() is None:
+            for tag, proc in (("plant", p), ("controller", c), ("recorder", rec)):
+                try:
+                    samples[tag].append((time.perf_counter() - t0, psutil.Process(proc.pid).memory_info().rss))
+                except psutil.NoSuchProcess:
+                    pass
+            time.sleep(0.5)
+        wall = time.perf_counter() - t0
+    finally:
+        pr.close()
+    res = {"sim_minutes": sim_minutes, "wall_s": wall}
+    for tag, s in samples.items():
+        a = np.array(s)
+        if len(a) < 4:
+            continue
+        half = a[len(a) // 3:]  # after start-up
+        slope = np.polyfit(half[:, 0], half[:, 1], 1)[0]  # bytes per wall second
+        res[tag] = {"peak_rss_mb": float(a[:, 1].max() / 2**20),
+                    "growth_mb_per_sim_minute": float(slope * wall / sim_minutes / 2**20)}
+    return res
+
+
+TARGETS = [
+    ("offline 200 s run, 1 kHz torque source", lambda r: r["offline"]["1000 Hz"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
+    ("default Fig. 4 diagram", lambda r: r["fig4"]["wall_s"], "<= 120 s", lambda v: v <= 120.0),
+    ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"], ">= 1000", lambda v: v >= 1000),
+    ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.5", lambda v: v >= 0.5),
+    ("recorder loss at 1 kHz (states)", lambda r: r["recorder"]["lost"], "0", lambda v: v == 0),
+]
+
+
+def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
+    m = r["machine"]
+    o = r["offline"]
+    L = [f"# Benchmarks{' (SMOKE RUN: tiny sizes, not representative)' if smoke else ''}", "",
+         f"Generated by `{command}` on {m['date']}: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "
+         f"rclpy {m['versions']['ros-rclpy']}, rmw_fastrtps_cpp {m['versions']['ros-rmw-fastrtps-cpp']}, "
+         f"Fast DDS {m['versions']['ros-fastdds']}, numpy {m['versions']['numpy']}. Medians of repetitions after "
+         "a warm-up where stated (min-max in brackets); every ratio is against a baseline measured in the same run. "
+         "Raw numbers: `benchmarks.json`.", "", "## Targets", "", "| figure | measured | target | met |", "|---|---|---|---|"]
+    for name, get, target, ok in TARGETS:
+        v = get(r)
+        L.append(f"| {name} | {v:.4g} | {target} | {'yes' if ok(v) else '**no**'} |")
+    L += ["", "## Offline engine (closed loop, SMC-III, Liu n = 1)", "",
+          "| torque source | simulated | ours [s] | scipy solve_ivp + events [s] | speed-up |", "|---|---|---|---|---|"]
+    for key in ("1000 Hz", "100 Hz"):
+        x = o[key]
+        L.append(f"| {key} | {x['duration_s']:g} s | {x['ours_s']['median']:.3g} [{x['ours_s']['min']:.3g}-{x['ours_s']['max']:.3g}] "
+                 f"| {x['scipy_solve_ivp_s']:.3g} | {x['speedup_vs_scipy']:.1f}x |")
+    b = o["batch"]
+    L += ["", f"Batched sweep: {b['batch']} constant-torque runs of {b['duration_s']:g} s at once: "
+          f"{b['batched_sim_s_per_wall_s']:.0f} simulated s per wall s, vs {b['single_sim_s_per_wall_s']:.0f} one at a "
+          f"time: **{b['ratio']:.1f}x**. Default Fig. 4 (1,880 runs of 300 s, 2 processes): {r['fig4']['wall_s']:.1f} s.", "",
+          "Where the time of a 1 kHz closed-loop run goes (cProfile, own time):", "",
+          "| function | calls | share |", "|---|---|---|"]
+    L += [f"| `{x['function']}` | {x['calls']} | {100 * x['own_share']:.1f} % |" for x in r["profile"]]
+    L += ["", "The time is Python-level overhead of small-array numpy calls (1 to 16 elements) in the RK4 "
+          "stage products, the guard and the runner, and the control law itself. The 1 kHz target means "
+          "<= 5 us per control step including the law, which an interpreted step does not reach; "
+          "what would close it is compiling the step (numba or a C extension of `StageRK4`, the guard "
+          "and the law), not a different algorithm. At the paper's 100 Hz the same run is 10x cheaper.", "",
+          "## ROS graph", ""]
+    ls = r["lockstep"]
+    L += [f"Lockstep (plant + constant controller, 100 Hz states, {ls['steps']} steps): "
+          f"**{ls['lockstep_steps_per_s']:.0f} steps/s**; bare two-process ping-pong with the same messages: "
+          f"{ls['pingpong_round_trips_per_s']:.0f} round trips/s; ratio **{ls['ratio']:.2f}**. Each lockstep step "
+          "adds the plant's integration and message building to the round trip.", "",
+          "| realtime | achieved | period jitter p50 / p99 / max [ms] | state->command p50 / p99 [ms] | CPU plant / controller |",
+          "|---|---|---|---|---|"]
+    for rt in r["realtime"]:
+        j, lat, cpu = rt["period_jitter_ms"], rt["state_to_command_ms"], rt["cpu_percent"]
+        L.append(f"| {rt['rate_hz']:g} Hz | {rt['achieved_hz']:.1f} Hz | {j['p50']:.3f} / {j['p99']:.3f} / {j['max']:.3f} "
+                 f"| {lat['p50']:.3f} / {lat['p99']:.3f} | {cpu['plant']:.0f} % / {cpu['controller']:.0f} % |")
+    rec, rep, mem = r["recorder"], r["report"], r["memory"]
+    L += ["", "Jitter and latency are measured at a third process (receive times), so they include its own "
+          "scheduling.", "", "## Recorder and reports", "",
+          f"1 kHz lockstep run of {rec['duration_s']:g} s: {rec['states_recorded']} of {rec['states_published']} states and "
+          f"{rec['commands_recorded']} commands in the bag (lost: **{rec['lost']}**); "
+          f"{rec['messages_per_wall_s']:.0f} messages per wall second; "
+          f"{rec['bag_bytes_per_sim_minute_1khz'] / 2**20:.2f} MiB per simulated minute at 1 kHz.", "",
+          f"Report of a {rep['duration_s']:g} s bag (100 Hz): {rep['report_s']:.2f} s, vs {rep['read_only_s']:.2f} s to "
+          f"decode the bag alone (ratio {rep['ratio']:.2f}).", "", "## Memory", "",
+          f"Lockstep run of {mem['sim_minutes']:g} simulated minutes ({mem['wall_s']:.0f} s wall), RSS sampled every 0.5 s:", "",
+          "| process | peak RSS [MiB] | growth [MiB per simulated minute] |", "|---|---|---|"]
+    for tag in ("plant", "controller", "recorder"):
+        if tag in mem:
+            L.append(f"| {tag} | {mem[tag]['peak_rss_mb']:.1f} | {mem[tag]['growth_mb_per_sim_minute']:.3f} |")
+    path = out / ("benchmarks_smoke.md" if smoke else "benchmarks.md")
+    path.write_text("\n".join(L) + "\n")
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true")
+    ap.add_argument("--out", default="docs")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix="drill_bench_"))
+    r: dict = {"machine": machine()}
+    steps = [("offline", lambda: bench_offline(args.smoke)), ("profile", lambda: profile_offline(args.smoke)),
+             ("fig4", lambda: bench_fig4(args.smoke, work)),
+             ("lockstep", lambda: bench_lockstep(args.smoke, work)),
+             ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work) for hz in (100.0, 1000.0)]),
+             ("recorder", lambda: bench_recorder(args.smoke, work)), ("report", lambda: bench_report(args.smoke, work)),
+             ("memory", lambda: bench_memory(args.smoke, work))]
+    for name, fn in steps:
+        t0 = time.perf_counter()
+        r[name] = fn()
+        print(f"[bench] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    command = "ros2 run drill_bringup bench" + (" --smoke" if args.smoke else "") + " (make bench)"
+    (out / ("benchmarks_smoke.json" if args.smoke else "benchmarks.json")).write_text(json.dumps(r, indent=1))
+    print(write_doc(r, out, args.smoke, command))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
