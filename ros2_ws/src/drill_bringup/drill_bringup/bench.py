@@ -204,19 +204,22 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path) -> dict:
                      "-p", "initial_torque:=3300.0")
         time.sleep(2.0)
         cpu0 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
-        k0, w0 = len(lis.states), time.perf_counter()
+        w0 = time.perf_counter()
         time.sleep(seconds)
         cpu1 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
-        k1, w1 = len(lis.states), time.perf_counter()
+        w1 = time.perf_counter()
         seqs = sorted(s for s, t in lis.states.items() if w0 <= t <= w1)
         times = np.array([lis.states[s] for s in seqs])
+        # the plant's rate from its sequence numbers (robust to the listener missing a message)
+        achieved = (seqs[-1] - seqs[0]) / (times[-1] - times[0])
+        received = len(seqs) / (seqs[-1] - seqs[0] + 1)
         jitter = np.abs(np.diff(times) - 1.0 / rate) * 1e3
         lat = np.array([lis.cmds[s] - lis.states[s] for s in seqs if s in lis.cmds]) * 1e3
     finally:
         lis.close()
         pr.close()
     wall = w1 - w0
-    return {"rate_hz": rate, "achieved_hz": (k1 - k0) / wall,
+    return {"rate_hz": rate, "achieved_hz": achieved, "listener_received_fraction": received,
             "period_jitter_ms": {"p50": float(np.percentile(jitter, 50)), "p99": float(np.percentile(jitter, 99)),
                                  "max": float(jitter.max())},
             "state_to_command_ms": {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99))},

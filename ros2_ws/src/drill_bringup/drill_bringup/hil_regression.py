@@ -20,8 +20,11 @@ import rclpy
 from drill_msgs.msg import DrillState, TorqueCommand
 
 from . import processes
+from rclpy.serialization import deserialize_message
+
 from .bag import BagError, read_messages, read_run_metadata
 from .recorder_node import DEEP
+from .replay_node import load_raw
 from .scenario_runner import controller_args
 
 
@@ -30,16 +33,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("bag")
     ap.add_argument("--controller", required=True, help="controller name in the bag's scenario")
     ap.add_argument("--tolerance", type=float, default=1e-6, help="largest |torque difference| [N m]")
+    ap.add_argument("--param", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="override a gain of the recorded controller (a changed law must fail)")
     args = ap.parse_args(argv)
     try:
         meta = read_run_metadata(args.bag)
         spec = json.loads(meta["scenario"])["controllers"][args.controller]
-        states = [m for _, m, _ in read_messages(args.bag, ["/drill/state"])]
+        # the recorded bytes as real ROS messages, to publish them unchanged
+        states = [deserialize_message(data, DrillState) for _, _, data in load_raw(args.bag, ["/drill/state"])]
         recorded = {m.state_sequence: m.torque for _, m, _ in read_messages(args.bag, ["/drill/torque_cmd"])
                     if m.controller == args.controller}
     except (BagError, KeyError) as exc:
         print(f"hil_regression: cannot use {args.bag}: {exc}", file=sys.stderr)
         return 2
+    params = dict(spec.get("params") or {})
+    for kv in args.param:
+        key, _, value = kv.partition("=")
+        params[key] = float(value)
+    spec = {**spec, "params": params}
     proc = processes.start("drill_controller", spec["law"], controller_args(args.controller, spec))
     rclpy.init()
     node = rclpy.create_node("drill_hil_regression")

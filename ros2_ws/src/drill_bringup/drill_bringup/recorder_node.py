@@ -11,15 +11,14 @@ import signal
 import sys
 import time
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
 from drill_msgs.msg import DrillState, TorqueCommand
+from drill_plant.node_main import run_node
 
 from .bag import BagError, BagWriter
 
@@ -78,34 +77,19 @@ class RecorderNode(Node):
         self.get_logger().info(f"bag {folder} closed: {counts}")
 
 
+def _finish(node: RecorderNode, executor) -> None:
+    # drain what already arrived, then finalise the bag
+    for _ in range(200):
+        try:
+            executor.spin_once(timeout_sec=0.0)
+        except Exception:
+            break
+    node.close()
+
+
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    try:
-        node = RecorderNode()
-    except (BagError, ValueError, OSError) as exc:
-        print(f"record: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        # drain what already arrived, then finalise
-        for _ in range(200):
-            try:
-                executor.spin_once(timeout_sec=0.0)
-            except Exception:
-                break
-        node.close()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(RecorderNode, "record", (BagError, ValueError, OSError), on_exit=_finish, argv=argv)
 
 
 if __name__ == "__main__":

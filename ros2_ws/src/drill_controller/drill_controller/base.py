@@ -93,6 +93,13 @@ class ConfigError(ValueError):
     """Invalid controller configuration; the message names the parameter."""
 
 
+def check_gain(name: str, v: float, allow_zero: bool = False) -> None:
+    """Raise ConfigError unless ``v`` is a finite number > 0 (>= 0 with ``allow_zero``)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
+            or (v == 0 and not allow_zero):
+        raise ConfigError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}")
+
+
 @dataclass
 class TorqueLimits:
     """Actuator limits a law applies to its own output.

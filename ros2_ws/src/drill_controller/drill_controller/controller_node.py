@@ -13,13 +13,12 @@ import math
 import sys
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from drill_msgs.msg import DrillState, TorqueCommand
+from drill_plant.node_main import run_node
 
 from .base import Command, ConfigError, Measurement
 from .registry import LAWS, law_parameters, load_gains, make_law
@@ -112,28 +111,10 @@ class ControllerNode(Node):
 
 
 def main(law: str | None = None, argv: list[str] | None = None) -> int:
-    argv = argv if argv is not None else sys.argv
-    rclpy.init(args=argv)
-    try:
-        if law is None:
-            raise ConfigError(f"no control law given; known: {sorted(LAWS)}")
-        node = ControllerNode(law)
-    except (ConfigError, ValueError) as exc:
-        print(f"{law}: bad parameters: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
+    if law not in LAWS:
+        print(f"controller: unknown control law {law!r}; known: {sorted(LAWS)}", file=sys.stderr)
         return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(lambda: ControllerNode(law), law, (ConfigError, ValueError), argv=argv)
 
 
 def _entry(law: str):

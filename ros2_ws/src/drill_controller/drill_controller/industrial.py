@@ -14,16 +14,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .base import Command, ConfigError, ControlLaw, Measurement, TorqueLimits
+from .base import Command, ConfigError, ControlLaw, Measurement, TorqueLimits, check_gain
 
 #: sqrt(k_p J_1) of Table 1 [N m s/rad]
 LIU_PIPE_IMPEDANCE = math.sqrt(700.0 * 2800.0)
-
-
-def _check(name: str, v: float, positive: bool = True) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
-            or (positive and v == 0):
-        raise ConfigError(f"{name} must be a finite number {'>' if positive else '>='} 0, got {v!r}")
 
 
 def _lowpass(prev: float, value: float, dt: float, tau: float) -> float:
@@ -53,8 +47,8 @@ class SpeedPI(ControlLaw):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _check("proportional_gain", self.proportional_gain, positive=False)
-        _check("integral_gain", self.integral_gain)
+        check_gain("proportional_gain", self.proportional_gain, allow_zero=True)
+        check_gain("integral_gain", self.integral_gain)
         if not math.isfinite(self.target_speed):
             raise ConfigError(f"target_speed must be finite, got {self.target_speed!r}")
         self._integral = 0.0
@@ -116,10 +110,10 @@ class SoftTorque(SpeedPI):
     integral_gain: float = float("nan")
 
     def __post_init__(self) -> None:
-        _check("impedance", self.impedance)
-        _check("tuning_frequency", self.tuning_frequency)
-        _check("top_drive_inertia", self.top_drive_inertia)
-        _check("inertia_compensation", self.inertia_compensation, positive=False)
+        check_gain("impedance", self.impedance)
+        check_gain("tuning_frequency", self.tuning_frequency)
+        check_gain("top_drive_inertia", self.top_drive_inertia)
+        check_gain("inertia_compensation", self.inertia_compensation, allow_zero=True)
         if self.inertia_compensation >= self.top_drive_inertia:
             raise ConfigError("inertia_compensation must be below top_drive_inertia")
         if math.isnan(self.proportional_gain):
@@ -170,10 +164,10 @@ class ZTorque(SpeedPI):
 
     def __post_init__(self) -> None:
         for name in ("impedance", "top_drive_inertia"):
-            _check(name, getattr(self, name))
+            check_gain(name, getattr(self, name))
         for name in ("wave_gain", "encoder_filter", "drive_filter", "acceleration_filter",
                      "torque_lowpass", "torque_highpass"):
-            _check(name, getattr(self, name), positive=False)
+            check_gain(name, getattr(self, name), allow_zero=True)
         super().__post_init__()
         self._filters_reset(None)
 

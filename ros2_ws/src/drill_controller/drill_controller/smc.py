@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .base import Command, ConfigError, ControlLaw, Measurement
+from .base import Command, ConfigError, ControlLaw, Measurement, check_gain
 
 
 @dataclass
@@ -54,12 +54,6 @@ class Estimates:
             raise ConfigError(f"estimates.table_inertia must be > 0, got {self.table_inertia!r}")
 
 
-def _positive(name: str, v: float, allow_zero: bool = False) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
-            or (v == 0 and not allow_zero):
-        raise ConfigError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}")
-
-
 @dataclass
 class SlidingModeBase(ControlLaw):
     """Surface (29) and equivalent control (30); subclasses give u_sw.
@@ -79,7 +73,7 @@ class SlidingModeBase(ControlLaw):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("surface_gain", self.surface_gain)
+        check_gain("surface_gain", self.surface_gain)
         if not math.isfinite(self.target_speed):
             raise ConfigError(f"target_speed must be finite, got {self.target_speed!r}")
         self._int_speed_error = 0.0
@@ -132,7 +126,7 @@ class SMC1(SlidingModeBase):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("eta", self.eta)
+        check_gain("eta", self.eta)
 
     def switching_control(self, m: Measurement, s: float, dt: float) -> float:
         sgn = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
@@ -150,9 +144,9 @@ class SMC2(SlidingModeBase):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("eta", self.eta)
-        _positive("delta", self.delta)
-        _positive("kappa", self.kappa, allow_zero=True)
+        check_gain("eta", self.eta)
+        check_gain("delta", self.delta)
+        check_gain("kappa", self.kappa, allow_zero=True)
 
     def switching_control(self, m: Measurement, s: float, dt: float) -> float:
         return -self.reaching_gain(m, self.eta) * s / (abs(s) + self.delta) - self.kappa * s
@@ -177,9 +171,9 @@ class SMC3(SlidingModeBase):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("delta1", self.delta1)
-        _positive("delta2", self.delta2, allow_zero=True)
-        _positive("kappa", self.kappa, allow_zero=True)
+        check_gain("delta1", self.delta1)
+        check_gain("delta2", self.delta2, allow_zero=True)
+        check_gain("kappa", self.kappa, allow_zero=True)
         if self.table_term not in TABLE_TERMS:
             raise ConfigError(f"table_term must be one of {TABLE_TERMS}, got {self.table_term!r}")
         self._fade_integrals = [0.0] * 5
@@ -219,8 +213,8 @@ class Baseline(SlidingModeBase):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("switching_gain", self.switching_gain, allow_zero=True)
-        _positive("delta", self.delta)
+        check_gain("switching_gain", self.switching_gain, allow_zero=True)
+        check_gain("delta", self.delta)
 
     def switching_control(self, m: Measurement, s: float, dt: float) -> float:
         return -self.switching_gain * s / (abs(s) + self.delta)

@@ -12,9 +12,7 @@ import math
 import sys
 import time
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, HistoryPolicy
 from rosgraph_msgs.msg import Clock
@@ -24,6 +22,7 @@ from std_srvs.srv import Trigger
 from drill_msgs.msg import DrillState, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
+from .node_main import run_node
 from .parameters import ParameterError, load_parameters
 from .runtime import PlantRuntime, Realism, Watchdog
 
@@ -279,25 +278,7 @@ class PlantNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    try:
-        node = PlantNode()
-    except (ParameterError, ValueError) as exc:
-        print(f"plant: bad parameters: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PlantNode, "plant", (ParameterError, ValueError), done=lambda node: node.done, argv=argv)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,42 @@
+import numpy as np
+import pytest
+
+from drill_bringup.scenario import (ScenarioError, available_scenarios, load_scenario, run_device,
+                                    run_offline, scenario_from_dict)
+from drill_plant.runtime import Realism
+
+SHORT = {"name": "s", "duration": 10.0, "control_period": 0.01,
+         "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}}, "smc3": {"law": "smc3"}},
+         "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 4.0, "activate": "smc3"},
+                      {"time": 6.0, "weight_on_bit": 35000.0}]}
+
+
+@pytest.mark.parametrize("name", available_scenarios())
+def test_shipped_scenarios_load(name):
+    sc = load_scenario(name)
+    assert sc.activations and sc.duration > 0
+    assert scenario_from_dict(sc.to_dict()).to_dict() == sc.to_dict()
+
+
+def test_device_run_without_realism_equals_the_offline_run():
+    sc = scenario_from_dict(SHORT)
+    rows, m = run_device(sc)
+    off = run_offline(sc)
+    np.testing.assert_allclose(rows["bit_speed"], off.result.bit_speed, atol=1e-9)
+    np.testing.assert_allclose(rows["torque"], off.result.torque, atol=1e-6)
+    assert off.result.weight_on_bit[-1] == 35000.0
+
+
+def test_device_delay_shifts_the_applied_torque():
+    sc = scenario_from_dict(SHORT)
+    rows0, _ = run_device(sc)
+    rows, _ = run_device(sc, Realism(actuator_delay=0.03))
+    # after the switch the delayed torque lags the command by 3 periods
+    k = 700
+    assert rows["applied"][k] == pytest.approx(rows["torque"][k - 3])
+    assert rows0["applied"][k] == pytest.approx(rows0["torque"][k])
+
+
+def test_unknown_scenario():
+    with pytest.raises(ScenarioError, match="unknown scenario 'nope'"):
+        load_scenario("nope")

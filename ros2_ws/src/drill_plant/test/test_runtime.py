@@ -1,0 +1,110 @@
+import math
+
+import numpy as np
+import pytest
+
+from drill_plant.parameters import load_parameters
+from drill_plant.runtime import (FAULT_COMMAND_REJECTED, FAULT_COMMAND_TIMEOUT, FAULT_TORQUE_SATURATED,
+                                 FAULT_WOB_REJECTED, PlantRuntime, Realism, Watchdog)
+
+P = load_parameters("liu")
+DT = 0.01
+
+
+def device(**realism):
+    return PlantRuntime(P, DT, DT, Realism(**realism), Watchdog(command_timeout=3 * DT),
+                        active_controller="c", initial_torque=0.0)
+
+
+def cycle(rt, torque, name="c"):
+    rt.apply_due_events()
+    rt.measurement()
+    reason = rt.submit_command(torque, name, rt.time)
+    rt.advance()
+    return reason
+
+
+@pytest.mark.parametrize("delay_steps", [0, 1, 3])
+def test_actuator_delay_is_whole_periods(delay_steps):
+    rt = device(actuator_delay=delay_steps * DT)
+    applied = []
+    for k in range(8):
+        cycle(rt, 1000.0 * (k + 1))
+        applied.append(rt.applied_torque)
+    # the torque of command k acts delay_steps periods later
+    assert applied[delay_steps:] == [1000.0 * (k + 1) for k in range(8 - delay_steps)]
+
+
+def test_saturation_and_rate_limit():
+    rt = device(max_torque=5000.0, torque_rate_limit=100_000.0)
+    cycle(rt, 4000.0)
+    assert rt.applied_torque == 1000.0  # 100 kN m/s for 10 ms
+    assert rt.take_faults() & FAULT_TORQUE_SATURATED
+    for _ in range(10):
+        cycle(rt, 9000.0)
+    assert rt.applied_torque == 5000.0
+
+
+@pytest.mark.parametrize("fallback,expected", [("hold", 3000.0), ("zero", 0.0), ("constant", 1234.0)])
+def test_watchdog_fallback_and_recovery(fallback, expected):
+    rt = PlantRuntime(P, DT, DT, watchdog=Watchdog(3 * DT, fallback, 1234.0), active_controller="c")
+    cycle(rt, 3000.0)
+    for _ in range(5):  # the controller is silent
+        rt.apply_due_events()
+        rt.advance()
+    assert rt.in_fallback and rt.applied_torque == expected
+    assert rt.take_faults() & FAULT_COMMAND_TIMEOUT
+    cycle(rt, 2500.0)
+    assert not rt.in_fallback and rt.applied_torque == 2500.0
+    assert not rt.take_faults() & FAULT_COMMAND_TIMEOUT
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -1.0, 1e9])
+def test_wob_requests_are_validated(bad):
+    rt = device()
+    assert rt.request_wob(bad) is not None
+    assert rt.take_faults() & FAULT_WOB_REJECTED and rt.counters["wob_rejected"] == 1
+    assert rt.weight_on_bit == 30000.0
+    assert rt.request_wob(40000.0) is None
+    cycle(rt, 0.0)
+    rt.apply_due_events()
+    assert rt.weight_on_bit == 40000.0
+
+
+def test_commands_from_others_are_ignored_and_nan_rejected():
+    rt = device()
+    assert "inactive" in cycle(rt, 100.0, name="other")
+    assert rt.commanded_torque == 0.0
+    assert "non-finite" in rt.submit_command(math.nan, "c", rt.time)
+    assert rt.take_faults() & FAULT_COMMAND_REJECTED
+    assert np.all(np.isfinite(rt.state.x))
+
+
+def test_switch_is_scheduled_at_a_cycle_boundary():
+    rt = device()
+    cycle(rt, 0.0)
+    t = rt.request_switch("new", at_time=0.0531)
+    assert t == pytest.approx(0.06)
+    while rt.time < 0.06 - 1e-9:
+        assert rt.apply_due_events() == [] or rt.active_controller == "c"
+        rt.submit_command(0.0, "c", rt.time)
+        rt.advance()
+    assert ("switch", "new") in rt.apply_due_events()
+    assert rt.active_controller == "new" and rt.time == pytest.approx(0.06)
+
+
+def test_noise_is_seeded_and_quantised():
+    a = device(speed_noise=0.1, noise_seed=7, speed_quantum=0.01)
+    b = device(speed_noise=0.1, noise_seed=7, speed_quantum=0.01)
+    va, vb = a.measurement()[1], b.measurement()[1]
+    np.testing.assert_array_equal(va, vb)
+    np.testing.assert_allclose(va / 0.01, np.round(va / 0.01), atol=1e-9)
+    assert np.any(va != 0)
+    np.testing.assert_array_equal(a.true_state()[1], 0.0)
+
+
+def test_bad_realism_values():
+    with pytest.raises(ValueError, match="actuator_delay"):
+        Realism(actuator_delay=-1.0)
+    with pytest.raises(ValueError, match="fallback must be one of"):
+        Watchdog(0.03, "panic")

@@ -1,0 +1,68 @@
+"""Integration: the bag tools on the committed example bag, and the benchmark smoke run."""
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from drill_bringup.processes import find_executable, node_env
+from drill_msgs.msg import DrillState
+from graph import QOS, Graph, Listener, stamp
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "bags" / "examples" / "example_smc3_switch"
+
+
+def run(pkg, exe, *args, timeout=180):
+    return subprocess.run([str(find_executable(pkg, exe)), *args], capture_output=True, text=True,
+                          env=node_env(), timeout=timeout)
+
+
+def test_hil_regression_passes_on_the_example_bag_and_fails_on_a_changed_law():
+    ok = run("drill_bringup", "hil_regression", str(EXAMPLE), "--controller", "smc3")
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert '"compared": 1501' in ok.stdout and '"max_abs_difference": 0.0' in ok.stdout
+    changed = run("drill_bringup", "hil_regression", str(EXAMPLE), "--controller", "smc3",
+                  "--param", "surface_gain=0.31")
+    assert changed.returncode == 1 and "FAILED" in changed.stderr
+
+
+def test_replay_republishes_states_with_their_timing(tmp_path):
+    lis = Listener({"/drill/state": (DrillState, QOS)})
+    try:
+        with Graph(tmp_path) as g:
+            t0 = time.monotonic()
+            p = g.start("replay", "drill_bringup", "replay", str(EXAMPLE), "--rate", "10",
+                        "--topics", "/drill/state", "/clock")
+            assert p.wait(60) == 0
+            wall = time.monotonic() - t0
+        time.sleep(0.3)
+        got = lis.get("/drill/state")
+    finally:
+        lis.close()
+    assert [m.sequence for m in got] == list(range(3001))
+    assert stamp(got[-1]) == pytest.approx(30.0)
+    assert wall > 1.5  # the recorded ~4 s of wall time at rate 10, after 1 s of discovery
+
+
+def test_report_and_truncated_bag_errors(tmp_path):
+    rep = run("drill_bringup", "report", str(EXAMPLE), "--out", str(tmp_path / "r"))
+    assert rep.returncode == 0 and (tmp_path / "r" / "example_smc3_switch.png").exists()
+    assert "stick_events_after_switch_on" in rep.stdout
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    data = (EXAMPLE / "example_smc3_switch_0.mcap").read_bytes()
+    (bad / "bad_0.mcap").write_bytes(data[: len(data) // 3])
+    rep = run("drill_bringup", "report", str(bad))
+    assert rep.returncode == 1 and "bag_recover" in rep.stderr
+    fixed = run("drill_bringup", "bag_recover", str(bad), "--out", str(tmp_path / "fixed"))
+    assert fixed.returncode == 0 and "recovered" in fixed.stdout
+
+
+def test_benchmark_smoke_run(tmp_path):
+    out = run("drill_bringup", "bench", "--smoke", "--out", str(tmp_path), timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = (tmp_path / "benchmarks_smoke.md").read_text()
+    assert "| lockstep / ping-pong |" in doc and "lost: **0**" in doc
