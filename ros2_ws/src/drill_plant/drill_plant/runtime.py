@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .friction import PHASE_SLIP, PHASE_STICK
+from .friction import PHASE_SLIP, PHASE_STICK, bit_friction_torque
 from .integrator import HybridIntegrator, HybridState
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
@@ -257,7 +257,7 @@ class PlantRuntime:
         u = self.torque_in_force(timed_out)
         before = (self.state.x.copy(), self.state.stuck.copy(), self.state.direction.copy())
         phase = int(self.integrator.advance(self.state, self.control_period, u, self.weight_on_bit)[0])
-        if not np.all(np.isfinite(self.state.x)):
+        if not math.isfinite(float(self.state.x.sum())):
             # never publish a non-finite state: keep the last good one
             self.state.x, self.state.stuck, self.state.direction = before
             raise FloatingPointError(f"integration diverged at t = {self.time:.3f} s with u = {u:g} N m")
@@ -271,7 +271,10 @@ class PlantRuntime:
         return x[:nb].copy(), x[nb:2 * nb].copy()
 
     def bit_torque(self) -> float:
-        return float(self.integrator.bit_torque(self.state, np.array([self.weight_on_bit]))[0])
+        """T_b of Eq. (2) at the current state [N m] (pointwise law, one simulation)."""
+        angles, velocities = self.true_state()
+        tau_r = float(self.model.reaction_torque(angles, velocities))
+        return bit_friction_torque(self.params, float(velocities[-1]), tau_r, self.weight_on_bit)[0]
 
     def measurement(self) -> tuple[np.ndarray, np.ndarray]:
         """Angles and velocities as the sensors report them."""
