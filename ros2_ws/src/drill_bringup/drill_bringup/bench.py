@@ -169,20 +169,19 @@ def _cpu(pid: int) -> float:
 
 
 def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
+    """Lockstep plant + constant controller, nothing else listening; the plant times its own steps."""
+    import re
     steps = 300 if smoke else 3000
     pr = _Procs(log_dir)
-    lis = _Listener()
     try:
         pr.start("constant", "drill_controller", "constant")
         plant = pr.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
                          "-p", f"duration:={steps * 0.01}", "-p", "initial_torque:=3300.0")
         plant.wait(120)
-        time.sleep(0.3)
-        t = sorted(lis.states.values())
-        rate = (len(t) - 1) / (t[-1] - t[0])
     finally:
-        lis.close()
         pr.close()
+    found = re.search(r"\(([\d.]+) steps/s\)", (log_dir / "plant.log").read_text())
+    rate = float(found.group(1))
     pong = processes.start_module("drill_bringup.pingpong", ["pong"])
     try:
         out = subprocess.run([sys.executable, "-m", "drill_bringup.pingpong", "ping", str(steps)],
@@ -240,11 +239,14 @@ def bench_recorder(smoke: bool, out: Path) -> dict:
     wall = time.perf_counter() - t0
     summ = bag_summary(bag)
     expected = int(round(duration / 0.001)) + 1
+    import re
+    log = (bag.parent / f"{bag.name}_logs" / "plant.log").read_text()
+    recording_rate = float(re.search(r"\(([\d.]+) steps/s\)", log).group(1))
     size = sum(f.stat().st_size for f in bag.glob("*.mcap"))
     return {"duration_s": duration, "states_recorded": summ["topics"]["/drill/state"],
             "states_published": expected, "commands_recorded": summ["topics"]["/drill/torque_cmd"],
             "lost": expected - summ["topics"]["/drill/state"],
-            "messages_per_wall_s": summ["messages"] / wall,
+            "messages_per_wall_s": summ["messages"] / wall, "lockstep_steps_per_s_while_recording": recording_rate,
             "bag_bytes_per_sim_minute_1khz": size / duration * 60}
 
 
@@ -330,7 +332,8 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
          "Raw numbers: `benchmarks.json`.", "", "## Targets", "", "| figure | measured | target | met |", "|---|---|---|---|"]
     for name, get, target, ok in TARGETS:
         v = get(r)
-        L.append(f"| {name} | {v:.4g} | {target} | {'yes' if ok(v) else '**no**'} |")
+        verdict = "not judged (smoke sizes)" if smoke else ("yes" if ok(v) else "**no**")
+        L.append(f"| {name} | {v:.4g} | {target} | {verdict} |")
     L += ["", "## Offline engine (closed loop, SMC-III, Liu n = 1)", "",
           "| torque source | simulated | ours [s] | scipy solve_ivp + events [s] | speed-up |", "|---|---|---|---|---|"]
     for key in ("1000 Hz", "100 Hz"):
@@ -351,10 +354,12 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           "and the law), not a different algorithm. At the paper's 100 Hz the same run is 10x cheaper.", "",
           "## ROS graph", ""]
     ls = r["lockstep"]
-    L += [f"Lockstep (plant + constant controller, 100 Hz states, {ls['steps']} steps): "
+    L += [f"Lockstep (plant + constant controller, {ls['steps']} steps): "
           f"**{ls['lockstep_steps_per_s']:.0f} steps/s**; bare two-process ping-pong with the same messages: "
-          f"{ls['pingpong_round_trips_per_s']:.0f} round trips/s; ratio **{ls['ratio']:.2f}**. Each lockstep step "
-          "adds the plant's integration and message building to the round trip.", "",
+          f"{ls['pingpong_round_trips_per_s']:.0f} round trips/s; ratio **{ls['ratio']:.2f}**. The plant times its "
+          "own steps (first state to last) and nothing else listens; every further subscriber shares the two "
+          f"cores: with the recorder the same loop runs at {r['recorder']['lockstep_steps_per_s_while_recording']:.0f} "
+          "steps/s (1 kHz states, below).", "",
           "| realtime | achieved | period jitter p50 / p99 / max [ms] | state->command p50 / p99 [ms] | CPU plant / controller |",
           "|---|---|---|---|---|"]
     for rt in r["realtime"]:

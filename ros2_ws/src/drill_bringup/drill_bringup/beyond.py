@@ -93,6 +93,24 @@ def realism(figdir: Path) -> tuple[list[str], dict]:
     return lines, out
 
 
+def findings(real: dict) -> list[str]:
+    """One computed line per law: what the realism cases did to it."""
+    out = []
+    for prefix in sorted({k.split(": ")[0] for k in real}):
+        cases = {k.split(": ", 1)[1]: m for k, m in real.items() if k.startswith(prefix + ": ")}
+        base = cases["none"]
+        settled = {c: m["settling_time"] for c, m in cases.items()}
+        worst = max(settled, key=lambda c: math.inf if settled[c] is None else settled[c])
+        chat = max(cases, key=lambda c: cases[c]["torque_peak_to_peak"])
+        sticks = sum(m["stick_events_after_switch_on"] for m in cases.values())
+        ws = "never settles" if settled[worst] is None else f"settles at {settled[worst]:.1f} s"
+        out.append(f"- **{prefix}**: {sticks} stick events after switch-on over all {len(cases)} cases; slowest "
+                   f"case {worst!r} ({ws} after switch-on, vs {base['settling_time']:.1f} s without realism); "
+                   f"largest torque peak-to-peak {cases[chat]['torque_peak_to_peak']:.0f} N m with {chat!r} "
+                   f"(vs {base['torque_peak_to_peak']:.1f} N m).")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs")
@@ -118,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
            "## Realism: delay, saturation, rate limit, sensor noise", "",
            "Through the plant node's cycle (`PlantRuntime`): the delay is whole control periods of dead time, "
            "saturation clamps the applied torque, noise is Gaussian on every measured speed (seeded).", "",
-           *real_lines, "", "![](figures/beyond/delay_smc3.png)", "", "![](figures/beyond/delay_smc1.png)", "",
+           *real_lines, "", "Computed from the table:", "", *findings(real), "",
+           "![](figures/beyond/delay_smc3.png)", "", "![](figures/beyond/delay_smc1.png)", "",
            "![](figures/beyond/delay_soft_torque.png)", ""]
     path = out / "beyond_paper.md"
     path.write_text("\n".join(doc))

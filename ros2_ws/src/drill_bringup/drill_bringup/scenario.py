@@ -26,13 +26,13 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
 from drill_controller.base import ConfigError, ControlLaw, Measurement
 from drill_controller.metrics import compute_metrics
 from drill_controller.registry import make_law
 from drill_plant.parameters import DrillStringParameters, ParameterError, load_parameters
 from drill_plant.simulate import SimulationResult, simulate
+from drill_plant.yaml_files import available, read_yaml
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -103,7 +103,7 @@ class Scenario:
 
 
 def available_scenarios() -> list[str]:
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+    return available(SCENARIO_DIR)
 
 
 def _number(where: str, v: Any, minimum: float | None = None, strict: bool = False) -> float:
@@ -122,17 +122,7 @@ def load_scenario(source: str | Path) -> Scenario:
     ScenarioError
         Broken YAML, unknown keys, unknown controllers or laws, bad values.
     """
-    path = Path(source)
-    if not path.suffix:
-        path = SCENARIO_DIR / f"{source}.yaml"
-        if not path.exists():
-            raise ScenarioError(f"unknown scenario {str(source)!r}; available: {available_scenarios()}")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario {path}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"broken YAML in {path}: {exc}") from exc
+    data, path = read_yaml(source, "scenario", ScenarioError, SCENARIO_DIR)
     return scenario_from_dict(data, str(path))
 
 

@@ -5,7 +5,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
+from drill_plant.yaml_files import read_yaml
 
 from .base import ConfigError, ControlLaw, TorqueLimits
 from .constant import ConstantTorque
@@ -80,13 +80,8 @@ def make_law(law: str, params: Mapping[str, Any] | None = None, name: str | None
 
 def load_gains(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read a YAML file mapping law name -> parameters; validated by building each law."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except OSError as exc:
-        raise ConfigError(f"cannot read {path}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"broken YAML in {path}: {exc}") from exc
+    data, path = read_yaml(path, "gains", ConfigError)
+    data = data or {}
     if not isinstance(data, Mapping) or not all(isinstance(v, Mapping) for v in data.values()):
         raise ConfigError(f"{path}: expected a mapping of controller name -> parameters")
     for law, params in data.items():

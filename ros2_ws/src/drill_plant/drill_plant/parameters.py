@@ -11,7 +11,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
+from .yaml_files import available, read_yaml
 
 PRESET_DIR = Path(__file__).resolve().parent / "presets"
 
@@ -146,7 +146,7 @@ def _validate(p: DrillStringParameters) -> None:
 
 def available_presets() -> list[str]:
     """Names of the YAML presets shipped with the package."""
-    return sorted(f.stem for f in PRESET_DIR.glob("*.yaml"))
+    return available(PRESET_DIR)
 
 
 def load_parameters(source: str | Path, **overrides: Any) -> DrillStringParameters:
@@ -157,17 +157,7 @@ def load_parameters(source: str | Path, **overrides: Any) -> DrillStringParamete
     ParameterError
         Unknown preset, unreadable or broken YAML, or an invalid value.
     """
-    path = Path(source)
-    if not path.suffix:
-        path = PRESET_DIR / f"{source}.yaml"
-        if not path.exists():
-            raise ParameterError(f"unknown preset {str(source)!r}; available: {available_presets()}")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {path}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"broken YAML in {path}: {exc}") from exc
+    data, path = read_yaml(source, "preset", ParameterError, PRESET_DIR)
     if isinstance(data, Mapping) and "drill_string" in data:
         data = data["drill_string"]
     if not isinstance(data, Mapping):

@@ -140,6 +140,7 @@ class PlantNode(Node):
                 self.get_logger().info(f"weight on bit {value:g} N from t = {self.rt.time:.3f} s")
         if self.rt.k == 0:
             self.active_pub.publish(String(data=self.rt.active_controller))
+            self._first_state_wall = time.monotonic()
         self.publish_state()
         self._awaiting, self._wait_start = True, time.monotonic()
 
@@ -162,7 +163,9 @@ class PlantNode(Node):
             self._fallback_logged = False
         if self.duration and self.rt.time >= self.duration - 1e-9:
             self.publish_state()
-            self.get_logger().info(f"duration {self.duration:g} s reached; counters {self.rt.counters}")
+            wall = time.monotonic() - self._first_state_wall
+            self.get_logger().info(f"duration {self.duration:g} s reached: {self.rt.k} steps in {wall:.3f} s wall "
+                                   f"({self.rt.k / wall:.1f} steps/s); counters {self.rt.counters}")
             self.done = True
             return
         self.begin_cycle()
