@@ -148,3 +148,13 @@ def test_controller_bad_gain_fails_with_a_named_message(tmp_path, exe, args, mat
         p = g.start(exe, "drill_controller", exe, "--ros-args", *args)
         assert p.wait(20) == 2
         assert match in g.log(exe)
+
+
+def test_plant_reads_a_params_file(tmp_path, listener):
+    from drill_bringup.processes import find_executable
+    cfg = find_executable("drill_plant", "plant").parents[2] / "share/drill_plant/config/plant.yaml"
+    assert cfg.exists()
+    with Graph(tmp_path) as g:
+        g.start("plant", "drill_plant", "plant", "--ros-args", "--params-file", str(cfg))
+        listener.wait_for(lambda: len(listener.get("/drill/state")) > 5, 20, "states")
+        assert listener.get("/drill/state")[-1].weight_on_bit == 35000.0

@@ -73,7 +73,7 @@ def industrial(figdir: Path) -> tuple[list[str], dict]:
 
 def realism(figdir: Path) -> tuple[list[str], dict]:
     cases = [("none", {})]
-    cases += [(f"actuator delay {d * 1e3:g} ms", {"actuator_delay": d}) for d in (0.02, 0.05, 0.1, 0.2)]
+    cases += [(f"actuator delay {d * 1e3:g} ms", {"actuator_delay": d}) for d in (0.02, 0.05, 0.1, 0.2, 0.5, 1.0)]
     cases += [(f"saturation {u:g} N m", {"max_torque": u, "min_torque": 0.0}) for u in (5000.0, 4000.0)]
     cases += [("rate limit 2,000 N m/s", {"torque_rate_limit": 2000.0})]
     cases += [(f"speed noise {s:g} rad/s (seed 1)", {"speed_noise": s, "noise_seed": 1}) for s in (0.01, 0.05)]
