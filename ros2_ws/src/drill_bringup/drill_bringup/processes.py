@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import IO, Mapping, Sequence
@@ -59,7 +60,6 @@ def start(package: str, executable: str, args: Sequence[str] = (),
 def start_module(module: str, args: Sequence[str] = (), env: Mapping[str, str] | None = None,
                  log: IO | None = None) -> subprocess.Popen:
     """Start ``python -m module args...`` (helpers that are not ROS executables)."""
-    import sys
     return subprocess.Popen([sys.executable, "-m", module, *args], env=node_env(env),
                             stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
                             start_new_session=True)

@@ -22,15 +22,19 @@ import rclpy
 from rclpy.node import Node
 
 from drill_msgs.srv import SetWeightOnBit, SwitchController
+from drill_plant.plant_node import PARAMETERS as PLANT_PARAMETERS
 from std_srvs.srv import Trigger
 
 from . import processes
 from .scenario import Scenario, ScenarioError, load_scenario
 
 
-def _ros_value(v) -> str:
+def _ros_value(v, keep_int: bool = False) -> str:
+    """A ``-p name:=value`` value; numbers become doubles unless ``keep_int`` (the node declares the type)."""
     if isinstance(v, bool):
         return "true" if v else "false"
+    if isinstance(v, int) and keep_int:
+        return str(v)
     if isinstance(v, (int, float)):
         return repr(float(v))
     return str(v)
@@ -55,7 +59,8 @@ def plant_args(sc: Scenario, mode: str, extra: dict | None = None) -> list[str]:
         params[name] = value
     args = ["--ros-args"]
     for k, v in params.items():
-        args += ["-p", f"{k}:={_ros_value(v) if not isinstance(v, int) or isinstance(v, bool) else v}"]
+        declared = PLANT_PARAMETERS[k][0]
+        args += ["-p", f"{k}:={_ros_value(v, keep_int=isinstance(declared, int) and not isinstance(declared, bool))}"]
     return args
 
 
