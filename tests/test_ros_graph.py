@@ -104,13 +104,22 @@ def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
     with Graph(tmp_path) as g:
         g.start("plant", "drill_plant", "plant", *PLANT_RT)
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
-        g.start("smc3", "drill_controller", "smc3")
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 100, 30, "states")
+        # a controller process started mid-run
+        g.start("smc3", "drill_controller", "smc3")
+        listener.wait_for(lambda: "smc3" in listener.node.get_node_names(), 20, "smc3 in the graph")
         res = listener.call(SwitchController, "/drill/switch_controller",
                             SwitchController.Request(activate_controller="nope", strictness=2))
         assert not res.ok and "not running" in res.message
-        res = listener.call(SwitchController, "/drill/switch_controller",
-                            SwitchController.Request(activate_controller="smc3", strictness=2))
+        # the plant discovers the new node on its own (up to ~1 s): a strict switch is refused until then
+        deadline = time.monotonic() + 10
+        while True:
+            res = listener.call(SwitchController, "/drill/switch_controller",
+                                SwitchController.Request(activate_controller="smc3", strictness=2))
+            if res.ok or time.monotonic() > deadline:
+                break
+            assert "not running" in res.message
+            time.sleep(0.2)
         assert res.ok, res.message
         listener.wait_for(lambda: any(m.active_controller == "smc3" for m in listener.get("/drill/state")),
                           5, "switch")
@@ -158,3 +167,29 @@ def test_plant_reads_a_params_file(tmp_path, listener):
         g.start("plant", "drill_plant", "plant", "--ros-args", "--params-file", str(cfg))
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 5, 20, "states")
         assert listener.get("/drill/state")[-1].weight_on_bit == 35000.0
+
+
+def test_drive_saturation_is_applied_and_flagged(tmp_path, listener):
+    with Graph(tmp_path) as g:
+        g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "max_torque:=2000.0")
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+        listener.wait_for(lambda: any(m.commanded_torque == 6000.0 for m in listener.get("/drill/state")),
+                          20, "commands")
+        time.sleep(0.2)
+        last = listener.get("/drill/state")[-1]
+        assert last.applied_torque == 2000.0 and last.faults & DrillState.FAULT_TORQUE_SATURATED
+
+
+def test_sigterm_finalises_the_bag(tmp_path):
+    from drill_bringup.bag import read_messages
+    bag = tmp_path / "term"
+    with Graph(tmp_path) as g:
+        rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+        g.start("plant", "drill_plant", "plant", *PLANT_RT)
+        g.start("constant", "drill_controller", "constant")
+        time.sleep(4.0)
+        os.kill(rec.pid, signal.SIGTERM)
+        assert rec.wait(10) == 0
+    assert (bag / "metadata.yaml").exists()
+    seqs = [m.sequence for _, m, _ in read_messages(bag, ["/drill/state"])]
+    assert len(seqs) > 100 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))
