@@ -35,9 +35,9 @@ def _marks(ax, trace: RunTrace) -> None:
                     fontsize=7, rotation=90, va="bottom", ha="right", color="purple")
 
 
-def plot_run(trace: RunTrace, path: str | Path, title: str = "") -> Path:
-    """(a) table and bit speed, (b) torque, (c) s if present - the paper's Figs. 6-9 layout."""
-    panels = 3 if trace.sliding_surface is not None else 2
+def plot_run(trace: RunTrace, path: str | Path, title: str = "", with_surface: bool = True) -> Path:
+    """(a) table and bit speed, (b) torque - the paper's Figs. 6, 7, 9 - and (c) s if present and wanted."""
+    panels = 3 if with_surface and trace.sliding_surface is not None else 2
     fig, axes = plt.subplots(panels, 1, figsize=(7, 2.3 * panels + 0.4), sharex=True)
     speeds_axes(axes[0], trace.time, trace.table_speed, trace.bit_speed, title or trace.label)
     axes[0].set_xlabel("")

@@ -125,7 +125,8 @@ def make_figures(traces: dict[str, RunTrace], figdir: Path) -> dict[str, Path]:
     for fig, (names, layout) in FIGURES.items():
         path = figdir / f"{fig}.png"
         if layout == "run":
-            paths[fig] = plot_run(traces[names[0]], path, traces[names[0]].label)
+            # the paper's layout: speeds and torque (s appears only in Fig. 8)
+            paths[fig] = plot_run(traces[names[0]], path, traces[names[0]].label, with_surface=False)
         elif layout == "torque":
             labelled = [RunTrace(f"delta = {n.split('delta')[-1] if 'delta' in n else '0.1'}", t.time,
                                  t.table_speed, t.bit_speed, t.torque, t.sliding_surface)
