@@ -168,6 +168,8 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
             raise RuntimeError(f"plant did not finish within {limit:.0f} s (logs: {log_dir})")
         if plant.returncode != 0:
             raise RuntimeError(f"plant exited with {plant.returncode} (logs: {log_dir})")
+        # the answer to the last state is still on its way to the recorder
+        time.sleep(0.5)
     finally:
         processes.stop_all(procs[::-1])
         for log in logs:

@@ -9,7 +9,7 @@ Definitions (SI units; ``window`` = 20 s unless stated):
 * stuck fraction: share of samples after switch-on with the bit stuck;
 * SSI: (max omega_b - min omega_b) / (2 mean omega_b) over the last window
   (inf when the mean is 0);
-* final |s|: |s| at the last sample, and its max over the last window;
+* final |s|: |s| at the last sample that has one, and its max over the last window;
 * chattering: total variation of the torque per second and the torque
   peak-to-peak over the last window.
 """
@@ -78,6 +78,7 @@ def compute_metrics(time: np.ndarray, table_speed: np.ndarray, bit_speed: np.nda
         out["ssi_before_switch_on"] = stick_slip_index(np.asarray(bit_speed)[pre])
     if sliding_surface is not None:
         s = np.abs(np.asarray(sliding_surface, dtype=float))
-        out["final_abs_s"] = float(s[-1])
-        out["max_abs_s_last_window"] = float(np.nanmax(s[last]))
+        finite = np.flatnonzero(np.isfinite(s))  # a bag may lack the answer to its last state
+        out["final_abs_s"] = float(s[finite[-1]]) if finite.size else float("nan")
+        out["max_abs_s_last_window"] = float(np.nanmax(s[last])) if np.isfinite(s[last]).any() else float("nan")
     return out

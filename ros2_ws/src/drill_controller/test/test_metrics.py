@@ -39,3 +39,11 @@ def test_unsettled_run_and_stick_events():
     m = compute_metrics(T, np.full_like(T, 2.0), np.full_like(T, 2.0), np.ones_like(T), phase, 3.0, 0.0)
     assert m["settling_time"] is None
     assert m["stick_events_after_switch_on"] == 10  # t = 10, 20, ..., 100
+
+
+def test_final_s_skips_a_missing_last_answer():
+    s = np.linspace(1.0, 0.1, len(T))
+    s[-1] = np.nan
+    m = compute_metrics(T, np.full_like(T, 3.0), np.full_like(T, 3.0), np.ones_like(T), np.full(len(T), 2),
+                        3.0, 0.0, sliding_surface=s)
+    assert m["final_abs_s"] == pytest.approx(s[-2])
