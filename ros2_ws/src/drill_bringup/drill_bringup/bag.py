@@ -245,7 +245,3 @@ def bag_summary(bag: str | Path) -> dict[str, Any]:
     return {"messages": meta["message_count"],
             "topics": {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]},
             "duration_s": meta["duration"]["nanoseconds"] * 1e-9}
-
-
-def dumps(obj: Any) -> str:
-    return json.dumps(obj, sort_keys=True, default=str)
