@@ -34,6 +34,9 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+#: wall time the plant waits, after the last state, for its answer [s]
+FINAL_ANSWER_WAIT = 2.0
+
 PARAMETERS = {
     # name: (default, description)
     "preset": ("liu", "drill-string preset name or YAML file"),
@@ -99,6 +102,8 @@ class PlantNode(Node):
         self.lockstep = p["clock_mode"] == "lockstep"
         self.duration = float(p["duration"])
         self.done = False
+        # after the last state: wall time by which its answer must have arrived (None: running)
+        self._final_deadline: float | None = None
 
         self.state_pub = self.create_publisher(DrillState, "/drill/state", CONTROL_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
@@ -166,7 +171,9 @@ class PlantNode(Node):
             wall = time.monotonic() - self._first_state_wall
             self.get_logger().info(f"duration {self.duration:g} s reached: {self.rt.k} steps in {wall:.3f} s wall "
                                    f"({self.rt.k / wall:.1f} steps/s); counters {self.rt.counters}")
-            self.done = True
+            # exiting at once can drop the last state before the controller has it, and its answer
+            # would be missing from the record: wait for that answer (bounded)
+            self._final_deadline = time.monotonic() + FINAL_ANSWER_WAIT
             return
         self.begin_cycle()
 
@@ -202,8 +209,15 @@ class PlantNode(Node):
             self.begin_cycle()
         return res
 
+    def check_final_answer(self) -> None:
+        if self._final_deadline is not None and time.monotonic() > self._final_deadline:
+            self.get_logger().warning(f"no answer to the last state {self.rt.k} within {FINAL_ANSWER_WAIT:g} s")
+            self.done = True
+
     def on_realtime_tick(self) -> None:
-        if not self._started or self.done:
+        if self._final_deadline is not None:
+            self.check_final_answer()
+        if not self._started or self.done or self._final_deadline is not None:
             return
         # keep simulated time on the wall clock: a late tick catches up (at most 10 steps)
         due = (time.monotonic() - self._start_wall) * self.cfg["real_time_factor"] / self.rt.control_period
@@ -213,6 +227,9 @@ class PlantNode(Node):
                 break
 
     def on_lockstep_watch(self) -> None:
+        if self._final_deadline is not None:
+            self.check_final_answer()
+            return
         if not self._started and self._start_allowed:
             # lockstep starts once the active controller listens and answers
             ready = (self.rt.active_controller in self.get_node_names()
@@ -229,6 +246,9 @@ class PlantNode(Node):
     # -- inputs -------------------------------------------------------------
     def on_command(self, msg: TorqueCommand) -> None:
         rt = self.rt
+        if self._final_deadline is not None:
+            self.done = self.done or (msg.state_sequence == rt.k and msg.controller == rt.active_controller)
+            return
         if self.lockstep and msg.state_sequence != rt.k:
             return  # an answer to an old state
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
