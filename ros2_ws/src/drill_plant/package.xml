@@ -12,6 +12,7 @@
   <depend>std_srvs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>drill_msgs</depend>
+  <build_depend>python3-dev</build_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

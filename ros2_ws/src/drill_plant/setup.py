@@ -1,6 +1,6 @@
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = "drill_plant"
 
@@ -9,6 +9,9 @@ setup(
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
     package_data={package_name: ["presets/*.yaml"]},
+    # the single-simulation integrator path in C (drill_plant/integrator.py falls back to numpy without it)
+    ext_modules=[Extension("drill_plant._hybrid_core", ["drill_plant/_hybrid_core.c"],
+                           extra_compile_args=["-O2", "-std=c99"])],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -16,7 +19,7 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="drill-sim maintainers",
     maintainer_email="drill-sim@example.org",
     description="Lumped-parameter drill-string plant with exact stick/slip friction (ROS 2 node + ROS-free core).",

@@ -34,30 +34,42 @@ class Measurement:
     velocities: np.ndarray
     applied_torque: float = 0.0
 
+    def __post_init__(self) -> None:
+        # laws read these scalars many times per update: convert once, as Python floats
+        # (numpy calls on arrays this small cost microseconds each)
+        ang = self.angles.tolist() if isinstance(self.angles, np.ndarray) else list(self.angles)
+        vel = self.velocities.tolist() if isinstance(self.velocities, np.ndarray) else list(self.velocities)
+        shape_ok = len(vel) >= 3 and len(ang) == len(vel)
+        finite = shape_ok and math.isfinite(self.time) and all(map(math.isfinite, ang)) \
+            and all(map(math.isfinite, vel))
+        scalars = (float(vel[0]), float(ang[0] - ang[1]), float(vel[1]), float(vel[-1])) if shape_ok \
+            else (math.nan,) * 4
+        object.__setattr__(self, "_scalars", scalars)
+        object.__setattr__(self, "_finite", finite)
+
     @property
     def table_speed(self) -> float:
         """x1 = dphi_t/dt [rad/s]."""
-        return float(self.velocities[0])
+        return self._scalars[0]
 
     @property
     def table_twist(self) -> float:
         """x2 = phi_t - phi_1 [rad]."""
-        return float(self.angles[0] - self.angles[1])
+        return self._scalars[1]
 
     @property
     def pipe_speed(self) -> float:
         """x3 = dphi_1/dt, first pipe [rad/s]."""
-        return float(self.velocities[1])
+        return self._scalars[2]
 
     @property
     def bit_speed(self) -> float:
         """x_{2n+5} = dphi_b/dt [rad/s]."""
-        return float(self.velocities[-1])
+        return self._scalars[3]
 
     def is_finite(self) -> bool:
-        return (math.isfinite(self.time) and bool(np.all(np.isfinite(self.angles)))
-                and bool(np.all(np.isfinite(self.velocities))) and len(self.velocities) >= 3
-                and len(self.angles) == len(self.velocities))
+        """Every value finite, at least 3 bodies, as many angles as velocities."""
+        return self._finite
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,11 @@ Everything is vectorised over a leading batch axis; a single simulation is a
 batch of one. Regular steps use :class:`StageRK4`, the same RK4 step written as
 a few matrix products (the modes fixed, the system is linear but for the
 scalar bit friction); sub-steps at switches use the right-hand side directly.
+
+A batch of one spends its time in numpy's per-call overhead, so
+:meth:`HybridIntegrator.advance_single` runs the same algorithm compiled
+(``_hybrid_core.c``, built with the package) when it is available; the numpy
+code is the reference it is tested against (test_hybrid_core.py).
 """
 from __future__ import annotations
 
@@ -26,6 +31,11 @@ import numpy as np
 
 from .friction import PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP, slip_friction_torque
 from .model import DrillStringModel
+
+try:
+    from ._hybrid_core import Core as _CompiledCore
+except ImportError:  # built without a C compiler: the numpy path does everything
+    _CompiledCore = None
 
 #: default integration step [s]: omega_max*h = 0.02 for the Liu string (docs/model.md)
 DEFAULT_STEP = 1e-2
@@ -179,6 +189,10 @@ class HybridIntegrator:
         self._linear = (a, b, fric, a_stick)
         self._stage_cache: dict[float, tuple[StageRK4, StageRK4]] = {}
         self._tau_s_per_newton = model.params.static_friction_coefficient * model.params.bit_radius
+        self.compiled = None if _CompiledCore is None else _CompiledCore(
+            self._inv_inertia.copy(), self._coupling.copy(), self._bit_radius, self._mu_c, self._dmu,
+            self._decay, self._tau_s_per_newton, p.collar_bit_damping, p.collar_bit_stiffness,
+            p.bit_viscous_damping)
 
     # -- dynamics -----------------------------------------------------------
     def rhs(self, x: np.ndarray, torque: np.ndarray, wob: np.ndarray,
@@ -416,3 +430,24 @@ class HybridIntegrator:
         if broke is None:
             return np.where(state.stuck, PHASE_STICK, PHASE_SLIP)
         return np.where(state.stuck, PHASE_STICK, np.where(broke, PHASE_STICK_TO_SLIP, PHASE_SLIP))
+
+    def advance_single(self, state: HybridState, duration: float, torque: float,
+                       wob: float) -> tuple[int, float]:
+        """:meth:`advance` for a batch of one, compiled when available.
+
+        Returns
+        -------
+        phase : int
+            Friction phase at the end (as :meth:`advance`).
+        bit_torque : float
+            Friction torque T_b at the end [N m] (as :meth:`bit_torque`).
+        """
+        if self.compiled is None or state.batch != 1:
+            phase = int(self.advance(state, duration, torque, wob)[0])
+            return phase, float(self.bit_torque(state, np.array([float(wob)]))[0])
+        events = None if state.events is None else []
+        phase, t_b = self.compiled.advance(state.x, state.stuck, state.direction, state.time,
+                                           duration, self.step, torque, wob, events)
+        if events:
+            state.events.extend((0, te, kind) for te, kind in events)
+        return phase, t_b

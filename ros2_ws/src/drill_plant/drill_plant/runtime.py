@@ -256,7 +256,7 @@ class PlantRuntime:
         """Integrate one control period with the torque in force; k -> k+1."""
         u = self.torque_in_force(timed_out)
         before = (self.state.x.copy(), self.state.stuck.copy(), self.state.direction.copy())
-        phase = int(self.integrator.advance(self.state, self.control_period, u, self.weight_on_bit)[0])
+        phase = self.integrator.advance_single(self.state, self.control_period, u, self.weight_on_bit)[0]
         if not math.isfinite(float(self.state.x.sum())):
             # never publish a non-finite state: keep the last good one
             self.state.x, self.state.stuck, self.state.direction = before

@@ -125,19 +125,23 @@ def simulate(params: DrillStringParameters, torque_source: TorqueSource | float,
     phase = np.empty(n_ticks + 1, dtype=np.int8)
     diagnostics: dict[str, np.ndarray] = {}
     phase_k = PHASE_STICK if state.stuck[0] else PHASE_SLIP
+    t_b = float(integ.bit_torque(state, wob[:1])[0])
+    times_list, wob_list = times.tolist(), wob.tolist()
     for k in range(n_ticks + 1):
         x = state.x[0]
         x_log[k] = x
         phase[k] = phase_k
-        bit_torque[k] = integ.bit_torque(state, wob[k:k + 1])[0]
+        if k and wob_list[k] != wob_list[k - 1]:
+            t_b = float(integ.bit_torque(state, wob[k:k + 1])[0])
+        bit_torque[k] = t_b
         if constant is None:
-            out = torque_source(times[k], x[:nb].copy(), x[nb:2 * nb].copy())
+            out = torque_source(times_list[k], x[:nb].copy(), x[nb:2 * nb].copy())
             u = _record_diagnostics(out, k, n_ticks + 1, diagnostics)
         else:
             u = constant
         torque[k] = u
         if k < n_ticks:
-            phase_k = int(integ.advance(state, control_period, u, wob[k])[0])
+            phase_k, t_b = integ.advance_single(state, control_period, u, wob_list[k])
     return SimulationResult(times, x_log[:, :nb], x_log[:, nb:2 * nb], torque, bit_torque,
                             phase, wob, x_log[:, 2 * nb:], control_period, params, diagnostics)
 

@@ -14,14 +14,22 @@ M = DrillStringModel.from_parameters(P)
 U_STICK_SLIP = 3300.0
 
 
-def run(step, duration, torque=U_STICK_SLIP, params=P, events=False):
+def run(step, duration, torque=U_STICK_SLIP, params=P, events=False, compiled=False):
     m = DrillStringModel.from_parameters(params)
     integ = HybridIntegrator(m, step)
     state = HybridState.from_state(m.initial_state())
     if events:
         state.events = []
-    integ.advance(state, duration, torque, params.weight_on_bit)
+    if compiled:
+        assert integ.compiled is not None
+        integ.advance_single(state, duration, torque, params.weight_on_bit)
+    else:
+        integ.advance(state, duration, torque, params.weight_on_bit)
     return m, state
+
+
+# the numpy (batch) path and the compiled single-simulation path
+PATHS = pytest.mark.parametrize("compiled", [False, True], ids=["numpy", "compiled"])
 
 
 def scipy_reference(duration, torque=U_STICK_SLIP, params=P):
@@ -30,9 +38,10 @@ def scipy_reference(duration, torque=U_STICK_SLIP, params=P):
     return np.array(ref.onsets), np.array(ref.sticks), ref.y
 
 
-def test_slip_onsets_and_period_agree_with_event_driven_scipy():
+@PATHS
+def test_slip_onsets_and_period_agree_with_event_driven_scipy(compiled):
     onsets_ref, sticks_ref, y_ref = scipy_reference(60.0)
-    _, state = run(0.01, 60.0, events=True)
+    _, state = run(0.01, 60.0, events=True, compiled=compiled)
     onsets = np.array([t for _, t, k in state.events if k == "slip_onset"])
     sticks = np.array([t for _, t, k in state.events if k == "stick"])
     assert len(onsets) == len(onsets_ref) >= 5
@@ -44,11 +53,12 @@ def test_slip_onsets_and_period_agree_with_event_driven_scipy():
     np.testing.assert_allclose(state.x[0, :2 * M.n_bodies], y_ref, rtol=1e-6, atol=1e-6)
 
 
-def test_fourth_order_convergence_through_events():
-    _, ref = run(0.0025, 20.0)
+@PATHS
+def test_fourth_order_convergence_through_events(compiled):
+    _, ref = run(0.0025, 20.0, compiled=compiled)
     errs = []
     for h in (0.04, 0.02, 0.01):
-        _, s = run(h, 20.0)
+        _, s = run(h, 20.0, compiled=compiled)
         errs.append(np.max(np.abs(s.x[0, :8] - ref.x[0, :8])))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     # observed order of the hybrid scheme (classic RK4 with located switches)
@@ -56,9 +66,10 @@ def test_fourth_order_convergence_through_events():
     assert errs[-1] < 1e-7
 
 
+@PATHS
 @pytest.mark.parametrize("torque,preset", [(3300.0, "liu"), (3500.0, "liu_n4"), (9000.0, "navarro_lopez_4dof")])
-def test_energy_balance(torque, preset):
-    m, s = run(0.01, 80.0, torque, load_parameters(preset))
+def test_energy_balance(torque, preset, compiled):
+    m, s = run(0.01, 80.0, torque, load_parameters(preset), compiled=compiled)
     nb = m.n_bodies
     x = s.x[0]
     w_in, visc, fric = x[2 * nb:]
