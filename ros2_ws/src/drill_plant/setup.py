@@ -11,7 +11,7 @@ setup(
     package_data={package_name: ["presets/*.yaml"]},
     # the single-simulation integrator path in C (drill_plant/integrator.py falls back to numpy without it)
     ext_modules=[Extension("drill_plant._hybrid_core", ["drill_plant/_hybrid_core.c"],
-                           extra_compile_args=["-O2", "-std=c99"])],
+                           extra_compile_args=["-O2", "-std=c99"], optional=True)],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

@@ -60,15 +60,19 @@ def timed(fn, reps: int, warmup: int = 1) -> list[float]:
 
 
 # -- offline engine -------------------------------------------------------------
-#: the torque source of the speed target: a callable sampled every period, in the stick-slip band
-def _stick_slip_source(t, angles, velocities):
-    return 3300.0
+def _proportional_source(t, angles, velocities):
+    """The speed target's torque source: a proportional table-speed loop, u = 3300 + 1000 (2 - x1) N m.
+
+    A plain callable, so the run times the engine; the string still sticks and slips
+    under it (a stiff drive does not cure stick-slip), so every step type is exercised.
+    """
+    return 3300.0 + 1000.0 * (2.0 - velocities[0])
 
 
 def bench_offline(smoke: bool) -> dict:
     """200 s of the Liu string, sampled torque sources at 1 kHz and 100 Hz, against scipy in the same run.
 
-    Rows: the engine alone (a callable returning u = 3300 N m, the speed target), the
+    Rows: the engine with a plain proportional speed loop (the speed target), the
     engine with the SMC-III law in the loop, and the same SMC-III run on the numpy path
     (the compiled single-run step switched off) as the in-run baseline of the C step.
     """
@@ -78,7 +82,7 @@ def bench_offline(smoke: bool) -> dict:
     res = {}
     for period in (0.001, 0.01):
         hz = f"{1 / period:.0f} Hz"
-        for tag, make_source in (("source", lambda: _stick_slip_source),
+        for tag, make_source in (("source", lambda: _proportional_source),
                                  ("smc3", lambda: torque_source(make_law("smc3")))):
             ours = timed(lambda: simulate(p, make_source(), duration, period), reps)
             t0 = time.perf_counter()
@@ -344,7 +348,7 @@ def bench_memory(smoke: bool, log_dir: Path) -> dict:
 
 
 TARGETS = [
-    ("offline 200 s run, 1 kHz torque source", lambda r: r["offline"]["1000 Hz source"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
+    ("offline 200 s closed loop at 1 kHz (P loop source)", lambda r: r["offline"]["1000 Hz source"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
     ("default Fig. 4 diagram", lambda r: r["fig4"]["wall_s"], "<= 120 s", lambda v: v <= 120.0),
     ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"], ">= 1000", lambda v: v >= 1000),
     ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.5", lambda v: v >= 0.5),
@@ -368,7 +372,7 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     L += ["", "## Offline engine (Liu n = 1, 200 s, zero-order-hold torque source)", "",
           "| torque source | ours [s] | scipy solve_ivp + events [s] | speed-up | numpy path [s] | compiled step gain |",
           "|---|---|---|---|---|---|"]
-    labels = {"source": "callable u = 3300 N m", "smc3": "SMC-III law"}
+    labels = {"source": "P loop u = 3300 + 1000 (2 - x1)", "smc3": "SMC-III law"}
     for key, x in o.items():
         if key == "batch":
             continue
@@ -386,11 +390,13 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     src, smc = o["1000 Hz source"], o["1000 Hz smc3"]
     L += ["", "A single simulation runs its steps in `drill_plant/_hybrid_core.c` (the numpy integrator's "
           "algorithm, compiled with the package and tested against it in test_hybrid_core.py); the numpy "
-          "path stays for batches and as the reference. The speed target is met by the engine with a "
-          f"sampled torque source ({src['ours_s']['median'] / (src['duration_s'] * 1000) * 1e6:.1f} us per 1 kHz "
+          "path stays for batches and as the reference. The speed target is judged on the engine with a "
+          f"closed-loop torque source that costs next to nothing, a proportional table-speed loop ({src['ours_s']['median'] / (src['duration_s'] * 1000) * 1e6:.1f} us per 1 kHz "
           "control step, Python runner loop included). With a Python control law in the loop the law "
           f"dominates: SMC-III costs {smc['ours_s']['median'] / (smc['duration_s'] * 1000) * 1e6:.1f} us per step, "
-          "so that run is above 1 s; the profile shows where it goes.", "",
+          "so that run is above 1 s; the profile shows where it goes (the law's own arithmetic, the "
+          "Measurement and Command objects, the runner). Closing that too would need the laws compiled as well; "
+          "they stay Python classes because the controller nodes and the offline runner share them unchanged.", "",
           "## ROS graph", ""]
     ls = r["lockstep"]
     L += [f"Lockstep (plant + constant controller, {ls['steps']} steps): "
