@@ -96,3 +96,16 @@ def test_wrong_state_size_raises():
         integ.compiled.advance(np.zeros(3), st.stuck, st.direction, st.time, 0.01, 0.01, 0.0, 1.0)
     with pytest.raises(ValueError, match="stuck"):
         integ.compiled.advance(st.x, np.zeros(1), st.direction, st.time, 0.01, 0.01, 0.0, 1.0)
+
+
+def test_without_the_extension_the_numpy_path_runs(monkeypatch):
+    from drill_plant import integrator
+    monkeypatch.setattr(integrator, "_CompiledCore", None)
+    p, integ, (ref, single) = _pair("liu")
+    assert integ.compiled is None
+    for k in range(300):
+        phase_ref = int(integ.advance(ref, 0.1, 3300.0, p.weight_on_bit)[0])
+        phase, t_b = integ.advance_single(single, 0.1, 3300.0, p.weight_on_bit)
+        assert phase == phase_ref
+    np.testing.assert_array_equal(single.x, ref.x)
+    assert [e[2] for e in single.events] == [e[2] for e in ref.events]
