@@ -48,6 +48,8 @@ def test_plant_publishes_at_its_rate_and_clock_drives_sim_time(tmp_path, listene
         cmds = listener.get("/drill/torque_cmd")
         assert cmds and cmds[-1].controller == "constant" and cmds[-1].torque == 6000.0
         assert states[-1].applied_torque == 6000.0 and states[-1].active_controller == "constant"
+        # the installed plant runs the compiled integration step and says so
+        assert "compiled integrator" in g.log("plant")
 
 
 def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, listener):

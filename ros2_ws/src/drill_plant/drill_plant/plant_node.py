@@ -131,7 +131,8 @@ class PlantNode(Node):
             self.create_timer(period / p["real_time_factor"], self.on_realtime_tick)
         self.get_logger().info(
             f"plant {p['preset']} n={params.n_pipes} WOB={self.rt.weight_on_bit:g} N, "
-            f"{p['clock_mode']} at {p['publish_rate']:g} Hz, active controller {self.rt.active_controller!r}")
+            f"{p['clock_mode']} at {p['publish_rate']:g} Hz, active controller {self.rt.active_controller!r}, "
+            f"{'compiled' if self.rt.integrator.compiled is not None else 'numpy (no compiled extension)'} integrator")
 
     # -- cycle --------------------------------------------------------------
     def begin_cycle(self) -> None:
