@@ -30,7 +30,6 @@ typedef struct {
     int n;              /* bodies N */
     int m;              /* state size 2N + 3 */
     double *coupling;   /* (2N, 2N) row-major: y = x[:2N] @ coupling */
-    double *damping;    /* (N, N) */
     double *inv_inertia;
     double bit_radius, mu_c, dmu, decay, tau_s_per_newton;
     double cb, kb, crb; /* collar-bit damping, stiffness, bit viscous damping */
@@ -216,7 +215,6 @@ static int get_double_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t size, in
 static void Core_dealloc(Core *self)
 {
     free(self->coupling);
-    free(self->damping);
     free(self->inv_inertia);
     free(self->work);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -251,7 +249,6 @@ static int Core_init(Core *self, PyObject *args, PyObject *kwds)
     self->m = 2 * (int)n + 3;
     self->inv_inertia = malloc(n * sizeof(double));
     self->coupling = malloc(4 * n * n * sizeof(double));
-    self->damping = NULL;
     self->work = malloc((8 * self->m + 2 * n) * sizeof(double));
     if (!self->inv_inertia || !self->coupling || !self->work) {
         PyBuffer_Release(&inv);
