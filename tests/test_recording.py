@@ -70,6 +70,7 @@ def test_fig9_through_ros_matches_the_offline_run(tmp_path):
 
 def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     sc = scenario_from_dict({**SHORT, "duration": 5.0, "control_period": 0.001,
+                             "plant": {"preset": "liu", "step": 0.001},
                              "timeline": [{"time": 0.0, "activate": "constant"}]})
     bag = run_scenario(sc, "lockstep", tmp_path / "khz")
     seqs = [m.sequence for m in states_of(bag)]

@@ -140,7 +140,7 @@ def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
 @pytest.mark.parametrize("args,match", [
     (["-p", "preset:=nope"], "unknown preset 'nope'"),
     (["-p", "clock_mode:=fast"], "clock_mode must be realtime or lockstep"),
-    (["-p", "publish_rate:=-1.0"], "publish_rate must be > 0"),
+    (["-p", "publish_rate:=-1.0"], "publish_rate must be a finite number > 0"),
     (["-p", "fallback:=panic"], "fallback must be one of"),
 ])
 def test_plant_bad_parameters_fail_at_start_with_a_named_message(tmp_path, args, match):
@@ -166,6 +166,7 @@ def test_plant_reads_a_params_file(tmp_path, listener):
     cfg = find_executable("drill_plant", "plant").parents[2] / "share/drill_plant/config/plant.yaml"
     assert cfg.exists()
     with Graph(tmp_path) as g:
+        g.start("constant", "drill_controller", "constant")
         g.start("plant", "drill_plant", "plant", "--ros-args", "--params-file", str(cfg))
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 5, 20, "states")
         assert listener.get("/drill/state")[-1].weight_on_bit == 35000.0

@@ -33,6 +33,7 @@ setup(
             "hil_regression = drill_bringup.hil_regression:main",
             "bench = drill_bringup.bench:main",
             "beyond = drill_bringup.beyond:main",
+            "reliability = drill_bringup.reliability:main",
         ],
     },
 )

@@ -8,6 +8,8 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DrillState.msg"
   "msg/TorqueCommand.msg"
+  "msg/RunStatus.msg"
+  "msg/RecorderStatus.msg"
   "srv/SwitchController.srv"
   "srv/SetWeightOnBit.srv"
   DEPENDENCIES std_msgs

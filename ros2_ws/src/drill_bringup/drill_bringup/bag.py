@@ -16,7 +16,7 @@ from typing import Any, Iterator
 import yaml
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, IndexType, Writer
 
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -116,8 +116,12 @@ class BagWriter:
         self.first_ns: int | None = None
         self.last_ns = 0
         self.closed = False
-        if metadata:
-            self._w.add_metadata("drill_run", {k: str(v) for k, v in metadata.items()})
+        # always one metadata record: an empty metadata index group fails `mcap doctor`
+        self.add_metadata("drill_run", {"writer": "drill_bringup.bag", **(metadata or {})})
+
+    def add_metadata(self, name: str, values: dict[str, str]) -> None:
+        """Store a named string map in the MCAP file (run metadata, integrity verdict)."""
+        self._w.add_metadata(name, {k: str(v) for k, v in values.items()})
 
     def add_topic(self, name: str, type_name: str, qos_yaml: str = "[]") -> None:
         type_name = type_name if "/msg/" in type_name else type_name.replace("/", "/msg/", 1)
@@ -132,16 +136,18 @@ class BagWriter:
         self.first_ns = log_time_ns if self.first_ns is None else min(self.first_ns, log_time_ns)
         self.last_ns = max(self.last_ns, log_time_ns)
 
-    def close(self) -> Path:
+    def close(self, custom_data: dict[str, str] | None = None) -> Path:
         if not self.closed:
             self._w.finish()
             self._f.close()
             self.closed = True
-            write_metadata(self.folder, list(self.topics.values()), self.first_ns or 0, self.last_ns)
+            write_metadata(self.folder, list(self.topics.values()), self.first_ns or 0, self.last_ns,
+                           custom_data)
         return self.folder
 
 
-def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns: int) -> Path:
+def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns: int,
+                   custom_data: dict[str, str] | None = None) -> Path:
     name = folder.name
     total = sum(t.count for t in topics)
     info = {
@@ -159,7 +165,7 @@ def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns
         "relative_file_paths": [f"{name}_0.mcap"],
         "files": [{"path": f"{name}_0.mcap", "starting_time": {"nanoseconds_since_epoch": first_ns},
                    "duration": {"nanoseconds": max(0, last_ns - first_ns)}, "message_count": total}],
-        "custom_data": {},
+        "custom_data": dict(custom_data or {}),
         "ros_distro": "kilted",
     }
     path = folder / "metadata.yaml"
@@ -193,12 +199,23 @@ def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[
                        f"run: ros2 run drill_bringup bag_recover {Path(bag)})") from exc
 
 
-def read_run_metadata(bag: str | Path) -> dict[str, str]:
-    with open(mcap_file(bag), "rb") as f:
-        for m in make_reader(f).iter_metadata():
-            if m.name == "drill_run":
-                return dict(m.metadata)
+def read_run_metadata(bag: str | Path, name: str = "drill_run") -> dict[str, str]:
+    """A named metadata record of the bag ({} if it has none)."""
+    path = mcap_file(bag)
+    try:
+        with open(path, "rb") as f:
+            for m in make_reader(f).iter_metadata():
+                if m.name == name:
+                    return dict(m.metadata)
+    except Exception as exc:  # zero-byte, truncated or not an MCAP file
+        raise BagError(f"cannot read {path}: {exc} (not an MCAP file, or truncated? "
+                       f"try: ros2 run drill_bringup bag_recover {Path(bag)})") from exc
     return {}
+
+
+def read_integrity(bag: str | Path) -> dict[str, Any]:
+    """The recorder's verdict on the record (``{}`` for bags written before it existed)."""
+    return {k: json.loads(v) for k, v in read_run_metadata(bag, "drill_integrity").items()}
 
 
 def recover(bag: str | Path, out: str | Path | None = None) -> tuple[Path, int]:
@@ -213,10 +230,13 @@ def recover(bag: str | Path, out: str | Path | None = None) -> tuple[Path, int]:
     writer: BagWriter | None = None
     id_map: dict[int, str] = {}
     count = 0
+    run_meta: dict[str, str] = {}
     with open(src, "rb") as f:
         try:
             for rec in StreamReader(f, skip_magic=False).records:
-                if isinstance(rec, Schema):
+                if isinstance(rec, Metadata) and rec.name == "drill_run":
+                    run_meta = dict(rec.metadata)
+                elif isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec
@@ -225,7 +245,7 @@ def recover(bag: str | Path, out: str | Path | None = None) -> tuple[Path, int]:
                     if ch is None:
                         continue
                     if writer is None:
-                        writer = BagWriter(folder)
+                        writer = BagWriter(folder, metadata={**run_meta, "recovered_from": str(src)})
                     if rec.channel_id not in id_map:
                         writer.add_topic(ch.topic, schemas[ch.schema_id].name,
                                          ch.metadata.get("offered_qos_profiles", "[]"))

@@ -27,20 +27,7 @@ from drill_plant.reference import closed_loop_reference
 from drill_plant.simulate import simulate, simulate_batch
 
 from . import processes
-
-
-def machine() -> dict:
-    cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")),
-               platform.processor())
-    versions = {}
-    for dist in ("ros-rclpy", "ros-rmw-fastrtps-cpp", "ros-fastdds", "numpy", "scipy", "mcap"):
-        try:
-            versions[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            versions[dist] = "?"
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "kernel": platform.release(), "versions": versions,
-            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "host": platform.node()}
+from .provenance import machine
 
 
 def spread(samples: list[float]) -> dict:
@@ -145,22 +132,6 @@ def bench_fig4(smoke: bool, out: Path) -> dict:
 
 
 # -- ROS graph --------------------------------------------------------------------
-class _Procs:
-    def __init__(self, log_dir: Path) -> None:
-        self.log_dir, self.procs, self.logs = log_dir, {}, []
-
-    def start(self, tag, pkg, exe, *args):
-        log = open(self.log_dir / f"{tag}.log", "w")
-        self.logs.append(log)
-        self.procs[tag] = processes.start(pkg, exe, list(args), log=log)
-        return self.procs[tag]
-
-    def close(self):
-        processes.stop_all(list(self.procs.values()))
-        for log in self.logs:
-            log.close()
-
-
 class _Listener:
     """Receive times of states and commands, on a background thread."""
 
@@ -168,7 +139,7 @@ class _Listener:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from drill_msgs.msg import DrillState, TorqueCommand
-        from .recorder_node import DEEP
+        from drill_plant.qos import RECORD_QOS
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
@@ -176,9 +147,9 @@ class _Listener:
         self.states: dict[int, float] = {}
         self.cmds: dict[int, float] = {}
         self.node.create_subscription(DrillState, "/drill/state",
-                                      lambda m: self.states.setdefault(m.sequence, time.perf_counter()), DEEP)
+                                      lambda m: self.states.setdefault(m.sequence, time.perf_counter()), RECORD_QOS)
         self.node.create_subscription(TorqueCommand, "/drill/torque_cmd",
-                                      lambda m: self.cmds.setdefault(m.state_sequence, time.perf_counter()), DEEP)
+                                      lambda m: self.cmds.setdefault(m.state_sequence, time.perf_counter()), RECORD_QOS)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.stop = False
@@ -207,7 +178,7 @@ def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
     """Lockstep plant + constant controller, nothing else listening; the plant times its own steps."""
     import re
     steps = 300 if smoke else 3000
-    pr = _Procs(log_dir)
+    pr = processes.Group(log_dir)
     try:
         pr.start("constant", "drill_controller", "constant")
         plant = pr.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
@@ -229,7 +200,7 @@ def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
 
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path) -> dict:
-    pr = _Procs(log_dir)
+    pr = processes.Group(log_dir)
     lis = _Listener()
     try:
         c = pr.start(f"constant_{rate:g}", "drill_controller", "constant")
@@ -315,7 +286,7 @@ def bench_report(smoke: bool, out: Path) -> dict:
 def bench_memory(smoke: bool, log_dir: Path) -> dict:
     import psutil
     sim_minutes = 0.2 if smoke else 10.0
-    pr = _Procs(log_dir)
+    pr = processes.Group(log_dir)
     samples: dict[str, list[tuple[float, float]]] = {"plant": [], "controller": [], "recorder": []}
     try:
         rec = pr.start("recorder_mem", "drill_bringup", "record", "--ros-args", "-p",

@@ -23,7 +23,7 @@ from . import processes
 from rclpy.serialization import deserialize_message
 
 from .bag import BagError, read_messages, read_run_metadata
-from .recorder_node import DEEP
+from drill_plant.qos import RECORD_QOS
 from .replay_node import load_raw
 from .scenario_runner import controller_args
 
@@ -38,26 +38,38 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         meta = read_run_metadata(args.bag)
-        spec = json.loads(meta["scenario"])["controllers"][args.controller]
+        if "scenario" not in meta:
+            raise BagError("its run metadata holds no scenario (recorded without the scenario runner?)")
+        controllers = json.loads(meta["scenario"])["controllers"]
+        if args.controller not in controllers:
+            raise BagError(f"the recorded scenario has no controller {args.controller!r} (has: {sorted(controllers)})")
+        spec = controllers[args.controller]
         # the recorded bytes as real ROS messages, to publish them unchanged
         states = [deserialize_message(data, DrillState) for _, _, data in load_raw(args.bag, ["/drill/state"])]
         recorded = {m.state_sequence: m.torque for _, m, _ in read_messages(args.bag, ["/drill/torque_cmd"])
                     if m.controller == args.controller}
-    except (BagError, KeyError) as exc:
-        print(f"hil_regression: cannot use {args.bag}: {exc}", file=sys.stderr)
+    except (BagError, KeyError, ValueError, OSError) as exc:
+        print(f"hil_regression: cannot use {args.bag}: {exc!s}"[:2000], file=sys.stderr)
+        return 2
+    if not states:
+        print(f"hil_regression: {args.bag} holds no /drill/state messages", file=sys.stderr)
         return 2
     params = dict(spec.get("params") or {})
     for kv in args.param:
         key, _, value = kv.partition("=")
-        params[key] = float(value)
+        try:
+            params[key] = float(value)
+        except ValueError:
+            print(f"hil_regression: --param needs KEY=NUMBER, got {kv!r}", file=sys.stderr)
+            return 2
     spec = {**spec, "params": params}
     proc = processes.start("drill_controller", spec["law"], controller_args(args.controller, spec))
     rclpy.init()
     node = rclpy.create_node("drill_hil_regression")
     answers: dict[int, float] = {}
     node.create_subscription(TorqueCommand, "/drill/torque_cmd",
-                             lambda m: answers.__setitem__(m.state_sequence, m.torque), DEEP)
-    pub = node.create_publisher(DrillState, "/drill/state", DEEP)
+                             lambda m: answers.__setitem__(m.state_sequence, m.torque), RECORD_QOS)
+    pub = node.create_publisher(DrillState, "/drill/state", RECORD_QOS)
     worst, compared = 0.0, 0
     try:
         deadline = time.monotonic() + 20

@@ -14,19 +14,19 @@ from rclpy.executors import SingleThreadedExecutor
 
 from drill_msgs.msg import DrillState, TorqueCommand
 
-from .recorder_node import DEEP
+from drill_plant.qos import RECORD_QOS
 
 
 def pong() -> None:
     rclpy.init()
     node = rclpy.create_node("bench_pong")
-    pub = node.create_publisher(TorqueCommand, "/bench/cmd", DEEP)
+    pub = node.create_publisher(TorqueCommand, "/bench/cmd", RECORD_QOS)
 
     def answer(m: DrillState) -> None:
         out = TorqueCommand()
         out.header, out.state_sequence, out.torque = m.header, m.sequence, 1.0
         pub.publish(out)
-    node.create_subscription(DrillState, "/bench/state", answer, DEEP)
+    node.create_subscription(DrillState, "/bench/state", answer, RECORD_QOS)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
@@ -41,9 +41,9 @@ def pong() -> None:
 def ping(n: int, bodies: int = 4) -> float:
     rclpy.init()
     node = rclpy.create_node("bench_ping")
-    pub = node.create_publisher(DrillState, "/bench/state", DEEP)
+    pub = node.create_publisher(DrillState, "/bench/state", RECORD_QOS)
     got = []
-    node.create_subscription(TorqueCommand, "/bench/cmd", lambda m: got.append(m.state_sequence), DEEP)
+    node.create_subscription(TorqueCommand, "/bench/cmd", lambda m: got.append(m.state_sequence), RECORD_QOS)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + 20

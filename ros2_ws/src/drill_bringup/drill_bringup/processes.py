@@ -96,3 +96,49 @@ def stop_all(procs: Sequence[subprocess.Popen], timeout: float = 5.0) -> None:
         except subprocess.TimeoutExpired:
             pass
         stop(p, timeout=0.5)
+
+
+class Group:
+    """The processes of one run, each logging to ``log_dir/<tag>.log``; all stopped by PID on exit.
+
+    ``with Group(log_dir) as g: g.start("plant", "drill_plant", "plant", "--ros-args", ...)``
+    """
+
+    def __init__(self, log_dir: str | Path) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._logs: list[IO] = []
+
+    def _log(self, tag: str) -> IO:
+        log = open(self.log_dir / f"{tag}.log", "w")
+        self._logs.append(log)
+        return log
+
+    def start(self, tag: str, package: str, executable: str, *args: str,
+              env: Mapping[str, str] | None = None) -> subprocess.Popen:
+        """``ros2 run package executable args...`` as ``tag``."""
+        self.procs[tag] = start(package, executable, list(args), env=env, log=self._log(tag))
+        return self.procs[tag]
+
+    def start_module(self, tag: str, module: str, *args: str,
+                     env: Mapping[str, str] | None = None) -> subprocess.Popen:
+        """``python -m module args...`` as ``tag``."""
+        self.procs[tag] = start_module(module, list(args), env=env, log=self._log(tag))
+        return self.procs[tag]
+
+    def log(self, tag: str) -> str:
+        for f in self._logs:
+            f.flush()
+        return (self.log_dir / f"{tag}.log").read_text()
+
+    def close(self) -> None:
+        stop_all(list(self.procs.values())[::-1])
+        for log in self._logs:
+            log.close()
+
+    def __enter__(self) -> "Group":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

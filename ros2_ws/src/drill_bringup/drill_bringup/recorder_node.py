@@ -2,6 +2,12 @@
 
 Subscribes to the drill topics with raw (serialized) subscriptions and writes
 them unchanged to a rosbag2-layout MCAP bag (see :mod:`drill_bringup.bag`).
+It checks what it receives (:mod:`drill_bringup.integrity`): publication
+sequence gaps per publisher, state sequence gaps, head and tail, answers; it
+reports its progress on ``/drill/recorder_status`` (a lockstep plant started
+with ``recorder:=drill_recorder`` never outruns it) and stores the verdict in
+the bag. Exit code 0: complete record; 3: something is missing (the log and
+the bag's ``drill_integrity`` metadata say what).
 SIGINT and SIGTERM finalise the bag; after SIGKILL, ``bag_recover`` rebuilds it.
 """
 from __future__ import annotations
@@ -11,28 +17,36 @@ import signal
 import sys
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, qos_profile_parameter_events
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
-from drill_msgs.msg import DrillState, TorqueCommand
-from drill_plant.node_main import run_node
+from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
+from drill_plant.node_main import Param, declare_parameters, run_node
+from drill_plant.qos import LATCHED_QOS, RECORD_QOS, STREAM_QOS
 
 from .bag import BagError, BagWriter
+from .integrity import RecordIntegrity
+from .provenance import git_revision, machine
 
-DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: topic -> (type, type name, QoS)
 TOPICS = {
-    "/drill/state": (DrillState, "drill_msgs/msg/DrillState", DEEP),
-    "/drill/torque_cmd": (TorqueCommand, "drill_msgs/msg/TorqueCommand", DEEP),
-    "/clock": (Clock, "rosgraph_msgs/msg/Clock", DEEP),
-    "/drill/wob": (Float64, "std_msgs/msg/Float64", DEEP),
-    "/drill/active_controller": (String, "std_msgs/msg/String", LATCHED),
+    "/drill/state": (DrillState, "drill_msgs/msg/DrillState", RECORD_QOS),
+    "/drill/torque_cmd": (TorqueCommand, "drill_msgs/msg/TorqueCommand", RECORD_QOS),
+    "/clock": (Clock, "rosgraph_msgs/msg/Clock", RECORD_QOS),
+    "/drill/wob": (Float64, "std_msgs/msg/Float64", RECORD_QOS),
+    "/drill/active_controller": (String, "std_msgs/msg/String", LATCHED_QOS),
+    "/drill/run_status": (RunStatus, "drill_msgs/msg/RunStatus", LATCHED_QOS),
+    "/parameter_events": (ParameterEvent, "rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),
 }
+#: what a replay publishes a recorded topic with
+REPLAY_QOS = {topic: (STREAM_QOS if qos is RECORD_QOS else qos) for topic, (_t, _n, qos) in TOPICS.items()}
+#: the recorder reports its progress at least every this many states
+STATUS_EVERY = 16
+EXIT_INCOMPLETE = 3
 
 
 def qos_yaml(q: QoSProfile) -> str:
@@ -48,33 +62,95 @@ def qos_yaml(q: QoSProfile) -> str:
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("drill_recorder")
-        self.declare_parameter("bag", "bags/run", ParameterDescriptor(description="bag folder to create"))
-        self.declare_parameter("topics", list(TOPICS), ParameterDescriptor(description="topics to record"))
-        self.declare_parameter("metadata_file", "", ParameterDescriptor(
-            description="JSON file of run metadata (scenario, gains, git revision, ...) stored in the bag"))
-        bag = self.get_parameter("bag").value
-        topics = list(self.get_parameter("topics").value)
+        p = declare_parameters(self, {
+            "bag": Param("bags/run", "bag folder to create"),
+            "topics": Param(list(TOPICS), "topics to record"),
+            "metadata_file": Param("", "JSON file of run metadata (scenario, gains, ...) stored in the bag"),
+            "every_state_answered": Param(False, "lockstep runs: a state without its controller's answer "
+                                                 "(and no plant timeout) counts as a record loss"),
+        })
+        topics = list(p["topics"])
         unknown = sorted(set(topics) - set(TOPICS))
         if unknown:
             raise ValueError(f"cannot record unknown topic(s) {unknown}; known: {sorted(TOPICS)}")
-        meta_file = self.get_parameter("metadata_file").value
-        meta = json.loads(open(meta_file).read()) if meta_file else {}
-        self.writer = BagWriter(bag, metadata=meta)
+        meta = {"recorder_parameters": json.dumps(p), "git_revision": git_revision(),
+                "machine": json.dumps(machine()), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+        if p["metadata_file"]:
+            try:
+                meta.update(json.loads(open(p["metadata_file"]).read()))
+            except (OSError, ValueError) as exc:
+                raise ValueError(f"parameter metadata_file: cannot read {p['metadata_file']}: {exc}") from None
+        self.strict = p["every_state_answered"]
+        self.writer = BagWriter(p["bag"], metadata=meta)
+        self.integrity = RecordIntegrity()
+        self.exit_code = 0
+        self._subs = {}
         for topic in topics:
             msg_type, type_name, qos = TOPICS[topic]
             self.writer.add_topic(topic, type_name, qos_yaml(qos))
-            self.create_subscription(msg_type, topic, self._callback(topic), qos, raw=True)
-        self.get_logger().info(f"recording {topics} to {bag}")
+            self._subs[topic] = self.create_subscription(msg_type, topic, self._callback(topic, msg_type), qos,
+                                                         raw=True)
+        self.status_pub = self.create_publisher(RecorderStatus, "/drill/recorder_status", LATCHED_QOS)
+        self._reported = None
+        self.create_timer(0.05, self.report)
+        self.report()
+        self.get_logger().info(f"recording {topics} to {p['bag']}")
 
-    def _callback(self, topic: str):
-        def cb(data: bytes) -> None:
-            self.writer.write(topic, data, time.time_ns())
+    def _callback(self, topic: str, msg_type):
+        integrity, write = self.integrity, self.writer.write
+
+        def cb(data: bytes, info) -> None:
+            write(topic, data, time.time_ns())
+            gid = info.get("publisher_gid")
+            lost = integrity.publication(topic, bytes(gid["data"]) if gid else None,
+                                         info.get("publication_sequence_number"))
+            if lost:
+                self.get_logger().error(f"{lost} message(s) of {topic} lost before the recorder "
+                                        f"(publication sequence gap)")
+            if msg_type is DrillState:
+                m = deserialize_message(data, DrillState)
+                integrity.state(m.sequence, m.active_controller, m.faults)
+                if m.sequence % STATUS_EVERY == 0:
+                    self.report()
+            elif msg_type is TorqueCommand:
+                m = deserialize_message(data, TorqueCommand)
+                integrity.command(m.state_sequence, m.controller)
+            elif msg_type is RunStatus:
+                m = deserialize_message(data, RunStatus)
+                integrity.run_status(m.state, m.last_sequence, m.expected_states, m.reason)
+                self.report()
         return cb
 
+    def report(self) -> None:
+        """Publish the progress (on a change, or when the plant may be waiting for it)."""
+        i = self.integrity
+        key = (i.last_state, i.last_command, i.messages_lost, i.run_finished,
+               self._count("/drill/state"), self._count("/drill/torque_cmd"))
+        if key == self._reported:
+            return
+        self._reported = key
+        msg = RecorderStatus(recorder=self.get_name(), last_state_sequence=i.last_state,
+                             last_command_sequence=i.last_command, states_written=i.states,
+                             commands_written=i.commands, messages_lost=i.messages_lost,
+                             state_publishers=key[4], command_publishers=key[5], run_finished=i.run_finished)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
+
+    def _count(self, topic: str) -> int:
+        sub = self._subs.get(topic)
+        return sub.get_publisher_count() if sub is not None else 0
+
     def close(self) -> None:
-        folder = self.writer.close()
+        verdict = self.integrity.verdict(self.strict)
+        self.writer.add_metadata("drill_integrity", {k: json.dumps(v) for k, v in verdict.items()})
+        folder = self.writer.close(custom_data={"drill_integrity": json.dumps(verdict)})
         counts = {t.name: t.count for t in self.writer.topics.values()}
-        self.get_logger().info(f"bag {folder} closed: {counts}")
+        if verdict["complete"]:
+            self.get_logger().info(f"bag {folder} closed, complete: {counts}; run {verdict['run_state']}")
+        else:
+            self.exit_code = EXIT_INCOMPLETE
+            self.get_logger().error(f"bag {folder} closed, INCOMPLETE: {'; '.join(verdict['problems'])}; "
+                                    f"counts {counts}")
 
 
 def _finish(node: RecorderNode, executor) -> None:

@@ -14,7 +14,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.serialization import deserialize_message
 
 from .bag import BagError, mcap_file
-from .recorder_node import TOPICS
+from .recorder_node import REPLAY_QOS, TOPICS
 
 
 def load_raw(bag: str, topics: list[str] | None) -> list[tuple[int, str, bytes]]:
@@ -37,20 +37,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--remap", nargs="*", default=[], help="from:=to topic remappings")
     ap.add_argument("--loop", action="store_true")
     args, ros_args = ap.parse_known_args(argv if argv is not None else sys.argv[1:])
+    if not args.rate >= 0 or args.rate == float("inf"):
+        print(f"replay: --rate must be a finite number >= 0, got {args.rate}", file=sys.stderr)
+        return 2
     try:
         msgs = load_raw(args.bag, args.topics)
+        bad_remap = [r for r in args.remap if ":=" not in r]
+        if bad_remap:
+            raise BagError(f"--remap needs from:=to, got {bad_remap}")
+        if not msgs:
+            have = sorted({t for _, t, _ in load_raw(args.bag, None)})
+            raise BagError(f"no messages of {args.topics} in {args.bag} (it has: {have})" if args.topics
+                           else f"{args.bag} holds no messages")
     except BagError as exc:
         print(f"replay: {exc}", file=sys.stderr)
-        return 1
+        return 2
     remap = dict(r.split(":=", 1) for r in args.remap)
     rclpy.init(args=["replay", *ros_args])
     node = rclpy.create_node("drill_replay")
     pubs = {}
     for topic in {t for _, t, _ in msgs}:
         if topic in TOPICS:
-            typ, _name, qos = TOPICS[topic]
-            pubs[topic] = node.create_publisher(typ, remap.get(topic, topic), qos)
-    time.sleep(1.0)  # discovery
+            pubs[topic] = node.create_publisher(TOPICS[topic][0], remap.get(topic, topic), REPLAY_QOS[topic])
+    time.sleep(1.0)  # discovery: a replay has no way to know who is going to listen
     try:
         while True:
             t0_bag, t0 = msgs[0][0], time.monotonic()

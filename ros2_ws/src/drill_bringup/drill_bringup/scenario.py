@@ -158,14 +158,18 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     timeline.sort(key=lambda e: e.time)
     if not any(e.activate for e in timeline):
         raise ScenarioError(f"{source}: the timeline activates no controller")
+    control_period = _number(f"{source}: control_period", data.get("control_period", 0.01), 0.0, strict=True)
+    step = _number(f"{source}: plant.step", plant.get("step", min(0.01, control_period)), 0.0, strict=True)
+    if step > control_period * (1 + 1e-9):
+        raise ScenarioError(f"{source}: plant.step ({step:g} s) must not exceed control_period ({control_period:g} s)")
     sc = Scenario(
         name=str(data.get("name") or Path(source).stem),
         description=str(data.get("description", "")),
         preset=str(plant.get("preset", "liu")),
         plant_overrides=dict(plant.get("overrides") or {}),
-        step=_number(f"{source}: plant.step", plant.get("step", 0.01), 0.0, strict=True),
+        step=step,
         duration=_number(f"{source}: duration", data.get("duration", 200.0), 0.0, strict=True),
-        control_period=_number(f"{source}: control_period", data.get("control_period", 0.01), 0.0, strict=True),
+        control_period=control_period,
         controllers={k: dict(v) for k, v in controllers.items()},
         timeline=timeline, source=source,
         extra={"paper": data["paper"]} if "paper" in data else {},

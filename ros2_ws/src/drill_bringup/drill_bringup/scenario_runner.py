@@ -11,21 +11,25 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import platform
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Sequence
 
 import rclpy
+import yaml
 from rclpy.node import Node
 
+from drill_msgs.msg import RecorderStatus, RunStatus
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 from drill_plant.plant_node import PARAMETERS as PLANT_PARAMETERS
+from drill_plant.qos import LATCHED_QOS
 from std_srvs.srv import Trigger
 
 from . import processes
+from .bag import read_integrity
+from .provenance import git_revision, machine
 from .scenario import Scenario, ScenarioError, load_scenario
 
 
@@ -49,79 +53,104 @@ def controller_args(name: str, spec: dict) -> list[str]:
     return args
 
 
-def plant_args(sc: Scenario, mode: str, extra: dict | None = None) -> list[str]:
+def plant_args(sc: Scenario, mode: str, extra: dict | None = None, preset_file: Path | None = None) -> list[str]:
+    """The plant's ``--ros-args``; with ``preset_file`` the scenario's full parameter set (every override)."""
     first = sc.activations[0]
-    params = {"preset": sc.preset, "step": sc.step, "publish_rate": 1.0 / sc.control_period,
-              "clock_mode": mode, "duration": sc.duration, "initial_controller": first.activate,
-              "wait_for_start": True, **(extra or {})}
-    for key, value in sc.plant_overrides.items():
-        name = {"weight_on_bit": "initial_weight_on_bit"}.get(key, key)
-        params[name] = value
+    params = {"preset": str(preset_file) if preset_file else sc.preset, "step": sc.step,
+              "publish_rate": 1.0 / sc.control_period, "clock_mode": mode, "duration": sc.duration,
+              "initial_controller": first.activate, "wait_for_start": True, **(extra or {})}
+    if preset_file is None:
+        for key, value in sc.plant_overrides.items():
+            name = {"weight_on_bit": "initial_weight_on_bit"}.get(key, key)
+            if name not in PLANT_PARAMETERS:
+                raise ScenarioError(f"plant override {key!r} needs a preset file (run_scenario writes one)")
+            params[name] = value
     args = ["--ros-args"]
     for k, v in params.items():
-        declared = PLANT_PARAMETERS[k][0]
+        if k not in PLANT_PARAMETERS:
+            raise ScenarioError(f"unknown plant parameter {k!r}; known: {sorted(PLANT_PARAMETERS)}")
+        declared = PLANT_PARAMETERS[k].default
         args += ["-p", f"{k}:={_ros_value(v, keep_int=isinstance(declared, int) and not isinstance(declared, bool))}"]
     return args
 
 
-def git_revision() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                              check=True, cwd=Path(__file__).resolve().parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+class RunFailed(RuntimeError):
+    """A scenario run did not complete, or its record is incomplete; the message says why."""
 
 
 class TimelineClient(Node):
-    """Sends the scenario's timeline to the plant and starts it."""
+    """Sends the scenario's timeline to the plant, starts it and follows the run to its end."""
 
     def __init__(self) -> None:
         super().__init__("drill_scenario_runner")
         self.switch = self.create_client(SwitchController, "/drill/switch_controller")
         self.wob = self.create_client(SetWeightOnBit, "/drill/set_weight_on_bit")
         self.start = self.create_client(Trigger, "/drill/start")
+        self.run_status: RunStatus | None = None
+        self.recorder_status: RecorderStatus | None = None
+        self.create_subscription(RunStatus, "/drill/run_status", lambda m: setattr(self, "run_status", m),
+                                 LATCHED_QOS)
+        self.create_subscription(RecorderStatus, "/drill/recorder_status",
+                                 lambda m: setattr(self, "recorder_status", m), LATCHED_QOS)
 
     def call(self, client, request, timeout: float = 10.0):
         if not client.wait_for_service(timeout_sec=timeout):
-            raise RuntimeError(f"service {client.srv_name} not available after {timeout:g} s")
+            raise RunFailed(f"service {client.srv_name} not available after {timeout:g} s")
         future = client.call_async(request)
         rclpy.spin_until_future_complete(self, future, timeout_sec=timeout)
         if future.result() is None:
-            raise RuntimeError(f"service {client.srv_name} did not answer")
+            raise RunFailed(f"service {client.srv_name} did not answer")
         return future.result()
 
-    def wait_for_nodes(self, names: list[str], timeout: float, procs=()) -> None:
+    def wait_until(self, predicate, timeout: float, what: str, procs=()) -> None:
+        """Spin until ``predicate()``; fail if a process exits or after ``timeout``."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            dead = [p.args[0] for p in procs if p.poll() is not None]
+        while not predicate():
+            dead = [(p.args[0], p.returncode) for p in procs if p.poll() is not None]
             if dead:
-                raise RuntimeError(f"process exited during start-up: {dead}")
-            missing = [n for n in names if n not in self.get_node_names()]
-            if not missing:
-                return
-            rclpy.spin_once(self, timeout_sec=0.1)
-        raise RuntimeError(f"nodes did not appear within {timeout:g} s: {missing}")
+                raise RunFailed(f"process exited while waiting for {what}: {dead}")
+            if time.monotonic() > deadline:
+                raise RunFailed(f"{what}: not within {timeout:g} s")
+            rclpy.spin_once(self, timeout_sec=0.05)
 
-    def send_timeline(self, sc: Scenario) -> None:
+    def wait_for_nodes(self, names: list[str], timeout: float, procs=()) -> None:
+        self.wait_until(lambda: all(n in self.get_node_names() for n in names), timeout,
+                        f"nodes {names} in the graph", procs)
+
+    def send_timeline(self, sc: Scenario, timeout: float = 20.0) -> None:
         for ev in sc.timeline:
             if ev.activate and ev is not sc.activations[0]:
                 req = SwitchController.Request(activate_controller=ev.activate,
                                                strictness=SwitchController.Request.STRICT,
                                                activate_at=ev.time)
-                res = self.call(self.switch, req)
-                if not res.ok:
-                    raise RuntimeError(f"switch to {ev.activate} at {ev.time} s refused: {res.message}")
+                # the plant discovers a controller on its own schedule: a strict switch is refused until then
+                deadline = time.monotonic() + timeout
+                while not (res := self.call(self.switch, req)).ok:
+                    if "not running" not in res.message or time.monotonic() > deadline:
+                        raise RunFailed(f"switch to {ev.activate} at {ev.time} s refused: {res.message}")
+                    rclpy.spin_once(self, timeout_sec=0.1)
             if ev.weight_on_bit is not None:
                 res = self.call(self.wob, SetWeightOnBit.Request(weight_on_bit=ev.weight_on_bit,
                                                                  at_time=ev.time))
                 if not res.ok:
-                    raise RuntimeError(f"WOB {ev.weight_on_bit} at {ev.time} s refused: {res.message}")
+                    raise RunFailed(f"WOB {ev.weight_on_bit} at {ev.time} s refused: {res.message}")
 
 
 def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                  log_dir: Path | None = None, plant_extra: dict | None = None,
-                 timeout: float | None = None, record: bool = True) -> Path | None:
-    """Run a scenario through the ROS graph; return the bag folder (None if not recorded)."""
+                 timeout: float | None = None, record: bool = True,
+                 companions: Sequence[tuple[str, Sequence[str]]] = ()) -> Path | None:
+    """Run a scenario through the ROS graph; return the bag folder (None if not recorded).
+
+    ``companions`` are extra ``python -m module args`` processes (tag from the module name)
+    started with the controllers and stopped with them (the reliability study's attackers).
+
+    Raises
+    ------
+    RunFailed
+        The plant failed or ended early, a process died, or the record is incomplete
+        (the bag is kept; the message names it and the logs).
+    """
     bag = Path(bag or Path("bags") / f"{sc.name}_{time.strftime('%Y%m%d_%H%M%S')}")
     log_dir = Path(log_dir or (bag.parent / f"{bag.name}_logs"))
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -134,42 +163,66 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
         procs.append(processes.start(pkg, exe, args, log=log))
         return procs[-1]
 
+    params = sc.parameters()
+    preset_file = log_dir / "plant_parameters.yaml"
+    preset_file.write_text(yaml.safe_dump(params.to_dict(), sort_keys=False))
     meta = {"scenario": json.dumps(sc.to_dict()), "mode": mode, "git_revision": git_revision(),
-            "machine": f"{platform.node()} {platform.machine()} {platform.python_version()}",
-            "plant_parameters": json.dumps(sc.parameters().to_dict()),
+            "machine": json.dumps(machine()), "plant_parameters": json.dumps(params.to_dict()),
             "plant_extra": json.dumps(plant_extra or {}), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    extra = {**(plant_extra or {}), **({"recorder": "drill_recorder"} if record else {})}
     rclpy.init()
     client = TimelineClient()
+    recorder = None
     try:
         expected = []
         if record:
             meta_file = log_dir / "run_metadata.json"
             meta_file.write_text(json.dumps(meta))
-            start("drill_bringup", "record", ["--ros-args", "-p", f"bag:={bag}", "-p",
-                                              f"metadata_file:={meta_file}"], "recorder")
+            recorder = start("drill_bringup", "record",
+                             ["--ros-args", "-p", f"bag:={bag}", "-p", f"metadata_file:={meta_file}",
+                              "-p", f"every_state_answered:={'true' if mode == 'lockstep' else 'false'}"],
+                             "recorder")
             expected.append("drill_recorder")
         for name, spec in sc.controllers.items():
             start("drill_controller", spec["law"], controller_args(name, spec), name)
             expected.append(name)
-        plant = start("drill_plant", "plant", plant_args(sc, mode, plant_extra), "plant")
+        for module, args in companions:
+            log = open(log_dir / f"{module.rsplit('.', 1)[-1]}_{len(logs)}.log", "w")
+            logs.append(log)
+            procs.append(processes.start_module(module, list(args), log=log))
+        plant = start("drill_plant", "plant", plant_args(sc, mode, extra, preset_file), "plant")
         client.wait_for_nodes(expected + ["drill_plant"], timeout=30.0, procs=procs)
         client.send_timeline(sc)
-        # the recorder must hear the state topic before state 0 goes out
-        deadline = time.monotonic() + 10
-        while record and client.count_subscribers("/drill/state") < len(sc.controllers) + 1 \
-                and time.monotonic() < deadline:
-            rclpy.spin_once(client, timeout_sec=0.05)
-        time.sleep(0.5)
+        # the plant starts once its controller and the recorder are matched (it waits, not us)
         client.call(client.start, Trigger.Request())
-        limit = timeout or (60.0 + (sc.duration * 0.01 if mode == "lockstep" else sc.duration) * 3)
+        # lockstep: at least 100 steps per wall second, on any machine
+        limit = timeout or (60.0 + (sc.duration / sc.control_period / 100.0 if mode == "lockstep" else sc.duration * 3))
+        final = (RunStatus.STATE_COMPLETED, RunStatus.STATE_FAILED, RunStatus.STATE_STOPPED)
+        others = [p for p in procs if p is not plant]
+        client.wait_until(lambda: (client.run_status is not None and client.run_status.state in final)
+                          or plant.poll() is not None, limit, f"the end of the run (logs: {log_dir})", others)
         try:
-            plant.wait(limit)
+            plant.wait(30)
         except subprocess.TimeoutExpired:
-            raise RuntimeError(f"plant did not finish within {limit:.0f} s (logs: {log_dir})")
-        if plant.returncode != 0:
-            raise RuntimeError(f"plant exited with {plant.returncode} (logs: {log_dir})")
-        # the answer to the last state is still on its way to the recorder
-        time.sleep(0.5)
+            raise RunFailed(f"plant did not exit after its run (logs: {log_dir})")
+        status = client.run_status
+        if status is None or status.state not in final:
+            raise RunFailed(f"plant exited with {plant.returncode} without a final run status (logs: {log_dir})")
+        if status.state != RunStatus.STATE_COMPLETED or plant.returncode != 0:
+            raise RunFailed(f"run {'failed' if status.state == RunStatus.STATE_FAILED else 'stopped'} at state "
+                            f"{status.last_sequence} of {status.expected_states}: {status.reason} "
+                            f"(plant exit code {plant.returncode}; bag {bag}; logs {log_dir})")
+        if record:
+            # the recorder has the run once it reports the final status and the last state
+            client.wait_until(lambda: client.recorder_status is not None and client.recorder_status.run_finished
+                              and client.recorder_status.last_state_sequence >= status.last_sequence, 30.0,
+                              "the recorder to confirm the end of the run", [recorder])
+            code = processes.stop(recorder)
+            if code != 0:
+                verdict = read_integrity(bag) if (bag / "metadata.yaml").exists() else {}
+                raise RunFailed(f"record incomplete (recorder exit code {code}): "
+                                f"{'; '.join(verdict.get('problems', [])) or 'see the recorder log'} "
+                                f"(bag {bag}; logs {log_dir})")
     finally:
         processes.stop_all(procs[::-1])
         for log in logs:
@@ -198,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         bag = run_scenario(sc, args.mode, Path(args.bag) if args.bag else None)
-    except RuntimeError as exc:
+    except (RunFailed, ScenarioError) as exc:
         print(f"scenario: {exc}", file=sys.stderr)
         return 1
     print(bag)

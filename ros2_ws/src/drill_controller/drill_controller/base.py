@@ -7,7 +7,7 @@ use the measurement timestamps, never the wall clock.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Callable
 
 import numpy as np
@@ -188,6 +188,18 @@ class ControlLaw:
         if u != cmd.torque:
             cmd = Command(u, cmd.sliding_surface, cmd.equivalent, cmd.switching)
         return cmd
+
+    def retune(self, other: "ControlLaw") -> None:
+        """Take the gains of ``other`` (same law, already validated), keeping the running state.
+
+        The integrals and the last torque carry over, so a gain change mid-run is bumpless
+        in the state and acts from the next update on.
+        """
+        if type(other) is not type(self):
+            raise ConfigError(f"cannot retune {type(self).__name__} with {type(other).__name__}")
+        for f in fields(self):
+            if f.name != "name":
+                setattr(self, f.name, getattr(other, f.name))
 
     # -- for subclasses ---------------------------------------------------
     def _reset(self, measurement: Measurement) -> None:

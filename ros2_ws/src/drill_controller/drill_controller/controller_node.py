@@ -11,20 +11,23 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from drill_msgs.msg import DrillState, TorqueCommand
-from drill_plant.node_main import run_node
+from drill_plant.node_main import ConfigurationError, Param, check_name, declare_parameters, run_node
+from drill_plant.qos import CONTROL_QOS, STREAM_QOS
+from drill_plant.timebase import from_stamp
+from drill_plant.uniqueness import UniqueNameGuard
 
 from .base import Command, ConfigError, Measurement
 from .registry import LAWS, law_parameters, load_gains, make_law
 
-CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                         reliability=ReliabilityPolicy.RELIABLE)
+#: wall time a controller listens to the graph before it answers: a second node of its name is refused
+DISCOVERY_TIME = 0.5
 
 
 def _flatten(params: dict) -> dict:
@@ -49,43 +52,106 @@ def _nest(flat: dict) -> dict:
 
 
 class ControllerNode(Node):
-    """Thin ROS adapter around one :class:`drill_controller.base.ControlLaw`."""
+    """Thin ROS adapter around one :class:`drill_controller.base.ControlLaw`.
+
+    The controller's name is its node name (``-r __node:=NAME``): the plant takes a command
+    only from a publisher of the node the command names.
+    """
 
     def __init__(self, law: str, node_name: str | None = None) -> None:
         super().__init__(node_name or law)
-        self.declare_parameter("controller_name", self.get_name(),
-                               ParameterDescriptor(description="name the plant activates this controller by"))
-        self.declare_parameter("control_period", 0.0, ParameterDescriptor(
-            description="compute a new torque at most this often [s] (0: at every state); held in between"))
-        self.declare_parameter("gains_file", "", ParameterDescriptor(
-            description="YAML file: law name -> parameters (overridden by individual parameters)"))
+        fixed = declare_parameters(self, {
+            "controller_name": Param(self.get_name(), "name the plant activates this controller by "
+                                                      "(must be the node name)"),
+            "control_period": Param(0.0, "compute a new torque at most this often [s] (0: at every state); "
+                                         "held in between"),
+            "gains_file": Param("", "YAML file: law name -> parameters (overridden by individual parameters)"),
+            "discovery_time": Param(DISCOVERY_TIME, "wall time to listen to the graph before answering [s]"),
+        })
+        self.name_ = fixed["controller_name"]
+        reason = check_name("parameter controller_name", self.name_)
+        if reason:
+            raise ConfigurationError(reason)
+        if self.name_ != self.get_name():
+            raise ConfigurationError(f"parameter controller_name ({self.name_!r}) must be the node name "
+                                     f"({self.get_name()!r}): run with -r __node:={self.name_}")
         defaults = _flatten(law_parameters(law))
-        gains_file = self.get_parameter("gains_file").value
-        if gains_file:
-            defaults.update(_flatten(load_gains(gains_file).get(law, {})))
-        for key, value in defaults.items():
-            value = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
-            self.declare_parameter(key, value, ParameterDescriptor(description=f"{law} parameter {key}"))
-        values = {k: self.get_parameter(k).value for k in defaults}
-        self.name_ = self.get_parameter("controller_name").value
+        if fixed["gains_file"]:
+            try:
+                defaults.update(_flatten(load_gains(fixed["gains_file"]).get(law, {})))
+            except ConfigError as exc:
+                raise ConfigurationError(f"parameter gains_file: {exc}") from None
+        self.law_name = law
+        self.gain_names = list(defaults)
+        values = declare_parameters(self, {
+            key: Param(float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v,
+                       f"{law} parameter {key} (takes effect at the next state)", read_only=False)
+            for key, v in defaults.items()})
+        self.gains = values
         self.law = make_law(law, _nest(values), name=self.name_)
-        self.period = float(self.get_parameter("control_period").value)
+        self.period = float(fixed["control_period"])
         if not (math.isfinite(self.period) and self.period >= 0):
-            raise ConfigError(f"control_period must be >= 0, got {self.period!r}")
+            raise ConfigurationError(f"parameter control_period must be >= 0, got {self.period!r}")
         self.active = False
+        self.exit_code = 0
+        self.done = False
         self._last_compute = -math.inf
         self._held: Command | None = None
-        self.pub = self.create_publisher(TorqueCommand, "/drill/torque_cmd", CONTROL_QOS)
+        self._pending = None  # a validated law with new gains, taken at the next state
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self._created = time.monotonic()
+        self._discovery_time = fixed["discovery_time"]
+        self.pub = None
+        self._guard = UniqueNameGuard(self, self.name_, self.on_duplicate)
+        self._startup = self.create_timer(0.05, self.on_startup)
+
+    def on_duplicate(self, why: str) -> None:
+        """This node is the later of two of one name: it steps aside (exit 2)."""
+        self.get_logger().error(f"{why}: refusing to run (a second controller of one name would answer "
+                                f"every state twice)")
+        self.exit_code, self.done = 2, True
+
+    def on_startup(self) -> None:
+        """After the discovery window (an earlier namesake is usually heard by then), join the loop."""
+        if time.monotonic() - self._created < self._discovery_time or self.done:
+            return
+        self._startup.cancel()
+        self.pub = self.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
         self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
-        self.get_logger().info(f"{law} controller {self.name_!r} ready")
+        self.get_logger().info(f"{self.law_name} controller {self.name_!r} ready")
+
+    def on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in self.gain_names}
+        if not changes:
+            return SetParametersResult(successful=True)
+        merged = {**self.gains, **changes}
+        for name, value in changes.items():
+            if isinstance(self.gains[name], float) and isinstance(value, int) and not isinstance(value, bool):
+                merged[name] = float(value)
+        try:
+            new = make_law(self.law_name, _nest(merged), name=self.name_)
+        except (ConfigError, TypeError, ValueError) as exc:
+            self.get_logger().warning(f"gain change refused: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.gains, self._pending = merged, (new, changes)
+        return SetParametersResult(successful=True)
 
     def on_state(self, msg: DrillState) -> None:
+        if self.done:
+            return
+        if self._pending is not None:
+            new, changes = self._pending
+            self._pending = None
+            self.law.retune(new)
+            self._held = None
+            self.get_logger().info(f"gains {changes} in force from state {msg.sequence} "
+                                   f"(t = {from_stamp(msg.header.stamp):.3f} s)")
         if msg.active_controller != self.name_:
             if self.active:
-                self.get_logger().info(f"deactivated at t = {msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9:.3f} s")
+                self.get_logger().info(f"deactivated at t = {from_stamp(msg.header.stamp):.3f} s")
             self.active = False
             return
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = from_stamp(msg.header.stamp)
         m = Measurement(t, np.asarray(msg.angles), np.asarray(msg.velocities), msg.applied_torque)
         if not self.active:
             self.active = True
@@ -114,7 +180,8 @@ def main(law: str | None = None, argv: list[str] | None = None) -> int:
     if law not in LAWS:
         print(f"controller: unknown control law {law!r}; known: {sorted(LAWS)}", file=sys.stderr)
         return 2
-    return run_node(lambda: ControllerNode(law), law, (ConfigError, ValueError), argv=argv)
+    return run_node(lambda: ControllerNode(law), law, (ConfigError, ValueError), done=lambda node: node.done,
+                    argv=argv)
 
 
 def _entry(law: str):

@@ -10,9 +10,11 @@ uint8 PHASE_SLIP=2           # bit rotating, velocity-weakening dry friction
 # Plant faults (bit mask)
 uint32 FAULT_NONE=0
 uint32 FAULT_COMMAND_TIMEOUT=1   # watchdog: no valid command in time, fallback torque applied
-uint32 FAULT_COMMAND_REJECTED=2  # a command was rejected since the last state (non-finite, unknown sender)
+uint32 FAULT_COMMAND_REJECTED=2  # a command of the active controller was rejected (non-finite torque)
 uint32 FAULT_TORQUE_SATURATED=4  # the actuator limited the commanded torque
 uint32 FAULT_WOB_REJECTED=8      # a weight-on-bit request was rejected since the last state
+uint32 FAULT_COMMAND_SPOOFED=16  # a command named a controller its publisher's node is not
+uint32 FAULT_COMMAND_SEQUENCE=32 # a second answer to one state, or an answer to a state not yet published
 
 std_msgs/Header header       # stamp = simulated time of this state
 uint64 sequence              # 0, 1, 2, ... one per published state

@@ -1,24 +1,134 @@
-"""The ``main()`` of every node of the project, in the style of ros2/examples.
+"""What every node of the project shares: ``main()``, parameter declaration, names.
 
-Builds the node (a bad configuration exits with code 2 and the message),
-spins it until shutdown or until ``done(node)``, catches Ctrl-C
-(``KeyboardInterrupt`` / ``ExternalShutdownException``), and shuts the
-executor down before rclpy (otherwise the process aborts on exit).
+``run_node`` builds the node (a bad configuration exits with code 2 and one line
+naming the parameter), spins it until shutdown or until ``done(node)``, catches
+Ctrl-C (``KeyboardInterrupt`` / ``ExternalShutdownException``), and shuts the
+executor down before rclpy (otherwise the process aborts on exit). The exit
+code is the node's ``exit_code`` attribute (0 if it has none).
+
+``declare_parameters`` declares every parameter with a descriptor (description,
+range, read-only) and accepts an integer where a float is declared, as users
+type them (``-p publish_rate:=100``).
 """
 from __future__ import annotations
 
+import math
+import re
 import sys
-from typing import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
 
 import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+#: a controller (node) name: what ROS accepts as a node name, and short enough to copy into every state
+NAME_PATTERN = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
+
+
+class ConfigurationError(ValueError):
+    """A node's parameters are invalid; the message names the parameter."""
+
+
+def check_name(what: str, name: object) -> str | None:
+    """Reason why ``name`` is not a valid controller/node name, or None."""
+    if not isinstance(name, str) or not NAME_PATTERN.match(name):
+        shown = repr(name) if len(repr(name)) <= 40 else repr(name)[:37] + "...'"
+        return (f"{what} must be a node name (a letter, then letters, digits or _; at most 64 "
+                f"characters), got {shown}")
+    return None
+
+
+@dataclass(frozen=True)
+class Param:
+    """A node parameter: default, description, and what may change it.
+
+    Attributes
+    ----------
+    default : bool, int, float, str or list of str
+        Also fixes the type (an integer is accepted for a float).
+    description : str
+        With its SI unit in brackets.
+    read_only : bool
+        True where a change while running is not supported (``ros2 param set`` is refused).
+    minimum, maximum : float, optional
+        Range published in the descriptor and checked at declaration.
+    """
+
+    default: Any
+    description: str
+    read_only: bool = True
+    minimum: float | None = None
+    maximum: float | None = None
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        if self.minimum is not None or self.maximum is not None:
+            lo = -math.inf if self.minimum is None else self.minimum
+            hi = math.inf if self.maximum is None else self.maximum
+            if isinstance(self.default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+            elif isinstance(self.default, int) and not isinstance(self.default, bool):
+                d.integer_range = [IntegerRange(from_value=int(max(lo, -2**63)), to_value=int(min(hi, 2**63 - 1)))]
+        return d
+
+
+_TYPE_NAMES = {bool: "a boolean (true/false)", int: "an integer", float: "a number", str: "a string",
+               list: "a list"}
+
+
+def declare_parameters(node: Node, spec: Mapping[str, Param]) -> dict[str, Any]:
+    """Declare ``spec`` on ``node``; return the values.
+
+    Raises
+    ------
+    ConfigurationError
+        One line naming the parameter: wrong type or outside its range.
+    """
+    overrides = getattr(node, "_parameter_overrides", {})
+    floats = _float_parameters(node)
+    values = {}
+    for name, p in spec.items():
+        given = overrides.get(name)
+        if isinstance(p.default, float) and given is not None and given.type_ == Parameter.Type.INTEGER:
+            # users type -p publish_rate:=100; rclpy would refuse the integer
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(given.value))
+        try:
+            node.declare_parameter(name, p.default, p.descriptor())
+        except InvalidParameterTypeException:
+            raise ConfigurationError(
+                f"parameter {name} must be {_TYPE_NAMES.get(type(p.default), type(p.default).__name__)}, "
+                f"got {overrides[name].value!r}") from None
+        except InvalidParameterValueException:
+            raise ConfigurationError(
+                f"parameter {name} must be in [{p.minimum}, {p.maximum}], got {overrides[name].value!r}") from None
+        values[name] = node.get_parameter(name).value
+        if isinstance(p.default, float):
+            floats.add(name)
+    return values
+
+
+def _float_parameters(node: Node) -> set[str]:
+    """Names of the node's float parameters; ``ros2 param set`` with an integer is converted for them."""
+    if not hasattr(node, "_drill_float_parameters"):
+        node._drill_float_parameters = set()
+
+        def coerce(params: list) -> list:
+            return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                    if p.name in node._drill_float_parameters and p.type_ == Parameter.Type.INTEGER else p
+                    for p in params]
+        node.add_pre_set_parameters_callback(coerce)
+    return node._drill_float_parameters
 
 
 def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (ValueError,),
              done: Callable[[Node], bool] = lambda node: False,
              on_exit: Callable[[Node, SingleThreadedExecutor], None] | None = None,
              argv: Sequence[str] | None = None) -> int:
+    """Build, spin and shut down one node; return the process exit code."""
     rclpy.init(args=list(argv) if argv is not None else sys.argv)
     try:
         node = make_node()
@@ -26,6 +136,9 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
         print(f"{prog}: bad parameters: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rclpy.try_shutdown()
+        return 0
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -33,10 +146,15 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a callback that ran while a signal shut the context down: that is the shutdown, not an error
     finally:
         if on_exit is not None:
             on_exit(node, executor)
         executor.shutdown()
+        code = int(getattr(node, "exit_code", 0))
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code

@@ -3,70 +3,99 @@
 Publishes ``/drill/state`` (drill_msgs/DrillState) and ``/clock`` every control
 period, applies the commands of the active controller from ``/drill/torque_cmd``,
 takes WOB steps on ``/drill/wob`` (std_msgs/Float64, N) and
-``/drill/set_weight_on_bit``, and switches controllers on
-``/drill/switch_controller``. See docs/ros_graph.md.
+``/drill/set_weight_on_bit``, switches controllers on ``/drill/switch_controller``
+and reports how the run stands on ``/drill/run_status`` (latched). See
+docs/ros_graph.md and docs/reliability.md.
+
+What it trusts: a command counts only if it names the active controller, comes
+from a publisher of the node of that name, and answers the newest state once.
+A run that cannot finish as asked (divergence, recorder lost) ends with exit
+code 1 and says why in its last RunStatus.
 """
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.subscription_content_filter_options import ContentFilterOptions
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, HistoryPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from drill_msgs.msg import DrillState, TorqueCommand
+from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
-from .node_main import run_node
+from .node_main import ConfigurationError, Param, check_name, declare_parameters, run_node
 from .parameters import ParameterError, load_parameters
+from .qos import CONTROL_QOS, LATCHED_QOS, STREAM_DEPTH, STREAM_QOS
 from .runtime import PlantRuntime, Realism, Watchdog
+from .timebase import from_stamp, to_nanoseconds, to_stamp
+from .uniqueness import UniqueNameGuard
 
-#: control-loop QoS: reliable (lockstep must not lose a state), shallow queue
-CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                         reliability=ReliabilityPolicy.RELIABLE)
-#: latched: late joiners get the active controller
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-#: wall time the plant waits, after the last state, for its answer [s]
-FINAL_ANSWER_WAIT = 2.0
+#: a rig's top drive: ~60 kN m is a typical continuous rating
+DEFAULT_TORQUE_LIMIT = 60e3
+#: how often the plant acknowledges a recorder's progress is the recorder's business; this is how
+#: many states it waits for at most before it looks again
+WATCH_PERIOD = 0.02
 
 PARAMETERS = {
-    # name: (default, description)
-    "preset": ("liu", "drill-string preset name or YAML file"),
-    "n_pipes": (0, "number of drill pipes (0: the preset's)"),
-    "pipe_values": ("", "per_pipe or split ('' : the preset's)"),
-    "initial_weight_on_bit": (-1.0, "weight on bit at start [N] (<0: the preset's)"),
-    "max_weight_on_bit": (500e3, "largest accepted weight on bit [N]"),
-    "step": (0.01, "largest integration step [s]"),
-    "publish_rate": (100.0, "control rate: states per simulated second [Hz]"),
-    "clock_mode": ("realtime", "realtime (paced by the wall clock) or lockstep (waits for each command)"),
-    "real_time_factor": (1.0, "realtime mode: simulated seconds per wall second"),
-    "lockstep_timeout": (1.0, "lockstep mode: wall time to wait for a command before the fallback [s]"),
-    "duration": (0.0, "stop after this simulated time [s] (0: run until stopped)"),
-    "initial_controller": ("constant", "name of the controller active at start"),
-    "initial_torque": (0.0, "torque before the first command [N m]"),
-    "start_timeout": (10.0, "lockstep mode: wall time to wait for the active controller to appear [s]"),
-    "wait_for_start": (False, "hold state 0 until /drill/start (std_srvs/Trigger) is called"),
-    "command_timeout": (0.0, "watchdog: simulated time without a valid command [s] (0: 3 periods)"),
-    "fallback": ("hold", "watchdog fallback: hold, zero or constant"),
-    "fallback_torque": (0.0, "torque of the constant fallback [N m]"),
-    "actuator_delay": (0.0, "drive dead time [s]"),
-    "max_torque": (math.inf, "drive saturation, upper [N m]"),
-    "min_torque": (-math.inf, "drive saturation, lower [N m]"),
-    "torque_rate_limit": (math.inf, "drive rate limit [N m/s]"),
-    "speed_noise": (0.0, "sensor noise std of the speeds [rad/s]"),
-    "angle_noise": (0.0, "sensor noise std of the angles [rad]"),
-    "noise_seed": (0, "seed of the sensor noise"),
-    "speed_quantum": (0.0, "speed sensor resolution [rad/s]"),
-    "angle_quantum": (0.0, "angle encoder resolution [rad]"),
+    "preset": Param("liu", "drill-string preset name or YAML file"),
+    "n_pipes": Param(0, "number of drill pipes (0: the preset's)", minimum=0, maximum=10000),
+    "pipe_values": Param("", "per_pipe or split ('' : the preset's)"),
+    "initial_weight_on_bit": Param(-1.0, "weight on bit at start [N] (<0: the preset's)"),
+    "max_weight_on_bit": Param(500e3, "largest accepted weight on bit [N]"),
+    "step": Param(0.0, "largest integration step [s], at most the control period (0: the period, "
+                       "at most 0.01 s)"),
+    "publish_rate": Param(100.0, "control rate: states per simulated second [Hz]"),
+    "clock_mode": Param("realtime", "realtime (paced by the wall clock) or lockstep (waits for each command)"),
+    "real_time_factor": Param(1.0, "realtime mode: simulated seconds per wall second"),
+    "lockstep_timeout": Param(1.0, "lockstep mode: wall time to wait for a command before the fallback [s]"),
+    "duration": Param(0.0, "stop after this simulated time [s] (0: run until stopped)"),
+    "initial_controller": Param("constant", "name of the controller active at start"),
+    "initial_torque": Param(0.0, "torque before the first command [N m]"),
+    "start_timeout": Param(10.0, "wall time to wait for the active controller (and recorder) to match [s]"),
+    "discovery_time": Param(0.5, "wall time the plant listens to the graph before its first state [s] "
+                                 "(an earlier plant in the domain makes this one exit 2)"),
+    "wait_for_start": Param(False, "hold state 0 until /drill/start (std_srvs/Trigger) is called"),
+    "recorder": Param("", "node name of a recorder the run must not outrun ('' : none)"),
+    "recorder_window": Param(64, "lockstep: most states the plant runs ahead of the recorder", minimum=1,
+                             maximum=STREAM_DEPTH // 2),
+    "recorder_timeout": Param(10.0, "wall time without recorder progress before the run fails [s]"),
+    "final_timeout": Param(5.0, "wall time to wait, after the last state, for its answer and its record [s]"),
+    "command_timeout": Param(0.0, "watchdog: simulated time without a valid command [s] (0: 3 periods)"),
+    "fallback": Param("hold", "watchdog fallback: hold, zero or constant"),
+    "fallback_torque": Param(0.0, "torque of the constant fallback [N m]"),
+    "actuator_delay": Param(0.0, "drive dead time [s]"),
+    "max_torque": Param(DEFAULT_TORQUE_LIMIT, "drive saturation, upper [N m] (a top drive's rating)"),
+    "min_torque": Param(-DEFAULT_TORQUE_LIMIT, "drive saturation, lower [N m]"),
+    "torque_rate_limit": Param(math.inf, "drive rate limit [N m/s]"),
+    "speed_noise": Param(0.0, "sensor noise std of the speeds [rad/s]"),
+    "angle_noise": Param(0.0, "sensor noise std of the angles [rad]"),
+    "noise_seed": Param(0, "seed of the sensor noise"),
+    "speed_quantum": Param(0.0, "speed sensor resolution [rad/s]"),
+    "angle_quantum": Param(0.0, "angle encoder resolution [rad]"),
 }
+
+
+def _positive(p: dict, *names: str) -> None:
+    for name in names:
+        if not (math.isfinite(p[name]) and p[name] > 0):
+            raise ConfigurationError(f"parameter {name} must be a finite number > 0, got {p[name]!r}")
+
+
+def _filter_expression(names: list[str]) -> tuple[str, list[str]]:
+    """DDS content filter passing the commands of ``names`` only (at most 100 parameters)."""
+    names = list(dict.fromkeys(names))[:100]
+    return " OR ".join(f"controller = %{i}" for i in range(len(names))), [f"'{n}'" for n in names]
+
+
+def _content_filter(controller: str) -> ContentFilterOptions:
+    # only the active controller's commands enter the plant's queue: others cannot crowd it out
+    expression, params = _filter_expression([controller])
+    return ContentFilterOptions(filter_expression=expression, expression_parameters=params)
 
 
 class PlantNode(Node):
@@ -74,10 +103,9 @@ class PlantNode(Node):
 
     def __init__(self) -> None:
         super().__init__("drill_plant")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text))
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        p = declare_parameters(self, PARAMETERS)
         self.cfg = p
+        self._validate(p)
         overrides = {}
         if p["n_pipes"]:
             overrides["n_pipes"] = p["n_pipes"]
@@ -85,13 +113,15 @@ class PlantNode(Node):
             overrides["pipe_values"] = p["pipe_values"]
         if p["initial_weight_on_bit"] >= 0:
             overrides["weight_on_bit"] = float(p["initial_weight_on_bit"])
-        if p["clock_mode"] not in ("realtime", "lockstep"):
-            raise ValueError(f"parameter clock_mode must be realtime or lockstep, got {p['clock_mode']!r}")
-        for name in ("publish_rate", "real_time_factor", "lockstep_timeout", "step"):
-            if not (math.isfinite(p[name]) and p[name] > 0):
-                raise ValueError(f"parameter {name} must be > 0, got {p[name]!r}")
         period = 1.0 / p["publish_rate"]
+        p["step"] = p["step"] or min(0.01, period)
+        if p["step"] > period * (1 + 1e-9):
+            raise ConfigurationError(f"parameter step ({p['step']:g} s) must not exceed the control period "
+                                     f"1/publish_rate ({period:g} s)")
         params = load_parameters(p["preset"], **overrides)
+        if params.weight_on_bit > p["max_weight_on_bit"]:
+            raise ConfigurationError(f"initial weight on bit {params.weight_on_bit:g} N is above "
+                                     f"max_weight_on_bit {p['max_weight_on_bit']:g} N")
         realism = Realism(**{k: (float(p[k]) if k != "noise_seed" else int(p[k]))
                              for k in ("actuator_delay", "max_torque", "min_torque", "torque_rate_limit",
                                        "speed_noise", "angle_noise", "noise_seed", "speed_quantum",
@@ -101,44 +131,110 @@ class PlantNode(Node):
                                p["initial_controller"], float(p["initial_torque"]))
         self.lockstep = p["clock_mode"] == "lockstep"
         self.duration = float(p["duration"])
+        self.expected_states = int(round(self.duration / period)) + 1 if self.duration else 0
+        self.recorder = p["recorder"]
         self.done = False
-        # after the last state: wall time by which its answer must have arrived (None: running)
-        self._final_deadline: float | None = None
+        self.exit_code = 0
 
-        self.state_pub = self.create_publisher(DrillState, "/drill/state", CONTROL_QOS)
-        self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
+        self.state_pub = self.create_publisher(DrillState, "/drill/state", STREAM_QOS)
+        self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.active_pub = self.create_publisher(String, "/drill/active_controller", LATCHED_QOS)
-        self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS)
+        self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS)
+        self.cmd_sub = self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS,
+                                                content_filter_options=_content_filter(self.rt.active_controller))
         self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS)
+        self.create_subscription(RecorderStatus, "/drill/recorder_status", self.on_recorder_status, LATCHED_QOS)
         self.create_service(SwitchController, "/drill/switch_controller", self.on_switch)
         self.create_service(SetWeightOnBit, "/drill/set_weight_on_bit", self.on_set_wob)
-        self._fallback_logged = False
+        self.create_service(Trigger, "/drill/start", self.on_start)
+
+        self._phase = RunStatus.STATE_WAITING
+        self._created_wall = time.monotonic()
+        self._start_allowed = not p["wait_for_start"]
+        self._start_wall = self._created_wall
         self._awaiting = False
         self._wait_start = 0.0
+        self._blocked_since: float | None = None  # lockstep: waiting for the recorder
+        self._final_deadline: float | None = None  # after the last state
+        self._final_answered = False
         self._switch_pending: tuple[str, float, int] | None = None
-
-        self._started = False
-        self._start_wall = time.monotonic()
-        self._start_allowed = not p["wait_for_start"]
-        self.create_service(Trigger, "/drill/start", self.on_start)
-        if self.lockstep:
-            self.create_timer(min(0.05, p["lockstep_timeout"] / 4), self.on_lockstep_watch)
-        else:
-            if self._start_allowed:
-                self._started = True
-                self._start_wall = time.monotonic()
-                self.begin_cycle()
+        self._fallback_logged = False
+        self._recorder_status: RecorderStatus | None = None
+        self._recorder_progress_wall = time.monotonic()
+        self._senders: dict[bytes, str] = {}  # publisher GID -> node name
+        self._last_graph_check = 0.0
+        self._first_state_wall = time.monotonic()
+        self._published_ns = 0
+        self._guard = UniqueNameGuard(self, "drill_plant", self.on_duplicate)
+        self.create_timer(WATCH_PERIOD, self.on_watch)
+        if not self.lockstep:
             self.create_timer(period / p["real_time_factor"], self.on_realtime_tick)
+        self.publish_status(RunStatus.STATE_WAITING, "waiting for the active controller"
+                            + (f" and recorder {self.recorder!r}" if self.recorder else ""))
         self.get_logger().info(
             f"plant {p['preset']} n={params.n_pipes} WOB={self.rt.weight_on_bit:g} N, "
             f"{p['clock_mode']} at {p['publish_rate']:g} Hz, active controller {self.rt.active_controller!r}, "
+            f"drive limits [{p['min_torque']:g}, {p['max_torque']:g}] N m, "
             f"{'compiled' if self.rt.integrator.compiled is not None else 'numpy (no compiled extension)'} integrator")
+
+    @staticmethod
+    def _validate(p: dict) -> None:
+        if p["clock_mode"] not in ("realtime", "lockstep"):
+            raise ConfigurationError(f"parameter clock_mode must be realtime or lockstep, got {p['clock_mode']!r}")
+        _positive(p, "publish_rate", "real_time_factor", "lockstep_timeout", "start_timeout",
+                  "recorder_timeout", "final_timeout")
+        if not (math.isfinite(p["step"]) and p["step"] >= 0):
+            raise ConfigurationError(f"parameter step must be a finite number >= 0, got {p['step']!r}")
+        if not (math.isfinite(p["duration"]) and p["duration"] >= 0):
+            raise ConfigurationError(f"parameter duration must be a finite number >= 0, got {p['duration']!r}")
+        if not (math.isfinite(p["discovery_time"]) and p["discovery_time"] >= 0):
+            raise ConfigurationError(f"parameter discovery_time must be >= 0, got {p['discovery_time']!r}")
+        if not (p["max_weight_on_bit"] > 0 and math.isfinite(p["max_weight_on_bit"])):
+            raise ConfigurationError(f"parameter max_weight_on_bit must be a finite number > 0, "
+                                     f"got {p['max_weight_on_bit']!r}")
+        if not math.isfinite(p["initial_torque"]):
+            raise ConfigurationError(f"parameter initial_torque must be finite, got {p['initial_torque']!r}")
+        for name in ("initial_controller",) + (("recorder",) if p["recorder"] else ()):
+            reason = check_name(f"parameter {name}", p[name])
+            if reason:
+                raise ConfigurationError(reason)
+
+    # -- run status ---------------------------------------------------------
+    def publish_status(self, phase: int, reason: str = "") -> None:
+        self._phase = phase
+        msg = RunStatus(state=phase, reason=reason, last_sequence=self.rt.k, expected_states=self.expected_states,
+                        counters=json.dumps(self.rt.counters))
+        msg.header.stamp = to_stamp(self.rt.time)
+        self.status_pub.publish(msg)
+
+    def finish(self, phase: int, reason: str, exit_code: int) -> None:
+        """End the run: last status out, then stop spinning (once the recorder has the status)."""
+        log = self.get_logger().error if exit_code else self.get_logger().info
+        log(f"run {'failed' if exit_code else 'completed'}: {reason}; counters {self.rt.counters}")
+        self.exit_code = exit_code
+        self.publish_status(phase, reason)
+        self._final_deadline = None
+        self._closing_deadline = time.monotonic() + self.cfg["final_timeout"]
+
+    def _closed(self) -> bool:
+        """After finish(): the final status is acknowledged by whoever must have it."""
+        if self.recorder:
+            st = self._recorder_status
+            if st is None or not st.run_finished:
+                return time.monotonic() > self._closing_deadline
+        return self.status_pub.wait_for_all_acked(rclpy_duration(0.5))
 
     # -- cycle --------------------------------------------------------------
     def begin_cycle(self) -> None:
-        """Apply due events and publish state k."""
+        """Apply due events and publish state k (unless the recorder is too far behind)."""
+        if self.lockstep and self._recorder_behind():
+            if self._blocked_since is None:
+                self._blocked_since = time.monotonic()
+            return
+        self._blocked_since = None
         for kind, value in self.rt.apply_due_events():
             if kind == "switch":
+                self._update_filter()
                 self._switch_pending = (value, time.monotonic(), self.rt.k)
                 self.get_logger().info(f"controller {value!r} active from t = {self.rt.time:.3f} s")
                 self.active_pub.publish(String(data=value))
@@ -156,8 +252,7 @@ class PlantNode(Node):
         try:
             self.rt.advance(timed_out)
         except FloatingPointError as exc:
-            self.get_logger().error(f"{exc}; state held, stopping")
-            self.done = True
+            self.finish(RunStatus.STATE_FAILED, f"{exc}; state held", 1)
             return
         if self.rt.in_fallback and not self._fallback_logged:
             self.get_logger().warning(
@@ -171,10 +266,10 @@ class PlantNode(Node):
             self.publish_state()
             wall = time.monotonic() - self._first_state_wall
             self.get_logger().info(f"duration {self.duration:g} s reached: {self.rt.k} steps in {wall:.3f} s wall "
-                                   f"({self.rt.k / wall:.1f} steps/s); counters {self.rt.counters}")
-            # exiting at once can drop the last state before the controller has it, and its answer
-            # would be missing from the record: wait for that answer (bounded)
-            self._final_deadline = time.monotonic() + FINAL_ANSWER_WAIT
+                                   f"({self.rt.k / wall:.1f} steps/s)")
+            # the record must end with the last state and its answer: wait for both (bounded)
+            self._final_deadline = time.monotonic() + self.cfg["final_timeout"]
+            self._final_answered = False
             return
         self.begin_cycle()
 
@@ -182,8 +277,7 @@ class PlantNode(Node):
         rt = self.rt
         angles, velocities = rt.measurement()
         msg = DrillState()
-        sec = math.floor(rt.time)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(sec), int(round((rt.time - sec) * 1e9)) % 1000000000
+        msg.header.stamp = to_stamp(rt.time)
         msg.header.frame_id = "drill_string"
         msg.sequence = rt.k
         msg.angles, msg.velocities = angles.tolist(), velocities.tolist()
@@ -195,75 +289,194 @@ class PlantNode(Node):
         msg.friction_phase = rt.phase
         msg.active_controller = rt.active_controller
         msg.faults = rt.take_faults()
-        clock = Clock()
-        clock.clock = msg.header.stamp
-        self.clock_pub.publish(clock)
+        self.clock_pub.publish(Clock(clock=msg.header.stamp))
+        # DDS source timestamps use the system clock: an answer stamped earlier was sent before this state
+        self._published_ns = time.time_ns()
         self.state_pub.publish(msg)
 
-    def on_start(self, req: Trigger.Request, res: Trigger.Response):
-        res.success, res.message = not self._started, "started" if not self._started else "already running"
-        self._start_allowed = True
-        self._start_wall = time.monotonic()
-        if not self.lockstep and not self._started:
-            self._started = True
-            self._start_wall = time.monotonic()
-            self.begin_cycle()
-        return res
+    def _update_filter(self) -> None:
+        """Filter: the active controller and every controller a scheduled switch will activate."""
+        names = [self.rt.active_controller] + self.rt.scheduled_controllers()
+        self.cmd_sub.set_content_filter(*_filter_expression(names))
 
-    def check_final_answer(self) -> None:
-        if self._final_deadline is not None and time.monotonic() > self._final_deadline:
-            self.get_logger().warning(f"no answer to the last state {self.rt.k} within {FINAL_ANSWER_WAIT:g} s")
-            self.done = True
+    # -- recorder -----------------------------------------------------------
+    def on_recorder_status(self, msg: RecorderStatus) -> None:
+        if msg.recorder != self.recorder:
+            return
+        old = self._recorder_status
+        if old is None or (msg.last_state_sequence, msg.last_command_sequence) != \
+                (old.last_state_sequence, old.last_command_sequence):
+            self._recorder_progress_wall = time.monotonic()
+        self._recorder_status = msg
+        if self._blocked_since is not None and not self._recorder_behind():
+            self.begin_cycle()
+
+    def _recorder_behind(self) -> bool:
+        """Lockstep: state k would be more than the window ahead of what the recorder has written."""
+        if not self.recorder or self.rt.k == 0:
+            return False
+        st, w = self._recorder_status, self.cfg["recorder_window"]
+        if st is None:
+            return True
+        return self.rt.k - st.last_state_sequence > w or (self.rt.k - 1) - st.last_command_sequence > w
+
+    def _recorder_has(self, k: int, answered: bool) -> bool:
+        st = self._recorder_status
+        return st is not None and st.last_state_sequence >= k and (not answered or st.last_command_sequence >= k)
+
+    # -- graph --------------------------------------------------------------
+    def _endpoints_of(self, node_name: str) -> tuple[bool, bool]:
+        """(has a /drill/torque_cmd publisher, has a /drill/state subscription) for a node name."""
+        pub = any(e.node_name == node_name for e in self.get_publishers_info_by_topic("/drill/torque_cmd"))
+        sub = any(e.node_name == node_name for e in self.get_subscriptions_info_by_topic("/drill/state"))
+        return pub, sub
+
+    def _other_plants(self) -> int:
+        return max(self.get_node_names().count("drill_plant") - 1, self.count_publishers("/drill/state") - 1, 0)
+
+    def _sender(self, info) -> str | None:
+        """Node name of the publisher of a command (None: not in the graph yet)."""
+        gid = info.get("publisher_gid") if info else None
+        if not gid:
+            return None
+        key = bytes(gid["data"])[:16]
+        if key not in self._senders:
+            self._senders = {bytes(e.endpoint_gid)[:16]: e.node_name
+                             for e in self.get_publishers_info_by_topic("/drill/torque_cmd")}
+        return self._senders.get(key)
+
+    def _ready(self) -> str | None:
+        """Why the run cannot start yet (None: ready)."""
+        if time.monotonic() - self._created_wall < self.cfg["discovery_time"]:
+            return "listening to the graph"
+        name = self.rt.active_controller
+        pub, sub = self._endpoints_of(name)
+        if not (pub and sub):
+            return f"controller {name!r} not matched"
+        if self.recorder:
+            st = self._recorder_status
+            if st is None:
+                return f"recorder {self.recorder!r} not matched"
+            if st.state_publishers < 1 or st.command_publishers < self.cmd_sub.get_publisher_count():
+                return f"recorder {self.recorder!r} not matched to every publisher yet"
+        return None
+
+    # -- timers -------------------------------------------------------------
+    def on_watch(self) -> None:
+        now = time.monotonic()
+        if self._phase in (RunStatus.STATE_COMPLETED, RunStatus.STATE_FAILED):
+            self.done = self.done or self._closed()
+            return
+        if self._phase == RunStatus.STATE_WAITING:
+            self._try_start(now)
+            return
+        if self._final_deadline is not None:
+            self._check_final(now)
+            return
+        if self._blocked_since is not None and now - self._recorder_progress_wall > self.cfg["recorder_timeout"]:
+            st = self._recorder_status
+            self.finish(RunStatus.STATE_FAILED,
+                        f"recorder {self.recorder!r} stopped at state "
+                        f"{st.last_state_sequence if st else -1} (no progress for {self.cfg['recorder_timeout']:g} s)",
+                        1)
+            return
+        if self.lockstep and self._awaiting and now - self._wait_start > self.cfg["lockstep_timeout"]:
+            self.end_cycle(timed_out=True)
+        if now - self._last_graph_check > 1.0:
+            self._last_graph_check = now
+            if self._other_plants():
+                self.get_logger().error("another plant publishes /drill/state in this domain",
+                                        throttle_duration_sec=5.0)
+
+    def on_duplicate(self, why: str) -> None:
+        """This plant is the later of two in the domain: it steps aside (exit 2)."""
+        why = f"{why}: a second plant would publish a second /drill/state stream; refusing to run"
+        if self._phase == RunStatus.STATE_WAITING:
+            self.get_logger().error(why)
+            self.exit_code, self.done = 2, True
+        elif self._phase == RunStatus.STATE_RUNNING:
+            self.finish(RunStatus.STATE_FAILED, why, 2)
+
+    def _try_start(self, now: float) -> None:
+        if not self._start_allowed:
+            return
+        why = self._ready()
+        if why is not None:
+            if now - self._start_wall <= self.cfg["start_timeout"]:
+                return
+            if self.recorder and why.startswith("recorder"):
+                self.finish(RunStatus.STATE_FAILED, f"{why} after {self.cfg['start_timeout']:g} s", 1)
+                return
+            self.get_logger().warning(f"starting without a match: {why} after {self.cfg['start_timeout']:g} s")
+        self._phase = RunStatus.STATE_RUNNING
+        self.publish_status(RunStatus.STATE_RUNNING)
+        self._start_wall = time.monotonic()
+        self.begin_cycle()
+
+    def _check_final(self, now: float) -> None:
+        k = self.rt.k
+        recorded = not self.recorder or self._recorder_has(k, self._final_answered)
+        if self._final_answered and recorded:
+            self.finish(RunStatus.STATE_COMPLETED, f"duration {self.duration:g} s reached, {k + 1} states", 0)
+        elif now > self._final_deadline:
+            if not recorded:
+                st = self._recorder_status
+                self.finish(RunStatus.STATE_FAILED,
+                            f"recorder {self.recorder!r} confirmed state "
+                            f"{st.last_state_sequence if st else -1} and command "
+                            f"{st.last_command_sequence if st else -1} of {k} within "
+                            f"{self.cfg['final_timeout']:g} s", 1)
+            else:
+                self.get_logger().warning(f"no answer to the last state {k} within {self.cfg['final_timeout']:g} s")
+                self.finish(RunStatus.STATE_COMPLETED,
+                            f"duration {self.duration:g} s reached, {k + 1} states (last state unanswered)", 0)
 
     def on_realtime_tick(self) -> None:
-        if self._final_deadline is not None:
-            self.check_final_answer()
-        if not self._started or self.done or self._final_deadline is not None:
+        if self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None:
             return
         # keep simulated time on the wall clock: a late tick catches up (at most 10 steps)
         due = (time.monotonic() - self._start_wall) * self.cfg["real_time_factor"] / self.rt.control_period
         for _ in range(max(1, min(10, int(due) - self.rt.k))):
             self.end_cycle()
-            if self.done:
+            if self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None:
                 break
 
-    def on_lockstep_watch(self) -> None:
-        if self._final_deadline is not None:
-            self.check_final_answer()
-            return
-        if not self._started and self._start_allowed:
-            # lockstep starts once the active controller listens and answers
-            ready = (self.rt.active_controller in self.get_node_names()
-                     and self.count_publishers("/drill/torque_cmd") > 0
-                     and self.count_subscribers("/drill/state") > 0)
-            if ready or time.monotonic() - self._start_wall > self.cfg["start_timeout"]:
-                self._started = True
-                self.begin_cycle()
-            return
-        if self._started and self._awaiting and not self.done and \
-                time.monotonic() - self._wait_start > self.cfg["lockstep_timeout"]:
-            self.end_cycle(timed_out=True)
-
     # -- inputs -------------------------------------------------------------
-    def on_command(self, msg: TorqueCommand) -> None:
+    def on_command(self, msg: TorqueCommand, info) -> None:
         rt = self.rt
+        if msg.controller != rt.active_controller or self._phase != RunStatus.STATE_RUNNING:
+            return  # the content filter's update is not instantaneous
+        sender = self._sender(info)
+        if info and info.get("publisher_gid") and sender != msg.controller:
+            reason = rt.reject_spoofed(msg.controller, sender or "<unknown>")
+            self.get_logger().warning(f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)",
+                                      throttle_duration_sec=1.0)
+            return
+        sent = info.get("source_timestamp") if info else None
+        # an answer copies the header of the state it answers; one sent before that state existed
+        # carries another state's stamp or an earlier source time
+        stamped = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if msg.state_sequence == rt.k and (stamped != to_nanoseconds(rt.time)
+                                           or (sent and sent < self._published_ns)):
+            self.get_logger().warning(f"command rejected: {rt.reject_premature(msg.state_sequence)}",
+                                      throttle_duration_sec=1.0)
+            return
         if self._final_deadline is not None:
-            self.done = self.done or (msg.state_sequence == rt.k and msg.controller == rt.active_controller)
+            self._final_answered = self._final_answered or msg.state_sequence == rt.k
             return
-        if self.lockstep and msg.state_sequence != rt.k:
-            return  # an answer to an old state
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        reason = rt.submit_command(msg.torque, msg.controller, stamp)
-        if reason is not None and msg.controller == rt.active_controller:
-            self.get_logger().warning(f"command rejected: {reason}", throttle_duration_sec=1.0)
+        reason = rt.submit_command(msg.torque, msg.controller, from_stamp(msg.header.stamp),
+                                   msg.state_sequence, exact=self.lockstep)
+        if reason is not None:
+            if not reason.startswith("answer to state") or "not yet" in reason or "second" in reason:
+                self.get_logger().warning(f"command rejected: {reason}", throttle_duration_sec=1.0)
             return
-        if reason is None and self._switch_pending and self._switch_pending[0] == msg.controller:
+        if self._switch_pending and self._switch_pending[0] == msg.controller:
             name, t0, k0 = self._switch_pending
             self._switch_pending = None
             self.get_logger().info(
                 f"switch to {name!r} completed: first command {(time.monotonic() - t0) * 1e3:.2f} ms "
                 f"after the boundary, answering state {msg.state_sequence} (switch state {k0})")
-        if reason is None and self.lockstep and self._awaiting:
+        if self.lockstep and self._awaiting:
             self.end_cycle()
 
     def on_wob(self, msg: Float64) -> None:
@@ -275,30 +488,58 @@ class PlantNode(Node):
     def on_set_wob(self, req: SetWeightOnBit.Request, res: SetWeightOnBit.Response):
         at = req.at_time if req.at_time > self.rt.time else None
         reason = self.rt.request_wob(req.weight_on_bit, at)
+        if reason is None and not math.isfinite(req.at_time):
+            reason = f"at_time must be finite, got {req.at_time!r}"
         res.ok, res.message = reason is None, reason or f"WOB {req.weight_on_bit:g} N at t = {at or self.rt.time:g} s"
         if reason:
             self.get_logger().warning(f"set_weight_on_bit rejected: {reason}")
         return res
 
+    def on_start(self, req: Trigger.Request, res: Trigger.Response):
+        if self._start_allowed:
+            res.success, res.message = False, "already started" if self._phase != RunStatus.STATE_WAITING \
+                else "already starting (waiting for the controller to match)"
+            return res
+        # the start-up wait (and its timeout) counts from now
+        self._start_allowed, self._start_wall = True, time.monotonic()
+        res.success, res.message = True, "starting once the active controller is matched"
+        return res
+
     def on_switch(self, req: SwitchController.Request, res: SwitchController.Response):
         rt = self.rt
         target = req.activate_controller
-        if req.deactivate_controller and req.deactivate_controller != rt.active_controller \
-                and req.strictness == SwitchController.Request.STRICT:
+        strict = req.strictness == SwitchController.Request.STRICT
+        bad_name = check_name("activate_controller", target) if target else None
+        if req.deactivate_controller and req.deactivate_controller != rt.active_controller and strict:
             res.ok, res.message = False, f"{req.deactivate_controller!r} is not active ({rt.active_controller!r} is)"
         elif not target:
             res.ok, res.message = False, "nothing to activate (a plant always has one active controller: " \
                                          "activate the fallback controller instead)"
-        elif req.strictness == SwitchController.Request.STRICT and target not in self.get_node_names():
-            res.ok, res.message = False, f"controller {target!r} is not running (strict switch)"
+        elif bad_name:
+            res.ok, res.message = False, bad_name
+        elif not math.isfinite(req.activate_at):
+            res.ok, res.message = False, f"activate_at must be finite, got {req.activate_at!r}"
+        elif strict and not all(self._endpoints_of(target)):
+            res.ok, res.message = False, f"controller {target!r} is not running (strict switch: its command " \
+                                         f"publisher and state subscription are not in the graph)"
+        elif strict and self.get_node_names().count(target) > 1:
+            res.ok, res.message = False, f"{self.get_node_names().count(target)} nodes are named {target!r}"
         else:
             t = rt.request_switch(target, req.activate_at)
+            # let the incoming controller's commands through before its boundary: a filter change
+            # takes a moment to reach the writers
+            self._update_filter()
             res.ok, res.switch_time = True, t
             res.message = f"{target!r} active from t = {t:.3f} s"
         res.active_controller = rt.active_controller
         if not res.ok:
             self.get_logger().warning(f"switch refused: {res.message}")
         return res
+
+
+def rclpy_duration(seconds: float):
+    from rclpy.duration import Duration
+    return Duration(nanoseconds=int(seconds * 1e9))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,6 +28,8 @@ FAULT_COMMAND_TIMEOUT = 1
 FAULT_COMMAND_REJECTED = 2
 FAULT_TORQUE_SATURATED = 4
 FAULT_WOB_REJECTED = 8
+FAULT_COMMAND_SPOOFED = 16
+FAULT_COMMAND_SEQUENCE = 32
 FALLBACKS = ("hold", "zero", "constant")
 
 
@@ -145,7 +147,11 @@ class PlantRuntime:
         self.faults = 0
         self.in_fallback = False
         self.counters = {"commands": 0, "commands_rejected": 0, "commands_ignored": 0,
-                         "wob_rejected": 0, "timeouts": 0, "switches": 0}
+                         "commands_spoofed": 0, "commands_duplicate": 0, "commands_future": 0,
+                         "commands_late": 0, "wob_rejected": 0, "timeouts": 0, "fallback_steps": 0,
+                         "saturated_steps": 0, "switches": 0}
+        #: sequence number of the state the last accepted command answered (-1: none)
+        self.last_answered = -1
         self._events: list[_Event] = []
         self._order = 0
         self._delay_line: list[tuple[float, float]] = []
@@ -186,20 +192,66 @@ class PlantRuntime:
         self._schedule(t, "switch", controller)
         return t
 
+    def scheduled_controllers(self) -> list[str]:
+        """Controllers that scheduled switches will activate, in time order."""
+        return [ev.value for ev in self._events if ev.kind == "switch"]
+
     def _schedule(self, t: float, kind: str, value: object) -> None:
         self._order += 1
         bisect.insort(self._events, _Event(max(t, self.time), self._order, kind, value))
 
-    def submit_command(self, torque: float, controller: str, stamp: float) -> str | None:
-        """Offer a command; return why it was not taken, or None."""
+    def reject_spoofed(self, controller: str, sender: str) -> str:
+        """Count a command whose publisher's node is not the controller it names; return the reason."""
+        self.counters["commands_spoofed"] += 1
+        self.faults |= FAULT_COMMAND_SPOOFED
+        return f"command naming {controller!r} published by node {sender!r}"
+
+    def reject_premature(self, state_sequence: int) -> str:
+        """Count an answer sent before the state it answers was published; return the reason."""
+        self.counters["commands_future"] += 1
+        self.faults |= FAULT_COMMAND_SEQUENCE
+        return f"answer to state {state_sequence} sent before that state was published"
+
+    def submit_command(self, torque: float, controller: str, stamp: float,
+                       state_sequence: int | None = None, exact: bool = False) -> str | None:
+        """Offer a command; return why it was not taken, or None.
+
+        Parameters
+        ----------
+        torque : float [N m]
+        controller : str
+            Name the command gives; only the active controller's commands count.
+        stamp : float
+            Simulated time of the state it answers [s].
+        state_sequence : int, optional
+            Sequence number of the state it answers. At most one answer per state, never
+            to a state not yet published; ``exact`` (lockstep) takes only answers to state k.
+        """
         if controller != self.active_controller:
             self.counters["commands_ignored"] += 1
             return f"command from inactive controller {controller!r}"
+        if state_sequence is not None:
+            if state_sequence > self.k:
+                self.counters["commands_future"] += 1
+                self.faults |= FAULT_COMMAND_SEQUENCE
+                return f"answer to state {state_sequence}, not yet published (state {self.k} is out)"
+            if state_sequence <= self.last_answered:
+                if state_sequence == self.last_answered:
+                    self.counters["commands_duplicate"] += 1
+                    self.faults |= FAULT_COMMAND_SEQUENCE
+                    return f"second answer to state {state_sequence} from {controller!r}"
+                self.counters["commands_late"] += 1
+                return f"answer to state {state_sequence} after state {self.last_answered} was answered"
+            if exact and state_sequence != self.k:
+                self.counters["commands_late"] += 1
+                return f"answer to state {state_sequence} arrived after the step to {self.k}"
         if not isinstance(torque, (int, float)) or not math.isfinite(torque):
             self.counters["commands_rejected"] += 1
             self.faults |= FAULT_COMMAND_REJECTED
             return f"non-finite torque {torque!r} from {controller!r}"
         self.counters["commands"] += 1
+        if state_sequence is not None:
+            self.last_answered = state_sequence
         self.commanded_torque = float(torque)
         self.last_command_time = self.time
         t_eff = (stamp if math.isfinite(stamp) else self.time) + self.realism.actuator_delay
@@ -229,6 +281,7 @@ class PlantRuntime:
         if silent:
             if not self.in_fallback:
                 self.counters["timeouts"] += 1
+            self.counters["fallback_steps"] += 1
             self.in_fallback = True
             self.faults |= FAULT_COMMAND_TIMEOUT
             target = {"hold": self.commanded_torque, "zero": 0.0,
@@ -250,6 +303,7 @@ class PlantRuntime:
         u = min(max(u, rl.min_torque), rl.max_torque)
         if u != target:
             self.faults |= FAULT_TORQUE_SATURATED
+            self.counters["saturated_steps"] += 1
         return u
 
     def advance(self, timed_out: bool = False) -> None:

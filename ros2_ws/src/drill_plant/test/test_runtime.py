@@ -108,3 +108,55 @@ def test_bad_realism_values():
         Realism(actuator_delay=-1.0)
     with pytest.raises(ValueError, match="fallback must be one of"):
         Watchdog(0.03, "panic")
+
+
+# -- one answer per state, none to a state not yet published ------------------------------------------
+from drill_plant.runtime import FAULT_COMMAND_SEQUENCE, FAULT_COMMAND_SPOOFED  # noqa: E402
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_a_second_answer_to_a_state_is_refused_and_flagged(exact):
+    rt = device()
+    assert rt.submit_command(1000.0, "c", 0.0, 0, exact) is None
+    reason = rt.submit_command(2000.0, "c", 0.0, 0, exact)
+    assert "second answer" in reason and rt.commanded_torque == 1000.0
+    assert rt.counters["commands_duplicate"] == 1 and rt.take_faults() & FAULT_COMMAND_SEQUENCE
+
+
+@pytest.mark.parametrize("ahead", [1, 5])
+def test_an_answer_to_a_future_state_is_refused_and_flagged(ahead):
+    rt = device()
+    reason = rt.submit_command(1000.0, "c", 0.0, ahead)
+    assert "not yet published" in reason and rt.counters["commands_future"] == 1
+    assert rt.take_faults() & FAULT_COMMAND_SEQUENCE and rt.commanded_torque == 0.0
+
+
+def test_lockstep_takes_only_the_answer_to_the_current_state():
+    rt = device()
+    for _ in range(3):
+        rt.advance()
+    # realtime: a late answer to an unanswered older state still counts (the newest command holds)
+    assert rt.submit_command(500.0, "c", 0.01, 1, exact=False) is None
+    rt2 = device()
+    for _ in range(3):
+        rt2.advance()
+    reason = rt2.submit_command(500.0, "c", 0.01, 1, exact=True)
+    assert "after the step" in reason and rt2.counters["commands_late"] == 1
+    assert not rt2.take_faults() & FAULT_COMMAND_SEQUENCE  # late is a timeout's business, not an attack
+
+
+def test_spoofed_and_premature_commands_are_counted_and_flagged():
+    rt = device()
+    assert "published by node 'x'" in rt.reject_spoofed("c", "x")
+    assert rt.counters["commands_spoofed"] == 1 and rt.take_faults() & FAULT_COMMAND_SPOOFED
+    assert "before that state was published" in rt.reject_premature(0)
+    assert rt.counters["commands_future"] == 1 and rt.take_faults() & FAULT_COMMAND_SEQUENCE
+
+
+def test_saturated_and_fallback_steps_are_counted():
+    rt = device(max_torque=5000.0)
+    cycle(rt, 1e12)
+    assert rt.applied_torque == 5000.0 and rt.counters["saturated_steps"] == 1
+    for _ in range(5):
+        rt.advance()
+    assert rt.counters["fallback_steps"] >= 2 and rt.counters["timeouts"] == 1

@@ -1,6 +1,6 @@
 name: ind_z_torque
 description: "Beyond the paper: z_torque switched on at 33 s, Omega_d = 3 rad/s (Fig. 9 sequence)"
-plant: {preset: liu, step: 0.01}
+plant: {preset: liu, step: 0.001}
 duration: 200.0
 control_period: 0.001
 controllers:

@@ -1,0 +1,99 @@
+"""An in-process node that collects messages of given topics on a background thread.
+
+Used by the tests and the reliability study to see the graph as a user would
+(``ros2 topic echo``), and to call services and set parameters of other nodes.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections import defaultdict
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from drill_plant.qos import RECORD_QOS
+from drill_plant.timebase import from_stamp
+
+
+class Listener:
+    """An in-process node that records messages of given topics on a background thread.
+
+    ``topics`` maps a topic to ``(message type, QoS)``; :meth:`get` returns what arrived.
+    """
+
+    def __init__(self, topics: dict, name: str = "test_listener", use_sim_time: bool = False) -> None:
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node(name, context=self.ctx,
+                                      parameter_overrides=[rclpy.parameter.Parameter(
+                                          "use_sim_time", rclpy.Parameter.Type.BOOL, use_sim_time)])
+        self.msgs = defaultdict(list)
+        self.lock = threading.Lock()
+        for topic, (typ, qos) in topics.items():
+            self.node.create_subscription(typ, topic, self._cb(topic), qos)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _cb(self, topic):
+        def cb(m):
+            with self.lock:
+                self.msgs[topic].append(m)
+        return cb
+
+    def _spin(self):
+        while not self._stop:
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def wait_matched(self, topic: str, timeout: float = 30.0) -> None:
+        """Wait until the subscription of ``topic`` is matched to a publisher (not a bare sleep)."""
+        sub = next(s for s in self.node.subscriptions if s.topic_name == topic)
+        self.wait_for(lambda: sub.get_publisher_count() > 0, timeout, f"a publisher of {topic}")
+
+    def get(self, topic):
+        with self.lock:
+            return list(self.msgs[topic])
+
+    def wait_for(self, predicate, timeout: float, what: str = "condition"):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.02)
+        raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+
+    def call(self, srv_type, name: str, request, timeout: float = 10.0):
+        client = self.node.create_client(srv_type, name)
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise TimeoutError(f"service {name} not available after {timeout:g} s")
+        fut = client.call_async(request)
+        deadline = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if not fut.done():
+            raise TimeoutError(f"service {name} did not answer within {timeout:g} s")
+        return fut.result()
+
+    def publisher(self, typ, topic, qos=RECORD_QOS):
+        return self.node.create_publisher(typ, topic, qos)
+
+    def close(self):
+        self._stop = True
+        self.thread.join(2)
+        self.ex.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+    def set_parameters(self, node_name: str, params: list, timeout: float = 10.0):
+        """``ros2 param set``: the results (successful, reason) for ``params`` on ``node_name``."""
+        from rcl_interfaces.srv import SetParameters
+        req = SetParameters.Request(parameters=[p.to_parameter_msg() for p in params])
+        return self.call(SetParameters, f"/{node_name}/set_parameters", req, timeout).results
+
+
+def stamp(msg) -> float:
+    """Header stamp of a message [s]."""
+    return from_stamp(msg.header.stamp)

@@ -1,0 +1,733 @@
+"""Reliability study: ``ros2 run drill_bringup reliability [--out docs] [--load] [--only NAME ...]``.
+
+Runs every attack and fault of docs/reliability.md against the real nodes (as
+processes, on this ROS domain, loopback only), each judged by what a user
+would see: the exit codes, the bag and its integrity verdict, the plant's
+counters and log. ``--load`` runs them again with one core kept busy
+(``python3 -c "while True: pass"``). Writes ``reliability.md``,
+``reliability.json`` and ``figures/reliability/reliability.png``.
+
+The integration tests (tests/test_reliability.py) call the same attack
+functions and assert their verdicts.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from . import processes
+from .bag import BagError, read_integrity, read_messages
+from .provenance import machine
+
+LOCKSTEP_SHORT = {
+    "name": "reliability_short", "description": "reliability study", "duration": 10.0, "control_period": 0.01,
+    "plant": {"preset": "liu", "step": 0.01},
+    "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}}, "smc3": {"law": "smc3"}},
+    "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 4.0, "activate": "smc3"},
+                 {"time": 7.0, "weight_on_bit": 40000.0}],
+}
+
+
+@dataclass
+class Outcome:
+    """What one attack did, as a user sees it."""
+
+    item: str
+    attack: str
+    expected: str
+    ok: bool = False
+    observed: str = ""
+    states_recorded: int | None = None
+    states_expected: int | None = None
+    fallback_steps: int | None = None
+    exit_code: int | None = None
+    wall_s: float = 0.0
+    details: dict = field(default_factory=dict)
+
+
+def _scenario(**changes):
+    from .scenario import scenario_from_dict
+    return scenario_from_dict({**LOCKSTEP_SHORT, **changes})
+
+
+def _states(bag: Path) -> list:
+    return [m for _t, m, _ in read_messages(bag, ["/drill/state"])]
+
+
+def _final_status(bag: Path):
+    st = [m for _t, m, _ in read_messages(bag, ["/drill/run_status"])]
+    return st[-1] if st else None
+
+
+def _counters(bag: Path) -> dict:
+    st = _final_status(bag)
+    return json.loads(st.counters) if st is not None and st.counters else {}
+
+
+def _exe(pkg: str, exe: str) -> str:
+    return str(processes.find_executable(pkg, exe))
+
+
+def _run(args: list[str], timeout: float = 120.0) -> subprocess.CompletedProcess:
+    return subprocess.run(args, capture_output=True, text=True, env=processes.node_env(), timeout=timeout)
+
+
+# -- 1. data loss ---------------------------------------------------------------------------------
+def lockstep_1khz_complete(work: Path) -> Outcome:
+    """A 1 kHz lockstep run records every state and every answer."""
+    from .scenario_runner import run_scenario
+    o = Outcome("1", "lockstep run at 1 kHz, 5 s, recorded",
+                "every state and every answer in the bag; the recorder's verdict: complete")
+    sc = _scenario(name="khz", duration=5.0, control_period=0.001, plant={"preset": "liu", "step": 0.001},
+                   timeline=[{"time": 0.0, "activate": "constant"}])
+    bag = run_scenario(sc, "lockstep", work / "khz")
+    seqs = [m.sequence for m in _states(bag)]
+    answers = sorted(m.state_sequence for _t, m, _ in read_messages(bag, ["/drill/torque_cmd"]))
+    verdict = read_integrity(bag)
+    o.states_recorded, o.states_expected = len(seqs), 5001
+    o.fallback_steps = _counters(bag).get("fallback_steps")
+    o.ok = seqs == list(range(5001)) and answers == list(range(5001)) and verdict.get("complete") is True
+    o.observed = f"{len(seqs)} states, {len(answers)} answers; verdict complete={verdict.get('complete')}"
+    return o
+
+
+def recorder_paused(work: Path) -> Outcome:
+    """A recorder stopped (SIGSTOP) for 2 s mid-run: the lockstep plant waits for it; nothing lost."""
+    from drill_msgs.msg import DrillState, RunStatus
+    from drill_plant.qos import LATCHED_QOS, RECORD_QOS
+    from .listener import Listener
+    o = Outcome("1", "recorder frozen (SIGSTOP) for 2 s in a lockstep run",
+                "the plant stops within its window of the recorder, resumes with it; complete bag")
+    bag = work / "paused"
+    lis = Listener({"/drill/state": (DrillState, RECORD_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
+                   name="reliability_listener")
+    try:
+        with processes.Group(work / "paused_logs") as g:
+            rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}",
+                          "-p", "every_state_answered:=true")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
+                            "-p", "duration:=15.0", "-p", "initial_torque:=3300.0", "-p", "recorder:=drill_recorder",
+                            "-p", "wait_for_start:=true")
+            _start_when_watched(lis)
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 200, 60, "200 states")
+            os.kill(rec.pid, signal.SIGSTOP)
+            at_stop = lis.get("/drill/state")[-1].sequence
+            time.sleep(2.0)  # the attack: the recorder is frozen this long
+            during = lis.get("/drill/state")[-1].sequence
+            os.kill(rec.pid, signal.SIGCONT)
+            code = plant.wait(120)
+            lis.wait_for(lambda: any(s.state == RunStatus.STATE_COMPLETED for s in lis.get("/drill/run_status")),
+                         10, "run completed")
+            rec_code = processes.stop(rec)
+    finally:
+        lis.close()
+    seqs = [m.sequence for m in _states(bag)]
+    verdict = read_integrity(bag)
+    o.states_recorded, o.states_expected, o.exit_code = len(seqs), 1501, code
+    ran_ahead = during - at_stop
+    o.ok = code == 0 and rec_code == 0 and seqs == list(range(1501)) and ran_ahead <= 64 + 16 + 1 \
+        and verdict.get("complete") is True
+    o.observed = (f"plant advanced {ran_ahead} states while the recorder was frozen (window 64); "
+                  f"{len(seqs)}/1501 states recorded; plant exit {code}, recorder exit {rec_code}")
+    return o
+
+
+def recorder_killed(work: Path) -> Outcome:
+    """The recorder dies mid-run: the lockstep plant fails loudly instead of finishing unrecorded."""
+    from drill_msgs.msg import DrillState
+    from drill_plant.qos import RECORD_QOS
+    from .listener import Listener
+    o = Outcome("1", "recorder killed (SIGKILL) in a lockstep run",
+                "the plant stops within its window and exits 1 naming the recorder")
+    lis = Listener({"/drill/state": (DrillState, RECORD_QOS)}, name="reliability_listener")
+    try:
+        with processes.Group(work / "killed_logs") as g:
+            rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={work / 'killed'}")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
+                            "-p", "duration:=100.0", "-p", "initial_torque:=3300.0", "-p", "recorder:=drill_recorder",
+                            "-p", "recorder_timeout:=2.0", "-p", "wait_for_start:=true")
+            _start_when_watched(lis)
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 200, 60, "200 states")
+            os.kill(rec.pid, signal.SIGKILL)
+            code = plant.wait(60)
+            log = g.log("plant")
+    finally:
+        lis.close()
+    o.exit_code = code
+    o.states_expected = 10001
+    o.ok = code == 1 and "recorder 'drill_recorder' stopped" in log
+    o.observed = f"plant exit {code}; " + next((ln.split("]: ", 1)[-1] for ln in log.splitlines()
+                                               if "run failed" in ln), "no failure logged")[:160]
+    return o
+
+
+# -- 2. false success, absurd inputs ---------------------------------------------------------------
+def divergence_fails_loudly(work: Path) -> Outcome:
+    """A torque of 1e300 with the drive limits removed diverges: the run fails, the bag says why."""
+    from .scenario_runner import RunFailed, run_scenario
+    o = Outcome("2", "controller commands 1e300 N m, drive limits removed (max_torque = inf)",
+                "run fails: RunFailed / scenario exit 1, reason 'diverged' in the bag's run status")
+    sc = _scenario(name="diverge", controllers={"constant": {"law": "constant", "params": {"torque": 1e300}}},
+                   timeline=[{"time": 0.0, "activate": "constant"}])
+    try:
+        run_scenario(sc, "lockstep", work / "diverge", plant_extra={"max_torque": float("inf"),
+                                                                    "min_torque": float("-inf")})
+        o.observed = "run reported success"
+        return o
+    except RunFailed as exc:
+        message = str(exc)
+    status = _final_status(work / "diverge")
+    verdict = read_integrity(work / "diverge")
+    o.states_recorded = verdict.get("states_recorded")
+    o.exit_code = 1
+    o.ok = "diverged" in message and status is not None and status.state == 3 and "diverged" in status.reason \
+        and verdict.get("run_state") == "failed"
+    o.observed = f"RunFailed: {message[:140]}; bag run status: {verdict.get('run_state')}"
+    return o
+
+
+def absurd_torque_saturates(work: Path) -> Outcome:
+    """A 1e12 N m command is limited by the default drive rating (60 kN m) and flagged."""
+    from drill_msgs.msg import DrillState
+    from .scenario_runner import run_scenario
+    o = Outcome("2", "controller commands 1e12 N m (default drive limits)",
+                "applied torque 60 kN m, FAULT_TORQUE_SATURATED on every state, finite state, run completes")
+    sc = _scenario(name="absurd", duration=5.0,
+                   controllers={"constant": {"law": "constant", "params": {"torque": 1e12}}},
+                   timeline=[{"time": 0.0, "activate": "constant"}])
+    bag = run_scenario(sc, "lockstep", work / "absurd")
+    st = _states(bag)[1:]
+    top = max(abs(m.table_speed) for m in st)
+    o.states_recorded, o.states_expected = len(st) + 1, 501
+    o.ok = all(m.applied_torque == 60000.0 and m.faults & DrillState.FAULT_TORQUE_SATURATED for m in st) \
+        and top < 1e3
+    o.observed = f"applied torque {st[-1].applied_torque:g} N m, saturation flagged on {sum(bool(m.faults & 4) for m in st)}" \
+                 f"/{len(st)} states, table speed at most {top:.1f} rad/s"
+    return o
+
+
+def spoofed_commands(work: Path) -> Outcome:
+    """A node named 'spoofer' answers every state in the active controller's name with 1e300."""
+    from .scenario import run_offline
+    from .scenario_runner import run_scenario
+    import numpy as np
+    o = Outcome("2, 4", "spoofer answers every state as the active controller, torque 1e300 (lockstep)",
+                "every spoofed command rejected and counted; the run equals the offline run")
+    sc = _scenario(name="spoofed")
+    bag = run_scenario(sc, "lockstep", work / "spoofed",
+                       companions=[("drill_bringup.attack_nodes", ["spoof", "--as", "@active", "--torque", "1e300"])])
+    st = _states(bag)
+    counters = _counters(bag)
+    off = run_offline(sc).result
+    diff = float(np.max(np.abs(np.array([m.bit_speed for m in st]) - off.bit_speed)))
+    o.states_recorded, o.states_expected = len(st), 1001
+    o.fallback_steps = counters.get("fallback_steps")
+    o.ok = counters.get("commands_spoofed", 0) > 900 and diff < 1e-8 and len(st) == 1001
+    o.observed = f"{counters.get('commands_spoofed')} spoofed commands rejected; max |bit speed - offline| = {diff:.1e}"
+    return o
+
+
+# -- 3. bags pass mcap doctor -----------------------------------------------------------------------
+def standalone_recorder_doctor(work: Path) -> Outcome:
+    """The standalone recorder (as the launch file starts it) writes a bag mcap doctor accepts, with metadata."""
+    from .bag import read_run_metadata
+    o = Outcome("3", "standalone recorder, then mcap doctor (pymcap-cli)",
+                "doctor exit 0, no error; run metadata: parameters, git revision, machine")
+    bag = work / "standalone"
+    with processes.Group(work / "standalone_logs") as g:
+        rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+        g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep", "-p", "duration:=3.0",
+                "-p", "initial_torque:=3300.0", "-p", "recorder:=drill_recorder")
+        g.procs["plant"].wait(60)
+        rec_code = processes.stop(rec)
+    doctor = _run([str(Path(sys.executable).parent / "pymcap-cli"), "doctor", str(bag / "standalone_0.mcap")])
+    meta = read_run_metadata(bag)
+    o.exit_code = doctor.returncode
+    o.states_recorded = read_integrity(bag).get("states_recorded")
+    o.ok = doctor.returncode == 0 and "error" not in doctor.stdout.lower() and rec_code == 0 \
+        and all(k in meta for k in ("git_revision", "machine", "recorder_parameters"))
+    o.observed = f"doctor exit {doctor.returncode}; metadata keys {sorted(meta)}"
+    return o
+
+
+# -- 4. graph integrity -----------------------------------------------------------------------------
+def second_plant_refused(work: Path) -> Outcome:
+    o = Outcome("4", "a second plant started in the same domain", "the second exits 2 with a clear message; "
+                                                                   "the first runs on")
+    with processes.Group(work / "two_plants_logs") as g:
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+        first = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0")
+        _wait_log(g, "plant", "plant liu", 30)
+        second = g.start("plant2", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0")
+        code = second.wait(30)
+        alive = first.poll() is None
+        log = g.log("plant2")
+    o.exit_code = code
+    o.ok = code == 2 and alive and "another node named 'drill_plant'" in log
+    o.observed = f"second plant exit {code}; first still running: {alive}; " + \
+        next((ln.split("]: ", 1)[-1] for ln in log.splitlines() if "another node named" in ln), "")[:100]
+    return o
+
+
+def duplicate_controller_refused(work: Path) -> Outcome:
+    o = Outcome("4", "two controller nodes with the same name", "the second exits 2 with a clear message")
+    with processes.Group(work / "dup_logs") as g:
+        g.start("smc3", "drill_controller", "smc3")
+        _wait_log(g, "smc3", "ready", 30)
+        second = g.start("smc3_b", "drill_controller", "smc3")
+        code = second.wait(30)
+        log = g.log("smc3_b")
+    o.exit_code = code
+    o.ok = code == 2 and "another node named 'smc3'" in log
+    o.observed = f"second smc3 exit {code}; " + next((ln.split("]: ", 1)[-1] for ln in log.splitlines()
+                                                     if "another node" in ln), "")[:100]
+    return o
+
+
+def misbehaving_controller(work: Path) -> Outcome:
+    """The active controller answers each state three times: correct, again, and for the next state."""
+    from .scenario_runner import run_scenario
+    from drill_msgs.msg import DrillState
+    o = Outcome("4", "active controller sends a second answer and an answer to the next state (lockstep)",
+                "first answer wins; duplicates and premature answers counted and flagged in faults")
+    sc = _scenario(name="misbehave", duration=5.0, controllers={"rogue": {"law": "constant"}},
+                   timeline=[{"time": 0.0, "activate": "rogue"}])
+    sc.controllers = {}  # no well-behaved rogue: the attacker is the only node of that name
+    bag = run_scenario(sc, "lockstep", work / "misbehave",
+                       companions=[("drill_bringup.attack_nodes", ["misbehave", "--as", "rogue",
+                                                                   "--torque", "3300"])])
+    st = _states(bag)
+    c = _counters(bag)
+    flagged = sum(bool(m.faults & DrillState.FAULT_COMMAND_SEQUENCE) for m in st)
+    o.states_recorded, o.states_expected = len(st), 501
+    o.ok = all(m.applied_torque == 3300.0 for m in st[1:]) and c.get("commands_duplicate", 0) >= 450 \
+        and c.get("commands_future", 0) >= 450 and flagged >= 450
+    o.observed = (f"applied torque always 3300: {all(m.applied_torque == 3300.0 for m in st[1:])}; "
+                  f"duplicates {c.get('commands_duplicate')}, premature {c.get('commands_future')}, "
+                  f"states flagged {flagged}")
+    return o
+
+
+# -- 5, 6. flood and realtime start -----------------------------------------------------------------
+def flood_from_inactive(work: Path) -> Outcome:
+    """20,000 commands from an inactive controller while the realtime loop runs with fallback zero."""
+    from drill_msgs.msg import DrillState, RunStatus
+    from drill_plant.qos import LATCHED_QOS, RECORD_QOS
+    from .listener import Listener
+    o = Outcome("5", "an inactive controller floods 20,000 commands (realtime 100 Hz, fallback zero)",
+                "no watchdog episode: the active controller's commands get through")
+    lis = Listener({"/drill/state": (DrillState, RECORD_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
+                   name="reliability_listener")
+    try:
+        with processes.Group(work / "flood_logs") as g:
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+            flood = g.start_module("flooder", "drill_bringup.attack_nodes", "flood", "--as", "idle",
+                                   "--count", "20000")
+            g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0",
+                    "-p", "fallback:=zero", "-p", "duration:=8.0")
+            code = g.procs["plant"].wait(60)
+            lis.wait_for(lambda: lis.get("/drill/run_status") and lis.get("/drill/run_status")[-1].state == 2,
+                         10, "final status")
+            flood_alive = flood.poll() is None
+    finally:
+        lis.close()
+    c = json.loads(lis.get("/drill/run_status")[-1].counters)
+    o.exit_code, o.fallback_steps = code, c.get("fallback_steps")
+    o.ok = code == 0 and c.get("timeouts") == 0 and c.get("fallback_steps") == 0 and flood_alive
+    o.observed = f"watchdog episodes {c.get('timeouts')}, fallback steps {c.get('fallback_steps')}, plant exit {code}"
+    return o
+
+
+def realtime_start_waits(work: Path) -> Outcome:
+    """Realtime plant started 2 s before its controller, with a recorder expected."""
+    from drill_msgs.msg import DrillState
+    o = Outcome("6", "realtime plant started 2 s before its controller, recorder expected",
+                "state 0 is recorded, no state in fallback, no watchdog episode")
+    bag = work / "rt_start"
+    with processes.Group(work / "rt_start_logs") as g:
+        rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+        plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0",
+                        "-p", "duration:=3.0", "-p", "recorder:=drill_recorder")
+        _wait_log(g, "plant", "plant liu", 30)
+        time.sleep(2.0)  # the fault: the controller comes late
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+        code = plant.wait(60)
+        rec_code = processes.stop(rec)
+    st = _states(bag)
+    c = _counters(bag)
+    fallback = sum(bool(m.faults & DrillState.FAULT_COMMAND_TIMEOUT) for m in st)
+    o.states_recorded, o.states_expected, o.exit_code, o.fallback_steps = len(st), 301, code, fallback
+    o.ok = code == 0 and rec_code == 0 and st and st[0].sequence == 0 and len(st) == 301 and fallback == 0 \
+        and c.get("timeouts") == 0
+    o.observed = f"first recorded state {st[0].sequence if st else None}, {len(st)}/301 states, " \
+                 f"{fallback} in fallback, plant exit {code}"
+    return o
+
+
+# -- 7. parameters ------------------------------------------------------------------------------------
+PARAMETER_CASES = [
+    # (executable, args, expected exit, text in the output)
+    (("drill_plant", "plant"), ["-p", "n_pipes:=2.0"], 2, "parameter n_pipes must be an integer"),
+    (("drill_plant", "plant"), ["-p", "duration:=-1.0"], 2, "parameter duration must be a finite number >= 0"),
+    (("drill_plant", "plant"), ["-p", "max_weight_on_bit:=nan"], 2, "max_weight_on_bit must be a finite number"),
+    (("drill_plant", "plant"), ["-p", "initial_weight_on_bit:=600000.0"], 2, "above max_weight_on_bit"),
+    (("drill_plant", "plant"), ["-p", "step:=0.05"], 2, "must not exceed the control period"),
+    (("drill_plant", "plant"), ["-p", "initial_controller:=" + "x" * 100000], 2, "must be a node name"),
+    (("drill_plant", "plant"), ["-p", "clock_mode:=3"], 2, "parameter clock_mode must be a string"),
+    (("drill_controller", "smc3"), ["-p", "surface_gain:=fast"], 2, "parameter surface_gain must be a number"),
+    (("drill_controller", "smc3"), ["-p", "gains_file:=/nonexistent.yaml"], 2, "parameter gains_file: cannot read"),
+]
+
+
+def parameter_errors(work: Path) -> Outcome:
+    """Wrong types and values: one line naming the parameter, exit 2; integers accepted for floats."""
+    o = Outcome("7", f"{len(PARAMETER_CASES)} bad parameters; ints for float parameters",
+                "one line naming the parameter and exit 2 (no traceback); publish_rate:=100 and "
+                "target_speed:=3 accepted")
+    bad = []
+    for (pkg, exe), args, code, text in PARAMETER_CASES:
+        r = _run([_exe(pkg, exe), "--ros-args", *args], timeout=30)
+        out = r.stdout + r.stderr
+        if r.returncode != code or text not in out or "Traceback" in out:
+            bad.append(f"{exe} {args[1][:40]}: exit {r.returncode}, {out.strip()[:120]!r}")
+    params_file = work / "bad_params.yaml"
+    params_file.write_text("drill_plant:\n  ros__parameters:\n    publish_rate: fast\n")
+    r = _run([_exe("drill_plant", "plant"), "--ros-args", "--params-file", str(params_file)], timeout=30)
+    if r.returncode != 2 or "parameter publish_rate must be a number" not in r.stderr:
+        bad.append(f"params file: exit {r.returncode}, {r.stderr.strip()[:120]!r}")
+    # integers where floats are declared: accepted (the nodes start; the plant runs a short lockstep run)
+    with processes.Group(work / "int_params_logs") as g:
+        g.start("smc3", "drill_controller", "smc3", "--ros-args", "-p", "target_speed:=3")
+        plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=100",
+                        "-p", "clock_mode:=lockstep", "-p", "duration:=1", "-p", "initial_controller:=smc3")
+        code = plant.wait(60)
+        if code != 0:
+            bad.append(f"publish_rate:=100 / target_speed:=3: plant exit {code}")
+    o.ok = not bad
+    o.observed = "all as expected" if not bad else "; ".join(bad)
+    return o
+
+
+def _set_parameter(lis, node: str, name: str, value):
+    from rclpy.parameter import Parameter
+    return lis.set_parameters(node, [Parameter(name, value=value)])[0]
+
+
+def parameter_changes(work: Path) -> Outcome:
+    """ros2 param set: a gain takes effect at the next state and is recorded; a bad one and a plant one refused."""
+    from drill_msgs.msg import DrillState
+    from drill_plant.qos import RECORD_QOS
+    from .listener import Listener
+    o = Outcome("11", "ros2 param set on a running controller and plant",
+                "torque 3300 -> 5000 applied from the next state, recorded in /parameter_events; "
+                "a negative SMC gain and a plant parameter refused with the reason")
+    bag = work / "params"
+    lis = Listener({"/drill/state": (DrillState, RECORD_QOS)}, name="reliability_listener")
+    try:
+        with processes.Group(work / "params_logs") as g:
+            rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+            g.start("smc3", "drill_controller", "smc3")
+            g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0",
+                    "-p", "recorder:=drill_recorder")
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 20, 30, "states")
+            ok_set = _set_parameter(lis, "constant", "torque", 5000)  # an integer, as users type it
+            if not ok_set.successful:
+                raise RuntimeError(f"torque change refused: {ok_set.reason}")
+            lis.wait_for(lambda: lis.get("/drill/state")[-1].applied_torque == 5000.0, 10, "new torque applied")
+            bad_gain = _set_parameter(lis, "smc3", "surface_gain", -1.0)
+            plant_set = _set_parameter(lis, "drill_plant", "publish_rate", 10.0)
+            log = g.log("constant")
+            processes.stop(rec)
+    finally:
+        lis.close()
+    events = [m for _t, m, _ in read_messages(bag, ["/parameter_events"]) if m.node == "/constant"]
+    recorded = any(p.name == "torque" for m in events for p in m.changed_parameters)
+    o.ok = ok_set.successful and not bad_gain.successful and "surface_gain" in bad_gain.reason \
+        and not plant_set.successful and recorded and "in force from state" in log
+    o.observed = (f"torque change accepted: {ok_set.successful}, in the bag: {recorded}; "
+                  f"negative gain refused: {not bad_gain.successful} ({bad_gain.reason[:60]}); "
+                  f"plant parameter refused: {not plant_set.successful} ({plant_set.reason[:50]})")
+    return o
+
+
+# -- 8. tools on bad input ---------------------------------------------------------------------------------
+def tools_on_bad_input(work: Path) -> Outcome:
+    """Bag tools on zero-byte, truncated and random files; replay of a missing topic; plant overrides."""
+    from .scenario_runner import run_scenario
+    o = Outcome("8", "hil_regression/replay/report on broken bags; scenario with a bit_inertia override; "
+                     "a second /drill/start",
+                "one-line error, exit 2, no traceback; the override runs; the second start is refused")
+    example = Path(__file__).resolve().parents[5] / "bags" / "examples" / "example_smc3_switch"
+    if not example.exists():  # installed elsewhere: the repo's example bag
+        example = Path.cwd() / "bags" / "examples" / "example_smc3_switch"
+    data = (example / "example_smc3_switch_0.mcap").read_bytes()
+    files = {"zero": b"", "truncated": data[: len(data) // 3], "random": random.Random(1).randbytes(50000)}
+    bad = []
+    for name, content in files.items():
+        d = work / f"broken_{name}"
+        d.mkdir(exist_ok=True)
+        (d / f"broken_{name}_0.mcap").write_bytes(content)
+        for exe, extra in (("hil_regression", ["--controller", "smc3"]), ("replay", [])):
+            r = _run([_exe("drill_bringup", exe), str(d), *extra], timeout=60)
+            if r.returncode != 2 or "Traceback" in r.stderr or not r.stderr.strip():
+                bad.append(f"{exe} on {name}: exit {r.returncode} {r.stderr.strip()[-100:]!r}")
+    r = _run([_exe("drill_bringup", "replay"), str(example), "--topics", "/nosuch"], timeout=60)
+    if r.returncode != 2 or "no messages of" not in r.stderr:
+        bad.append(f"replay --topics /nosuch: exit {r.returncode} {r.stderr.strip()[-100:]!r}")
+    sc = _scenario(name="override", duration=2.0, plant={"preset": "liu", "step": 0.01,
+                                                          "overrides": {"bit_inertia": 500.0}})
+    try:
+        run_scenario(sc, "lockstep", work / "override")
+    except Exception as exc:  # noqa: BLE001 - the outcome reports it
+        bad.append(f"bit_inertia override: {exc}")
+    second = _second_start(work)
+    if second:
+        bad.append(second)
+    o.ok = not bad
+    o.observed = "all as expected" if not bad else "; ".join(bad)
+    return o
+
+
+def _second_start(work: Path) -> str | None:
+    from std_srvs.srv import Trigger
+    from drill_msgs.msg import DrillState
+    from drill_plant.qos import RECORD_QOS
+    from .listener import Listener
+    lis = Listener({"/drill/state": (DrillState, RECORD_QOS)}, name="reliability_listener")
+    try:
+        with processes.Group(work / "start_logs") as g:
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
+            g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0",
+                    "-p", "wait_for_start:=true")
+            first = lis.call(Trigger, "/drill/start", Trigger.Request())
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 30, "states")
+            second = lis.call(Trigger, "/drill/start", Trigger.Request())
+            n0, t0 = lis.get("/drill/state")[-1].sequence, time.monotonic()
+            lis.wait_for(lambda: lis.get("/drill/state")[-1].sequence > n0 + 100, 10, "100 more states")
+            rate = (lis.get("/drill/state")[-1].sequence - n0) / (time.monotonic() - t0)
+    finally:
+        lis.close()
+    if not first.success or second.success or rate < 70:
+        return f"second /drill/start: first {first.success}, second {second.success} ({second.message}), " \
+               f"rate after it {rate:.0f} Hz"
+    return None
+
+
+def _start_when_watched(lis) -> None:
+    """Start a plant (``wait_for_start``) once the listener is matched to its state stream."""
+    from std_srvs.srv import Trigger
+    lis.wait_matched("/drill/state")
+    if not lis.call(Trigger, "/drill/start", Trigger.Request()).success:
+        raise RuntimeError("the plant refused /drill/start")
+
+
+def _wait_log(g: processes.Group, tag: str, text: str, timeout: float) -> None:
+    """Wait until a process logs ``text`` (its log is how it says it is up)."""
+    deadline = time.monotonic() + timeout
+    while text not in g.log(tag):
+        if time.monotonic() > deadline or g.procs[tag].poll() is not None:
+            raise RuntimeError(f"{tag} did not log {text!r} within {timeout:g} s")
+        time.sleep(0.05)
+
+
+ATTACKS: dict[str, Callable[[Path], Outcome]] = {
+    "lockstep_1khz_complete": lockstep_1khz_complete,
+    "recorder_paused": recorder_paused,
+    "recorder_killed": recorder_killed,
+    "divergence_fails_loudly": divergence_fails_loudly,
+    "absurd_torque_saturates": absurd_torque_saturates,
+    "spoofed_commands": spoofed_commands,
+    "standalone_recorder_doctor": standalone_recorder_doctor,
+    "second_plant_refused": second_plant_refused,
+    "duplicate_controller_refused": duplicate_controller_refused,
+    "misbehaving_controller": misbehaving_controller,
+    "flood_from_inactive": flood_from_inactive,
+    "realtime_start_waits": realtime_start_waits,
+    "parameter_errors": parameter_errors,
+    "parameter_changes": parameter_changes,
+    "tools_on_bad_input": tools_on_bad_input,
+}
+
+
+def run_attack(name: str, work: Path) -> Outcome:
+    """Run one attack in ``work/<name>``; an exception is an outcome too (not ok)."""
+    folder = work / name
+    folder.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    try:
+        o = ATTACKS[name](folder)
+    except Exception as exc:  # noqa: BLE001 - reported, never hidden
+        o = Outcome("?", name, "", ok=False, observed=f"{type(exc).__name__}: {exc}"[:300])
+    o.wall_s = time.monotonic() - t0
+    return o
+
+
+def _load_hog() -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
+
+
+def write_figure(results: dict[str, list[Outcome]], path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = [o.details.get("name", o.attack) for o in next(iter(results.values()))]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6), sharey=True)
+    for j, (label, outs) in enumerate(results.items()):
+        ys = [i + 0.4 * (j - 0.5 * (len(results) - 1)) for i in range(len(outs))]
+        frac = [o.states_recorded / o.states_expected if o.states_recorded is not None and o.states_expected
+                else float("nan") for o in outs]
+        colors = ["tab:green" if o.ok else "tab:red" for o in outs]
+        kw = dict(height=0.38, color=colors, alpha=0.45 + 0.45 * j, edgecolor="black", label=label)
+        axes[0].barh(ys, frac, **kw)
+        axes[1].barh(ys, [o.wall_s for o in outs], **kw)
+    axes[0].set_yticks(range(len(names)), names)
+    axes[0].invert_yaxis()
+    axes[0].set_xlabel("states recorded / expected (attacks that record)")
+    axes[0].set_xlim(0, 1.05)
+    axes[1].set_xlabel("wall time of the attack [s]; green: as required, red: not")
+    axes[0].legend(loc="lower left", fontsize=8)
+    fig.suptitle("Reliability study: every attack (lighter: quiet machine, darker: one core busy)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: dict) -> Path:
+    lines = ["# Reliability: attacks and faults, and what the system does", "",
+             f"Generated by `{command}` on {mach['cpu']} ({mach['cores']} cores), {mach['date']}; "
+             f"rclpy {mach['versions'].get('ros-rclpy')}. Every row is a real run of the nodes as processes "
+             "(loopback only, own ROS domain), judged by what a user sees: exit codes, the bag and its "
+             "integrity verdict, the plant's counters and logs. The same functions are asserted by "
+             "`tests/test_reliability.py`.", "",
+             "![states recorded and wall time per attack](figures/reliability/reliability.png)", ""]
+    for label, outs in results.items():
+        n_ok = sum(o.ok for o in outs)
+        lines += [f"## {label}: {n_ok} of {len(outs)} as required", "",
+                  "| item | attack | required | as required | states recorded / expected | fallback steps "
+                  "| exit code | observed | wall [s] |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for o in outs:
+            rec = f"{o.states_recorded} / {o.states_expected}" if o.states_recorded is not None else \
+                (f"- / {o.states_expected}" if o.states_expected else "-")
+            lines.append(f"| {o.item} | {o.attack} | {o.expected} | {'yes' if o.ok else '**NO**'} | {rec} | "
+                         f"{'-' if o.fallback_steps is None else o.fallback_steps} | "
+                         f"{'-' if o.exit_code is None else o.exit_code} | {o.observed.replace('|', '/')} | "
+                         f"{o.wall_s:.1f} |")
+        lines.append("")
+    lines += [GUARANTEES, ""]
+    path = out / "reliability.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+GUARANTEES = """## The design behind the rows
+
+**Nothing recorded is lost silently.** Publishers of states, clock and commands keep 512 samples
+(`drill_plant.qos.STREAM_QOS`); a reliable KEEP_LAST writer drops a sample a reader has not
+acknowledged only once 512 newer ones exist. The recorder reports its progress on
+`/drill/recorder_status` at least every 16 states; a lockstep plant started with
+`recorder:=drill_recorder` (the scenario runner does this) never publishes more than
+`recorder_window` (64) states ahead of what the recorder has written, so it waits for a slow
+recorder instead of outrunning it (row "recorder frozen"), and fails with exit code 1 when the
+recorder makes no progress for `recorder_timeout` (row "recorder killed"). At the end the plant waits
+until the recorder confirms the last state and its answer. The recorder checks every message: DDS
+publication sequence numbers per writer (a jump is a loss in transit), the state sequence (head,
+gaps, tail against the plant's final `RunStatus`), and in lockstep that every state has its
+controller's answer unless the plant flagged a timeout. Its verdict goes into the bag (MCAP
+metadata `drill_integrity`, and `custom_data` in metadata.yaml) and its exit code (3: incomplete).
+A realtime run does not wait for the recorder; what it loses is counted and reported the same way.
+
+**No false success.** The plant publishes its `RunStatus` (latched `/drill/run_status`): completed,
+or failed with the reason (divergence, recorder lost, a second plant). A failed run exits 1 (2 for a
+refused second plant); `scenario` exits 1 with the reason and the bag path, and the bag holds the
+final status. The drive has a default torque limit of +-60 kN m (`max_torque`, `min_torque`; a top
+drive's rating), every limited step is flagged `FAULT_TORQUE_SATURATED` and counted.
+
+**Who may drive.** A command counts only if it names the active controller, its publisher belongs to
+the node of that name (DDS publisher GID matched against the graph), it answers the newest state
+once (a second answer and an answer to a state not yet published are refused, counted and flagged
+`FAULT_COMMAND_SEQUENCE`), and it carries the stamp of the state it answers. Only the active
+controller's commands reach the plant's queue (a DDS content filter on `controller`), so a flood from
+other controllers cannot crowd them out. A second plant, or a second controller of one name, hears
+the first one's latched announcement on `/drill/announce` and exits 2.
+
+**What this is not: authentication.** DDS without security authenticates nobody: any process in
+the domain can create a node with the active controller's name before it starts, or publish on any
+topic. The checks above stop mistakes and naive attacks (a wrong name, a duplicate, a replayed or
+premature answer, a flood), not an adversary. The remedy is SROS2 (DDS-Security: authentication,
+access control per topic, encryption) with one enclave per node:
+`ros2 security create_keystore keys`, `ros2 security create_enclave keys /drill/plant` (and one per
+controller and the recorder), then every process with `ROS_SECURITY_KEYSTORE=keys
+ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce` and `--ros-args --enclave /drill/plant`.
+**It cannot run here:** the Fast DDS 3.2.2 library in the PyPI wheels is built without the security
+plugins (`nm -D libfastdds.so` shows no PKI-DH, permissions or AES-GCM symbols) and `sros2` (the
+`ros2 security` tools) is not on PyPI. On a ROS 2 install with security enabled the graph runs
+unchanged under enclaves; we have not been able to test that.
+
+**Parameters.** Every parameter is declared with a description and, where a change while running is
+not supported (all of the plant's, a controller's name, period and gains file), `read_only`:
+`ros2 param set` is refused with the reason. A controller's gains may change while it runs: the
+new set is validated by building the law (a bad value is refused with the law's message) and takes
+effect at the next state, with the law's integrals kept; the change is logged and recorded
+(`/parameter_events` is in every bag). Integers are accepted where a number is declared, both as
+`-p name:=100` and in `ros2 param set`.
+
+**Not covered yet.** Packet loss on a real (UDP) link between the rig's parts, in a network
+namespace with iptables: the machines here have no `iptables` installed (`ip` is there), so that
+study is not in this document; see the closing note of the issue.
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="docs", help="folder for reliability.md/.json and figures/")
+    ap.add_argument("--work", default=None, help="folder for the runs' bags and logs (default: a temp folder)")
+    ap.add_argument("--load", action="store_true", help="run every attack again with one core kept busy")
+    ap.add_argument("--only", nargs="*", default=None, choices=sorted(ATTACKS), help="run only these attacks")
+    args = ap.parse_args(argv)
+    import tempfile
+    out = Path(args.out)
+    work = Path(args.work or tempfile.mkdtemp(prefix="drill_reliability_"))
+    names = args.only or list(ATTACKS)
+    results: dict[str, list[Outcome]] = {}
+    for label, loaded in [("quiet machine", False)] + ([("one core busy", True)] if args.load else []):
+        hog = _load_hog() if loaded else None
+        outs = []
+        try:
+            for name in names:
+                o = run_attack(name, work / ("loaded" if loaded else "quiet"))
+                o.details["name"] = name
+                outs.append(o)
+                print(f"[{label}] {name}: {'ok' if o.ok else 'NOT AS REQUIRED'} ({o.wall_s:.1f} s) {o.observed}",
+                      flush=True)
+        finally:
+            if hog is not None:
+                processes.stop(hog)
+        results[label] = outs
+    mach = machine()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "reliability.json").write_text(json.dumps(
+        {"machine": mach, "results": {k: [asdict(o) for o in v] for k, v in results.items()}}, indent=1))
+    write_figure(results, out / "figures" / "reliability" / "reliability.png")
+    command = "ros2 run drill_bringup reliability" + (" --load" if args.load else "") + \
+        (f" --only {' '.join(names)}" if args.only else "")
+    print(write_doc(results, out, command, mach))
+    return 0 if all(o.ok for outs in results.values() for o in outs) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

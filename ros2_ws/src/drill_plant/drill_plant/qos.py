@@ -1,0 +1,25 @@
+"""The QoS profiles of the drill topics, defined once for every node and tool.
+
+Publishers of the control streams keep ``STREAM_DEPTH`` samples: a reliable
+KEEP_LAST writer drops a sample a reader has not acknowledged once that many
+newer ones exist, so the depth bounds how far a recorder may fall behind
+without loss. A lockstep plant that expects a recorder never runs more than
+``recorder_window`` (< ``STREAM_DEPTH``) states ahead of it.
+"""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+STREAM_DEPTH = 512
+
+#: subscriptions of the control loop: reliable, shallow (a controller answers the newest state)
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: publishers of states, clock and commands: reliable, deep enough for a lagging recorder
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE)
+#: the recorder's subscriptions: deeper than any writer's history
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * STREAM_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE)
+#: latched: a late joiner gets the last value (active controller, run status, recorder status)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
