@@ -7,12 +7,23 @@ functions to write the doc.
 """
 import pytest
 
-from drill_bringup.reliability import ATTACKS, run_attack
+from drill_bringup.reliability import ATTACKS, lossy_link, netns_unavailable, run_attack
 
 pytestmark = pytest.mark.ros
 
 
-@pytest.mark.parametrize("name", list(ATTACKS))
+@pytest.mark.parametrize("name", [n for n in ATTACKS if n != "lossy_link"])
 def test_attack_is_handled_as_required(name, tmp_path):
     outcome = run_attack(name, tmp_path)
     assert outcome.ok, f"{outcome.attack}: required {outcome.expected}; observed {outcome.observed}"
+
+
+def test_lockstep_over_a_lossy_link_is_bit_identical_and_realtime_reports_its_losses(tmp_path):
+    why = netns_unavailable()
+    if why:
+        pytest.skip(f"lossy-link study needs a network namespace and iptables: {why}")
+    outcome = lossy_link(tmp_path, probabilities=(0.05,))
+    assert outcome.ok, outcome.observed
+    lossy = [r for r in outcome.details["rows"] if r["loss"] > 0]
+    assert all(r["dropped_packets"] > 0 for r in lossy), "the loss must be real"
+    assert all(r["identical_to_clean"] and r["complete"] for r in lossy if r["mode"] == "lockstep")

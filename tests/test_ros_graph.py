@@ -103,8 +103,10 @@ def test_wob_step_by_topic_and_rejections(tmp_path, listener):
 
 
 def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
+    # lockstep: "within one period" must not depend on how busy the machine is (realtime latency is
+    # logged by the plant and measured by the benchmarks)
     with Graph(tmp_path) as g:
-        g.start("plant", "drill_plant", "plant", *PLANT_RT)
+        g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "clock_mode:=lockstep")
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 100, 30, "states")
         # a controller process started mid-run

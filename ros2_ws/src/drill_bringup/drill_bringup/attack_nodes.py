@@ -16,9 +16,9 @@ import argparse
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 
 from drill_msgs.msg import DrillState, TorqueCommand
+from drill_plant.node_main import run_node
 from drill_plant.qos import CONTROL_QOS, STREAM_QOS
 
 
@@ -37,11 +37,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--torque", type=float, default=1e300)
     ap.add_argument("--count", type=int, default=20000)
     args = ap.parse_args(argv)
-    rclpy.init()
+    return run_node(lambda: _build(args), "attack_nodes", argv=sys.argv[:1])
+
+
+def _build(args):
     node = rclpy.create_node({"spoof": "spoofer", "flood": "flooder", "misbehave": args.name}[args.kind])
     pub = node.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
     sent = [0]
-
     seen = [False]
 
     def on_state(st: DrillState) -> None:
@@ -62,18 +64,13 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(min(20, args.count - sent[0])):
             pub.publish(_command(args.name, args.torque, None))
             sent[0] += 1
+            if sent[0] == args.count:
+                node.get_logger().info(f"flooded {sent[0]} commands")
 
     if args.kind == "flood":
         node.create_timer(0.001, flood)  # up to 20 per ms: 20,000 within a few seconds
     node.create_subscription(DrillState, "/drill/state", on_state, CONTROL_QOS)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node
 
 
 if __name__ == "__main__":

@@ -122,7 +122,9 @@ def recorder_paused(work: Path) -> Outcome:
             lis.wait_for(lambda: len(lis.get("/drill/state")) > 200, 60, "200 states")
             os.kill(rec.pid, signal.SIGSTOP)
             at_stop = lis.get("/drill/state")[-1].sequence
-            time.sleep(2.0)  # the attack: the recorder is frozen this long
+            time.sleep(1.0)  # the attack: the recorder is frozen for 2 s; by 1 s the plant must wait for it
+            stalled_at = lis.get("/drill/state")[-1].sequence
+            time.sleep(1.0)
             during = lis.get("/drill/state")[-1].sequence
             os.kill(rec.pid, signal.SIGCONT)
             code = plant.wait(120)
@@ -135,9 +137,10 @@ def recorder_paused(work: Path) -> Outcome:
     verdict = read_integrity(bag)
     o.states_recorded, o.states_expected, o.exit_code = len(seqs), 1501, code
     ran_ahead = during - at_stop
-    o.ok = code == 0 and rec_code == 0 and seqs == list(range(1501)) and ran_ahead <= 64 + 16 + 1 \
+    o.ok = code == 0 and rec_code == 0 and seqs == list(range(1501)) and during == stalled_at < 1500 \
         and verdict.get("complete") is True
-    o.observed = (f"plant advanced {ran_ahead} states while the recorder was frozen (window 64); "
+    o.observed = (f"plant advanced {ran_ahead} states after the freeze as the listener saw it (window 64), "
+                  f"then stood still at {during} for the last second of it; "
                   f"{len(seqs)}/1501 states recorded; plant exit {code}, recorder exit {rec_code}")
     return o
 
@@ -341,12 +344,13 @@ def flood_from_inactive(work: Path) -> Outcome:
             lis.wait_for(lambda: lis.get("/drill/run_status") and lis.get("/drill/run_status")[-1].state == 2,
                          10, "final status")
             flood_alive = flood.poll() is None
+            flooded = "flooded 20000 commands" in g.log("flooder")
     finally:
         lis.close()
     c = json.loads(lis.get("/drill/run_status")[-1].counters)
     o.exit_code, o.fallback_steps = code, c.get("fallback_steps")
-    o.ok = code == 0 and c.get("timeouts") == 0 and c.get("fallback_steps") == 0 and flood_alive
-    o.observed = f"watchdog episodes {c.get('timeouts')}, fallback steps {c.get('fallback_steps')}, plant exit {code}"
+    o.ok = code == 0 and c.get("timeouts") == 0 and c.get("fallback_steps") == 0 and flood_alive and flooded
+    o.observed = f"20,000 commands flooded during the run: {flooded}; watchdog episodes {c.get('timeouts')}, fallback steps {c.get('fallback_steps')}, plant exit {code}"
     return o
 
 
@@ -543,6 +547,146 @@ def _wait_log(g: processes.Group, tag: str, text: str, timeout: float) -> None:
         time.sleep(0.05)
 
 
+# -- 10. a lossy link -----------------------------------------------------------------------------------
+LOSS_PROBABILITIES = (0.001, 0.01, 0.05, 0.2)
+
+
+def netns_unavailable() -> str | None:
+    """Why the lossy-link study cannot run here (None: it can)."""
+    import shutil
+    if os.geteuid() != 0:
+        return "needs root (ip netns, iptables)"
+    for tool in ("ip", "iptables"):
+        if shutil.which(tool) is None:
+            return f"{tool} not installed (Debian packages iproute2, iptables)"
+    return None
+
+
+class LossyNamespace:
+    """A network namespace of our own with only loopback, dropping UDP on it at random with iptables."""
+
+    def __init__(self) -> None:
+        self.name = f"drill_loss_{os.getpid()}"
+
+    def __enter__(self) -> "LossyNamespace":
+        subprocess.run(["ip", "netns", "add", self.name], check=True, capture_output=True)
+        self._ns(["ip", "link", "set", "lo", "up"])
+        return self
+
+    def _ns(self, cmd: list[str]) -> subprocess.CompletedProcess:
+        return subprocess.run(["ip", "netns", "exec", self.name, *cmd], check=True, capture_output=True, text=True)
+
+    def set_loss(self, probability: float) -> None:
+        self._ns(["iptables", "-F", "INPUT"])
+        if probability > 0:
+            self._ns(["iptables", "-A", "INPUT", "-i", "lo", "-p", "udp", "-m", "statistic", "--mode", "random",
+                      "--probability", f"{probability:g}", "-j", "DROP"])
+
+    def dropped(self) -> int:
+        out = self._ns(["iptables", "-L", "INPUT", "-v", "-x", "-n"]).stdout.splitlines()
+        return sum(int(ln.split()[0]) for ln in out[2:] if "DROP" in ln)
+
+    def run(self, args: list[str], timeout: float) -> subprocess.CompletedProcess:
+        """A command inside the namespace, Fast DDS on UDP (its default shared memory would bypass the loss)."""
+        env = processes.node_env({"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"})
+        return subprocess.run(["ip", "netns", "exec", self.name, *args], capture_output=True, text=True,
+                              env=env, timeout=timeout)
+
+    def __exit__(self, *exc) -> None:
+        subprocess.run(["ip", "netns", "delete", self.name], capture_output=True)
+
+
+def _latency_p99_ms(bag: Path) -> float:
+    """State-to-answer latency as the recorder saw it (log times), 99th percentile [ms]."""
+    import numpy as np
+    states, cmds = {}, {}
+    for topic, m, t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
+        (states if topic == "/drill/state" else cmds).setdefault(
+            m.sequence if topic == "/drill/state" else m.state_sequence, t)
+    lat = [cmds[k] - states[k] for k in states if k in cmds]
+    return float(np.percentile(lat, 99) * 1e-6) if lat else float("nan")
+
+
+def _latency_max_ms(bag: Path) -> float:
+    states, cmds = {}, {}
+    for topic, m, t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
+        (states if topic == "/drill/state" else cmds).setdefault(
+            m.sequence if topic == "/drill/state" else m.state_sequence, t)
+    lat = [cmds[k] - states[k] for k in states if k in cmds]
+    return float(max(lat) * 1e-6) if lat else float("nan")
+
+
+def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES, realtime: bool = True) -> Outcome:
+    """Plant, controllers and recorder over UDP on a loopback that drops packets at random."""
+    import yaml
+    o = Outcome("10", "UDP loopback dropping packets at random (network namespace, iptables): "
+                      + ", ".join(f"{p:.1%}" for p in probabilities),
+                "lockstep: bit-identical to the clean run up to 5 %, bag complete (beyond: any difference "
+                "flagged as a timeout); realtime: degrades measurably and reports what it lost")
+    why = netns_unavailable()
+    if why:
+        o.observed = f"not run: {why}"
+        o.details["skipped"] = why
+        return o
+    files = {"lockstep": (LOCKSTEP_SHORT, "lockstep"), "realtime": (LOCKSTEP_SHORT, "realtime"),
+             # 1 kHz: the watchdog (3 periods) is 3 ms, shorter than a DDS repair may take
+             "realtime 1 kHz": ({**LOCKSTEP_SHORT, "duration": 3.0, "control_period": 0.001,
+                                 "plant": {"preset": "liu", "step": 0.001},
+                                 "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 1.0, "activate": "smc3"},
+                                              {"time": 2.0, "weight_on_bit": 40000.0}]}, "realtime")}
+    rows, problems = [], []
+    with LossyNamespace() as ns:
+        ref = None
+        for mode in ("lockstep",) + (("realtime", "realtime 1 kHz") if realtime else ()):
+            spec, clock = files[mode]
+            sc_file = work / f"lossy_{mode.replace(' ', '_')}.yaml"
+            sc_file.write_text(yaml.safe_dump(spec, sort_keys=False))
+            expected = int(round(spec["duration"] / spec["control_period"])) + 1
+            for p in (0.0,) + tuple(probabilities):
+                ns.set_loss(p)
+                bag = work / f"{mode.replace(' ', '_')}_{p:g}"
+                t0 = time.monotonic()
+                r = ns.run([_exe("drill_bringup", "scenario"), str(sc_file), "--mode", clock, "--bag", str(bag)],
+                           timeout=600)
+                row = {"mode": mode, "loss": p, "states_expected": expected, "exit_code": r.returncode, "dropped_packets": ns.dropped(),
+                       "wall_s": time.monotonic() - t0, "error": r.stderr.strip().splitlines()[-1:]}
+                try:
+                    st = _states(bag)
+                    verdict = read_integrity(bag)
+                    row.update(states=len(st), complete=verdict.get("complete"),
+                               fallback_steps=_counters(bag).get("fallback_steps"),
+                               timeouts=_counters(bag).get("timeouts"), latency_p99_ms=_latency_p99_ms(bag),
+                               latency_max_ms=_latency_max_ms(bag),
+                               problems=verdict.get("problems"))
+                    stream = [(m.sequence, tuple(m.velocities), m.applied_torque) for m in st]
+                    if mode == "lockstep":
+                        if p == 0.0:
+                            ref = stream
+                        row["identical_to_clean"] = stream == ref
+                except BagError as exc:
+                    row.update(states=0, complete=False, error=[str(exc)[:200]])
+                rows.append(row)
+                if mode == "lockstep":
+                    # required up to 5 % (issue 14); beyond, a lost exchange that DDS repairs only after
+                    # lockstep_timeout must at least show as a flagged timeout, never as a silent difference
+                    identical_or_flagged = row.get("identical_to_clean") or (p > 0.05 and (row.get("timeouts") or 0) > 0)
+                    if not (r.returncode == 0 and row.get("complete") and identical_or_flagged):
+                        problems.append(f"lockstep at {p:.1%}: exit {r.returncode}, identical "
+                                        f"{row.get('identical_to_clean')}, complete {row.get('complete')}, "
+                                        f"timeouts {row.get('timeouts')}")
+                if clock == "realtime" and r.returncode != 0 and row.get("complete"):
+                    problems.append(f"realtime at {p:.1%} failed with a complete record: {row['error']}")
+    o.details["rows"] = rows
+    o.states_expected = sum(r["states_expected"] for r in rows)
+    o.states_recorded = sum(r.get("states", 0) for r in rows)
+    o.ok = not problems
+    o.observed = "; ".join(problems) if problems else "; ".join(
+        f"{r['mode']} {r['loss']:.1%}: {r['dropped_packets']} packets dropped, {r.get('states')}/{r['states_expected']} states, "
+        f"fallback {r.get('fallback_steps')}, p99 {r.get('latency_p99_ms', float('nan')):.1f} ms, "
+        f"exit {r['exit_code']}" for r in rows if r["loss"] > 0)
+    return o
+
+
 ATTACKS: dict[str, Callable[[Path], Outcome]] = {
     "lockstep_1khz_complete": lockstep_1khz_complete,
     "recorder_paused": recorder_paused,
@@ -559,6 +703,7 @@ ATTACKS: dict[str, Callable[[Path], Outcome]] = {
     "parameter_errors": parameter_errors,
     "parameter_changes": parameter_changes,
     "tools_on_bad_input": tools_on_bad_input,
+    "lossy_link": lossy_link,
 }
 
 
@@ -592,14 +737,43 @@ def write_figure(results: dict[str, list[Outcome]], path: Path) -> None:
         colors = ["tab:green" if o.ok else "tab:red" for o in outs]
         kw = dict(height=0.38, color=colors, alpha=0.45 + 0.45 * j, edgecolor="black", label=label)
         axes[0].barh(ys, frac, **kw)
-        axes[1].barh(ys, [o.wall_s for o in outs], **kw)
+        axes[1].barh(ys, [o.exit_code or 0 for o in outs], **kw)
+        for y, o in zip(ys, outs):
+            if o.fallback_steps is not None:
+                axes[1].text((o.exit_code or 0) + 0.05, y, f"fallback steps: {o.fallback_steps}", va="center",
+                             fontsize=7)
     axes[0].set_yticks(range(len(names)), names)
     axes[0].invert_yaxis()
     axes[0].set_xlabel("states recorded / expected (attacks that record)")
     axes[0].set_xlim(0, 1.05)
-    axes[1].set_xlabel("wall time of the attack [s]; green: as required, red: not")
+    axes[1].set_xlabel("exit code of the process that must say so (0: success); green: as required, red: not")
+    axes[1].set_xlim(0, 4)
     axes[0].legend(loc="lower left", fontsize=8)
     fig.suptitle("Reliability study: every attack (lighter: quiet machine, darker: one core busy)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_loss_figure(o: Outcome, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = o.details["rows"]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for mode, marker in (("lockstep", "o"), ("realtime", "s"), ("realtime 1 kHz", "^")):
+        rs = [r for r in rows if r["mode"] == mode]
+        if not rs:
+            continue
+        x = [100 * r["loss"] for r in rs]
+        axes[0].plot(x, [(r.get("states") or 0) / r["states_expected"] for r in rs], marker=marker, label=mode)
+        axes[1].plot(x, [r.get("fallback_steps") or 0 for r in rs], marker=marker, label=mode)
+        axes[2].plot(x, [r.get("latency_p99_ms") for r in rs], marker=marker, label=mode)
+    for ax, title in zip(axes, ("states recorded / expected", "steps in fallback", "state -> answer p99 [ms]")):
+        ax.set_xlabel("UDP packets dropped [%]")
+        ax.set_title(title)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
@@ -613,21 +787,41 @@ def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: 
              "(loopback only, own ROS domain), judged by what a user sees: exit codes, the bag and its "
              "integrity verdict, the plant's counters and logs. The same functions are asserted by "
              "`tests/test_reliability.py`.", "",
-             "![states recorded and wall time per attack](figures/reliability/reliability.png)", ""]
+             "![states recorded of expected, exit codes and fallback steps per attack](figures/reliability/reliability.png)", ""]
     for label, outs in results.items():
         n_ok = sum(o.ok for o in outs)
         lines += [f"## {label}: {n_ok} of {len(outs)} as required", "",
                   "| item | attack | required | as required | states recorded / expected | fallback steps "
-                  "| exit code | observed | wall [s] |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "| exit code | observed | wall [s] | run at |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for o in outs:
-            rec = f"{o.states_recorded} / {o.states_expected}" if o.states_recorded is not None else \
-                (f"- / {o.states_expected}" if o.states_expected else "-")
+            rec = f"{'-' if o.states_recorded is None else o.states_recorded}" + \
+                (f" / {o.states_expected}" if o.states_expected else "")
             lines.append(f"| {o.item} | {o.attack} | {o.expected} | {'yes' if o.ok else '**NO**'} | {rec} | "
                          f"{'-' if o.fallback_steps is None else o.fallback_steps} | "
                          f"{'-' if o.exit_code is None else o.exit_code} | {o.observed.replace('|', '/')} | "
-                         f"{o.wall_s:.1f} |")
+                         f"{o.wall_s:.1f} | {o.details.get('ran', '')} |")
         lines.append("")
+        for o in outs:
+            if o.details.get("rows"):
+                lines += [f"### Lossy link ({label})", "",
+                          "Plant, controllers, recorder and runner in a network namespace of the study's own "
+                          "(loopback only), Fast DDS forced onto UDP (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`), "
+                          "iptables dropping UDP packets on that loopback at random. The Fig. 9-like scenario "
+                          "(constant, switch to SMC-III at 4 s, WOB step at 7 s, 10 s).", "",
+                          f"![lossy link](figures/reliability/lossy_link_{'loaded' if 'busy' in label else 'quiet'}.png)",
+                          "",
+                          "| mode | loss | packets dropped | states recorded / expected | record complete | identical to clean "
+                          "| watchdog episodes | fallback steps | state->answer p99 / max [ms] | exit | wall [s] |",
+                          "|---|---|---|---|---|---|---|---|---|---|---|"]
+                for r in o.details["rows"]:
+                    lines.append(f"| {r['mode']} | {r['loss']:.1%} | {r['dropped_packets']} | {r.get('states')} / "
+                                 f"{r.get('states_expected')} | "
+                                 f"{r.get('complete')} | {r.get('identical_to_clean', '-')} | {r.get('timeouts')} | "
+                                 f"{r.get('fallback_steps')} | {r.get('latency_p99_ms', float('nan')):.1f} / "
+                                 f"{r.get('latency_max_ms', float('nan')):.1f} | "
+                                 f"{r['exit_code']} | {r['wall_s']:.0f} |")
+                lines.append("")
     lines += [GUARANTEES, ""]
     path = out / "reliability.md"
     path.write_text("\n".join(lines))
@@ -686,9 +880,20 @@ effect at the next state, with the law's integrals kept; the change is logged an
 (`/parameter_events` is in every bag). Integers are accepted where a number is declared, both as
 `-p name:=100` and in `ros2 param set`.
 
-**Not covered yet.** Packet loss on a real (UDP) link between the rig's parts, in a network
-namespace with iptables: the machines here have no `iptables` installed (`ip` is there), so that
-study is not in this document; see the closing note of the issue.
+**A lossy link.** The lossy-link rows run every process inside a network namespace the study
+creates (`ip netns add`, loopback only, deleted afterwards), with Fast DDS on UDP and iptables
+dropping that loopback's UDP packets at random (`-m statistic --mode random`); nothing leaves the
+namespace. What the rows showed here (2 cores, 2026-12-15): lockstep stays bit-identical to the
+clean run with a complete bag up to 5 % loss, quiet and loaded; at 20 % with one core busy one
+exchange was repaired by DDS only after the plant's `lockstep_timeout` (1 s), so that step ran on
+the fallback torque, was flagged and counted, and the run differs from the clean one (the record
+says so; it is not silent). The 100 Hz realtime loop did not notice even 20 % loss (no watchdog
+episode: reliable DDS repairs a lost sample within a few ms, far inside the 30 ms watchdog). At
+1 kHz over UDP the Python loop misses its 3 ms watchdog often even without loss (the clean row),
+and loss adds to that; every such step is counted and flagged. Runs whose record lost messages
+say so (verdict and exit code); none of the runs here lost a recorded message. The tests run the
+5 % case (`tests/test_reliability.py`) and skip, saying why, where `ip`, `iptables` or root are
+missing.
 """
 
 
@@ -711,6 +916,7 @@ def main(argv: list[str] | None = None) -> int:
             for name in names:
                 o = run_attack(name, work / ("loaded" if loaded else "quiet"))
                 o.details["name"] = name
+                o.details["ran"] = time.strftime("%Y-%m-%d %H:%M")
                 outs.append(o)
                 print(f"[{label}] {name}: {'ok' if o.ok else 'NOT AS REQUIRED'} ({o.wall_s:.1f} s) {o.observed}",
                       flush=True)
@@ -720,11 +926,23 @@ def main(argv: list[str] | None = None) -> int:
         results[label] = outs
     mach = machine()
     out.mkdir(parents=True, exist_ok=True)
+    previous = out / "reliability.json"
+    if args.only and previous.exists():
+        # rerun of some attacks: the others keep their last results (their rows say when they ran)
+        old = json.loads(previous.read_text())["results"]
+        for label, outs in old.items():
+            fresh = {o.details["name"]: o for o in results.get(label, [])}
+            results[label] = [fresh.get(d["details"].get("name"), Outcome(**d)) for d in outs] + \
+                [o for n, o in fresh.items() if n not in {d["details"].get("name") for d in outs}]
     (out / "reliability.json").write_text(json.dumps(
         {"machine": mach, "results": {k: [asdict(o) for o in v] for k, v in results.items()}}, indent=1))
     write_figure(results, out / "figures" / "reliability" / "reliability.png")
-    command = "ros2 run drill_bringup reliability" + (" --load" if args.load else "") + \
-        (f" --only {' '.join(names)}" if args.only else "")
+    for label, outs in results.items():
+        for o in outs:
+            if o.details.get("rows"):
+                write_loss_figure(o, out / "figures" / "reliability" /
+                                  f"lossy_link_{'loaded' if 'busy' in label else 'quiet'}.png")
+    command = "ros2 run drill_bringup reliability" + (" --load" if args.load else "")
     print(write_doc(results, out, command, mach))
     return 0 if all(o.ok for outs in results.values() for o in outs) else 1
 
