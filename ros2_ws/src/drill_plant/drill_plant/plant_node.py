@@ -30,7 +30,7 @@ from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .node_main import ConfigurationError, Param, check_name, declare_parameters, run_node
 from .parameters import ParameterError, load_parameters
-from .qos import CONTROL_QOS, LATCHED_QOS, STREAM_DEPTH, STREAM_QOS
+from .qos import CONTROL_QOS, LATCHED_QOS, STREAM_DEPTH, STREAM_QOS, quiet_publisher, quiet_subscription
 from .runtime import PlantRuntime, Realism, Watchdog
 from .timebase import from_stamp, to_nanoseconds, to_stamp
 from .uniqueness import UniqueNameGuard
@@ -137,13 +137,17 @@ class PlantNode(Node):
         self.exit_code = 0
 
         self.state_pub = self.create_publisher(DrillState, "/drill/state", STREAM_QOS)
-        self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
-        self.active_pub = self.create_publisher(String, "/drill/active_controller", LATCHED_QOS)
-        self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS)
+        self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS, event_callbacks=quiet_publisher())
+        self.active_pub = self.create_publisher(String, "/drill/active_controller", LATCHED_QOS,
+                                                event_callbacks=quiet_publisher())
+        self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS,
+                                                event_callbacks=quiet_publisher())
         self.cmd_sub = self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS,
                                                 content_filter_options=_content_filter(self.rt.active_controller))
-        self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS)
-        self.create_subscription(RecorderStatus, "/drill/recorder_status", self.on_recorder_status, LATCHED_QOS)
+        self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS, event_callbacks=quiet_subscription())
+        if self.recorder:
+            self.create_subscription(RecorderStatus, "/drill/recorder_status", self.on_recorder_status, LATCHED_QOS,
+                                     event_callbacks=quiet_subscription())
         self.create_service(SwitchController, "/drill/switch_controller", self.on_switch)
         self.create_service(SetWeightOnBit, "/drill/set_weight_on_bit", self.on_set_wob)
         self.create_service(Trigger, "/drill/start", self.on_start)

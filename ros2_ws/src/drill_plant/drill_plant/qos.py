@@ -8,6 +8,7 @@ without loss. A lockstep plant that expects a recorder never runs more than
 """
 from __future__ import annotations
 
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 STREAM_DEPTH = 512
@@ -23,3 +24,19 @@ RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * STREAM_DEPTH,
 #: latched: a late joiner gets the last value (active controller, run status, recorder status)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def quiet_publisher() -> PublisherEventCallbacks:
+    """Event callbacks for an auxiliary publisher: none.
+
+    rclpy gives every endpoint two QoS-event handlers (incompatible QoS, incompatible type) that
+    each executor wait visits; on a node of a dozen endpoints that is ~100 us per wait, a fifth of a
+    lockstep step. The control streams keep rclpy's warnings; status, clock and announcement
+    endpoints go without.
+    """
+    return PublisherEventCallbacks(use_default_callbacks=False)
+
+
+def quiet_subscription() -> SubscriptionEventCallbacks:
+    """Event callbacks for an auxiliary subscription: none (see :func:`quiet_publisher`)."""
+    return SubscriptionEventCallbacks(use_default_callbacks=False)

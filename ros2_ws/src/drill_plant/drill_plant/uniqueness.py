@@ -19,7 +19,7 @@ from std_msgs.msg import String
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .qos import LATCHED_QOS
+from .qos import LATCHED_QOS, quiet_publisher, quiet_subscription
 
 ANNOUNCE_TOPIC = "/drill/announce"
 #: a newcomer receives every node's latched announcement at once: keep them all
@@ -45,10 +45,11 @@ class UniqueNameGuard:
         self._on_duplicate = on_duplicate
         self._fired = False
         self.token = uuid.uuid4().hex  # tells our own announcement from another's
-        self._pub = node.create_publisher(String, ANNOUNCE_TOPIC, LATCHED_QOS)
+        self._pub = node.create_publisher(String, ANNOUNCE_TOPIC, LATCHED_QOS, event_callbacks=quiet_publisher())
         self._pub.publish(String(data=json.dumps({"name": name, "created_ns": self.created_ns,
                                                   "token": self.token})))
-        node.create_subscription(String, ANNOUNCE_TOPIC, self._on_announce, ANNOUNCE_READER_QOS)
+        node.create_subscription(String, ANNOUNCE_TOPIC, self._on_announce, ANNOUNCE_READER_QOS,
+                                 event_callbacks=quiet_subscription())
 
     def _on_announce(self, msg: String) -> None:
         try:
