@@ -81,8 +81,14 @@ def main(argv: list[str] | None = None) -> int:
             if st.active_controller != args.controller:
                 continue
             t_end = time.monotonic() + 2.0
+            resend = time.monotonic() + 0.25
             while st.sequence not in answers and time.monotonic() < t_end:
                 rclpy.spin_once(node, timeout_sec=0.01)
+                if time.monotonic() > resend and st.sequence not in answers:
+                    # matched on our side before the controller's side: the first state can be lost;
+                    # a repeated state is answered identically (no time passes in the law)
+                    pub.publish(st)
+                    resend = time.monotonic() + 0.25
             if st.sequence in answers and st.sequence in recorded:
                 worst = max(worst, abs(answers[st.sequence] - recorded[st.sequence]))
                 compared += 1

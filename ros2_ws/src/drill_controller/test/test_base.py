@@ -51,3 +51,16 @@ def test_torque_source_adapter_returns_diagnostics():
     src = torque_source(make_law("smc2"))
     u, diag = src(0.0, np.zeros(4), np.zeros(4))
     assert math.isfinite(u) and set(diag) == set(Command(0.0).diagnostics())
+
+
+def test_retune_takes_the_gains_and_keeps_the_integrals():
+    law = make_law("smc3")
+    m = Measurement(0.0, np.zeros(4), np.array([2.0, 1.5, 1.0, 0.5]), 3000.0)
+    law.reset(m)
+    for k in range(1, 50):
+        law.update(Measurement(0.01 * k, np.zeros(4), np.array([2.0, 1.5, 1.0, 0.5]), 3000.0))
+    integral = law._int_speed_error
+    law.retune(make_law("smc3", {"surface_gain": 0.5}))
+    assert law.surface_gain == 0.5 and law._int_speed_error == integral
+    with pytest.raises(ConfigError, match="cannot retune"):
+        law.retune(make_law("smc1"))
