@@ -34,7 +34,8 @@ def load_run(bag: str | Path) -> tuple[RunTrace, np.ndarray, dict[str, Any]]:
             cmds.setdefault((msg.state_sequence, msg.controller), msg)
     if not states:
         raise BagError(f"no /drill/state messages in {bag}")
-    states.sort(key=lambda m: m.sequence)
+    # a lockstep plant may send an unanswered state again (identical): one row per state
+    states = sorted({m.sequence: m for m in reversed(states)}.values(), key=lambda m: m.sequence)
     n = len(states)
     t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in states])
     wt = np.array([m.table_speed for m in states])

@@ -98,6 +98,7 @@ class ControllerNode(Node):
         self._last_compute = -math.inf
         self._held: Command | None = None
         self._pending = None  # a validated law with new gains, taken at the next state
+        self._answer: TorqueCommand | None = None  # the last answer, for a repeated state
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self._created = time.monotonic()
         self._discovery_time = fixed["discovery_time"]
@@ -155,9 +156,13 @@ class ControllerNode(Node):
         m = Measurement(t, np.asarray(msg.angles), np.asarray(msg.velocities), msg.applied_torque)
         if not self.active:
             self.active = True
+            self._answer = None
             self.law.reset(m)
             self._last_compute = -math.inf
             self.get_logger().info(f"activated at t = {t:.3f} s (state {msg.sequence})")
+        if self._answer is not None and self._answer.state_sequence == msg.sequence:
+            self.pub.publish(self._answer)  # a repeated state (lockstep resend): the same answer again
+            return
         if self._held is None or t - self._last_compute >= self.period - 1e-9:
             cmd = self.law.update(m)
             self._held, self._last_compute = cmd, t
@@ -173,6 +178,7 @@ class ControllerNode(Node):
         out.sliding_surface, out.equivalent_torque, out.switching_torque = (
             cmd.sliding_surface, cmd.equivalent, cmd.switching)
         out.input_rejected = cmd.input_rejected
+        self._answer = out
         self.pub.publish(out)
 
 

@@ -53,6 +53,8 @@ PARAMETERS = {
     "clock_mode": Param("realtime", "realtime (paced by the wall clock) or lockstep (waits for each command)"),
     "real_time_factor": Param(1.0, "realtime mode: simulated seconds per wall second"),
     "lockstep_timeout": Param(1.0, "lockstep mode: wall time to wait for a command before the fallback [s]"),
+    "lockstep_resend": Param(0.2, "lockstep mode: wall time after which an unanswered state is sent again, "
+                                  "identical (a lost exchange need not become a timeout) [s]; 0: never"),
     "duration": Param(0.0, "stop after this simulated time [s] (0: run until stopped)"),
     "initial_controller": Param("constant", "name of the controller active at start"),
     "initial_torque": Param(0.0, "torque before the first command [N m]"),
@@ -166,9 +168,13 @@ class PlantNode(Node):
         self._recorder_status: RecorderStatus | None = None
         self._recorder_progress_wall = time.monotonic()
         self._senders: dict[bytes, str] = {}  # publisher GID -> node name
+        self._spoofers: set[tuple[str, str | None]] = set()  # (name claimed, sender) pairs seen
         self._last_graph_check = 0.0
         self._first_state_wall = time.monotonic()
         self._published_ns = 0
+        self._last_state: DrillState | None = None
+        self._resends = 0
+        self._resent_state = -1
         self._guard = UniqueNameGuard(self, "drill_plant", self.on_duplicate)
         self.create_timer(WATCH_PERIOD, self.on_watch)
         if not self.lockstep:
@@ -293,6 +299,8 @@ class PlantNode(Node):
         msg.friction_phase = rt.phase
         msg.active_controller = rt.active_controller
         msg.faults = rt.take_faults()
+        self._last_state = msg
+        self._resends = 0
         self.clock_pub.publish(Clock(clock=msg.header.stamp))
         # DDS source timestamps use the system clock: an answer stamped earlier was sent before this state
         self._published_ns = time.time_ns()
@@ -345,8 +353,9 @@ class PlantNode(Node):
             return None
         key = bytes(gid["data"])[:16]
         if key not in self._senders:
-            self._senders = {bytes(e.endpoint_gid)[:16]: e.node_name
-                             for e in self.get_publishers_info_by_topic("/drill/torque_cmd")}
+            # merge, never replace: a graph query taken mid-update must not forget a known publisher
+            self._senders.update({bytes(e.endpoint_gid)[:16]: e.node_name
+                                  for e in self.get_publishers_info_by_topic("/drill/torque_cmd")})
         return self._senders.get(key)
 
     def _ready(self) -> str | None:
@@ -361,7 +370,10 @@ class PlantNode(Node):
             st = self._recorder_status
             if st is None:
                 return f"recorder {self.recorder!r} not matched"
-            if st.state_publishers < 1 or st.command_publishers < self.cmd_sub.get_publisher_count():
+            # counts, not identities, are all DDS tells: the recorder must match every command
+            # publisher the plant knows of, matched or only discovered
+            publishers = max(self.cmd_sub.get_publisher_count(), self.count_publishers("/drill/torque_cmd"))
+            if st.state_publishers < 1 or st.command_publishers < publishers:
                 return f"recorder {self.recorder!r} not matched to every publisher yet"
         return None
 
@@ -384,8 +396,16 @@ class PlantNode(Node):
                         f"{st.last_state_sequence if st else -1} (no progress for {self.cfg['recorder_timeout']:g} s)",
                         1)
             return
-        if self.lockstep and self._awaiting and now - self._wait_start > self.cfg["lockstep_timeout"]:
-            self.end_cycle(timed_out=True)
+        if self.lockstep and self._awaiting:
+            waited, resend = now - self._wait_start, self.cfg["lockstep_resend"]
+            if waited > self.cfg["lockstep_timeout"]:
+                self.end_cycle(timed_out=True)
+            elif resend and waited > resend * (self._resends + 1):
+                # the same message again: a controller answers a repeated state with its cached answer
+                self._resends += 1
+                self._resent_state = self.rt.k
+                self.rt.counters["states_resent"] = self.rt.counters.get("states_resent", 0) + 1
+                self.state_pub.publish(self._last_state)
         if now - self._last_graph_check > 1.0:
             self._last_graph_check = now
             if self._other_plants():
@@ -452,9 +472,14 @@ class PlantNode(Node):
             return  # the content filter's update is not instantaneous
         sender = self._sender(info)
         if info and info.get("publisher_gid") and sender != msg.controller:
-            reason = rt.reject_spoofed(msg.controller, sender or "<unknown>")
-            self.get_logger().warning(f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)",
-                                      throttle_duration_sec=1.0)
+            reason = rt.reject_spoofed(msg.controller, sender or "<not in the graph>")
+            first = (msg.controller, sender) not in self._spoofers
+            self._spoofers.add((msg.controller, sender))
+            if first:  # every new impostor once, then at most once a second
+                self.get_logger().warning(f"command rejected: {reason} (first from this sender)")
+            else:
+                self.get_logger().warning(f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)",
+                                          throttle_duration_sec=1.0)
             return
         sent = info.get("source_timestamp") if info else None
         # an answer copies the header of the state it answers; one sent before that state existed
@@ -468,6 +493,8 @@ class PlantNode(Node):
         if self._final_deadline is not None:
             self._final_answered = self._final_answered or msg.state_sequence == rt.k
             return
+        if msg.state_sequence == rt.last_answered == self._resent_state:
+            return  # the answer to our own resend of a state already answered: expected, not an attack
         reason = rt.submit_command(msg.torque, msg.controller, from_stamp(msg.header.stamp),
                                    msg.state_sequence, exact=self.lockstep)
         if reason is not None:

@@ -149,7 +149,7 @@ class PlantRuntime:
         self.counters = {"commands": 0, "commands_rejected": 0, "commands_ignored": 0,
                          "commands_spoofed": 0, "commands_duplicate": 0, "commands_future": 0,
                          "commands_late": 0, "wob_rejected": 0, "timeouts": 0, "fallback_steps": 0,
-                         "saturated_steps": 0, "switches": 0}
+                         "saturated_steps": 0, "switches": 0, "states_resent": 0}
         #: sequence number of the state the last accepted command answered (-1: none)
         self.last_answered = -1
         self._events: list[_Event] = []
