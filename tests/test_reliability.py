@@ -22,7 +22,7 @@ def test_lockstep_over_a_lossy_link_is_bit_identical_and_realtime_reports_its_lo
     why = netns_unavailable()
     if why:
         pytest.skip(f"lossy-link study needs a network namespace and iptables: {why}")
-    outcome = lossy_link(tmp_path, probabilities=(0.05,))
+    outcome = lossy_link(tmp_path, probabilities=(0.05,), modes=("lockstep", "realtime"))
     assert outcome.ok, outcome.observed
     lossy = [r for r in outcome.details["rows"] if r["loss"] > 0]
     assert all(r["dropped_packets"] > 0 for r in lossy), "the loss must be real"

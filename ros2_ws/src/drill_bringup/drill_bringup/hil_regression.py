@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     node.create_subscription(TorqueCommand, "/drill/torque_cmd",
                              lambda m: answers.__setitem__(m.state_sequence, m.torque), RECORD_QOS)
     pub = node.create_publisher(DrillState, "/drill/state", RECORD_QOS)
-    worst, compared = 0.0, 0
+    worst, compared, late = 0.0, 0, []
     try:
         deadline = time.monotonic() + 20
         while (pub.get_subscription_count() == 0 or node.count_publishers("/drill/torque_cmd") == 0) \
@@ -80,7 +80,9 @@ def main(argv: list[str] | None = None) -> int:
             pub.publish(st)
             if st.active_controller != args.controller:
                 continue
-            t_end = time.monotonic() + 2.0
+            # the first answer comes after the activation (and, on a busy machine, a backlog of
+            # inactive states): a longer bound for it
+            t_end = time.monotonic() + (2.0 if compared else 10.0)
             resend = time.monotonic() + 0.25
             while st.sequence not in answers and time.monotonic() < t_end:
                 rclpy.spin_once(node, timeout_sec=0.01)
@@ -92,12 +94,15 @@ def main(argv: list[str] | None = None) -> int:
             if st.sequence in answers and st.sequence in recorded:
                 worst = max(worst, abs(answers[st.sequence] - recorded[st.sequence]))
                 compared += 1
+            else:
+                late.append(st.sequence)
     finally:
         processes.stop(proc)
         node.destroy_node()
         rclpy.try_shutdown()
+    missing = sorted(set(recorded) - set(answers))[:5] or late[:5]
     print(json.dumps({"compared": compared, "recorded": len(recorded), "max_abs_difference": worst,
-                      "tolerance": args.tolerance}))
+                      "tolerance": args.tolerance, "unanswered": missing}))
     if compared == 0 or compared < len(recorded) or worst > args.tolerance:
         print("hil_regression: FAILED", file=sys.stderr)
         return 1

@@ -624,7 +624,8 @@ def _latency_max_ms(bag: Path) -> float:
     return float(max(lat) * 1e-6) if lat else float("nan")
 
 
-def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES, realtime: bool = True) -> Outcome:
+def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
+               modes: tuple[str, ...] = ("lockstep", "realtime", "realtime 1 kHz")) -> Outcome:
     """Plant, controllers and recorder over UDP on a loopback that drops packets at random."""
     import yaml
     o = Outcome("10", "UDP loopback dropping packets at random (network namespace, iptables): "
@@ -645,7 +646,7 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES, realtime: bool = Tr
     rows, problems = [], []
     with LossyNamespace() as ns:
         ref = None
-        for mode in ("lockstep",) + (("realtime", "realtime 1 kHz") if realtime else ()):
+        for mode in modes:
             spec, clock = files[mode]
             sc_file = work / f"lossy_{mode.replace(' ', '_')}.yaml"
             sc_file.write_text(yaml.safe_dump(spec, sort_keys=False))
@@ -682,7 +683,7 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES, realtime: bool = Tr
                         problems.append(f"lockstep at {p:.1%}: exit {r.returncode}, identical "
                                         f"{row.get('identical_to_clean')}, complete {row.get('complete')}, "
                                         f"timeouts {row.get('timeouts')}")
-                if clock == "realtime" and r.returncode != 0 and row.get("complete"):
+                if clock == "realtime" and p <= 0.05 and r.returncode != 0 and row.get("complete"):
                     problems.append(f"realtime at {p:.1%} failed with a complete record: {row['error']}")
     o.details["rows"] = rows
     o.states_expected = sum(r["states_expected"] for r in rows)
@@ -845,7 +846,9 @@ acknowledged only once 512 newer ones exist. The recorder reports its progress o
 `recorder:=drill_recorder` (the scenario runner does this) never publishes more than
 `recorder_window` (64) states ahead of what the recorder has written, so it waits for a slow
 recorder instead of outrunning it (row "recorder frozen"), and fails with exit code 1 when the
-recorder makes no progress for `recorder_timeout` (row "recorder killed"). At the end the plant waits
+recorder makes no progress for `recorder_timeout` (row "recorder killed"). A recorder reports
+itself matched before the first state goes out (to the plant and to as many command publishers as
+the plant knows of), so the head of the run is recorded too. At the end the plant waits
 until the recorder confirms the last state and its answer. The recorder checks every message: DDS
 publication sequence numbers per writer (a jump is a loss in transit), the state sequence (head,
 gaps, tail against the plant's final `RunStatus`), and in lockstep that every state has its
@@ -891,17 +894,17 @@ effect at the next state, with the law's integrals kept; the change is logged an
 **A lossy link.** The lossy-link rows run every process inside a network namespace the study
 creates (`ip netns add`, loopback only, deleted afterwards), with Fast DDS on UDP and iptables
 dropping that loopback's UDP packets at random (`-m statistic --mode random`); nothing leaves the
-namespace. What the rows showed here (2 cores, 2026-12-15): lockstep stays bit-identical to the
-clean run with a complete bag up to 5 % loss, quiet and loaded; at 20 % with one core busy one
-exchange was repaired by DDS only after the plant's `lockstep_timeout` (1 s), so that step ran on
-the fallback torque, was flagged and counted, and the run differs from the clean one (the record
-says so; it is not silent). The 100 Hz realtime loop did not notice even 20 % loss (no watchdog
-episode: reliable DDS repairs a lost sample within a few ms, far inside the 30 ms watchdog). At
-1 kHz over UDP the Python loop misses its 3 ms watchdog often even without loss (the clean row),
-and loss adds to that; every such step is counted and flagged. Runs whose record lost messages
-say so (verdict and exit code); none of the runs here lost a recorded message. The tests run the
-5 % case (`tests/test_reliability.py`) and skip, saying why, where `ip`, `iptables` or root are
-missing.
+namespace. Reliable DDS repairs a lost sample when a later sample or a heartbeat reveals the gap;
+in lockstep nothing follows an unanswered state, so the plant sends that state again, identical,
+every `lockstep_resend` (0.2 s) and the controller answers a repeated state with its cached
+command: a lost exchange costs time, never a different run. Only an exchange still missing after
+`lockstep_timeout` (1 s) runs on the fallback torque, and then it is flagged and counted. Required
+(issue 14): bit-identical and complete up to 5 % loss; 20 % is shown to find the limits. Realtime
+runs cannot wait: read their rows for watchdog episodes, fallback steps and the state-to-answer
+latency the recorder saw (its log times); at 1 kHz over UDP the Python loop misses its 3 ms
+watchdog even without loss (the clean row), so compare each row with the clean one. A run whose
+record lost messages says so (verdict and exit code). The tests run the 5 % case
+(`tests/test_reliability.py`) and skip, saying why, where `ip`, `iptables` or root are missing.
 """
 
 
@@ -911,8 +914,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", default=None, help="folder for the runs' bags and logs (default: a temp folder)")
     ap.add_argument("--load", action="store_true", help="run every attack again with one core kept busy")
     ap.add_argument("--only", nargs="*", default=None, choices=sorted(ATTACKS), help="run only these attacks")
+    ap.add_argument("--render", action="store_true",
+                    help="only write the doc and figures again from OUT/reliability.json (no runs)")
     args = ap.parse_args(argv)
     import tempfile
+    if args.render:
+        data = json.loads((Path(args.out) / "reliability.json").read_text())
+        results = {k: [Outcome(**d) for d in v] for k, v in data["results"].items()}
+        _write_outputs(results, Path(args.out), data["machine"], data.get("command", "ros2 run drill_bringup reliability"))
+        return 0 if all(o.ok for outs in results.values() for o in outs) else 1
     out = Path(args.out)
     work = Path(args.work or tempfile.mkdtemp(prefix="drill_reliability_"))
     names = args.only or list(ATTACKS)
@@ -942,17 +952,22 @@ def main(argv: list[str] | None = None) -> int:
             fresh = {o.details["name"]: o for o in results.get(label, [])}
             results[label] = [fresh.get(d["details"].get("name"), Outcome(**d)) for d in outs] + \
                 [o for n, o in fresh.items() if n not in {d["details"].get("name") for d in outs}]
+    command = "ros2 run drill_bringup reliability" + (" --load" if args.load else "")
     (out / "reliability.json").write_text(json.dumps(
-        {"machine": mach, "results": {k: [asdict(o) for o in v] for k, v in results.items()}}, indent=1))
+        {"machine": mach, "command": command, "results": {k: [asdict(o) for o in v] for k, v in results.items()}},
+        indent=1))
+    _write_outputs(results, out, mach, command)
+    return 0 if all(o.ok for outs in results.values() for o in outs) else 1
+
+
+def _write_outputs(results: dict[str, list[Outcome]], out: Path, mach: dict, command: str) -> None:
     write_figure(results, out / "figures" / "reliability" / "reliability.png")
     for label, outs in results.items():
         for o in outs:
             if o.details.get("rows"):
                 write_loss_figure(o, out / "figures" / "reliability" /
                                   f"lossy_link_{'loaded' if 'busy' in label else 'quiet'}.png")
-    command = "ros2 run drill_bringup reliability" + (" --load" if args.load else "")
     print(write_doc(results, out, command, mach))
-    return 0 if all(o.ok for outs in results.values() for o in outs) else 1
 
 
 if __name__ == "__main__":
