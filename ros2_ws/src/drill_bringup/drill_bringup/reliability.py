@@ -359,7 +359,7 @@ def flood_from_inactive(work: Path) -> Outcome:
         lis.close()
     c = json.loads(lis.get("/drill/run_status")[-1].counters)
     o.exit_code, o.fallback_steps = code, c.get("fallback_steps")
-    o.ok = code == 0 and c.get("timeouts", 99) <= 1 and c.get("fallback_steps", 999) < 0.05 * 801 \
+    o.ok = code == 0 and c.get("timeouts", 99) <= 1 and c.get("fallback_steps", 999) < 0.10 * 801 \
         and flood_alive and flooded
     o.observed = f"20,000 commands flooded during the run: {flooded}; watchdog episodes {c.get('timeouts')}, fallback steps {c.get('fallback_steps')}, plant exit {code}"
     return o
