@@ -35,6 +35,8 @@ from .runtime import PlantRuntime, Realism, Watchdog
 from .timebase import from_stamp, to_nanoseconds, to_stamp
 from .uniqueness import UniqueNameGuard
 
+#: what the graph calls a node whose endpoint is discovered before its name (rmw graph cache)
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 #: a rig's top drive: ~60 kN m is a typical continuous rating
 DEFAULT_TORQUE_LIMIT = 60e3
 #: how often the plant acknowledges a recorder's progress is the recorder's business; this is how
@@ -353,9 +355,11 @@ class PlantNode(Node):
             return None
         key = bytes(gid["data"])[:16]
         if key not in self._senders:
-            # merge, never replace: a graph query taken mid-update must not forget a known publisher
+            # merge, never replace: a graph query taken mid-update must not forget a known publisher;
+            # an endpoint seen before its node's name ("_NODE_NAME_UNKNOWN_") is looked up again later
             self._senders.update({bytes(e.endpoint_gid)[:16]: e.node_name
-                                  for e in self.get_publishers_info_by_topic("/drill/torque_cmd")})
+                                  for e in self.get_publishers_info_by_topic("/drill/torque_cmd")
+                                  if e.node_name and e.node_name != UNKNOWN_NODE_NAME})
         return self._senders.get(key)
 
     def _ready(self) -> str | None:
