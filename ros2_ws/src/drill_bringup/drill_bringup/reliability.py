@@ -607,24 +607,15 @@ class LossyNamespace:
         subprocess.run(["ip", "netns", "delete", self.name], capture_output=True)
 
 
-def _latency_p99_ms(bag: Path) -> float:
-    """State-to-answer latency as the recorder saw it (log times), 99th percentile [ms]."""
+def _latencies_ms(bag: Path) -> tuple[float, float]:
+    """State-to-answer latency as the recorder saw it (log times): 99th percentile and maximum [ms]."""
     import numpy as np
     states, cmds = {}, {}
     for topic, m, t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
         (states if topic == "/drill/state" else cmds).setdefault(
             m.sequence if topic == "/drill/state" else m.state_sequence, t)
-    lat = [cmds[k] - states[k] for k in states if k in cmds]
-    return float(np.percentile(lat, 99) * 1e-6) if lat else float("nan")
-
-
-def _latency_max_ms(bag: Path) -> float:
-    states, cmds = {}, {}
-    for topic, m, t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
-        (states if topic == "/drill/state" else cmds).setdefault(
-            m.sequence if topic == "/drill/state" else m.state_sequence, t)
-    lat = [cmds[k] - states[k] for k in states if k in cmds]
-    return float(max(lat) * 1e-6) if lat else float("nan")
+    lat = np.array([cmds[k] - states[k] for k in states if k in cmds]) * 1e-6
+    return (float(np.percentile(lat, 99)), float(lat.max())) if lat.size else (float("nan"), float("nan"))
 
 
 def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
@@ -665,11 +656,11 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
                 try:
                     st = _states(bag)
                     verdict = read_integrity(bag)
+                    counters = _counters(bag)
                     row.update(states=len(st), complete=verdict.get("complete"),
-                               fallback_steps=_counters(bag).get("fallback_steps"),
-                               timeouts=_counters(bag).get("timeouts"), latency_p99_ms=_latency_p99_ms(bag),
-                               latency_max_ms=_latency_max_ms(bag),
+                               fallback_steps=counters.get("fallback_steps"), timeouts=counters.get("timeouts"),
                                problems=verdict.get("problems"))
+                    row["latency_p99_ms"], row["latency_max_ms"] = _latencies_ms(bag)
                     stream = [(m.sequence, tuple(m.velocities), m.applied_torque) for m in st]
                     if mode == "lockstep":
                         if p == 0.0:

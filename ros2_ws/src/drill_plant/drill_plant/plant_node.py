@@ -19,6 +19,7 @@ import math
 import sys
 import time
 
+from rclpy.duration import Duration
 from rclpy.subscription_content_filter_options import ContentFilterOptions
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -39,8 +40,7 @@ from .uniqueness import UniqueNameGuard
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 #: a rig's top drive: ~60 kN m is a typical continuous rating
 DEFAULT_TORQUE_LIMIT = 60e3
-#: how often the plant acknowledges a recorder's progress is the recorder's business; this is how
-#: many states it waits for at most before it looks again
+#: wall period of the plant's watch timer [s]: start-up, lockstep timeouts and resends, the end of a run
 WATCH_PERIOD = 0.02
 
 PARAMETERS = {
@@ -234,7 +234,7 @@ class PlantNode(Node):
             st = self._recorder_status
             if st is None or not st.run_finished:
                 return time.monotonic() > self._closing_deadline
-        return self.status_pub.wait_for_all_acked(rclpy_duration(0.5))
+        return self.status_pub.wait_for_all_acked(Duration(seconds=0.5))
 
     # -- cycle --------------------------------------------------------------
     def begin_cycle(self) -> None:
@@ -570,11 +570,6 @@ class PlantNode(Node):
         if not res.ok:
             self.get_logger().warning(f"switch refused: {res.message}")
         return res
-
-
-def rclpy_duration(seconds: float):
-    from rclpy.duration import Duration
-    return Duration(nanoseconds=int(seconds * 1e9))
 
 
 def main(argv: list[str] | None = None) -> int:
