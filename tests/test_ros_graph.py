@@ -45,6 +45,8 @@ def test_plant_publishes_at_its_rate_and_clock_drives_sim_time(tmp_path, listene
         now = listener.node.get_clock().now().nanoseconds * 1e-9
         assert abs(now - stamp(listener.get("/drill/state")[-1])) < 0.2
         assert listener.get("/clock")
+        # the listener may match the controller's publisher late on a busy machine: wait for it
+        listener.wait_for(lambda: listener.get("/drill/torque_cmd"), 20, "commands")
         cmds = listener.get("/drill/torque_cmd")
         assert cmds and cmds[-1].controller == "constant" and cmds[-1].torque == 6000.0
         assert states[-1].applied_torque == 6000.0 and states[-1].active_controller == "constant"
