@@ -10,7 +10,7 @@ setup(
     packages=find_packages(exclude=["test"]),
     package_data={package_name: ["presets/*.yaml"]},
     # the single-simulation integrator path in C (drill_plant/integrator.py falls back to numpy without it)
-    ext_modules=[Extension("drill_plant._hybrid_core", ["drill_plant/_hybrid_core.c"],
+    ext_modules=[Extension("drill_plant._hybrid_core", ["drill_plant/_hybrid_core.c"], depends=["drill_plant/_control_laws.h"],
                            extra_compile_args=["-O2", "-std=c99"], optional=True)],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),

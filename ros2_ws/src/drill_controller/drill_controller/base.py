@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Callable
+from typing import Callable, ClassVar
 
 import numpy as np
+
+from drill_plant.closed_loop import LAW_PARAM_SIZE, LAW_STATE_SIZE, require_core
 
 
 @dataclass(frozen=True)
@@ -149,22 +151,61 @@ class TorqueLimits:
 
 @dataclass
 class ControlLaw:
-    """Base class: subclasses implement :meth:`_reset` and :meth:`_compute`.
+    """Base class of every law: parameters here, arithmetic in one compiled kernel.
 
-    ``update`` enforces the shared rules: the first update after ``reset``
-    starts the integrals at the activation time; a non-finite measurement or
-    result holds the last torque and says so; the limits are applied last.
+    The built-in laws set ``KERNEL`` (their id in ``drill_plant/_control_laws.h``) and
+    :meth:`_kernel_parameters`; ``update`` and ``reset`` then run the kernel, the same
+    code the batched closed loop (:mod:`drill_plant.closed_loop`) runs for every run of a
+    batch. The shared rules, in the kernel: the first update after ``reset`` starts the
+    integrals at the activation time; a non-finite measurement or result holds the last
+    torque and says so; the limits are applied last.
+
+    A law written in Python instead (``KERNEL = None``) implements :meth:`_reset` and
+    :meth:`_compute`; the same rules are applied here. It runs in nodes and in
+    :func:`drill_plant.simulate.simulate` through :func:`torque_source`, not in batches.
     """
 
     name: str = "law"
     limits: TorqueLimits = field(default_factory=TorqueLimits)
+    KERNEL: ClassVar[int | None] = None
 
     def __post_init__(self) -> None:
         self._last_time: float | None = None
         self._last_torque: float | None = None
+        self._state = np.full(LAW_STATE_SIZE, np.nan)
 
+    # -- the compiled kernel ------------------------------------------------
+    def kernel(self) -> tuple[int, np.ndarray]:
+        """(kernel id, parameter vector): what the compiled loop needs of this law."""
+        if self.KERNEL is None:
+            raise ConfigError(f"{type(self).__name__} has no compiled kernel (a Python-only law)")
+        p = np.zeros(LAW_PARAM_SIZE)
+        values = [self.limits.max_torque, self.limits.min_torque, self.limits.max_rate,
+                  *self._kernel_parameters()]
+        p[:len(values)] = values
+        return self.KERNEL, p
+
+    def _kernel_parameters(self) -> list[float]:
+        return []
+
+    @property
+    def kernel_state(self) -> np.ndarray:
+        """The law's running state (time and torque of the last update, integrals, filters)."""
+        return self._state
+
+    @staticmethod
+    def _meas(m: Measurement) -> tuple[float, ...]:
+        return (m.table_speed, m.table_twist, m.pipe_speed, m.bit_speed,
+                float(m.angles[0]) if len(m.angles) else math.nan)
+
+    # -- the interface ------------------------------------------------------
     def reset(self, measurement: Measurement) -> None:
         """Activate at ``measurement.time``: integrals restart from zero there."""
+        if self.KERNEL is not None:
+            kind, p = self.kernel()
+            require_core().law_reset(kind, p, self._state, float(measurement.time), *self._meas(measurement),
+                                     float(measurement.applied_torque))
+            return
         self._last_time = float(measurement.time)
         self._last_torque = measurement.applied_torque if math.isfinite(
             measurement.applied_torque) else 0.0
@@ -172,6 +213,13 @@ class ControlLaw:
 
     def update(self, measurement: Measurement) -> Command:
         """Command for one control instant."""
+        if self.KERNEL is not None:
+            if math.isnan(self._state[0]):
+                self.reset(measurement)
+            kind, p = self.kernel()
+            u, s, eq, sw, rejected = require_core().law_update(
+                kind, p, self._state, float(measurement.time), *self._meas(measurement), measurement.is_finite())
+            return Command(u, s, eq, sw, rejected)
         if self._last_time is None:
             self.reset(measurement)
         held = self._last_torque if self._last_torque is not None else 0.0
@@ -201,7 +249,7 @@ class ControlLaw:
             if f.name != "name":
                 setattr(self, f.name, getattr(other, f.name))
 
-    # -- for subclasses ---------------------------------------------------
+    # -- for Python-only laws ----------------------------------------------
     def _reset(self, measurement: Measurement) -> None:
         pass
 

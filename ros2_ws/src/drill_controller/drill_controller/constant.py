@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .base import Command, ConfigError, ControlLaw, Measurement
+from .base import ConfigError, ControlLaw
 
 
 @dataclass
@@ -13,11 +13,12 @@ class ConstantTorque(ControlLaw):
 
     name: str = "constant"
     torque: float = 3300.0
+    KERNEL = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if not math.isfinite(self.torque):
             raise ConfigError(f"torque must be finite, got {self.torque!r}")
 
-    def _compute(self, m: Measurement, dt: float) -> Command:
-        return Command(self.torque)
+    def _kernel_parameters(self) -> list[float]:
+        return [self.torque]

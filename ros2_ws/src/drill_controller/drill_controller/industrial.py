@@ -6,6 +6,10 @@ corrected error), output clamped to [min_torque, max_torque] (default
 anti-windup. On activation the integral is set so that the first output
 equals the torque acting at that instant (bumpless transfer).
 
+The arithmetic is the compiled kernel of each law (``drill_plant/_control_laws.h``), the
+one a controller node and the batched closed loop both run; these classes hold and
+validate the parameters.
+
 Z is the drill-pipe characteristic impedance sqrt(k J) of one pipe segment
 [N m s/rad]; J_TD the top-drive (rotary-table) inertia [kg m^2].
 """
@@ -14,18 +18,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .base import Command, ConfigError, ControlLaw, Measurement, TorqueLimits, check_gain
+from .base import ConfigError, ControlLaw, TorqueLimits, check_gain
 
 #: sqrt(k_p J_1) of Table 1 [N m s/rad]
 LIU_PIPE_IMPEDANCE = math.sqrt(700.0 * 2800.0)
-
-
-def _lowpass(prev: float, value: float, dt: float, tau: float) -> float:
-    """Exact discrete first-order low-pass step."""
-    if tau <= 0 or dt <= 0:
-        return value if dt > 0 or tau <= 0 else prev
-    a = 1.0 - math.exp(-dt / tau)
-    return prev + a * (value - prev)
 
 
 @dataclass
@@ -40,6 +36,7 @@ class SpeedPI(ControlLaw):
     """
 
     name: str = "speed_pi"
+    KERNEL = 5
     target_speed: float = 3.0
     proportional_gain: float = 50.0 * LIU_PIPE_IMPEDANCE
     integral_gain: float = 5.0 * 800.0
@@ -51,30 +48,14 @@ class SpeedPI(ControlLaw):
         check_gain("integral_gain", self.integral_gain)
         if not math.isfinite(self.target_speed):
             raise ConfigError(f"target_speed must be finite, got {self.target_speed!r}")
-        self._integral = 0.0
-        self._was_saturated = False
 
-    def speed_error(self, m: Measurement, dt: float) -> float:
-        return self.target_speed - m.table_speed
+    def _kernel_parameters(self) -> list[float]:
+        return [self.target_speed, self.proportional_gain, self.integral_gain]
 
-    def _reset(self, m: Measurement) -> None:
-        self._was_saturated = False
-        self._filters_reset(m)
-        e = self.speed_error(m, 0.0)
-        self._integral = (self._last_torque - self.proportional_gain * e) / self.integral_gain
-
-    def _filters_reset(self, m: Measurement) -> None:
-        pass
-
-    def _compute(self, m: Measurement, dt: float) -> Command:
-        e = self.speed_error(m, dt)
-        if not self._was_saturated:
-            self._integral += dt * e
-        p_part, i_part = self.proportional_gain * e, self.integral_gain * self._integral
-        return Command(p_part + i_part, 0.0, p_part, i_part)
-
-    def _saturated(self, saturated: bool) -> None:
-        self._was_saturated = saturated
+    @property
+    def integral(self) -> float:
+        """int e dt of the PI [rad] (set at activation for a bumpless start)."""
+        return float(self._state[2])
 
 
 @dataclass
@@ -101,6 +82,7 @@ class SoftTorque(SpeedPI):
     """
 
     name: str = "soft_torque"
+    KERNEL = 6
     impedance: float = LIU_PIPE_IMPEDANCE
     tuning_frequency: float = 0.2
     top_drive_inertia: float = 800.0
@@ -122,20 +104,9 @@ class SoftTorque(SpeedPI):
             self.integral_gain = (2 * math.pi * self.tuning_frequency) ** 2 * (
                 self.top_drive_inertia - self.inertia_compensation)
         super().__post_init__()
-        self._prev_speed = 0.0
-        self._accel = 0.0
 
-    def _filters_reset(self, m: Measurement) -> None:
-        self._prev_speed, self._accel = m.table_speed, 0.0
-
-    def _compute(self, m: Measurement, dt: float) -> Command:
-        cmd = super()._compute(m, dt)
-        if dt > 0:
-            raw = (m.table_speed - self._prev_speed) / dt
-            self._accel = _lowpass(self._accel, raw, dt, self.acceleration_filter)
-        self._prev_speed = m.table_speed
-        comp = self.inertia_compensation * self._accel
-        return Command(cmd.torque + comp, 0.0, cmd.equivalent + comp, cmd.switching)
+    def _kernel_parameters(self) -> list[float]:
+        return [*super()._kernel_parameters(), self.inertia_compensation, self.acceleration_filter]
 
 
 @dataclass
@@ -153,6 +124,7 @@ class ZTorque(SpeedPI):
     """
 
     name: str = "z_torque"
+    KERNEL = 7
     impedance: float = LIU_PIPE_IMPEDANCE
     top_drive_inertia: float = 800.0
     wave_gain: float = 0.25
@@ -169,32 +141,8 @@ class ZTorque(SpeedPI):
                      "torque_lowpass", "torque_highpass"):
             check_gain(name, getattr(self, name), allow_zero=True)
         super().__post_init__()
-        self._filters_reset(None)
 
-    def _filters_reset(self, m: Measurement | None) -> None:
-        w = m.table_speed if m is not None else 0.0
-        u = self._last_torque or 0.0
-        self._speed_f = w
-        self._prev_speed_f = w
-        self._accel_f = 0.0
-        self._torque_lp = 0.0
-        self._torque_mean = u
-
-    def speed_error(self, m: Measurement, dt: float) -> float:
-        if dt > 0:
-            self._speed_f = _lowpass(self._speed_f, m.table_speed, dt, self.encoder_filter)
-            raw_acc = (self._speed_f - self._prev_speed_f) / dt
-            self._accel_f = _lowpass(self._accel_f, raw_acc, dt, self.acceleration_filter)
-            self._prev_speed_f = self._speed_f
-            # the motor torque is what was last applied (after the limits), not the raw PI output
-            pipe_torque = self._last_torque - self.top_drive_inertia * self._accel_f
-            self._torque_mean = _lowpass(self._torque_mean, pipe_torque, dt, self.torque_highpass)
-            self._torque_lp = _lowpass(self._torque_lp, pipe_torque - self._torque_mean, dt,
-                                       self.torque_lowpass)
-        return (self.target_speed - self._speed_f
-                - self.wave_gain * self._torque_lp / self.impedance)
-
-    def _compute(self, m: Measurement, dt: float) -> Command:
-        cmd = super()._compute(m, dt)
-        drive = _lowpass(self._last_torque, cmd.torque, dt, self.drive_filter)
-        return Command(drive, 0.0, cmd.equivalent, cmd.switching)
+    def _kernel_parameters(self) -> list[float]:
+        return [*super()._kernel_parameters(), self.impedance, self.top_drive_inertia, self.wave_gain,
+                self.encoder_filter, self.drive_filter, self.acceleration_filter, self.torque_lowpass,
+                self.torque_highpass]

@@ -9,14 +9,20 @@ and the equivalent control of Eq. (30) from the estimated parameters::
     u_eq = (c_p + c_rt) x1 - c_p x3 + k_p x2 - J_t lambda (x1 - Omega_d) - J_t lambda (x1 - x_b)
 
 (x1 table speed, x2 = phi_t - phi_1, x3 first-pipe speed, x_b bit speed; hats
-omitted). They differ in the switching control u_sw.
+omitted). They differ in the switching control u_sw. The reaching gain of Eq. (13) is
+sigma = M_cp |x1 - x3| + M_crt |x1| + M_kp |x2| + M_jt lambda |x1 - Omega_d|
++ M_jt lambda |x1 - x_b| + eta.
+
+The arithmetic is the compiled kernel of each law (``drill_plant/_control_laws.h``), the
+one a controller node and the batched closed loop both run; these classes hold and
+validate the parameters.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
-from .base import Command, ConfigError, ControlLaw, Measurement, check_gain
+from .base import ConfigError, ControlLaw, check_gain
 
 
 @dataclass
@@ -76,45 +82,20 @@ class SlidingModeBase(ControlLaw):
         check_gain("surface_gain", self.surface_gain)
         if not math.isfinite(self.target_speed):
             raise ConfigError(f"target_speed must be finite, got {self.target_speed!r}")
-        self._int_speed_error = 0.0
-        self._int_table_bit = 0.0
 
-    def _reset(self, m: Measurement) -> None:
-        self._int_speed_error = 0.0
-        self._int_table_bit = 0.0
+    def _kernel_parameters(self) -> list[float]:
+        e = self.estimates
+        return [self.target_speed, self.surface_gain, e.table_inertia, e.pipe_stiffness, e.pipe_damping,
+                e.table_viscous_damping, e.bound_table_inertia, e.bound_pipe_stiffness, e.bound_pipe_damping,
+                e.bound_table_viscous_damping, *self._switching_parameters()]
 
-    def sliding_surface(self, m: Measurement, dt: float) -> float:
-        """Advance the surface integrals by dt and return s (Eq. (29))."""
-        x1, xb = m.table_speed, m.bit_speed
-        self._int_speed_error += dt * (x1 - self.target_speed)
-        self._int_table_bit += dt * (x1 - xb)
-        lam = self.surface_gain
-        return (x1 - self.target_speed) + lam * self._int_speed_error + lam * self._int_table_bit
-
-    def equivalent_control(self, m: Measurement) -> float:
-        """u_eq of Eq. (30)."""
-        e, lam = self.estimates, self.surface_gain
-        x1, x2, x3, xb = m.table_speed, m.table_twist, m.pipe_speed, m.bit_speed
-        return ((e.pipe_damping + e.table_viscous_damping) * x1 - e.pipe_damping * x3
-                + e.pipe_stiffness * x2 - e.table_inertia * lam * (x1 - self.target_speed)
-                - e.table_inertia * lam * (x1 - xb))
-
-    def reaching_gain(self, m: Measurement, eta: float) -> float:
-        """sigma of Eq. (13)."""
-        e, lam = self.estimates, self.surface_gain
-        x1, x2, x3, xb = m.table_speed, m.table_twist, m.pipe_speed, m.bit_speed
-        return (e.bound_pipe_damping * abs(x1 - x3) + e.bound_table_viscous_damping * abs(x1)
-                + e.bound_pipe_stiffness * abs(x2) + e.bound_table_inertia * lam * abs(x1 - self.target_speed)
-                + e.bound_table_inertia * lam * abs(x1 - xb) + eta)
-
-    def _compute(self, m: Measurement, dt: float) -> Command:
-        s = self.sliding_surface(m, dt)
-        u_eq = self.equivalent_control(m)
-        u_sw = self.switching_control(m, s, dt)
-        return Command(u_eq + u_sw, s, u_eq, u_sw)
-
-    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
+    def _switching_parameters(self) -> list[float]:
         raise NotImplementedError
+
+    @property
+    def surface_integrals(self) -> tuple[float, float]:
+        """(int (x1 - Omega_d) dt, int (x1 - x_b) dt) since the activation [rad]."""
+        return float(self._state[2]), float(self._state[3])
 
 
 @dataclass
@@ -122,15 +103,15 @@ class SMC1(SlidingModeBase):
     """SMC-I: u_sw = -sigma sgn(s), Eq. (31). Chatters at any sample period."""
 
     name: str = "smc1"
+    KERNEL = 1
     eta: float = 1.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_gain("eta", self.eta)
 
-    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
-        sgn = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
-        return -self.reaching_gain(m, self.eta) * sgn
+    def _switching_parameters(self) -> list[float]:
+        return [self.eta]
 
 
 @dataclass
@@ -138,6 +119,7 @@ class SMC2(SlidingModeBase):
     """SMC-II: u_sw = -sigma s / (|s| + delta) - kappa s, Eq. (32)."""
 
     name: str = "smc2"
+    KERNEL = 2
     eta: float = 1.0
     delta: float = 0.1
     kappa: float = 1.0
@@ -148,8 +130,8 @@ class SMC2(SlidingModeBase):
         check_gain("delta", self.delta)
         check_gain("kappa", self.kappa, allow_zero=True)
 
-    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
-        return -self.reaching_gain(m, self.eta) * s / (abs(s) + self.delta) - self.kappa * s
+    def _switching_parameters(self) -> list[float]:
+        return [self.eta, self.delta, self.kappa]
 
 
 TABLE_TERMS = ("speed", "angle")
@@ -164,6 +146,7 @@ class SMC3(SlidingModeBase):
     """
 
     name: str = "smc3"
+    KERNEL = 3
     delta1: float = 1e-2
     delta2: float = 1e-5
     kappa: float = 1.0
@@ -176,25 +159,9 @@ class SMC3(SlidingModeBase):
         check_gain("kappa", self.kappa, allow_zero=True)
         if self.table_term not in TABLE_TERMS:
             raise ConfigError(f"table_term must be one of {TABLE_TERMS}, got {self.table_term!r}")
-        self._fade_integrals = [0.0] * 5
 
-    def _reset(self, m: Measurement) -> None:
-        super()._reset(m)
-        self._fade_integrals = [0.0] * 5
-
-    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
-        e, lam = self.estimates, self.surface_gain
-        x1, x2, x3, xb = m.table_speed, m.table_twist, m.pipe_speed, m.bit_speed
-        table = abs(x1) if self.table_term == "speed" else abs(float(m.angles[0]))
-        terms = (abs(x1 - x3), table, abs(x2), lam * abs(x1 - self.target_speed), lam * abs(x1 - xb))
-        bounds = (e.bound_pipe_damping, e.bound_table_viscous_damping, e.bound_pipe_stiffness,
-                  e.bound_table_inertia, e.bound_table_inertia)
-        ratio = s / (abs(s) + self.delta1)
-        u = -self.kappa * s
-        for i, (bound, term) in enumerate(zip(bounds, terms)):
-            self._fade_integrals[i] += dt * term
-            u -= bound * term * ratio * math.exp(-self.delta2 * self._fade_integrals[i])
-        return u
+    def _switching_parameters(self) -> list[float]:
+        return [self.delta1, self.delta2, self.kappa, float(TABLE_TERMS.index(self.table_term))]
 
 
 @dataclass
@@ -208,6 +175,7 @@ class Baseline(SlidingModeBase):
     """
 
     name: str = "baseline"
+    KERNEL = 4
     switching_gain: float = 300.0
     delta: float = 0.1
 
@@ -216,5 +184,5 @@ class Baseline(SlidingModeBase):
         check_gain("switching_gain", self.switching_gain, allow_zero=True)
         check_gain("delta", self.delta)
 
-    def switching_control(self, m: Measurement, s: float, dt: float) -> float:
-        return -self.switching_gain * s / (abs(s) + self.delta)
+    def _switching_parameters(self) -> list[float]:
+        return [self.switching_gain, self.delta]

@@ -59,8 +59,8 @@ def test_retune_takes_the_gains_and_keeps_the_integrals():
     law.reset(m)
     for k in range(1, 50):
         law.update(Measurement(0.01 * k, np.zeros(4), np.array([2.0, 1.5, 1.0, 0.5]), 3000.0))
-    integral = law._int_speed_error
+    integral = law.surface_integrals
     law.retune(make_law("smc3", {"surface_gain": 0.5}))
-    assert law.surface_gain == 0.5 and law._int_speed_error == integral
+    assert law.surface_gain == 0.5 and law.surface_integrals == integral and integral[0] != 0.0
     with pytest.raises(ConfigError, match="cannot retune"):
         law.retune(make_law("smc1"))

@@ -42,6 +42,26 @@ def slip_friction_torque(p: DrillStringParameters, bit_speed: ArrayLike,
     return d * mu * p.bit_radius * np.asarray(weight_on_bit, dtype=float)
 
 
+def static_friction_torque(p: DrillStringParameters, weight_on_bit: ArrayLike) -> np.ndarray:
+    """tau_s = mu_sb R_b W_ob [N m] (:meth:`DrillStringParameters.static_friction_torque` on arrays)."""
+    return np.asarray(p.static_friction_torque(np.asarray(weight_on_bit, dtype=float)))
+
+
+def bit_torque(p: DrillStringParameters, reaction_torque: ArrayLike, bit_speed: ArrayLike,
+               weight_on_bit: ArrayLike, stuck: ArrayLike, direction: ArrayLike) -> np.ndarray:
+    """T_b of Eq. (2) in a given mode [N m]: the one definition every path reports.
+
+    A stuck bit carries tau_r while |tau_r| <= tau_s; beyond that (after a WOB
+    step, or at the instant it breaks loose) the friction at rest is the slip law
+    at omega_b = 0, sgn(tau_r) tau_s. A slipping bit: :func:`slip_friction_torque`.
+    ``_hybrid_core.c`` computes the same (test_friction.py checks both).
+    """
+    tau_r = np.asarray(reaction_torque, dtype=float)
+    tau_s = static_friction_torque(p, weight_on_bit)
+    at_rest = np.clip(tau_r, -tau_s, tau_s)
+    return np.where(stuck, at_rest, slip_friction_torque(p, bit_speed, weight_on_bit, direction))
+
+
 def bit_friction_torque(p: DrillStringParameters, bit_speed: float, reaction_torque: float,
                         weight_on_bit: float) -> tuple[float, int]:
     """Eq. (2) at a point, zeta -> 0: return (T_b [N m], phase).
@@ -55,10 +75,10 @@ def bit_friction_torque(p: DrillStringParameters, bit_speed: float, reaction_tor
     weight_on_bit : float
         W_ob [N].
     """
-    tau_s = p.static_friction_coefficient * p.bit_radius * weight_on_bit
-    if bit_speed == 0.0:
-        if abs(reaction_torque) <= tau_s:
-            return float(reaction_torque), PHASE_STICK
-        return float(np.sign(reaction_torque) * tau_s), PHASE_STICK_TO_SLIP
-    d = 1.0 if bit_speed > 0 else -1.0
-    return float(slip_friction_torque(p, bit_speed, weight_on_bit, d)), PHASE_SLIP
+    at_rest = bit_speed == 0.0
+    d = 1.0 if bit_speed >= 0 else -1.0
+    t_b = float(bit_torque(p, reaction_torque, bit_speed, weight_on_bit, at_rest, d))
+    if not at_rest:
+        return t_b, PHASE_SLIP
+    return t_b, PHASE_STICK if abs(reaction_torque) <= float(static_friction_torque(p, weight_on_bit)) \
+        else PHASE_STICK_TO_SLIP

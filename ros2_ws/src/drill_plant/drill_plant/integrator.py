@@ -20,7 +20,12 @@ scalar bit friction); sub-steps at switches use the right-hand side directly.
 A batch of one spends its time in numpy's per-call overhead, so
 :meth:`HybridIntegrator.advance_single` runs the same algorithm compiled
 (``_hybrid_core.c``, built with the package) when it is available; the numpy
-code is the reference it is tested against (test_hybrid_core.py).
+code is the reference it is tested against (test_hybrid_core.py). The
+``compiled`` argument chooses explicitly.
+
+A step that holds more than ``MAX_EVENTS_PER_STEP`` switches is not finished
+(the state stays at the last switch): both paths count it in
+:attr:`HybridIntegrator.event_overflows` so a run can report it.
 """
 from __future__ import annotations
 
@@ -29,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .friction import PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP, slip_friction_torque
+from .friction import PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP, bit_torque as _bit_torque
 from .model import DrillStringModel
 
 try:
@@ -39,7 +44,7 @@ except ImportError:  # built without a C compiler: the numpy path does everythin
 
 #: default integration step [s]: omega_max*h = 0.02 for the Liu string (docs/model.md)
 DEFAULT_STEP = 1e-2
-_MAX_EVENTS_PER_STEP = 16
+MAX_EVENTS_PER_STEP = 16  # the same in _hybrid_core.c
 _LOCATE_TOL = 1e-13
 _LOCATE_MAX_ITER = 80
 
@@ -157,11 +162,24 @@ class HybridIntegrator:
     step : float
         Largest RK4 step [s]; an interval given to :meth:`advance` is split
         into equal steps no longer than this.
+    compiled : bool or None
+        True: :meth:`advance_single` uses the compiled core (an error if it was not
+        built); False: the numpy path everywhere; None: compiled when built.
+
+    Attributes
+    ----------
+    event_overflows : int
+        Steps left unfinished because they held more than ``MAX_EVENTS_PER_STEP``
+        switches (0 in any sound run).
     """
 
-    def __init__(self, model: DrillStringModel, step: float = DEFAULT_STEP) -> None:
+    def __init__(self, model: DrillStringModel, step: float = DEFAULT_STEP,
+                 compiled: bool | None = None) -> None:
         if not (math.isfinite(step) and step > 0):
             raise ValueError(f"integration step must be > 0, got {step!r}")
+        if compiled and _CompiledCore is None:
+            raise RuntimeError("drill_plant._hybrid_core was not built (no C compiler at build time)")
+        self.event_overflows = 0
         self.model = model
         self.step = float(step)
         self._n = model.n_bodies
@@ -189,10 +207,15 @@ class HybridIntegrator:
         self._linear = (a, b, fric, a_stick)
         self._stage_cache: dict[float, tuple[StageRK4, StageRK4]] = {}
         self._tau_s_per_newton = model.params.static_friction_coefficient * model.params.bit_radius
-        self.compiled = None if _CompiledCore is None else _CompiledCore(
-            self._inv_inertia.copy(), self._coupling.copy(), self._bit_radius, self._mu_c, self._dmu,
-            self._decay, self._tau_s_per_newton, p.collar_bit_damping, p.collar_bit_stiffness,
-            p.bit_viscous_damping)
+        use_compiled = _CompiledCore is not None if compiled is None else compiled
+        self.compiled = _CompiledCore(*self.core_arrays()) if use_compiled else None
+
+    def core_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(1/J, coupling, scalars): the model as the compiled core takes it."""
+        p = self.model.params
+        scalars = np.array([self._bit_radius, self._mu_c, self._dmu, self._decay, self._tau_s_per_newton,
+                            p.collar_bit_damping, p.collar_bit_stiffness, p.bit_viscous_damping])
+        return self._inv_inertia.copy(), self._coupling.copy(), scalars
 
     # -- dynamics -----------------------------------------------------------
     def rhs(self, x: np.ndarray, torque: np.ndarray, wob: np.ndarray,
@@ -296,11 +319,10 @@ class HybridIntegrator:
         return self.model.reaction_torque(x[:, :n], x[:, n:2 * n])
 
     def bit_torque(self, state: HybridState, wob: np.ndarray) -> np.ndarray:
-        """Friction torque T_b of Eq. (2) in the current modes [N m]."""
+        """Friction torque T_b of Eq. (2) in the current modes [N m] (:func:`friction.bit_torque`)."""
         n = self._n
-        tau_r = self.reaction_torque(state.x)
-        slip = slip_friction_torque(self.model.params, state.x[:, 2 * n - 1], wob, state.direction)
-        return np.where(state.stuck, tau_r, slip)
+        return _bit_torque(self.model.params, self.reaction_torque(state.x), state.x[:, 2 * n - 1],
+                           wob, state.stuck, state.direction)
 
     # -- switching ----------------------------------------------------------
     def _guard(self, x: np.ndarray, stuck: np.ndarray, direction: np.ndarray,
@@ -378,7 +400,7 @@ class HybridIntegrator:
         x0 = state.x[idx]
         state.x[ok] = x1[ok]
         g1 = g1[idx]
-        for _ in range(_MAX_EVENTS_PER_STEP):
+        for _ in range(MAX_EVENTS_PER_STEP):
             st, d = state.stuck[idx], state.direction[idx]
             u, wb, ts, rem = torque[idx], wob[idx], tau_s[idx], remaining[idx]
             theta = self._locate(x0, rem, u, wb, st, d, ts, g1)
@@ -401,6 +423,8 @@ class HybridIntegrator:
             x0, g1, idx = x0[~ok], g1[~ok], idx[~ok]
             if idx.size == 0:
                 break
+        else:
+            self.event_overflows += int(idx.size)
         state.time += h
         return broke
 
@@ -446,8 +470,9 @@ class HybridIntegrator:
             phase = int(self.advance(state, duration, torque, wob)[0])
             return phase, float(self.bit_torque(state, np.array([float(wob)]))[0])
         events = None if state.events is None else []
-        phase, t_b = self.compiled.advance(state.x, state.stuck, state.direction, state.time,
-                                           duration, self.step, torque, wob, events)
+        phase, t_b, overflows = self.compiled.advance(state.x, state.stuck, state.direction, state.time,
+                                                      duration, self.step, torque, wob, events)
+        self.event_overflows += overflows
         if events:
             state.events.extend((0, te, kind) for te, kind in events)
         return phase, t_b

@@ -1,0 +1,413 @@
+"""The closed-loop cycle, written once, for a batch of independent runs (compiled).
+
+One control cycle at period index k (t_k = k * control_period), for every run::
+
+    WOB events due at k        -> weight on bit of [t_k, t_k+1)
+    activation due at k        -> the law is reset from the measurement and the torque acting
+    measurement                -> the law's command (its limits applied by the law)
+    drive saturation           -> the applied torque (a rig's top drive has a rating)
+    record row (every record_every periods)
+    integrate [t_k, t_k+1)     -> the applied torque held (zero-order hold), exact stick/slip
+
+Runs differ in anything: true parameters (same number of bodies), WOB schedules, laws,
+gains, target speeds, activation times, drive limits. A run whose state stops being
+finite is rolled back to its last state, marked ``diverged`` and stopped; the others go
+on. The cycle runs in ``_hybrid_core.c`` (the same integrator and the same law kernels
+a controller node uses); :func:`run_batch` builds and checks its arguments and returns
+a :class:`BatchResult` whose :meth:`BatchResult.run` is the one run-result type,
+:class:`RunResult`.
+
+Event times (WOB steps, activations) are keyed by period index: an event at time t
+acts at the first control instant at or after t (:func:`period_index`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol, Sequence
+
+import numpy as np
+
+from .friction import PHASE_SLIP, PHASE_STICK
+from .integrator import DEFAULT_STEP, HybridIntegrator
+from .model import DrillStringModel
+from .parameters import DrillStringParameters
+
+try:
+    from . import _hybrid_core as _core
+except ImportError:  # pragma: no cover - the build always compiles it; say so when it did not
+    _core = None
+
+LAW_PARAM_SIZE = 24
+LAW_STATE_SIZE = 16
+#: bits of :attr:`RunResult.flags`
+FLAG_LAW_REJECTED = 1
+FLAG_DRIVE_SATURATED = 2
+FLAG_EVENTS_OVERFLOW = 4
+STATUS_NAMES = {0: "completed", 1: "diverged"}
+#: event time tolerance: an event at t acts at the first instant k*period >= t - TIME_TOL
+TIME_TOL = 1e-9
+
+
+def require_core():
+    """The compiled core, or a clear error."""
+    if _core is None:
+        raise RuntimeError("drill_plant._hybrid_core was not built (no C compiler at build time); "
+                           "the closed loop needs it: rebuild with `make setup`")
+    return _core
+
+
+class KernelLaw(Protocol):
+    """What the loop needs of a law: its compiled kernel and its parameters."""
+
+    name: str
+
+    def kernel(self) -> tuple[int, np.ndarray]:
+        """(kernel id, parameter vector of LAW_PARAM_SIZE floats)."""
+
+
+def period_index(t: float, control_period: float) -> int:
+    """Index of the first control instant at or after t [s]."""
+    return max(0, int(math.ceil(t / control_period - TIME_TOL)))
+
+
+def check_number(name: str, value: Any, minimum: float | None = None, strict: bool = False,
+                 maximum: float | None = None) -> float:
+    """``value`` as a float if it is a finite number within bounds, else ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    v = float(value)
+    if minimum is not None and (v < minimum or (strict and v == minimum)):
+        raise ValueError(f"{name} must be {'>' if strict else '>='} {minimum:g}, got {v:g}")
+    if maximum is not None and v > maximum:
+        raise ValueError(f"{name} must be <= {maximum:g}, got {v:g}")
+    return v
+
+
+@dataclass
+class RunResult:
+    """One run: what offline runs, device runs and bag readers return (SI units).
+
+    Row k holds the state at ``time[k]``, the command computed from it, the torque
+    applied from ``time[k]`` on, and the friction phase reached at ``time[k]``.
+
+    Attributes
+    ----------
+    time : ndarray (K,) [s]
+    angles, velocities : ndarray (K, N) [rad], [rad/s]; table first, bit last
+    commanded_torque : ndarray (K,) [N m]
+        The active law's output.
+    applied_torque : ndarray (K,) [N m]
+        What acted on the table (after the drive's limits, fallbacks, delays).
+    bit_torque : ndarray (K,) [N m]
+        T_b of Eq. (2) at the sample (:func:`drill_plant.friction.bit_torque`).
+    phase : ndarray (K,) of int
+    weight_on_bit : ndarray (K,) [N]
+    active : ndarray (K,) of str
+        Controller in charge at each sample ("" before the first activation).
+    diagnostics : dict of name -> ndarray (K,)
+        ``sliding_surface`` [rad/s], ``equivalent``, ``switching`` [N m].
+    flags : ndarray (K,) of int
+        FLAG_* bits (or drill_msgs/DrillState faults for device and bag runs).
+    energy : ndarray (K, 3) or None [J]
+        Table-torque work, viscous dissipation, friction work.
+    status : str
+        ``completed``, ``diverged`` or ``incomplete`` (a bag that lacks states).
+    message : str
+    control_period : float [s]
+    params : DrillStringParameters or None
+    """
+
+    time: np.ndarray
+    angles: np.ndarray
+    velocities: np.ndarray
+    commanded_torque: np.ndarray
+    applied_torque: np.ndarray
+    bit_torque: np.ndarray
+    phase: np.ndarray
+    weight_on_bit: np.ndarray
+    active: np.ndarray
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+    flags: np.ndarray | None = None
+    energy: np.ndarray | None = None
+    status: str = "completed"
+    message: str = ""
+    control_period: float = math.nan
+    params: DrillStringParameters | None = None
+    event_overflows: int = 0
+
+    @property
+    def table_speed(self) -> np.ndarray:
+        return self.velocities[:, 0]
+
+    @property
+    def bit_speed(self) -> np.ndarray:
+        return self.velocities[:, -1]
+
+    @property
+    def torque(self) -> np.ndarray:
+        """The commanded torque (the name the figures and tables use)."""
+        return self.commanded_torque
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+
+@dataclass
+class LoopSpec:
+    """One run of a batch.
+
+    Attributes
+    ----------
+    params : DrillStringParameters
+        The true string.
+    laws : sequence of KernelLaw
+        Controllers of the run (slots); activated by ``activations``.
+    activations : sequence of (time [s], slot index)
+        Default: slot 0 from t = 0.
+    wob_steps : sequence of (time [s], weight on bit [N])
+    drive_limits : (min, max) [N m]
+    initial_torque : float [N m]
+        Torque acting before the first command (bumpless start of the first law).
+    initial_angles, initial_velocities : ndarray (N,), optional
+    """
+
+    params: DrillStringParameters
+    laws: Sequence[KernelLaw]
+    activations: Sequence[tuple[float, int]] = ((0.0, 0),)
+    wob_steps: Sequence[tuple[float, float]] = ()
+    drive_limits: tuple[float, float] = (-math.inf, math.inf)
+    initial_torque: float = 0.0
+    initial_angles: np.ndarray | None = None
+    initial_velocities: np.ndarray | None = None
+
+
+@dataclass
+class BatchResult:
+    """Records of B runs (arrays with a leading batch axis); :meth:`run` gives one run.
+
+    ``status[i]`` is 0 (completed) or 1 (diverged at ``stop_time[i]``, rows after it NaN).
+    """
+
+    time: np.ndarray
+    states: np.ndarray          # (B, K, 2N + 3)
+    commanded_torque: np.ndarray
+    applied_torque: np.ndarray
+    bit_torque: np.ndarray
+    weight_on_bit: np.ndarray
+    diagnostics: np.ndarray     # (B, K, 3): sliding_surface, equivalent, switching
+    phase: np.ndarray
+    active: np.ndarray          # (B, K) slot index, -1 before the first activation
+    flags: np.ndarray
+    status: np.ndarray
+    stop_time: np.ndarray
+    event_overflows: np.ndarray
+    law_names: list[list[str]]
+    control_period: float
+    params: list[DrillStringParameters]
+
+    @property
+    def batch(self) -> int:
+        return self.states.shape[0]
+
+    @property
+    def n_bodies(self) -> int:
+        return (self.states.shape[2] - 3) // 2
+
+    @property
+    def table_speed(self) -> np.ndarray:
+        return self.states[:, :, self.n_bodies]
+
+    @property
+    def bit_speed(self) -> np.ndarray:
+        return self.states[:, :, 2 * self.n_bodies - 1]
+
+    def run(self, i: int) -> RunResult:
+        """Run ``i`` as a :class:`RunResult` (rows up to where it stopped)."""
+        nb = self.n_bodies
+        rows = np.isfinite(self.states[i, :, 0])
+        last = int(np.flatnonzero(rows)[-1]) + 1 if rows.any() else 0
+        names = np.array([""] + list(self.law_names[i]), dtype=object)
+        status = STATUS_NAMES[int(self.status[i])]
+        message = "" if status == "completed" else \
+            f"integration diverged at t = {self.stop_time[i]:.6g} s (state rolled back, run stopped)"
+        if self.event_overflows[i]:
+            message = (message + "; " if message else "") + \
+                f"{int(self.event_overflows[i])} integration step(s) held more switches than located"
+        s = slice(0, last)
+        return RunResult(
+            time=self.time[s].copy(), angles=self.states[i, s, :nb].copy(),
+            velocities=self.states[i, s, nb:2 * nb].copy(),
+            commanded_torque=self.commanded_torque[i, s].copy(), applied_torque=self.applied_torque[i, s].copy(),
+            bit_torque=self.bit_torque[i, s].copy(), phase=self.phase[i, s].astype(int),
+            weight_on_bit=self.weight_on_bit[i, s].copy(), active=names[self.active[i, s].astype(int) + 1],
+            diagnostics={"sliding_surface": self.diagnostics[i, s, 0].copy(),
+                         "equivalent": self.diagnostics[i, s, 1].copy(),
+                         "switching": self.diagnostics[i, s, 2].copy()},
+            flags=self.flags[i, s].astype(int), energy=self.states[i, s, 2 * nb:].copy(),
+            status=status, message=message, control_period=self.control_period, params=self.params[i],
+            event_overflows=int(self.event_overflows[i]))
+
+
+class ClosedLoop:
+    """B closed loops held between calls: advance them by any number of control periods.
+
+    Parameters
+    ----------
+    specs : sequence of LoopSpec
+    control_period : float [s]
+    step : float
+        Largest integration step [s] (<= control_period).
+    """
+
+    def __init__(self, specs: Sequence[LoopSpec], control_period: float, step: float = DEFAULT_STEP) -> None:
+        core = require_core()
+        self._core = core
+        if not specs:
+            raise ValueError("a batch needs at least one run")
+        self.control_period = check_number("control_period", control_period, 0.0, strict=True)
+        step = check_number("step", step, 0.0, strict=True)
+        if step > self.control_period * (1 + 1e-9):
+            raise ValueError(f"step ({step:g} s) must not exceed control_period ({self.control_period:g} s)")
+        self.step = min(step, self.control_period)
+        models = [DrillStringModel.from_parameters(s.params) for s in specs]
+        n = models[0].n_bodies
+        if any(m.n_bodies != n for m in models):
+            raise ValueError("every run of a batch needs the same number of bodies")
+        b = len(specs)
+        self.n_bodies, self.batch = n, b
+        self.params = [s.params for s in specs]
+        arrays = [HybridIntegrator(m, self.step).core_arrays() for m in models]
+        self.inv_inertia = np.ascontiguousarray([a[0] for a in arrays])
+        self.coupling = np.ascontiguousarray([a[1] for a in arrays])
+        self.scalars = np.ascontiguousarray([a[2] for a in arrays])
+        self.x = np.ascontiguousarray([m.initial_state(s.initial_angles, s.initial_velocities)
+                                       for m, s in zip(models, specs)])
+        if not np.isfinite(self.x).all():
+            raise ValueError("initial angles and velocities must be finite")
+        wb = self.x[:, 2 * n - 1]
+        self.stuck = (wb == 0.0).astype(np.int8)
+        self.direction = np.where(wb < 0, -1.0, 1.0)
+        self.phase = np.where(self.stuck == 1, PHASE_STICK, PHASE_SLIP).astype(np.int8)
+        self.applied = np.array([check_number("initial_torque", s.initial_torque) for s in specs])
+        lims = np.array([s.drive_limits for s in specs], dtype=float).reshape(b, 2)
+        if np.isnan(lims).any() or (lims[:, 0] > lims[:, 1]).any():
+            raise ValueError("drive_limits must be (min, max) with min <= max")
+        self.drive_min, self.drive_max = lims[:, 0].copy(), lims[:, 1].copy()
+        self.k = 0
+        self.wob = np.array([check_number("weight_on_bit", s.params.weight_on_bit, 0.0) for s in specs])
+        wob_events = [sorted((period_index(check_number("wob step time", t, 0.0), self.control_period),
+                              check_number("weight on bit", v, 0.0)) for t, v in s.wob_steps) for s in specs]
+        e = max(1, max(len(w) for w in wob_events))
+        self.n_wob = max(len(w) for w in wob_events)
+        self.wob_index = np.full((b, e), np.inf)
+        self.wob_value = np.zeros((b, e))
+        for i, w in enumerate(wob_events):
+            for j, (ki, v) in enumerate(w):
+                self.wob_index[i, j], self.wob_value[i, j] = ki, v
+        self.wob_next = np.zeros(b)
+        n_law = max(len(s.laws) for s in specs)
+        if n_law < 1 or n_law > 127:
+            raise ValueError("every run needs 1 to 127 laws")
+        self.law_names = [[law.name for law in s.laws] for s in specs]
+        self.law_kind = np.zeros((b, n_law), dtype=np.int8)
+        self.law_params = np.zeros((b, n_law, LAW_PARAM_SIZE))
+        self.law_state = np.full((b, n_law, LAW_STATE_SIZE), np.nan)
+        for i, s in enumerate(specs):
+            for j, law in enumerate(s.laws):
+                kind, p = law.kernel()
+                self.law_kind[i, j] = kind
+                self.law_params[i, j] = p
+        acts = []
+        for i, s in enumerate(specs):
+            a = []
+            for t, slot in s.activations:
+                if not (isinstance(slot, (int, np.integer)) and 0 <= slot < len(s.laws)):
+                    raise ValueError(f"run {i}: activation of slot {slot!r}, the run has {len(s.laws)} law(s)")
+                a.append((period_index(check_number("activation time", t, 0.0), self.control_period), int(slot)))
+            acts.append(sorted(a, key=lambda e: e[0]))
+        na = max(1, max(len(a) for a in acts))
+        self.n_act = max(len(a) for a in acts)
+        self.act_index = np.full((b, na), np.inf)
+        self.act_slot = np.zeros((b, na), dtype=np.int8)
+        for i, a in enumerate(acts):
+            for j, (ki, slot) in enumerate(a):
+                self.act_index[i, j], self.act_slot[i, j] = ki, slot
+        self.act_next = np.zeros(b)
+        self.active = np.full(b, -1, dtype=np.int8)
+        self.status = np.zeros(b, dtype=np.int8)
+        self.stop_index = np.zeros(b)
+        self.overflows = np.zeros(b)
+        self.last_out = np.zeros((b, 5))
+        self._resume = False
+
+    @property
+    def time(self) -> float:
+        """t_k of the next cycle [s]."""
+        return self.k * self.control_period
+
+    def run(self, n_periods: int, record_every: int = 1) -> BatchResult:
+        """Run ``n_periods`` cycles from period k; record rows k, k+R, ..., k+n_periods.
+
+        The last row is the cycle at k + n_periods *before* its integration; the next
+        call continues from there (that cycle's command stands, it is not recomputed).
+        """
+        if not (isinstance(n_periods, (int, np.integer)) and n_periods >= 0):
+            raise ValueError(f"n_periods must be an integer >= 0, got {n_periods!r}")
+        if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
+            raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
+        b, n = self.batch, self.n_bodies
+        rows = n_periods // record_every + 1
+        m = 2 * n + 3
+        rec = {"states": np.full((b, rows, m), np.nan), "command": np.full((b, rows), np.nan),
+               "applied": np.full((b, rows), np.nan), "bit_torque": np.full((b, rows), np.nan),
+               "wob": np.full((b, rows), np.nan), "diag": np.full((b, rows, 3), np.nan),
+               "phase": np.full((b, rows), -1, dtype=np.int8), "active": np.full((b, rows), -1, dtype=np.int8),
+               "flags": np.zeros((b, rows), dtype=np.int8)}
+        self._core.closed_loop(
+            n_bodies=n, batch=b, n_periods=int(n_periods), k_start=int(self.k), period=self.control_period,
+            max_step=self.step, record_every=int(record_every), wob_slots=self.n_wob,
+            law_slots=self.law_kind.shape[1], activation_slots=self.n_act,
+            inv_inertia=self.inv_inertia, coupling=self.coupling, scalars=self.scalars, x=self.x,
+            stuck=self.stuck, direction=self.direction, applied=self.applied, phase=self.phase,
+            drive_min=self.drive_min, drive_max=self.drive_max, wob=self.wob, wob_index=self.wob_index,
+            wob_value=self.wob_value, wob_next=self.wob_next, law_kind=self.law_kind,
+            law_params=self.law_params, law_state=self.law_state, active=self.active,
+            act_index=self.act_index, act_slot=self.act_slot, act_next=self.act_next, status=self.status,
+            stop_index=self.stop_index, overflows=self.overflows, rec_states=rec["states"],
+            rec_command=rec["command"], rec_applied=rec["applied"], rec_bit_torque=rec["bit_torque"],
+            rec_wob=rec["wob"], rec_diag=rec["diag"], rec_phase=rec["phase"], rec_active=rec["active"],
+            rec_flags=rec["flags"], last_out=self.last_out, resume=self._resume)
+        self._resume = True
+        time = (self.k + np.arange(rows) * record_every) * self.control_period
+        self.k += int(n_periods)
+        return BatchResult(time, rec["states"], rec["command"], rec["applied"], rec["bit_torque"], rec["wob"],
+                           rec["diag"], rec["phase"], rec["active"], rec["flags"], self.status.copy(),
+                           self.stop_index * self.control_period, self.overflows.copy(), self.law_names,
+                           self.control_period, self.params)
+
+
+def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float = 0.01,
+              step: float = DEFAULT_STEP, record_every: int = 1) -> BatchResult:
+    """Run B independent closed loops for ``duration`` [s] (see the module docstring).
+
+    Parameters
+    ----------
+    specs : sequence of LoopSpec
+    duration : float [s]
+    control_period : float [s]
+    step : float
+        Largest integration step [s] (min(step, control_period) is used).
+    record_every : int
+        Keep every R-th cycle (the runs are computed at every cycle regardless).
+
+    Returns
+    -------
+    BatchResult
+    """
+    duration = check_number("duration", duration, 0.0, strict=True)
+    control_period = check_number("control_period", control_period, 0.0, strict=True)
+    loop = ClosedLoop(specs, control_period, min(check_number("step", step, 0.0, strict=True), control_period))
+    return loop.run(int(round(duration / control_period)), record_every)
