@@ -82,12 +82,12 @@ def realism(figdir: Path) -> tuple[list[str], dict]:
         sc = load_scenario(law_scenario)
         traces = []
         for label, kwargs in cases:
-            rows, m = run_device(sc, Realism(**kwargs))
+            run, m = run_device(sc, Realism(**kwargs))
             out[f"{law_scenario}: {label}"] = m
             lines.append(_row(sc.controller_under_test, m, label))
             if label == "none" or "delay" in label:
-                traces.append(RunTrace(f"{sc.controller_under_test}, {label}", rows["time"], rows["table_speed"],
-                                       rows["bit_speed"], rows["applied"]))
+                traces.append(RunTrace(f"{sc.controller_under_test}, {label}", run.time, run.table_speed,
+                                       run.bit_speed, run.applied_torque))
         plot_comparison(traces, figdir / f"delay_{sc.controller_under_test}.png",
                         f"{sc.controller_under_test}: actuator delay")
     return lines, out

@@ -28,10 +28,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from drill_controller.base import ConfigError, ControlLaw, Measurement
-from drill_controller.metrics import compute_metrics
+from drill_controller.metrics import run_metrics
 from drill_controller.registry import make_law
+from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.parameters import DrillStringParameters, ParameterError, load_parameters
-from drill_plant.simulate import SimulationResult, simulate
 from drill_plant.yaml_files import available, read_yaml
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -188,49 +188,39 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
 @dataclass
 class ScenarioRun:
     scenario: Scenario
-    result: SimulationResult
-    active: np.ndarray  # controller name at each sample
+    result: RunResult
+
+    @property
+    def active(self) -> np.ndarray:
+        """Controller name at each sample."""
+        return self.result.active
 
     def metrics(self) -> dict[str, Any]:
-        r, sc = self.result, self.scenario
-        return compute_metrics(r.time, r.table_speed, r.bit_speed, r.torque, r.phase,
-                               sc.target_speed(), sc.switch_on,
-                               r.diagnostics.get("sliding_surface"), sc.control_period)
+        sc = self.scenario
+        return run_metrics(self.result, sc.target_speed(), sc.switch_on)
+
+
+def loop_spec(sc: Scenario, params: DrillStringParameters | None = None) -> LoopSpec:
+    """The scenario as one run of :mod:`drill_plant.closed_loop` (laws, activations, WOB steps)."""
+    names = list(sc.controllers)
+    laws = [sc.make_controller(name) for name in names]
+    acts = [(e.time, names.index(e.activate)) for e in sc.activations]
+    return LoopSpec(params or sc.parameters(), laws, acts, sc.wob_steps)
 
 
 def run_offline(sc: Scenario) -> ScenarioRun:
-    """Run a scenario with the offline engine (same laws, same timeline, no ROS)."""
-    laws = {name: sc.make_controller(name) for name in sc.controllers}
-    acts = sc.activations
-    state = {"next": 0, "law": None, "name": "", "last": 0.0}
-    names: list[str] = []
-
-    def source(t: float, angles: np.ndarray, velocities: np.ndarray):
-        while state["next"] < len(acts) and acts[state["next"]].time <= t + 1e-9:
-            name = acts[state["next"]].activate
-            state["next"] += 1
-            m = Measurement(t, angles, velocities, applied_torque=state["last"])
-            state["law"], state["name"] = laws[name], name
-            state["law"].reset(m)
-        names.append(state["name"])
-        law = state["law"]
-        if law is None:
-            return 0.0, {}
-        cmd = law.update(Measurement(t, angles, velocities))
-        state["last"] = cmd.torque
-        return cmd.torque, cmd.diagnostics()
-
-    result = simulate(sc.parameters(), source, sc.duration, sc.control_period, sc.step,
-                      wob_steps=sc.wob_steps)
-    return ScenarioRun(sc, result, np.array(names, dtype=object))
+    """Run a scenario with the offline engine (the compiled closed loop, a batch of one)."""
+    result = run_batch([loop_spec(sc)], sc.duration, sc.control_period, sc.step).run(0)
+    return ScenarioRun(sc, result)
 
 
-def run_device(sc: Scenario, realism: Any = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+def run_device(sc: Scenario, realism: Any = None) -> tuple[RunResult, dict[str, Any]]:
     """Run a scenario through :class:`drill_plant.runtime.PlantRuntime` without ROS.
 
     The plant node's cycle (events, measurement with noise, command, delay,
     rate limit, saturation, integration), so the realism options can be
-    studied offline. Metrics are computed on the true states.
+    studied offline. The laws see the measurement; the result holds the true
+    states. A run that diverges ends there with ``status == "diverged"``.
     """
     from drill_plant.runtime import PlantRuntime, Realism, Watchdog
     period = sc.control_period
@@ -243,9 +233,14 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[dict[str, np.ndarray]
             rt.request_wob(ev.weight_on_bit, ev.time)
     laws = {name: sc.make_controller(name) for name in sc.controllers}
     n = int(round(sc.duration / period))
-    rows = {k: np.empty(n + 1) for k in ("time", "table_speed", "bit_speed", "torque", "applied", "s")}
-    phase = np.empty(n + 1, dtype=np.int8)
-    active = None
+    nb = rt.model.n_bodies
+    cols = {k: np.full(n + 1, np.nan) for k in ("time", "commanded", "applied", "bit_torque", "wob", "s",
+                                                "eq", "sw")}
+    x_log = np.full((n + 1, rt.model.state_size), np.nan)
+    phase = np.zeros(n + 1, dtype=int)
+    flags = np.zeros(n + 1, dtype=int)
+    active_log = np.empty(n + 1, dtype=object)
+    active, status, message, rows = None, "completed", "", n + 1
     for k in range(n + 1):
         rt.apply_due_events()
         t = rt.time
@@ -254,20 +249,28 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[dict[str, np.ndarray]
             active = rt.active_controller
             laws[active].reset(Measurement(t, angles, velocities, rt.applied_torque))
         cmd = laws[active].update(Measurement(t, angles, velocities))
-        true_a, true_v = rt.true_state()
-        rows["time"][k], rows["table_speed"][k], rows["bit_speed"][k] = t, true_v[0], true_v[-1]
-        rows["torque"][k], rows["s"][k], phase[k] = cmd.torque, cmd.sliding_surface, rt.phase
         rt.submit_command(cmd.torque, active, t)
-        if k < n:
-            try:
+        cols["time"][k], cols["commanded"][k] = t, cmd.torque
+        cols["bit_torque"][k], cols["wob"][k] = rt.bit_torque(), rt.weight_on_bit
+        cols["s"][k], cols["eq"][k], cols["sw"][k] = cmd.sliding_surface, cmd.equivalent, cmd.switching
+        x_log[k], phase[k], active_log[k] = rt.state.x[0], rt.phase, active
+        try:
+            if k < n:
                 rt.advance()
-            except FloatingPointError:
-                for key in rows:
-                    rows[key] = rows[key][:k + 1]
-                phase = phase[:k + 1]
-                break
-        rows["applied"][k] = rt.applied_torque
-    metrics = compute_metrics(rows["time"], rows["table_speed"], rows["bit_speed"], rows["applied"], phase,
-                              sc.target_speed(), sc.switch_on, rows["s"], period)
-    rows["phase"] = phase
-    return rows, metrics
+            else:
+                rt.torque_attempted = rt.torque_in_force()
+        except FloatingPointError as exc:
+            status, message, rows = "diverged", str(exc), k + 1
+            break
+        finally:
+            cols["applied"][k] = rt.torque_attempted
+            flags[k] |= rt.take_faults()
+    r = slice(0, rows)
+    result = RunResult(
+        time=cols["time"][r], angles=x_log[r, :nb], velocities=x_log[r, nb:2 * nb],
+        commanded_torque=cols["commanded"][r], applied_torque=cols["applied"][r],
+        bit_torque=cols["bit_torque"][r], phase=phase[r], weight_on_bit=cols["wob"][r], active=active_log[r],
+        diagnostics={"sliding_surface": cols["s"][r], "equivalent": cols["eq"][r], "switching": cols["sw"][r]},
+        flags=flags[r], energy=x_log[r, 2 * nb:], status=status, message=message, control_period=period,
+        params=rt.params, event_overflows=rt.counters["event_overflows"])
+    return result, run_metrics(result, sc.target_speed(), sc.switch_on)

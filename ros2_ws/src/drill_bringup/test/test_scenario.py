@@ -20,21 +20,24 @@ def test_shipped_scenarios_load(name):
 
 def test_device_run_without_realism_equals_the_offline_run():
     sc = scenario_from_dict(SHORT)
-    rows, m = run_device(sc)
+    dev, m = run_device(sc)
     off = run_offline(sc)
-    np.testing.assert_allclose(rows["bit_speed"], off.result.bit_speed, atol=1e-9)
-    np.testing.assert_allclose(rows["torque"], off.result.torque, atol=1e-6)
+    np.testing.assert_allclose(dev.bit_speed, off.result.bit_speed, atol=1e-9)
+    np.testing.assert_allclose(dev.commanded_torque, off.result.commanded_torque, atol=1e-6)
+    np.testing.assert_allclose(dev.applied_torque, off.result.applied_torque, atol=1e-6)
+    np.testing.assert_allclose(dev.bit_torque, off.result.bit_torque, atol=1e-6)
+    assert list(dev.active) == list(off.result.active) and m == off.metrics()
     assert off.result.weight_on_bit[-1] == 35000.0
 
 
 def test_device_delay_shifts_the_applied_torque():
     sc = scenario_from_dict(SHORT)
-    rows0, _ = run_device(sc)
-    rows, _ = run_device(sc, Realism(actuator_delay=0.03))
+    run0, _ = run_device(sc)
+    run, _ = run_device(sc, Realism(actuator_delay=0.03))
     # after the switch the delayed torque lags the command by 3 periods
     k = 700
-    assert rows["applied"][k] == pytest.approx(rows["torque"][k - 3])
-    assert rows0["applied"][k] == pytest.approx(rows0["torque"][k])
+    assert run.applied_torque[k] == pytest.approx(run.commanded_torque[k - 3])
+    assert run0.applied_torque[k] == pytest.approx(run0.commanded_torque[k])
 
 
 def test_unknown_scenario():

@@ -261,8 +261,13 @@ class ControlLaw:
 
 
 def torque_source(law: ControlLaw) -> Callable[[float, np.ndarray, np.ndarray], tuple]:
-    """Adapter: a law as a torque source of :func:`drill_plant.simulate.simulate`."""
+    """Adapter: a law as a torque source of :func:`drill_plant.simulate.simulate`.
+
+    The callable carries the law (``source.law``): a law with a kernel then runs inside
+    the compiled loop, the same arithmetic as calling it.
+    """
     def source(t: float, angles: np.ndarray, velocities: np.ndarray):
         cmd = law.update(Measurement(t, angles, velocities))
         return cmd.torque, cmd.diagnostics()
+    source.law = law  # type: ignore[attr-defined]
     return source

@@ -4,7 +4,8 @@ Definitions (SI units; ``window`` = 20 s unless stated):
 
 * settling time: the last instant after switch-on at which
   |omega_t - Omega_d| >= 0.05 rad/s (table) or |omega_b - Omega_d| >= 0.01 rad/s
-  (bit), measured from switch-on; None if the run ends outside the band;
+  (bit), measured from switch-on; None if the run ends outside the band or the
+  law has no target speed (NaN);
 * stick events: entries into the stick phase after switch-on;
 * stuck fraction: share of samples after switch-on with the bit stuck;
 * SSI: (max omega_b - min omega_b) / (2 mean omega_b) over the last window
@@ -42,16 +43,35 @@ def stick_slip_index(bit_speed: np.ndarray) -> float:
     return spread / (2 * mean) if mean > 0 else math.inf
 
 
+def run_metrics(run: Any, target_speed: float, switch_on: float = 0.0, window: float = 20.0) -> dict[str, Any]:
+    """:func:`compute_metrics` of a :class:`drill_plant.closed_loop.RunResult`.
+
+    The torque metrics use the applied torque (what acted on the string), the same
+    for offline, device and bag runs; the run's status is reported with them.
+    """
+    out = compute_metrics(run.time, run.table_speed, run.bit_speed, run.applied_torque, run.phase,
+                          target_speed, switch_on, run.diagnostics.get("sliding_surface"),
+                          run.control_period, window)
+    out["status"] = run.status
+    if run.message:
+        out["message"] = run.message
+    return out
+
+
 def compute_metrics(time: np.ndarray, table_speed: np.ndarray, bit_speed: np.ndarray,
                     torque: np.ndarray, phase: np.ndarray, target_speed: float,
                     switch_on: float = 0.0, sliding_surface: np.ndarray | None = None,
                     control_period: float | None = None, window: float = 20.0) -> dict[str, Any]:
     """All metrics of one run as a flat dict (see module docstring)."""
     time = np.asarray(time, dtype=float)
+    if not math.isfinite(target_speed):
+        # a law without a target speed (constant torque) has no band to settle in
+        ts = tb = None
     after = time >= switch_on
     last = time >= time[-1] - window
-    ts = _last_violation(time, np.asarray(table_speed) - target_speed, TABLE_BAND, switch_on)
-    tb = _last_violation(time, np.asarray(bit_speed) - target_speed, BIT_BAND, switch_on)
+    if math.isfinite(target_speed):
+        ts = _last_violation(time, np.asarray(table_speed) - target_speed, TABLE_BAND, switch_on)
+        tb = _last_violation(time, np.asarray(bit_speed) - target_speed, BIT_BAND, switch_on)
     stuck = np.asarray(phase) == PHASE_STICK
     entries = stuck[1:] & ~stuck[:-1] & after[1:]
     tq = np.asarray(torque, dtype=float)[last]

@@ -343,6 +343,11 @@ class ClosedLoop:
         self.last_out = np.zeros((b, 5))
         self._resume = False
 
+    def hold_torque(self, torque: float | np.ndarray) -> None:
+        """Set the torque acting from t_k on (runs with no active law hold it); cycle k is evaluated anew."""
+        self.applied[:] = torque
+        self._resume = False
+
     @property
     def time(self) -> float:
         """t_k of the next cycle [s]."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .friction import PHASE_SLIP, PHASE_STICK, bit_friction_torque
+from .friction import PHASE_SLIP, PHASE_STICK
 from .integrator import HybridIntegrator, HybridState
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
@@ -142,14 +142,17 @@ class PlantRuntime:
         self.active_controller = active_controller
         self.commanded_torque = float(initial_torque)
         self.applied_torque = float(initial_torque)
+        #: the torque of the last advance (applied_torque unless that advance diverged)
+        self.torque_attempted = float(initial_torque)
         self.last_command_time = 0.0
         self.phase = PHASE_STICK if self.state.stuck[0] else PHASE_SLIP
+        self._bit_torque = self._friction_now()
         self.faults = 0
         self.in_fallback = False
         self.counters = {"commands": 0, "commands_rejected": 0, "commands_ignored": 0,
                          "commands_spoofed": 0, "commands_duplicate": 0, "commands_future": 0,
                          "commands_late": 0, "wob_rejected": 0, "timeouts": 0, "fallback_steps": 0,
-                         "saturated_steps": 0, "switches": 0, "states_resent": 0}
+                         "saturated_steps": 0, "switches": 0, "states_resent": 0, "event_overflows": 0}
         #: sequence number of the state the last accepted command answered (-1: none)
         self.last_answered = -1
         self._events: list[_Event] = []
@@ -266,6 +269,7 @@ class PlantRuntime:
             ev = self._events.pop(0)
             if ev.kind == "wob":
                 self.weight_on_bit = ev.value
+                self._bit_torque = self._friction_now()
             elif ev.kind == "switch" and ev.value != self.active_controller:
                 self.active_controller = ev.value
                 self.counters["switches"] += 1
@@ -307,16 +311,27 @@ class PlantRuntime:
         return u
 
     def advance(self, timed_out: bool = False) -> None:
-        """Integrate one control period with the torque in force; k -> k+1."""
+        """Integrate one control period with the torque in force; k -> k+1.
+
+        Raises
+        ------
+        FloatingPointError
+            The state stopped being finite; state, modes and time are rolled back to t_k.
+        """
         u = self.torque_in_force(timed_out)
-        before = (self.state.x.copy(), self.state.stuck.copy(), self.state.direction.copy())
-        phase = self.integrator.advance_single(self.state, self.control_period, u, self.weight_on_bit)[0]
-        if not math.isfinite(float(self.state.x.sum())):
-            # never publish a non-finite state: keep the last good one
-            self.state.x, self.state.stuck, self.state.direction = before
+        self.torque_attempted = u
+        st = self.state
+        before = (st.x.copy(), st.stuck.copy(), st.direction.copy(), st.time.copy())
+        overflows = self.integrator.event_overflows
+        phase, t_b = self.integrator.advance_single(st, self.control_period, u, self.weight_on_bit)
+        if not math.isfinite(float(st.x.sum())):
+            # never publish a non-finite state: keep the last good one, at its time
+            st.x, st.stuck, st.direction, st.time = before
             raise FloatingPointError(f"integration diverged at t = {self.time:.3f} s with u = {u:g} N m")
+        self.counters["event_overflows"] += self.integrator.event_overflows - overflows
         self.applied_torque = u
         self.phase = phase
+        self._bit_torque = t_b
         self.k += 1
 
     def true_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -324,11 +339,12 @@ class PlantRuntime:
         x = self.state.x[0]
         return x[:nb].copy(), x[nb:2 * nb].copy()
 
+    def _friction_now(self) -> float:
+        return float(self.integrator.bit_torque(self.state, np.array([self.weight_on_bit]))[0])
+
     def bit_torque(self) -> float:
-        """T_b of Eq. (2) at the current state [N m] (pointwise law, one simulation)."""
-        angles, velocities = self.true_state()
-        tau_r = float(self.model.reaction_torque(angles, velocities))
-        return bit_friction_torque(self.params, float(velocities[-1]), tau_r, self.weight_on_bit)[0]
+        """T_b of Eq. (2) at t_k [N m]: what the integrator reported (the one friction definition)."""
+        return self._bit_torque
 
     def measurement(self) -> tuple[np.ndarray, np.ndarray]:
         """Angles and velocities as the sensors report them."""

@@ -3,16 +3,20 @@
 The torque source is sampled every ``control_period`` at the state of that
 instant and held until the next sample, exactly as the plant node applies the
 commands of a controller node. Weight-on-bit steps take effect at the first
-control instant at or after their time.
+control instant at or after their time. :func:`simulate` is a batch of one of
+:mod:`drill_plant.closed_loop`; :func:`simulate_batch` is the open-loop batch
+(constant torques) of the bifurcation study, on the numpy integrator.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Sequence, Union
 
 import numpy as np
 
+from .closed_loop import (LAW_PARAM_SIZE, BatchResult as LoopBatchResult, ClosedLoop, LoopSpec, RunResult,
+                          check_number, run_batch)
 from .friction import PHASE_SLIP, PHASE_STICK
 from .integrator import DEFAULT_STEP, HybridIntegrator, HybridState
 from .model import DrillStringModel
@@ -23,79 +27,52 @@ from .parameters import DrillStringParameters
 TorqueSource = Callable[[float, np.ndarray, np.ndarray], Union[float, tuple]]
 
 
-@dataclass
-class SimulationResult:
-    """Time series of one simulation, one row per control instant.
-
-    Row k holds the state at ``time[k]`` and the torque applied from
-    ``time[k]`` to ``time[k+1]``; ``phase[k]`` is the friction phase reached
-    at ``time[k]``.
-
-    Attributes
-    ----------
-    time : ndarray (K,) [s]
-    angles, velocities : ndarray (K, N) [rad], [rad/s]
-    torque : ndarray (K,) [N m]
-    bit_torque : ndarray (K,) [N m]
-    phase : ndarray (K,) of int
-    weight_on_bit : ndarray (K,) [N]
-    energy : ndarray (K, 3) [J]: table-torque work, viscous dissipation, friction work
-    diagnostics : dict of name -> ndarray (K,)
-    control_period : float [s]
-    params : DrillStringParameters
-    """
-
-    time: np.ndarray
-    angles: np.ndarray
-    velocities: np.ndarray
-    torque: np.ndarray
-    bit_torque: np.ndarray
-    phase: np.ndarray
-    weight_on_bit: np.ndarray
-    energy: np.ndarray
-    control_period: float
-    params: DrillStringParameters
-    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
-
-    @property
-    def table_speed(self) -> np.ndarray:
-        return self.velocities[:, 0]
-
-    @property
-    def bit_speed(self) -> np.ndarray:
-        return self.velocities[:, -1]
+#: the one run-result type (:class:`drill_plant.closed_loop.RunResult`); the old name stays
+SimulationResult = RunResult
 
 
-def _n_ticks(duration: float, control_period: float) -> int:
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be > 0, got {duration!r}")
-    if not (math.isfinite(control_period) and control_period > 0):
-        raise ValueError(f"control_period must be > 0, got {control_period!r}")
-    return int(round(duration / control_period))
+class _Constant:
+    """A constant torque as a kernel law (kernel 0 of ``_control_laws.h``)."""
+
+    name = "constant"
+
+    def __init__(self, torque: float) -> None:
+        self.torque = check_number("torque", torque)
+
+    def kernel(self) -> tuple[int, np.ndarray]:
+        p = np.zeros(LAW_PARAM_SIZE)
+        p[:4] = (math.inf, -math.inf, math.inf, self.torque)
+        return 0, p
 
 
-def _wob_at(k_times: np.ndarray, initial: float, steps: Sequence[tuple[float, float]]) -> np.ndarray:
-    wob = np.full(len(k_times), float(initial))
-    for t, value in sorted(steps):
-        if not (math.isfinite(value) and value >= 0):
-            raise ValueError(f"weight on bit must be finite and >= 0, got {value!r} at t={t}")
-        wob[k_times >= t - 1e-9] = value
-    return wob
+def _kernel_law(source: Any) -> Any:
+    """The kernel law behind a torque source, or None (a Python callable)."""
+    if not callable(source):
+        return _Constant(source)
+    law = getattr(source, "law", source)
+    if getattr(law, "KERNEL", None) is not None and hasattr(law, "kernel"):
+        return law
+    return None
 
 
-def simulate(params: DrillStringParameters, torque_source: TorqueSource | float,
+def simulate(params: DrillStringParameters, torque_source: TorqueSource | float | Any,
              duration: float, control_period: float = 0.01, step: float = DEFAULT_STEP,
              wob_steps: Sequence[tuple[float, float]] = (),
              initial_angles: np.ndarray | None = None,
-             initial_velocities: np.ndarray | None = None) -> SimulationResult:
+             initial_velocities: np.ndarray | None = None) -> RunResult:
     """Simulate one drill-string under a sampled torque source.
+
+    The cycle is :mod:`drill_plant.closed_loop`'s (a batch of one): a constant or a law
+    with a compiled kernel (or ``drill_controller.base.torque_source(law)``) runs inside
+    the compiled loop; any other callable is sampled from Python each period, through
+    the same cycle.
 
     Parameters
     ----------
     params : DrillStringParameters
-    torque_source : callable or float
-        ``source(t, angles, velocities)`` sampled at the control period, or a
-        constant torque [N m].
+    torque_source : callable, law or float
+        ``source(t, angles, velocities)`` sampled at the control period (returning the
+        torque or ``(torque, diagnostics)``), a control law, or a constant torque [N m].
     duration : float
         Simulated time [s].
     control_period : float
@@ -103,47 +80,68 @@ def simulate(params: DrillStringParameters, torque_source: TorqueSource | float,
     step : float
         Largest integration step [s] (a control period is split into equal steps).
     wob_steps : sequence of (time [s], weight on bit [N])
+        Each acts at the first control instant at or after its time.
     initial_angles, initial_velocities : ndarray (N,), optional
         Default: at rest and untwisted.
 
     Returns
     -------
-    SimulationResult
+    RunResult
+        ``status`` is ``diverged`` (rows up to the last finite state) if the
+        integration blew up.
     """
-    model = DrillStringModel.from_parameters(params)
-    integ = HybridIntegrator(model, min(step, control_period))
-    n_ticks = _n_ticks(duration, control_period)
-    nb = model.n_bodies
-    times = np.arange(n_ticks + 1) * control_period
-    wob = _wob_at(times, params.weight_on_bit, wob_steps)
-    state = HybridState.from_state(model.initial_state(initial_angles, initial_velocities))
-    constant = None if callable(torque_source) else float(torque_source)
+    duration = check_number("duration", duration, 0.0, strict=True)
+    control_period = check_number("control_period", control_period, 0.0, strict=True)
+    step = min(check_number("step", step, 0.0, strict=True), control_period)
+    n_ticks = int(round(duration / control_period))
+    law = _kernel_law(torque_source)
+    if law is not None:
+        spec = LoopSpec(params, [law], ((0.0, 0),), wob_steps,
+                        initial_angles=initial_angles, initial_velocities=initial_velocities)
+        return run_batch([spec], duration, control_period, step).run(0)
+    return _simulate_python_source(params, torque_source, n_ticks, control_period, step, wob_steps,
+                                   initial_angles, initial_velocities)
 
-    x_log = np.empty((n_ticks + 1, model.state_size))
-    torque = np.empty(n_ticks + 1)
-    bit_torque = np.empty(n_ticks + 1)
-    phase = np.empty(n_ticks + 1, dtype=np.int8)
+
+def _simulate_python_source(params, source, n_ticks, control_period, step, wob_steps,
+                            initial_angles, initial_velocities) -> RunResult:
+    hold = _Constant(0.0)
+    loop = ClosedLoop([LoopSpec(params, [hold], (), wob_steps, initial_angles=initial_angles,
+                                initial_velocities=initial_velocities)], control_period, step)
+    nb = loop.n_bodies
+    rows = []
     diagnostics: dict[str, np.ndarray] = {}
-    phase_k = PHASE_STICK if state.stuck[0] else PHASE_SLIP
-    t_b = float(integ.bit_torque(state, wob[:1])[0])
-    times_list, wob_list = times.tolist(), wob.tolist()
     for k in range(n_ticks + 1):
-        x = state.x[0]
-        x_log[k] = x
-        phase[k] = phase_k
-        if k and wob_list[k] != wob_list[k - 1]:
-            t_b = float(integ.bit_torque(state, wob[k:k + 1])[0])
-        bit_torque[k] = t_b
-        if constant is None:
-            out = torque_source(times_list[k], x[:nb].copy(), x[nb:2 * nb].copy())
-            u = _record_diagnostics(out, k, n_ticks + 1, diagnostics)
-        else:
-            u = constant
-        torque[k] = u
-        if k < n_ticks:
-            phase_k, t_b = integ.advance_single(state, control_period, u, wob_list[k])
-    return SimulationResult(times, x_log[:, :nb], x_log[:, nb:2 * nb], torque, bit_torque,
-                            phase, wob, x_log[:, 2 * nb:], control_period, params, diagnostics)
+        x = loop.x[0]
+        out = source(k * control_period, x[:nb].copy(), x[nb:2 * nb].copy())
+        loop.hold_torque(_record_diagnostics(out, k, n_ticks + 1, diagnostics))
+        part = loop.run(1 if k < n_ticks else 0)
+        rows.append(part)
+        if part.status[0] != 0:
+            break
+    return _concatenate_first_rows(rows, diagnostics)
+
+
+def _concatenate_first_rows(parts: list[LoopBatchResult], diagnostics: dict[str, np.ndarray]) -> RunResult:
+    first = parts[0]
+    cat = {name: np.concatenate([getattr(p, name)[:, :1] for p in parts], axis=1)
+           for name in ("states", "commanded_torque", "applied_torque", "bit_torque", "weight_on_bit",
+                        "diagnostics", "phase", "active", "flags")}
+    time = np.concatenate([p.time[:1] for p in parts])
+    last = parts[-1]
+    joined = LoopBatchResult(time, cat["states"], cat["commanded_torque"], cat["applied_torque"], cat["bit_torque"],
+                         cat["weight_on_bit"], cat["diagnostics"], cat["phase"], cat["active"], cat["flags"],
+                         last.status, last.stop_time, last.event_overflows, [[""]], first.control_period,
+                         first.params)
+    run = joined.run(0)
+    run.active = np.full(len(run.time), "", dtype=object)
+    run.diagnostics = {k: v[:len(run.time)] for k, v in diagnostics.items()}
+    return run
+
+
+def _n_ticks(duration: float, control_period: float) -> int:
+    duration = check_number("duration", duration, 0.0, strict=True)
+    return int(round(duration / check_number("control_period", control_period, 0.0, strict=True)))
 
 
 def _record_diagnostics(out: Any, k: int, size: int, store: dict[str, np.ndarray]) -> float:
