@@ -43,3 +43,25 @@ def test_device_delay_shifts_the_applied_torque():
 def test_unknown_scenario():
     with pytest.raises(ScenarioError, match="unknown scenario 'nope'"):
         load_scenario("nope")
+
+
+def test_a_diverging_device_run_ends_cleanly_with_its_reason():
+    # issue 10: run_device returned uninitialised memory after a divergence (applied torque 4.6e-310)
+    data = dict(SHORT, controllers={"boom": {"law": "constant", "params": {"torque": 1e305}}},
+                timeline=[{"time": 0.0, "activate": "boom"}])
+    run, m = run_device(scenario_from_dict(data))
+    assert run.status == "diverged" and "diverged" in run.message and m["status"] == "diverged"
+    assert len(run.time) < 1001 and np.isfinite(run.velocities).all()
+    assert (run.applied_torque == 1e305).all() and (run.commanded_torque == 1e305).all()
+    off = run_offline(scenario_from_dict(data)).result
+    assert off.status == "diverged" and np.isfinite(off.velocities).all()
+
+
+def test_offline_and_device_metrics_use_the_applied_torque():
+    # issue 10: metrics used the applied torque in run_device but the commanded one offline
+    data = dict(SHORT, controllers={"c": {"law": "constant", "params": {"torque": 5000.0}}},
+                timeline=[{"time": 0.0, "activate": "c"}])
+    sc = scenario_from_dict(data)
+    dev, m_dev = run_device(sc, Realism(max_torque=3500.0))
+    assert m_dev["torque_mean_last_window"] == pytest.approx(3500.0)
+    assert dev.applied_torque.max() == 3500.0 and (dev.commanded_torque == 5000.0).all()

@@ -47,3 +47,11 @@ def test_final_s_skips_a_missing_last_answer():
     m = compute_metrics(T, np.full_like(T, 3.0), np.full_like(T, 3.0), np.ones_like(T), np.full(len(T), 2),
                         3.0, 0.0, sliding_surface=s)
     assert m["final_abs_s"] == pytest.approx(s[-2])
+
+
+def test_a_law_without_a_target_speed_never_reads_as_settled():
+    # issue 10: a NaN target made every error comparison false, so the run "settled" at once
+    t = np.arange(0, 50, 0.01)
+    bit = 2.0 + np.sin(t)  # never settles anywhere
+    m = compute_metrics(t, bit, bit, np.full_like(t, 3000.0), np.full(t.shape, 2), math.nan, 10.0)
+    assert m["settling_time"] is None and m["settling_time_table"] is None and m["settling_time_bit"] is None

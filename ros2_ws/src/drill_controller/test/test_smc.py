@@ -2,33 +2,21 @@
 import numpy as np
 import pytest
 
-from drill_controller.base import Measurement
 from drill_controller.constant import ConstantTorque
 from drill_controller.registry import make_law
 from drill_plant.equilibria import desired_equilibrium
 from drill_plant.model import DrillStringModel, paper_state
 from drill_plant.parameters import load_parameters
-from drill_plant.simulate import simulate
+from drill_plant.closed_loop import LoopSpec, run_batch
 
 P = load_parameters("liu")
 SWITCH_ON = 33.0
 
 
 def closed_loop(law, duration=200.0, wob_steps=()):
-    pre = ConstantTorque(torque=3300.0)
-    on = []
-
-    def src(t, a, v):
-        m = Measurement(t, a, v)
-        if t >= SWITCH_ON - 1e-9:
-            if not on:
-                law.reset(m)
-                on.append(t)
-            c = law.update(m)
-        else:
-            c = pre.update(m)
-        return c.torque, c.diagnostics()
-    return simulate(P, src, duration, 0.01, wob_steps=wob_steps)
+    """Constant 3,300 N m, then ``law`` from SWITCH_ON (the closed loop's activation)."""
+    spec = LoopSpec(P, [ConstantTorque(torque=3300.0), law], [(0.0, 0), (SWITCH_ON, 1)], wob_steps)
+    return run_batch([spec], duration, 0.01).run(0)
 
 
 @pytest.fixture(scope="module")

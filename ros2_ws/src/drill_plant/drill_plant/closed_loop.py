@@ -67,8 +67,8 @@ class KernelLaw(Protocol):
 
 
 def period_index(t: float, control_period: float) -> int:
-    """Index of the first control instant at or after t [s]."""
-    return max(0, int(math.ceil(t / control_period - TIME_TOL)))
+    """Index of the first control instant at or after t [s] (within TIME_TOL)."""
+    return max(0, int(math.ceil((t - TIME_TOL) / control_period)))
 
 
 def check_number(name: str, value: Any, minimum: float | None = None, strict: bool = False,

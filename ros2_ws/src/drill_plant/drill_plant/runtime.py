@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .friction import PHASE_SLIP, PHASE_STICK
+from .closed_loop import period_index
 from .integrator import HybridIntegrator, HybridState
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
@@ -101,7 +102,7 @@ class Watchdog:
 
 @dataclass(order=True)
 class _Event:
-    time: float
+    index: int  # the control period it acts at (closed_loop.period_index)
     order: int
     kind: str = field(compare=False)
     value: object = field(compare=False)
@@ -191,9 +192,9 @@ class PlantRuntime:
         # state k is out already: the earliest boundary is t_k+1
         earliest = self.time + self.control_period
         t = earliest if at_time is None or at_time < earliest else at_time
-        t = math.ceil(t / self.control_period - 1e-9) * self.control_period
-        self._schedule(t, "switch", controller)
-        return t
+        k = period_index(t, self.control_period)
+        self._schedule(k * self.control_period, "switch", controller)
+        return k * self.control_period
 
     def scheduled_controllers(self) -> list[str]:
         """Controllers that scheduled switches will activate, in time order."""
@@ -201,7 +202,8 @@ class PlantRuntime:
 
     def _schedule(self, t: float, kind: str, value: object) -> None:
         self._order += 1
-        bisect.insort(self._events, _Event(max(t, self.time), self._order, kind, value))
+        bisect.insort(self._events, _Event(max(period_index(t, self.control_period), self.k), self._order,
+                                           kind, value))
 
     def reject_spoofed(self, controller: str, sender: str) -> str:
         """Count a command whose publisher's node is not the controller it names; return the reason."""
@@ -265,7 +267,7 @@ class PlantRuntime:
     def apply_due_events(self) -> list[tuple[str, object]]:
         """Apply scheduled switches and WOB changes due at t_k; return what was applied."""
         applied = []
-        while self._events and self._events[0].time <= self.time + 1e-9:
+        while self._events and self._events[0].index <= self.k:
             ev = self._events.pop(0)
             if ev.kind == "wob":
                 self.weight_on_bit = ev.value

@@ -108,3 +108,35 @@ def test_batch_equals_single_runs():
 def test_step_must_be_positive():
     with pytest.raises(ValueError, match="integration step"):
         HybridIntegrator(M, 0.0)
+
+
+def test_running_out_of_events_in_a_step_is_counted(monkeypatch):
+    # issue 10: after MAX_EVENTS_PER_STEP switches the rest of the step was dropped silently
+    import drill_plant.integrator as integrator_module
+    model = DrillStringModel.from_parameters(P)
+    integ = HybridIntegrator(model, 0.01, compiled=False)
+    state = HybridState.from_state(model.initial_state())
+    for _ in range(3000):
+        integ.advance(state, 0.01, 3300.0, P.weight_on_bit)
+    assert integ.event_overflows == 0, "one switch per step at most is handled"
+    monkeypatch.setattr(integrator_module, "MAX_EVENTS_PER_STEP", 0)
+    state = HybridState.from_state(model.initial_state())
+    for _ in range(3000):
+        integ.advance(state, 0.01, 3300.0, P.weight_on_bit)
+    assert integ.event_overflows > 0
+
+
+def test_the_compiled_path_reports_no_overflow_in_a_sound_run():
+    model = DrillStringModel.from_parameters(P)
+    integ = HybridIntegrator(model, 0.01, compiled=True)
+    state = HybridState.from_state(model.initial_state())
+    for _ in range(6000):
+        integ.advance_single(state, 0.01, 3300.0, P.weight_on_bit)
+    assert integ.event_overflows == 0
+    with pytest.raises(RuntimeError, match="not built"):
+        import drill_plant.integrator as integrator_module
+        saved, integrator_module._CompiledCore = integrator_module._CompiledCore, None
+        try:
+            HybridIntegrator(model, 0.01, compiled=True)
+        finally:
+            integrator_module._CompiledCore = saved

@@ -160,3 +160,32 @@ def test_saturated_and_fallback_steps_are_counted():
     for _ in range(5):
         rt.advance()
     assert rt.counters["fallback_steps"] >= 2 and rt.counters["timeouts"] == 1
+
+
+def test_a_diverged_step_rolls_back_state_modes_and_time():
+    # issue 10: the rollback restored the state but not its time
+    rt = PlantRuntime(P, 0.01, 0.01)
+    for _ in range(5):
+        rt.advance()
+    before = (rt.state.x.copy(), rt.state.time.copy(), rt.k)
+    rt.submit_command(1e305, "constant", rt.time)
+    with pytest.raises(FloatingPointError, match="diverged"):
+        rt.advance()
+    assert np.array_equal(rt.state.x, before[0]) and rt.state.time[0] == before[1][0] == pytest.approx(rt.time)
+    assert rt.k == before[2] and rt.torque_attempted == 1e305
+
+
+def test_the_reported_bit_torque_is_the_integrators():
+    # issue 10: the runtime recomputed T_b with another function than the integrator used
+    rt = PlantRuntime(P, 0.01, 0.01, active_controller="c")
+    for k in range(3001):
+        rt.apply_due_events()
+        if k == 3000:
+            break
+        rt.submit_command(1500.0, "c", rt.time)
+        rt.advance()
+        if k == 2999:
+            assert rt.request_wob(1e4) is None
+    integ = rt.integrator.bit_torque(rt.state, np.array([rt.weight_on_bit]))[0]
+    assert rt.weight_on_bit == 1e4 and rt.bit_torque() == integ
+    assert abs(rt.bit_torque()) <= P.static_friction_torque(1e4) + 1e-9
