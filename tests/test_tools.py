@@ -35,16 +35,16 @@ def test_replay_republishes_states_with_their_timing(tmp_path):
         with Graph(tmp_path) as g:
             t0 = time.monotonic()
             p = g.start("replay", "drill_bringup", "replay", str(EXAMPLE), "--rate", "10",
-                        "--topics", "/drill/state", "/clock")
-            assert p.wait(60) == 0
+                        "--topics", "/drill/state", "/clock", "--wait-subscribers", "1")
+            assert p.wait(90) == 0
             wall = time.monotonic() - t0
-        time.sleep(0.3)
+        lis.wait_for(lambda: len(lis.get("/drill/state")) >= 3001, 30.0, "every replayed state")
         got = lis.get("/drill/state")
     finally:
         lis.close()
     assert [m.sequence for m in got] == list(range(3001))
     assert stamp(got[-1]) == pytest.approx(30.0)
-    assert wall > 1.5  # the recorded ~4 s of wall time at rate 10, after 1 s of discovery
+    assert wall > 1.5  # the recorded ~3 s of wall time at rate 10, after discovery
 
 
 def test_report_and_truncated_bag_errors(tmp_path):

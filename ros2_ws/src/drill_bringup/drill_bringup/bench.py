@@ -20,8 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drill_controller.base import torque_source
+from drill_controller.base import Measurement, torque_source
 from drill_controller.registry import make_law
+from drill_plant.closed_loop import LoopSpec, run_batch
+from drill_plant.integrator import HybridIntegrator, HybridState
+from drill_plant.model import DrillStringModel
 from drill_plant.parameters import load_parameters
 from drill_plant.reference import closed_loop_reference
 from drill_plant.simulate import simulate, simulate_batch
@@ -47,78 +50,84 @@ def timed(fn, reps: int, warmup: int = 1) -> list[float]:
 
 
 # -- offline engine -------------------------------------------------------------
-def _proportional_source(t, angles, velocities):
-    """The speed target's torque source: a proportional table-speed loop, u = 3300 + 1000 (2 - x1) N m.
+def _python_sampled(law):
+    """The law sampled from Python every period: the single-run path before the compiled loop."""
+    inner = torque_source(law)
+    return lambda t, angles, velocities: inner(t, angles, velocities)
 
-    A plain callable, so the run times the engine; the string still sticks and slips
-    under it (a stiff drive does not cure stick-slip), so every step type is exercised.
-    """
-    return 3300.0 + 1000.0 * (2.0 - velocities[0])
+
+def _numpy_run(p, law, duration: float, period: float) -> None:
+    """The numpy integrator (compiled=False) under the law, a Python loop: the reference path."""
+    model = DrillStringModel.from_parameters(p)
+    integ = HybridIntegrator(model, min(0.01, period), compiled=False)
+    state = HybridState.from_state(model.initial_state())
+    nb = model.n_bodies
+    for k in range(int(round(duration / period))):
+        x = state.x[0]
+        u = law.update(Measurement(k * period, x[:nb].copy(), x[nb:2 * nb].copy())).torque
+        integ.advance(state, period, u, p.weight_on_bit)
+
+
+def _uncertain_specs(p, b: int, seed: int = 1) -> list:
+    """B SMC-III runs on strings drawn within the paper's bounds (Table 2), WOB and target varied."""
+    rng = np.random.default_rng(seed)
+    specs = []
+    for _ in range(b):
+        true = p.replace(table_inertia=float(rng.uniform(650.0, 950.0)),
+                         pipe_stiffness=float(rng.uniform(600.0, 800.0)),
+                         weight_on_bit=float(rng.uniform(20e3, 50e3)))
+        law = make_law("smc3", {"target_speed": float(rng.uniform(2.0, 5.0))})
+        specs.append(LoopSpec(true, [make_law("constant", {"torque": 3300.0}), law], [(0.0, 0), (33.0, 1)]))
+    return specs
 
 
 def bench_offline(smoke: bool) -> dict:
-    """200 s of the Liu string, sampled torque sources at 1 kHz and 100 Hz, against scipy in the same run.
+    """Liu n = 1: one SMC-III run at 1 kHz and 100 Hz, and a batch, each against baselines of the same run.
 
-    Rows: the engine with a plain proportional speed loop (the speed target), the
-    engine with the SMC-III law in the loop, and the same SMC-III run on the numpy path
-    (the compiled single-run step switched off) as the in-run baseline of the C step.
+    Baselines: the law sampled from Python each period through the same cycle (the
+    single-run path as it was), the numpy integrator in a Python loop, and scipy's
+    solve_ivp with events (drill_plant.reference).
     """
     p = load_parameters("liu")
     duration = 2.0 if smoke else 200.0
     reps = 1 if smoke else 3
-    res = {}
+    res: dict = {}
     for period in (0.001, 0.01):
         hz = f"{1 / period:.0f} Hz"
-        for tag, make_source in (("source", lambda: _proportional_source),
-                                 ("smc3", lambda: torque_source(make_law("smc3")))):
-            ours = timed(lambda: simulate(p, make_source(), duration, period), reps)
-            t0 = time.perf_counter()
-            closed_loop_reference(p, make_source(), duration, period)
-            scipy_wall = time.perf_counter() - t0
-            res[f"{hz} {tag}"] = {"duration_s": duration, "ours_s": spread(ours), "scipy_solve_ivp_s": scipy_wall,
-                                  "speedup_vs_scipy": scipy_wall / np.median(ours)}
-        with _numpy_path():
-            numpy_wall = timed(lambda: simulate(p, torque_source(make_law("smc3")), duration, period), 1, 0)[0]
-        res[f"{hz} smc3"]["numpy_path_s"] = numpy_wall
-        res[f"{hz} smc3"]["compiled_speedup"] = numpy_wall / res[f"{hz} smc3"]["ours_s"]["median"]
-    b = 8 if smoke else 256
-    dur = 5.0 if smoke else 60.0
-    torques = np.linspace(2500.0, 9000.0, b)
-    batch = timed(lambda: simulate_batch(p, torques, dur, record_period=0.05), 1, 0)[0]
-    singles = timed(lambda: [simulate_batch(p, torques[j:j + 1], dur, record_period=0.05)
-                             for j in range(0, b, max(1, b // 4))], 1, 0)[0]
-    n_single = len(range(0, b, max(1, b // 4)))
-    res["batch"] = {"batch": b, "duration_s": dur, "batched_sim_s_per_wall_s": b * dur / batch,
-                    "single_sim_s_per_wall_s": n_single * dur / singles,
-                    "ratio": (b * dur / batch) / (n_single * dur / singles)}
+        ours = timed(lambda: simulate(p, torque_source(make_law("smc3")), duration, period), reps)
+        python = timed(lambda: simulate(p, _python_sampled(make_law("smc3")), duration, period), 1, 0)[0]
+        numpy_wall = timed(lambda: _numpy_run(p, make_law("smc3"), duration, period), 1, 0)[0]
+        scipy_dur = duration if period == 0.01 else duration / 10
+        t0 = time.perf_counter()
+        closed_loop_reference(p, torque_source(make_law("smc3")), scipy_dur, period)
+        scipy_wall = (time.perf_counter() - t0) * duration / scipy_dur
+        med = float(np.median(ours))
+        res[f"{hz} smc3"] = {"duration_s": duration, "ours_s": spread(ours), "python_sampled_s": python,
+                             "numpy_path_s": numpy_wall, "scipy_solve_ivp_s": scipy_wall,
+                             "scipy_measured_over_s": scipy_dur,
+                             "speedup_vs_python_sampled": python / med, "speedup_vs_numpy": numpy_wall / med,
+                             "speedup_vs_scipy": scipy_wall / med}
+    b = 20 if smoke else 1000
+    dur = 10.0 if smoke else 200.0
+    specs = _uncertain_specs(p, b)
+    t0 = time.perf_counter()
+    batch = run_batch(specs, dur, 0.01, 0.01, record_every=10)
+    wall = time.perf_counter() - t0
+    single = res["100 Hz smc3"]
+    single_rate = single["duration_s"] / single["python_sampled_s"]
+    rate = b * dur / wall
+    res["batch"] = {"batch": b, "duration_s": dur, "control_period_s": 0.01, "step_s": 0.01, "wall_s": wall,
+                    "sim_s_per_wall_s": rate, "completed": int(np.sum(batch.status == 0)),
+                    "single_python_sampled_sim_s_per_wall_s": single_rate,
+                    "scipy_sim_s_per_wall_s": single["duration_s"] / single["scipy_solve_ivp_s"],
+                    "ratio_vs_single_path": rate / single_rate,
+                    "ratio_vs_scipy": rate / (single["duration_s"] / single["scipy_solve_ivp_s"])}
+    bo = 8 if smoke else 256
+    dur_o = 5.0 if smoke else 60.0
+    torques = np.linspace(2500.0, 9000.0, bo)
+    wall_o = timed(lambda: simulate_batch(p, torques, dur_o, record_period=0.05), 1, 0)[0]
+    res["open_loop_batch"] = {"batch": bo, "duration_s": dur_o, "sim_s_per_wall_s": bo * dur_o / wall_o}
     return res
-
-
-class _numpy_path:
-    """Within the block, new integrators run without the compiled single-run step."""
-
-    def __enter__(self):
-        from drill_plant import integrator
-        self._saved, integrator._CompiledCore = integrator._CompiledCore, None
-
-    def __exit__(self, *exc):
-        from drill_plant import integrator
-        integrator._CompiledCore = self._saved
-
-
-def profile_offline(smoke: bool) -> list[dict]:
-    """Where the time of a 1 kHz closed-loop run goes: the top functions by own time."""
-    import cProfile
-    import pstats
-    p = load_parameters("liu")
-    prof = cProfile.Profile()
-    prof.enable()
-    simulate(p, torque_source(make_law("smc3")), 1.0 if smoke else 10.0, 0.001)
-    prof.disable()
-    st = pstats.Stats(prof)
-    total = sum(v[2] for v in st.stats.values())
-    rows = sorted(((v[2], v[0], f"{Path(k[0]).name}:{k[2]}") for k, v in st.stats.items()), reverse=True)[:8]
-    return [{"function": name, "calls": calls, "own_share": own / total} for own, calls, name in rows]
 
 
 def bench_fig4(smoke: bool, out: Path) -> dict:
@@ -319,7 +328,8 @@ def bench_memory(smoke: bool, log_dir: Path) -> dict:
 
 
 TARGETS = [
-    ("offline 200 s closed loop at 1 kHz (P loop source)", lambda r: r["offline"]["1000 Hz source"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
+    ("batched SMC-III closed loop, B = 1000, 200 s, 10 ms [sim s / wall s]", lambda r: r["offline"]["batch"]["sim_s_per_wall_s"], ">= 10000", lambda v: v >= 10000),
+    ("one SMC-III run, 200 s at 1 kHz [s]", lambda r: r["offline"]["1000 Hz smc3"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
     ("default Fig. 4 diagram", lambda r: r["fig4"]["wall_s"], "<= 120 s", lambda v: v <= 120.0),
     ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"], ">= 1000", lambda v: v >= 1000),
     ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.5", lambda v: v >= 0.5),
@@ -340,34 +350,33 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         v = get(r)
         verdict = "not judged (smoke sizes)" if smoke else ("yes" if ok(v) else "**no**")
         L.append(f"| {name} | {v:.4g} | {target} | {verdict} |")
-    L += ["", "## Offline engine (Liu n = 1, 200 s, zero-order-hold torque source)", "",
-          "| torque source | ours [s] | scipy solve_ivp + events [s] | speed-up | numpy path [s] | compiled step gain |",
-          "|---|---|---|---|---|---|"]
-    labels = {"source": "P loop u = 3300 + 1000 (2 - x1)", "smc3": "SMC-III law"}
-    for key, x in o.items():
-        if key == "batch":
-            continue
-        hz, tag = key.split(" Hz ")
-        numpy_cols = (f"| {x['numpy_path_s']:.3g} | {x['compiled_speedup']:.1f}x |" if "numpy_path_s" in x else "| - | - |")
-        L.append(f"| {labels[tag]} at {hz} Hz | {x['ours_s']['median']:.3g} [{x['ours_s']['min']:.3g}-{x['ours_s']['max']:.3g}] "
-                 f"| {x['scipy_solve_ivp_s']:.3g} | {x['speedup_vs_scipy']:.1f}x {numpy_cols}")
+    L += ["", "## Offline closed loop (Liu n = 1, SMC-III, zero-order hold)", "",
+          "One closed-loop cycle, compiled (`drill_plant/closed_loop.py`, `_hybrid_core.c`): the integrator "
+          "and the law kernels in one loop, no Python per step. Baselines in the same run: the same law "
+          "sampled from Python each period through the same cycle (the single-run path before), the numpy "
+          "integrator in a Python loop, scipy `solve_ivp` (DOP853) with events (at 1 kHz timed over a tenth "
+          "of the run and scaled).", "",
+          "| run | ours [s] | Python-sampled [s] | numpy path [s] | scipy [s] | vs Python-sampled | vs numpy | vs scipy |",
+          "|---|---|---|---|---|---|---|---|"]
+    for key in ("1000 Hz smc3", "100 Hz smc3"):
+        x = o[key]
+        L.append(f"| {x['duration_s']:g} s at {key.split(' smc3')[0]} | {x['ours_s']['median']:.3g} "
+                 f"[{x['ours_s']['min']:.3g}-{x['ours_s']['max']:.3g}] | {x['python_sampled_s']:.3g} | "
+                 f"{x['numpy_path_s']:.3g} | {x['scipy_solve_ivp_s']:.3g} | {x['speedup_vs_python_sampled']:.1f}x | "
+                 f"{x['speedup_vs_numpy']:.1f}x | {x['speedup_vs_scipy']:.0f}x |")
     b = o["batch"]
-    L += ["", f"Batched sweep: {b['batch']} constant-torque runs of {b['duration_s']:g} s at once: "
-          f"{b['batched_sim_s_per_wall_s']:.0f} simulated s per wall s, vs {b['single_sim_s_per_wall_s']:.0f} one at a "
-          f"time: **{b['ratio']:.1f}x**. Default Fig. 4 (1,880 runs of 300 s, 2 processes): {r['fig4']['wall_s']:.1f} s.", "",
-          "Where the time of a 1 kHz closed-loop run goes (cProfile, own time):", "",
-          "| function | calls | share |", "|---|---|---|"]
-    L += [f"| `{x['function']}` | {x['calls']} | {100 * x['own_share']:.1f} % |" for x in r["profile"]]
-    src, smc = o["1000 Hz source"], o["1000 Hz smc3"]
-    L += ["", "A single simulation runs its steps in `drill_plant/_hybrid_core.c` (the numpy integrator's "
-          "algorithm, compiled with the package and tested against it in test_hybrid_core.py); the numpy "
-          "path stays for batches and as the reference. The speed target is judged on the engine with a "
-          f"closed-loop torque source that costs next to nothing, a proportional table-speed loop ({src['ours_s']['median'] / (src['duration_s'] * 1000) * 1e6:.1f} us per 1 kHz "
-          "control step, Python runner loop included). With a Python control law in the loop the law "
-          f"dominates: SMC-III costs {smc['ours_s']['median'] / (smc['duration_s'] * 1000) * 1e6:.1f} us per step, "
-          "so that run is above 1 s; the profile shows where it goes (the law's own arithmetic, the "
-          "Measurement and Command objects, the runner). Closing that too would need the laws compiled as well; "
-          "they stay Python classes because the controller nodes and the offline runner share them unchanged.", "",
+    L += ["", f"Batched: {b['batch']} SMC-III runs of {b['duration_s']:g} s (control period and step 10 ms; true "
+          "J_t, k_p, WOB and the target speed drawn per run, constant 3,300 N m until 33 s), one thread: "
+          f"**{b['sim_s_per_wall_s']:,.0f} simulated s per wall s** ({b['wall_s']:.1f} s wall, "
+          f"{b['completed']} of {b['batch']} runs completed); the Python-sampled single-run path does "
+          f"{b['single_python_sampled_sim_s_per_wall_s']:,.0f} (ratio **{b['ratio_vs_single_path']:.0f}x**), scipy "
+          f"{b['scipy_sim_s_per_wall_s']:,.0f} (ratio {b['ratio_vs_scipy']:.0f}x). The runs of a batch are "
+          "independent, so the loop takes them one after another (each through all its periods) and "
+          "releases the GIL: threads (a Dask worker's) run batches in parallel.", "",
+          f"Open-loop batch (numpy integrator, {o['open_loop_batch']['batch']} constant-torque runs of "
+          f"{o['open_loop_batch']['duration_s']:g} s, the Fig. 4 sweep): "
+          f"{o['open_loop_batch']['sim_s_per_wall_s']:,.0f} simulated s per wall s. Default Fig. 4 "
+          f"(1,880 runs of 300 s, 2 processes): {r['fig4']['wall_s']:.1f} s.", "",
           "## ROS graph", ""]
     ls = r["lockstep"]
     L += [f"Lockstep (plant + constant controller, {ls['steps']} steps): "
@@ -410,7 +419,7 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="drill_bench_"))
     r: dict = {"machine": machine()}
-    steps = [("offline", lambda: bench_offline(args.smoke)), ("profile", lambda: profile_offline(args.smoke)),
+    steps = [("offline", lambda: bench_offline(args.smoke)),
              ("fig4", lambda: bench_fig4(args.smoke, work)),
              ("lockstep", lambda: bench_lockstep(args.smoke, work)),
              ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work) for hz in (100.0, 1000.0)]),

@@ -1,4 +1,4 @@
-"""Replay: ``ros2 run drill_bringup replay bags/<name> [--rate 2] [--topics /drill/state] [--remap a:=b] [--loop]``.
+"""Replay: ``ros2 run drill_bringup replay bags/<name> [--rate 2] [--topics /drill/state] [--remap a:=b] [--loop] [--wait-subscribers 1]``.
 
 Republishes the recorded messages (the stored CDR bytes, unchanged) with
 their original timing scaled by ``--rate``; ``/clock`` comes from the bag.
@@ -36,6 +36,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--topics", nargs="*", default=None, help="topics to replay (default: all known)")
     ap.add_argument("--remap", nargs="*", default=[], help="from:=to topic remappings")
     ap.add_argument("--loop", action="store_true")
+    ap.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                    help="start once every replayed topic has N matched subscribers (default: start after "
+                         "1 s of discovery)")
+    ap.add_argument("--wait-timeout", type=float, default=30.0, help="longest wait for --wait-subscribers [s]")
     args, ros_args = ap.parse_known_args(argv if argv is not None else sys.argv[1:])
     if not args.rate >= 0 or args.rate == float("inf"):
         print(f"replay: --rate must be a finite number >= 0, got {args.rate}", file=sys.stderr)
@@ -59,7 +63,18 @@ def main(argv: list[str] | None = None) -> int:
     for topic in {t for _, t, _ in msgs}:
         if topic in TOPICS:
             pubs[topic] = node.create_publisher(TOPICS[topic][0], remap.get(topic, topic), REPLAY_QOS[topic])
-    time.sleep(1.0)  # discovery: a replay has no way to know who is going to listen
+    if args.wait_subscribers > 0:
+        deadline = time.monotonic() + args.wait_timeout
+        while any(p.get_subscription_count() < args.wait_subscribers for p in pubs.values()):
+            if time.monotonic() > deadline:
+                print(f"replay: fewer than {args.wait_subscribers} subscriber(s) after {args.wait_timeout:g} s",
+                      file=sys.stderr)
+                node.destroy_node()
+                rclpy.try_shutdown()
+                return 3
+            rclpy.spin_once(node, timeout_sec=0.05)
+    else:
+        time.sleep(1.0)  # discovery: without --wait-subscribers a replay cannot know who will listen
     try:
         while True:
             t0_bag, t0 = msgs[0][0], time.monotonic()

@@ -548,24 +548,29 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         "law_kind", "law_params", "law_state", "active", "act_index", "act_slot", "act_next",
         "status", "stop_index", "overflows",
         "rec_states", "rec_command", "rec_applied", "rec_bit_torque", "rec_wob", "rec_diag",
-        "rec_phase", "rec_active", "rec_flags", "last_out", "resume", NULL};
+        "rec_phase", "rec_active", "rec_flags", "last_out", "resume", "rec_rows", "rec_offset", NULL};
     int n, batch, n_wob, n_law, n_act, resume;
+    long rec_rows, rec_offset;
     long n_periods, k_start, rec_every;
     double period, max_step;
     PyObject *o[34];
     if (!PyArg_ParseTupleAndKeywords(
-            args, kwds, "iillddliii" "OOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOp", kwlist,
+            args, kwds, "iillddliii" "OOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOpll", kwlist,
             &n, &batch, &n_periods, &k_start, &period, &max_step, &rec_every, &n_wob, &n_law, &n_act,
             &o[0], &o[1], &o[2], &o[3], &o[4], &o[5], &o[6], &o[7], &o[8], &o[9], &o[10], &o[11], &o[12],
             &o[13], &o[14], &o[15], &o[16], &o[17], &o[18], &o[19], &o[20], &o[21], &o[22], &o[23], &o[24],
-            &o[25], &o[26], &o[27], &o[28], &o[29], &o[30], &o[31], &o[32], &o[33], &resume))
+            &o[25], &o[26], &o[27], &o[28], &o[29], &o[30], &o[31], &o[32], &o[33], &resume, &rec_rows, &rec_offset))
         return NULL;
     if (n < 3 || batch < 1 || n_periods < 0 || rec_every < 1 || n_wob < 0 || n_law < 1 || n_act < 0
         || !(period > 0.0) || !(max_step > 0.0) || !isfinite(period) || !isfinite(max_step)) {
         PyErr_SetString(PyExc_ValueError, "closed_loop: bad sizes, period or step");
         return NULL;
     }
-    Py_ssize_t B = batch, N = n, M = 2 * n + 3, K = n_periods / rec_every + 1;
+    if (rec_offset < 0 || rec_rows < rec_offset + n_periods / (rec_every > 0 ? rec_every : 1) + 1) {
+        PyErr_SetString(PyExc_ValueError, "closed_loop: the records hold too few rows");
+        return NULL;
+    }
+    Py_ssize_t B = batch, N = n, M = 2 * n + 3, K = rec_rows;
     Py_ssize_t E = n_wob > 0 ? n_wob : 1, L = n_law, A = n_act > 0 ? n_act : 1;
     Arg a[34] = {
         {"inv_inertia", o[0], "d", B * N, 0}, {"coupling", o[1], "d", B * 4 * N * N, 0},
@@ -666,7 +671,7 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
                 md.rw = c.bit_radius * wob[b];
                 md.tau_s = c.tau_s_per_newton * wob[b];
                 if (j % rec_every == 0) {
-                    Py_ssize_t r = b * K + j / rec_every;
+                    Py_ssize_t r = b * K + rec_offset + j / rec_every;
                     memcpy(r_states + r * M, x, M * sizeof(double));
                     r_cmd[r] = out.torque;
                     r_app[r] = u;
@@ -705,7 +710,7 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
                     overflows[b] += (double)overflow;
                     long jn = j + 1;
                     if (jn % rec_every == 0)
-                        r_flags[b * K + jn / rec_every] |= FLAG_EVENTS_OVERFLOW;
+                        r_flags[b * K + rec_offset + jn / rec_every] |= FLAG_EVENTS_OVERFLOW;
                 }
                 phase[b] = (signed char)(md.stuck ? PHASE_STICK : (broke ? PHASE_STICK_TO_SLIP : PHASE_SLIP));
             }

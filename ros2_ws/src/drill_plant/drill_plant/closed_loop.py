@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Protocol, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -353,6 +353,42 @@ class ClosedLoop:
         """t_k of the next cycle [s]."""
         return self.k * self.control_period
 
+    def _records(self, rows: int) -> dict[str, np.ndarray]:
+        b, m = self.batch, 2 * self.n_bodies + 3
+        return {"states": np.full((b, rows, m), np.nan), "command": np.full((b, rows), np.nan),
+                "applied": np.full((b, rows), np.nan), "bit_torque": np.full((b, rows), np.nan),
+                "wob": np.full((b, rows), np.nan), "diag": np.full((b, rows, 3), np.nan),
+                "phase": np.full((b, rows), -1, dtype=np.int8), "active": np.full((b, rows), -1, dtype=np.int8),
+                "flags": np.zeros((b, rows), dtype=np.int8)}
+
+    def _cycle(self, n_periods: int, record_every: int, rec: dict[str, np.ndarray], offset: int) -> None:
+        """Cycles k .. k + n_periods into rows offset, offset + 1, ... of ``rec``; k advances."""
+        self._core.closed_loop(
+            n_bodies=self.n_bodies, batch=self.batch, n_periods=int(n_periods), k_start=int(self.k),
+            period=self.control_period, max_step=self.step, record_every=int(record_every),
+            wob_slots=self.n_wob, law_slots=self.law_kind.shape[1], activation_slots=self.n_act,
+            inv_inertia=self.inv_inertia, coupling=self.coupling, scalars=self.scalars, x=self.x,
+            stuck=self.stuck, direction=self.direction, applied=self.applied, phase=self.phase,
+            drive_min=self.drive_min, drive_max=self.drive_max, wob=self.wob, wob_index=self.wob_index,
+            wob_value=self.wob_value, wob_next=self.wob_next, law_kind=self.law_kind,
+            law_params=self.law_params, law_state=self.law_state, active=self.active,
+            act_index=self.act_index, act_slot=self.act_slot, act_next=self.act_next, status=self.status,
+            stop_index=self.stop_index, overflows=self.overflows, rec_states=rec["states"],
+            rec_command=rec["command"], rec_applied=rec["applied"], rec_bit_torque=rec["bit_torque"],
+            rec_wob=rec["wob"], rec_diag=rec["diag"], rec_phase=rec["phase"], rec_active=rec["active"],
+            rec_flags=rec["flags"], last_out=self.last_out, resume=self._resume,
+            rec_rows=rec["command"].shape[1], rec_offset=int(offset))
+        self._resume = True
+        self.k += int(n_periods)
+
+    def _result(self, rec: dict[str, np.ndarray], k0: int, record_every: int) -> BatchResult:
+        rows = rec["command"].shape[1]
+        time = (k0 + np.arange(rows) * record_every) * self.control_period
+        return BatchResult(time, rec["states"], rec["command"], rec["applied"], rec["bit_torque"], rec["wob"],
+                           rec["diag"], rec["phase"], rec["active"], rec["flags"], self.status.copy(),
+                           self.stop_index * self.control_period, self.overflows.copy(), self.law_names,
+                           self.control_period, self.params)
+
     def run(self, n_periods: int, record_every: int = 1) -> BatchResult:
         """Run ``n_periods`` cycles from period k; record rows k, k+R, ..., k+n_periods.
 
@@ -363,35 +399,27 @@ class ClosedLoop:
             raise ValueError(f"n_periods must be an integer >= 0, got {n_periods!r}")
         if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
             raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
-        b, n = self.batch, self.n_bodies
-        rows = n_periods // record_every + 1
-        m = 2 * n + 3
-        rec = {"states": np.full((b, rows, m), np.nan), "command": np.full((b, rows), np.nan),
-               "applied": np.full((b, rows), np.nan), "bit_torque": np.full((b, rows), np.nan),
-               "wob": np.full((b, rows), np.nan), "diag": np.full((b, rows, 3), np.nan),
-               "phase": np.full((b, rows), -1, dtype=np.int8), "active": np.full((b, rows), -1, dtype=np.int8),
-               "flags": np.zeros((b, rows), dtype=np.int8)}
-        self._core.closed_loop(
-            n_bodies=n, batch=b, n_periods=int(n_periods), k_start=int(self.k), period=self.control_period,
-            max_step=self.step, record_every=int(record_every), wob_slots=self.n_wob,
-            law_slots=self.law_kind.shape[1], activation_slots=self.n_act,
-            inv_inertia=self.inv_inertia, coupling=self.coupling, scalars=self.scalars, x=self.x,
-            stuck=self.stuck, direction=self.direction, applied=self.applied, phase=self.phase,
-            drive_min=self.drive_min, drive_max=self.drive_max, wob=self.wob, wob_index=self.wob_index,
-            wob_value=self.wob_value, wob_next=self.wob_next, law_kind=self.law_kind,
-            law_params=self.law_params, law_state=self.law_state, active=self.active,
-            act_index=self.act_index, act_slot=self.act_slot, act_next=self.act_next, status=self.status,
-            stop_index=self.stop_index, overflows=self.overflows, rec_states=rec["states"],
-            rec_command=rec["command"], rec_applied=rec["applied"], rec_bit_torque=rec["bit_torque"],
-            rec_wob=rec["wob"], rec_diag=rec["diag"], rec_phase=rec["phase"], rec_active=rec["active"],
-            rec_flags=rec["flags"], last_out=self.last_out, resume=self._resume)
-        self._resume = True
-        time = (self.k + np.arange(rows) * record_every) * self.control_period
-        self.k += int(n_periods)
-        return BatchResult(time, rec["states"], rec["command"], rec["applied"], rec["bit_torque"], rec["wob"],
-                           rec["diag"], rec["phase"], rec["active"], rec["flags"], self.status.copy(),
-                           self.stop_index * self.control_period, self.overflows.copy(), self.law_names,
-                           self.control_period, self.params)
+        rec = self._records(n_periods // record_every + 1)
+        k0 = self.k
+        self._cycle(n_periods, record_every, rec, 0)
+        return self._result(rec, k0, record_every)
+
+    def run_sampled(self, torque: Callable[[int, np.ndarray], np.ndarray], n_periods: int) -> BatchResult:
+        """``n_periods`` cycles with the torque of every run set from Python at each cycle.
+
+        ``torque(k, x)`` gets the period index and the states (B, 2N + 3) at t_k and
+        returns the B torques to hold over [t_k, t_k+1); no law is active. The same cycle
+        as :meth:`run` (WOB events, drive limits, records, integration, divergence).
+        """
+        rec = self._records(n_periods + 1)
+        k0 = self.k
+        for j in range(n_periods + 1):
+            self.hold_torque(torque(self.k, self.x))
+            self._cycle(1 if j < n_periods else 0, 1, rec, j)
+            if (self.status != 0).all():
+                break
+        self.k = k0 + n_periods
+        return self._result(rec, k0, 1)
 
 
 def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float = 0.01,

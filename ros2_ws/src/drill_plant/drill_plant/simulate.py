@@ -15,8 +15,7 @@ from typing import Any, Callable, Sequence, Union
 
 import numpy as np
 
-from .closed_loop import (LAW_PARAM_SIZE, BatchResult as LoopBatchResult, ClosedLoop, LoopSpec, RunResult,
-                          check_number, run_batch)
+from .closed_loop import LAW_PARAM_SIZE, ClosedLoop, LoopSpec, RunResult, check_number, run_batch
 from .friction import PHASE_SLIP, PHASE_STICK
 from .integrator import DEFAULT_STEP, HybridIntegrator, HybridState
 from .model import DrillStringModel
@@ -105,35 +104,16 @@ def simulate(params: DrillStringParameters, torque_source: TorqueSource | float 
 
 def _simulate_python_source(params, source, n_ticks, control_period, step, wob_steps,
                             initial_angles, initial_velocities) -> RunResult:
-    hold = _Constant(0.0)
-    loop = ClosedLoop([LoopSpec(params, [hold], (), wob_steps, initial_angles=initial_angles,
+    loop = ClosedLoop([LoopSpec(params, [_Constant(0.0)], (), wob_steps, initial_angles=initial_angles,
                                 initial_velocities=initial_velocities)], control_period, step)
     nb = loop.n_bodies
-    rows = []
     diagnostics: dict[str, np.ndarray] = {}
-    for k in range(n_ticks + 1):
-        x = loop.x[0]
-        out = source(k * control_period, x[:nb].copy(), x[nb:2 * nb].copy())
-        loop.hold_torque(_record_diagnostics(out, k, n_ticks + 1, diagnostics))
-        part = loop.run(1 if k < n_ticks else 0)
-        rows.append(part)
-        if part.status[0] != 0:
-            break
-    return _concatenate_first_rows(rows, diagnostics)
 
+    def torque(k: int, x: np.ndarray) -> float:
+        out = source(k * control_period, x[0, :nb].copy(), x[0, nb:2 * nb].copy())
+        return _record_diagnostics(out, k, n_ticks + 1, diagnostics)
 
-def _concatenate_first_rows(parts: list[LoopBatchResult], diagnostics: dict[str, np.ndarray]) -> RunResult:
-    first = parts[0]
-    cat = {name: np.concatenate([getattr(p, name)[:, :1] for p in parts], axis=1)
-           for name in ("states", "commanded_torque", "applied_torque", "bit_torque", "weight_on_bit",
-                        "diagnostics", "phase", "active", "flags")}
-    time = np.concatenate([p.time[:1] for p in parts])
-    last = parts[-1]
-    joined = LoopBatchResult(time, cat["states"], cat["commanded_torque"], cat["applied_torque"], cat["bit_torque"],
-                         cat["weight_on_bit"], cat["diagnostics"], cat["phase"], cat["active"], cat["flags"],
-                         last.status, last.stop_time, last.event_overflows, [[""]], first.control_period,
-                         first.params)
-    run = joined.run(0)
+    run = loop.run_sampled(torque, n_ticks).run(0)
     run.active = np.full(len(run.time), "", dtype=object)
     run.diagnostics = {k: v[:len(run.time)] for k, v in diagnostics.items()}
     return run
