@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from drill_bringup.bag import BagError, read_messages, recover
-from drill_bringup.report import load_run, run_metrics
+from drill_bringup.report import bag_metrics, read_run
 from drill_bringup.scenario import load_scenario, run_offline, scenario_from_dict
 from drill_bringup.scenario_runner import run_scenario
 from graph import Graph
@@ -55,12 +55,17 @@ def test_lockstep_runs_are_bit_identical_and_follow_the_timeline(tmp_path):
 def test_fig9_through_ros_matches_the_offline_run(tmp_path):
     sc = load_scenario("fig9_smc3")
     bag = run_scenario(sc, "lockstep", tmp_path / "fig9")
-    trace, phase, meta = load_run(bag)
-    ros = run_metrics(trace, phase, meta)
+    run, meta = read_run(bag)
+    ros = bag_metrics(run, meta)
     off_run = run_offline(sc)
     off = off_run.metrics()
     # same engine and laws; the only difference is time through ns stamps (1e-9 s)
-    np.testing.assert_allclose(trace.bit_speed, off_run.result.bit_speed, rtol=0, atol=1e-8)
+    assert run.status == "completed" and len(run.time) == len(off_run.result.time)
+    np.testing.assert_allclose(run.bit_speed, off_run.result.bit_speed, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(run.angles, off_run.result.angles, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(run.applied_torque, off_run.result.applied_torque, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(run.bit_torque, off_run.result.bit_torque, rtol=1e-9, atol=1e-6)
+    assert list(run.active) == list(off_run.result.active)
     assert ros["settling_time"] == pytest.approx(off["settling_time"], abs=0.011)
     assert ros["stick_events_after_switch_on"] == off["stick_events_after_switch_on"]
     for key in ("final_abs_s", "torque_peak_to_peak", "ssi_last_window", "bit_speed_mean_last_window"):

@@ -9,7 +9,7 @@ import pytest
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from drill_msgs.msg import DrillState, TorqueCommand
+from drill_msgs.msg import DrillState, RecorderStatus, TorqueCommand
 from drill_msgs.srv import SwitchController
 from graph import LATCHED, QOS, Graph, Listener, stamp
 
@@ -96,7 +96,8 @@ def test_wob_step_by_topic_and_rejections(tmp_path, listener):
         assert all(math.isfinite(m.bit_torque) for m in listener.get("/drill/state"))
         pub.publish(Float64(data=40000.0))
         listener.wait_for(lambda: listener.get("/drill/state")[-1].weight_on_bit == 40000.0, 10, "WOB step")
-        time.sleep(0.2)
+        k40 = next(m.sequence for m in listener.get("/drill/state") if m.weight_on_bit == 40000.0)
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence > k40 + 1, 10, "a state after the step")
         after = listener.get("/drill/state")[-1]
         # slipping: T_b = mu_b(w_b) R_b W, so the torque rises with W right away
         assert after.bit_torque > before.bit_torque * 1.2
@@ -129,9 +130,13 @@ def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
         assert res.ok, res.message
         listener.wait_for(lambda: any(m.active_controller == "smc3" for m in listener.get("/drill/state")),
                           5, "switch")
-        time.sleep(0.3)
+        k = next(m.sequence for m in listener.get("/drill/state") if m.active_controller == "smc3")
+        # event-driven: the answer to state k and the state after it reach the listener on a busy machine too
+        listener.wait_for(lambda: any(c.state_sequence == k and c.controller == "smc3"
+                                      for c in listener.get("/drill/torque_cmd"))
+                          and any(m.sequence == k + 1 for m in listener.get("/drill/state")),
+                          20, "smc3's answer to the first state naming it, and the next state")
         states = listener.get("/drill/state")
-        k = next(m.sequence for m in states if m.active_controller == "smc3")
         assert abs(stamp(next(m for m in states if m.sequence == k)) - res.switch_time) < 1e-9
         cmds = {(c.state_sequence, c.controller): c for c in listener.get("/drill/torque_cmd")}
         assert (k, "smc3") in cmds, "the incoming controller answers the first state that names it"
@@ -182,7 +187,8 @@ def test_drive_saturation_is_applied_and_flagged(tmp_path, listener):
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
         listener.wait_for(lambda: any(m.commanded_torque == 6000.0 for m in listener.get("/drill/state")),
                           20, "commands")
-        time.sleep(0.2)
+        k = next(m.sequence for m in listener.get("/drill/state") if m.commanded_torque == 6000.0)
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence > k, 10, "the state after a command")
         last = listener.get("/drill/state")[-1]
         assert last.applied_torque == 2000.0 and last.faults & DrillState.FAULT_TORQUE_SATURATED
 
@@ -194,7 +200,12 @@ def test_sigterm_finalises_the_bag(tmp_path):
         rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
         g.start("plant", "drill_plant", "plant", *PLANT_RT)
         g.start("constant", "drill_controller", "constant")
-        time.sleep(4.0)
+        status = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)}, name="status_listener")
+        try:
+            status.wait_for(lambda: any(m.states_written > 200 for m in status.get("/drill/recorder_status")),
+                            60, "the recorder writing states")
+        finally:
+            status.close()
         os.kill(rec.pid, signal.SIGTERM)
         assert rec.wait(10) == 0
     assert (bag / "metadata.yaml").exists()

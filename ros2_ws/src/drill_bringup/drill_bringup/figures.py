@@ -24,6 +24,17 @@ class RunTrace:
     wob_steps: list[tuple[float, float]] = field(default_factory=list)  # (time, N)
 
 
+def trace_of(run, label: str) -> RunTrace:
+    """The figure view of a :class:`drill_plant.closed_loop.RunResult` (commanded torque, s, switches, WOB steps)."""
+    t, active, wob = run.time, list(run.active), run.weight_on_bit
+    switches = [(float(t[i]), active[i]) for i in range(1, len(t)) if active[i] != active[i - 1]]
+    steps = [(float(t[i]), float(wob[i])) for i in range(1, len(t)) if wob[i] != wob[i - 1]]
+    s = run.diagnostics.get("sliding_surface")
+    has_s = s is not None and bool(np.any(np.isfinite(s) & (s != 0)))
+    return RunTrace(label, t, run.table_speed, run.bit_speed, run.commanded_torque, s if has_s else None,
+                    switches, steps)
+
+
 def _marks(ax, trace: RunTrace) -> None:
     for t, name in trace.switches:
         ax.axvline(t, color="grey", linestyle=":", linewidth=0.8)

@@ -23,6 +23,7 @@ import numpy as np
 
 from drill_controller.registry import make_law
 
+from . import figures
 from .figures import RunTrace, plot_comparison, plot_run
 from .scenario import ScenarioRun, load_scenario, run_offline
 
@@ -39,10 +40,7 @@ BASELINE_GAINS = [0.0, 50.0, 150.0, 200.0, 250.0, 300.0, 500.0, 1000.0]
 
 
 def trace_of(run: ScenarioRun) -> RunTrace:
-    r, sc = run.result, run.scenario
-    switches = [(e.time, e.activate) for e in sc.activations if e.time > 0]
-    return RunTrace(sc.name, r.time, r.table_speed, r.bit_speed, r.torque,
-                    r.diagnostics.get("sliding_surface"), switches, sc.wob_steps)
+    return figures.trace_of(run.result, run.scenario.name)
 
 
 def window_stats(trace: RunTrace, phase: np.ndarray, t0: float, t1: float) -> dict[str, float]:

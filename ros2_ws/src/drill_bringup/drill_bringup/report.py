@@ -15,16 +15,22 @@ from typing import Any
 
 import numpy as np
 
-from drill_controller.metrics import compute_metrics
+from drill_controller.metrics import run_metrics
+from drill_plant.closed_loop import RunResult
+from drill_plant.timebase import from_stamp
 
-from .bag import BagError, read_messages, read_run_metadata
-from .figures import RunTrace, plot_comparison, plot_run
+from .bag import BagError, read_integrity, read_messages, read_run_metadata
+from .figures import RunTrace, plot_comparison, plot_run, trace_of
 
 
-def load_run(bag: str | Path) -> tuple[RunTrace, np.ndarray, dict[str, Any]]:
-    """Trace, friction phases and run metadata of a recorded run.
+def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
+    """A recorded run as the one run-result type, and the bag's run metadata.
 
-    Row k is state k and the command that answered it (as the offline result).
+    Row k is state k (measured angles and speeds, as the plant published them), the
+    command that answered it (``commanded_torque``, law diagnostics), the torque that
+    acted from t_k on (``applied_torque``: what state k+1 reports) and the plant's
+    faults. A lockstep plant may send an unanswered state again (identical): one row
+    per state. ``status`` is the recorder's verdict (``incomplete`` if states are missing).
     """
     states, cmds = [], {}
     for topic, msg, _t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
@@ -34,44 +40,65 @@ def load_run(bag: str | Path) -> tuple[RunTrace, np.ndarray, dict[str, Any]]:
             cmds.setdefault((msg.state_sequence, msg.controller), msg)
     if not states:
         raise BagError(f"no /drill/state messages in {bag}")
-    # a lockstep plant may send an unanswered state again (identical): one row per state
     states = sorted({m.sequence: m for m in reversed(states)}.values(), key=lambda m: m.sequence)
     n = len(states)
-    t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in states])
-    wt = np.array([m.table_speed for m in states])
-    wb = np.array([m.bit_speed for m in states])
-    phase = np.array([m.friction_phase for m in states])
-    active = [m.active_controller for m in states]
-    torque = np.full(n, np.nan)
-    s = np.full(n, np.nan)
+    cols = {k: np.full(n, np.nan) for k in ("commanded", "applied", "s", "eq", "sw")}
     for i, m in enumerate(states):
         c = cmds.get((m.sequence, m.active_controller))
+        nxt = states[i + 1] if i + 1 < n and states[i + 1].sequence == m.sequence + 1 else None
+        cols["applied"][i] = nxt.applied_torque if nxt is not None else np.nan
         if c is not None:
-            torque[i], s[i] = c.torque, c.sliding_surface
+            cols["commanded"][i], cols["s"][i] = c.torque, c.sliding_surface
+            cols["eq"][i], cols["sw"][i] = c.equivalent_torque, c.switching_torque
         else:  # no answer recorded: what the plant applied next
-            torque[i] = states[i + 1].applied_torque if i + 1 < n else m.applied_torque
-    switches = [(t[i], active[i]) for i in range(1, n) if active[i] != active[i - 1]]
-    wob = np.array([m.weight_on_bit for m in states])
-    steps = [(t[i], wob[i]) for i in range(1, n) if wob[i] != wob[i - 1]]
+            cols["commanded"][i] = cols["applied"][i] if nxt is not None else m.commanded_torque
+    if np.isnan(cols["applied"][-1]):
+        cols["applied"][-1] = cols["commanded"][-1]
     meta = read_run_metadata(bag)
-    label = json.loads(meta["scenario"])["name"] if "scenario" in meta else Path(bag).name
-    has_s = bool(np.any(np.isfinite(s) & (s != 0)))
-    trace = RunTrace(label, t, wt, wb, torque, s if has_s else None, switches, steps)
-    return trace, phase, meta
+    integrity = read_integrity(bag)
+    seqs = np.array([m.sequence for m in states])
+    gaps = int(seqs[-1] - seqs[0] + 1 - n)
+    status = "completed" if gaps == 0 and integrity.get("complete", True) else "incomplete"
+    message = "" if status == "completed" else f"{gaps} state(s) missing in the record"
+    angles = np.array([list(m.angles) for m in states]) if len(states[0].angles) else None
+    velocities = np.array([list(m.velocities) for m in states]) if len(states[0].velocities) else None
+    if angles is None or velocities is None:  # a bag of an older recorder: speeds only
+        velocities = np.column_stack([[m.table_speed for m in states], [m.bit_speed for m in states]])
+        angles = np.full_like(velocities, np.nan)
+    time = np.array([from_stamp(m.header.stamp) for m in states])
+    run = RunResult(
+        time=time, angles=angles, velocities=velocities,
+        commanded_torque=cols["commanded"], applied_torque=cols["applied"],
+        bit_torque=np.array([m.bit_torque for m in states]), phase=np.array([m.friction_phase for m in states]),
+        weight_on_bit=np.array([m.weight_on_bit for m in states]),
+        active=np.array([m.active_controller for m in states], dtype=object),
+        diagnostics={"sliding_surface": cols["s"], "equivalent": cols["eq"], "switching": cols["sw"]},
+        flags=np.array([m.faults for m in states]), status=status, message=message,
+        control_period=float(np.median(np.diff(time))) if n > 1 else float("nan"))
+    return run, meta
 
 
-def run_metrics(trace: RunTrace, phase: np.ndarray, meta: dict, target_speed: float | None = None) -> dict:
-    switch_on = trace.switches[-1][0] if trace.switches else 0.0
-    period = float(np.median(np.diff(trace.time))) if len(trace.time) > 1 else None
+def run_label(bag: str | Path, meta: dict[str, Any]) -> str:
+    return json.loads(meta["scenario"])["name"] if "scenario" in meta else Path(bag).name
+
+
+def load_run(bag: str | Path) -> tuple[RunTrace, np.ndarray, dict[str, Any]]:
+    """Figure view, friction phases and run metadata of a recorded run (see :func:`read_run`)."""
+    run, meta = read_run(bag)
+    return trace_of(run, run_label(bag, meta)), run.phase, meta
+
+
+def bag_metrics(run: RunResult, meta: dict, target_speed: float | None = None) -> dict:
+    """Metrics of a recorded run (:func:`drill_controller.metrics.run_metrics`), target from the scenario."""
+    switches = [i for i in range(1, len(run.time)) if run.active[i] != run.active[i - 1]]
+    switch_on = float(run.time[switches[-1]]) if switches else 0.0
     if target_speed is None and "scenario" in meta:
         sc = json.loads(meta["scenario"])
-        name = trace.switches[-1][1] if trace.switches else sc["timeline"][0]["activate"]
+        name = run.active[switches[-1]] if switches else sc["timeline"][0]["activate"]
         params = sc["controllers"].get(name, {}).get("params") or {}
         from drill_controller.registry import make_law
         target_speed = getattr(make_law(sc["controllers"][name]["law"], params), "target_speed", np.nan)
-    return compute_metrics(trace.time, trace.table_speed, trace.bit_speed, trace.torque, phase,
-                           float(target_speed if target_speed is not None else np.nan), switch_on,
-                           trace.sliding_surface, period)
+    return run_metrics(run, float(target_speed if target_speed is not None else np.nan), switch_on)
 
 
 def _text(name: str, m: dict) -> str:
@@ -89,11 +116,12 @@ def main(argv: list[str] | None = None) -> int:
     rows, traces = {}, []
     for bag in args.bags:
         try:
-            trace, phase, meta = load_run(bag)
+            run, meta = read_run(bag)
         except BagError as exc:
             print(f"report: {exc}", file=sys.stderr)
             return 1
-        m = run_metrics(trace, phase, meta, args.target_speed)
+        trace = trace_of(run, run_label(bag, meta))
+        m = bag_metrics(run, meta, args.target_speed)
         out = Path(args.out) if args.out else Path(bag) / "report"
         out.mkdir(parents=True, exist_ok=True)
         (out / f"{trace.label}_metrics.json").write_text(json.dumps(m, indent=1))

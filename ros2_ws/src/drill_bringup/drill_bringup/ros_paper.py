@@ -7,7 +7,8 @@ from typing import Callable
 import numpy as np
 
 from .figures import RunTrace
-from .report import load_run, run_metrics
+from .figures import trace_of
+from .report import bag_metrics, read_run
 from .scenario import load_scenario
 from .scenario_runner import run_scenario
 
@@ -20,7 +21,6 @@ def ros_runner(bags: Path) -> Callable[[str], tuple[RunTrace, np.ndarray, dict]]
             import shutil
             shutil.rmtree(bag)
         run_scenario(load_scenario(name), "lockstep", bag)
-        trace, phase, meta = load_run(bag)
-        trace.label = name
-        return trace, phase, run_metrics(trace, phase, meta)
+        run_, meta = read_run(bag)
+        return trace_of(run_, name), run_.phase, bag_metrics(run_, meta)
     return run

@@ -30,6 +30,7 @@ import numpy as np
 from drill_controller.base import ConfigError, ControlLaw, Measurement
 from drill_controller.metrics import run_metrics
 from drill_controller.registry import make_law
+from drill_controller.supervisor import Supervisor
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.parameters import DrillStringParameters, ParameterError, load_parameters
 from drill_plant.yaml_files import available, read_yaml
@@ -231,7 +232,7 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[RunResult, dict[str, 
             rt.request_switch(ev.activate, ev.time)
         if ev.weight_on_bit is not None:
             rt.request_wob(ev.weight_on_bit, ev.time)
-    laws = {name: sc.make_controller(name) for name in sc.controllers}
+    supervisor = Supervisor({name: sc.make_controller(name) for name in sc.controllers})
     n = int(round(sc.duration / period))
     nb = rt.model.n_bodies
     cols = {k: np.full(n + 1, np.nan) for k in ("time", "commanded", "applied", "bit_torque", "wob", "s",
@@ -240,15 +241,13 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[RunResult, dict[str, 
     phase = np.zeros(n + 1, dtype=int)
     flags = np.zeros(n + 1, dtype=int)
     active_log = np.empty(n + 1, dtype=object)
-    active, status, message, rows = None, "completed", "", n + 1
+    status, message, rows = "completed", "", n + 1
     for k in range(n + 1):
         rt.apply_due_events()
         t = rt.time
         angles, velocities = rt.measurement()
-        if rt.active_controller != active:
-            active = rt.active_controller
-            laws[active].reset(Measurement(t, angles, velocities, rt.applied_torque))
-        cmd = laws[active].update(Measurement(t, angles, velocities))
+        active = rt.active_controller
+        cmd, _ = supervisor.step(active, Measurement(t, angles, velocities, rt.applied_torque))
         rt.submit_command(cmd.torque, active, t)
         cols["time"][k], cols["commanded"][k] = t, cmd.torque
         cols["bit_torque"][k], cols["wob"][k] = rt.bit_torque(), rt.weight_on_bit

@@ -25,6 +25,7 @@ from drill_plant.uniqueness import UniqueNameGuard
 
 from .base import Command, ConfigError, Measurement
 from .registry import LAWS, law_parameters, load_gains, make_law
+from .supervisor import Supervisor
 
 #: wall time a controller listens to the graph before it answers: a second node of its name is refused
 DISCOVERY_TIME = 0.5
@@ -88,11 +89,10 @@ class ControllerNode(Node):
                        f"{law} parameter {key} (takes effect at the next state)", read_only=False)
             for key, v in defaults.items()})
         self.gains = values
-        self.law = make_law(law, _nest(values), name=self.name_)
+        self.supervisor = Supervisor({self.name_: make_law(law, _nest(values), name=self.name_)})
         self.period = float(fixed["control_period"])
         if not (math.isfinite(self.period) and self.period >= 0):
             raise ConfigurationError(f"parameter control_period must be >= 0, got {self.period!r}")
-        self.active = False
         self.exit_code = 0
         self.done = False
         self._last_compute = -math.inf
@@ -143,28 +143,25 @@ class ControllerNode(Node):
         if self._pending is not None:
             new, changes = self._pending
             self._pending = None
-            self.law.retune(new)
+            self.supervisor.retune(self.name_, new)
             self._held = None
             self.get_logger().info(f"gains {changes} in force from state {msg.sequence} "
                                    f"(t = {from_stamp(msg.header.stamp):.3f} s)")
         if msg.active_controller != self.name_:
-            if self.active:
+            if self.supervisor.active is not None:
                 self.get_logger().info(f"deactivated at t = {from_stamp(msg.header.stamp):.3f} s")
-            self.active = False
+                self.supervisor.deactivate()
+                self._answer = None
             return
-        t = from_stamp(msg.header.stamp)
-        m = Measurement(t, np.asarray(msg.angles), np.asarray(msg.velocities), msg.applied_torque)
-        if not self.active:
-            self.active = True
-            self._answer = None
-            self.law.reset(m)
-            self._last_compute = -math.inf
-            self.get_logger().info(f"activated at t = {t:.3f} s (state {msg.sequence})")
         if self._answer is not None and self._answer.state_sequence == msg.sequence:
             self.pub.publish(self._answer)  # a repeated state (lockstep resend): the same answer again
             return
-        if self._held is None or t - self._last_compute >= self.period - 1e-9:
-            cmd = self.law.update(m)
+        t = from_stamp(msg.header.stamp)
+        m = Measurement(t, np.asarray(msg.angles), np.asarray(msg.velocities), msg.applied_torque)
+        if self.supervisor.active is None or self._held is None or t - self._last_compute >= self.period - 1e-9:
+            cmd, activated = self.supervisor.step(self.name_, m)
+            if activated:
+                self.get_logger().info(f"activated at t = {t:.3f} s (state {msg.sequence})")
             self._held, self._last_compute = cmd, t
             if cmd.input_rejected:
                 self.get_logger().warning("non-finite measurement: holding the last torque",
