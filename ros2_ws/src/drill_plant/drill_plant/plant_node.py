@@ -60,7 +60,8 @@ PARAMETERS = {
     "duration": Param(0.0, "stop after this simulated time [s] (0: run until stopped)"),
     "initial_controller": Param("constant", "name of the controller active at start"),
     "initial_torque": Param(0.0, "torque before the first command [N m]"),
-    "start_timeout": Param(10.0, "wall time to wait for the active controller (and recorder) to match [s]"),
+    "start_timeout": Param(10.0, "wall time to wait for the active controller (and recorder) to match, and in "
+                                 "realtime for the answer to state 0 that starts the clock [s]"),
     "discovery_time": Param(0.5, "wall time the plant listens to the graph before its first state [s] "
                                  "(an earlier plant in the domain makes this one exit 2)"),
     "wait_for_start": Param(False, "hold state 0 until /drill/start (std_srvs/Trigger) is called"),
@@ -177,6 +178,8 @@ class PlantNode(Node):
         self._last_state: DrillState | None = None
         self._resends = 0
         self._resent_state = -1
+        #: realtime: the clock starts when the active controller has answered state 0
+        self._first_answer_pending = False
         self._guard = UniqueNameGuard(self, "drill_plant", self.on_duplicate)
         self.create_timer(WATCH_PERIOD, self.on_watch)
         if not self.lockstep:
@@ -400,11 +403,15 @@ class PlantNode(Node):
                         f"{st.last_state_sequence if st else -1} (no progress for {self.cfg['recorder_timeout']:g} s)",
                         1)
             return
-        if self.lockstep and self._awaiting:
-            waited, resend = now - self._wait_start, self.cfg["lockstep_resend"]
-            if waited > self.cfg["lockstep_timeout"]:
+        if self._first_answer_pending and now - self._wait_start > self.cfg["start_timeout"]:
+            self.get_logger().warning(f"no answer to state 0 from {self.rt.active_controller!r} within "
+                                      f"{self.cfg['start_timeout']:g} s: the realtime clock starts anyway")
+            self._first_answer_pending, self._start_wall = False, now
+        if (self.lockstep or self._first_answer_pending) and self._awaiting:
+            waited, resend = now - self._wait_start, self.cfg["lockstep_resend"] or 0.2
+            if self.lockstep and waited > self.cfg["lockstep_timeout"]:
                 self.end_cycle(timed_out=True)
-            elif resend and waited > resend * (self._resends + 1):
+            elif (self.cfg["lockstep_resend"] or self._first_answer_pending) and waited > resend * (self._resends + 1):
                 # the same message again: a controller answers a repeated state with its cached answer
                 self._resends += 1
                 self._resent_state = self.rt.k
@@ -439,6 +446,9 @@ class PlantNode(Node):
         self._phase = RunStatus.STATE_RUNNING
         self.publish_status(RunStatus.STATE_RUNNING)
         self._start_wall = time.monotonic()
+        # graph discovery is not data flow: in realtime the clock starts once state 0 is answered
+        # (sent again, identical, until then), so a slow match never becomes a fallback at start
+        self._first_answer_pending = not self.lockstep
         self.begin_cycle()
 
     def _check_final(self, now: float) -> None:
@@ -460,7 +470,7 @@ class PlantNode(Node):
                             f"duration {self.duration:g} s reached, {k + 1} states (last state unanswered)", 0)
 
     def on_realtime_tick(self) -> None:
-        if self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None:
+        if self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None or self._first_answer_pending:
             return
         # keep simulated time on the wall clock: a late tick catches up (at most 10 steps)
         due = (time.monotonic() - self._start_wall) * self.cfg["real_time_factor"] / self.rt.control_period
@@ -511,6 +521,9 @@ class PlantNode(Node):
             self.get_logger().info(
                 f"switch to {name!r} completed: first command {(time.monotonic() - t0) * 1e3:.2f} ms "
                 f"after the boundary, answering state {msg.state_sequence} (switch state {k0})")
+        if self._first_answer_pending and msg.state_sequence == 0:
+            self._first_answer_pending, self._start_wall = False, time.monotonic()
+            self.get_logger().info(f"state 0 answered by {msg.controller!r}: realtime clock started")
         if self.lockstep and self._awaiting:
             self.end_cycle()
 
