@@ -7,7 +7,6 @@ storage ``mcap``) and ``<name>_0.mcap`` (profile ``ros2``, schemas
 from __future__ import annotations
 
 import json
-import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,29 +27,32 @@ class BagError(RuntimeError):
     """A bag cannot be read or written; the message says why."""
 
 
-def _share_dirs() -> list[Path]:
-    return [Path(p) / "share" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+def _interface_file(type_name: str, suffix: str) -> Path:
+    """``share/<pkg>/msg/<Type><suffix>`` through the ament index (``pkg/Type`` or ``pkg/msg/Type``)."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
+    try:
+        return Path(get_package_share_directory(pkg)) / "msg" / f"{name}{suffix}"
+    except PackageNotFoundError:
+        raise BagError(f"message package {pkg!r} of {type_name} not found in the ament index") from None
 
 
 def msg_definition_text(type_name: str) -> str:
-    """Text of ``pkg/msg/Type.msg`` from the ament prefixes (``pkg/Type`` or ``pkg/msg/Type``)."""
-    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
-    for share in _share_dirs():
-        f = share / pkg / "msg" / f"{name}.msg"
-        if f.exists():
-            return f.read_text()
-    raise BagError(f"message definition {type_name} not found in AMENT_PREFIX_PATH")
+    """Text of ``pkg/msg/Type.msg``."""
+    f = _interface_file(type_name, ".msg")
+    if not f.exists():
+        raise BagError(f"message definition {type_name} not found ({f})")
+    return f.read_text()
 
 
 def type_hash(type_name: str) -> str:
     """RIHS01 type hash from the type description JSON that rosidl installs beside the .msg."""
-    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
-    for share in _share_dirs():
-        f = share / pkg / "msg" / f"{name}.json"
-        if f.exists():
-            for entry in json.loads(f.read_text()).get("type_hashes", []):
-                if entry["type_name"] == f"{pkg}/msg/{name}":
-                    return entry["hash_string"]
+    f = _interface_file(type_name, ".json")
+    full = type_name if "/msg/" in type_name else type_name.replace("/", "/msg/", 1)
+    if f.exists():
+        for entry in json.loads(f.read_text()).get("type_hashes", []):
+            if entry["type_name"] == full:
+                return entry["hash_string"]
     return ""
 
 

@@ -1,8 +1,7 @@
 """Start and stop the project's ROS 2 executables as processes (no ``ros2 launch`` here).
 
-Executables are resolved through the ament index exactly as ``ros2 run`` does:
-the first prefix in ``AMENT_PREFIX_PATH`` that registers the package in
-``share/ament_index/resource_index/packages`` holds ``lib/<package>/<executable>``.
+Executables are resolved through the ament index (``ament_index_python``) exactly as
+``ros2 run`` does: the package's prefix holds ``lib/<package>/<executable>``.
 Every process started here is stopped by PID.
 """
 from __future__ import annotations
@@ -25,17 +24,16 @@ class ExecutableNotFound(LookupError):
 
 def find_executable(package: str, executable: str) -> Path:
     """Path of ``executable`` of ``package``, looked up like ``ros2 run``."""
-    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
-    for prefix in prefixes:
-        if (Path(prefix) / "share/ament_index/resource_index/packages" / package).exists():
-            exe = Path(prefix) / "lib" / package / executable
-            if exe.is_file() and os.access(exe, os.X_OK):
-                return exe
-            available = sorted(p.name for p in (Path(prefix) / "lib" / package).glob("*")
-                               if p.is_file())
-            raise ExecutableNotFound(
-                f"package {package!r} has no executable {executable!r} (has: {available})")
-    raise ExecutableNotFound(f"package {package!r} not found in AMENT_PREFIX_PATH")
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise ExecutableNotFound(f"package {package!r} not found in the ament index (AMENT_PREFIX_PATH)") from None
+    exe = prefix / "lib" / package / executable
+    if exe.is_file() and os.access(exe, os.X_OK):
+        return exe
+    available = sorted(p.name for p in (prefix / "lib" / package).glob("*") if p.is_file())
+    raise ExecutableNotFound(f"package {package!r} has no executable {executable!r} (has: {available})")
 
 
 def node_env(extra: Mapping[str, str] | None = None) -> dict[str, str]:

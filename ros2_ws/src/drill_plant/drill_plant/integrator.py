@@ -34,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .friction import PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP, bit_torque as _bit_torque
+from .friction import PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP, slip_friction_torque
+from .friction import bit_torque as _bit_torque
 from .model import DrillStringModel
 
 try:
@@ -139,7 +140,6 @@ class StageRK4:
         self.alpha = np.stack([sp[wb] for sp in stages_p], axis=1)
         self.beta = np.array([sq[wb] for sq in stages_q])
         self.gamma = np.array([sr[wb] for sr in stages_r])
-        self.gamma_list = self.gamma.tolist()
         n = m // 2
         # one product gives the new state and the four stage velocities (for the
         # dissipation quadrature): columns [X_new | w_1 | w_2 | w_3 | w_4]
@@ -221,15 +221,15 @@ class HybridIntegrator:
     def rhs(self, x: np.ndarray, torque: np.ndarray, wob: np.ndarray,
             stuck: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """Time derivative of the batch state X (with the modes held fixed)."""
-        return self._rhs(x, torque, self._bit_radius * wob, stuck, direction, bool(np.any(stuck)))
+        return self._rhs(x, torque, wob, stuck, direction, bool(np.any(stuck)))
 
-    def _rhs(self, x, torque, rw, stuck, direction, any_stuck):
+    def _rhs(self, x, torque, wob, stuck, direction, any_stuck):
         # one product gives the internal torques -(Kq + Cw) and Cw (for the dissipation)
         n = self._n
         y = x[:, :2 * n] @ self._coupling
         w = x[:, n:2 * n]
         wb = x[:, 2 * n - 1]
-        t_b = direction * rw * (self._mu_c + self._dmu * np.exp(self._decay * direction * wb))
+        t_b = slip_friction_torque(self.model.params, wb, wob, direction)
         if any_stuck:
             t_b = np.where(stuck, y[:, n - 1], t_b)
         dx = np.empty_like(x)
@@ -249,12 +249,11 @@ class HybridIntegrator:
         """One classic RK4 step of length h (shape (B,)) with fixed modes."""
         hc = h[:, None]
         half = 0.5 * hc
-        rw = self._bit_radius * wob
         a = bool(np.any(stuck))
-        k1 = self._rhs(x, torque, rw, stuck, direction, a)
-        k2 = self._rhs(x + half * k1, torque, rw, stuck, direction, a)
-        k3 = self._rhs(x + half * k2, torque, rw, stuck, direction, a)
-        k4 = self._rhs(x + hc * k3, torque, rw, stuck, direction, a)
+        k1 = self._rhs(x, torque, wob, stuck, direction, a)
+        k2 = self._rhs(x + half * k1, torque, wob, stuck, direction, a)
+        k3 = self._rhs(x + half * k2, torque, wob, stuck, direction, a)
+        k4 = self._rhs(x + hc * k3, torque, wob, stuck, direction, a)
         return x + (hc / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
     def _stages(self, h: float) -> tuple[StageRK4, StageRK4]:
@@ -268,29 +267,18 @@ class HybridIntegrator:
             self._stage_cache[h] = pair
         return pair
 
-    def _stage_step(self, st: StageRK4, x: np.ndarray, torque: np.ndarray, rw: np.ndarray,
+    def _stage_step(self, st: StageRK4, x: np.ndarray, torque: np.ndarray, wob: np.ndarray,
                     direction: np.ndarray, slipping: bool) -> np.ndarray:
         n, m = self._n, st.size
         xs = x[:, :m]
         z = xs @ st.alpha + torque[:, None] * st.beta
         f = np.zeros_like(z)
-        if slipping and x.shape[0] == 1:
-            # a batch of one: the sequential stage friction in Python floats is 10x cheaper
-            zl, g = z[0].tolist(), st.gamma_list
-            drw, dk = float(direction[0] * rw[0]), float(direction[0]) * self._decay
-            fl = [0.0, 0.0, 0.0, 0.0]
-            for j in range(4):
-                zj = zl[j] + sum(g[j][i] * fl[i] for i in range(j))
-                zl[j] = zj
-                fl[j] = drw * (self._mu_c + self._dmu * math.exp(min(dk * zj, 700.0)))
-            z[0], f[0] = zl, fl
-        elif slipping:
-            drw = direction * rw
-            dk = direction * self._decay
+        if slipping:
+            params = self.model.params
             for j in range(4):
                 if j:
                     z[:, j] += f[:, :j] @ st.gamma[j, :j]
-                f[:, j] = drw * (self._mu_c + self._dmu * np.exp(dk * z[:, j]))
+                f[:, j] = slip_friction_torque(params, z[:, j], wob, direction)
         y = xs @ st.p_t + torque[:, None] * st.q + f @ st.r_t
         w = y[:, m:].reshape(-1, 4, n)
         dissipation = np.sum((w @ self.model.damping) * w, axis=2) @ st.weights
@@ -305,13 +293,12 @@ class HybridIntegrator:
                  stuck: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """The RK4 step of :meth:`rk4` for one step size h, through :class:`StageRK4`."""
         slip_st, stick_st = self._stages(h)
-        rw = self._bit_radius * wob
         if not stuck.any():
-            return self._stage_step(slip_st, x, torque, rw, direction, True)
+            return self._stage_step(slip_st, x, torque, wob, direction, True)
         if stuck.all():
-            return self._stage_step(stick_st, x, torque, rw, direction, False)
-        return np.where(stuck[:, None], self._stage_step(stick_st, x, torque, rw, direction, False),
-                        self._stage_step(slip_st, x, torque, rw, direction, True))
+            return self._stage_step(stick_st, x, torque, wob, direction, False)
+        return np.where(stuck[:, None], self._stage_step(stick_st, x, torque, wob, direction, False),
+                        self._stage_step(slip_st, x, torque, wob, direction, True))
 
     def reaction_torque(self, x: np.ndarray) -> np.ndarray:
         """tau_r of every simulation in the batch [N m]."""

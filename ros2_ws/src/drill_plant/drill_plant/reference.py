@@ -2,7 +2,8 @@
 
 Each mode (stick, slip+, slip-) is integrated by ``scipy.integrate.solve_ivp`` (DOP853)
 with a terminal event function at its switch; nothing is shared with
-:mod:`drill_plant.integrator` but the matrices of :mod:`drill_plant.model`.
+:mod:`drill_plant.integrator` but the matrices of :mod:`drill_plant.model` and the
+friction law of :mod:`drill_plant.friction`.
 """
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from typing import Callable
 
 import numpy as np
 
+from .friction import slip_friction_torque, static_friction_torque
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
 
@@ -42,9 +44,7 @@ class EventDrivenReference:
         if mode == 0:
             t_b = force[-1]
         else:
-            mu = p.coulomb_friction_coefficient + (p.static_friction_coefficient - p.coulomb_friction_coefficient) \
-                * np.exp(-p.friction_decay_rate * mode * y[2 * n - 1] / p.friction_velocity)
-            t_b = mode * mu * p.bit_radius * p.weight_on_bit
+            t_b = float(slip_friction_torque(p, y[2 * n - 1], p.weight_on_bit, mode))
         force[-1] -= t_b
         acc = force / self.J
         if mode == 0:
@@ -54,7 +54,7 @@ class EventDrivenReference:
     def advance(self, duration: float, torque: float) -> None:
         t_end = self.t + duration
         n = self.n
-        tau_s = self.params.static_friction_torque()
+        tau_s = float(static_friction_torque(self.params, self.params.weight_on_bit))
         while self.t < t_end - 1e-12:
             mode = self.mode
             if mode == 0:
