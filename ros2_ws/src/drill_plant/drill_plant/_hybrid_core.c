@@ -548,18 +548,19 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         "law_kind", "law_params", "law_state", "active", "act_index", "act_slot", "act_next",
         "status", "stop_index", "overflows",
         "rec_states", "rec_command", "rec_applied", "rec_bit_torque", "rec_wob", "rec_diag",
-        "rec_phase", "rec_active", "rec_flags", "last_out", "resume", "rec_rows", "rec_offset", NULL};
+        "rec_phase", "rec_active", "rec_flags", "last_out", "resume", "rec_rows", "rec_offset",
+        "delay_periods", "delay_first", "delay_buf", "delay_cap", NULL};
     int n, batch, n_wob, n_law, n_act, resume;
-    long rec_rows, rec_offset;
+    long rec_rows, rec_offset, delay_cap;
     long n_periods, k_start, rec_every;
     double period, max_step;
-    PyObject *o[34];
+    PyObject *o[37];
     if (!PyArg_ParseTupleAndKeywords(
-            args, kwds, "iillddliii" "OOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOpll", kwlist,
+            args, kwds, "iillddliii" "OOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOpll" "OOOl", kwlist,
             &n, &batch, &n_periods, &k_start, &period, &max_step, &rec_every, &n_wob, &n_law, &n_act,
             &o[0], &o[1], &o[2], &o[3], &o[4], &o[5], &o[6], &o[7], &o[8], &o[9], &o[10], &o[11], &o[12],
             &o[13], &o[14], &o[15], &o[16], &o[17], &o[18], &o[19], &o[20], &o[21], &o[22], &o[23], &o[24],
-            &o[25], &o[26], &o[27], &o[28], &o[29], &o[30], &o[31], &o[32], &o[33], &resume, &rec_rows, &rec_offset))
+            &o[25], &o[26], &o[27], &o[28], &o[29], &o[30], &o[31], &o[32], &o[33], &resume, &rec_rows, &rec_offset, &o[34], &o[35], &o[36], &delay_cap))
         return NULL;
     if (n < 3 || batch < 1 || n_periods < 0 || rec_every < 1 || n_wob < 0 || n_law < 1 || n_act < 0
         || !(period > 0.0) || !(max_step > 0.0) || !isfinite(period) || !isfinite(max_step)) {
@@ -572,7 +573,11 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
     }
     Py_ssize_t B = batch, N = n, M = 2 * n + 3, K = rec_rows;
     Py_ssize_t E = n_wob > 0 ? n_wob : 1, L = n_law, A = n_act > 0 ? n_act : 1;
-    Arg a[34] = {
+    if (delay_cap < 1) {
+        PyErr_SetString(PyExc_ValueError, "closed_loop: delay_cap must be >= 1");
+        return NULL;
+    }
+    Arg a[37] = {
         {"inv_inertia", o[0], "d", B * N, 0}, {"coupling", o[1], "d", B * 4 * N * N, 0},
         {"scalars", o[2], "d", B * MODEL_SCALARS, 0}, {"x", o[3], "d", B * M, 1},
         {"stuck", o[4], "b", B, 1}, {"direction", o[5], "d", B, 1}, {"applied", o[6], "d", B, 1},
@@ -588,9 +593,11 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         {"rec_wob", o[28], "d", B * K, 1}, {"rec_diag", o[29], "d", B * K * 3, 1},
         {"rec_phase", o[30], "b", B * K, 1}, {"rec_active", o[31], "b", B * K, 1},
         {"rec_flags", o[32], "b", B * K, 1}, {"last_out", o[33], "d", B * 5, 1},
+        {"delay_periods", o[34], "d", B, 0}, {"delay_first", o[35], "d", B, 1},
+        {"delay_buf", o[36], "d", B * delay_cap, 1},
     };
     int ok = 1;
-    for (int i = 0; i < 34 && ok; i++)
+    for (int i = 0; i < 37 && ok; i++)
         ok = take_buffer(&a[i]) == 0;
     double *work = ok ? malloc((9 * M + 2 * N) * sizeof(double)) : NULL;
     if (ok && work == NULL) {
@@ -616,6 +623,8 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
                *r_tb = a[27].view.buf, *r_wob = a[28].view.buf, *r_diag = a[29].view.buf;
         signed char *r_phase = a[30].view.buf, *r_active = a[31].view.buf, *r_flags = a[32].view.buf;
         double *last_out = a[33].view.buf; /* per run: command, s, u_eq, u_sw, flags of the last cycle */
+        const double *delay_periods = a[34].view.buf;
+        double *delay_first = a[35].view.buf, *delay_buf = a[36].view.buf;
         Py_BEGIN_ALLOW_THREADS
         double *saved = work + 8 * M + 2 * N; /* the state before a period, for a rollback */
         for (Py_ssize_t b = 0; b < B; b++) {
@@ -656,11 +665,21 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
                         law_update(law_kind[b * L + slot], law_params + (b * L + slot) * LAW_PARAM_SIZE,
                                    law_state + (b * L + slot) * LAW_STATE_SIZE, t, mv, 1, &out);
                     }
-                    u = out.torque;
+                    /* actuator dead time of d periods: the command of cycle k - d acts (the torque
+                     * acting is held until the first command arrives), as PlantRuntime does */
+                    double target = out.torque;
+                    long d = (long)delay_periods[b];
+                    if (d > 0) {
+                        double *ring = delay_buf + b * delay_cap;
+                        if (isnan(delay_first[b])) delay_first[b] = (double)k;
+                        ring[k % delay_cap] = out.torque;
+                        target = (double)(k - d) >= delay_first[b] ? ring[(k - d) % delay_cap] : applied[b];
+                    }
+                    u = target;
                     if (u < dmin[b]) u = dmin[b];
                     if (u > dmax[b]) u = dmax[b];
                     if (out.rejected) flags |= FLAG_LAW_REJECTED;
-                    if (u != out.torque) flags |= FLAG_DRIVE_SATURATED;
+                    if (u != target) flags |= FLAG_DRIVE_SATURATED;
                     double *lo = last_out + 5 * b;
                     lo[0] = out.torque; lo[1] = out.sliding_surface; lo[2] = out.equivalent; lo[3] = out.switching;
                     lo[4] = flags;
@@ -724,7 +743,7 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         Py_END_ALLOW_THREADS
     }
     free(work);
-    for (int i = 0; i < 34; i++)
+    for (int i = 0; i < 37; i++)
         if (a[i].held)
             PyBuffer_Release(&a[i].view);
     if (!ok)

@@ -5,7 +5,7 @@ One control cycle at period index k (t_k = k * control_period), for every run::
     WOB events due at k        -> weight on bit of [t_k, t_k+1)
     activation due at k        -> the law is reset from the measurement and the torque acting
     measurement                -> the law's command (its limits applied by the law)
-    drive saturation           -> the applied torque (a rig's top drive has a rating)
+    actuator delay, saturation -> the applied torque (dead time in whole periods; a top drive's rating)
     record row (every record_every periods)
     integrate [t_k, t_k+1)     -> the applied torque held (zero-order hold), exact stick/slip
 
@@ -169,6 +169,9 @@ class LoopSpec:
         Default: slot 0 from t = 0.
     wob_steps : sequence of (time [s], weight on bit [N])
     drive_limits : (min, max) [N m]
+    actuator_delay : float [s]
+        Dead time between a command and its effect, rounded up to whole control periods
+        (as :class:`drill_plant.runtime.Realism`); the torque acting is held until then.
     initial_torque : float [N m]
         Torque acting before the first command (bumpless start of the first law).
     initial_angles, initial_velocities : ndarray (N,), optional
@@ -179,6 +182,7 @@ class LoopSpec:
     activations: Sequence[tuple[float, int]] = ((0.0, 0),)
     wob_steps: Sequence[tuple[float, float]] = ()
     drive_limits: tuple[float, float] = (-math.inf, math.inf)
+    actuator_delay: float = 0.0
     initial_torque: float = 0.0
     initial_angles: np.ndarray | None = None
     initial_velocities: np.ndarray | None = None
@@ -341,6 +345,11 @@ class ClosedLoop:
         self.stop_index = np.zeros(b)
         self.overflows = np.zeros(b)
         self.last_out = np.zeros((b, 5))
+        self.delay_periods = np.array([float(period_index(check_number("actuator_delay", s.actuator_delay, 0.0),
+                                                          self.control_period)) for s in specs])
+        self.delay_cap = int(self.delay_periods.max()) + 1
+        self.delay_first = np.full(b, np.nan)
+        self.delay_buf = np.zeros((b, self.delay_cap))
         self._resume = False
 
     def hold_torque(self, torque: float | np.ndarray) -> None:
@@ -377,7 +386,8 @@ class ClosedLoop:
             rec_command=rec["command"], rec_applied=rec["applied"], rec_bit_torque=rec["bit_torque"],
             rec_wob=rec["wob"], rec_diag=rec["diag"], rec_phase=rec["phase"], rec_active=rec["active"],
             rec_flags=rec["flags"], last_out=self.last_out, resume=self._resume,
-            rec_rows=rec["command"].shape[1], rec_offset=int(offset))
+            rec_rows=rec["command"].shape[1], rec_offset=int(offset), delay_periods=self.delay_periods,
+            delay_first=self.delay_first, delay_buf=self.delay_buf, delay_cap=self.delay_cap)
         self._resume = True
         self.k += int(n_periods)
 

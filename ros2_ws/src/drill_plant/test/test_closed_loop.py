@@ -114,3 +114,29 @@ def test_bad_arguments_are_named(bad, match):
 def test_runs_of_different_sizes_are_refused():
     with pytest.raises(ValueError, match="same number of bodies"):
         run_batch([LoopSpec(P, [ConstantTorque()]), LoopSpec(load_parameters("liu_n4"), [ConstantTorque()])], 1.0)
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.03, 0.025, 0.2])
+def test_actuator_delay_matches_the_device_runtime(delay):
+    """The loop's dead time is PlantRuntime's: the command of cycle k - d acts at cycle k."""
+    from drill_plant.runtime import PlantRuntime, Realism, Watchdog
+    law_loop, law_dev = make_law("smc3"), make_law("smc3")
+    spec = LoopSpec(P, [law_loop], actuator_delay=delay, initial_torque=3300.0, drive_limits=(-60e3, 60e3))
+    loop = run_batch([spec], 20.0, 0.01).run(0)
+    rt = PlantRuntime(P, 0.01, 0.01, Realism(actuator_delay=delay, max_torque=60e3, min_torque=-60e3),
+                      Watchdog(command_timeout=1.0), active_controller="smc3", initial_torque=3300.0)
+    from drill_controller.base import Measurement
+    for k in range(2001):
+        a, v = rt.true_state()
+        if k == 0:
+            law_dev.reset(Measurement(0.0, a, v, rt.applied_torque))
+        cmd = law_dev.update(Measurement(rt.time, a, v))
+        assert cmd.torque == pytest.approx(loop.commanded_torque[k], rel=1e-9, abs=1e-6), k
+        rt.submit_command(cmd.torque, "smc3", rt.time)
+        if k < 2000:
+            rt.advance()
+            assert rt.applied_torque == pytest.approx(loop.applied_torque[k], rel=1e-9, abs=1e-6), k
+    d = int(np.ceil(delay / 0.01 - 1e-9))
+    if d:
+        assert (loop.applied_torque[:d] == 3300.0).all()
+        np.testing.assert_array_equal(loop.applied_torque[d:], loop.commanded_torque[:-d])
