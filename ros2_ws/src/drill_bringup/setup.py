@@ -34,6 +34,7 @@ setup(
             "bench = drill_bringup.bench:main",
             "beyond = drill_bringup.beyond:main",
             "reliability = drill_bringup.reliability:main",
+            "atlas = drill_bringup.atlas:main",
         ],
     },
 )

@@ -9,9 +9,9 @@ setup(
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
     package_data={package_name: ["presets/*.yaml"]},
-    # the single-simulation integrator path in C (drill_plant/integrator.py falls back to numpy without it)
+    # the compiled core: integrator, control-law kernels and the batched closed loop (required)
     ext_modules=[Extension("drill_plant._hybrid_core", ["drill_plant/_hybrid_core.c"], depends=["drill_plant/_control_laws.h"],
-                           extra_compile_args=["-O2", "-std=c99"], optional=True)],
+                           extra_compile_args=["-O2", "-std=c99"])],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

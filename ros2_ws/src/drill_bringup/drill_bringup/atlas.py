@@ -1,0 +1,312 @@
+"""Robustness atlas: ``ros2 run drill_bringup atlas SPEC.yaml --out DIR [--workers N] [--scheduler ADDR] [--resume]``.
+
+Every controller of the spec across its grid (and Monte Carlo over the true plant), through
+the batched closed loop (:mod:`drill_plant.closed_loop`), on Dask ``distributed``: an
+embedded LocalCluster (one worker process per core) or a running scheduler. A task is a
+chunk of runs of one string size; its rows are written to ``DIR/chunks/`` as it finishes, so
+an interrupted atlas loses at most the chunks in flight and ``--resume`` completes it.
+
+Outputs: ``atlas.csv`` (one row per run, sorted by run id), ``atlas.json`` (spec, versions,
+git revision, wall time, success rates with 95 % Wilson intervals per controller and per
+cell) and figures (``--figures``, default on): success-rate maps, settling-time
+distributions, example failures.
+
+``settled``: bit and table speed inside the settling bands of drill_controller.metrics
+(|w_t - W_d| < 0.05, |w_b - W_d| < 0.01 rad/s) over the whole last 20 s. ``utr``:
+(W_d - min bit speed over the last 20 s) / W_d (Aarsnes & van de Wouw 2019).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from drill_controller.metrics import BIT_BAND, TABLE_BAND, run_metrics
+from drill_controller.registry import law_parameters, make_law
+from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
+
+from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec, parse_spec
+from .provenance import git_revision, machine
+
+WINDOW = 20.0
+METRICS = ["settled", "settling_time", "stick_events_after_switch_on", "ssi_last_window", "utr",
+           "bit_speed_mean_last_window", "torque_peak_to_peak", "torque_total_variation_per_s", "diverged"]
+DEFAULT_CHUNK = 50
+
+
+# -- one run ---------------------------------------------------------------------
+def loop_spec_of(spec: AtlasSpec, run: dict[str, Any]) -> tuple[LoopSpec, float, float]:
+    """(LoopSpec, target speed, switch-on time) of one atlas run."""
+    base = spec.base
+    cell = {k: run[k] for k in spec.grid_keys}
+    drawn = {k: run[k] for k in spec.sampled_parameters()} if run["sample"] >= 0 else {}
+    params = spec.plant_parameters(cell, drawn)
+    acts = base.activations
+    pre = [e for e in acts[:-1]]
+    laws, activations = [], []
+    for e in pre:
+        laws.append(base.make_controller(e.activate))
+        activations.append((e.time, len(laws) - 1))
+    law, law_params = spec.law_spec(run["controller"], cell)
+    tested = make_law(law, law_params, name=run["controller"])
+    laws.append(tested)
+    switch_on = acts[-1].time if len(acts) > 1 else 0.0
+    activations.append((switch_on, len(laws) - 1))
+    max_torque = cell.get("max_torque", math.inf)
+    ls = LoopSpec(params, laws, activations, base.wob_steps, drive_limits=(-max_torque, max_torque),
+                  actuator_delay=cell.get("actuator_delay", 0.0))
+    return ls, float(getattr(tested, "target_speed", math.nan)), switch_on
+
+
+def run_row(spec: AtlasSpec, run: dict[str, Any], result: RunResult, target: float, switch_on: float) -> dict:
+    """The CSV row of one run: its identity, grid cell, sample, drawn parameters and metrics."""
+    m = run_metrics(result, target, switch_on, WINDOW)
+    last = result.time >= result.time[-1] - WINDOW
+    diverged = result.status != "completed"
+    settled = (not diverged and math.isfinite(target)
+               and bool(np.all(np.abs(result.bit_speed[last] - target) < BIT_BAND))
+               and bool(np.all(np.abs(result.table_speed[last] - target) < TABLE_BAND)))
+    utr = (target - float(np.min(result.bit_speed[last]))) / target if math.isfinite(target) and target else math.nan
+    row = {k: v for k, v in run.items() if k != "cell"}
+    row.update({"settled": settled, "settling_time": m["settling_time"] if not diverged else None,
+                "stick_events_after_switch_on": m["stick_events_after_switch_on"],
+                "ssi_last_window": m["ssi_last_window"], "utr": utr,
+                "bit_speed_mean_last_window": m["bit_speed_mean_last_window"],
+                "torque_peak_to_peak": m["torque_peak_to_peak"],
+                "torque_total_variation_per_s": m["torque_total_variation_per_s"], "diverged": diverged})
+    return row
+
+
+def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunResult]:
+    """Full records of some runs (one batch): for example figures and tests."""
+    built = [loop_spec_of(spec, r) for r in runs]
+    base = spec.base
+    batch = run_batch([b[0] for b in built], base.duration, base.control_period, base.step)
+    return [batch.run(i) for i in range(len(runs))]
+
+
+def run_chunk(spec_source: dict[str, Any], runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A Dask task: the rows of a chunk of runs (all of one string size), through one batch."""
+    spec = parse_spec(spec_source, spec_source.get("name", "spec"))
+    base = spec.base
+    built = [loop_spec_of(spec, r) for r in runs]
+    batch = run_batch([b[0] for b in built], base.duration, base.control_period, base.step)
+    return [run_row(spec, r, batch.run(i), b[1], b[2]) for i, (r, b) in enumerate(zip(runs, built))]
+
+
+# -- chunks and files ------------------------------------------------------------
+def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]], size: int) -> list[list[dict[str, Any]]]:
+    """Runs grouped by string size (a batch needs one), then cut into chunks of ``size``: fixed by the spec."""
+    by_size: dict[int, list[dict[str, Any]]] = {}
+    for r in runs:
+        n = spec.plant_parameters({k: r[k] for k in spec.grid_keys}).n_bodies
+        by_size.setdefault(n, []).append(r)
+    out = []
+    for n in sorted(by_size):
+        group = by_size[n]
+        out += [group[i:i + size] for i in range(0, len(group), size)]
+    return out
+
+
+def columns_of(spec: AtlasSpec) -> list[str]:
+    return ["run_id", "controller", *spec.grid_keys, "sample", *spec.sampled_parameters(), *METRICS]
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    return str(v)
+
+
+def write_rows(path: Path, columns: list[str], rows: Iterable[dict[str, Any]]) -> None:
+    """CSV written whole to a temporary file, then renamed: a chunk file is complete or absent."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([_fmt(r.get(c)) for c in columns])
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(buf.getvalue())
+    os.replace(tmp, path)
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95 % Wilson score interval of a rate."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = successes / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return (max(0.0, c - h), min(1.0, c + h))
+
+
+def summary(spec: AtlasSpec, rows: list[dict[str, str]]) -> dict[str, Any]:
+    """Success rates (settled) with Wilson intervals, per controller and per controller and cell."""
+    out: dict[str, Any] = {}
+    for name in spec.controllers:
+        mine = [r for r in rows if r["controller"] == name]
+        ok = sum(r["settled"] == "true" for r in mine)
+        lo, hi = wilson(ok, len(mine))
+        cells = {}
+        for ci, cell in enumerate(spec.cells()):
+            sel = [r for r in mine if all(str(r[k]) == _fmt(v) for k, v in cell.items())]
+            k = sum(r["settled"] == "true" for r in sel)
+            clo, chi = wilson(k, len(sel))
+            cells[json.dumps(cell, sort_keys=True)] = {"runs": len(sel), "settled": k,
+                                                        "rate": k / len(sel) if sel else math.nan,
+                                                        "wilson95": [clo, chi],
+                                                        "diverged": sum(r["diverged"] == "true" for r in sel)}
+        out[name] = {"runs": len(mine), "settled": ok, "rate": ok / len(mine) if mine else math.nan,
+                     "wilson95": [lo, hi], "diverged": sum(r["diverged"] == "true" for r in mine), "cells": cells}
+    return out
+
+
+# -- running -----------------------------------------------------------------------
+class Progress:
+    """One terminal line: runs done, runs per second, time left."""
+
+    def __init__(self, total: int, done: int = 0, stream=sys.stderr) -> None:
+        self.total, self.done, self.stream = total, done, stream
+        self.t0, self._start_done, self._last = time.monotonic(), done, 0.0
+
+    def update(self, n: int) -> None:
+        self.done += n
+        now = time.monotonic()
+        if now - self._last < 0.2 and self.done < self.total:
+            return
+        self._last = now
+        rate = (self.done - self._start_done) / max(now - self.t0, 1e-9)
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 30
+        filled = int(width * self.done / max(self.total, 1))
+        eta = f"{int(left // 60)}:{int(left % 60):02d}" if math.isfinite(left) else "?"
+        self.stream.write(f"\ratlas [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs, "
+                          f"{rate:.1f} runs/s, {eta} left ")
+        if self.done >= self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _client(workers: int | None, scheduler: str | None):
+    from distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler), None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler: str | None = None,
+              resume: bool = False, chunk_size: int = DEFAULT_CHUNK, progress: bool = True,
+              stop_after: int | None = None) -> dict[str, Any]:
+    """Run (or finish) an atlas into ``out``; return the summary written to atlas.json.
+
+    ``stop_after`` ends after that many chunks have been written (an interrupted atlas, for tests).
+    """
+    t0 = time.perf_counter()
+    runs = spec.runs()
+    chunks = chunks_of(spec, runs, chunk_size)
+    columns = columns_of(spec)
+    cdir = out / "chunks"
+    marker = out / "atlas_spec.json"
+    if resume:
+        if not marker.exists():
+            raise AtlasSpecError(f"--resume: {out} holds no atlas to resume")
+        prev = json.loads(marker.read_text())
+        if prev.get("digest") != spec.digest() or prev.get("chunk_size") != chunk_size:
+            raise AtlasSpecError(f"--resume: {out} holds an atlas of another spec or chunk size")
+    else:
+        if cdir.exists():
+            shutil.rmtree(cdir)
+    cdir.mkdir(parents=True, exist_ok=True)
+    marker.write_text(json.dumps({"digest": spec.digest(), "chunk_size": chunk_size, "spec": spec.source},
+                                 indent=1, default=str))
+    todo = [i for i in range(len(chunks)) if not (cdir / f"chunk_{i:05d}.csv").exists()]
+    done_runs = sum(len(c) for i, c in enumerate(chunks) if i not in set(todo))
+    bar = Progress(len(runs), done_runs) if progress else None
+    written = 0
+    if todo:
+        client, cluster = _client(workers, scheduler)
+        try:
+            from distributed import as_completed
+            futures = {client.submit(run_chunk, spec.source, chunks[i], pure=False): i for i in todo}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                write_rows(cdir / f"chunk_{i:05d}.csv", columns, fut.result())
+                written += 1
+                if bar:
+                    bar.update(len(chunks[i]))
+                if stop_after is not None and written >= stop_after:
+                    for f in futures:
+                        f.cancel()
+                    return {}
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    rows = [r for i in range(len(chunks)) for r in read_rows(cdir / f"chunk_{i:05d}.csv")]
+    rows.sort(key=lambda r: int(r["run_id"]))
+    write_rows(out / "atlas.csv", columns, rows)
+    result = {"name": spec.name, "spec": spec.source, "runs": len(rows), "chunks": len(chunks),
+              "chunk_size": chunk_size, "wall_s": time.perf_counter() - t0,
+              "workers": workers or (None if scheduler else os.cpu_count()), "scheduler": scheduler,
+              "git_revision": git_revision(), "machine": machine(), "controllers": summary(spec, rows)}
+    (out / "atlas.json").write_text(json.dumps(result, indent=1, default=str))
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("spec", help="atlas spec (YAML)")
+    ap.add_argument("--out", required=True, help="output folder")
+    ap.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
+    ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786)")
+    ap.add_argument("--resume", action="store_true", help="finish an interrupted atlas in --out")
+    ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per task")
+    ap.add_argument("--no-figures", action="store_true")
+    args = ap.parse_args(argv)
+    if args.workers is not None and args.workers < 1 or args.chunk_size < 1:
+        print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        spec = load_spec(args.spec)
+        out = Path(args.out)
+        summary_ = run_atlas(spec, out, args.workers, args.scheduler, args.resume, args.chunk_size)
+    except AtlasSpecError as exc:
+        print(f"atlas: {exc}", file=sys.stderr)
+        return 2
+    if not args.no_figures:
+        from .atlas_figures import make_figures
+        for p in make_figures(spec, out):
+            print(f"figure: {p}")
+    for name, s in summary_["controllers"].items():
+        lo, hi = s["wilson95"]
+        print(f"{name}: settled {s['settled']}/{s['runs']} = {100 * s['rate']:.1f} % "
+              f"[{100 * lo:.1f}, {100 * hi:.1f}] (95 % Wilson), diverged {s['diverged']}")
+    print(f"atlas: {summary_['runs']} runs in {summary_['wall_s']:.1f} s -> {out / 'atlas.csv'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""Atlas specs: validation names the key; expansion is fixed by the spec alone."""
+import pytest
+
+from drill_bringup.atlas import chunks_of, wilson
+from drill_bringup.atlas_spec import AtlasSpecError, parse_spec
+
+GOOD = {"name": "t", "base": "fig9_smc3", "controllers": ["smc1", "smc3"],
+        "grid": {"preset": ["liu", "liu_n4"], "target_speed": [2.0, 4.0]},
+        "uncertainty": {"samples": 3, "seed": 7, "bounds_scale": 2.0, "relative": {"static_friction_coefficient": 0.1}}}
+
+
+def test_expansion_crosses_controllers_cells_and_samples():
+    spec = parse_spec(GOOD)
+    runs = spec.runs()
+    assert len(runs) == 2 * 4 * 3 and [r["run_id"] for r in runs] == list(range(24))
+    assert spec.sampled_parameters() == ["pipe_damping", "pipe_stiffness", "static_friction_coefficient",
+                                         "table_inertia", "table_viscous_damping"]
+    # the true plants depend on (seed, cell, sample), not on the controller
+    smc1 = [r for r in runs if r["controller"] == "smc1"]
+    smc3 = [r for r in runs if r["controller"] == "smc3"]
+    for a, b in zip(smc1, smc3):
+        assert {k: v for k, v in a.items() if k not in ("run_id", "controller")} == \
+               {k: v for k, v in b.items() if k not in ("run_id", "controller")}
+    # within 2x the Table-2 bounds around the estimates (J_t-hat 800, M_jt 150)
+    assert all(500.0 <= r["table_inertia"] <= 1100.0 for r in runs)
+    assert len({r["table_inertia"] for r in smc1}) == len(smc1)
+
+
+def test_chunks_hold_one_string_size_and_do_not_depend_on_workers():
+    spec = parse_spec(GOOD)
+    chunks = chunks_of(spec, spec.runs(), 5)
+    for c in chunks:
+        assert len({r["preset"] for r in c}) == 1 and len(c) <= 5
+    assert sorted(r["run_id"] for c in chunks for r in c) == list(range(24))
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"controllers": ["smc9"]}, "controllers: unknown controller 'smc9'"),
+    ({"controllers": []}, "controllers must be"),
+    ({"grid": {"preset": ["moon"]}}, "grid.preset must list presets"),
+    ({"grid": {"weight_on_bit": [-1.0]}}, "grid.weight_on_bit values must be finite numbers >= 0"),
+    ({"grid": {"flux": [1.0]}}, "grid.flux: unknown key"),
+    ({"grid": {"target_speed": "fast"}}, "grid.target_speed must be a non-empty list"),
+    ({"grid": {"surface_gain": [-0.3]}}, "surface_gain must be a finite number > 0"),
+    ({"uncertainty": {"samples": -2}}, "uncertainty.samples must be an integer >= 0"),
+    ({"uncertainty": {"relative": {"warp": 0.1}}}, "uncertainty.relative.warp: not a plant parameter"),
+    ({"base": "nope"}, "base: unknown scenario 'nope'"),
+    ({"colour": "red"}, "unknown key"),
+])
+def test_a_bad_spec_names_the_key(change, match):
+    with pytest.raises(AtlasSpecError, match=match):
+        parse_spec({**GOOD, **change})
+
+
+@pytest.mark.parametrize("k, n, lo, hi", [(0, 10, 0.0, 0.2775), (10, 10, 0.7225, 1.0), (50, 100, 0.4038, 0.5962)])
+def test_wilson_interval(k, n, lo, hi):
+    a, b = wilson(k, n)
+    assert a == pytest.approx(lo, abs=1e-4) and b == pytest.approx(hi, abs=1e-4)

@@ -1,0 +1,80 @@
+"""The robustness atlas as a user runs it: on a Dask LocalCluster, resumable, reproducible."""
+import csv
+import json
+import subprocess
+
+import pytest
+import yaml
+
+from drill_bringup.atlas import run_atlas
+from drill_bringup.atlas_spec import parse_spec
+from drill_bringup.processes import find_executable, node_env
+from drill_bringup.scenario import load_scenario, run_offline
+
+TINY = {"name": "tiny", "base": "fig9_smc3", "controllers": ["smc3", "stiff_pi"],
+        "grid": {"preset": ["liu", "liu_n4"], "target_speed": [3.0, 4.0]},
+        "uncertainty": {"samples": 2, "seed": 3, "bounds_scale": 1.0}}
+
+
+def _csv(path):
+    return (path / "atlas.csv").read_text()
+
+
+@pytest.fixture(scope="module")
+def two_workers(tmp_path_factory):
+    out = tmp_path_factory.mktemp("atlas2")
+    summary = run_atlas(parse_spec(TINY), out, workers=2, chunk_size=3, progress=False)
+    return out, summary
+
+
+def test_two_workers_give_every_run_and_a_summary(two_workers):
+    out, summary = two_workers
+    rows = list(csv.DictReader(open(out / "atlas.csv")))
+    assert [int(r["run_id"]) for r in rows] == list(range(16))
+    assert {r["controller"] for r in rows} == {"smc3", "stiff_pi"}
+    assert all(r["diverged"] in ("true", "false") and r["settled"] in ("true", "false") for r in rows)
+    s = json.loads((out / "atlas.json").read_text())
+    assert s["runs"] == 16 and s["git_revision"] and set(s["controllers"]) == {"smc3", "stiff_pi"}
+    lo, hi = s["controllers"]["smc3"]["wilson95"]
+    assert 0.0 <= lo <= s["controllers"]["smc3"]["rate"] <= hi <= 1.0
+
+
+def test_one_worker_gives_the_identical_atlas(two_workers, tmp_path):
+    out2, _ = two_workers
+    run_atlas(parse_spec(TINY), tmp_path, workers=1, chunk_size=3, progress=False)
+    assert _csv(tmp_path) == _csv(out2)
+
+
+def test_a_resumed_atlas_equals_an_uninterrupted_one(two_workers, tmp_path):
+    out2, _ = two_workers
+    spec = parse_spec(TINY)
+    assert run_atlas(spec, tmp_path, workers=2, chunk_size=3, progress=False, stop_after=2) == {}
+    assert not (tmp_path / "atlas.csv").exists()
+    partial = sorted(p.name for p in (tmp_path / "chunks").glob("chunk_*.csv"))
+    assert 2 <= len(partial) < 6
+    run_atlas(spec, tmp_path, workers=2, chunk_size=3, progress=False, resume=True)
+    assert _csv(tmp_path) == _csv(out2)
+
+
+def test_the_nominal_fig9_point_settles_as_in_the_paper_reproduction(tmp_path):
+    summary = run_atlas(parse_spec({"name": "nominal", "base": "fig9_smc3", "controllers": ["smc3"]}),
+                        tmp_path, workers=1, progress=False)
+    row = next(csv.DictReader(open(tmp_path / "atlas.csv")))
+    off = run_offline(load_scenario("fig9_smc3")).metrics()
+    assert row["settled"] == "true" and summary["controllers"]["smc3"]["settled"] == 1
+    assert float(row["settling_time"]) == pytest.approx(off["settling_time"], abs=1e-9)
+
+
+def test_the_command_refuses_a_bad_spec_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**TINY, "grid": {"target_speed": [3.0], "warp": [1.0]}}))
+    out = tmp_path / "never"
+    p = subprocess.run([str(find_executable("drill_bringup", "atlas")), str(bad), "--out", str(out)],
+                       capture_output=True, text=True, env=node_env(), timeout=120)
+    assert p.returncode == 2 and "grid.warp: unknown key" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("grid: [unclosed")
+    p = subprocess.run([str(find_executable("drill_bringup", "atlas")), str(broken), "--out", str(out)],
+                       capture_output=True, text=True, env=node_env(), timeout=120)
+    assert p.returncode == 2 and "broken YAML" in p.stderr and not out.exists()
