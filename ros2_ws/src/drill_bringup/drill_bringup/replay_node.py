@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--remap", nargs="*", default=[], help="from:=to topic remappings")
     ap.add_argument("--loop", action="store_true")
     ap.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
-                    help="start once every replayed topic has N matched subscribers (default: start after "
+                    help="start once N subscribers are matched on a replayed topic (default: start after "
                          "1 s of discovery)")
     ap.add_argument("--wait-timeout", type=float, default=30.0, help="longest wait for --wait-subscribers [s]")
     args, ros_args = ap.parse_known_args(argv if argv is not None else sys.argv[1:])
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
             pubs[topic] = node.create_publisher(TOPICS[topic][0], remap.get(topic, topic), REPLAY_QOS[topic])
     if args.wait_subscribers > 0:
         deadline = time.monotonic() + args.wait_timeout
-        while any(p.get_subscription_count() < args.wait_subscribers for p in pubs.values()):
+        while max(p.get_subscription_count() for p in pubs.values()) < args.wait_subscribers:
             if time.monotonic() > deadline:
                 print(f"replay: fewer than {args.wait_subscribers} subscriber(s) after {args.wait_timeout:g} s",
                       file=sys.stderr)
