@@ -10,6 +10,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.serialization import deserialize_message
 
@@ -75,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             rclpy.spin_once(node, timeout_sec=0.05)
     else:
         time.sleep(1.0)  # discovery: without --wait-subscribers a replay cannot know who will listen
+    acked = False
     try:
         while True:
             t0_bag, t0 = msgs[0][0], time.monotonic()
@@ -86,6 +88,11 @@ def main(argv: list[str] | None = None) -> int:
                     if delay > 0:
                         time.sleep(delay)
                 pubs[topic].publish(deserialize_message(data, TOPICS[topic][0]))
+                if args.wait_subscribers > 0 and not acked:
+                    # matched on our side is not matched on theirs: the first message acknowledged
+                    # by every subscriber means they all receive the rest (timing restarts after it)
+                    pubs[topic].wait_for_all_acked(Duration(seconds=args.wait_timeout))
+                    acked, t0 = True, time.monotonic() - ((t - t0_bag) * 1e-9 / args.rate if args.rate > 0 else 0)
                 rclpy.spin_once(node, timeout_sec=0)
             if not args.loop:
                 break
