@@ -1,5 +1,5 @@
 # Every target does its own set-up (venv, pinned wheels, colcon build).
-.PHONY: setup test test-all demo figures paper bench clean
+.PHONY: setup test test-all demo figures paper bench robustness clean
 
 setup:
 	bash scripts/setup.sh
@@ -18,6 +18,9 @@ figures:
 
 bench:
 	bash scripts/bench.sh
+
+robustness:
+	bash scripts/robustness.sh
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log

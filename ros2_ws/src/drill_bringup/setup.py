@@ -8,7 +8,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["scenarios/*.yaml"]},
+    package_data={package_name: ["scenarios/*.yaml", "atlases/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -35,6 +35,7 @@ setup(
             "beyond = drill_bringup.beyond:main",
             "reliability = drill_bringup.reliability:main",
             "atlas = drill_bringup.atlas:main",
+            "robustness = drill_bringup.robustness:main",
         ],
     },
 )

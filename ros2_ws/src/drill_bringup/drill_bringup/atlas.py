@@ -278,7 +278,9 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("spec", help="atlas spec (YAML)")
+    ap.add_argument("spec", help="atlas spec (YAML file, or the name of a shipped one: nominal, uncertainty, "
+                                 "strings, drive)")
+    ap.add_argument("--samples", type=int, default=None, help="override uncertainty.samples")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786)")
@@ -290,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
         print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)
         return 2
     try:
-        spec = load_spec(args.spec)
+        spec = load_spec(args.spec, args.samples)
         out = Path(args.out)
         summary_ = run_atlas(spec, out, args.workers, args.scheduler, args.resume, args.chunk_size)
     except AtlasSpecError as exc:

@@ -53,6 +53,9 @@ UNCERTAIN = {
 }
 
 
+ATLAS_DIR = Path(__file__).resolve().parent / "atlases"
+
+
 class AtlasSpecError(ValueError):
     """A spec is invalid; the message names the key."""
 
@@ -239,7 +242,12 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
     return spec
 
 
-def load_spec(path: str | Path) -> AtlasSpec:
-    """Read and validate a spec file (AtlasSpecError on any problem)."""
-    data, path = read_yaml(path, "atlas spec", AtlasSpecError)
+def load_spec(path: str | Path, samples: int | None = None) -> AtlasSpec:
+    """Read and validate a spec file, or a shipped spec by name (``atlases/<name>.yaml``).
+
+    ``samples`` overrides ``uncertainty.samples`` (a larger or smaller study of the same spec).
+    """
+    data, path = read_yaml(path, "atlas spec", AtlasSpecError, ATLAS_DIR)
+    if samples is not None and isinstance(data, Mapping) and isinstance(data.get("uncertainty"), Mapping):
+        data = {**data, "uncertainty": {**data["uncertainty"], "samples": samples}}
     return parse_spec(data, str(path))

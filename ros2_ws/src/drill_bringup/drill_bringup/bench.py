@@ -130,6 +130,40 @@ def bench_offline(smoke: bool) -> dict:
     return res
 
 
+def bench_atlas(smoke: bool, out: Path) -> dict:
+    """An SMC-III atlas of 10,000 Monte Carlo runs (Liu, 200 s, 10 ms) on a 2-worker LocalCluster, start-up included.
+
+    Baselines in the same run: the same runs one at a time through the compiled single-run path
+    (a batch of one each) and through the Python-sampled path, each timed on a subset and scaled.
+    """
+    from .atlas import loop_spec_of, run_atlas
+    from .atlas_spec import parse_spec
+    n = 200 if smoke else 10000
+    spec = parse_spec({"name": "bench_atlas", "base": "fig9_smc3", "controllers": ["smc3"],
+                       "uncertainty": {"samples": n, "seed": 5, "bounds_scale": 1.0}})
+    t0 = time.perf_counter()
+    summary = run_atlas(spec, out / "bench_atlas", workers=2, progress=False)
+    wall = time.perf_counter() - t0
+    runs = spec.runs()
+    subset = runs[:10 if smoke else 40]
+    base = spec.base
+    t0 = time.perf_counter()
+    for r in subset:
+        run_batch([loop_spec_of(spec, r)[0]], base.duration, base.control_period, base.step)
+    single = (time.perf_counter() - t0) / len(subset)
+    few = subset[:3]
+    t0 = time.perf_counter()
+    for r in few:
+        ls = loop_spec_of(spec, r)[0]
+        law = ls.laws[1]
+        simulate(ls.params, _python_sampled(law), base.duration, base.control_period)
+    python_single = (time.perf_counter() - t0) / len(few)
+    return {"runs": n, "workers": 2, "wall_s": wall, "runs_per_s": n / wall,
+            "settled": summary["controllers"]["smc3"]["settled"],
+            "single_compiled_s_per_run": single, "single_python_sampled_s_per_run": python_single,
+            "ratio_vs_single_compiled": single * n / wall, "ratio_vs_single_python_sampled": python_single * n / wall}
+
+
 def bench_fig4(smoke: bool, out: Path) -> dict:
     exe = processes.find_executable("drill_plant", "bifurcation")
     args = ["--out", str(out / "fig4_bench.png")]
@@ -330,6 +364,7 @@ def bench_memory(smoke: bool, log_dir: Path) -> dict:
 TARGETS = [
     ("batched SMC-III closed loop, B = 1000, 200 s, 10 ms [sim s / wall s]", lambda r: r["offline"]["batch"]["sim_s_per_wall_s"], ">= 10000", lambda v: v >= 10000),
     ("one SMC-III run, 200 s at 1 kHz [s]", lambda r: r["offline"]["1000 Hz smc3"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
+    ("atlas of 10,000 SMC-III runs, 2 workers, start-up included [s]", lambda r: r["atlas"]["wall_s"], "<= 180 s", lambda v: v <= 180.0),
     ("default Fig. 4 diagram", lambda r: r["fig4"]["wall_s"], "<= 120 s", lambda v: v <= 120.0),
     ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"], ">= 1000", lambda v: v >= 1000),
     ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.5", lambda v: v >= 0.5),
@@ -377,6 +412,14 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           f"{o['open_loop_batch']['duration_s']:g} s, the Fig. 4 sweep): "
           f"{o['open_loop_batch']['sim_s_per_wall_s']:,.0f} simulated s per wall s. Default Fig. 4 "
           f"(1,880 runs of 300 s, 2 processes): {r['fig4']['wall_s']:.1f} s.", "",
+          "## Robustness atlas", "",
+          f"`run_atlas` of {r['atlas']['runs']:,} SMC-III runs (Liu within the Table-2 bounds, Fig. 9 timeline, 200 s, "
+          f"10 ms) on a LocalCluster of {r['atlas']['workers']} worker processes, cluster start-up and CSV included: "
+          f"**{r['atlas']['wall_s']:.1f} s** ({r['atlas']['runs_per_s']:.0f} runs/s; {r['atlas']['settled']:,} settled). "
+          f"The same runs one at a time: {r['atlas']['single_compiled_s_per_run'] * 1e3:.1f} ms each through the "
+          f"compiled single-run path (ratio **{r['atlas']['ratio_vs_single_compiled']:.1f}x**), "
+          f"{r['atlas']['single_python_sampled_s_per_run']:.2f} s each through the Python-sampled path "
+          f"(ratio {r['atlas']['ratio_vs_single_python_sampled']:.0f}x).", "",
           "## ROS graph", ""]
     ls = r["lockstep"]
     L += [f"Lockstep (plant + constant controller, {ls['steps']} steps): "
@@ -420,6 +463,7 @@ def main(argv: list[str] | None = None) -> int:
     work = Path(tempfile.mkdtemp(prefix="drill_bench_"))
     r: dict = {"machine": machine()}
     steps = [("offline", lambda: bench_offline(args.smoke)),
+             ("atlas", lambda: bench_atlas(args.smoke, work)),
              ("fig4", lambda: bench_fig4(args.smoke, work)),
              ("lockstep", lambda: bench_lockstep(args.smoke, work)),
              ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work) for hz in (100.0, 1000.0)]),

@@ -1,0 +1,12 @@
+name: drive
+description: "Actuator dead time x drive torque rating at the nominal point (3 rad/s, 30 kN), with the
+  Table-2 uncertainty (1x), every controller."
+base: fig9_smc3
+controllers: [smc1, smc2, smc3, baseline, stiff_pi, soft_torque, z_torque]
+grid:
+  actuator_delay: [0.0, 0.05, 0.1, 0.2, 0.5]
+  max_torque: [60000.0, 8000.0, 5000.0, 4000.0]
+uncertainty:
+  samples: 20
+  seed: 2
+  bounds_scale: 1.0
