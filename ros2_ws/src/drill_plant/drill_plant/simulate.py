@@ -140,8 +140,11 @@ def _record_diagnostics(out: Any, k: int, size: int, store: dict[str, np.ndarray
 
 
 @dataclass
-class BatchResult:
-    """Recorded speeds of a batch of constant-torque simulations.
+class OpenLoopBatch:
+    """Recorded speeds of a batch of constant-torque simulations (the open-loop sweep of Fig. 4).
+
+    Speeds and phases only, from ``record_from`` on: a diagram of thousands of long runs
+    keeps what it plots. A closed-loop batch is :class:`drill_plant.closed_loop.BatchResult`.
 
     Attributes
     ----------
@@ -160,7 +163,7 @@ def simulate_batch(params: DrillStringParameters, torques: np.ndarray, duration:
                    weights_on_bit: np.ndarray | float | None = None,
                    record_period: float = 0.01, record_from: float = 0.0,
                    step: float = DEFAULT_STEP,
-                   progress: Callable[[float], None] | None = None) -> BatchResult:
+                   progress: Callable[[float], None] | None = None) -> OpenLoopBatch:
     """Run B independent constant-torque simulations at once (vectorised).
 
     Parameters
@@ -197,5 +200,5 @@ def simulate_batch(params: DrillStringParameters, torques: np.ndarray, duration:
             phase = integ.advance(state, record_period, u, wob)
             if progress is not None:
                 progress((k + 1) / n_ticks)
-    return BatchResult(np.arange(first, n_ticks + 1) * record_period, ts, bs, ph)
+    return OpenLoopBatch(np.arange(first, n_ticks + 1) * record_period, ts, bs, ph)
 
