@@ -24,6 +24,7 @@ same true strings and the atlas is the same whatever the worker count.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -127,7 +128,8 @@ class AtlasSpec:
         overrides = dict(self.base.plant_overrides)
         overrides.update({k: v for k, v in cell.items() if k in PLANT_FIELDS})
         overrides.update(drawn or {})
-        return load_parameters(cell.get("preset", self.base.preset), **overrides)
+        preset = _preset(cell.get("preset", self.base.preset))
+        return preset.replace(**overrides) if overrides else preset
 
     def law_spec(self, controller: str, cell: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
         """(law, params) of a controller in a cell: grid controller parameters and target applied."""
@@ -138,6 +140,12 @@ class AtlasSpec:
             if key in known and key not in PLANT_FIELDS | DRIVE_KEYS | {"preset"}:
                 params[key] = value
         return spec["law"], params
+
+
+@functools.lru_cache(maxsize=None)
+def _preset(name: str) -> DrillStringParameters:
+    """A preset read once per process (a chunk builds hundreds of strings from it)."""
+    return load_parameters(name)
 
 
 def _number_list(where: str, values: Any, minimum: float | None = None) -> list[float]:

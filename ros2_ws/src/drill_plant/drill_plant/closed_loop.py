@@ -363,12 +363,25 @@ class ClosedLoop:
         return self.k * self.control_period
 
     def _records(self, rows: int) -> dict[str, np.ndarray]:
+        # empty, not filled: the loop writes every row of a running run (filling first would touch
+        # every page twice); rows a stopped run never reached are set by _blank_stopped
         b, m = self.batch, 2 * self.n_bodies + 3
-        return {"states": np.full((b, rows, m), np.nan), "command": np.full((b, rows), np.nan),
-                "applied": np.full((b, rows), np.nan), "bit_torque": np.full((b, rows), np.nan),
-                "wob": np.full((b, rows), np.nan), "diag": np.full((b, rows, 3), np.nan),
-                "phase": np.full((b, rows), -1, dtype=np.int8), "active": np.full((b, rows), -1, dtype=np.int8),
+        return {"states": np.empty((b, rows, m)), "command": np.empty((b, rows)),
+                "applied": np.empty((b, rows)), "bit_torque": np.empty((b, rows)),
+                "wob": np.empty((b, rows)), "diag": np.empty((b, rows, 3)),
+                "phase": np.empty((b, rows), dtype=np.int8), "active": np.empty((b, rows), dtype=np.int8),
                 "flags": np.zeros((b, rows), dtype=np.int8)}
+
+    def _blank_stopped(self, rec: dict[str, np.ndarray], k0: int, record_every: int) -> None:
+        """NaN (phase and active -1) in the rows after the period where a run stopped."""
+        rows = rec["command"].shape[1]
+        k_rows = k0 + np.arange(rows) * record_every
+        for b in np.flatnonzero(self.status != 0):
+            after = k_rows > self.stop_index[b]
+            for name in ("states", "command", "applied", "bit_torque", "wob", "diag"):
+                rec[name][b, after] = np.nan
+            rec["phase"][b, after] = -1
+            rec["active"][b, after] = -1
 
     def _cycle(self, n_periods: int, record_every: int, rec: dict[str, np.ndarray], offset: int) -> None:
         """Cycles k .. k + n_periods into rows offset, offset + 1, ... of ``rec``; k advances."""
@@ -412,6 +425,7 @@ class ClosedLoop:
         rec = self._records(n_periods // record_every + 1)
         k0 = self.k
         self._cycle(n_periods, record_every, rec, 0)
+        self._blank_stopped(rec, k0, record_every)
         return self._result(rec, k0, record_every)
 
     def run_sampled(self, torque: Callable[[int, np.ndarray], np.ndarray], n_periods: int) -> BatchResult:
@@ -429,6 +443,7 @@ class ClosedLoop:
             if (self.status != 0).all():
                 break
         self.k = k0 + n_periods
+        self._blank_stopped(rec, k0, 1)
         return self._result(rec, k0, 1)
 
 

@@ -7,6 +7,6 @@ grid:
   actuator_delay: [0.0, 0.05, 0.1, 0.2, 0.5]
   max_torque: [60000.0, 8000.0, 5000.0, 4000.0]
 uncertainty:
-  samples: 20
+  samples: 40
   seed: 2
   bounds_scale: 1.0

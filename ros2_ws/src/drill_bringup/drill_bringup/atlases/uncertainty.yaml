@@ -7,7 +7,7 @@ grid:
   target_speed: [2.0, 3.0, 4.0, 6.0, 8.0]
   weight_on_bit: [20000.0, 30000.0, 40000.0, 50000.0]
 uncertainty:
-  samples: 50
+  samples: 100
   seed: 1
   bounds_scale: 1.0
   relative: {static_friction_coefficient: 0.1, coulomb_friction_coefficient: 0.1}
