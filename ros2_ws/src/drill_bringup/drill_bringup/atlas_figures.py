@@ -36,8 +36,12 @@ def success_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[Path]:
     xs = spec.grid[xk]
     ys = spec.grid[yk] if yk else [None]
     names = list(spec.controllers)
-    fig, axs = plt.subplots(1, len(names), figsize=(3.2 * len(names) + 1, 3.2), squeeze=False)
-    for ax, name in zip(axs[0], names):
+    ncols = min(4, len(names))
+    nrows = math.ceil(len(names) / ncols)
+    fig, axs = plt.subplots(nrows, ncols, figsize=(3.4 * ncols, 3.0 * nrows), squeeze=False)
+    for ax in axs.ravel()[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(axs.ravel(), names):
         rate = np.full((len(ys), len(xs)), np.nan)
         counts = np.zeros((len(ys), len(xs)), dtype=int)
         for i, y in enumerate(ys):
@@ -47,7 +51,7 @@ def success_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[Path]:
                 if sel:
                     rate[i, j] = np.mean([r["settled"] == "true" for r in sel])
                     counts[i, j] = len(sel)
-        im = ax.imshow(100 * rate, origin="lower", cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
+        ax.imshow(100 * rate, origin="lower", cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
         for i in range(len(ys)):
             for j in range(len(xs)):
                 if counts[i, j]:
@@ -58,8 +62,8 @@ def success_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[Path]:
         if yk:
             ax.set_ylabel(yk)
         ax.set_title(name, fontsize=9)
-    fig.colorbar(im, ax=axs[0].tolist(), label="settled [%]", shrink=0.8)
-    fig.suptitle(f"{spec.name}: share of runs settled (pooled over the other axes and samples)", fontsize=9)
+    fig.suptitle(f"{spec.name}: runs settled [%] (red 0 - green 100; pooled over the other axes and samples)",
+                 fontsize=9)
     return [save(fig, out / f"{spec.name}_success.png")]
 
 

@@ -11,7 +11,6 @@ import argparse
 import json
 import math
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +66,91 @@ def critical_speed(p, wob: float, hi: float = 20.0) -> float:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if open_loop_growth(p, mid, wob) > 0 else (lo, mid)
     return hi
+
+
+def first_mode_hz(p) -> float:
+    """Lowest torsional frequency with the table held (a stiff drive) and a free bit [Hz]."""
+    m = DrillStringModel.from_parameters(p)
+    k, j = m.stiffness[1:, 1:], m.inertia[1:]
+    w2 = np.linalg.eigvals(k / j[:, None])
+    return float(np.sqrt(np.min(w2.real)) / (2 * math.pi))
+
+
+def series_stiffness(p) -> float:
+    """Table-to-bit torsional stiffness of the links in series [N m/rad]."""
+    m = DrillStringModel.from_parameters(p)
+    return float(1.0 / np.sum(1.0 / m.link_stiffness))
+
+
+def why(rows: dict[str, list[dict]], crit: dict[float, float]) -> list[str]:
+    """The physics behind the failures, with the numbers computed here (model facts, not fits)."""
+    from drill_controller.smc import Estimates
+    est = Estimates()
+    presets = ["liu", "liu_n4", "liu_n4_split", "navarro_lopez_4dof"]
+    L = ["## Why they fail", "",
+         "| string | first mode (table held) [Hz] | table-to-bit stiffness [N m/rad] | critical speed at 30 kN [rad/s] |",
+         "|---|---|---|---|"]
+    for name in presets:
+        p = load_parameters(name)
+        L.append(f"| {name} | {first_mode_hz(p):.3f} | {series_stiffness(p):.0f} | {critical_speed(p, 30e3):.2f} |")
+    liu, n4 = load_parameters("liu"), load_parameters("liu_n4")
+    u1, sr, dr, nom = rows["uncertainty_1x"], rows["strings"], rows["drive"], rows.get("nominal", [])
+
+    def pct(rs, **w):
+        k, n = _rate(rs, **w)
+        return f"{100 * k / n:.0f} %" if n else "-"
+    hi_speed = [pct(u1, controller=c, target_speed=repr(v)) for c in ("smc1", "smc2", "smc3") for v in (4.0, 6.0, 8.0)]
+    base_nom = next((r for r in nom if r["controller"] == "baseline"), None)
+    delays = [0.05, 0.1, 0.2, 0.5]
+
+    def by_delay(c):
+        return ", ".join(f"{d * 1e3:g} ms {pct(dr, controller=c, actuator_delay=repr(d))}" for d in delays)
+    L += ["",
+          "Readings of the results above; the numbers are computed, the mechanisms are the physics reading of them.", "",
+          "- **Low target speeds (2-3 rad/s).** The SMCs settle in "
+          f"{min(hi_speed)}-{max(hi_speed)} of the 1x runs at 4, 6 and 8 rad/s, and in "
+          f"{pct(u1, controller='smc3', target_speed=repr(2.0))} (SMC-III) at 2 rad/s, where the rate falls with WOB as "
+          f"the critical speed of steady drilling rises towards the target ({crit[20e3]:.2f} rad/s at 20 kN, "
+          f"{crit[50e3]:.2f} at 50 kN). Reaching the sliding surface does not make the bit stable: on s = 0 the "
+          "string's own dynamics, with the velocity-weakening friction at the bit, remain, and near the critical "
+          "speed they fall back into the coexisting stick-slip cycle. The paper's robustness argument (reaching "
+          "s = 0 within the Table-2 bounds) says nothing about that.",
+          "- **Outside the bounds (2x, 3x).** The SMCs' reaching gain sigma is built from the Table-2 bounds; with "
+          "the true J_t, k_p, c_p, c_rt beyond them the reaching condition is no longer guaranteed: SMC-III "
+          f"{pct(rows['uncertainty_1x'], controller='smc3')} -> {pct(rows.get('uncertainty_2x', []), controller='smc3')} -> "
+          f"{pct(rows.get('uncertainty_3x', []), controller='smc3')} at 1x / 2x / 3x, while SoftTorque, which uses no "
+          f"plant model, goes {pct(rows['uncertainty_1x'], controller='soft_torque')} -> "
+          f"{pct(rows.get('uncertainty_2x', []), controller='soft_torque')} -> "
+          f"{pct(rows.get('uncertainty_3x', []), controller='soft_torque')}.",
+          f"- **liu_n4 (four Liu pipes in series).** The SMCs' model (table and first link: J_t, k_p, c_p, c_rt) is "
+          f"the same as liu's, but three more pipes hang below it: {4 * n4.pipe_inertia:.0f} kg m^2 of pipe, a "
+          f"table-to-bit stiffness of {series_stiffness(n4):.0f} N m/rad (liu: {series_stiffness(liu):.0f}) and a "
+          f"first mode of {first_mode_hz(n4):.3f} Hz (liu: {first_mode_hz(liu):.3f}). Those dynamics are outside the "
+          "surface, and SoftTorque's 0.2 Hz tuning is not this string's mode: settled "
+          + ", ".join(f"{LAW_LABELS[c]} {pct(sr, controller=c, preset='liu_n4')}" for c in ("smc3", "soft_torque", "stiff_pi"))
+          + ".",
+          "- **liu_n4_split (the Liu pipe cut in four).** The same total pipe as liu: SoftTorque "
+          f"{pct(sr, controller='soft_torque', preset='liu_n4_split')} (liu: {pct(sr, controller='soft_torque', preset='liu')}), "
+          f"SMC-III {pct(sr, controller='smc3', preset='liu_n4_split')} (liu: {pct(sr, controller='smc3', preset='liu')}). "
+          "A likely reason, not tested here: the SMCs' equivalent control uses x3, the first-pipe speed, which on "
+          "the split string is the speed a quarter of the way down, and k_p-hat is the whole pipe's stiffness "
+          f"while the first segment's is {4 * liu.pipe_stiffness:.0f} N m/rad.",
+          f"- **Z-Torque** ({pct(u1, controller='z_torque')} of the 1x runs). Its acceleration feedback needs a fast "
+          "loop: at the 10 ms control period of the Fig. 9 timeline the drive chatters between its limits (nominal "
+          "figure); docs/controllers.md shows it stable at 1 ms. This atlas runs every law at 10 ms, so that is a "
+          "result about the period, not about the law at its design rate.",
+          f"- **Stiff PI** ({pct(u1, controller='stiff_pi')}). A stiff speed loop holds the table speed, which makes the "
+          "table a fixed end: the string's first mode gets no damping from the drive and the bit keeps oscillating "
+          "about the target (nominal figure). SoftTorque is the same PI tuned to absorb that mode.",
+          "- **Baseline** (" + pct(u1, controller="baseline") + "). A fixed switching gain, not derived from the "
+          "bounds" + (f": at the nominal point it ends at {float(base_nom['bit_speed_mean_last_window']):.2f} rad/s "
+                      "instead of 3" if base_nom else "") + ".",
+          "- **Dead time** (share settled by delay): " + "; ".join(f"{LAW_LABELS[c]}: {by_delay(c)}"
+                                                                  for c in ("smc1", "smc2", "smc3", "soft_torque"))
+          + ". SMC-I's discontinuous sgn(s) suffers first, the smooth laws later, as Vaziri et al. (2020) found for "
+          "an SMC (robust without delay, not with it).",
+          ""]
+    return L
 
 
 def _spec(file: str, samples: int | None, **changes) -> Any:
@@ -192,6 +276,8 @@ def write_doc(out: Path, results: dict[str, dict], rows: dict[str, list[dict]], 
                 _cell(*_rate(dr, controller=name, max_torque=repr(float(u)))) for u in spec_d.grid["max_torque"]) + " |")
         L += ["", "![success over delay x rating](robustness/drive/drive_success.png)", ""]
     L += ["## Findings", ""] + findings(results, rows, crit) + [""]
+    if {"uncertainty_1x", "strings", "drive"} <= set(rows):
+        L += why(rows, crit)
     path = out / "robustness.md"
     path.write_text("\n".join(L) + "\n")
     return path
@@ -253,7 +339,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="docs")
     ap.add_argument("--samples", type=int, default=None, help="true strings per cell of the Monte Carlo atlases")
     ap.add_argument("--workers", type=int, default=None)
-    ap.add_argument("--only", nargs="*", default=None, help="atlases to run (default: all)")
+    ap.add_argument("--only", nargs="*", default=None,
+                    help="atlases to run (default: all); the others' figures and the doc are made from their "
+                         "stored results (--only alone: no runs)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     base = out / "robustness"
@@ -263,19 +351,21 @@ def main(argv: list[str] | None = None) -> int:
                                            uncertainty={"bounds_scale": float(s)})
     specs["strings"] = _spec("strings", None)
     specs["drive"] = _spec("drive", args.samples)
-    t0 = time.perf_counter()
     results, rows = {}, {}
     for name, spec in specs.items():
         folder = base / name
         if args.only is None or name in args.only:
             print(f"[robustness] {name}: {len(spec.runs())} runs", file=sys.stderr)
             run_atlas(spec, folder, args.workers)
-            make_figures(spec, folder)
+        if (folder / "atlas.csv").exists():
+            make_figures(spec, folder)  # from the stored rows when the atlas was not run now
         if (folder / "atlas.json").exists():
             results[name] = json.loads((folder / "atlas.json").read_text())
             rows[name] = read_rows(folder / "atlas.csv")
     cmd = "ros2 run drill_bringup robustness" + (f" --samples {args.samples}" if args.samples else "")
-    print(write_doc(out, results, rows, time.perf_counter() - t0, cmd))
+    # the wall time of the atlases themselves (a doc rewritten from stored results keeps theirs)
+    wall = sum(float(r.get("wall_s", 0.0)) for r in results.values())
+    print(write_doc(out, results, rows, wall, cmd))
     return 0
 
 

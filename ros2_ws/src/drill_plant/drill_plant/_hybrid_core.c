@@ -435,8 +435,12 @@ static PyMethodDef Core_methods[] = {
 
 /* ---------------------------------------------------------------- control laws, one run */
 
-static int law_buffers(PyObject *p_obj, PyObject *z_obj, Py_buffer *pb, Py_buffer *zb)
+static int law_buffers(int kind, PyObject *p_obj, PyObject *z_obj, Py_buffer *pb, Py_buffer *zb)
 {
+    if (kind < 0 || kind >= LAW_COUNT) {
+        PyErr_Format(PyExc_ValueError, "unknown law kind %d", kind);
+        return -1;
+    }
     if (get_double_buffer(p_obj, pb, LAW_PARAM_SIZE, 0, "law parameters") < 0)
         return -1;
     if (get_double_buffer(z_obj, zb, LAW_STATE_SIZE, 1, "law state") < 0) {
@@ -459,10 +463,8 @@ static PyObject *py_law_reset(PyObject *mod, PyObject *args)
     if (!PyArg_ParseTuple(args, "iOOdddddd" "d", &kind, &p_obj, &z_obj, &t, &mv[0], &mv[1], &mv[2], &mv[3],
                           &mv[4], &applied))
         return NULL;
-    if (kind < 0 || kind >= LAW_COUNT)
-        return PyErr_Format(PyExc_ValueError, "unknown law kind %d", kind);
     Py_buffer pb, zb;
-    if (law_buffers(p_obj, z_obj, &pb, &zb) < 0)
+    if (law_buffers(kind, p_obj, z_obj, &pb, &zb) < 0)
         return NULL;
     law_reset(kind, (const double *)pb.buf, (double *)zb.buf, t, mv, applied);
     PyBuffer_Release(&zb);
@@ -484,10 +486,8 @@ static PyObject *py_law_update(PyObject *mod, PyObject *args)
     if (!PyArg_ParseTuple(args, "iOOddddddp", &kind, &p_obj, &z_obj, &t, &mv[0], &mv[1], &mv[2], &mv[3],
                           &mv[4], &finite))
         return NULL;
-    if (kind < 0 || kind >= LAW_COUNT)
-        return PyErr_Format(PyExc_ValueError, "unknown law kind %d", kind);
     Py_buffer pb, zb;
-    if (law_buffers(p_obj, z_obj, &pb, &zb) < 0)
+    if (law_buffers(kind, p_obj, z_obj, &pb, &zb) < 0)
         return NULL;
     LawOutput out;
     law_update(kind, (const double *)pb.buf, (double *)zb.buf, t, mv, finite, &out);
