@@ -78,3 +78,22 @@ def test_the_command_refuses_a_bad_spec_and_writes_nothing(tmp_path):
     p = subprocess.run([str(find_executable("drill_bringup", "atlas")), str(broken), "--out", str(out)],
                        capture_output=True, text=True, env=node_env(), timeout=120)
     assert p.returncode == 2 and "broken YAML" in p.stderr and not out.exists()
+
+
+def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path):
+    """`--scheduler`: a `dask scheduler` and a `dask worker` started as processes (loopback only)."""
+    import socket
+
+    from drill_bringup import processes
+    out2, _ = two_workers
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    with processes.Group(tmp_path / "logs") as g:
+        g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                       "--no-dashboard")
+        g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers", "1",
+                       "--host", "127.0.0.1", "--no-dashboard")
+        run_atlas(parse_spec(TINY), tmp_path / "out", scheduler=addr, chunk_size=3, progress=False)
+    assert _csv(tmp_path / "out") == _csv(out2)

@@ -92,6 +92,16 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     doctor = subprocess.run([str(Path(sys.executable).parent / "pymcap-cli"), "doctor",
                              str(bag / "khz_0.mcap")], capture_output=True, text=True)
     assert doctor.returncode == 0, doctor.stdout + doctor.stderr
+    # log times on the simulated clock: 5 s of run are 5 s of bag, whatever the wall time was
+    from mcap.reader import make_reader
+    with open(bag / "khz_0.mcap", "rb") as f:
+        logs = [(ch.topic, m.log_time, m.publish_time) for _s, ch, m in make_reader(f).iter_messages(
+            topics=["/drill/state", "/drill/torque_cmd"])]
+    state_logs = sorted(t for topic, t, _p in logs if topic == "/drill/state")
+    assert state_logs[0] == 0 and state_logs[-1] == 5_000_000_000
+    assert sorted(set(t for topic, t, _p in logs if topic == "/drill/torque_cmd")) == sorted(set(state_logs))
+    assert all(p > 1e18 for _t, _l, p in logs), "publish times stay on the wall clock"
+    assert meta["duration"]["nanoseconds"] == 5_000_000_000
 
 
 def test_killed_recorder_is_recoverable(tmp_path):

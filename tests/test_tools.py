@@ -44,7 +44,7 @@ def test_replay_republishes_states_with_their_timing(tmp_path):
         lis.close()
     assert [m.sequence for m in got] == list(range(3001))
     assert stamp(got[-1]) == pytest.approx(30.0)
-    assert wall > 1.5  # the recorded ~3 s of wall time at rate 10, after discovery
+    assert wall > 2.9  # 30 s of simulated time at rate 10 (the bag is on simulated time)
 
 
 def test_report_and_truncated_bag_errors(tmp_path):

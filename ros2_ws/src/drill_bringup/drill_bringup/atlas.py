@@ -34,6 +34,7 @@ import numpy as np
 from drill_controller.metrics import BIT_BAND, TABLE_BAND, run_metrics
 from drill_controller.registry import law_parameters, make_law
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
+from drill_plant.progress import Progress
 
 from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec, parse_spec
 from .provenance import git_revision, machine
@@ -42,6 +43,10 @@ WINDOW = 20.0
 METRICS = ["settled", "settling_time", "stick_events_after_switch_on", "ssi_last_window", "utr",
            "bit_speed_mean_last_window", "torque_peak_to_peak", "torque_total_variation_per_s", "diverged"]
 DEFAULT_CHUNK = 50
+
+
+class AtlasRunError(RuntimeError):
+    """An atlas could not run (no workers, a scheduler out of reach); the message says why."""
 
 
 # -- one run ---------------------------------------------------------------------
@@ -182,38 +187,14 @@ def summary(spec: AtlasSpec, rows: list[dict[str, str]]) -> dict[str, Any]:
 
 
 # -- running -----------------------------------------------------------------------
-class Progress:
-    """One terminal line: runs done, runs per second, time left."""
-
-    def __init__(self, total: int, done: int = 0, stream=sys.stderr) -> None:
-        self.total, self.done, self.stream = total, done, stream
-        self.t0, self._start_done, self._last = time.monotonic(), done, 0.0
-
-    def update(self, n: int) -> None:
-        self.done += n
-        now = time.monotonic()
-        if now - self._last < 0.2 and self.done < self.total:
-            return
-        self._last = now
-        rate = (self.done - self._start_done) / max(now - self.t0, 1e-9)
-        left = (self.total - self.done) / rate if rate > 0 else math.inf
-        width = 30
-        filled = int(width * self.done / max(self.total, 1))
-        eta = f"{int(left // 60)}:{int(left % 60):02d}" if math.isfinite(left) else "?"
-        self.stream.write(f"\ratlas [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs, "
-                          f"{rate:.1f} runs/s, {eta} left ")
-        if self.done >= self.total:
-            self.stream.write("\n")
-        self.stream.flush()
-
-
 def _client(workers: int | None, scheduler: str | None):
     from distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler), None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=40)
+    # loopback only: the cluster's scheduler and workers never listen beyond this machine
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None, silence_logs=40)
     return Client(cluster), cluster
 
 
@@ -244,19 +225,23 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
                                  indent=1, default=str))
     todo = [i for i in range(len(chunks)) if not (cdir / f"chunk_{i:05d}.csv").exists()]
     done_runs = sum(len(c) for i, c in enumerate(chunks) if i not in set(todo))
-    bar = Progress(len(runs), done_runs) if progress else None
+    bar = Progress("atlas", len(runs), "runs", done_runs) if progress else None
     written = 0
     if todo:
         client, cluster = _client(workers, scheduler)
         try:
             from distributed import as_completed
+            try:
+                client.wait_for_workers(1, timeout=120)
+            except (TimeoutError, OSError) as exc:
+                raise AtlasRunError(f"no Dask worker joined {scheduler or 'the local cluster'} within 120 s") from exc
             futures = {client.submit(run_chunk, spec.source, chunks[i], pure=False): i for i in todo}
             for fut in as_completed(futures):
                 i = futures[fut]
                 write_rows(cdir / f"chunk_{i:05d}.csv", columns, fut.result())
                 written += 1
                 if bar:
-                    bar.update(len(chunks[i]))
+                    bar.advance(len(chunks[i]))
                 if stop_after is not None and written >= stop_after:
                     for f in futures:
                         f.cancel()
@@ -298,6 +283,9 @@ def main(argv: list[str] | None = None) -> int:
     except AtlasSpecError as exc:
         print(f"atlas: {exc}", file=sys.stderr)
         return 2
+    except AtlasRunError as exc:
+        print(f"atlas: {exc}", file=sys.stderr)
+        return 1
     if not args.no_figures:
         from .atlas_figures import make_figures
         for p in make_figures(spec, out):

@@ -27,6 +27,7 @@ from std_msgs.msg import Float64, String
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_plant.node_main import Param, declare_parameters, run_node
 from drill_plant.qos import LATCHED_QOS, RECORD_QOS, STREAM_QOS
+from drill_plant.timebase import stamp_nanoseconds
 
 from .bag import BagError, BagWriter
 from .integrity import RecordIntegrity
@@ -73,7 +74,7 @@ class RecorderNode(Node):
         unknown = sorted(set(topics) - set(TOPICS))
         if unknown:
             raise ValueError(f"cannot record unknown topic(s) {unknown}; known: {sorted(TOPICS)}")
-        meta = {"recorder_parameters": json.dumps(p), "git_revision": git_revision(),
+        meta = {"recorder_parameters": json.dumps(p), "git_revision": git_revision(), "log_time": "simulated",
                 "machine": json.dumps(machine()), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
         if p["metadata_file"]:
             try:
@@ -83,6 +84,7 @@ class RecorderNode(Node):
         self.strict = p["every_state_answered"]
         self.writer = BagWriter(p["bag"], metadata=meta)
         self.integrity = RecordIntegrity()
+        self._sim_ns = 0
         self.exit_code = 0
         self._subs = {}
         for topic in topics:
@@ -100,7 +102,18 @@ class RecorderNode(Node):
         integrity, write = self.integrity, self.writer.write
 
         def cb(data: bytes, info) -> None:
-            write(topic, data, time.time_ns())
+            # log time on the simulated clock (as `ros2 bag record --use-sim-time`): a state and the
+            # command answering it at their stamp, anything else at the last simulated time seen;
+            # the publish time keeps the wall clock. So `replay --rate 1` is real time for any run.
+            m = None
+            if msg_type in (DrillState, TorqueCommand, Clock):
+                m = deserialize_message(data, msg_type)
+                log_ns = stamp_nanoseconds(m.clock if msg_type is Clock else m.header.stamp)
+                if msg_type is not TorqueCommand:  # an answer carries its state's stamp
+                    self._sim_ns = max(self._sim_ns, log_ns)
+            else:
+                log_ns = self._sim_ns
+            write(topic, data, log_ns, time.time_ns())
             gid = info.get("publisher_gid")
             lost = integrity.publication(topic, bytes(gid["data"]) if gid else None,
                                          info.get("publication_sequence_number"))
@@ -108,12 +121,10 @@ class RecorderNode(Node):
                 self.get_logger().error(f"{lost} message(s) of {topic} lost before the recorder "
                                         f"(publication sequence gap)")
             if msg_type is DrillState:
-                m = deserialize_message(data, DrillState)
                 integrity.state(m.sequence, m.active_controller, m.faults)
                 if m.sequence % STATUS_EVERY == 0:
                     self.report()
             elif msg_type is TorqueCommand:
-                m = deserialize_message(data, TorqueCommand)
                 integrity.command(m.state_sequence, m.controller)
             elif msg_type is RunStatus:
                 m = deserialize_message(data, RunStatus)

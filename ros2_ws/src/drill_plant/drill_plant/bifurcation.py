@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from .parameters import ParameterError, load_parameters
-from .plotting import Progress, plt, save
+from .plotting import plt, save
+from .progress import Progress
 from .regimes import classify_regimes
 from .simulate import simulate_batch
 

@@ -1,7 +1,6 @@
 """Figure helpers shared by the commands that draw the paper's layouts (matplotlib, Agg)."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -33,21 +32,3 @@ def save(fig, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-class Progress:
-    """A one-line text progress bar on stderr."""
-
-    def __init__(self, label: str, width: int = 40, stream=sys.stderr) -> None:
-        self.label, self.width, self.stream, self._last = label, width, stream, -1
-
-    def __call__(self, fraction: float) -> None:
-        pct = int(100 * min(max(fraction, 0.0), 1.0))
-        if pct == self._last:
-            return
-        self._last = pct
-        filled = self.width * pct // 100
-        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {pct:3d}%")
-        if pct == 100:
-            self.stream.write("\n")
-        self.stream.flush()

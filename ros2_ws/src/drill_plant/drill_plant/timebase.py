@@ -23,3 +23,8 @@ def to_stamp(t: float) -> TimeMsg:
 def from_stamp(stamp: TimeMsg) -> float:
     """``builtin_interfaces/Time`` -> seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_nanoseconds(stamp: TimeMsg) -> int:
+    """``builtin_interfaces/Time`` -> integer nanoseconds (exact)."""
+    return Time.from_msg(stamp).nanoseconds
