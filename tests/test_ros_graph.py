@@ -59,8 +59,9 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "fallback:=constant",
                 "-p", "fallback_torque:=1000.0")
         c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
-        listener.wait_for(lambda: any(m.applied_torque == 6000.0 for m in listener.get("/drill/state")),
-                          20, "torque from the controller")
+        # the controller's own answers, and the clock running on them (6,000 N m is also the initial torque)
+        listener.wait_for(lambda: len(listener.get("/drill/torque_cmd")) > 5
+                          and listener.get("/drill/state")[-1].sequence > 5, 20, "commands from the controller")
         os.kill(c.pid, signal.SIGKILL)
         c.wait(5)
         t_kill = stamp(listener.get("/drill/state")[-1])

@@ -92,7 +92,7 @@ rosbag2_bagfile_information:
     drill_integrity: '{"complete": true, "problems": [], "states_recorded": 3001,
       "states_expected": 3001, "first_state": 0, "last_state": 3000, "state_gaps":
       0, "state_duplicates": 0, "tail_missing": 0, "commands_recorded": 3001, "states_unanswered":
-      0, "messages_lost": 0, "messages_by_topic": {"/drill/run_status": 3, "/drill/state":
-      3001, "/clock": 3001, "/drill/active_controller": 2, "/drill/torque_cmd": 3001},
-      "run_state": "completed", "run_reason": "duration 30 s reached, 3001 states"}'
+      0, "messages_lost": 0, "messages_by_topic": {"/drill/run_status": 3, "/drill/active_controller":
+      2, "/drill/state": 3001, "/clock": 3001, "/drill/torque_cmd": 3001}, "run_state":
+      "completed", "run_reason": "duration 30 s reached, 3001 states"}'
   ros_distro: kilted

@@ -102,18 +102,17 @@ class RecorderNode(Node):
         integrity, write = self.integrity, self.writer.write
 
         def cb(data: bytes, info) -> None:
-            # log time on the simulated clock (as `ros2 bag record --use-sim-time`): a state and the
-            # command answering it at their stamp, anything else at the last simulated time seen;
-            # the publish time keeps the wall clock. So `replay --rate 1` is real time for any run.
+            # log time on the simulated clock, as `ros2 bag record --use-sim-time`: the receive time on
+            # the latest simulated time seen (a state's or /clock's stamp), so it never goes back;
+            # publish time likewise (MCAP wants publish <= log). So `replay --rate 1` is real time for any run.
             m = None
             if msg_type in (DrillState, TorqueCommand, Clock):
                 m = deserialize_message(data, msg_type)
-                log_ns = stamp_nanoseconds(m.clock if msg_type is Clock else m.header.stamp)
-                if msg_type is not TorqueCommand:  # an answer carries its state's stamp
-                    self._sim_ns = max(self._sim_ns, log_ns)
-            else:
-                log_ns = self._sim_ns
-            write(topic, data, log_ns, time.time_ns())
+                if msg_type is not TorqueCommand:
+                    self._sim_ns = max(self._sim_ns, stamp_nanoseconds(m.clock if msg_type is Clock
+                                                                       else m.header.stamp))
+            log_ns = self._sim_ns
+            write(topic, data, log_ns)
             gid = info.get("publisher_gid")
             lost = integrity.publication(topic, bytes(gid["data"]) if gid else None,
                                          info.get("publication_sequence_number"))

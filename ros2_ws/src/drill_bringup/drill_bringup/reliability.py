@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import os
 import random
 import signal
@@ -267,9 +268,12 @@ def standalone_recorder_doctor(work: Path) -> Outcome:
     meta = read_run_metadata(bag)
     o.exit_code = doctor.returncode
     o.states_recorded = read_integrity(bag).get("states_recorded")
-    o.ok = doctor.returncode == 0 and "error" not in doctor.stdout.lower() and rec_code == 0 \
+    text = " ".join(doctor.stdout.split())
+    errors, warnings = (int(m.group(1)) if m else 0 for m in (re.search(r"(\d+) errors?\b", text),
+                                                              re.search(r"(\d+) warnings?\b", text)))
+    o.ok = doctor.returncode == 0 and errors == 0 and warnings == 0 and rec_code == 0 \
         and all(k in meta for k in ("git_revision", "machine", "recorder_parameters"))
-    o.observed = f"doctor exit {doctor.returncode}; metadata keys {sorted(meta)}"
+    o.observed = f"doctor exit {doctor.returncode}, {errors} errors, {warnings} warnings; metadata keys {sorted(meta)}"
     return o
 
 
