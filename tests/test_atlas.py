@@ -92,8 +92,41 @@ def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path):
     addr = f"tcp://127.0.0.1:{port}"
     with processes.Group(tmp_path / "logs") as g:
         g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
-                       "--no-dashboard")
+                       "--dashboard-address", "127.0.0.1:0")
         g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers", "1",
-                       "--host", "127.0.0.1", "--no-dashboard")
+                       "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
         run_atlas(parse_spec(TINY), tmp_path / "out", scheduler=addr, chunk_size=3, progress=False)
+        listening = _listening_beyond_loopback({p.pid for p in g.procs.values()})
     assert _csv(tmp_path / "out") == _csv(out2)
+    assert not listening, f"Dask processes listening beyond loopback: {listening}"
+
+
+def _listening_beyond_loopback(pids):
+    """Listening TCP sockets of these processes (and their children) not on 127.0.0.1 (from /proc)."""
+    import os
+    children = set(pids)
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                ppid = int(open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()[1])
+            except OSError:
+                continue
+            if ppid in pids:
+                children.add(int(d))
+    inodes = set()
+    for pid in children:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if link.startswith("socket:["):
+                    inodes.add(link[8:-1])
+        except OSError:
+            continue
+    bad = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in open(table).read().splitlines()[1:]:
+            f = line.split()
+            local, state, inode = f[1], f[3], f[9]
+            if state == "0A" and inode in inodes and not local.startswith(("0100007F:", "00000000000000000000000001000000:")):
+                bad.append(local)
+    return bad

@@ -193,8 +193,10 @@ def _client(workers: int | None, scheduler: str | None):
         return Client(scheduler), None
     n = workers or os.cpu_count() or 1
     # loopback only: the cluster's scheduler and workers never listen beyond this machine
+    # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, silence_logs=40)
+                           dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
+                           silence_logs=40)
     return Client(cluster), cluster
 
 

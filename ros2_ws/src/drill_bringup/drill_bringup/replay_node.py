@@ -96,6 +96,9 @@ def main(argv: list[str] | None = None) -> int:
                 rclpy.spin_once(node, timeout_sec=0)
             if not args.loop:
                 break
+        # every message reaches the subscribers matched now before the publishers go away
+        for pub in pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=args.wait_timeout))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
