@@ -85,6 +85,9 @@ class RecorderNode(Node):
         self.writer = BagWriter(p["bag"], metadata=meta)
         self.integrity = RecordIntegrity()
         self._sim_ns = 0
+        #: wall receive time of each state, and state-to-answer latencies [s] (the bag is on simulated time)
+        self._state_wall: dict[int, float] = {}
+        self._latencies: list[float] = []
         self.exit_code = 0
         self._subs = {}
         for topic in topics:
@@ -120,10 +123,14 @@ class RecorderNode(Node):
                 self.get_logger().error(f"{lost} message(s) of {topic} lost before the recorder "
                                         f"(publication sequence gap)")
             if msg_type is DrillState:
+                self._state_wall.setdefault(m.sequence, time.monotonic())
                 integrity.state(m.sequence, m.active_controller, m.faults)
                 if m.sequence % STATUS_EVERY == 0:
                     self.report()
             elif msg_type is TorqueCommand:
+                t_state = self._state_wall.pop(m.state_sequence, None)
+                if t_state is not None:
+                    self._latencies.append(time.monotonic() - t_state)
                 integrity.command(m.state_sequence, m.controller)
             elif msg_type is RunStatus:
                 m = deserialize_message(data, RunStatus)
@@ -152,6 +159,11 @@ class RecorderNode(Node):
 
     def close(self) -> None:
         verdict = self.integrity.verdict(self.strict)
+        lat = sorted(self._latencies)
+        verdict["state_to_command_ms"] = {
+            "count": len(lat), "p50": 1e3 * lat[len(lat) // 2] if lat else None,
+            "p99": 1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else None,
+            "max": 1e3 * lat[-1] if lat else None}
         self.writer.add_metadata("drill_integrity", {k: json.dumps(v) for k, v in verdict.items()})
         folder = self.writer.close(custom_data={"drill_integrity": json.dumps(verdict)})
         counts = {t.name: t.count for t in self.writer.topics.values()}

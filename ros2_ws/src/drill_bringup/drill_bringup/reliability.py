@@ -614,14 +614,10 @@ class LossyNamespace:
 
 
 def _latencies_ms(bag: Path) -> tuple[float, float]:
-    """State-to-answer latency as the recorder saw it (log times): 99th percentile and maximum [ms]."""
-    import numpy as np
-    states, cmds = {}, {}
-    for topic, m, t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
-        (states if topic == "/drill/state" else cmds).setdefault(
-            m.sequence if topic == "/drill/state" else m.state_sequence, t)
-    lat = np.array([cmds[k] - states[k] for k in states if k in cmds]) * 1e-6
-    return (float(np.percentile(lat, 99)), float(lat.max())) if lat.size else (float("nan"), float("nan"))
+    """State-to-answer latency the recorder measured on its wall clock: 99th percentile and maximum [ms]."""
+    lat = read_integrity(bag).get("state_to_command_ms") or {}
+    p99, mx = lat.get("p99"), lat.get("max")
+    return (float("nan") if p99 is None else float(p99), float("nan") if mx is None else float(mx))
 
 
 def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
@@ -901,7 +897,7 @@ command: a lost exchange costs time, never a different run. Only an exchange sti
 `lockstep_timeout` (1 s) runs on the fallback torque, and then it is flagged and counted. Required
 (issue 14): bit-identical and complete up to 5 % loss; 20 % is shown to find the limits. Realtime
 runs cannot wait: read their rows for watchdog episodes, fallback steps and the state-to-answer
-latency the recorder saw (its log times); at 1 kHz over UDP the Python loop misses its 3 ms
+latency the recorder measured on its wall clock (bags are on simulated time); at 1 kHz over UDP the Python loop misses its 3 ms
 watchdog even without loss (the clean row), so compare each row with the clean one. A run whose
 record lost messages says so (verdict and exit code). The tests run the 5 % case
 (`tests/test_reliability.py`) and skip, saying why, where `ip`, `iptables` or root are missing.
