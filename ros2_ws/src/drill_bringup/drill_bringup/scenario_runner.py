@@ -93,13 +93,20 @@ class TimelineClient(Node):
         self.create_subscription(RecorderStatus, "/drill/recorder_status",
                                  lambda m: setattr(self, "recorder_status", m), LATCHED_QOS)
 
-    def call(self, client, request, timeout: float = 10.0):
+    def call(self, client, request, timeout: float = 10.0, attempts: int = 3):
         if not client.wait_for_service(timeout_sec=timeout):
             raise RunFailed(f"service {client.srv_name} not available after {timeout:g} s")
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(self, future, timeout_sec=timeout)
+        # a response can be lost while the server has not yet matched our response reader (slow
+        # discovery, a lossy link): ask again; every request of the runner is safe to repeat
+        for attempt in range(attempts):
+            future = client.call_async(request)
+            rclpy.spin_until_future_complete(self, future, timeout_sec=timeout / attempts)
+            if future.result() is not None:
+                break
+            client.remove_pending_request(future)
+            self.get_logger().warning(f"service {client.srv_name}: no answer (attempt {attempt + 1} of {attempts})")
         if future.result() is None:
-            raise RunFailed(f"service {client.srv_name} did not answer")
+            raise RunFailed(f"service {client.srv_name} did not answer ({attempts} attempts in {timeout:g} s)")
         return future.result()
 
     def wait_until(self, predicate, timeout: float, what: str, procs=()) -> None:
