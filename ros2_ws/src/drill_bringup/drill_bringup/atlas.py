@@ -32,7 +32,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from drill_controller.metrics import BIT_BAND, TABLE_BAND, run_metrics
-from drill_controller.registry import law_parameters, make_law
+from drill_controller.registry import make_law
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.progress import Progress
 
@@ -92,21 +92,23 @@ def run_row(spec: AtlasSpec, run: dict[str, Any], result: RunResult, target: flo
     return row
 
 
-def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunResult]:
-    """Full records of some runs (one batch): for example figures and tests."""
+def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[RunResult, float, float]]:
+    """(result, target speed, switch-on) of runs of one string size, through one batch."""
     built = [loop_spec_of(spec, r) for r in runs]
     base = spec.base
     batch = run_batch([b[0] for b in built], base.duration, base.control_period, base.step)
-    return [batch.run(i) for i in range(len(runs))]
+    return [(batch.run(i), b[1], b[2]) for i, b in enumerate(built)]
+
+
+def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunResult]:
+    """Full records of some runs (one batch): for example figures and tests."""
+    return [res for res, _t, _s in _simulate(spec, runs)]
 
 
 def run_chunk(spec_source: dict[str, Any], runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """A Dask task: the rows of a chunk of runs (all of one string size), through one batch."""
     spec = parse_spec(spec_source, spec_source.get("name", "spec"))
-    base = spec.base
-    built = [loop_spec_of(spec, r) for r in runs]
-    batch = run_batch([b[0] for b in built], base.duration, base.control_period, base.step)
-    return [run_row(spec, r, batch.run(i), b[1], b[2]) for i, (r, b) in enumerate(zip(runs, built))]
+    return [run_row(spec, r, *out) for r, out in zip(runs, _simulate(spec, runs))]
 
 
 # -- chunks and files ------------------------------------------------------------
@@ -165,24 +167,26 @@ def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     return (max(0.0, c - h), min(1.0, c + h))
 
 
+def settled_count(rows: list[dict[str, str]], **where: Any) -> tuple[int, int]:
+    """(settled, runs) among the CSV rows whose columns equal ``where`` (values as written in the CSV)."""
+    sel = [r for r in rows if all(r[k] == _fmt(v) for k, v in where.items())]
+    return sum(r["settled"] == "true" for r in sel), len(sel)
+
+
 def summary(spec: AtlasSpec, rows: list[dict[str, str]]) -> dict[str, Any]:
     """Success rates (settled) with Wilson intervals, per controller and per controller and cell."""
     out: dict[str, Any] = {}
     for name in spec.controllers:
         mine = [r for r in rows if r["controller"] == name]
-        ok = sum(r["settled"] == "true" for r in mine)
-        lo, hi = wilson(ok, len(mine))
+        ok, n = settled_count(mine)
         cells = {}
-        for ci, cell in enumerate(spec.cells()):
-            sel = [r for r in mine if all(str(r[k]) == _fmt(v) for k, v in cell.items())]
-            k = sum(r["settled"] == "true" for r in sel)
-            clo, chi = wilson(k, len(sel))
-            cells[json.dumps(cell, sort_keys=True)] = {"runs": len(sel), "settled": k,
-                                                        "rate": k / len(sel) if sel else math.nan,
-                                                        "wilson95": [clo, chi],
-                                                        "diverged": sum(r["diverged"] == "true" for r in sel)}
-        out[name] = {"runs": len(mine), "settled": ok, "rate": ok / len(mine) if mine else math.nan,
-                     "wilson95": [lo, hi], "diverged": sum(r["diverged"] == "true" for r in mine), "cells": cells}
+        for cell in spec.cells():
+            k, nc = settled_count(mine, **cell)
+            cells[json.dumps(cell, sort_keys=True)] = {
+                "runs": nc, "settled": k, "rate": k / nc if nc else math.nan, "wilson95": list(wilson(k, nc)),
+                "diverged": settled_count([r for r in mine if r["diverged"] == "true"], **cell)[1]}
+        out[name] = {"runs": n, "settled": ok, "rate": ok / n if n else math.nan, "wilson95": list(wilson(ok, n)),
+                     "diverged": sum(r["diverged"] == "true" for r in mine), "cells": cells}
     return out
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from drill_plant.plotting import TORQUE_STYLE, plt, save
 
-from .atlas import read_rows, simulate_runs, wilson
+from .atlas import read_rows, simulate_runs
 from .atlas_spec import AtlasSpec
 
 
@@ -114,12 +114,3 @@ def make_figures(spec: AtlasSpec, out: Path) -> list[Path]:
     return success_maps(spec, rows, out) + settling_distributions(spec, rows, out) + \
         example_failures(spec, rows, out)
 
-
-def rate_text(rows: list[dict], **where) -> str:
-    """'k/n = p % [lo, hi]' of the rows matching ``where``."""
-    sel = [r for r in rows if all(str(r[k]) == str(v) for k, v in where.items())]
-    k = sum(r["settled"] == "true" for r in sel)
-    lo, hi = wilson(k, len(sel))
-    if not sel:
-        return "no runs"
-    return f"{k}/{len(sel)} = {100 * k / len(sel):.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]" if not math.isnan(lo) else ""

@@ -18,13 +18,12 @@ import numpy as np
 
 from drill_plant.model import DrillStringModel
 from drill_plant.parameters import load_parameters
+from drill_plant.yaml_files import read_yaml
 
-from .atlas import read_rows, run_atlas, wilson
+from .atlas import read_rows, run_atlas, settled_count, wilson
 from .atlas_figures import make_figures
 from .atlas_spec import ATLAS_DIR, parse_spec
 from .provenance import git_revision, machine
-
-from drill_plant.yaml_files import read_yaml
 
 LAW_LABELS = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "baseline": "baseline (ref. [5], reconstr.)",
               "stiff_pi": "stiff PI", "soft_torque": "SoftTorque", "z_torque": "Z-Torque"}
@@ -167,8 +166,8 @@ def _spec(file: str, samples: int | None, **changes) -> Any:
 
 
 def _rate(rows, **where) -> tuple[int, int]:
-    sel = [r for r in rows if all(str(r[k]) == str(v) for k, v in where.items())]
-    return sum(r["settled"] == "true" for r in sel), len(sel)
+    return settled_count(rows, **{k: float(v) if isinstance(v, str) and k != "controller" and k != "preset"
+                                  else v for k, v in where.items()})
 
 
 def _cell(k: int, n: int) -> str:
