@@ -14,6 +14,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
+        ("share/" + package_name + "/layouts", glob("layouts/*.json")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -36,6 +37,7 @@ setup(
             "reliability = drill_bringup.reliability:main",
             "atlas = drill_bringup.atlas:main",
             "robustness = drill_bringup.robustness:main",
+            "live = drill_bringup.live_node:main",
         ],
     },
 )

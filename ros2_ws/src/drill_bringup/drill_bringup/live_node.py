@@ -1,0 +1,248 @@
+"""Live view: ``ros2 run drill_bringup live [--port 8765] [--host 127.0.0.1]``.
+
+Bridges the running graph to a Foxglove WebSocket server (subprotocol
+``foxglove.sdk.v1``, from ``foxglove-sdk``): open ``ws://127.0.0.1:8765`` in the
+Foxglove app or Lichtblick and load ``drill_bringup/layouts/drill.json``. The
+channels and their JSON are defined in :mod:`drill_bringup.live_view`; the server
+clock is the simulated time. A client may publish a WOB step on ``/drill/wob``
+and a controller switch on ``/drill/switch_controller`` (JSON): they go to the
+plant's ``/drill/set_weight_on_bit`` and ``/drill/switch_controller`` services,
+which validate them as for any caller; the answer (or the refusal) is shown to
+the client as a status message and on ``/drill/live/requests``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import queue
+import sys
+
+from rcl_interfaces.msg import ParameterEvent, ParameterType
+from rcl_interfaces.srv import GetParameters
+from rclpy.node import Node
+from rclpy.qos import qos_profile_parameter_events
+from rclpy.time import Time
+from std_msgs.msg import String
+
+from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
+from drill_msgs.srv import SetWeightOnBit, SwitchController
+from drill_plant.node_main import run_node
+from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, quiet_subscription
+from foxglove.websocket import ServerListener
+
+from . import live_view as view
+
+#: shortest simulated interval between two server-time broadcasts [s]
+TIME_BROADCAST_PERIOD = 0.02
+
+
+class LiveNode(Node):
+    """Thin ROS adapter: subscriptions -> :mod:`live_view` JSON -> Foxglove channels, client publishes -> services."""
+
+    def __init__(self, host: str, port: int) -> None:
+        super().__init__("drill_live")
+        import foxglove
+        from foxglove.websocket import Capability
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._wake = self.create_guard_condition(self._serve_inbox)
+        self.channels = {topic: foxglove.Channel(topic, message_encoding="json", schema=foxglove.Schema(
+            name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()))
+            for topic, schema in view.CHANNELS.items()}
+        self.server = foxglove.start_server(
+            name="drill_live", host=host, port=port, capabilities=[Capability.ClientPublish, Capability.Time],
+            supported_encodings=["json"], server_listener=_ClientEvents(self._inbox, self._wake))
+        self.url = f"ws://{host}:{self.server.port}"
+        self.get_logger().info(f"Foxglove WebSocket server on {self.url} (subprotocol foxglove.sdk.v1)")
+
+        self.sim_ns = 0  # simulated time of the newest state: the log time of what has no stamp
+        self._last_broadcast = -math.inf
+        self._last_index = -math.inf
+        self._last_wob: tuple[float, float] | None = None  # (time sent, value)
+        self.window = view.StickSlipWindow()
+        self.active = ""
+        self.target_speed = math.nan
+        self._target_pending = False
+        self._client_channels: dict[tuple[int, int], tuple[str, str]] = {}
+        self.wob_client = self.create_client(SetWeightOnBit, "/drill/set_weight_on_bit")
+        self.switch_client = self.create_client(SwitchController, "/drill/switch_controller")
+        self._param_clients: dict[str, object] = {}
+
+        self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
+        self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS)
+        self.create_subscription(String, "/drill/active_controller", self.on_active, LATCHED_QOS,
+                                 event_callbacks=quiet_subscription())
+        self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS,
+                                 event_callbacks=quiet_subscription())
+        self.create_subscription(ParameterEvent, "/parameter_events", self.on_parameter_event,
+                                 qos_profile_parameter_events, event_callbacks=quiet_subscription())
+        self.create_timer(1.0, self._ask_target)
+
+    # -- graph -> clients ---------------------------------------------------------------------
+    def _log(self, topic: str, message: dict, log_time: int | None = None) -> None:
+        self.channels[topic].log(message, log_time=self.sim_ns if log_time is None else log_time)
+
+    def on_state(self, msg: DrillState) -> None:
+        ns = Time.from_msg(msg.header.stamp).nanoseconds
+        t = ns * 1e-9
+        self.sim_ns = ns
+        self.window.add(t, msg.bit_speed)
+        if t - self._last_broadcast >= TIME_BROADCAST_PERIOD or t < self._last_broadcast:
+            self.server.broadcast_time(ns)
+            self._last_broadcast = t
+        if self.channels["/drill/state"].has_sinks():
+            self._log("/drill/state", view.state_json(msg, t, self.target_speed), ns)
+        if t - self._last_index >= view.STICK_SLIP_PERIOD or t < self._last_index:
+            self._last_index = t
+            if self.channels["/drill/stick_slip_index"].has_sinks():
+                self._log("/drill/stick_slip_index", self.window.message(), ns)
+        wob = msg.weight_on_bit
+        if self._last_wob is None or wob != self._last_wob[1] or t - self._last_wob[0] >= view.WOB_REPEAT \
+                or t < self._last_wob[0]:
+            self._last_wob = (t, wob)
+            self._log("/drill/weight_on_bit", {"data": view.finite_or_none(wob)}, ns)
+
+    def on_command(self, msg: TorqueCommand) -> None:
+        if self.channels["/drill/torque_cmd"].has_sinks():
+            ns = Time.from_msg(msg.header.stamp).nanoseconds
+            self._log("/drill/torque_cmd", view.command_json(msg, ns * 1e-9), ns)
+
+    def on_active(self, msg: String) -> None:
+        self.active = msg.data
+        self.target_speed = math.nan
+        self._target_pending = False
+        self._log("/drill/active_controller", {"data": msg.data})
+        self._ask_target()
+
+    def on_run_status(self, msg: RunStatus) -> None:
+        self._log("/drill/run_status", view.run_status_json(msg), Time.from_msg(msg.header.stamp).nanoseconds)
+
+    def on_parameter_event(self, msg: ParameterEvent) -> None:
+        if msg.node.lstrip("/") != self.active:
+            return
+        for p in (*msg.new_parameters, *msg.changed_parameters):
+            if p.name == "target_speed" and p.value.type == ParameterType.PARAMETER_DOUBLE:
+                self._set_target(self.active, p.value.double_value)
+
+    def _ask_target(self) -> None:
+        """Ask the active controller for its ``target_speed`` (again each second until it answers)."""
+        name = self.active
+        if not name or self._target_pending or math.isfinite(self.target_speed):
+            return
+        client = self._param_clients.get(name)
+        if client is None:
+            client = self._param_clients[name] = self.create_client(GetParameters, f"/{name}/get_parameters")
+        if not client.service_is_ready():
+            return
+        self._target_pending = True
+
+        def done(fut, name=name):
+            self._target_pending = False
+            result = fut.result()
+            values = result.values if result is not None else []
+            if values and values[0].type == ParameterType.PARAMETER_DOUBLE:
+                self._set_target(name, values[0].double_value)
+        client.call_async(GetParameters.Request(names=["target_speed"])).add_done_callback(done)
+
+    def _set_target(self, controller: str, value: float) -> None:
+        if controller != self.active:
+            return
+        self.target_speed = value
+        self._log("/drill/target_speed", {"controller": controller, "data": view.finite_or_none(value)})
+
+    # -- clients -> graph ---------------------------------------------------------------------
+    def _serve_inbox(self) -> None:
+        while True:
+            try:
+                event = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+            kind, key = event[0], event[1]
+            if kind == "advertise":
+                topic, encoding = event[2], event[3]
+                self._client_channels[key] = (topic, encoding)
+                if topic not in view.CLIENT_TOPICS or encoding != "json":
+                    self._report(topic, "", False, f"publishing on {topic} ({encoding}) is not accepted; accepted "
+                                 f"(JSON): {', '.join(sorted(view.CLIENT_TOPICS))}")
+            elif kind == "unadvertise":
+                self._client_channels.pop(key, None)
+            else:
+                topic, encoding = self._client_channels.get(key, ("?", "?"))
+                self._request(topic, encoding, event[2])
+
+    def _request(self, topic: str, encoding: str, data: bytes) -> None:
+        shown = data[:200].decode("utf-8", "replace")
+        try:
+            if encoding != "json":
+                raise view.RequestError(f"encoding {encoding!r} is not accepted, only json")
+            req = view.parse_request(topic, data)
+        except view.RequestError as exc:
+            self._report(topic, shown, False, str(exc))
+            return
+        if isinstance(req, view.WobRequest):
+            client = self.wob_client
+            msg = SetWeightOnBit.Request(weight_on_bit=req.weight_on_bit, at_time=req.at_time)
+        else:
+            client = self.switch_client
+            msg = SwitchController.Request(
+                activate_controller=req.activate_controller, activate_at=req.activate_at,
+                strictness=SwitchController.Request.STRICT if req.strict else SwitchController.Request.BEST_EFFORT)
+        if not client.service_is_ready():
+            self._report(topic, shown, False, f"no plant: {client.srv_name} is not available")
+            return
+
+        def done(fut):
+            res = fut.result()
+            if res is None:
+                self._report(topic, shown, False, f"{client.srv_name} failed")
+            else:
+                self._report(topic, shown, bool(res.ok), res.message or ("accepted" if res.ok else "refused"))
+        client.call_async(msg).add_done_callback(done)
+
+    def _report(self, topic: str, request: str, ok: bool, message: str) -> None:
+        from foxglove.websocket import StatusLevel
+        text = f"{topic} {request}: {'accepted' if ok else 'refused'}: {message}"
+        if ok:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
+        self.server.publish_status(text, StatusLevel.Info if ok else StatusLevel.Error)
+        self._log("/drill/live/requests", {"topic": topic, "request": request, "ok": ok, "message": message})
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+class _ClientEvents(ServerListener):
+    """The server's listener: runs on the server's thread, so it only queues and wakes the node."""
+
+    def __init__(self, inbox: queue.SimpleQueue, wake) -> None:
+        self._inbox, self._wake = inbox, wake
+
+    def on_client_advertise(self, client, channel) -> None:
+        self._inbox.put(("advertise", (client.id, channel.id), channel.topic, channel.encoding))
+        self._wake.trigger()
+
+    def on_client_unadvertise(self, client, client_channel_id: int) -> None:
+        self._inbox.put(("unadvertise", (client.id, client_channel_id)))
+        self._wake.trigger()
+
+    def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
+        self._inbox.put(("data", (client.id, client_channel_id), bytes(data)))
+        self._wake.trigger()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--port", type=int, default=8765, help="WebSocket port (0: any free port; the log names it)")
+    ap.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only)")
+    args, ros_args = ap.parse_known_args(sys.argv[1:] if argv is None else argv)
+    if not 0 <= args.port <= 65535:
+        print(f"live: --port must be in [0, 65535], got {args.port}", file=sys.stderr)
+        return 2
+    return run_node(lambda: LiveNode(args.host, args.port), "live", config_errors=(ValueError, RuntimeError),
+                    on_exit=lambda node, _ex: node.close(), argv=["live", *ros_args])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

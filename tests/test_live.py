@@ -1,0 +1,139 @@
+"""``live``: the graph seen from a Foxglove WebSocket client (foxglove.sdk.v1), headless."""
+import json
+import math
+import signal
+import time
+
+import psutil
+import pytest
+
+from drill_bringup.foxglove_client import SUBPROTOCOL, FoxgloveClient, wait_for_live_url
+from drill_bringup.live_view import CHANNELS, CLIENT_TOPICS, STATE_FIELDS, layout_topics
+from drill_msgs.msg import DrillState
+from graph import QOS, Graph, Listener
+
+pytestmark = pytest.mark.ros
+
+
+def _layout() -> dict:
+    from pathlib import Path
+
+    from ament_index_python.packages import get_package_share_directory
+    return json.loads((Path(get_package_share_directory("drill_bringup")) / "layouts"
+                       / "drill_foxglove_layout.json").read_text())
+
+
+@pytest.fixture
+def rig(tmp_path):
+    """Plant (realtime, 100 Hz) under smc3, smc1 standing by, live on a free port; a ROS listener; a client."""
+    listener = Listener({"/drill/state": (DrillState, QOS)})
+    with Graph(tmp_path) as g:
+        g.start("smc3", "drill_controller", "smc3")
+        g.start("smc1", "drill_controller", "smc1")
+        live = g.start("live", "drill_bringup", "live", "--port", "0")
+        g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_controller:=smc3")
+        url = wait_for_live_url(lambda: g.log("live"), live)
+        client = FoxgloveClient(url)
+        try:
+            client.wait_for(lambda: client.server_info is not None
+                            and {ch["topic"] for ch in client.channels.values()} >= set(CHANNELS), 20,
+                            "serverInfo and the advertised channels")
+            yield g, live, client, listener
+        finally:
+            client.close()
+            listener.close()
+
+
+def test_client_sees_the_states_the_plant_published(rig):
+    g, live, client, listener = rig
+    assert client.ws.subprotocol == SUBPROTOCOL
+    assert {"clientPublish", "time"} <= set(client.server_info["capabilities"])
+    topics = client.topics()
+    assert layout_topics(_layout()) <= set(topics), "the layout names a channel live does not advertise"
+    for topic, schema in CHANNELS.items():
+        assert topics[topic]["encoding"] == "json" and json.loads(topics[topic]["schema"]) == schema
+    client.subscribe(["/drill/state", "/drill/torque_cmd", "/drill/stick_slip_index"])
+    listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 30, "states at the listener")
+    client.wait_for(lambda: len(client.messages["/drill/state"]) > 20, 30, "states at the client")
+    start = listener.get("/drill/state")[-1].sequence
+    listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence >= start + 200, 30, "2 s of states")
+    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["sequence"] >= start + 200, 10,
+                    "the client to catch up")
+    published = {m.sequence: m for m in listener.get("/drill/state") if start < m.sequence <= start + 200}
+    received = {m["sequence"]: (t, m) for t, m in client.received("/drill/state")}
+    got = [s for s in published if s in received]
+    assert len(got) >= 0.9 * len(published), f"{len(got)} of {len(published)} states reached the client"
+    for s in got:
+        log_time, m = received[s]
+        ros = published[s]
+        assert log_time == ros.header.stamp.sec * 10**9 + ros.header.stamp.nanosec, "log time = simulated time"
+        for f in STATE_FIELDS:
+            assert m[f] == getattr(ros, f), f
+    cmds = client.received("/drill/torque_cmd")
+    assert cmds and cmds[-1][1]["controller"] == "smc3" and math.isfinite(cmds[-1][1]["sliding_surface"])
+    assert client.times and client.times[-1] > 0
+    # the index of a string in stick-slip under SMC-III's start-up: a number or 'bit stopped'
+    ssi = client.received("/drill/stick_slip_index")[-1][1]
+    assert ssi["samples"] > 0 and (ssi["data"] is not None or ssi["bit_stopped"])
+
+
+def test_client_publishes_go_through_the_plants_validation(rig):
+    g, live, client, listener = rig
+    client.subscribe(["/drill/state", "/drill/live/requests", "/drill/active_controller"])
+    client.wait_for(lambda: client.messages["/drill/state"], 30, "states")
+    wob = client.advertise("/drill/wob", "std_msgs/msg/Float64")
+    switch = client.advertise("/drill/switch_controller")
+
+    def answers():
+        return [m for _, m in client.received("/drill/live/requests")]
+
+    # the advertisement reaches the server before the data (one connection, in order)
+    client.publish(wob, {"data": 42000.0})
+    client.wait_for(lambda: len(answers()) >= 1, 20, "the answer to a WOB step")
+    assert answers()[0]["ok"], answers()
+    sent_at = client.messages["/drill/state"][-1][1]["sequence"]
+    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["weight_on_bit"] == 42000.0, 10,
+                    "the WOB step in the states")
+    first = next(m["sequence"] for _, m in client.received("/drill/state") if m["weight_on_bit"] == 42000.0)
+    assert first <= sent_at + 3, "the step takes effect at the next integration step"
+    for bad in ({"data": -1.0}, {"data": "heavy"}, b"{not json", {"weight_on_bit": 1e12}):
+        client.publish(wob, bad)
+    client.publish(switch, {"activate_controller": "no_such_controller"})
+    client.wait_for(lambda: len(answers()) >= 6, 20, "the refusals")
+    assert [a["ok"] for a in answers()[1:6]] == [False] * 5, answers()
+    errors = [s for s in client.statuses if s["level"] == 2]
+    assert len(errors) >= 5 and all("refused" in s["message"] for s in errors)
+    # the run goes on, with the accepted WOB
+    seq = client.messages["/drill/state"][-1][1]["sequence"]
+    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["sequence"] > seq + 20, 10, "more states")
+    assert client.messages["/drill/state"][-1][1]["weight_on_bit"] == 42000.0
+    assert g.procs["plant"].poll() is None and live.poll() is None
+    client.publish(switch, {"activate_controller": "smc1", "strictness": "strict"})
+    client.wait_for(lambda: len(answers()) >= 7, 20, "the answer to a switch")
+    assert answers()[6]["ok"], answers()[6]
+    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["active_controller"] == "smc1", 10,
+                    "smc1 driving the plant")
+    client.wait_for(lambda: client.received("/drill/active_controller")[-1][1]["data"] == "smc1", 10,
+                    "the active-controller channel")
+
+
+def test_live_binds_loopback_by_default_and_stops_on_sigint(rig):
+    g, live, client, listener = rig
+    sockets = [c for c in psutil.Process(live.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+    assert sockets and all(c.laddr.ip == "127.0.0.1" for c in sockets), sockets
+    client.subscribe(["/drill/state"])
+    client.wait_for(lambda: client.messages["/drill/state"], 30, "states")
+    t0 = time.monotonic()
+    live.send_signal(signal.SIGINT)
+    assert live.wait(10) == 0
+    assert time.monotonic() - t0 < 10
+    client.wait_for(lambda: not client._thread.is_alive(), 10, "the server to close the connection")
+    assert "Traceback" not in g.log("live")
+    assert g.procs["plant"].poll() is None, "the plant runs on without the live view"
+
+
+def test_live_refuses_a_bad_port(tmp_path):
+    with Graph(tmp_path) as g:
+        p = g.start("live", "drill_bringup", "live", "--port", "70000")
+        assert p.wait(30) == 2
+        assert "--port must be in [0, 65535]" in g.log("live")
