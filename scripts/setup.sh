@@ -49,3 +49,19 @@ else
   rm -f /tmp/drill_colcon_$$.log
   touch "$stamp"
 fi
+
+# Foxglove's own decoding libraries (npm), for the test that opens bags as the Foxglove app does;
+# optional: without node/npm that test is skipped and says why.
+FG="$ROOT/tools/foxglove_decode"
+if command -v npm >/dev/null 2>&1 && command -v node >/dev/null 2>&1; then
+  lock_hash=$(sha256sum "$FG/package-lock.json" | cut -d' ' -f1)
+  if [ "$(cat "$FG/node_modules/.lock.sha256" 2>/dev/null || true)" != "$lock_hash" ]; then
+    echo "[setup] npm ci (tools/foxglove_decode)"
+    if (cd "$FG" && npm ci --no-audit --no-fund --silent >/tmp/drill_npm_$$.log 2>&1); then
+      echo "$lock_hash" > "$FG/node_modules/.lock.sha256"
+    else
+      echo "[setup] npm ci failed (the Foxglove decoding test will be skipped):"; tail -5 /tmp/drill_npm_$$.log
+    fi
+    rm -f /tmp/drill_npm_$$.log
+  fi
+fi

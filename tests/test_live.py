@@ -132,8 +132,10 @@ def test_live_binds_loopback_by_default_and_stops_on_sigint(rig):
     assert g.procs["plant"].poll() is None, "the plant runs on without the live view"
 
 
-def test_live_refuses_a_bad_port(tmp_path):
+@pytest.mark.parametrize("args,match", [(["--port", "70000"], "--port must be in [0, 65535]"),
+                                        (["--max-rate", "nan"], "--max-rate must be a finite number")])
+def test_live_refuses_bad_arguments(tmp_path, args, match):
     with Graph(tmp_path) as g:
-        p = g.start("live", "drill_bringup", "live", "--port", "70000")
+        p = g.start("live", "drill_bringup", "live", *args)
         assert p.wait(30) == 2
-        assert "--port must be in [0, 65535]" in g.log("live")
+        assert match in g.log("live")

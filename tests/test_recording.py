@@ -138,3 +138,46 @@ def test_scenario_errors_are_clear(tmp_path):
         scenario_from_dict({**SHORT, "timeline": [{"time": 0.0, "activate": "b"}]})
     with pytest.raises(ScenarioError, match="weight_on_bit must be >= 0"):
         scenario_from_dict({**SHORT, "timeline": SHORT["timeline"] + [{"time": 1.0, "weight_on_bit": -1.0}]})
+
+
+def _foxglove_decode(mcap: Path) -> dict:
+    """Every message of ``mcap`` decoded by Foxglove's libraries (tools/foxglove_decode, node)."""
+    import shutil
+    tool = Path(__file__).resolve().parents[1] / "tools" / "foxglove_decode"
+    if shutil.which("node") is None:
+        pytest.skip("node is not installed: the Foxglove decoding check needs it (scripts/setup.sh installs "
+                    "its npm packages when node is there)")
+    assert (tool / "node_modules" / "@foxglove" / "rosmsg2-serialization").is_dir(), \
+        "node is here but tools/foxglove_decode/node_modules is not: run scripts/setup.sh"
+    out = subprocess.run(["node", str(tool / "decode.mjs"), str(mcap)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:] + out.stdout[-2000:]
+    return json.loads(out.stdout)
+
+
+@pytest.mark.parametrize("source", ["recorded now", "example bag"])
+def test_bags_decode_with_the_libraries_foxglove_reads_them_with(tmp_path, source):
+    if source == "recorded now":
+        bag = run_scenario(scenario_from_dict(SHORT), "lockstep", tmp_path / "fox")
+    else:
+        bag = Path(__file__).resolve().parents[1] / "bags" / "examples" / "example_smc3_switch"
+    mcap = next(bag.glob("*.mcap"))
+    decoded = _foxglove_decode(mcap)
+    assert decoded["errors"] == []
+    ours = {}
+    for topic, msg, log_time in read_messages(bag, None):
+        ours.setdefault(topic, []).append((log_time, msg))
+    assert {t for t, e in decoded["topics"].items() if e["count"]} == set(ours)
+    for topic, entry in decoded["topics"].items():
+        assert entry["count"] == len(ours.get(topic, [])), topic
+        assert entry["trailing"] <= 3, f"{topic}: {entry['trailing']} bytes left: the schema does not fit the data"
+    states = decoded["topics"]["/drill/state"]["messages"]
+    for fox, (log_time, msg) in zip(states, ours["/drill/state"]):
+        m = fox["msg"]
+        assert fox["log_time"] == log_time
+        assert (m["sequence"], m["bit_speed"], m["table_speed"], m["weight_on_bit"], m["active_controller"]) == \
+            (msg.sequence, msg.bit_speed, msg.table_speed, msg.weight_on_bit, msg.active_controller)
+        assert m["velocities"] == list(msg.velocities) and m["header"]["stamp"]["nanosec"] == msg.header.stamp.nanosec
+    for fox, (_t, msg) in zip(decoded["topics"]["/drill/torque_cmd"]["messages"], ours["/drill/torque_cmd"]):
+        m = fox["msg"]
+        assert (m["state_sequence"], m["torque"], m["controller"], m["sliding_surface"]) == \
+            (msg.state_sequence, msg.torque, msg.controller, msg.sliding_surface)

@@ -217,20 +217,45 @@ def _cpu(pid: int) -> float:
     return t.user + t.system
 
 
-def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
-    """Lockstep plant + constant controller, nothing else listening; the plant times its own steps."""
+def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> float:
+    """Steps per second of a lockstep plant + constant controller (the plant times its own steps).
+
+    ``live``: also run the live view, with no client (``"idle"``) or one client subscribed to
+    every channel (``"client"``).
+    """
     import re
-    steps = 300 if smoke else 3000
+
+    from .foxglove_client import FoxgloveClient, wait_for_live_url
     pr = processes.Group(log_dir)
+    client = None
     try:
-        pr.start("constant", "drill_controller", "constant")
-        plant = pr.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
+        pr.start(f"constant{tag}", "drill_controller", "constant")
+        if live:
+            proc = pr.start(f"live{tag}", "drill_bringup", "live", "--port", "0")
+            url = wait_for_live_url(lambda: pr.log(f"live{tag}"), proc)
+            if live == "client":
+                client = FoxgloveClient(url)
+                client.wait_for(lambda: len(client.channels) >= 8, 30, "the advertised channels")
+                client.subscribe(sorted(client.topics()))
+        plant = pr.start(f"plant{tag}", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
                          "-p", f"duration:={steps * 0.01}", "-p", "initial_torque:=3300.0")
-        plant.wait(120)
+        plant.wait(240)
+        if client is not None:
+            # what a viewer sees of the run: the states the view sent on, as they arrive
+            client.wait_for(lambda: len(client.messages["/drill/state"]) >= min(steps // 10, 100), 30,
+                            "the live client's states")
     finally:
+        if client is not None:
+            client.close()
         pr.close()
-    found = re.search(r"\(([\d.]+) steps/s\)", (log_dir / "plant.log").read_text())
-    rate = float(found.group(1))
+    found = re.search(r"\(([\d.]+) steps/s\)", (log_dir / f"plant{tag}.log").read_text())
+    return float(found.group(1))
+
+
+def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
+    """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong."""
+    steps = 300 if smoke else 3000
+    rate = _lockstep_rate(log_dir, steps)
     pong = processes.start_module("drill_bringup.pingpong", ["pong"])
     try:
         out = subprocess.run([sys.executable, "-m", "drill_bringup.pingpong", "ping", str(steps)],
@@ -240,6 +265,18 @@ def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
         processes.stop(pong)
     return {"steps": steps, "lockstep_steps_per_s": rate, "pingpong_round_trips_per_s": ping,
             "ratio": rate / ping}
+
+
+def bench_live(smoke: bool, log_dir: Path) -> dict:
+    """The lockstep loop without ``live``, with it and no client, with one client; interleaved repetitions."""
+    steps, reps = (300, 1) if smoke else (3000, 5)
+    rates: dict[str, list[float]] = {"without": [], "idle": [], "client": []}
+    for rep in range(reps):
+        for mode in rates:
+            rates[mode].append(_lockstep_rate(log_dir, steps, f"_{mode}{rep}", "" if mode == "without" else mode))
+    med = {k: float(np.median(v)) for k, v in rates.items()}
+    return {"steps": steps, "reps": reps, "steps_per_s": {k: spread(v) for k, v in rates.items()},
+            "cost_idle": 1.0 - med["idle"] / med["without"], "cost_client": 1.0 - med["client"] / med["without"]}
 
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path) -> dict:
@@ -369,6 +406,8 @@ TARGETS = [
     ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"], ">= 1000", lambda v: v >= 1000),
     ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.5", lambda v: v >= 0.5),
     ("recorder loss at 1 kHz (states)", lambda r: r["recorder"]["lost"], "0", lambda v: v == 0),
+    ("lockstep slowdown with `live`, no client", lambda r: r["live"]["cost_idle"], "<= 10 %", lambda v: v <= 0.10),
+    ("lockstep slowdown with `live`, one client", lambda r: r["live"]["cost_client"], "<= 25 %", lambda v: v <= 0.25),
 ]
 
 
@@ -427,7 +466,15 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           f"{ls['pingpong_round_trips_per_s']:.0f} round trips/s; ratio **{ls['ratio']:.2f}**. The plant times its "
           "own steps (first state to last) and nothing else listens; every further subscriber shares the two "
           f"cores: with the recorder the same loop runs at {r['recorder']['lockstep_steps_per_s_while_recording']:.0f} "
-          "steps/s (1 kHz states, below).", "",
+          "steps/s (1 kHz states, below).", ""]
+    lv = r["live"]
+    ss = lv["steps_per_s"]
+    L += [f"Live view (`live`, Foxglove WebSocket): the same lockstep loop ({lv['steps']} steps, {lv['reps']} "
+          "interleaved repetitions each, medians): "
+          f"without `live` {ss['without']['median']:.0f} steps/s, with `live` and no client {ss['idle']['median']:.0f} "
+          f"(slowdown **{lv['cost_idle']:.1%}**), with one client subscribed to every channel "
+          f"{ss['client']['median']:.0f} (slowdown **{lv['cost_client']:.1%}**). The client is the test suite's "
+          "websockets client in the benchmark process, on the same two cores.", "",
           "| realtime | achieved | period jitter p50 / p99 / max [ms] | state->command p50 / p99 [ms] | CPU plant / controller |",
           "|---|---|---|---|---|"]
     for rt in r["realtime"]:
@@ -466,6 +513,7 @@ def main(argv: list[str] | None = None) -> int:
              ("atlas", lambda: bench_atlas(args.smoke, work)),
              ("fig4", lambda: bench_fig4(args.smoke, work)),
              ("lockstep", lambda: bench_lockstep(args.smoke, work)),
+             ("live", lambda: bench_live(args.smoke, work)),
              ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work) for hz in (100.0, 1000.0)]),
              ("recorder", lambda: bench_recorder(args.smoke, work)), ("report", lambda: bench_report(args.smoke, work)),
              ("memory", lambda: bench_memory(args.smoke, work))]

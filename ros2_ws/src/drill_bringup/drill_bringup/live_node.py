@@ -17,22 +17,30 @@ import json
 import math
 import queue
 import sys
+import time
+from collections import Counter
 
 from rcl_interfaces.msg import ParameterEvent, ParameterType
 from rcl_interfaces.srv import GetParameters
+import rclpy
 from rclpy.node import Node
-from rclpy.qos import qos_profile_parameter_events
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
+from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from std_msgs.msg import String
 
 from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 from drill_plant.node_main import run_node
-from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, quiet_subscription
+from drill_plant.qos import LATCHED_QOS, quiet_subscription
 from foxglove.websocket import ServerListener
 
 from . import live_view as view
 
+#: how often the control streams' queues are read [s, wall]
+POLL_PERIOD = 0.01
+#: their depth: what arrives between two polls, with margin (2.5 s of a 100 Hz plant)
+STREAM_READ_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: shortest simulated interval between two server-time broadcasts [s]
 TIME_BROADCAST_PERIOD = 0.02
 
@@ -40,8 +48,9 @@ TIME_BROADCAST_PERIOD = 0.02
 class LiveNode(Node):
     """Thin ROS adapter: subscriptions -> :mod:`live_view` JSON -> Foxglove channels, client publishes -> services."""
 
-    def __init__(self, host: str, port: int) -> None:
-        super().__init__("drill_live")
+    def __init__(self, host: str, port: int, max_rate: float = 250.0) -> None:
+        # every entity is visited at each executor wait; a viewer has no parameters to serve
+        super().__init__("drill_live", start_parameter_services=False)
         import foxglove
         from foxglove.websocket import Capability
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -56,6 +65,9 @@ class LiveNode(Node):
         self.get_logger().info(f"Foxglove WebSocket server on {self.url} (subprotocol foxglove.sdk.v1)")
 
         self.sim_ns = 0  # simulated time of the newest state: the log time of what has no stamp
+        self._limiters = {stream: view.RateLimiter(max_rate) for stream in view.STREAM_CHANNELS}
+        self.received: Counter[str] = Counter()
+        self.forwarded: Counter[str] = Counter()
         self._last_broadcast = -math.inf
         self._last_index = -math.inf
         self._last_wob: tuple[float, float] | None = None  # (time sent, value)
@@ -64,12 +76,19 @@ class LiveNode(Node):
         self.target_speed = math.nan
         self._target_pending = False
         self._client_channels: dict[tuple[int, int], tuple[str, str]] = {}
-        self.wob_client = self.create_client(SetWeightOnBit, "/drill/set_weight_on_bit")
-        self.switch_client = self.create_client(SwitchController, "/drill/switch_controller")
+        self._service_clients = {name: self.create_client(typ, name) for typ, name in (
+            (SetWeightOnBit, "/drill/set_weight_on_bit"), (SwitchController, "/drill/switch_controller"))}
         self._param_clients: dict[str, object] = {}
 
-        self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
-        self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS)
+        # the control streams are subscribed only while a client watches a channel made from them:
+        # an unwatched live view adds no reader to the loop's writers
+        # They are read by a poll timer from a node that is never spun: a fast lockstep run costs the
+        # view a raw take per message, not an executor round per message.
+        self._watchers: Counter[str] = Counter()
+        self._streams: dict[str, object] = {}
+        self._stream_node = rclpy.create_node("drill_live_streams", context=self.context,
+                                              start_parameter_services=False)
+        self._poll_timer = None
         self.create_subscription(String, "/drill/active_controller", self.on_active, LATCHED_QOS,
                                  event_callbacks=quiet_subscription())
         self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS,
@@ -79,13 +98,47 @@ class LiveNode(Node):
         self.create_timer(1.0, self._ask_target)
 
     # -- graph -> clients ---------------------------------------------------------------------
+    def _update_streams(self) -> None:
+        for stream, typ in (("/drill/state", DrillState), ("/drill/torque_cmd", TorqueCommand)):
+            watched = any(self._watchers[ch] > 0 for ch in view.STREAM_CHANNELS[stream])
+            if watched and stream not in self._streams:
+                self._streams[stream] = self._stream_node.create_subscription(
+                    typ, stream, lambda _msg: None, STREAM_READ_QOS, raw=True, event_callbacks=quiet_subscription())
+            elif not watched and stream in self._streams:
+                self._stream_node.destroy_subscription(self._streams.pop(stream))
+                if stream == "/drill/state":
+                    self.window = view.StickSlipWindow()  # a gap in the stream: the window starts anew
+        if self._streams and self._poll_timer is None:
+            self._poll_timer = self.create_timer(POLL_PERIOD, self._poll)
+        elif not self._streams and self._poll_timer is not None:
+            self.destroy_timer(self._poll_timer)
+            self._poll_timer = None
+
     def _log(self, topic: str, message: dict, log_time: int | None = None) -> None:
         self.channels[topic].log(message, log_time=self.sim_ns if log_time is None else log_time)
+
+    def _poll(self) -> None:
+        """Take what the streams queued since the last poll; decode and send on what the rate allows."""
+        for stream, typ, handle in (("/drill/state", DrillState, self.on_state),
+                                    ("/drill/torque_cmd", TorqueCommand, self.on_command)):
+            sub = self._streams.get(stream)
+            limiter = self._limiters[stream]
+            while sub is not None:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                self.received[stream] += 1
+                # a lockstep plant runs many times faster than a screen refreshes: the messages past the
+                # rate are dropped undecoded, so a fast run costs the view a raw take per message
+                if limiter.allow(time.monotonic()):
+                    handle(deserialize_message(taken[0], typ))
 
     def on_state(self, msg: DrillState) -> None:
         ns = Time.from_msg(msg.header.stamp).nanoseconds
         t = ns * 1e-9
         self.sim_ns = ns
+        self.forwarded["/drill/state"] += 1
         self.window.add(t, msg.bit_speed)
         if t - self._last_broadcast >= TIME_BROADCAST_PERIOD or t < self._last_broadcast:
             self.server.broadcast_time(ns)
@@ -103,6 +156,7 @@ class LiveNode(Node):
             self._log("/drill/weight_on_bit", {"data": view.finite_or_none(wob)}, ns)
 
     def on_command(self, msg: TorqueCommand) -> None:
+        self.forwarded["/drill/torque_cmd"] += 1
         if self.channels["/drill/torque_cmd"].has_sinks():
             ns = Time.from_msg(msg.header.stamp).nanoseconds
             self._log("/drill/torque_cmd", view.command_json(msg, ns * 1e-9), ns)
@@ -158,7 +212,10 @@ class LiveNode(Node):
             except queue.Empty:
                 return
             kind, key = event[0], event[1]
-            if kind == "advertise":
+            if kind == "watch":
+                self._watchers[key] += event[2]
+                self._update_streams()
+            elif kind == "advertise":
                 topic, encoding = event[2], event[3]
                 self._client_channels[key] = (topic, encoding)
                 if topic not in view.CLIENT_TOPICS or encoding != "json":
@@ -180,10 +237,10 @@ class LiveNode(Node):
             self._report(topic, shown, False, str(exc))
             return
         if isinstance(req, view.WobRequest):
-            client = self.wob_client
+            client = self._service_clients["/drill/set_weight_on_bit"]
             msg = SetWeightOnBit.Request(weight_on_bit=req.weight_on_bit, at_time=req.at_time)
         else:
-            client = self.switch_client
+            client = self._service_clients["/drill/switch_controller"]
             msg = SwitchController.Request(
                 activate_controller=req.activate_controller, activate_at=req.activate_at,
                 strictness=SwitchController.Request.STRICT if req.strict else SwitchController.Request.BEST_EFFORT)
@@ -209,7 +266,13 @@ class LiveNode(Node):
         self.server.publish_status(text, StatusLevel.Info if ok else StatusLevel.Error)
         self._log("/drill/live/requests", {"topic": topic, "request": request, "ok": ok, "message": message})
 
+    def destroy_node(self) -> None:
+        self._stream_node.destroy_node()
+        super().destroy_node()
+
     def close(self) -> None:
+        self.get_logger().info("stopping: " + ", ".join(
+            f"{stream}: {self.forwarded[stream]} of {self.received[stream]} sent on" for stream in self.received))
         self.server.stop()
 
 
@@ -218,6 +281,14 @@ class _ClientEvents(ServerListener):
 
     def __init__(self, inbox: queue.SimpleQueue, wake) -> None:
         self._inbox, self._wake = inbox, wake
+
+    def on_subscribe(self, client, channel) -> None:
+        self._inbox.put(("watch", channel.topic, 1))
+        self._wake.trigger()
+
+    def on_unsubscribe(self, client, channel) -> None:
+        self._inbox.put(("watch", channel.topic, -1))
+        self._wake.trigger()
 
     def on_client_advertise(self, client, channel) -> None:
         self._inbox.put(("advertise", (client.id, channel.id), channel.topic, channel.encoding))
@@ -236,11 +307,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--port", type=int, default=8765, help="WebSocket port (0: any free port; the log names it)")
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only)")
+    ap.add_argument("--max-rate", type=float, default=250.0, metavar="HZ",
+                    help="most states (each with its command) sent to clients per wall second; 0: every state "
+                         "(default 250: all of a 100 Hz realtime plant, a sample of a fast lockstep run)")
     args, ros_args = ap.parse_known_args(sys.argv[1:] if argv is None else argv)
     if not 0 <= args.port <= 65535:
         print(f"live: --port must be in [0, 65535], got {args.port}", file=sys.stderr)
         return 2
-    return run_node(lambda: LiveNode(args.host, args.port), "live", config_errors=(ValueError, RuntimeError),
+    if not (math.isfinite(args.max_rate) and args.max_rate >= 0):
+        print(f"live: --max-rate must be a finite number >= 0, got {args.max_rate}", file=sys.stderr)
+        return 2
+    return run_node(lambda: LiveNode(args.host, args.port, args.max_rate), "live", config_errors=(ValueError, RuntimeError),
                     on_exit=lambda node, _ex: node.close(), argv=["live", *ros_args])
 
 

@@ -78,6 +78,10 @@ CHANNELS: dict[str, dict] = {
         "message": {"type": "string"}}),
 }
 
+#: the control stream each channel is made from (the live view subscribes to a stream while a client watches)
+STREAM_CHANNELS = {"/drill/state": ("/drill/state", "/drill/stick_slip_index", "/drill/weight_on_bit"),
+                   "/drill/torque_cmd": ("/drill/torque_cmd",)}
+
 #: topics a Foxglove client may publish on (JSON), and what each one asks of the plant
 CLIENT_TOPICS = {
     "/drill/wob": 'a WOB step: {"data": N} (std_msgs/Float64 as JSON) or {"weight_on_bit": N, "at_time": s}',
@@ -180,6 +184,34 @@ class StickSlipWindow:
         index = stick_slip_index([w for _, w in self._samples])
         return {"data": finite_or_none(index), "window": self.window, "samples": len(self._samples),
                 "bit_stopped": not math.isfinite(index)}
+
+
+class RateLimiter:
+    """A token bucket: at most ``max_rate`` events per second on average, bursts of ``max_rate / 10``.
+
+    A steady stream below the rate passes whole (every state of a 100 Hz plant under 250/s);
+    a faster one is sampled evenly. ``max_rate = 0`` lets everything pass.
+    """
+
+    def __init__(self, max_rate: float) -> None:
+        if not (math.isfinite(max_rate) and max_rate >= 0):
+            raise ValueError(f"max_rate must be a finite number >= 0, got {max_rate!r}")
+        self.max_rate = float(max_rate)
+        self.burst = max(1.0, self.max_rate / 10)
+        self._tokens = self.burst
+        self._at: float | None = None
+
+    def allow(self, now: float) -> bool:
+        """Whether an event at ``now`` [s, monotonic] passes."""
+        if self.max_rate == 0:
+            return True
+        if self._at is not None:
+            self._tokens = min(self.burst, self._tokens + max(0.0, now - self._at) * self.max_rate)
+        self._at = now
+        if self._tokens >= 1.0:
+            self._tokens -= 1.0
+            return True
+        return False
 
 
 def _number_field(body: Mapping, key: str, default: float | None = None) -> float:

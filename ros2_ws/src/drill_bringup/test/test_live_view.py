@@ -115,3 +115,18 @@ def test_channel_schemas_are_json_schemas_with_a_title():
     for topic, schema in view.CHANNELS.items():
         assert schema["type"] == "object" and schema["title"].startswith("drill.") and schema["properties"]
         json.dumps(schema)
+
+
+@pytest.mark.parametrize("rate,max_rate,expected", [(100.0, 250.0, 100.0), (2000.0, 250.0, 250.0),
+                                                    (2000.0, 0.0, 2000.0)])
+def test_rate_limiter_passes_a_slow_stream_whole_and_samples_a_fast_one(rate, max_rate, expected):
+    lim = view.RateLimiter(max_rate)
+    seconds = 10.0
+    passed = sum(lim.allow(k / rate) for k in range(int(rate * seconds)))
+    assert passed == pytest.approx(expected * seconds, rel=0.02)
+
+
+def test_rate_limiter_refuses_a_bad_rate():
+    for bad in (-1.0, math.nan, math.inf):
+        with pytest.raises(ValueError):
+            view.RateLimiter(bad)
