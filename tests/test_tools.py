@@ -66,3 +66,6 @@ def test_benchmark_smoke_run(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     doc = (tmp_path / "benchmarks_smoke.md").read_text()
     assert "| lockstep / ping-pong |" in doc and "lost: **0**" in doc
+    assert "| lockstep slowdown with `live`, one client |" in doc and "Live view (`live`" in doc
+    # in a log (stderr not a terminal): a line per stage, no progress bar
+    assert "[bench] live:" in out.stderr and "\r" not in out.stderr

@@ -8,7 +8,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["presets/*.yaml"]},
+    package_data={package_name: ["presets/*.yaml", "strings/*.yaml"]},
     # the compiled core: integrator, control-law kernels and the batched closed loop (required)
     ext_modules=[Extension("drill_plant._hybrid_core", ["drill_plant/_hybrid_core.c"], depends=["drill_plant/_control_laws.h"],
                            extra_compile_args=["-O2", "-std=c99"])],
@@ -30,6 +30,8 @@ setup(
             "plant = drill_plant.plant_node:main",
             "bifurcation = drill_plant.bifurcation:main",
             "open_loop = drill_plant.open_loop:main",
+            "modes = drill_plant.modes:main",
+            "strings_doc = drill_plant.strings_doc:main",
         ],
     },
 )

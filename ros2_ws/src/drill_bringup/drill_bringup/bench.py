@@ -26,6 +26,7 @@ from drill_plant.closed_loop import LoopSpec, run_batch
 from drill_plant.integrator import HybridIntegrator, HybridState
 from drill_plant.model import DrillStringModel
 from drill_plant.parameters import load_parameters
+from drill_plant.progress import Progress
 from drill_plant.reference import closed_loop_reference
 from drill_plant.simulate import simulate, simulate_batch
 
@@ -517,10 +518,13 @@ def main(argv: list[str] | None = None) -> int:
              ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work) for hz in (100.0, 1000.0)]),
              ("recorder", lambda: bench_recorder(args.smoke, work)), ("report", lambda: bench_report(args.smoke, work)),
              ("memory", lambda: bench_memory(args.smoke, work))]
+    bar = Progress("bench", len(steps), "stages")
     for name, fn in steps:
         t0 = time.perf_counter()
         r[name] = fn()
-        print(f"[bench] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+        bar.advance()
+        if not bar.enabled:  # a log: one line per stage instead of the bar
+            print(f"[bench] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     command = "ros2 run drill_bringup bench" + (" --smoke" if args.smoke else "") + " (make bench)"
     (out / ("benchmarks_smoke.json" if args.smoke else "benchmarks.json")).write_text(json.dumps(r, indent=1))
     print(write_doc(r, out, args.smoke, command))

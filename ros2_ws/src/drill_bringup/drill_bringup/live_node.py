@@ -48,7 +48,7 @@ TIME_BROADCAST_PERIOD = 0.02
 class LiveNode(Node):
     """Thin ROS adapter: subscriptions -> :mod:`live_view` JSON -> Foxglove channels, client publishes -> services."""
 
-    def __init__(self, host: str, port: int, max_rate: float = 250.0) -> None:
+    def __init__(self, host: str, port: int, max_rate: float = 120.0) -> None:
         # every entity is visited at each executor wait; a viewer has no parameters to serve
         super().__init__("drill_live", start_parameter_services=False)
         import foxglove
@@ -307,9 +307,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--port", type=int, default=8765, help="WebSocket port (0: any free port; the log names it)")
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only)")
-    ap.add_argument("--max-rate", type=float, default=250.0, metavar="HZ",
+    ap.add_argument("--max-rate", type=float, default=120.0, metavar="HZ",
                     help="most states (each with its command) sent to clients per wall second; 0: every state "
-                         "(default 250: all of a 100 Hz realtime plant, a sample of a fast lockstep run)")
+                         "(default 120: every state of a 100 Hz realtime plant, more than a screen shows, an even sample of a fast lockstep run)")
     args, ros_args = ap.parse_known_args(sys.argv[1:] if argv is None else argv)
     if not 0 <= args.port <= 65535:
         print(f"live: --port must be in [0, 65535], got {args.port}", file=sys.stderr)

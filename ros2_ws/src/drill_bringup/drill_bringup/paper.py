@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from drill_controller.registry import make_law
+from drill_plant.progress import Progress
 
 from . import figures
 from .figures import RunTrace, plot_comparison, plot_run
@@ -106,6 +107,7 @@ def run_all(mode: str, runner: Callable[[str], tuple[RunTrace, np.ndarray, dict]
     """Run every scenario of FIGURES; return traces, phases, metrics, wall times."""
     names = sorted({n for ns, _ in FIGURES.values() for n in ns})
     traces, phases, metrics, walls = {}, {}, {}, {}
+    bar = Progress(f"paper ({mode})", len(names), "runs")
     for name in names:
         t0 = time.perf_counter()
         if runner is None:
@@ -114,7 +116,9 @@ def run_all(mode: str, runner: Callable[[str], tuple[RunTrace, np.ndarray, dict]
         else:
             traces[name], phases[name], metrics[name] = runner(name)
         walls[name] = time.perf_counter() - t0
-        print(f"[paper:{mode}] {name}: {walls[name]:.1f} s wall", file=sys.stderr)
+        bar.advance()
+        if not bar.enabled:  # a log: one line per run instead of the bar
+            print(f"[paper:{mode}] {name}: {walls[name]:.1f} s wall", file=sys.stderr)
     return traces, phases, metrics, walls
 
 
@@ -138,6 +142,7 @@ def make_figures(traces: dict[str, RunTrace], figdir: Path) -> dict[str, Path]:
 def baseline_sweep() -> list[dict[str, Any]]:
     """What the baseline's fixed switching gain W does in the Fig. 10 and Fig. 11 scenarios."""
     rows = []
+    bar = Progress("paper (baseline W sweep)", len(BASELINE_GAINS), "gains")
     for w_gain in BASELINE_GAINS:
         row: dict[str, Any] = {"W": w_gain}
         for fig in ("fig10_baseline", "fig11_baseline"):
@@ -152,6 +157,7 @@ def baseline_sweep() -> list[dict[str, Any]]:
                 row["fig11_before"] = window_stats(tr, run.result.phase, 130, 150)
                 row["fig11_after"] = window_stats(tr, run.result.phase, 200, 250)
         rows.append(row)
+        bar.advance()
     return rows
 
 
