@@ -475,7 +475,10 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           f"without `live` {ss['without']['median']:.0f} steps/s, with `live` and no client {ss['idle']['median']:.0f} "
           f"(slowdown **{lv['cost_idle']:.1%}**), with one client subscribed to every channel "
           f"{ss['client']['median']:.0f} (slowdown **{lv['cost_client']:.1%}**). The client is the test suite's "
-          "websockets client in the benchmark process, on the same two cores.", "",
+          "websockets client in the benchmark process, on the same two cores. Spread (min-max steps/s): without "
+          f"{ss['without']['min']:.0f}-{ss['without']['max']:.0f}, idle {ss['idle']['min']:.0f}-{ss['idle']['max']:.0f}, "
+          f"client {ss['client']['min']:.0f}-{ss['client']['max']:.0f}. With no client `live` subscribes to no "
+          "control stream, so the loop does the same work as without it: a slowdown below zero is that spread.", "",
           "| realtime | achieved | period jitter p50 / p99 / max [ms] | state->command p50 / p99 [ms] | CPU plant / controller |",
           "|---|---|---|---|---|"]
     for rt in r["realtime"]:
