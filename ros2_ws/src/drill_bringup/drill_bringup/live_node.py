@@ -2,7 +2,7 @@
 
 Bridges the running graph to a Foxglove WebSocket server (subprotocol
 ``foxglove.sdk.v1``, from ``foxglove-sdk``): open ``ws://127.0.0.1:8765`` in the
-Foxglove app or Lichtblick and load ``drill_bringup/layouts/drill.json``. The
+Foxglove app or Lichtblick and load ``layouts/drill_foxglove_layout.json`` (share/drill_bringup). The
 channels and their JSON are defined in :mod:`drill_bringup.live_view`; the server
 clock is the simulated time. A client may publish a WOB step on ``/drill/wob``
 and a controller switch on ``/drill/switch_controller`` (JSON): they go to the

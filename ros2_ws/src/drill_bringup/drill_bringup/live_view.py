@@ -3,7 +3,7 @@
 The ``live`` node (:mod:`drill_bringup.live_node`) is a thin adapter around this module.
 Each Foxglove channel carries JSON whose field names are those of the ROS message it
 mirrors (``/drill/state.bit_speed`` is the same path live and in a recorded bag), so one
-layout (``drill_bringup/layouts/drill.json``) serves both. Non-finite numbers become
+layout (``layouts/drill_foxglove_layout.json`` (share/drill_bringup)) serves both. Non-finite numbers become
 ``null`` (JSON has no NaN). Times are simulated seconds; log times are simulated
 nanoseconds, as in the bags.
 """

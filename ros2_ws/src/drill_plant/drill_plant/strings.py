@@ -16,6 +16,7 @@ impedance ``Z = I_p sqrt(G rho)``; fixed top and free bit: ``f_k = (2k - 1) c / 
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -108,7 +109,6 @@ class StringSpec:
         return float(sum(s.length for s in self.sections))
 
     def with_element_length(self, element_length: float) -> "StringSpec":
-        import dataclasses
         return dataclasses.replace(self, element_length=_positive("element_length", element_length))
 
 
