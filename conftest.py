@@ -1,4 +1,4 @@
-"""Test-session settings: DDS stays on loopback, a ROS domain of the session's own."""
+"""Test-session settings: DDS stays on loopback, every test in a ROS domain of its own."""
 import os
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -22,3 +22,54 @@ def _terminate(signum, frame):
 
 
 signal.signal(signal.SIGTERM, _terminate)
+
+
+import pytest  # noqa: E402
+
+
+def pytest_sessionstart(session):
+    # before any participant exists: no half-initialised port of a killed run can hang this one
+    from drill_bringup.processes import remove_stale_shared_memory
+    remove_stale_shared_memory()
+
+_SHM = "/dev/shm"
+_used_domains: set[int] = set()
+
+
+def _domain_is_clean(domain: int) -> bool:
+    """No Fast DDS shared-memory port of this domain is left in /dev/shm.
+
+    A node killed while it sets up a shared-memory port leaves it half-initialised, and the next
+    participant of that domain that opens the port spins forever inside Fast DDS (seen here;
+    eProsima/Fast-DDS#1144, #2003). rmw_fastrtps always adds shared memory with the LOCALHOST
+    discovery range, so the tests step around such ports instead: a fresh domain per test.
+    """
+    base = 7400 + 250 * domain  # the RTPS port mapping of the domain (PB + DG * domain)
+    try:
+        names = os.listdir(_SHM)
+    except OSError:
+        return True
+    for name in names:
+        if name.startswith("fastdds_port"):
+            digits = name[len("fastdds_port"):].split("_")[0]
+            if digits.isdigit() and base <= int(digits) < base + 250:
+                return False
+    return True
+
+
+@pytest.fixture(autouse=True)
+def _own_ros_domain(request):
+    """Each ROS test runs in a domain no earlier test (or killed run) of this machine left ports in."""
+    if request.node.get_closest_marker("ros") is None:
+        yield
+        return
+    start = int(os.environ["DRILL_TEST_DOMAIN"])
+    for i in range(231):
+        domain = 1 + (start + i) % 231  # 1..231: every port of the domain below 65536
+        if domain not in _used_domains and _domain_is_clean(domain):
+            break
+    else:
+        domain = start
+    _used_domains.add(domain)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    yield

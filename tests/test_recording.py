@@ -15,7 +15,7 @@ from drill_bringup.bag import BagError, read_messages, recover
 from drill_bringup.report import bag_metrics, read_run
 from drill_bringup.scenario import load_scenario, run_offline, scenario_from_dict
 from drill_bringup.scenario_runner import run_scenario
-from graph import Graph
+from graph import LATCHED, Graph, Listener
 
 pytestmark = pytest.mark.ros
 
@@ -106,15 +106,22 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
 
 
 def test_killed_recorder_is_recoverable(tmp_path):
+    from drill_msgs.msg import RecorderStatus
     bag = tmp_path / "killed"
     with Graph(tmp_path) as g:
-        rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
-        g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=1000.0",
-                "-p", "initial_torque:=3300.0")
-        g.start("constant", "drill_controller", "constant")
-        time.sleep(6.0)
-        os.kill(rec.pid, signal.SIGKILL)
-        rec.wait(5)
+        lis = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)}, name="killed_recorder_watch")
+        try:
+            rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+            g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=1000.0",
+                    "-p", "initial_torque:=3300.0")
+            g.start("constant", "drill_controller", "constant")
+            # killed once it has written well over a chunk of states and commands (the status says so)
+            lis.wait_for(lambda: (st := lis.get("/drill/recorder_status")) and st[-1].states_written > 2000
+                         and st[-1].commands_written > 2000, 60, "2,000 states and commands recorded")
+            os.kill(rec.pid, signal.SIGKILL)
+            rec.wait(5)
+        finally:
+            lis.close()
     assert not (bag / "metadata.yaml").exists()
     with pytest.raises(BagError, match="bag_recover"):
         list(read_messages(bag))
@@ -181,3 +188,22 @@ def test_bags_decode_with_the_libraries_foxglove_reads_them_with(tmp_path, sourc
         m = fox["msg"]
         assert (m["state_sequence"], m["torque"], m["controller"], m["sliding_surface"]) == \
             (msg.state_sequence, msg.torque, msg.controller, msg.sliding_surface)
+
+
+def test_a_field_string_runs_through_ros_like_offline(tmp_path):
+    # the shipped field scenario, shortened: 251 bodies, derived model inputs in the controller nodes
+    data = yaml.safe_load((Path(load_scenario("field_well_a").source)).read_text())
+    data.update(duration=12.0, timeline=[{"time": 0.0, "activate": "stiff_pi"}, {"time": 6.0, "activate": "soft_torque"},
+                                         {"time": 9.0, "weight_on_bit": 120000.0}])
+    sc = scenario_from_dict(data)
+    bag = run_scenario(sc, "lockstep", tmp_path / "field")
+    st = states_of(bag)
+    assert [m.sequence for m in st] == list(range(1201))
+    assert len(st[-1].velocities) == 251 and st[-1].weight_on_bit == 120000.0
+    assert next(m for m in st if m.active_controller == "soft_torque").sequence == 600
+    off = run_offline(sc).result
+    run, _meta = read_run(bag)
+    # the same engine and laws; time reaches the nodes as ns stamps, so a located stick event may move by ~1e-9 s
+    np.testing.assert_allclose(run.bit_speed, off.bit_speed, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(run.applied_torque, off.applied_torque, rtol=1e-7, atol=1e-4)
+    assert list(run.active) == list(off.active)

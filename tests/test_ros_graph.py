@@ -33,7 +33,8 @@ def test_plant_publishes_at_its_rate_and_clock_drives_sim_time(tmp_path, listene
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 20, "states")
         n0, w0 = len(listener.get("/drill/state")), time.monotonic()
-        time.sleep(2.0)
+        # the rate over the next 200 states (2 s at 100 Hz), timed by their arrival
+        listener.wait_for(lambda: len(listener.get("/drill/state")) >= n0 + 200, 20, "200 more states")
         n1, w1 = len(listener.get("/drill/state")), time.monotonic()
         states = listener.get("/drill/state")
         rate = (n1 - n0) / (w1 - w0)
@@ -92,7 +93,9 @@ def test_wob_step_by_topic_and_rejections(tmp_path, listener):
             pub.publish(Float64(data=bad))
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_WOB_REJECTED
                                       for m in listener.get("/drill/state")), 10, "rejection fault")
-        time.sleep(0.3)
+        # 30 more states (0.3 s of run) carry no trace of the refused values
+        n_seen = len(listener.get("/drill/state"))
+        listener.wait_for(lambda: len(listener.get("/drill/state")) >= n_seen + 30, 10, "30 more states")
         assert all(m.weight_on_bit == 30000.0 for m in listener.get("/drill/state"))
         assert all(math.isfinite(m.bit_torque) for m in listener.get("/drill/state"))
         pub.publish(Float64(data=40000.0))

@@ -38,6 +38,7 @@ setup(
             "atlas = drill_bringup.atlas:main",
             "robustness = drill_bringup.robustness:main",
             "live = drill_bringup.live_node:main",
+            "strings_doc = drill_bringup.strings_doc:main",
         ],
     },
 )

@@ -31,7 +31,6 @@ setup(
             "bifurcation = drill_plant.bifurcation:main",
             "open_loop = drill_plant.open_loop:main",
             "modes = drill_plant.modes:main",
-            "strings_doc = drill_plant.strings_doc:main",
         ],
     },
 )

@@ -10,6 +10,7 @@ A spec (YAML)::
       weight_on_bit: [20000.0, 40000.0]
       target_speed: [2.0, 4.0]   # every controller's target
       actuator_delay: [0.0, 0.2] # also max_torque, any plant parameter, any controller parameter
+      estimate_error: [-0.3, 0.0, 0.3]  # model inputs derived from each cell's string, this much off
     uncertainty:                 # optional Monte Carlo over the true plant, crossed with the grid
       samples: 100
       seed: 1
@@ -36,6 +37,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from drill_controller.base import ConfigError
+from drill_controller.model_inputs import with_model_inputs
 from drill_controller.registry import LAWS, law_parameters, make_law
 from drill_controller.smc import Estimates
 from drill_plant.parameters import DrillStringParameters, ParameterError, available_presets, load_parameters
@@ -132,9 +134,15 @@ class AtlasSpec:
         return preset.replace(**overrides) if overrides else preset
 
     def law_spec(self, controller: str, cell: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
-        """(law, params) of a controller in a cell: grid controller parameters and target applied."""
+        """(law, params) of a controller in a cell: grid controller parameters and target applied.
+
+        With an ``estimate_error`` axis the law's model inputs come from the cell's nominal string
+        (:func:`drill_controller.model_inputs.model_inputs`); the controller's own params win.
+        """
         spec = self.controllers[controller]
         params = dict(spec.get("params") or {})
+        if "estimate_error" in cell:
+            params = with_model_inputs(spec["law"], params, self.plant_parameters(cell), cell["estimate_error"])
         known = set(law_parameters(spec["law"]))
         for key, value in cell.items():
             if key in known and key not in PLANT_FIELDS | DRIVE_KEYS | {"preset"}:
@@ -211,11 +219,14 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
             grid[key] = _number_list(where, values, 0.0)
         elif key == "max_torque":
             grid[key] = _number_list(where, values, 0.0)
+        elif key == "estimate_error":
+            grid[key] = _number_list(where, values, -0.99)
         elif key == "target_speed" or key in law_keys:
             grid[key] = _number_list(where, values)
         else:
             raise AtlasSpecError(f"{where}: unknown key; grid takes preset, weight_on_bit, target_speed, "
-                                 f"actuator_delay, max_torque, a plant parameter or a controller parameter")
+                                 f"actuator_delay, max_torque, estimate_error, a plant parameter or a "
+                                 f"controller parameter")
     unc = data.get("uncertainty") or {}
     if not isinstance(unc, Mapping) or set(unc) - {"samples", "seed", "bounds_scale", "relative"}:
         raise AtlasSpecError(f"{source}: uncertainty takes samples, seed, bounds_scale, relative")

@@ -280,14 +280,16 @@ def bench_live(smoke: bool, log_dir: Path) -> dict:
             "cost_idle": 1.0 - med["idle"] / med["without"], "cost_client": 1.0 - med["client"] / med["without"]}
 
 
-def bench_realtime(rate: float, seconds: float, log_dir: Path) -> dict:
+def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "liu",
+                   torque: float = 3300.0) -> dict:
     pr = processes.Group(log_dir)
     lis = _Listener()
+    tag = f"{preset}_{rate:g}"
     try:
-        c = pr.start(f"constant_{rate:g}", "drill_controller", "constant")
+        c = pr.start(f"constant_{tag}", "drill_controller", "constant", "--ros-args", "-p", f"torque:={torque!r}")
         time.sleep(1.0)
-        p = pr.start(f"plant_{rate:g}", "drill_plant", "plant", "--ros-args", "-p", f"publish_rate:={rate}",
-                     "-p", "initial_torque:=3300.0")
+        p = pr.start(f"plant_{tag}", "drill_plant", "plant", "--ros-args", "-p", f"publish_rate:={rate}",
+                     "-p", f"initial_torque:={torque!r}", "-p", f"preset:={preset}")
         time.sleep(2.0)
         cpu0 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
         w0 = time.perf_counter()
@@ -305,11 +307,49 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path) -> dict:
         lis.close()
         pr.close()
     wall = w1 - w0
-    return {"rate_hz": rate, "achieved_hz": achieved, "listener_received_fraction": received,
+    return {"preset": preset, "rate_hz": rate, "achieved_hz": achieved, "listener_received_fraction": received,
             "period_jitter_ms": {"p50": float(np.percentile(jitter, 50)), "p99": float(np.percentile(jitter, 99)),
                                  "max": float(jitter.max())},
             "state_to_command_ms": {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99))},
             "cpu_percent": {k: 100 * (cpu1[k] - cpu0[k]) / wall for k in cpu0}}
+
+
+#: field strings, closed loop offline at 100 Hz: SMC-III with model inputs from the string
+STRING_LENGTHS = (40.0, 20.0, 10.0, 5.0)
+
+
+def _string_run(preset: str, element_length: float | None, duration: float) -> float:
+    """Wall seconds of one offline SMC-III run on a string (constant 15 kN m, SMC-III from 5 s)."""
+    from drill_controller.model_inputs import with_model_inputs
+    p = load_parameters(preset, **({"element_length": element_length} if element_length else {}))
+    law = make_law("smc3", with_model_inputs("smc3", {"target_speed": 8.0}, p))
+    spec = LoopSpec(p, [make_law("constant", {"torque": 15000.0 if p.string else 3300.0}), law],
+                    ((0.0, 0), (5.0, 1)), ())
+    t0 = time.perf_counter()
+    run = run_batch([spec], duration, 0.01).run(0)
+    wall = time.perf_counter() - t0
+    if run.status != "completed":
+        raise RuntimeError(f"{preset} at {element_length} m: run {run.status}")
+    return wall
+
+
+def bench_strings(smoke: bool, log_dir: Path) -> dict:
+    """Field strings: offline speed vs real time and vs element length; the plant node at 100 Hz."""
+    duration = 5.0 if smoke else 60.0
+    reps = 1 if smoke else 3
+    out: dict = {"duration_s": duration, "elements": {}}
+    liu = spread(timed(lambda: _string_run("liu", None, duration), reps))
+    out["liu_wall_s"] = liu
+    for el in STRING_LENGTHS[:2] if smoke else STRING_LENGTHS:
+        w = spread(timed(lambda: _string_run("well_a", el, duration), reps))
+        bodies = load_parameters("well_a", element_length=el).n_pipes + 3
+        out["elements"][f"{el:g}"] = {"bodies": bodies, "wall_s": w, "real_time_factor": duration / w["median"],
+                                      "wall_s_per_sim_s": w["median"] / duration,
+                                      "ratio_vs_liu": w["median"] / liu["median"]}
+    ten = out["elements"].get("10", out["elements"][next(iter(out["elements"]))])
+    out["well_a_10m_real_time_factor"] = ten["real_time_factor"]
+    out["realtime_well_a"] = bench_realtime(100.0, 2.0 if smoke else 10.0, log_dir, "well_a", 15000.0)
+    return out
 
 
 def bench_recorder(smoke: bool, out: Path) -> dict:
@@ -409,6 +449,10 @@ TARGETS = [
     ("recorder loss at 1 kHz (states)", lambda r: r["recorder"]["lost"], "0", lambda v: v == 0),
     ("lockstep slowdown with `live`, no client", lambda r: r["live"]["cost_idle"], "<= 10 %", lambda v: v <= 0.10),
     ("lockstep slowdown with `live`, one client", lambda r: r["live"]["cost_client"], "<= 25 %", lambda v: v <= 0.25),
+    ("well_a (10 m elements) closed loop at 100 Hz, one core [x real time]",
+     lambda r: r["strings"]["well_a_10m_real_time_factor"], ">= 100", lambda v: v >= 100),
+    ("plant node on well_a, 100 Hz realtime: period jitter p99 [ms]",
+     lambda r: r["strings"]["realtime_well_a"]["period_jitter_ms"]["p99"], "< 2 ms", lambda v: v < 2.0),
 ]
 
 
@@ -420,7 +464,10 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
          f"rclpy {m['versions']['ros-rclpy']}, rmw_fastrtps_cpp {m['versions']['ros-rmw-fastrtps-cpp']}, "
          f"Fast DDS {m['versions']['ros-fastdds']}, numpy {m['versions']['numpy']}. Medians of repetitions after "
          "a warm-up where stated (min-max in brackets); every ratio is against a baseline measured in the same run. "
-         "Raw numbers: `benchmarks.json`.", "", "## Targets", "", "| figure | measured | target | met |", "|---|---|---|---|"]
+         "Raw numbers: `benchmarks.json`." + (
+             f" Stages {', '.join(m['stages_measured_on_this_date'])} measured on this date "
+             f"(`--stages`), the others in the full run of {m['other_stages_from']}."
+             if m.get("stages_measured_on_this_date") else ""), "", "## Targets", "", "| figure | measured | target | met |", "|---|---|---|---|"]
     for name, get, target, ok in TARGETS:
         v = get(r)
         verdict = "not judged (smoke sizes)" if smoke else ("yes" if ok(v) else "**no**")
@@ -485,6 +532,23 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         j, lat, cpu = rt["period_jitter_ms"], rt["state_to_command_ms"], rt["cpu_percent"]
         L.append(f"| {rt['rate_hz']:g} Hz | {rt['achieved_hz']:.1f} Hz | {j['p50']:.3f} / {j['p99']:.3f} / {j['max']:.3f} "
                  f"| {lat['p50']:.3f} / {lat['p99']:.3f} | {cpu['plant']:.0f} % / {cpu['controller']:.0f} % |")
+    st = r["strings"]
+    L += ["", "## Field strings", "",
+          f"SMC-III on `well_a` (2,500 m, survey to 60 deg, side friction, fluid damping; model inputs by "
+          f"`drill_controller.model_inputs`), constant 15 kN m then SMC-III at 8 rad/s from 5 s, "
+          f"{st['duration_s']:g} s at 100 Hz through the compiled closed loop, one thread; baseline in the same "
+          f"run: the same loop on the paper's 4-body string, {st['liu_wall_s']['median'] * 1e3:.1f} ms. DrillPyze "
+          "(published, FIELD.md): 85x real time at 334 cells on 2 cores.", "",
+          "| element length [m] | bodies | wall per simulated s [ms] | x real time | vs the paper's string |",
+          "|---|---|---|---|---|"]
+    for el, e in st["elements"].items():
+        L.append(f"| {el} | {e['bodies']} | {e['wall_s_per_sim_s'] * 1e3:.2f} | {e['real_time_factor']:.0f}x "
+                 f"| {e['ratio_vs_liu']:.0f}x slower |")
+    rw = st["realtime_well_a"]
+    L += ["", f"The plant node on `well_a` at 100 Hz realtime with a constant-torque controller: achieved "
+          f"{rw['achieved_hz']:.1f} Hz, period jitter p50 / p99 / max {rw['period_jitter_ms']['p50']:.3f} / "
+          f"{rw['period_jitter_ms']['p99']:.3f} / {rw['period_jitter_ms']['max']:.3f} ms, CPU of the plant "
+          f"{rw['cpu_percent']['plant']:.0f} %."]
     rec, rep, mem = r["recorder"], r["report"], r["memory"]
     L += ["", "Jitter and latency are measured at a third process (receive times), so they include its own "
           "scheduling.", "", "## Recorder and reports", "",
@@ -508,6 +572,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true")
     ap.add_argument("--out", default="docs")
+    ap.add_argument("--stages", default="", help="comma-separated stages to measure again; the others are "
+                                                  "taken from the existing benchmarks.json (and the doc says so)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -520,7 +586,20 @@ def main(argv: list[str] | None = None) -> int:
              ("live", lambda: bench_live(args.smoke, work)),
              ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work) for hz in (100.0, 1000.0)]),
              ("recorder", lambda: bench_recorder(args.smoke, work)), ("report", lambda: bench_report(args.smoke, work)),
-             ("memory", lambda: bench_memory(args.smoke, work))]
+             ("memory", lambda: bench_memory(args.smoke, work)),
+             ("strings", lambda: bench_strings(args.smoke, work))]
+    json_path = out / ("benchmarks_smoke.json" if args.smoke else "benchmarks.json")
+    if args.stages:
+        chosen = set(args.stages.split(","))
+        unknown = sorted(chosen - {n for n, _ in steps})
+        if unknown:
+            print(f"bench: unknown stage(s) {unknown}; stages: {[n for n, _ in steps]}", file=sys.stderr)
+            return 2
+        previous = json.loads(json_path.read_text())
+        r.update({k: v for k, v in previous.items() if k not in chosen and k != "machine"})
+        r["machine"]["stages_measured_on_this_date"] = sorted(chosen)
+        r["machine"]["other_stages_from"] = previous["machine"].get("date")
+        steps = [(n, fn) for n, fn in steps if n in chosen]
     bar = Progress("bench", len(steps), "stages")
     for name, fn in steps:
         t0 = time.perf_counter()
@@ -529,7 +608,7 @@ def main(argv: list[str] | None = None) -> int:
         if not bar.enabled:  # a log: one line per stage instead of the bar
             print(f"[bench] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     command = "ros2 run drill_bringup bench" + (" --smoke" if args.smoke else "") + " (make bench)"
-    (out / ("benchmarks_smoke.json" if args.smoke else "benchmarks.json")).write_text(json.dumps(r, indent=1))
+    json_path.write_text(json.dumps(r, indent=1))
     print(write_doc(r, out, args.smoke, command))
     return 0
 

@@ -140,3 +140,41 @@ class Group:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def remove_stale_shared_memory(shm: Path = Path("/dev/shm")) -> list[str]:
+    """Remove Fast DDS shared-memory files no live process maps; return their names.
+
+    A participant maps its ports and segments while it lives, so an unmapped ``fastdds_*`` file
+    was left by a process that died. Most such files are harmless, but a node killed (SIGKILL)
+    while it set a port up leaves it half-initialised, and every later participant of this machine
+    that is given that port number spins forever inside Fast DDS (seen here: a pytest process and a
+    controller stuck in ``Node()``; eProsima/Fast-DDS#1144). ``fastdds shm clean`` skips a port
+    without its lock file, which is exactly that case.
+    """
+    mapped: set[str] = set()
+    for maps in Path("/proc").glob("[0-9]*/maps"):
+        try:
+            for line in maps.read_text().splitlines():
+                if str(shm) in line:
+                    mapped.add(line.rsplit("/", 1)[-1])
+        except OSError:
+            continue  # the process ended meanwhile, or is not ours to read
+    removed = []
+    try:
+        names = [p.name for p in shm.iterdir()]
+    except OSError:
+        return removed
+    for name in names:
+        base = name[len("sem."):] if name.startswith("sem.") else name
+        if not base.startswith("fastdds_"):
+            continue
+        owner = base.removesuffix("_el").removesuffix("_mutex")
+        if owner in mapped:
+            continue
+        try:
+            (shm / name).unlink()
+            removed.append(name)
+        except OSError:
+            pass
+    return removed

@@ -26,7 +26,7 @@ from std_msgs.msg import Float64, String
 
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_plant.node_main import Param, declare_parameters, run_node
-from drill_plant.qos import LATCHED_QOS, RECORD_QOS, STREAM_QOS
+from drill_plant.qos import LATCHED_QOS, RECORD_QOS, REQUEST_RECORD_QOS, STREAM_QOS
 from drill_plant.timebase import stamp_nanoseconds
 
 from .bag import BagError, BagWriter
@@ -38,7 +38,7 @@ TOPICS = {
     "/drill/state": (DrillState, "drill_msgs/msg/DrillState", RECORD_QOS),
     "/drill/torque_cmd": (TorqueCommand, "drill_msgs/msg/TorqueCommand", RECORD_QOS),
     "/clock": (Clock, "rosgraph_msgs/msg/Clock", RECORD_QOS),
-    "/drill/wob": (Float64, "std_msgs/msg/Float64", RECORD_QOS),
+    "/drill/wob": (Float64, "std_msgs/msg/Float64", REQUEST_RECORD_QOS),
     "/drill/active_controller": (String, "std_msgs/msg/String", LATCHED_QOS),
     "/drill/run_status": (RunStatus, "drill_msgs/msg/RunStatus", LATCHED_QOS),
     "/parameter_events": (ParameterEvent, "rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),

@@ -604,10 +604,16 @@ class LossyNamespace:
         return sum(int(ln.split()[0]) for ln in out[2:] if "DROP" in ln)
 
     def run(self, args: list[str], timeout: float) -> subprocess.CompletedProcess:
-        """A command inside the namespace, Fast DDS on UDP (its default shared memory would bypass the loss)."""
-        env = processes.node_env({"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"})
+        """A command inside the namespace.
+
+        What the loss reaches: rmw_fastrtps with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` always
+        adds Fast DDS's shared-memory transport (``FASTDDS_BUILTIN_TRANSPORTS`` and XML profiles do not
+        remove it; measured here), and a namespace shares /dev/shm, so samples between the processes
+        ride shared memory and the dropped packets are the UDP ones: participant discovery and its
+        repairs. The study is a lossy *discovery* path, not a lossy data path.
+        """
         return subprocess.run(["ip", "netns", "exec", self.name, *args], capture_output=True, text=True,
-                              env=env, timeout=timeout)
+                              env=processes.node_env(), timeout=timeout)
 
     def __exit__(self, *exc) -> None:
         subprocess.run(["ip", "netns", "delete", self.name], capture_output=True)
@@ -811,8 +817,16 @@ def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: 
             if o.details.get("rows"):
                 lines += [f"### Lossy link ({label})", "",
                           "Plant, controllers, recorder and runner in a network namespace of the study's own "
-                          "(loopback only), Fast DDS forced onto UDP (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`), "
-                          "iptables dropping UDP packets on that loopback at random. The Fig. 9-like scenario "
+                          "(loopback only), iptables dropping UDP packets on that loopback at random. What the "
+                          "loss reaches: with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` rmw_fastrtps always adds "
+                          "Fast DDS's shared-memory transport (neither `FASTDDS_BUILTIN_TRANSPORTS=UDPv4` nor an "
+                          "XML profile removes it; measured: the SHM ports appear either way), and the namespace "
+                          "shares /dev/shm, so the samples ride shared memory and the dropped packets are "
+                          "discovery traffic and its repairs. This is a lossy-discovery study; a lossy data path "
+                          "needs the nodes on two hosts (or two namespaces joined by a veth pair, not built "
+                          "here). It found a real race: a recorder that discovers a controller seconds late "
+                          "missed the commands published before (volatile writers); the streams are now "
+                          "transient-local (drill_plant.qos). The Fig. 9-like scenario "
                           "(constant, switch to SMC-III at 4 s, WOB step at 7 s, 10 s).", "",
                           f"![lossy link](figures/reliability/lossy_link_{'loaded' if 'busy' in label else 'quiet'}.png)",
                           "",

@@ -4,12 +4,14 @@ A scenario file::
 
     name: fig9_smc3
     description: "..."
-    plant: {preset: liu, overrides: {}, step: 0.01}
+    plant: {preset: liu, overrides: {}, step: 0.01}   # step: leave it out for the stable default
     duration: 200.0            # [s]
     control_period: 0.01       # [s]
     controllers:               # name -> law and its parameters
       constant: {law: constant, params: {torque: 3300.0}}
       smc3: {law: smc3}
+      # or its model inputs derived from the plant (drill_controller.model_inputs):
+      # smc3: {law: smc3, model_inputs: {estimate_error: 0.0}}
     timeline:                  # applied at the first control instant at or after `time`
       - {time: 0.0, activate: constant}
       - {time: 33.0, activate: smc3}
@@ -57,7 +59,7 @@ class Scenario:
     description: str
     preset: str
     plant_overrides: dict[str, Any]
-    step: float
+    step: float | None
     duration: float
     control_period: float
     controllers: dict[str, dict[str, Any]]
@@ -68,9 +70,20 @@ class Scenario:
     def parameters(self) -> DrillStringParameters:
         return load_parameters(self.preset, **self.plant_overrides)
 
-    def make_controller(self, name: str) -> ControlLaw:
+    def controller_parameters(self, name: str) -> dict[str, Any]:
+        """The law parameters of a controller: derived model inputs (if asked), then its params."""
         spec = self.controllers[name]
-        return make_law(spec["law"], spec.get("params") or {}, name=name)
+        params = dict(spec.get("params") or {})
+        if "model_inputs" in spec:
+            from drill_controller.model_inputs import with_model_inputs
+            params = with_model_inputs(spec["law"], params, self.parameters(), self.estimate_error(name))
+        return params
+
+    def estimate_error(self, name: str) -> float:
+        return float((self.controllers[name].get("model_inputs") or {}).get("estimate_error", 0.0))
+
+    def make_controller(self, name: str) -> ControlLaw:
+        return make_law(self.controllers[name]["law"], self.controller_parameters(name), name=name)
 
     @property
     def activations(self) -> list[TimelineEvent]:
@@ -96,7 +109,8 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "description": self.description,
-                "plant": {"preset": self.preset, "overrides": self.plant_overrides, "step": self.step},
+                "plant": {"preset": self.preset, "overrides": self.plant_overrides,
+                          **({"step": self.step} if self.step is not None else {})},
                 "duration": self.duration, "control_period": self.control_period,
                 "controllers": self.controllers,
                 "timeline": [{k: v for k, v in vars(e).items() if v is not None} for e in self.timeline],
@@ -160,9 +174,12 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     if not any(e.activate for e in timeline):
         raise ScenarioError(f"{source}: the timeline activates no controller")
     control_period = _number(f"{source}: control_period", data.get("control_period", 0.01), 0.0, strict=True)
-    step = _number(f"{source}: plant.step", plant.get("step", min(0.01, control_period)), 0.0, strict=True)
-    if step > control_period * (1 + 1e-9):
-        raise ScenarioError(f"{source}: plant.step ({step:g} s) must not exceed control_period ({control_period:g} s)")
+    step = None
+    if "step" in plant:
+        step = _number(f"{source}: plant.step", plant["step"], 0.0, strict=True)
+        if step > control_period * (1 + 1e-9):
+            raise ScenarioError(f"{source}: plant.step ({step:g} s) must not exceed control_period "
+                                f"({control_period:g} s)")
     sc = Scenario(
         name=str(data.get("name") or Path(source).stem),
         description=str(data.get("description", "")),
@@ -176,10 +193,19 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         extra={"paper": data["paper"]} if "paper" in data else {},
     )
     try:
-        sc.parameters()
+        from drill_plant.runtime import PlantRuntime
+        try:
+            PlantRuntime.check_step(sc.parameters(), step, control_period)
+        except ValueError as exc:
+            if isinstance(exc, ParameterError):
+                raise
+            raise ScenarioError(f"{source}: plant.step: {exc}") from None
         for name, spec in sc.controllers.items():
-            if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params"}:
-                raise ScenarioError(f"{source}: controllers.{name} takes law and params")
+            if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params", "model_inputs"}:
+                raise ScenarioError(f"{source}: controllers.{name} takes law, params and model_inputs")
+            mi = spec.get("model_inputs", {})
+            if not isinstance(mi, Mapping) or set(mi) - {"estimate_error"}:
+                raise ScenarioError(f"{source}: controllers.{name}.model_inputs takes estimate_error")
             sc.make_controller(name)
     except (ParameterError, ConfigError) as exc:
         raise ScenarioError(f"{source}: {exc}") from exc

@@ -44,8 +44,14 @@ def _ros_value(v, keep_int: bool = False) -> str:
     return str(v)
 
 
-def controller_args(name: str, spec: dict) -> list[str]:
+def controller_args(name: str, spec: dict, model_from: str | Path | None = None) -> list[str]:
+    """The controller's ``--ros-args``; ``model_from`` (the plant's preset file) for ``model_inputs``."""
     args = ["--ros-args", "-r", f"__node:={name}", "-p", f"controller_name:={name}"]
+    if "model_inputs" in spec:
+        if model_from is None:
+            raise ScenarioError(f"controller {name}: model_inputs needs the plant's preset file")
+        error = float((spec.get("model_inputs") or {}).get("estimate_error", 0.0))
+        args += ["-p", f"model_from:={model_from}", "-p", f"estimate_error:={error!r}"]
     for key, value in (spec.get("params") or {}).items():
         items = value.items() if isinstance(value, dict) else [(None, value)]
         for sub, v in items:
@@ -56,7 +62,7 @@ def controller_args(name: str, spec: dict) -> list[str]:
 def plant_args(sc: Scenario, mode: str, extra: dict | None = None, preset_file: Path | None = None) -> list[str]:
     """The plant's ``--ros-args``; with ``preset_file`` the scenario's full parameter set (every override)."""
     first = sc.activations[0]
-    params = {"preset": str(preset_file) if preset_file else sc.preset, "step": sc.step,
+    params = {"preset": str(preset_file) if preset_file else sc.preset, "step": sc.step or 0.0,
               "publish_rate": 1.0 / sc.control_period, "clock_mode": mode, "duration": sc.duration,
               "initial_controller": first.activate, "wait_for_start": True, **(extra or {})}
     if preset_file is None:
@@ -191,7 +197,7 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                              "recorder")
             expected.append("drill_recorder")
         for name, spec in sc.controllers.items():
-            start("drill_controller", spec["law"], controller_args(name, spec), name)
+            start("drill_controller", spec["law"], controller_args(name, spec, preset_file), name)
             expected.append(name)
         for module, args in companions:
             log = open(log_dir / f"{module.rsplit('.', 1)[-1]}_{len(logs)}.log", "w")

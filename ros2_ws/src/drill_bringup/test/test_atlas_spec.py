@@ -56,3 +56,24 @@ def test_a_bad_spec_names_the_key(change, match):
 def test_wilson_interval(k, n, lo, hi):
     a, b = wilson(k, n)
     assert a == pytest.approx(lo, abs=1e-4) and b == pytest.approx(hi, abs=1e-4)
+
+
+@pytest.mark.parametrize("error", [-0.3, 0.0, 0.25])
+def test_an_estimate_error_axis_derives_every_law_from_the_cell_string(error):
+    from drill_controller.model_inputs import model_inputs
+    from drill_plant.parameters import load_parameters
+    spec = parse_spec({"name": "e", "base": "field_well_a", "controllers": ["smc3", "soft_torque"],
+                       "grid": {"preset": ["well_a"], "estimate_error": [error]}})
+    cell = spec.cells()[0]
+    truth = model_inputs("smc3", load_parameters("well_a"))["estimates"]
+    law, params = spec.law_spec("smc3", cell)
+    assert params["estimates"]["table_inertia"] == pytest.approx(truth["table_inertia"] * (1 + error))
+    assert params["estimates"]["bound_pipe_stiffness"] == pytest.approx(0.2 * truth["pipe_stiffness"] * (1 + error))
+    _law, soft = spec.law_spec("soft_torque", cell)
+    assert soft["tuning_frequency"] == pytest.approx(
+        model_inputs("soft_torque", load_parameters("well_a"))["tuning_frequency"] * (1 + error))
+
+
+def test_an_estimate_error_of_minus_one_is_refused():
+    with pytest.raises(AtlasSpecError, match="estimate_error"):
+        parse_spec({"name": "e", "base": "fig9_smc3", "controllers": ["smc3"], "grid": {"estimate_error": [-1.0]}})

@@ -52,6 +52,17 @@ def _nest(flat: dict) -> dict:
     return out
 
 
+def _model_inputs(law: str, preset: str, estimate_error: float) -> dict:
+    from drill_plant.parameters import ParameterError, load_parameters
+    from .model_inputs import model_inputs
+    try:
+        return model_inputs(law, load_parameters(preset), estimate_error)
+    except ParameterError as exc:
+        raise ConfigurationError(f"parameter model_from: {exc}") from None
+    except ConfigError as exc:
+        raise ConfigurationError(f"parameter estimate_error: {exc}") from None
+
+
 class ControllerNode(Node):
     """Thin ROS adapter around one :class:`drill_controller.base.ControlLaw`.
 
@@ -68,6 +79,10 @@ class ControllerNode(Node):
                                          "held in between"),
             "gains_file": Param("", "YAML file: law name -> parameters (overridden by individual parameters)"),
             "discovery_time": Param(DISCOVERY_TIME, "wall time to listen to the graph before answering [s]"),
+            "model_from": Param("", "derive the law's model inputs (SMC estimates and bounds, impedance, "
+                                    "top-drive inertia, SoftTorque frequency) from this plant preset or string "
+                                    "('' : the law's defaults; see drill_controller.model_inputs)"),
+            "estimate_error": Param(0.0, "with model_from: relative error of every model input (-0.1: 10 % low)"),
         })
         self.name_ = fixed["controller_name"]
         reason = check_name("parameter controller_name", self.name_)
@@ -77,6 +92,8 @@ class ControllerNode(Node):
             raise ConfigurationError(f"parameter controller_name ({self.name_!r}) must be the node name "
                                      f"({self.get_name()!r}): run with -r __node:={self.name_}")
         defaults = _flatten(law_parameters(law))
+        if fixed["model_from"]:
+            defaults.update(_flatten(_model_inputs(law, fixed["model_from"], fixed["estimate_error"])))
         if fixed["gains_file"]:
             try:
                 defaults.update(_flatten(load_gains(fixed["gains_file"]).get(law, {})))

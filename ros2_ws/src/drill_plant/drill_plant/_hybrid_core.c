@@ -10,6 +10,10 @@
  * State layout (drill_plant.model): X = [phi_0..phi_{N-1}, w_0..w_{N-1},
  * E_in, E_visc, E_fric], bodies table first, bit last. SI units.
  *
+ * The string is a chain (drill_plant.model.DrillStringModel.chain): per link the
+ * stiffness and damping, per body the viscous damping to ground and the regularised
+ * side (wall-contact) friction. The right-hand side is O(N): field strings have N ~ 1,000.
+ *
  * No numpy C API: arrays come through the buffer protocol.
  */
 #define PY_SSIZE_T_CLEAN
@@ -31,26 +35,48 @@ enum { PHASE_STICK = 0, PHASE_STICK_TO_SLIP = 1, PHASE_SLIP = 2 };
 typedef struct {
     int n;                    /* bodies N */
     int m;                    /* state size 2N + 3 */
-    const double *coupling;   /* (2N, 2N) row-major: y = x[:2N] @ coupling */
+    const double *link_k, *link_c, *ground_c;   /* N-1 links, N bodies */
+    const double *side_kinetic, *side_excess;   /* side friction per body [N m] */
     const double *inv_inertia;
     double bit_radius, mu_c, dmu, decay, tau_s_per_newton;
     double cb, kb, crb;       /* collar-bit damping, stiffness, bit viscous damping */
+    double side_eps2, side_inv_v; /* regularisation speed^2, 1 / Stribeck speed */
+    int has_side;
     double *work;             /* scratch: 8 state vectors + 2N */
 } Model;
 
-/* the scalars of a Model in the order of HybridIntegrator.model_scalars() */
-#define MODEL_SCALARS 8
+/* the scalars of a Model in the order of HybridIntegrator.core_arrays() */
+#define MODEL_SCALARS 10
+/* rows of the chain array, each N long: link_k, link_c (last entry unused), ground_c, side_kinetic,
+ * side_excess (static minus kinetic) */
+#define CHAIN_ROWS 5
 
-static void model_set_scalars(Model *c, const double *s)
+static void model_init(Model *c, int n, const double *chain, const double *inv_inertia, const double *s,
+                       double *work)
 {
+    c->n = n;
+    c->m = 2 * n + 3;
+    c->link_k = chain;
+    c->link_c = chain + n;
+    c->ground_c = chain + 2 * n;
+    c->side_kinetic = chain + 3 * n;
+    c->side_excess = chain + 4 * n;
+    c->inv_inertia = inv_inertia;
+    c->work = work;
     c->bit_radius = s[0]; c->mu_c = s[1]; c->dmu = s[2]; c->decay = s[3];
     c->tau_s_per_newton = s[4]; c->cb = s[5]; c->kb = s[6]; c->crb = s[7];
+    c->side_eps2 = s[8] * s[8];
+    c->side_inv_v = s[9] > 0.0 ? 1.0 / s[9] : 0.0;
+    c->has_side = 0;
+    for (int i = 0; i < n; i++)
+        if (c->side_kinetic[i] != 0.0 || c->side_excess[i] != 0.0)
+            c->has_side = 1;
 }
 
 typedef struct {
     PyObject_HEAD
     Model model;
-    double *coupling, *inv_inertia, *work;
+    double *chain, *inv_inertia, *work;
 } Core;
 
 /* the mode and inputs held fixed over a step */
@@ -82,32 +108,53 @@ static double bit_torque(const Model *c, const Mode *md, const double *x)
     return tau_r < 0.0 ? -md->tau_s : md->tau_s;
 }
 
+/* regularised Coulomb-Stribeck side friction on body i at speed w [N m] */
+static double side_friction(const Model *c, int i, double w)
+{
+    double t = c->side_kinetic[i];
+    if (c->side_excess[i] != 0.0)
+        t += c->side_excess[i] * exp(-fabs(w) * c->side_inv_v);
+    return t * w / sqrt(w * w + c->side_eps2);
+}
+
 static void rhs(const Model *c, const Mode *md, const double *x, double *dx)
 {
     int n = c->n, n2 = 2 * n;
-    double *y = c->work + 8 * c->m;
-    for (int j = 0; j < n2; j++) {
-        double s = 0.0;
-        for (int i = 0; i < n2; i++)
-            s += x[i] * c->coupling[i * n2 + j];
-        y[j] = s;
-    }
-    double wb = x[n2 - 1];
-    double t_b = md->stuck ? y[n - 1] : slip_friction(c, md, wb);
+    const double *phi = x, *w = x + n;
+    double *f = c->work + 8 * c->m;   /* internal torque on each body: springs, dampers, walls */
+    double visc = 0.0, side_work = 0.0;
     for (int i = 0; i < n; i++) {
-        dx[i] = x[n + i];
-        dx[n + i] = y[i] * c->inv_inertia[i];
+        double g = c->ground_c[i] * w[i];
+        f[i] = -g;
+        visc += g * w[i];
+    }
+    for (int e = 0; e < n - 1; e++) {
+        double dw = w[e] - w[e + 1];
+        double t = c->link_k[e] * (phi[e] - phi[e + 1]) + c->link_c[e] * dw;
+        f[e] -= t;
+        f[e + 1] += t;
+        visc += c->link_c[e] * dw * dw;
+    }
+    if (c->has_side)
+        for (int i = 0; i < n; i++)
+            if (c->side_kinetic[i] != 0.0 || c->side_excess[i] != 0.0) {
+                double t = side_friction(c, i, w[i]);
+                f[i] -= t;
+                side_work += t * w[i];
+            }
+    double wb = w[n - 1];
+    double t_b = md->stuck ? f[n - 1] : slip_friction(c, md, wb);
+    for (int i = 0; i < n; i++) {
+        dx[i] = w[i];
+        dx[n + i] = f[i] * c->inv_inertia[i];
     }
     dx[n] += md->torque * c->inv_inertia[0];
     dx[n2 - 1] -= t_b * c->inv_inertia[n - 1];
     if (md->stuck)
         dx[n2 - 1] = 0.0;
-    dx[n2] = md->torque * x[n];
-    double visc = 0.0;
-    for (int i = 0; i < n; i++)
-        visc += y[n + i] * x[n + i];
+    dx[n2] = md->torque * w[0];
     dx[n2 + 1] = visc;
-    dx[n2 + 2] = t_b * wb;
+    dx[n2 + 2] = t_b * wb + side_work;
 }
 
 /* out = RK4 step of length h from x (out may not alias x) */
@@ -266,7 +313,7 @@ static int get_double_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t size, in
 
 static void Core_dealloc(Core *self)
 {
-    free(self->coupling);
+    free(self->chain);
     free(self->inv_inertia);
     free(self->work);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -274,7 +321,7 @@ static void Core_dealloc(Core *self)
 
 static int Core_init(Core *self, PyObject *args, PyObject *kwds)
 {
-    static char *kwlist[] = {"inv_inertia", "coupling", "scalars", NULL};
+    static char *kwlist[] = {"inv_inertia", "chain", "scalars", NULL};
     PyObject *inv_obj, *coup_obj, *sc_obj;
     if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOO", kwlist, &inv_obj, &coup_obj, &sc_obj))
         return -1;
@@ -289,7 +336,7 @@ static int Core_init(Core *self, PyObject *args, PyObject *kwds)
     }
     if (get_double_buffer(inv_obj, &inv, n, 0, "inv_inertia") < 0)
         return -1;
-    if (get_double_buffer(coup_obj, &coup, 4 * n * n, 0, "coupling") < 0) {
+    if (get_double_buffer(coup_obj, &coup, CHAIN_ROWS * n, 0, "chain") < 0) {
         PyBuffer_Release(&inv);
         return -1;
     }
@@ -300,12 +347,12 @@ static int Core_init(Core *self, PyObject *args, PyObject *kwds)
     }
     int m = 2 * (int)n + 3;
     free(self->inv_inertia);
-    free(self->coupling);
+    free(self->chain);
     free(self->work);
     self->inv_inertia = malloc(n * sizeof(double));
-    self->coupling = malloc(4 * n * n * sizeof(double));
+    self->chain = malloc(CHAIN_ROWS * n * sizeof(double));
     self->work = malloc((8 * m + 2 * n) * sizeof(double));
-    if (!self->inv_inertia || !self->coupling || !self->work) {
+    if (!self->inv_inertia || !self->chain || !self->work) {
         PyBuffer_Release(&inv);
         PyBuffer_Release(&coup);
         PyBuffer_Release(&sc);
@@ -313,14 +360,8 @@ static int Core_init(Core *self, PyObject *args, PyObject *kwds)
         return -1;
     }
     memcpy(self->inv_inertia, inv.buf, n * sizeof(double));
-    memcpy(self->coupling, coup.buf, 4 * n * n * sizeof(double));
-    Model *c = &self->model;
-    c->n = (int)n;
-    c->m = m;
-    c->inv_inertia = self->inv_inertia;
-    c->coupling = self->coupling;
-    c->work = self->work;
-    model_set_scalars(c, (const double *)sc.buf);
+    memcpy(self->chain, coup.buf, CHAIN_ROWS * n * sizeof(double));
+    model_init(&self->model, (int)n, self->chain, self->inv_inertia, (const double *)sc.buf, self->work);
     PyBuffer_Release(&inv);
     PyBuffer_Release(&coup);
     PyBuffer_Release(&sc);
@@ -542,7 +583,7 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
     static char *kwlist[] = {
         "n_bodies", "batch", "n_periods", "k_start", "period", "max_step", "record_every",
         "wob_slots", "law_slots", "activation_slots",
-        "inv_inertia", "coupling", "scalars", "x", "stuck", "direction", "applied", "phase",
+        "inv_inertia", "chain", "scalars", "x", "stuck", "direction", "applied", "phase",
         "drive_min", "drive_max",
         "wob", "wob_index", "wob_value", "wob_next",
         "law_kind", "law_params", "law_state", "active", "act_index", "act_slot", "act_next",
@@ -578,7 +619,7 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         return NULL;
     }
     Arg a[37] = {
-        {"inv_inertia", o[0], "d", B * N, 0}, {"coupling", o[1], "d", B * 4 * N * N, 0},
+        {"inv_inertia", o[0], "d", B * N, 0}, {"chain", o[1], "d", B * CHAIN_ROWS * N, 0},
         {"scalars", o[2], "d", B * MODEL_SCALARS, 0}, {"x", o[3], "d", B * M, 1},
         {"stuck", o[4], "b", B, 1}, {"direction", o[5], "d", B, 1}, {"applied", o[6], "d", B, 1},
         {"phase", o[7], "b", B, 1}, {"drive_min", o[8], "d", B, 0}, {"drive_max", o[9], "d", B, 0},
@@ -630,8 +671,8 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         for (Py_ssize_t b = 0; b < B; b++) {
             if (status[b] != STATUS_OK)
                 continue;
-            Model c = {n, (int)M, coup + b * 4 * N * N, inv + b * N, 0, 0, 0, 0, 0, 0, 0, 0, work};
-            model_set_scalars(&c, scal + b * MODEL_SCALARS);
+            Model c;
+            model_init(&c, n, coup + b * CHAIN_ROWS * N, inv + b * N, scal + b * MODEL_SCALARS, work);
             double *x = X + b * M;
             Mode md = {stuck[b] != 0, dir[b], applied[b], 0.0, 0.0};
             long en = (long)wob_next[b], an = (long)act_next[b];

@@ -29,7 +29,7 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 
 from .friction import PHASE_SLIP, PHASE_STICK
-from .integrator import DEFAULT_STEP, HybridIntegrator
+from .integrator import HybridIntegrator, integration_step
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
 
@@ -266,17 +266,18 @@ class ClosedLoop:
         Largest integration step [s] (<= control_period).
     """
 
-    def __init__(self, specs: Sequence[LoopSpec], control_period: float, step: float = DEFAULT_STEP) -> None:
+    def __init__(self, specs: Sequence[LoopSpec], control_period: float, step: float | None = None) -> None:
         core = require_core()
         self._core = core
         if not specs:
             raise ValueError("a batch needs at least one run")
         self.control_period = check_number("control_period", control_period, 0.0, strict=True)
-        step = check_number("step", step, 0.0, strict=True)
-        if step > self.control_period * (1 + 1e-9):
-            raise ValueError(f"step ({step:g} s) must not exceed control_period ({self.control_period:g} s)")
-        self.step = min(step, self.control_period)
+        if step is not None:
+            step = check_number("step", step, 0.0, strict=True)
+            if step > self.control_period * (1 + 1e-9):
+                raise ValueError(f"step ({step:g} s) must not exceed control_period ({self.control_period:g} s)")
         models = [DrillStringModel.from_parameters(s.params) for s in specs]
+        self.step = min(integration_step(m, step, self.control_period) for m in models)
         n = models[0].n_bodies
         if any(m.n_bodies != n for m in models):
             raise ValueError("every run of a batch needs the same number of bodies")
@@ -285,7 +286,7 @@ class ClosedLoop:
         self.params = [s.params for s in specs]
         arrays = [HybridIntegrator(m, self.step).core_arrays() for m in models]
         self.inv_inertia = np.ascontiguousarray([a[0] for a in arrays])
-        self.coupling = np.ascontiguousarray([a[1] for a in arrays])
+        self.chain = np.ascontiguousarray([a[1] for a in arrays])
         self.scalars = np.ascontiguousarray([a[2] for a in arrays])
         self.x = np.ascontiguousarray([m.initial_state(s.initial_angles, s.initial_velocities)
                                        for m, s in zip(models, specs)])
@@ -389,7 +390,7 @@ class ClosedLoop:
             n_bodies=self.n_bodies, batch=self.batch, n_periods=int(n_periods), k_start=int(self.k),
             period=self.control_period, max_step=self.step, record_every=int(record_every),
             wob_slots=self.n_wob, law_slots=self.law_kind.shape[1], activation_slots=self.n_act,
-            inv_inertia=self.inv_inertia, coupling=self.coupling, scalars=self.scalars, x=self.x,
+            inv_inertia=self.inv_inertia, chain=self.chain, scalars=self.scalars, x=self.x,
             stuck=self.stuck, direction=self.direction, applied=self.applied, phase=self.phase,
             drive_min=self.drive_min, drive_max=self.drive_max, wob=self.wob, wob_index=self.wob_index,
             wob_value=self.wob_value, wob_next=self.wob_next, law_kind=self.law_kind,
@@ -448,7 +449,7 @@ class ClosedLoop:
 
 
 def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float = 0.01,
-              step: float = DEFAULT_STEP, record_every: int = 1) -> BatchResult:
+              step: float | None = None, record_every: int = 1) -> BatchResult:
     """Run B independent closed loops for ``duration`` [s] (see the module docstring).
 
     Parameters
@@ -456,8 +457,9 @@ def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float 
     specs : sequence of LoopSpec
     duration : float [s]
     control_period : float [s]
-    step : float
-        Largest integration step [s] (min(step, control_period) is used).
+    step : float, optional
+        Largest integration step [s] (min(step, control_period) is used; default and stability
+        limit: :func:`drill_plant.integrator.integration_step`).
     record_every : int
         Keep every R-th cycle (the runs are computed at every cycle regardless).
 
@@ -467,5 +469,7 @@ def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float 
     """
     duration = check_number("duration", duration, 0.0, strict=True)
     control_period = check_number("control_period", control_period, 0.0, strict=True)
-    loop = ClosedLoop(specs, control_period, min(check_number("step", step, 0.0, strict=True), control_period))
+    if step is not None:
+        step = min(check_number("step", step, 0.0, strict=True), control_period)
+    loop = ClosedLoop(specs, control_period, step)
     return loop.run(int(round(duration / control_period)), record_every)

@@ -50,6 +50,27 @@ _LOCATE_TOL = 1e-13
 _LOCATE_MAX_ITER = 80
 
 
+def integration_step(model: DrillStringModel, step: float | None = None,
+                     control_period: float | None = None) -> float:
+    """The RK4 step for ``model`` [s].
+
+    ``step`` given: it (at most ``control_period``), unless it exceeds the stability limit of the
+    chain (:meth:`DrillStringModel.max_stable_step`), an error naming the limit. Not given:
+    ``min(DEFAULT_STEP, control_period, limit)``, so a field string gets a stable step by default.
+    """
+    limit = model.max_stable_step()
+    period = math.inf if control_period is None else float(control_period)
+    if step is None:
+        return min(DEFAULT_STEP, period, limit)
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"integration step must be > 0, got {step!r}")
+    step = min(float(step), period)
+    if step > limit * (1 + 1e-9):
+        raise ValueError(f"integration step {step:g} s exceeds the RK4 stability limit {limit:.3g} s of this "
+                         f"string ({model.n_bodies} bodies); use a step <= {limit:.3g} s or leave it unset")
+    return step
+
+
 @dataclass
 class HybridState:
     """Mutable batch state of the hybrid system.
@@ -159,9 +180,9 @@ class HybridIntegrator:
     Parameters
     ----------
     model : DrillStringModel
-    step : float
+    step : float, optional
         Largest RK4 step [s]; an interval given to :meth:`advance` is split
-        into equal steps no longer than this.
+        into equal steps no longer than this (default and limit: :func:`integration_step`).
     compiled : bool or None
         True: :meth:`advance_single` uses the compiled core (an error if it was not
         built); False: the numpy path everywhere; None: compiled when built.
@@ -173,10 +194,9 @@ class HybridIntegrator:
         switches (0 in any sound run).
     """
 
-    def __init__(self, model: DrillStringModel, step: float = DEFAULT_STEP,
+    def __init__(self, model: DrillStringModel, step: float | None = None,
                  compiled: bool | None = None) -> None:
-        if not (math.isfinite(step) and step > 0):
-            raise ValueError(f"integration step must be > 0, got {step!r}")
+        step = integration_step(model, step)
         if compiled and _CompiledCore is None:
             raise RuntimeError("drill_plant._hybrid_core was not built (no C compiler at build time)")
         self.event_overflows = 0
@@ -194,28 +214,20 @@ class HybridIntegrator:
         self._mu_c = p.coulomb_friction_coefficient
         self._dmu = p.static_friction_coefficient - p.coulomb_friction_coefficient
         self._decay = -p.friction_decay_rate / p.friction_velocity
-        a = np.zeros((2 * n, 2 * n))
-        a[:n, n:] = np.eye(n)
-        a[n:, :n] = -model.stiffness * self._inv_inertia[:, None]
-        a[n:, n:] = -model.damping * self._inv_inertia[:, None]
-        b = np.zeros(2 * n)
-        b[n] = self._inv_inertia[0]
-        fric = np.zeros(2 * n)
-        fric[2 * n - 1] = -self._inv_inertia[-1]
-        a_stick = a.copy()
-        a_stick[2 * n - 1] = 0.0
-        self._linear = (a, b, fric, a_stick)
+        self._side = model.has_side_friction
+        self._linear: tuple | None = None  # built when the numpy stage path first needs it
         self._stage_cache: dict[float, tuple[StageRK4, StageRK4]] = {}
         self._tau_s_per_newton = model.params.static_friction_coefficient * model.params.bit_radius
         use_compiled = _CompiledCore is not None if compiled is None else compiled
         self.compiled = _CompiledCore(*self.core_arrays()) if use_compiled else None
 
     def core_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(1/J, coupling, scalars): the model as the compiled core takes it."""
-        p = self.model.params
+        """(1/J, chain, scalars): the model as the compiled core takes it."""
+        m = self.model
         scalars = np.array([self._bit_radius, self._mu_c, self._dmu, self._decay, self._tau_s_per_newton,
-                            p.collar_bit_damping, p.collar_bit_stiffness, p.bit_viscous_damping])
-        return self._inv_inertia.copy(), self._coupling.copy(), scalars
+                            m.link_damping[-1], m.link_stiffness[-1], m.ground_damping[-1],
+                            m.side_regularisation_speed, m.side_stribeck_speed])
+        return self._inv_inertia.copy(), np.ascontiguousarray(m.chain.reshape(-1)), scalars
 
     # -- dynamics -----------------------------------------------------------
     def rhs(self, x: np.ndarray, torque: np.ndarray, wob: np.ndarray,
@@ -232,6 +244,13 @@ class HybridIntegrator:
         t_b = slip_friction_torque(self.model.params, wb, wob, direction)
         if any_stuck:
             t_b = np.where(stuck, y[:, n - 1], t_b)
+        side_work = 0.0
+        if self._side:
+            t_side = self.model.side_friction(w)
+            y[:, :n] -= t_side
+            side_work = np.einsum("ij,ij->i", t_side, w)
+            if any_stuck:
+                t_b = np.where(stuck, y[:, n - 1], t_b)
         dx = np.empty_like(x)
         dx[:, :n] = w
         np.multiply(y[:, :n], self._inv_inertia, out=dx[:, n:2 * n])
@@ -241,7 +260,7 @@ class HybridIntegrator:
             dx[stuck, 2 * n - 1] = 0.0
         dx[:, 2 * n] = torque * x[:, n]
         dx[:, 2 * n + 1] = np.einsum("ij,ij->i", y[:, n:], w)
-        dx[:, 2 * n + 2] = t_b * wb
+        dx[:, 2 * n + 2] = t_b * wb + side_work
         return dx
 
     def rk4(self, x: np.ndarray, h: np.ndarray, torque: np.ndarray, wob: np.ndarray,
@@ -256,10 +275,26 @@ class HybridIntegrator:
         k4 = self._rhs(x + hc * k3, torque, wob, stuck, direction, a)
         return x + (hc / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
+    def _linear_parts(self) -> tuple:
+        if self._linear is None:
+            n, model = self._n, self.model
+            a = np.zeros((2 * n, 2 * n))
+            a[:n, n:] = np.eye(n)
+            a[n:, :n] = -model.stiffness * self._inv_inertia[:, None]
+            a[n:, n:] = -model.damping * self._inv_inertia[:, None]
+            b = np.zeros(2 * n)
+            b[n] = self._inv_inertia[0]
+            fric = np.zeros(2 * n)
+            fric[2 * n - 1] = -self._inv_inertia[-1]
+            a_stick = a.copy()
+            a_stick[2 * n - 1] = 0.0
+            self._linear = (a, b, fric, a_stick)
+        return self._linear
+
     def _stages(self, h: float) -> tuple[StageRK4, StageRK4]:
         pair = self._stage_cache.get(h)
         if pair is None:
-            a, b, fric, a_stick = self._linear
+            a, b, fric, a_stick = self._linear_parts()
             wb = 2 * self._n - 1
             pair = (StageRK4(a, b, fric, wb, h), StageRK4(a_stick, b, np.zeros_like(fric), wb, h))
             if len(self._stage_cache) > 16:
@@ -291,7 +326,13 @@ class HybridIntegrator:
 
     def fast_rk4(self, x: np.ndarray, h: float, torque: np.ndarray, wob: np.ndarray,
                  stuck: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        """The RK4 step of :meth:`rk4` for one step size h, through :class:`StageRK4`."""
+        """The RK4 step of :meth:`rk4` for one step size h, through :class:`StageRK4`.
+
+        The stages are linear but for the bit friction; with side friction (nonlinear in every
+        body's speed) the step is :meth:`rk4` itself.
+        """
+        if self._side:
+            return self.rk4(x, np.full(x.shape[0], h), torque, wob, stuck, direction)
         slip_st, stick_st = self._stages(h)
         if not stuck.any():
             return self._stage_step(slip_st, x, torque, wob, direction, True)

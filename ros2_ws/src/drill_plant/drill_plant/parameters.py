@@ -56,6 +56,13 @@ class DrillStringParameters:
         R_b [m].
     weight_on_bit : float
         W_ob [N] (Table 1 gives kN).
+    string : str
+        ``""`` for the paper's lumped string. Otherwise a field string (a name of
+        :func:`drill_plant.strings.available_strings` or a YAML path): its pipe geometry
+        gives the chain, and the chain fields here (inertias, link stiffness and damping,
+        ``n_pipes``) are derived from it and cannot be set (see :data:`CHAIN_FIELDS`).
+    element_length : float
+        Field string: lumped elements of at most this length [m] (0: the file's).
     """
 
     n_pipes: int
@@ -78,6 +85,8 @@ class DrillStringParameters:
     bit_radius: float
     weight_on_bit: float
     pipe_values: str = "per_pipe"
+    string: str = ""
+    element_length: float = 0.0
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -128,8 +137,10 @@ def _validate(p: DrillStringParameters) -> None:
     non_negative = ("table_viscous_damping", "pipe_damping", "pipe_collar_damping",
                     "collar_bit_damping", "bit_viscous_damping",
                     "coulomb_friction_coefficient", "weight_on_bit", "friction_decay_rate")
+    if not isinstance(p.string, str):
+        raise ParameterError(f"string must be a string name or path, got {p.string!r}")
     for f in fields(p):
-        if f.name in ("n_pipes", "pipe_values"):
+        if f.name in ("n_pipes", "pipe_values", "string"):
             continue
         v = getattr(p, f.name)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -142,11 +153,23 @@ def _validate(p: DrillStringParameters) -> None:
         raise ParameterError(
             f"coulomb_friction_coefficient ({p.coulomb_friction_coefficient}) must not exceed "
             f"static_friction_coefficient ({p.static_friction_coefficient})")
+    if p.element_length < 0:
+        raise ParameterError(f"element_length must be >= 0, got {p.element_length!r}")
+    if p.string:
+        from .strings import check_chain_fields
+        check_chain_fields(p)
+
+
+#: fields a field string derives from its geometry (the rest: bit-rock friction, WOB, top and bit damping)
+CHAIN_FIELDS = ("n_pipes", "pipe_values", "table_inertia", "pipe_inertia", "collar_inertia", "bit_inertia",
+                "pipe_damping", "pipe_collar_damping", "collar_bit_damping", "pipe_stiffness",
+                "pipe_collar_stiffness", "collar_bit_stiffness")
 
 
 def available_presets() -> list[str]:
-    """Names of the YAML presets shipped with the package."""
-    return available(PRESET_DIR)
+    """Names of the presets: the paper's parameter sets and the field strings (``strings/``)."""
+    from .strings import available_strings
+    return sorted(set(available(PRESET_DIR)) | set(available_strings()))
 
 
 def load_parameters(source: str | Path, **overrides: Any) -> DrillStringParameters:
@@ -157,6 +180,9 @@ def load_parameters(source: str | Path, **overrides: Any) -> DrillStringParamete
     ParameterError
         Unknown preset, unreadable or broken YAML, or an invalid value.
     """
+    from .strings import is_string_source, parameters_of_string
+    if is_string_source(source):
+        return parameters_of_string(source, **overrides)
     data, path = read_yaml(source, "preset", ParameterError, PRESET_DIR)
     if isinstance(data, Mapping) and "drill_string" in data:
         data = data["drill_string"]

@@ -44,13 +44,14 @@ DEFAULT_TORQUE_LIMIT = 60e3
 WATCH_PERIOD = 0.02
 
 PARAMETERS = {
-    "preset": Param("liu", "drill-string preset name or YAML file"),
+    "preset": Param("liu", "drill-string preset (a paper parameter set or a field string such as "
+                           "vertical_3km, well_a) or a YAML file of either"),
     "n_pipes": Param(0, "number of drill pipes (0: the preset's)", minimum=0, maximum=10000),
     "pipe_values": Param("", "per_pipe or split ('' : the preset's)"),
     "initial_weight_on_bit": Param(-1.0, "weight on bit at start [N] (<0: the preset's)"),
     "max_weight_on_bit": Param(500e3, "largest accepted weight on bit [N]"),
-    "step": Param(0.0, "largest integration step [s], at most the control period (0: the period, "
-                       "at most 0.01 s)"),
+    "step": Param(0.0, "largest integration step [s], at most the control period and the string's RK4 "
+                       "stability limit (0: the period, at most 0.01 s and the limit)"),
     "publish_rate": Param(100.0, "control rate: states per simulated second [Hz]"),
     "clock_mode": Param("realtime", "realtime (paced by the wall clock) or lockstep (waits for each command)"),
     "real_time_factor": Param(1.0, "realtime mode: simulated seconds per wall second"),
@@ -119,7 +120,6 @@ class PlantNode(Node):
         if p["initial_weight_on_bit"] >= 0:
             overrides["weight_on_bit"] = float(p["initial_weight_on_bit"])
         period = 1.0 / p["publish_rate"]
-        p["step"] = p["step"] or min(0.01, period)
         if p["step"] > period * (1 + 1e-9):
             raise ConfigurationError(f"parameter step ({p['step']:g} s) must not exceed the control period "
                                      f"1/publish_rate ({period:g} s)")
@@ -132,7 +132,11 @@ class PlantNode(Node):
                                        "speed_noise", "angle_noise", "noise_seed", "speed_quantum",
                                        "angle_quantum")})
         watchdog = Watchdog(p["command_timeout"] or 3 * period, p["fallback"], float(p["fallback_torque"]))
-        self.rt = PlantRuntime(params, period, p["step"], realism, watchdog, p["max_weight_on_bit"],
+        try:
+            PlantRuntime.check_step(params, p["step"] or None, period)
+        except ValueError as exc:
+            raise ConfigurationError(f"parameter step: {exc}") from None
+        self.rt = PlantRuntime(params, period, p["step"] or None, realism, watchdog, p["max_weight_on_bit"],
                                p["initial_controller"], float(p["initial_torque"]))
         self.lockstep = p["clock_mode"] == "lockstep"
         self.duration = float(p["duration"])
@@ -187,7 +191,8 @@ class PlantNode(Node):
         self.publish_status(RunStatus.STATE_WAITING, "waiting for the active controller"
                             + (f" and recorder {self.recorder!r}" if self.recorder else ""))
         self.get_logger().info(
-            f"plant {p['preset']} n={params.n_pipes} WOB={self.rt.weight_on_bit:g} N, "
+            f"plant {p['preset']} n={params.n_pipes} ({self.rt.model.n_bodies} bodies, step "
+            f"{self.rt.integrator.step:.3g} s) WOB={self.rt.weight_on_bit:g} N, "
             f"{p['clock_mode']} at {p['publish_rate']:g} Hz, active controller {self.rt.active_controller!r}, "
             f"drive limits [{p['min_torque']:g}, {p['max_torque']:g}] N m, "
             f"{'compiled' if self.rt.integrator.compiled is not None else 'numpy (no compiled extension)'} integrator")

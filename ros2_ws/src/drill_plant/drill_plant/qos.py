@@ -5,6 +5,13 @@ KEEP_LAST writer drops a sample a reader has not acknowledged once that many
 newer ones exist, so the depth bounds how far a recorder may fall behind
 without loss. A lockstep plant that expects a recorder never runs more than
 ``recorder_window`` (< ``STREAM_DEPTH``) states ahead of it.
+
+The stream writers and the recorder are TRANSIENT_LOCAL: discovery is two
+messages, one per direction, and either may be lost and repaired seconds later
+(a lossy link); a volatile writer would then never send what it published before
+it matched the recorder. Durable on both sides, the history reaches the recorder
+whenever the match completes. Control readers stay volatile (a controller wants
+the newest state, never the past).
 """
 from __future__ import annotations
 
@@ -17,10 +24,14 @@ STREAM_DEPTH = 512
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: publishers of states, clock and commands: reliable, deep enough for a lagging recorder
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE)
-#: the recorder's subscriptions: deeper than any writer's history
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: the recorder's subscriptions to the streams: deeper than any writer's history, durable (a
+#: volatile writer is incompatible: the recorder reports it and a run does not start without it)
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * STREAM_DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE)
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: the recorder's subscription to requests anyone may publish (``ros2 topic pub /drill/wob``): volatile
+REQUEST_RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * STREAM_DEPTH,
+                                reliability=ReliabilityPolicy.RELIABLE)
 #: latched: a late joiner gets the last value (active controller, run status, recorder status)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -21,7 +21,7 @@ import numpy as np
 
 from .friction import PHASE_SLIP, PHASE_STICK
 from .closed_loop import period_index
-from .integrator import HybridIntegrator, HybridState
+from .integrator import HybridIntegrator, HybridState, integration_step
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
 
@@ -124,7 +124,12 @@ class PlantRuntime:
     initial_torque : float [N m]
     """
 
-    def __init__(self, params: DrillStringParameters, control_period: float, step: float,
+    @staticmethod
+    def check_step(params: DrillStringParameters, step: float | None, control_period: float) -> float:
+        """The step a runtime would integrate with; ValueError beyond the string's stability limit."""
+        return integration_step(DrillStringModel.from_parameters(params), step, control_period)
+
+    def __init__(self, params: DrillStringParameters, control_period: float, step: float | None,
                  realism: Realism | None = None, watchdog: Watchdog | None = None,
                  max_weight_on_bit: float = 500e3, active_controller: str = "constant",
                  initial_torque: float = 0.0) -> None:
@@ -132,7 +137,7 @@ class PlantRuntime:
             raise ValueError(f"control_period must be > 0, got {control_period!r}")
         self.params = params
         self.model = DrillStringModel.from_parameters(params)
-        self.integrator = HybridIntegrator(self.model, min(step, control_period))
+        self.integrator = HybridIntegrator(self.model, integration_step(self.model, step, control_period))
         self.control_period = float(control_period)
         self.realism = realism or Realism()
         self.watchdog = watchdog or Watchdog(command_timeout=3 * control_period)

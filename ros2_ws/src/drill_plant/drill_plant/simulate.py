@@ -17,7 +17,7 @@ import numpy as np
 
 from .closed_loop import LAW_PARAM_SIZE, ClosedLoop, LoopSpec, RunResult, check_number, run_batch
 from .friction import PHASE_SLIP, PHASE_STICK
-from .integrator import DEFAULT_STEP, HybridIntegrator, HybridState
+from .integrator import HybridIntegrator, HybridState, integration_step
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
 
@@ -55,7 +55,7 @@ def _kernel_law(source: Any) -> Any:
 
 
 def simulate(params: DrillStringParameters, torque_source: TorqueSource | float | Any,
-             duration: float, control_period: float = 0.01, step: float = DEFAULT_STEP,
+             duration: float, control_period: float = 0.01, step: float | None = None,
              wob_steps: Sequence[tuple[float, float]] = (),
              initial_angles: np.ndarray | None = None,
              initial_velocities: np.ndarray | None = None) -> RunResult:
@@ -91,7 +91,8 @@ def simulate(params: DrillStringParameters, torque_source: TorqueSource | float 
     """
     duration = check_number("duration", duration, 0.0, strict=True)
     control_period = check_number("control_period", control_period, 0.0, strict=True)
-    step = min(check_number("step", step, 0.0, strict=True), control_period)
+    if step is not None:
+        step = min(check_number("step", step, 0.0, strict=True), control_period)
     n_ticks = int(round(duration / control_period))
     law = _kernel_law(torque_source)
     if law is not None:
@@ -162,7 +163,7 @@ class OpenLoopBatch:
 def simulate_batch(params: DrillStringParameters, torques: np.ndarray, duration: float,
                    weights_on_bit: np.ndarray | float | None = None,
                    record_period: float = 0.01, record_from: float = 0.0,
-                   step: float = DEFAULT_STEP,
+                   step: float | None = None,
                    progress: Callable[[float], None] | None = None) -> OpenLoopBatch:
     """Run B independent constant-torque simulations at once (vectorised).
 
@@ -180,7 +181,7 @@ def simulate_batch(params: DrillStringParameters, torques: np.ndarray, duration:
         Called with the fraction done after every recorded interval.
     """
     model = DrillStringModel.from_parameters(params)
-    integ = HybridIntegrator(model, min(step, record_period))
+    integ = HybridIntegrator(model, integration_step(model, step, record_period))
     u = np.asarray(torques, dtype=float).ravel()
     wob = np.broadcast_to(params.weight_on_bit if weights_on_bit is None else
                           np.asarray(weights_on_bit, dtype=float), u.shape).copy()

@@ -7,9 +7,21 @@ torsional stiffness ``G I_p / l`` and the inertia ``rho I_p l`` (``I_p`` the pol
 moment of area, times the tool-joint factor for the inertia), lumped half to
 each of its end nodes (lumped-mass finite elements). The nodes are the bodies:
 the top node carries the top-drive inertia, the bottom node the bit's. Along-string
-(fluid) damping is stiffness-proportional, ``c_e = beta k_e`` with ``beta = 2
-zeta / omega_1`` (fixed top), so the first mode has the damping ratio ``zeta`` and the
-short-wavelength modes of the discretisation are damped more.
+(fluid) damping is viscous drag of the mud on the pipe, a damper to ground at every
+node proportional to its pipe inertia, ``c_i = alpha J_pipe,i`` with ``alpha = 2 zeta
+omega_1`` (fixed top): the first mode has the damping ratio ``zeta`` and mode k the
+ratio ``zeta omega_1 / omega_k``, as for a distributed drag term (Aarsnes & Shor). Unlike
+stiffness-proportional damping it does not make the short discretisation modes stiff,
+so the explicit step stays at the wave-speed limit.
+
+Side friction (deviated wells): with a survey (measured depth, inclination), the
+soft-string normal force per length is the buoyed weight times the sine of the
+inclination, ``q = g A (rho - rho_mud) f_tj sin(inc)`` (the curvature term of the
+build sections is left out); an element of length ``l`` and outer radius ``r``
+rubs with ``mu q l r``, lumped half to each end node. The top and the bit node
+carry none (the bit's contact is the bit-rock law). The Coulomb law with a static
+peak is regularised (:class:`drill_plant.model.DrillStringModel`): its error against
+the exact stick-slip treatment is measured in docs/strings.md.
 
 Wave theory of a uniform shaft: torsional wave speed ``c = sqrt(G / rho)``,
 impedance ``Z = I_p sqrt(G rho)``; fixed top and free bit: ``f_k = (2k - 1) c / 4L``.
@@ -17,6 +29,7 @@ impedance ``Z = I_p sqrt(G rho)``; fixed top and free bit: ``f_k = (2k - 1) c / 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -90,6 +103,32 @@ class BitRock:
 
 
 @dataclass(frozen=True)
+class SideFriction:
+    """Wall-contact friction along a deviated string (defaults: DrillPyze open hole, FIELD.md).
+
+    Attributes
+    ----------
+    static_coefficient, kinetic_coefficient : float
+        mu_s, mu_k [-].
+    mud_density : float
+        For the buoyed weight [kg/m^3].
+    regularisation_speed : float
+        eps of the regularised sign [rad/s].
+    stribeck_speed : float
+        Speed over which the static excess decays [rad/s].
+    """
+
+    static_coefficient: float = 0.45
+    kinetic_coefficient: float = 0.25
+    mud_density: float = 1200.0
+    regularisation_speed: float = 0.05
+    stribeck_speed: float = 0.1
+
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
 class StringSpec:
     """A drill string, top drive to bit (see the module docstring)."""
 
@@ -102,6 +141,15 @@ class StringSpec:
     bit_inertia: float = 0.0
     damping_ratio: float = 0.0
     bit_rock: BitRock = field(default_factory=BitRock)
+    survey: tuple[tuple[float, float], ...] = ()
+    side_friction: SideFriction | None = None
+
+    def inclination(self, depth: np.ndarray) -> np.ndarray:
+        """Inclination [rad] at measured depths (linear between survey stations; 0 without one)."""
+        if not self.survey:
+            return np.zeros_like(np.asarray(depth, dtype=float))
+        md, inc = np.array(self.survey).T
+        return np.radians(np.interp(depth, md, inc))
 
     @property
     def length(self) -> float:
@@ -123,9 +171,14 @@ class LumpedString:
     link_stiffness, link_damping : ndarray, shape (N - 1,)
         [N m/rad], [N m s/rad].
     ground_damping : ndarray, shape (N,)
-        Viscous damping to ground [N m s/rad] (top drive, bit).
+        Viscous damping to ground [N m s/rad]: the fluid drag of every node, plus the top
+        drive's and the bit's own.
     node_depth : ndarray, shape (N,)
         Measured depth of each node [m].
+    fluid_damping : ndarray, shape (N,)
+        The fluid-drag part of ``ground_damping``.
+    side_kinetic, side_excess : ndarray, shape (N,)
+        Side friction of each node [N m]: kinetic, and static minus kinetic.
     """
 
     spec: StringSpec
@@ -134,6 +187,14 @@ class LumpedString:
     link_damping: np.ndarray
     ground_damping: np.ndarray
     node_depth: np.ndarray
+    fluid_damping: np.ndarray = None  # type: ignore[assignment]
+    side_kinetic: np.ndarray = None  # type: ignore[assignment]
+    side_excess: np.ndarray = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        for name in ("fluid_damping", "side_kinetic", "side_excess"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.zeros(len(self.inertia)))
 
     @property
     def elements(self) -> int:
@@ -170,7 +231,7 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
         Naming the bad key, e.g. ``sections[1].inner_diameter``.
     """
     top = _mapping(source, data, ("name", "description", "top_drive", "sections", "bit", "element_length",
-                                  "damping", "bit_rock"))
+                                  "damping", "bit_rock", "survey", "side_friction"))
     for key in ("name", "top_drive", "sections", "bit", "element_length"):
         if key not in top:
             raise StringSpecError(f"{source}: missing key {key!r}")
@@ -211,13 +272,40 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
     name = top["name"]
     if not isinstance(name, str) or not name:
         raise StringSpecError(f"name must be a non-empty string, got {name!r}")
+    survey = _survey(top.get("survey", []))
+    side = None
+    if "side_friction" in top:
+        raw = _mapping("side_friction", top["side_friction"],
+                       [f.name for f in SideFriction.__dataclass_fields__.values()])
+        side = SideFriction(**{k: _positive(f"side_friction.{k}", v, allow_zero=k != "regularisation_speed"
+                                            and k != "stribeck_speed") for k, v in raw.items()})
+        if side.kinetic_coefficient > side.static_coefficient:
+            raise StringSpecError("side_friction.kinetic_coefficient must not exceed static_coefficient")
     return StringSpec(
+        survey=survey, side_friction=side,
         name=name, top_drive_inertia=_positive("top_drive.inertia", td["inertia"]),
         top_drive_damping=_positive("top_drive.viscous_damping", td.get("viscous_damping", 0.0), True),
         sections=tuple(sections), bit_radius=_positive("bit.radius", bit["radius"]),
         bit_inertia=_positive("bit.inertia", bit.get("inertia", 0.0), True),
         element_length=_positive("element_length", top["element_length"]), damping_ratio=ratio,
         bit_rock=BitRock(**rock_vals))
+
+
+def _survey(raw: Any) -> tuple[tuple[float, float], ...]:
+    if not isinstance(raw, list):
+        raise StringSpecError(f"survey must be a list of [measured_depth, inclination_deg], got {raw!r}")
+    out = []
+    for i, st in enumerate(raw):
+        if not isinstance(st, (list, tuple)) or len(st) != 2:
+            raise StringSpecError(f"survey[{i}] must be [measured_depth, inclination_deg], got {st!r}")
+        md = _positive(f"survey[{i}][0]", st[0], allow_zero=True)
+        inc = _positive(f"survey[{i}][1]", st[1], allow_zero=True)
+        if inc > 180:
+            raise StringSpecError(f"survey[{i}][1]: inclination {inc} deg must be <= 180")
+        if out and md <= out[-1][0]:
+            raise StringSpecError(f"survey[{i}][0]: measured depths must increase, got {md} after {out[-1][0]}")
+        out.append((md, inc))
+    return tuple(out)
 
 
 def load_string(source: str | Path) -> StringSpec:
@@ -233,9 +321,10 @@ def available_strings() -> list[str]:
 
 def lump(spec: StringSpec) -> LumpedString:
     """Cut every section into equal elements of at most ``element_length`` and lump them."""
-    k, j, depth = [], [], [0.0]
+    k, j, depth, section_of = [], [], [0.0], []
     for s in spec.sections:
         m = max(1, math.ceil(s.length / spec.element_length - 1e-9))
+        section_of += [s] * m
         le = s.length / m
         k += [s.shear_modulus * s.polar_moment / le] * m
         j += [s.density * s.polar_moment * s.tool_joint_factor * le] * m
@@ -244,16 +333,41 @@ def lump(spec: StringSpec) -> LumpedString:
     inertia = np.zeros(len(k) + 1)
     inertia[:-1] += j_el / 2
     inertia[1:] += j_el / 2
+    pipe_inertia = inertia.copy()
     inertia[0] += spec.top_drive_inertia
     inertia[-1] += spec.bit_inertia
-    ground = np.zeros(len(inertia))
-    ground[0], ground[-1] = spec.top_drive_damping, spec.bit_rock.bit_viscous_damping
-    undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), ground, np.array(depth))
-    c = np.zeros_like(k_arr)
+    depth_arr = np.array(depth)
+    own = np.zeros(len(inertia))
+    own[0], own[-1] = spec.top_drive_damping, spec.bit_rock.bit_viscous_damping
+    undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own, depth_arr)
+    fluid = np.zeros(len(inertia))
     if spec.damping_ratio > 0:
         omega1 = 2 * math.pi * natural_frequencies(undamped, "fixed", 1)[0]
-        c = 2 * spec.damping_ratio / omega1 * k_arr
-    return LumpedString(spec, inertia, k_arr, c, ground, np.array(depth))
+        fluid = 2 * spec.damping_ratio * omega1 * pipe_inertia
+    kinetic, excess = _side_friction(spec, depth_arr, section_of)
+    return LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own + fluid, depth_arr, fluid,
+                        kinetic, excess)
+
+
+def _side_friction(spec: StringSpec, depth: np.ndarray,
+                   section_of: Sequence[Section]) -> tuple[np.ndarray, np.ndarray]:
+    """Kinetic and static-excess side friction torque of every node [N m] (module docstring)."""
+    n = len(depth)
+    kinetic, static = np.zeros(n), np.zeros(n)
+    sf = spec.side_friction
+    if sf is None or not spec.survey:
+        return kinetic, static
+    mid = 0.5 * (depth[:-1] + depth[1:])
+    sin_inc = np.abs(np.sin(spec.inclination(mid)))
+    for e, s in enumerate(section_of):
+        area = math.pi * (s.outer_diameter ** 2 - s.inner_diameter ** 2) / 4
+        q = GRAVITY * area * (s.density - sf.mud_density) * s.tool_joint_factor * sin_inc[e]
+        rub = q * (depth[e + 1] - depth[e]) * s.outer_diameter / 2  # [N m] per unit mu
+        for node in (e, e + 1):
+            kinetic[node] += 0.5 * sf.kinetic_coefficient * rub
+            static[node] += 0.5 * sf.static_coefficient * rub
+    kinetic[0] = kinetic[-1] = static[0] = static[-1] = 0.0
+    return kinetic, static - kinetic
 
 
 def natural_frequencies(chain: LumpedString, top: str = "fixed", count: int | None = None,
@@ -309,3 +423,108 @@ def two_section_frequencies(upper: Section, lower: Section, count: int = 2) -> n
     roots = [brentq(lambda w: float(g(w)), grid[i], grid[i + 1], xtol=1e-12)
              for i in np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[:count]]
     return np.array(roots) / (2 * math.pi)
+
+
+# -- field strings as plant presets ---------------------------------------------------------------
+def is_string_source(source: str | Path) -> bool:
+    """A shipped string's name (not also a paper preset) or a YAML file describing a string."""
+    from .parameters import PRESET_DIR
+    path = Path(source)
+    if not path.suffix:
+        return (STRING_DIR / f"{source}.yaml").exists() and not (PRESET_DIR / f"{source}.yaml").exists()
+    try:
+        import yaml
+        data = yaml.safe_load(path.read_text())
+    except Exception:  # noqa: BLE001 - unreadable: load_parameters reports it
+        return False
+    return isinstance(data, Mapping) and "sections" in data
+
+
+def _string_key(source: str | Path) -> str:
+    path = Path(source)
+    return str(source) if not path.suffix else str(path.resolve())
+
+
+@functools.lru_cache(maxsize=32)
+def _lumped(source: str, element_length: float, mtime: float) -> LumpedString:
+    spec = load_string(source)
+    if element_length > 0:
+        spec = spec.with_element_length(element_length)
+    return lump(spec)
+
+
+def lumped_of(source: str | Path, element_length: float = 0.0) -> LumpedString:
+    """The lumped chain of a string (cached; a changed file is read again)."""
+    key = _string_key(source)
+    path = Path(key) if Path(key).suffix else STRING_DIR / f"{key}.yaml"
+    try:
+        mtime = path.stat().st_mtime
+    except OSError:
+        mtime = 0.0
+    return _lumped(key, float(element_length), mtime)
+
+
+def chain_fields(chain: LumpedString) -> dict[str, Any]:
+    """The DrillStringParameters chain fields a string implies (parameters.CHAIN_FIELDS)."""
+    j, k, c = chain.inertia, chain.link_stiffness, chain.link_damping
+    return {"n_pipes": len(j) - 3, "pipe_values": "per_pipe", "table_inertia": float(j[0]),
+            "pipe_inertia": float(j[1]), "collar_inertia": float(j[-2]), "bit_inertia": float(j[-1]),
+            "pipe_damping": float(c[0]), "pipe_collar_damping": float(c[-2]), "collar_bit_damping": float(c[-1]),
+            "pipe_stiffness": float(k[0]), "pipe_collar_stiffness": float(k[-2]),
+            "collar_bit_stiffness": float(k[-1])}
+
+
+def parameters_of_string(source: str | Path, **overrides: Any):
+    """DrillStringParameters of a field string: its chain, its bit-rock friction, then ``overrides``.
+
+    Only the fields outside ``parameters.CHAIN_FIELDS`` (friction, WOB, bit radius, top and bit
+    viscous damping) and ``element_length`` can be overridden; the chain comes from the geometry.
+    """
+    from .parameters import CHAIN_FIELDS, DrillStringParameters, ParameterError
+    try:
+        spec = load_string(source)
+        fixed = sorted(set(overrides) & set(CHAIN_FIELDS))
+        if fixed:
+            raise ParameterError(f"{fixed} of field string {spec.name!r} come from its pipe geometry; "
+                                 f"change the string file instead")
+        chain = lumped_of(source, float(overrides.get("element_length", 0.0) or 0.0))
+    except StringSpecError as exc:
+        raise ParameterError(str(exc)) from None
+    rock = spec.bit_rock
+    data = {**chain_fields(chain), "static_friction_coefficient": rock.static_friction_coefficient,
+            "coulomb_friction_coefficient": rock.coulomb_friction_coefficient,
+            "friction_decay_rate": rock.friction_decay_rate, "friction_velocity": rock.friction_velocity,
+            "weight_on_bit": rock.weight_on_bit, "bit_radius": spec.bit_radius,
+            "table_viscous_damping": spec.top_drive_damping, "bit_viscous_damping": rock.bit_viscous_damping,
+            "string": _string_key(source)}
+    data.update(overrides)
+    return DrillStringParameters.from_dict(data, source=f"string {spec.name}")
+
+
+def check_chain_fields(p) -> None:
+    """Raise ParameterError when a chain field of ``p`` is not what its string implies."""
+    from .parameters import ParameterError
+    try:
+        chain = lumped_of(p.string, p.element_length)
+    except StringSpecError as exc:
+        raise ParameterError(f"string {p.string!r}: {exc}") from None
+    for name, value in chain_fields(chain).items():
+        have = getattr(p, name)
+        same = have == value if isinstance(value, (str, int)) else math.isclose(have, value, rel_tol=1e-9,
+                                                                                 abs_tol=1e-12)
+        if not same:
+            raise ParameterError(f"{name} = {have!r} does not match field string {p.string!r} ({value!r}): "
+                                 f"the chain comes from the pipe geometry; change the string file instead")
+
+
+def model_of_parameters(p):
+    """The DrillStringModel of a field-string parameter set (chain from geometry, the rest from ``p``)."""
+    from .model import DrillStringModel
+    chain = lumped_of(p.string, p.element_length)
+    ground = chain.fluid_damping.copy()
+    ground[0] += p.table_viscous_damping
+    ground[-1] += p.bit_viscous_damping
+    sf = chain.spec.side_friction or SideFriction()
+    return DrillStringModel.from_chain(p, chain.inertia, chain.link_stiffness, chain.link_damping, ground,
+                                       chain.side_kinetic, chain.side_excess, sf.regularisation_speed,
+                                       sf.stribeck_speed)

@@ -140,3 +140,14 @@ def test_the_compiled_path_reports_no_overflow_in_a_sound_run():
             HybridIntegrator(model, 0.01, compiled=True)
         finally:
             integrator_module._CompiledCore = saved
+
+
+def test_the_default_step_is_stable_and_a_larger_one_is_refused():
+    from drill_plant.integrator import DEFAULT_STEP, integration_step
+    assert integration_step(M) == DEFAULT_STEP
+    assert integration_step(M, None, 0.001) == 0.001
+    field = DrillStringModel.from_parameters(load_parameters("well_a"))
+    limit = field.max_stable_step()
+    assert integration_step(field, None, 0.01) == limit < DEFAULT_STEP
+    with pytest.raises(ValueError, match="stability limit"):
+        HybridIntegrator(field, 0.01)

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -76,13 +77,26 @@ def test_lumping_conserves_the_string_inertia_and_places_nodes():
     assert np.all(np.diff(chain.node_depth) <= spec.element_length + 1e-9)
 
 
-def test_damping_ratio_is_the_first_modes():
-    spec = load_string("vertical_3km")
+@pytest.mark.parametrize("ratio", [0.01, 0.02, 0.05])
+def test_fluid_damping_gives_the_first_mode_its_ratio_and_higher_modes_less(ratio):
+    spec = dataclasses.replace(load_string("vertical_3km"), damping_ratio=ratio, element_length=50.0)
     chain = lump(spec)
-    omega1 = 2 * math.pi * natural_frequencies(chain, "fixed", 1)[0]
-    # stiffness-proportional damping: zeta_1 = beta omega_1 / 2
-    beta = chain.link_damping[0] / chain.link_stiffness[0]
-    assert beta * omega1 / 2 == pytest.approx(spec.damping_ratio, rel=1e-9)
+    # the damped eigenvalues of the clamped-top chain: lambda = -zeta w +- i w sqrt(1 - zeta^2)
+    j, c = chain.inertia[1:], chain.ground_damping[1:]
+    k = np.diag(np.r_[chain.link_stiffness[:-1] + chain.link_stiffness[1:], chain.link_stiffness[-1]])
+    k -= np.diag(chain.link_stiffness[1:], 1) + np.diag(chain.link_stiffness[1:], -1)
+    n = len(j)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-k / j[:, None], -np.diag(c / j)]])
+    lam = np.linalg.eigvals(a)
+    lam = lam[lam.imag > 0]
+    lam = lam[np.argsort(np.abs(lam))]
+    zeta = -lam.real / np.abs(lam)
+    omega = np.abs(lam)
+    assert zeta[0] == pytest.approx(ratio, rel=1e-6)
+    # mass-proportional: zeta_k = zeta_1 omega_1 / omega_k (mud drag, not stiff for the step)
+    np.testing.assert_allclose(zeta[1:4], ratio * omega[0] / omega[1:4], rtol=1e-6)
+    assert np.all(chain.link_damping == 0.0)
+    assert chain.ground_damping[0] - chain.fluid_damping[0] == pytest.approx(spec.top_drive_damping)
 
 
 def test_shipped_strings_load():
@@ -116,3 +130,72 @@ def test_yaml_exponents_without_a_dot_are_numbers(tmp_path):
                  "outer_diameter: 0.127, inner_diameter: 0.1086, shear_modulus: 79.3e9}\nbit: {radius: 0.108}\n"
                  "element_length: 10\n")
     assert load_string(f).sections[0].shear_modulus == 79.3e9
+
+
+# -- field strings as presets ---------------------------------------------------------------------
+def test_a_string_is_a_preset_with_its_chain_derived():
+    from drill_plant.parameters import available_presets, load_parameters
+    from drill_plant.model import DrillStringModel
+    assert {"liu", "vertical_3km", "well_a"} <= set(available_presets())
+    p = load_parameters("vertical_3km", weight_on_bit=80e3)
+    chain = lump(load_string("vertical_3km"))
+    assert p.string == "vertical_3km" and p.n_pipes == len(chain.inertia) - 3
+    assert p.table_inertia == pytest.approx(chain.inertia[0]) and p.weight_on_bit == 80e3
+    m = DrillStringModel.from_parameters(p)
+    np.testing.assert_allclose(m.inertia, chain.inertia)
+    np.testing.assert_allclose(m.link_stiffness, chain.link_stiffness)
+    assert m.reaction_torque(np.r_[np.zeros(m.n_bodies - 1), -1.0], np.zeros(m.n_bodies)) == \
+        pytest.approx(chain.link_stiffness[-1])
+    # a parameter set written out and read back (scenario -> plant) is the same string
+    again = type(p).from_dict(p.to_dict())
+    assert again == p
+
+
+def test_string_presets_refuse_chain_overrides_and_name_the_field():
+    from drill_plant.parameters import ParameterError, load_parameters
+    with pytest.raises(ParameterError, match=r"table_inertia.*pipe geometry"):
+        load_parameters("well_a", table_inertia=3000.0)
+    p = load_parameters("well_a")
+    with pytest.raises(ParameterError, match=r"collar_bit_stiffness = 1\.0 does not match"):
+        p.replace(collar_bit_stiffness=1.0)
+    with pytest.raises(ParameterError, match="unknown string"):
+        p.replace(string="nosuch")
+
+
+def test_element_length_changes_the_lumping(tmp_path):
+    from drill_plant.parameters import load_parameters
+    coarse = load_parameters("vertical_3km", element_length=50.0)
+    assert coarse.n_pipes == 60 - 3 + 1 and coarse.element_length == 50.0
+
+
+def test_side_friction_is_the_buoyed_weight_on_the_survey():
+    spec = load_string("well_a")
+    chain = lump(spec)
+    sf = spec.side_friction
+    assert np.all(chain.side_kinetic[chain.node_depth < 1500.0] == 0.0)  # the node at 1,500 m rubs below
+    assert chain.side_kinetic[-1] == 0.0 and chain.side_kinetic[0] == 0.0
+    # analytic: mu_k r g A (rho - rho_mud) * int sin(inc) ds over each section (inc linear 0 -> 60 deg
+    # from 1,500 to 2,100 m, then 60 deg); the bit node's half element carries none
+    pipe, collar = spec.sections
+
+    def rub(s, length_sin):
+        area = math.pi * (s.outer_diameter ** 2 - s.inner_diameter ** 2) / 4
+        return sf.kinetic_coefficient * s.outer_diameter / 2 * 9.81 * area * (s.density - sf.mud_density) * length_sin
+
+    build = 600.0 / (math.pi / 3) * (1 - math.cos(math.pi / 3))
+    expected = rub(pipe, build + (2270.0 - 2100.0) * math.sin(math.pi / 3)) \
+        + rub(collar, (230.0 - 5.0) * math.sin(math.pi / 3))
+    assert chain.side_kinetic.sum() == pytest.approx(expected, rel=2e-3)
+    np.testing.assert_allclose(chain.side_excess, chain.side_kinetic * (0.45 / 0.25 - 1), rtol=1e-12)
+
+
+@pytest.mark.parametrize("bad, message", [
+    ([[0.0, 0.0], [10.0, 200.0]], r"survey\[1\]\[1\]"),
+    ([[0.0, 0.0], [0.0, 10.0]], "must increase"),
+    ("vertical", "survey must be a list"),
+])
+def test_bad_surveys_name_the_station(bad, message):
+    data = {"name": "x", "top_drive": {"inertia": 1.0}, "bit": {"radius": 0.1}, "element_length": 10.0,
+            "sections": [{**PIPE, "length": 100.0}], "survey": bad}
+    with pytest.raises(StringSpecError, match=message):
+        spec_from_dict(data)

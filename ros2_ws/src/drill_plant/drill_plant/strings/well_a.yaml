@@ -1,7 +1,8 @@
 description: >-
   Well A (Aarsnes & Shor 2018; DrillPyze examples/well_a_controllers.py): bit at 2,500 m MD, 230 m BHA of
   5.75 in x 2.8125 in collars under 5 in x 4.276 in pipe; reduced shear moduli absorb the tool joints.
-  The survey (vertical to 1,500 m, 60 deg by 2,100 m) and its side friction are not modelled here yet.
+  Vertical to 1,500 m, builds to 60 deg by 2,100 m, holds to the bit; side friction of the open
+  8.5 in hole (DrillPyze mu_s / mu_k = 0.45 / 0.25) on the buoyed weight in 1,200 kg/m3 mud.
 name: well_a
 top_drive: {inertia: 2900.0, viscous_damping: 0.0}
 sections:
@@ -12,6 +13,13 @@ sections:
 bit: {radius: 0.108, inertia: 0.0}
 element_length: 10.0
 damping: {ratio: 0.02}
+survey:                       # [measured depth m, inclination deg]; linear in between
+  - [0.0, 0.0]
+  - [1500.0, 0.0]
+  - [2100.0, 60.0]
+  - [2500.0, 60.0]
+side_friction: {static_coefficient: 0.45, kinetic_coefficient: 0.25, mud_density: 1200.0,
+                regularisation_speed: 0.05, stribeck_speed: 0.1}
 bit_rock:
   static_friction_coefficient: 0.3
   coulomb_friction_coefficient: 0.195

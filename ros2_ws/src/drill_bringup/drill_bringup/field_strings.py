@@ -1,0 +1,158 @@
+"""Studies on field strings (no ROS): stick-slip period vs top-drive speed, every controller on a string.
+
+Both run the compiled closed loop (:mod:`drill_plant.closed_loop`) with each law's model inputs
+derived from the string (:mod:`drill_controller.model_inputs`); ``strings_doc`` puts them in
+docs/strings.md with their figures.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drill_controller.metrics import run_metrics
+from drill_controller.model_inputs import string_quantities, with_model_inputs
+from drill_controller.registry import make_law
+from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
+from drill_plant.friction import PHASE_STICK
+from drill_plant.parameters import DrillStringParameters, load_parameters
+from drill_plant.strings import lumped_of
+
+#: the laws compared on a field string, and the control period each needs [s]
+CONTROLLERS = {"smc1": 0.01, "smc2": 0.01, "smc3": 0.01, "baseline": 0.01, "stiff_pi": 0.01,
+               "soft_torque": 0.01, "z_torque": 0.001}
+
+
+def string_stiffness(params: DrillStringParameters) -> float:
+    """Torsional stiffness of the whole string, top drive to bit, links in series [N m/rad]."""
+    chain = lumped_of(params.string, params.element_length)
+    return float(1.0 / np.sum(1.0 / chain.link_stiffness))
+
+
+def stick_slip_period(time: np.ndarray, bit_speed: np.ndarray, phase: np.ndarray) -> tuple[float, float]:
+    """(period [s], stuck fraction) of sustained stick-slip in a settled window (nan: none).
+
+    The period is that of the cycle's fundamental in the bit speed's spectrum (0.02-2 Hz): on
+    a field string the bit node is light (half an element), so a stick phase holds many brief
+    re-sticks; counting stick onsets would measure that chatter, not the cycle.
+    """
+    stuck = float(np.mean(phase == PHASE_STICK))
+    if stuck == 0.0:
+        return math.nan, stuck
+    dt = float(np.median(np.diff(time)))
+    x = bit_speed - np.mean(bit_speed)
+    spec = np.abs(np.fft.rfft(x * np.hanning(len(x))))
+    freq = np.fft.rfftfreq(len(x), dt)
+    band = (freq >= 0.02) & (freq <= 2.0)
+    f, a = freq[band], spec[band]
+    # the fundamental of the cycle: the lowest local peak at least half as strong as the strongest
+    peaks = [i for i in range(1, len(a) - 1) if a[i] >= a[i - 1] and a[i] >= a[i + 1] and a[i] >= 0.5 * a.max()]
+    return float(1.0 / f[peaks[0] if peaks else int(np.argmax(a))]), stuck
+
+
+@dataclass
+class PeriodRow:
+    """Stick-slip period at one top-drive speed, measured and by Aarsnes & Shor's relation."""
+
+    top_speed: float            # [rad/s]
+    measured: float             # period [s] (nan: no sustained stick-slip)
+    stuck_fraction: float       # of the settled window
+    predicted: float            # (tau_s - tau_k) / (K Omega) + T1 [s]
+    build_up: float             # the twist build-up time of the relation [s]
+    fundamental: float          # T1 = 1 / f1, top clamped [s]
+    table_speed: float          # mean over the last window [rad/s]
+
+
+def stick_slip_period_rows(preset: str = "vertical_3km", speeds=(1.0, 2.0, 3.0, 4.0, 6.0, 8.0),
+                           duration: float = 120.0, settle: float = 40.0) -> list[PeriodRow]:
+    """The bit's stick-slip period under a stiff speed PI (the top drive held at ``speeds``).
+
+    Aarsnes & Shor: the period is the twist build-up time (the twist the top must add, divided by
+    its speed) plus the fundamental period. The twist added between sticking and breaking loose is
+    taken as (tau_s - tau_k) / K: the string carries about the kinetic torque tau_k = mu_c R W when
+    the bit stops and must reach the static tau_s = mu_s R W (K the whole string's stiffness).
+    """
+    p = load_parameters(preset)
+    q = string_quantities(p)
+    k = string_stiffness(p)
+    tau_s = p.static_friction_coefficient * p.bit_radius * p.weight_on_bit
+    tau_k = p.coulomb_friction_coefficient * p.bit_radius * p.weight_on_bit
+    t1 = 1.0 / q["first_frequency"]
+    specs = [LoopSpec(p, [make_law("stiff_pi", with_model_inputs("stiff_pi", {"target_speed": w}, p))],
+                      ((0.0, 0),), ()) for w in speeds]
+    batch = run_batch(specs, duration, 0.01)
+    rows = []
+    for i, w in enumerate(speeds):
+        run = batch.run(i)
+        late = run.time >= settle
+        period, stuck = stick_slip_period(run.time[late], run.bit_speed[late], run.phase[late])
+        build = (tau_s - tau_k) / (k * w)
+        rows.append(PeriodRow(float(w), period, stuck, build + t1, build, t1,
+                              float(np.mean(run.table_speed[run.time >= duration - 20.0]))))
+    return rows
+
+
+def controller_runs(preset: str = "well_a", target_speed: float = 8.0, duration: float = 120.0,
+                    estimate_error: float = 0.0) -> dict[str, tuple[RunResult, dict]]:
+    """Every law of :data:`CONTROLLERS` from rest on ``preset`` at ``target_speed`` [rad/s].
+
+    Returns law -> (run, metrics of the last 20 s: stick-slip index, stuck fraction, torque).
+    """
+    p = load_parameters(preset)
+    out = {}
+    for law, period in CONTROLLERS.items():
+        params = with_model_inputs(law, {"target_speed": target_speed}, p, estimate_error)
+        spec = LoopSpec(p, [make_law(law, params)], ((0.0, 0),), ())
+        run = run_batch([spec], duration, period, record_every=max(1, int(round(0.01 / period)))).run(0)
+        out[law] = (run, run_metrics(run, target_speed))
+    return out
+
+
+def speed_step_arrival(params: DrillStringParameters, top_speed: float = 1.0, limit: float = 3.0,
+                       dt: float = 1e-3) -> tuple[float, np.ndarray, np.ndarray]:
+    """When a top-drive speed step first reaches the bit (no friction, the string at rest).
+
+    The top body starts at ``top_speed`` [rad/s] with the rest at rest; a free end doubles the
+    incident wave, so the front's middle reaches the bit when its speed first equals the top
+    speed. Give the top drive a large inertia to hold its speed. Returns (arrival [s], time, bit speed).
+    """
+    from drill_plant.integrator import HybridIntegrator, HybridState
+    from drill_plant.model import DrillStringModel
+    model = DrillStringModel.from_parameters(params.replace(weight_on_bit=0.0))
+    integ = HybridIntegrator(model)
+    w0 = np.zeros(model.n_bodies)
+    w0[0] = top_speed
+    st = HybridState.from_state(model.initial_state(velocities=w0))
+    b = 2 * model.n_bodies - 1
+    times, bit = [0.0], [0.0]
+    arrival = math.nan
+    while times[-1] < limit:
+        integ.advance_single(st, dt, 0.0, 0.0)
+        times.append(times[-1] + dt)
+        bit.append(float(st.x[0, b]))
+        if math.isnan(arrival) and bit[-1] >= top_speed:
+            arrival = times[-1]
+    return arrival, np.array(times), np.array(bit)
+
+
+def energy_residual(preset: str = "well_a", torque: float = 15e3, duration: float = 30.0,
+                    compiled: bool = True, element_length: float | None = None) -> tuple[float, dict]:
+    """|work in - stored - dissipated| / work in after a constant-torque run, and the terms [J]."""
+    from drill_plant.integrator import HybridIntegrator, HybridState
+    from drill_plant.model import DrillStringModel
+    p = load_parameters(preset, **({"element_length": element_length} if element_length else {}))
+    model = DrillStringModel.from_parameters(p)
+    integ = HybridIntegrator(model, compiled=compiled)
+    st = HybridState.from_state(model.initial_state())
+    for _ in range(int(round(duration / 0.1))):
+        if compiled:
+            integ.advance_single(st, 0.1, torque, p.weight_on_bit)
+        else:
+            integ.advance(st, 0.1, torque, p.weight_on_bit)
+    nb = model.n_bodies
+    x = st.x[0]
+    w_in, visc, fric = (float(v) for v in x[2 * nb:])
+    stored = float(model.kinetic_energy(x[nb:2 * nb]) + model.elastic_energy(x[:nb]))
+    return abs(w_in - stored - visc - fric) / w_in, {"work_in": w_in, "stored": stored, "viscous": visc,
+                                                      "friction": fric}
