@@ -215,3 +215,20 @@ def test_sigterm_finalises_the_bag(tmp_path):
     assert (bag / "metadata.yaml").exists()
     seqs = [m.sequence for _, m, _ in read_messages(bag, ["/drill/state"])]
     assert len(seqs) > 100 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+
+
+def test_a_field_string_preset_runs_in_the_plant_node(tmp_path, listener):
+    with Graph(tmp_path) as g:
+        # a step above the string's RK4 limit is refused, naming the limit (exit 2)
+        bad = g.start("plant_bad_step", "drill_plant", "plant", "--ros-args", "-p", "preset:=well_a",
+                      "-p", "step:=0.01")
+        assert bad.wait(60) == 2
+        assert "stability limit" in g.log("plant_bad_step")
+        g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "preset:=well_a",
+                "-p", "initial_controller:=constant", "-p", "initial_torque:=15000.0")
+        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=15000.0")
+        listener.wait_for(lambda: len(listener.get("/drill/state")) > 50, 60, "states of well_a")
+        st = listener.get("/drill/state")[-1]
+        assert len(st.velocities) == 251 and st.weight_on_bit == 100e3
+        assert all(math.isfinite(v) for v in st.velocities)
+        assert "well_a" in g.log("plant") and "251 bodies" in g.log("plant")
