@@ -189,9 +189,13 @@ class _Listener:
         rclpy.init(context=self.ctx)
         self.node = rclpy.create_node("bench_listener", context=self.ctx)
         self.states: dict[int, float] = {}
+        self.sent: dict[int, int] = {}  # the plant's own write time of each state (DDS source timestamp) [ns]
         self.cmds: dict[int, float] = {}
-        self.node.create_subscription(DrillState, "/drill/state",
-                                      lambda m: self.states.setdefault(m.sequence, time.perf_counter()), RECORD_QOS)
+
+        def on_state(m, info):
+            self.states.setdefault(m.sequence, time.perf_counter())
+            self.sent.setdefault(m.sequence, int(info["source_timestamp"]))
+        self.node.create_subscription(DrillState, "/drill/state", on_state, RECORD_QOS)
         self.node.create_subscription(TorqueCommand, "/drill/torque_cmd",
                                       lambda m: self.cmds.setdefault(m.state_sequence, time.perf_counter()), RECORD_QOS)
         self.ex = SingleThreadedExecutor(context=self.ctx)
@@ -302,6 +306,9 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
         achieved = (seqs[-1] - seqs[0]) / (times[-1] - times[0])
         received = len(seqs) / (seqs[-1] - seqs[0] + 1)
         jitter = np.abs(np.diff(times) - 1.0 / rate) * 1e3
+        # the plant's own publication instants (source timestamps): its period, free of the listener's scheduling
+        written = np.array([lis.sent[s] for s in seqs]) * 1e-9
+        pub_jitter = np.abs(np.diff(written) - 1.0 / rate) * 1e3
         lat = np.array([lis.cmds[s] - lis.states[s] for s in seqs if s in lis.cmds]) * 1e3
     finally:
         lis.close()
@@ -310,6 +317,8 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
     return {"preset": preset, "rate_hz": rate, "achieved_hz": achieved, "listener_received_fraction": received,
             "period_jitter_ms": {"p50": float(np.percentile(jitter, 50)), "p99": float(np.percentile(jitter, 99)),
                                  "max": float(jitter.max())},
+            "publication_jitter_ms": {"p50": float(np.percentile(pub_jitter, 50)),
+                                      "p99": float(np.percentile(pub_jitter, 99)), "max": float(pub_jitter.max())},
             "state_to_command_ms": {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99))},
             "cpu_percent": {k: 100 * (cpu1[k] - cpu0[k]) / wall for k in cpu0}}
 
@@ -451,8 +460,8 @@ TARGETS = [
     ("lockstep slowdown with `live`, one client", lambda r: r["live"]["cost_client"], "<= 25 %", lambda v: v <= 0.25),
     ("well_a (10 m elements) closed loop at 100 Hz, one core [x real time]",
      lambda r: r["strings"]["well_a_10m_real_time_factor"], ">= 100", lambda v: v >= 100),
-    ("plant node on well_a, 100 Hz realtime: period jitter p99 [ms]",
-     lambda r: r["strings"]["realtime_well_a"]["period_jitter_ms"]["p99"], "< 2 ms", lambda v: v < 2.0),
+    ("plant node on well_a, 100 Hz realtime: publication period jitter p99 [ms]",
+     lambda r: r["strings"]["realtime_well_a"]["publication_jitter_ms"]["p99"], "< 2 ms", lambda v: v < 2.0),
 ]
 
 
@@ -545,9 +554,12 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         L.append(f"| {el} | {e['bodies']} | {e['wall_s_per_sim_s'] * 1e3:.2f} | {e['real_time_factor']:.0f}x "
                  f"| {e['ratio_vs_liu']:.0f}x slower |")
     rw = st["realtime_well_a"]
+    pj, aj = rw["publication_jitter_ms"], rw["period_jitter_ms"]
     L += ["", f"The plant node on `well_a` at 100 Hz realtime with a constant-torque controller: achieved "
-          f"{rw['achieved_hz']:.1f} Hz, period jitter p50 / p99 / max {rw['period_jitter_ms']['p50']:.3f} / "
-          f"{rw['period_jitter_ms']['p99']:.3f} / {rw['period_jitter_ms']['max']:.3f} ms, CPU of the plant "
+          f"{rw['achieved_hz']:.1f} Hz; jitter of the period between the plant's own writes of successive states "
+          f"(their DDS source timestamps) p50 / p99 / max {pj['p50']:.3f} / {pj['p99']:.3f} / {pj['max']:.3f} ms; "
+          f"of their arrival at a listener in the benchmark process {aj['p50']:.3f} / {aj['p99']:.3f} / "
+          f"{aj['max']:.3f} ms (that one adds the listener's own scheduling); CPU of the plant "
           f"{rw['cpu_percent']['plant']:.0f} %."]
     rec, rep, mem = r["recorder"], r["report"], r["memory"]
     L += ["", "Jitter and latency are measured at a third process (receive times), so they include its own "

@@ -89,6 +89,10 @@ class DrillStringModel:
 
     @classmethod
     def from_parameters(cls, p: DrillStringParameters) -> "DrillStringModel":
+        """The paper's chain from Table-1 style parameters, or a field string's from its geometry."""
+        if p.string:
+            from .strings import model_of_parameters
+            return model_of_parameters(p)
         n = p.n_pipes
         jp, kp, cp = p.pipe_inertia, p.pipe_stiffness, p.pipe_damping
         if p.pipe_values == "split":
@@ -98,9 +102,6 @@ class DrillStringModel:
         link_c = np.array([cp] * n + [p.pipe_collar_damping, p.collar_bit_damping])
         ground_c = np.zeros(n + 3)
         ground_c[0], ground_c[-1] = p.table_viscous_damping, p.bit_viscous_damping
-        if p.string:
-            from .strings import model_of_parameters
-            return model_of_parameters(p)
         return cls(p, inertia, _chain(link_c) + np.diag(ground_c), _chain(link_k), link_c, link_k, ground_c)
 
     @property

@@ -102,7 +102,17 @@ class DrillStringParameters:
         return self.static_friction_coefficient * self.bit_radius * w
 
     def replace(self, **changes: Any) -> "DrillStringParameters":
-        """Copy with some fields changed (validated again)."""
+        """Copy with some fields changed (validated again).
+
+        On a field string a new ``element_length`` (or ``string``) lumps the chain again; the
+        other fields are kept.
+        """
+        string = changes.get("string", self.string)
+        if string and {"element_length", "string"} & set(changes):
+            from .strings import parameters_of_string
+            keep = {k: v for k, v in self.to_dict().items() if k not in CHAIN_FIELDS and k != "string"}
+            keep.update({k: v for k, v in changes.items() if k != "string"})
+            return parameters_of_string(string, **keep)
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:

@@ -199,3 +199,13 @@ def test_bad_surveys_name_the_station(bad, message):
             "sections": [{**PIPE, "length": 100.0}], "survey": bad}
     with pytest.raises(StringSpecError, match=message):
         spec_from_dict(data)
+
+
+def test_a_new_element_length_lumps_the_string_again_and_keeps_the_rest():
+    from drill_plant.parameters import load_parameters
+    p = load_parameters("well_a", weight_on_bit=80e3)
+    coarse = p.replace(element_length=50.0)
+    assert coarse.n_pipes == lump(load_string("well_a").with_element_length(50.0)).elements + 1 - 3
+    assert coarse.weight_on_bit == 80e3 and coarse.string == "well_a"
+    back = coarse.replace(element_length=10.0)  # the file's own length
+    assert back.to_dict() == {**p.to_dict(), "element_length": 10.0}
