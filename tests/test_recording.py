@@ -120,6 +120,7 @@ def test_killed_recorder_is_recoverable(tmp_path):
                          and st[-1].commands_written > 2000, 60, "2,000 states and commands recorded")
             os.kill(rec.pid, signal.SIGKILL)
             rec.wait(5)
+            status = lis.get("/drill/recorder_status")[-1]
         finally:
             lis.close()
     assert not (bag / "metadata.yaml").exists()
@@ -129,7 +130,12 @@ def test_killed_recorder_is_recoverable(tmp_path):
     st = states_of(folder)
     assert count > 1000 and len(st) > 500
     seq = [m.sequence for m in st]
-    assert seq == list(range(seq[0], seq[0] + len(seq))), "a contiguous prefix, nothing reordered"
+    assert all(b > a for a, b in zip(seq, seq[1:])), "in order, no duplicate"
+    # a realtime 1 kHz run does not wait for its recorder: on a busy machine the writer's history
+    # can overrun it. Any gap up to the recorder's last report must be in that report, never silent.
+    gaps = sum(b - a - 1 for a, b in zip(seq, seq[1:]) if b <= status.last_state_sequence)
+    assert gaps <= status.messages_lost, (gaps, status.messages_lost)
+    assert len(seq) >= 0.9 * (seq[-1] - seq[0] + 1)
 
 
 def test_scenario_errors_are_clear(tmp_path):

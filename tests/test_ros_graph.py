@@ -62,7 +62,8 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
         # the controller's own answers, and the clock running on them (6,000 N m is also the initial torque)
         listener.wait_for(lambda: len(listener.get("/drill/torque_cmd")) > 5
-                          and listener.get("/drill/state")[-1].sequence > 5, 20, "commands from the controller")
+                          and (st := listener.get("/drill/state")) and st[-1].sequence > 5, 20,
+                          "commands from the controller")
         os.kill(c.pid, signal.SIGKILL)
         c.wait(5)
         t_kill = stamp(listener.get("/drill/state")[-1])
