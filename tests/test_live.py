@@ -8,7 +8,7 @@ import psutil
 import pytest
 
 from drill_bringup.foxglove_client import SUBPROTOCOL, FoxgloveClient, wait_for_live_url
-from drill_bringup.live_view import CHANNELS, CLIENT_TOPICS, STATE_FIELDS, layout_topics
+from drill_bringup.live_view import CHANNELS, STATE_FIELDS, layout_topics
 from drill_msgs.msg import DrillState
 from graph import QOS, Graph, Listener
 

@@ -1,6 +1,5 @@
 """Integration: the bag tools on the committed example bag, and the benchmark smoke run."""
 import subprocess
-import sys
 import time
 from pathlib import Path
 

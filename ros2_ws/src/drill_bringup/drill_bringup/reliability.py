@@ -823,8 +823,8 @@ def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: 
                           "XML profile removes it; measured: the SHM ports appear either way), and the namespace "
                           "shares /dev/shm, so the samples ride shared memory and the dropped packets are "
                           "discovery traffic and its repairs. This is a lossy-discovery study; a lossy data path "
-                          "needs the nodes on two hosts (or two namespaces joined by a veth pair, not built "
-                          "here). It found a real race: a recorder that discovers a controller seconds late "
+                          "needs the nodes on two hosts (a private /dev/shm per process, tried here, stops "
+                          "discovery altogether). It found a real race: a recorder that discovers a controller seconds late "
                           "missed the commands published before (volatile writers); the streams are now "
                           "transient-local (drill_plant.qos). The Fig. 9-like scenario "
                           "(constant, switch to SMC-III at 4 s, WOB step at 7 s, 10 s).", "",

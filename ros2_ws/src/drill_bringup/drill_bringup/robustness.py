@@ -83,8 +83,6 @@ def series_stiffness(p) -> float:
 
 def why(rows: dict[str, list[dict]], crit: dict[float, float]) -> list[str]:
     """The physics behind the failures, with the numbers computed here (model facts, not fits)."""
-    from drill_controller.smc import Estimates
-    est = Estimates()
     presets = ["liu", "liu_n4", "liu_n4_split", "navarro_lopez_4dof"]
     L = ["## Why they fail", "",
          "| string | first mode (table held) [Hz] | table-to-bit stiffness [N m/rad] | critical speed at 30 kN [rad/s] |",

@@ -241,16 +241,14 @@ class HybridIntegrator:
         y = x[:, :2 * n] @ self._coupling
         w = x[:, n:2 * n]
         wb = x[:, 2 * n - 1]
-        t_b = slip_friction_torque(self.model.params, wb, wob, direction)
-        if any_stuck:
-            t_b = np.where(stuck, y[:, n - 1], t_b)
         side_work = 0.0
         if self._side:
             t_side = self.model.side_friction(w)
             y[:, :n] -= t_side
             side_work = np.einsum("ij,ij->i", t_side, w)
-            if any_stuck:
-                t_b = np.where(stuck, y[:, n - 1], t_b)
+        t_b = slip_friction_torque(self.model.params, wb, wob, direction)
+        if any_stuck:
+            t_b = np.where(stuck, y[:, n - 1], t_b)
         dx = np.empty_like(x)
         dx[:, :n] = w
         np.multiply(y[:, :n], self._inv_inertia, out=dx[:, n:2 * n])

@@ -54,17 +54,13 @@ class DrillStringModel:
     stiffness: np.ndarray
     link_damping: np.ndarray
     link_stiffness: np.ndarray
-    ground_damping: np.ndarray = None  # type: ignore[assignment]
-    side_kinetic: np.ndarray = None  # type: ignore[assignment]
-    side_excess: np.ndarray = None  # type: ignore[assignment]
+    ground_damping: np.ndarray
+    side_kinetic: np.ndarray
+    side_excess: np.ndarray
     side_regularisation_speed: float = 0.05
     side_stribeck_speed: float = 0.1
 
     def __post_init__(self) -> None:
-        n = len(self.inertia)
-        for name in ("ground_damping", "side_kinetic", "side_excess"):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, np.zeros(n))
         if self.has_side_friction and not (self.side_regularisation_speed > 0 and self.side_stribeck_speed > 0):
             raise ValueError("side friction needs side_regularisation_speed > 0 and side_stribeck_speed > 0")
 
@@ -102,7 +98,9 @@ class DrillStringModel:
         link_c = np.array([cp] * n + [p.pipe_collar_damping, p.collar_bit_damping])
         ground_c = np.zeros(n + 3)
         ground_c[0], ground_c[-1] = p.table_viscous_damping, p.bit_viscous_damping
-        return cls(p, inertia, _chain(link_c) + np.diag(ground_c), _chain(link_k), link_c, link_k, ground_c)
+        none = np.zeros(n + 3)
+        return cls(p, inertia, _chain(link_c) + np.diag(ground_c), _chain(link_k), link_c, link_k, ground_c,
+                   none, none)
 
     @property
     def has_side_friction(self) -> bool:

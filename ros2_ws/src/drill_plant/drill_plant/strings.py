@@ -187,14 +187,9 @@ class LumpedString:
     link_damping: np.ndarray
     ground_damping: np.ndarray
     node_depth: np.ndarray
-    fluid_damping: np.ndarray = None  # type: ignore[assignment]
-    side_kinetic: np.ndarray = None  # type: ignore[assignment]
-    side_excess: np.ndarray = None  # type: ignore[assignment]
-
-    def __post_init__(self) -> None:
-        for name in ("fluid_damping", "side_kinetic", "side_excess"):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, np.zeros(len(self.inertia)))
+    fluid_damping: np.ndarray
+    side_kinetic: np.ndarray
+    side_excess: np.ndarray
 
     @property
     def elements(self) -> int:
@@ -339,7 +334,8 @@ def lump(spec: StringSpec) -> LumpedString:
     depth_arr = np.array(depth)
     own = np.zeros(len(inertia))
     own[0], own[-1] = spec.top_drive_damping, spec.bit_rock.bit_viscous_damping
-    undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own, depth_arr)
+    zero = np.zeros(len(inertia))
+    undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own, depth_arr, zero, zero, zero)
     fluid = np.zeros(len(inertia))
     if spec.damping_ratio > 0:
         omega1 = 2 * math.pi * natural_frequencies(undamped, "fixed", 1)[0]
