@@ -117,11 +117,13 @@ def test_killed_recorder_is_recoverable(tmp_path):
             # killed once it has written well over a chunk of states and commands (the status says so)
             lis.wait_for(lambda: (st := lis.get("/drill/recorder_status")) and st[-1].states_written > 2000
                          and st[-1].commands_written > 2000, 60, "2,000 states and commands recorded")
-            os.kill(rec.pid, signal.SIGKILL)
-            rec.wait(5)
             status = lis.get("/drill/recorder_status")[-1]
         finally:
+            # closed before the kill: a participant sending to a SIGKILLed node's shared-memory port
+            # can hang or crash inside Fast DDS (seen here: a segfault in destroy_node)
             lis.close()
+        os.kill(rec.pid, signal.SIGKILL)
+        rec.wait(5)
     assert not (bag / "metadata.yaml").exists()
     with pytest.raises(BagError, match="bag_recover"):
         list(read_messages(bag))

@@ -81,6 +81,9 @@ class Listener:
         return self.node.create_publisher(typ, topic, qos)
 
     def close(self):
+        """Stop and destroy the node (once; a second call does nothing)."""
+        if self._stop:
+            return
         self._stop = True
         self.thread.join(2)
         self.ex.shutdown()

@@ -169,6 +169,9 @@ def recorder_killed(work: Path) -> Outcome:
                             "-p", "recorder_timeout:=2.0", "-p", "wait_for_start:=true")
             _start_when_watched(lis)
             lis.wait_for(lambda: len(lis.get("/drill/state")) > 200, 60, "200 states")
+            # no participant of ours outlives a node we SIGKILL: sending to its shared-memory port
+            # afterwards can hang or crash inside Fast DDS (seen here)
+            lis.close()
             os.kill(rec.pid, signal.SIGKILL)
             code = plant.wait(60)
             log = g.log("plant")
