@@ -51,13 +51,16 @@ EXIT_INCOMPLETE = 3
 
 
 def qos_yaml(q: QoSProfile) -> str:
-    """The offered-QoS description rosbag2 stores for a topic."""
+    """The offered-QoS description rosbag2 stores for a topic (``ros2 bag play`` offers it again)."""
+    lease = q.liveliness_lease_duration.nanoseconds
+    lease = ("{sec: 2147483647, nsec: 4294967295}" if lease <= 0 or lease >= 2**63 - 1
+             else "{sec: %d, nsec: %d}" % divmod(lease, 1_000_000_000))
     return ("- history: 1\n  depth: %d\n  reliability: %d\n  durability: %d\n"
             "  deadline: {sec: 2147483647, nsec: 4294967295}\n  lifespan: {sec: 2147483647, nsec: 4294967295}\n"
-            "  liveliness: 1\n  liveliness_lease_duration: {sec: 2147483647, nsec: 4294967295}\n"
+            "  liveliness: 1\n  liveliness_lease_duration: %s\n"
             "  avoid_ros_namespace_conventions: false\n"
             % (q.depth, 1 if q.reliability == ReliabilityPolicy.RELIABLE else 2,
-               1 if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 2))
+               1 if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 2, lease))
 
 
 class RecorderNode(Node):
@@ -92,7 +95,7 @@ class RecorderNode(Node):
         self._subs = {}
         for topic in topics:
             msg_type, type_name, qos = TOPICS[topic]
-            self.writer.add_topic(topic, type_name, qos_yaml(qos))
+            self.writer.add_topic(topic, type_name, qos_yaml(REPLAY_QOS[topic]))
             self._subs[topic] = self.create_subscription(msg_type, topic, self._callback(topic, msg_type), qos,
                                                          raw=True)
         self.status_pub = self.create_publisher(RecorderStatus, "/drill/recorder_status", LATCHED_QOS)
@@ -145,6 +148,9 @@ class RecorderNode(Node):
                self._count("/drill/state"), self._count("/drill/torque_cmd"))
         if key == self._reported:
             return
+        if self._reported is None or key[4:] != self._reported[4:]:
+            # matches change rarely; logged, a stalled run's log says who the recorder heard
+            self.get_logger().info(f"matched {key[4]} /drill/state and {key[5]} /drill/torque_cmd publisher(s)")
         self._reported = key
         msg = RecorderStatus(recorder=self.get_name(), last_state_sequence=i.last_state,
                              last_command_sequence=i.last_command, states_written=i.states,

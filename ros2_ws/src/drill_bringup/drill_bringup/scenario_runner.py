@@ -149,6 +149,19 @@ class TimelineClient(Node):
                     raise RunFailed(f"WOB {ev.weight_on_bit} at {ev.time} s refused: {res.message}")
 
 
+def log_tails(log_dir: Path, lines: int = 12) -> str:
+    """The last ``lines`` lines of every log of a run, for a failure message."""
+    out = []
+    for log in sorted(Path(log_dir).glob("*.log")):
+        try:
+            tail = log.read_text(errors="replace").splitlines()[-lines:]
+        except OSError:
+            continue
+        if tail:
+            out.append(f"--- {log.name} (last {len(tail)} lines)\n" + "\n".join(tail))
+    return ("\n" + "\n".join(out)) if out else ""
+
+
 def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                  log_dir: Path | None = None, plant_extra: dict | None = None,
                  timeout: float | None = None, record: bool = True,
@@ -236,6 +249,10 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                 raise RunFailed(f"record incomplete (recorder exit code {code}): "
                                 f"{'; '.join(verdict.get('problems', [])) or 'see the recorder log'} "
                                 f"(bag {bag}; logs {log_dir})")
+    except RunFailed as exc:
+        # stopped first, so the logs are complete; quoted, since a CI keeps only what it prints
+        processes.stop_all(procs[::-1])
+        raise RunFailed(f"{exc}{log_tails(log_dir)}") from None
     finally:
         processes.stop_all(procs[::-1])
         for log in logs:

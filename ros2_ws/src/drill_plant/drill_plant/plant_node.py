@@ -168,6 +168,7 @@ class PlantNode(Node):
         self._awaiting = False
         self._wait_start = 0.0
         self._blocked_since: float | None = None  # lockstep: waiting for the recorder
+        self._warned_blocked = False
         self._final_deadline: float | None = None  # after the last state
         self._final_answered = False
         self._switch_pending: tuple[str, float, int] | None = None
@@ -401,6 +402,14 @@ class PlantNode(Node):
         if self._final_deadline is not None:
             self._check_final(now)
             return
+        if self._blocked_since is not None and not self._warned_blocked and now - self._blocked_since > 2.0:
+            self._warned_blocked = True  # once per run: what the recorder has, for a failure's log
+            st = self._recorder_status
+            self.get_logger().warning(
+                f"state {self.rt.k} waits for recorder {self.recorder!r}: it has states to "
+                f"{st.last_state_sequence if st else -1} and commands to {st.last_command_sequence if st else -1}, "
+                f"matches {st.command_publishers if st else 0} command publisher(s); this plant matches "
+                f"{self.cmd_sub.get_publisher_count()} and knows {self.count_publishers('/drill/torque_cmd')}")
         if self._blocked_since is not None and now - self._recorder_progress_wall > self.cfg["recorder_timeout"]:
             st = self._recorder_status
             self.finish(RunStatus.STATE_FAILED,
