@@ -38,6 +38,10 @@ class RecordIntegrity:
     state_duplicates: int = 0
     commands: int = 0
     last_command: int = -1
+    #: every state up to this one is recorded with its active controller's answer (or a flagged
+    #: timeout): what a lockstep plant may run ahead of, per controller, not just the newest answer
+    answered_through: int = -1
+    _state_frontier: int = -1  # every state up to this one is recorded
     #: state sequence -> active controller, for states whose answer is still to come
     _unanswered: dict[int, str] = field(default_factory=dict)
     #: answers that arrived before their state (two writers: no order between them at the recorder)
@@ -76,20 +80,31 @@ class RecordIntegrity:
         if self.last_state >= 0 and sequence > self.last_state + 1:
             self.state_gaps += sequence - self.last_state - 1
         self.last_state = sequence
+        if sequence == self._state_frontier + 1:
+            self._state_frontier = sequence
         if faults & FAULT_COMMAND_TIMEOUT and sequence > 0:
             self._timeouts.add(sequence - 1)
         if (sequence, active_controller) in self._early_answers:
             self._early_answers.discard((sequence, active_controller))
         else:
             self._unanswered[sequence] = active_controller
+        self._advance()
 
     def command(self, state_sequence: int, controller: str) -> None:
         self.commands += 1
         self.last_command = max(self.last_command, state_sequence)
         if self._unanswered.get(state_sequence) == controller:
             del self._unanswered[state_sequence]
+            self._advance()
         elif state_sequence > self.last_state:
             self._early_answers.add((state_sequence, controller))
+
+    def _advance(self) -> None:
+        # amortised O(1): the frontier only moves forward
+        k = self.answered_through + 1
+        while k <= self._state_frontier and (k not in self._unanswered or k in self._timeouts):
+            k += 1
+        self.answered_through = k - 1
 
     def run_status(self, state: int, last_sequence: int, expected_states: int, reason: str) -> None:
         self.run_state, self.run_reason = state, reason

@@ -144,18 +144,19 @@ class RecorderNode(Node):
     def report(self) -> None:
         """Publish the progress (on a change, or when the plant may be waiting for it)."""
         i = self.integrity
-        key = (i.last_state, i.last_command, i.messages_lost, i.run_finished,
+        key = (i.last_state, i.last_command, i.answered_through, i.messages_lost, i.run_finished,
                self._count("/drill/state"), self._count("/drill/torque_cmd"))
         if key == self._reported:
             return
-        if self._reported is None or key[4:] != self._reported[4:]:
+        if self._reported is None or key[5:] != self._reported[5:]:
             # matches change rarely; logged, a stalled run's log says who the recorder heard
-            self.get_logger().info(f"matched {key[4]} /drill/state and {key[5]} /drill/torque_cmd publisher(s)")
+            self.get_logger().info(f"matched {key[5]} /drill/state and {key[6]} /drill/torque_cmd publisher(s)")
         self._reported = key
         msg = RecorderStatus(recorder=self.get_name(), last_state_sequence=i.last_state,
-                             last_command_sequence=i.last_command, states_written=i.states,
-                             commands_written=i.commands, messages_lost=i.messages_lost,
-                             state_publishers=key[4], command_publishers=key[5], run_finished=i.run_finished)
+                             last_command_sequence=i.last_command, answered_through_sequence=i.answered_through,
+                             states_written=i.states, commands_written=i.commands,
+                             messages_lost=i.messages_lost, state_publishers=key[5],
+                             command_publishers=key[6], run_finished=i.run_finished)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)
 

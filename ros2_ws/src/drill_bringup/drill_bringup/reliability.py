@@ -663,7 +663,10 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
                 r = ns.run([_exe("drill_bringup", "scenario"), str(sc_file), "--mode", clock, "--bag", str(bag)],
                            timeout=600)
                 row = {"mode": mode, "loss": p, "states_expected": expected, "exit_code": r.returncode, "dropped_packets": ns.dropped(),
-                       "wall_s": time.monotonic() - t0, "error": r.stderr.strip().splitlines()[-1:]}
+                       "wall_s": time.monotonic() - t0,
+                       # the runner's one-line verdict (the log tails it quotes follow it)
+                       "error": ([ln for ln in r.stderr.splitlines() if ln.startswith("scenario:")]
+                                 or r.stderr.strip().splitlines())[-1:]}
                 try:
                     st = _states(bag)
                     verdict = read_integrity(bag)
@@ -685,9 +688,12 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
                     # lockstep_timeout must at least show as a flagged timeout, never as a silent difference
                     identical_or_flagged = row.get("identical_to_clean") or (p > 0.05 and (row.get("timeouts") or 0) > 0)
                     if not (r.returncode == 0 and row.get("complete") and identical_or_flagged):
+                        # the runner's message quotes the logs: what a CI keeps of a failure
+                        tail = "\n".join(r.stderr.strip().splitlines()[-60:])
                         problems.append(f"lockstep at {p:.1%}: exit {r.returncode}, identical "
                                         f"{row.get('identical_to_clean')}, complete {row.get('complete')}, "
-                                        f"timeouts {row.get('timeouts')}")
+                                        f"timeouts {row.get('timeouts')}, record problems {row.get('problems')}"
+                                        f"\n{tail}")
                 if clock == "realtime" and p <= 0.05 and r.returncode != 0 and row.get("complete"):
                     problems.append(f"realtime at {p:.1%} failed with a complete record: {row['error']}")
     o.details["rows"] = rows

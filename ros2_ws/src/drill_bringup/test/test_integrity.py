@@ -78,3 +78,44 @@ def test_run_finished_only_with_a_final_status():
     assert not r.run_finished
     r.run_status(3, 4, 10, "integration diverged")
     assert r.run_finished and r.verdict()["run_state"] == "failed"
+
+
+def test_answered_through_follows_a_complete_run():
+    assert complete_run(n=10).answered_through == 9
+    assert complete_run(n=10, answer=False).answered_through == -1
+
+
+def test_answered_through_waits_for_the_incoming_controller_not_the_newest_answer():
+    # after a switch at state 3 the recorder has the outgoing controller's answers and the states,
+    # but not yet the incoming one's (its writer matched late): the newest answer says 2, the
+    # frontier says 2; once smc3's answers arrive (its durable history), the frontier jumps
+    r = RecordIntegrity()
+    for k in range(6):
+        r.state(k, "constant" if k < 3 else "smc3", 0)
+        if k < 3:
+            r.command(k, "constant")
+    r.command(5, "constant")  # a non-active controller's answer counts for nothing
+    assert r.answered_through == 2 and r.last_command == 5
+    for k in (4, 3, 5):
+        r.command(k, "smc3")
+    assert r.answered_through == 5
+
+
+@pytest.mark.parametrize("timed_out", [0, 2, 4])
+def test_answered_through_passes_a_flagged_timeout_once_the_next_state_says_so(timed_out):
+    r = RecordIntegrity()
+    for k in range(6):
+        r.state(k, "smc3", 1 if k == timed_out + 1 else 0)
+        if k != timed_out:
+            r.command(k, "smc3")
+        if k == timed_out:
+            assert r.answered_through == k - 1  # not yet known to be a timeout
+    assert r.answered_through == 5
+
+
+def test_answered_through_stops_at_a_missing_state():
+    r = RecordIntegrity()
+    for k in (0, 1, 3, 4):
+        r.state(k, "smc3", 0)
+        r.command(k, "smc3")
+    assert r.answered_through == 1

@@ -5,6 +5,8 @@ std_msgs/Header header          # stamp = wall time of this report
 string recorder                 # node name of the recorder
 int64 last_state_sequence       # highest DrillState sequence written (-1: none yet)
 int64 last_command_sequence     # highest TorqueCommand state_sequence written (-1: none yet)
+int64 answered_through_sequence # every state up to this one is written with its active controller's
+                                # answer or a flagged timeout (-1: none): a lockstep plant's window
 uint64 states_written
 uint64 commands_written
 uint64 messages_lost            # publication-sequence gaps seen on any recorded topic

@@ -327,8 +327,8 @@ class PlantNode(Node):
         if msg.recorder != self.recorder:
             return
         old = self._recorder_status
-        if old is None or (msg.last_state_sequence, msg.last_command_sequence) != \
-                (old.last_state_sequence, old.last_command_sequence):
+        if old is None or (msg.last_state_sequence, self._answered(msg)) != \
+                (old.last_state_sequence, self._answered(old)):
             self._recorder_progress_wall = time.monotonic()
         self._recorder_status = msg
         if self._blocked_since is not None and not self._recorder_behind():
@@ -341,11 +341,17 @@ class PlantNode(Node):
         st, w = self._recorder_status, self.cfg["recorder_window"]
         if st is None:
             return True
-        return self.rt.k - st.last_state_sequence > w or (self.rt.k - 1) - st.last_command_sequence > w
+        return self.rt.k - st.last_state_sequence > w or (self.rt.k - 1) - self._answered(st) > w
+
+    def _answered(self, st: RecorderStatus) -> int:
+        """The answers a recorder has: lockstep, every one up to this state (a late match of the
+        incoming controller's writer then holds the run, within that writer's history, instead of
+        losing its first answers); realtime, where states may go unanswered, the newest."""
+        return st.answered_through_sequence if self.lockstep else st.last_command_sequence
 
     def _recorder_has(self, k: int, answered: bool) -> bool:
         st = self._recorder_status
-        return st is not None and st.last_state_sequence >= k and (not answered or st.last_command_sequence >= k)
+        return st is not None and st.last_state_sequence >= k and (not answered or self._answered(st) >= k)
 
     # -- graph --------------------------------------------------------------
     def _endpoints_of(self, node_name: str) -> tuple[bool, bool]:
@@ -407,7 +413,7 @@ class PlantNode(Node):
             st = self._recorder_status
             self.get_logger().warning(
                 f"state {self.rt.k} waits for recorder {self.recorder!r}: it has states to "
-                f"{st.last_state_sequence if st else -1} and commands to {st.last_command_sequence if st else -1}, "
+                f"{st.last_state_sequence if st else -1}, every answer to {self._answered(st) if st else -1}, "
                 f"matches {st.command_publishers if st else 0} command publisher(s); this plant matches "
                 f"{self.cmd_sub.get_publisher_count()} and knows {self.count_publishers('/drill/torque_cmd')}")
         if self._blocked_since is not None and now - self._recorder_progress_wall > self.cfg["recorder_timeout"]:
@@ -475,8 +481,8 @@ class PlantNode(Node):
                 st = self._recorder_status
                 self.finish(RunStatus.STATE_FAILED,
                             f"recorder {self.recorder!r} confirmed state "
-                            f"{st.last_state_sequence if st else -1} and command "
-                            f"{st.last_command_sequence if st else -1} of {k} within "
+                            f"{st.last_state_sequence if st else -1} and answer "
+                            f"{self._answered(st) if st else -1} of {k} within "
                             f"{self.cfg['final_timeout']:g} s", 1)
             else:
                 self.get_logger().warning(f"no answer to the last state {k} within {self.cfg['final_timeout']:g} s")
