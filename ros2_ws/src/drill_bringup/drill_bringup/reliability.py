@@ -863,7 +863,10 @@ GUARANTEES = """## The design behind the rows
 acknowledged only once 512 newer ones exist. The recorder reports its progress on
 `/drill/recorder_status` at least every 16 states; a lockstep plant started with
 `recorder:=drill_recorder` (the scenario runner does this) never publishes more than
-`recorder_window` (64) states ahead of what the recorder has written, so it waits for a slow
+`recorder_window` (64) states ahead of what the recorder has written with every answer (each state up
+to `answered_through_sequence` is recorded with its active controller's answer or a flagged timeout,
+so a controller whose writer matches the recorder late holds the run, and its durable history of
+512 reaches the recorder whenever the match completes), so it waits for a slow
 recorder instead of outrunning it (row "recorder frozen"), and fails with exit code 1 when the
 recorder makes no progress for `recorder_timeout` (row "recorder killed"). A recorder reports
 itself matched before the first state goes out (to the plant and to as many command publishers as
@@ -885,8 +888,10 @@ drive's rating), every limited step is flagged `FAULT_TORQUE_SATURATED` and coun
 the node of that name (DDS publisher GID matched against the graph), it answers the newest state
 once (a second answer and an answer to a state not yet published are refused, counted and flagged
 `FAULT_COMMAND_SEQUENCE`), and it carries the stamp of the state it answers. Only the active
-controller's commands reach the plant's queue (a DDS content filter on `controller`), so a flood from
-other controllers cannot crowd them out. A second plant, or a second controller of one name, hears
+controller's commands reach the plant's queue (a DDS content filter on `controller`, evaluated by the
+plant's own reader: the command writers offer a finite liveliness lease, which turns Fast DDS's
+writer-side filtering off, so a switch changes the filter at once rather than a discovery round-trip
+later), so a flood from other controllers cannot crowd them out. A second plant, or a second controller of one name, hears
 the first one's latched announcement on `/drill/announce` and exits 2.
 
 **What this is not: authentication.** DDS without security authenticates nobody: any process in
