@@ -642,7 +642,10 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
         o.observed = f"not run: {why}"
         o.details["skipped"] = why
         return o
-    files = {"lockstep": (LOCKSTEP_SHORT, "lockstep"), "realtime": (LOCKSTEP_SHORT, "realtime"),
+    # a switch changes the plant's content filter, which reaches the incoming controller's writer by
+    # (lossy) discovery: lockstep waits longer than a discovery repair (PDP announces every 3 s)
+    lossy_lockstep = {**LOCKSTEP_SHORT, "plant": {**LOCKSTEP_SHORT["plant"], "node": {"lockstep_timeout": 10.0}}}
+    files = {"lockstep": (lossy_lockstep, "lockstep"), "realtime": (LOCKSTEP_SHORT, "realtime"),
              # 1 kHz: the watchdog (3 periods) is 3 ms, shorter than a DDS repair may take
              "realtime 1 kHz": ({**LOCKSTEP_SHORT, "duration": 3.0, "control_period": 0.001,
                                  "plant": {"preset": "liu", "step": 0.001},
@@ -888,10 +891,8 @@ drive's rating), every limited step is flagged `FAULT_TORQUE_SATURATED` and coun
 the node of that name (DDS publisher GID matched against the graph), it answers the newest state
 once (a second answer and an answer to a state not yet published are refused, counted and flagged
 `FAULT_COMMAND_SEQUENCE`), and it carries the stamp of the state it answers. Only the active
-controller's commands reach the plant's queue (a DDS content filter on `controller`, evaluated by the
-plant's own reader: the command writers offer a finite liveliness lease, which turns Fast DDS's
-writer-side filtering off, so a switch changes the filter at once rather than a discovery round-trip
-later), so a flood from other controllers cannot crowd them out. A second plant, or a second controller of one name, hears
+controller's commands reach the plant's queue (a DDS content filter on `controller`, which Fast DDS
+evaluates in each writer), so a flood from other controllers cannot crowd them out. A second plant, or a second controller of one name, hears
 the first one's latched announcement on `/drill/announce` and exits 2.
 
 **What this is not: authentication.** DDS without security authenticates nobody: any process in

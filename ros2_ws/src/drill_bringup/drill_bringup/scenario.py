@@ -66,6 +66,8 @@ class Scenario:
     timeline: list[TimelineEvent]
     source: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    #: parameters of the plant node itself (``plant.node``: e.g. ``lockstep_timeout``), not of the string
+    plant_node: dict[str, Any] = field(default_factory=dict)
 
     def parameters(self) -> DrillStringParameters:
         return load_parameters(self.preset, **self.plant_overrides)
@@ -110,7 +112,8 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "description": self.description,
                 "plant": {"preset": self.preset, "overrides": self.plant_overrides,
-                          **({"step": self.step} if self.step is not None else {})},
+                          **({"step": self.step} if self.step is not None else {}),
+                          **({"node": self.plant_node} if self.plant_node else {})},
                 "duration": self.duration, "control_period": self.control_period,
                 "controllers": self.controllers,
                 "timeline": [{k: v for k, v in vars(e).items() if v is not None} for e in self.timeline],
@@ -150,8 +153,12 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     if unknown:
         raise ScenarioError(f"{source}: unknown key(s) {unknown}; known: {sorted(known)}")
     plant = data.get("plant") or {}
-    if not isinstance(plant, Mapping) or set(plant) - {"preset", "overrides", "step"}:
-        raise ScenarioError(f"{source}: plant takes preset, overrides, step")
+    if not isinstance(plant, Mapping) or set(plant) - {"preset", "overrides", "step", "node"}:
+        raise ScenarioError(f"{source}: plant takes preset, overrides, step, node")
+    plant_node = plant.get("node") or {}
+    # names are checked against the node's declared parameters where the node is started (the runner)
+    if not isinstance(plant_node, Mapping) or not all(isinstance(k, str) for k in plant_node):
+        raise ScenarioError(f"{source}: plant.node maps plant node parameter names to values, got {plant_node!r}")
     controllers = data.get("controllers") or {}
     if not isinstance(controllers, Mapping) or not controllers:
         raise ScenarioError(f"{source}: controllers must name at least one controller")
@@ -191,6 +198,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         controllers={k: dict(v) for k, v in controllers.items()},
         timeline=timeline, source=source,
         extra={"paper": data["paper"]} if "paper" in data else {},
+        plant_node=dict(plant_node),
     )
     try:
         from drill_plant.runtime import PlantRuntime

@@ -64,7 +64,7 @@ def plant_args(sc: Scenario, mode: str, extra: dict | None = None, preset_file: 
     first = sc.activations[0]
     params = {"preset": str(preset_file) if preset_file else sc.preset, "step": sc.step or 0.0,
               "publish_rate": 1.0 / sc.control_period, "clock_mode": mode, "duration": sc.duration,
-              "initial_controller": first.activate, "wait_for_start": True, **(extra or {})}
+              "initial_controller": first.activate, "wait_for_start": True, **sc.plant_node, **(extra or {})}
     if preset_file is None:
         for key, value in sc.plant_overrides.items():
             name = {"weight_on_bit": "initial_weight_on_bit"}.get(key, key)

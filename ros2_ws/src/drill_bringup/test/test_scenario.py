@@ -65,3 +65,29 @@ def test_offline_and_device_metrics_use_the_applied_torque():
     dev, m_dev = run_device(sc, Realism(max_torque=3500.0))
     assert m_dev["torque_mean_last_window"] == pytest.approx(3500.0)
     assert dev.applied_torque.max() == 3500.0 and (dev.commanded_torque == 5000.0).all()
+
+
+NODE_SCENARIO = {"name": "n", "duration": 1.0, "controllers": {"c": {"law": "constant", "params": {"torque": 1.0}}},
+                 "timeline": [{"time": 0.0, "activate": "c"}]}
+
+
+def test_plant_node_parameters_reach_the_plant_and_round_trip():
+    from drill_bringup.scenario_runner import plant_args
+    sc = scenario_from_dict({**NODE_SCENARIO, "plant": {"preset": "liu", "node": {"lockstep_timeout": 10.0}}})
+    assert sc.plant_node == {"lockstep_timeout": 10.0}
+    assert scenario_from_dict(sc.to_dict()).plant_node == {"lockstep_timeout": 10.0}
+    args = plant_args(sc, "lockstep")
+    assert args[args.index("lockstep_timeout:=10.0") - 1] == "-p"
+
+
+@pytest.mark.parametrize("node", [["lockstep_timeout"], {1: 2.0}])
+def test_plant_node_must_map_names_to_values(node):
+    with pytest.raises(ScenarioError, match="plant.node"):
+        scenario_from_dict({**NODE_SCENARIO, "plant": {"node": node}})
+
+
+def test_an_unknown_plant_node_parameter_is_refused_by_name():
+    from drill_bringup.scenario_runner import plant_args
+    sc = scenario_from_dict({**NODE_SCENARIO, "plant": {"node": {"lockstep_timout": 10.0}}})
+    with pytest.raises(ScenarioError, match="lockstep_timout"):
+        plant_args(sc, "lockstep")

@@ -13,33 +13,27 @@ it matched the recorder. Durable on both sides, the history reaches the recorder
 whenever the match completes. Control readers stay volatile (a controller wants
 the newest state, never the past).
 
-The stream writers offer a finite liveliness lease (``STREAM_LEASE``, a day: no
-deadline a run could meet). Fast DDS evaluates a reader's content filter in the
-writer only when the writer's lease is infinite (``DataWriterImpl::enable``),
-and a writer learns a changed filter through discovery: after a live switch the
-plant's new filter (``controller = 'smc3'``) reaches the incoming controller's
-writer a discovery round-trip late, seconds on a lossy link, and until then the
-writer drops the answers the plant waits for; the same writer-side path crashed a
-controller once ("pure virtual method called"). With a finite lease the plant's
-own reader filters, in C++, before its history: a flood from other publishers
-still never enters it (issue 14, item 5), and a filter change is immediate.
+Content filters stay writer-side (Fast DDS evaluates a reader's filter in each
+writer whose liveliness lease is infinite, the default): a flood from a
+controller that is not active then never leaves its writer, so it cannot fill
+the plant's shared-memory port and crowd out the active controller (issue 14,
+item 5; tried: with the filter in the plant's reader, a 20,000-command flood put
+2 s of a realtime run in fallback). The price: a filter change reaches each
+writer through discovery, so a lockstep run over a lossy link wants a
+``lockstep_timeout`` longer than a discovery repair.
 """
 from __future__ import annotations
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 STREAM_DEPTH = 512
-#: liveliness lease of the stream writers: finite, so content filters are evaluated reader-side
-STREAM_LEASE = Duration(seconds=86400)
 
 #: subscriptions of the control loop: reliable, shallow (a controller answers the newest state)
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: publishers of states, clock and commands: reliable, deep enough for a lagging recorder
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                        liveliness_lease_duration=STREAM_LEASE)
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: the recorder's subscriptions to the streams: deeper than any writer's history, durable (a
 #: volatile writer is incompatible: the recorder reports it and a run does not start without it)
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * STREAM_DEPTH,
