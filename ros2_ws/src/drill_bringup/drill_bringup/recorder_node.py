@@ -52,15 +52,12 @@ EXIT_INCOMPLETE = 3
 
 def qos_yaml(q: QoSProfile) -> str:
     """The offered-QoS description rosbag2 stores for a topic (``ros2 bag play`` offers it again)."""
-    lease = q.liveliness_lease_duration.nanoseconds
-    lease = ("{sec: 2147483647, nsec: 4294967295}" if lease <= 0 or lease >= 2**63 - 1
-             else "{sec: %d, nsec: %d}" % divmod(lease, 1_000_000_000))
     return ("- history: 1\n  depth: %d\n  reliability: %d\n  durability: %d\n"
             "  deadline: {sec: 2147483647, nsec: 4294967295}\n  lifespan: {sec: 2147483647, nsec: 4294967295}\n"
-            "  liveliness: 1\n  liveliness_lease_duration: %s\n"
+            "  liveliness: 1\n  liveliness_lease_duration: {sec: 2147483647, nsec: 4294967295}\n"
             "  avoid_ros_namespace_conventions: false\n"
             % (q.depth, 1 if q.reliability == ReliabilityPolicy.RELIABLE else 2,
-               1 if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 2, lease))
+               1 if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 2))
 
 
 class RecorderNode(Node):
