@@ -26,4 +26,6 @@ def test_lockstep_over_a_lossy_link_is_bit_identical_and_realtime_reports_its_lo
     assert outcome.ok, outcome.observed
     lossy = [r for r in outcome.details["rows"] if r["loss"] > 0]
     assert all(r["dropped_packets"] > 0 for r in lossy), "the loss must be real"
+    # the samples themselves cross the lossy loopback (no shared memory): several datagrams a step
+    assert all(r["udp_datagrams"] >= 2 * r["states_expected"] for r in outcome.details["rows"])
     assert all(r["identical_to_clean"] and r["complete"] for r in lossy if r["mode"] == "lockstep")

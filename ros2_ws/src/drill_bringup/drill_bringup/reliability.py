@@ -606,17 +606,26 @@ class LossyNamespace:
         out = self._ns(["iptables", "-L", "INPUT", "-v", "-x", "-n"]).stdout.splitlines()
         return sum(int(ln.split()[0]) for ln in out[2:] if "DROP" in ln)
 
-    def run(self, args: list[str], timeout: float) -> subprocess.CompletedProcess:
-        """A command inside the namespace.
+    def udp_datagrams(self) -> int:
+        """UDP datagrams delivered in this namespace so far (its /proc/net/snmp ``Udp: InDatagrams``)."""
+        rows = [ln.split() for ln in self._ns(["cat", "/proc/net/snmp"]).stdout.splitlines() if ln.startswith("Udp:")]
+        return int(rows[1][rows[0].index("InDatagrams")])
 
-        What the loss reaches: rmw_fastrtps with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` always
-        adds Fast DDS's shared-memory transport (``FASTDDS_BUILTIN_TRANSPORTS`` and XML profiles do not
-        remove it; measured here), and a namespace shares /dev/shm, so samples between the processes
-        ride shared memory and the dropped packets are the UDP ones: participant discovery and its
-        repairs. The study is a lossy *discovery* path, not a lossy data path.
+    def run(self, args: list[str], timeout: float, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+        """A command inside the namespace, on UDP only.
+
+        rmw_fastrtps with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` always adds Fast DDS's
+        shared-memory transport (``FASTDDS_BUILTIN_TRANSPORTS`` and XML profiles do not remove it),
+        and a network namespace shares /dev/shm: samples would ride shared memory, past iptables.
+        The command therefore runs in a mount namespace of its own whose /dev/shm is an empty
+        read-only tmpfs: every participant fails to register the SHM transport (Fast DDS logs
+        "Unable to Register SHM Transport") and talks UDP over this namespace's loopback, data
+        and discovery alike. The mount is private to the command; the host's /dev/shm is untouched.
         """
-        return subprocess.run(["ip", "netns", "exec", self.name, *args], capture_output=True, text=True,
-                              env=processes.node_env(), timeout=timeout)
+        inner = 'mount -t tmpfs -o ro,size=4k drill_no_shm /dev/shm && exec "$@"'
+        return subprocess.run(["ip", "netns", "exec", self.name, "unshare", "--mount", "--propagation", "private",
+                               "sh", "-c", inner, "sh", *args], capture_output=True, text=True,
+                              env=processes.node_env(env), timeout=timeout)
 
     def __exit__(self, *exc) -> None:
         subprocess.run(["ip", "netns", "delete", self.name], capture_output=True)
@@ -629,11 +638,26 @@ def _latencies_ms(bag: Path) -> tuple[float, float]:
     return (float("nan") if p99 is None else float(p99), float("nan") if mx is None else float(mx))
 
 
+def lossy_link_profile() -> Path:
+    """The Fast DDS profile for a lossy link (20 ms heartbeats): share/drill_bringup/config."""
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory("drill_bringup")) / "config" / "fastdds_lossy_link.xml"
+
+
+# the Fast DDS defaults are shown once, at this loss, to say why the profile is needed
+DEFAULTS_LOSS = 0.05
+
+
 def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
-               modes: tuple[str, ...] = ("lockstep", "realtime", "realtime 1 kHz")) -> Outcome:
-    """Plant, controllers and recorder over UDP on a loopback that drops packets at random."""
+               modes: tuple[str, ...] = ("lockstep", "realtime", "realtime 1 kHz",
+                                         "lockstep, Fast DDS defaults", "realtime, Fast DDS defaults")) -> Outcome:
+    """Plant, controllers and recorder over UDP on a loopback that drops packets at random.
+
+    Every mode but the "Fast DDS defaults" ones runs with :func:`lossy_link_profile`; those two run
+    the clean link and ``DEFAULTS_LOSS`` only, and are reported, not judged.
+    """
     import yaml
-    o = Outcome("10", "UDP loopback dropping packets at random (network namespace, iptables): "
+    o = Outcome("10", "UDP loopback dropping packets at random (network namespace, iptables, no shared memory): "
                       + ", ".join(f"{p:.1%}" for p in probabilities),
                 "lockstep: bit-identical to the clean run up to 5 %, bag complete (beyond: any difference "
                 "flagged as a timeout); realtime: degrades measurably and reports what it lost")
@@ -642,6 +666,7 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
         o.observed = f"not run: {why}"
         o.details["skipped"] = why
         return o
+    profile = {"FASTDDS_DEFAULT_PROFILES_FILE": str(lossy_link_profile())}
     # a switch changes the plant's content filter, which reaches the incoming controller's writer by
     # (lossy) discovery: lockstep waits longer than a discovery repair (PDP announces every 3 s)
     lossy_lockstep = {**LOCKSTEP_SHORT, "plant": {**LOCKSTEP_SHORT["plant"], "node": {"lockstep_timeout": 10.0}}}
@@ -652,21 +677,23 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
                                  "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 1.0, "activate": "smc3"},
                                               {"time": 2.0, "weight_on_bit": 40000.0}]}, "realtime")}
     rows, problems = [], []
+    refs: dict[str, list] = {}
     with LossyNamespace() as ns:
-        ref = None
         for mode in modes:
-            spec, clock = files[mode]
-            sc_file = work / f"lossy_{mode.replace(' ', '_')}.yaml"
+            defaults = mode.endswith(", Fast DDS defaults")
+            spec, clock = files[mode.removesuffix(", Fast DDS defaults")]
+            sc_file = work / f"lossy_{clock}_{spec['control_period']:g}.yaml"
             sc_file.write_text(yaml.safe_dump(spec, sort_keys=False))
             expected = int(round(spec["duration"] / spec["control_period"])) + 1
-            for p in (0.0,) + tuple(probabilities):
+            for p in (0.0,) + ((DEFAULTS_LOSS,) if defaults else tuple(probabilities)):
                 ns.set_loss(p)
-                bag = work / f"{mode.replace(' ', '_')}_{p:g}"
-                t0 = time.monotonic()
+                bag = work / f"{mode.replace(' ', '_').replace(',', '')}_{p:g}"
+                t0, udp0 = time.monotonic(), ns.udp_datagrams()
                 r = ns.run([_exe("drill_bringup", "scenario"), str(sc_file), "--mode", clock, "--bag", str(bag)],
-                           timeout=600)
-                row = {"mode": mode, "loss": p, "states_expected": expected, "exit_code": r.returncode, "dropped_packets": ns.dropped(),
-                       "wall_s": time.monotonic() - t0,
+                           timeout=600, env=None if defaults else profile)
+                row = {"mode": mode, "loss": p, "states_expected": expected, "exit_code": r.returncode,
+                       "dropped_packets": ns.dropped(), "udp_datagrams": ns.udp_datagrams() - udp0,
+                       "wall_s": time.monotonic() - t0, "judged": not defaults,
                        # the runner's one-line verdict (the log tails it quotes follow it)
                        "error": ([ln for ln in r.stderr.splitlines() if ln.startswith("scenario:")]
                                  or r.stderr.strip().splitlines())[-1:]}
@@ -679,14 +706,15 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
                                problems=verdict.get("problems"))
                     row["latency_p99_ms"], row["latency_max_ms"] = _latencies_ms(bag)
                     stream = [(m.sequence, tuple(m.velocities), m.applied_torque) for m in st]
-                    if mode == "lockstep":
-                        if p == 0.0:
-                            ref = stream
-                        row["identical_to_clean"] = stream == ref
+                    if clock == "lockstep":
+                        refs.setdefault(clock, stream)
+                        row["identical_to_clean"] = stream == refs[clock]
                 except BagError as exc:
                     row.update(states=0, complete=False, error=[str(exc)[:200]])
                 rows.append(row)
-                if mode == "lockstep":
+                if defaults:
+                    continue
+                if clock == "lockstep":
                     # required up to 5 % (issue 14); beyond, a lost exchange that DDS repairs only after
                     # lockstep_timeout must at least show as a flagged timeout, never as a silent difference
                     identical_or_flagged = row.get("identical_to_clean") or (p > 0.05 and (row.get("timeouts") or 0) > 0)
@@ -699,12 +727,18 @@ def lossy_link(work: Path, probabilities=LOSS_PROBABILITIES,
                                         f"\n{tail}")
                 if clock == "realtime" and p <= 0.05 and r.returncode != 0 and row.get("complete"):
                     problems.append(f"realtime at {p:.1%} failed with a complete record: {row['error']}")
+                # samples must ride UDP (state and answer, each heard by two readers, every step)
+                if row["udp_datagrams"] < 2 * expected:
+                    problems.append(f"{mode} at {p:.1%}: only {row['udp_datagrams']} UDP datagrams for {expected} "
+                                    "states: the samples did not cross the lossy loopback")
     o.details["rows"] = rows
-    o.states_expected = sum(r["states_expected"] for r in rows)
-    o.states_recorded = sum(r.get("states", 0) for r in rows)
+    judged = [r for r in rows if r["judged"]]
+    o.states_expected = sum(r["states_expected"] for r in judged)
+    o.states_recorded = sum(r.get("states", 0) for r in judged)
     o.ok = not problems
     o.observed = "; ".join(problems) if problems else "; ".join(
-        f"{r['mode']} {r['loss']:.1%}: {r['dropped_packets']} packets dropped, {r.get('states')}/{r['states_expected']} states, "
+        f"{r['mode']} {r['loss']:.1%}: {r['dropped_packets']} of {r['udp_datagrams'] + r['dropped_packets']} "
+        f"UDP packets dropped, {r.get('states')}/{r['states_expected']} states, "
         f"fallback {r.get('fallback_steps')}, p99 {r.get('latency_p99_ms', float('nan')):.1f} ms, "
         f"exit {r['exit_code']}" for r in rows if r["loss"] > 0)
     return o
@@ -785,14 +819,17 @@ def write_loss_figure(o: Outcome, path: Path) -> None:
     import matplotlib.pyplot as plt
     rows = o.details["rows"]
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    for mode, marker in (("lockstep", "o"), ("realtime", "s"), ("realtime 1 kHz", "^")):
+    markers = {"lockstep": "o", "realtime": "s", "realtime 1 kHz": "^"}
+    for mode in dict.fromkeys(r["mode"] for r in rows):
         rs = [r for r in rows if r["mode"] == mode]
-        if not rs:
-            continue
+        base = mode.removesuffix(", Fast DDS defaults")
+        # the Fast DDS defaults (3 s heartbeats) dashed, beside the profile's solid lines
+        kw = dict(marker=markers.get(base, "x"), label=mode, linestyle="--" if base != mode else "-")
         x = [100 * r["loss"] for r in rs]
-        axes[0].plot(x, [(r.get("states") or 0) / r["states_expected"] for r in rs], marker=marker, label=mode)
-        axes[1].plot(x, [r.get("fallback_steps") or 0 for r in rs], marker=marker, label=mode)
-        axes[2].plot(x, [r.get("latency_p99_ms") for r in rs], marker=marker, label=mode)
+        axes[0].plot(x, [(r.get("states") or 0) / r["states_expected"] for r in rs], **kw)
+        axes[1].plot(x, [r.get("fallback_steps") or 0 for r in rs], **kw)
+        axes[2].plot(x, [r.get("latency_p99_ms") for r in rs], **kw)
+    axes[2].set_yscale("log")
     for ax, title in zip(axes, ("states recorded / expected", "steps in fallback", "state -> answer p99 [ms]")):
         ax.set_xlabel("UDP packets dropped [%]")
         ax.set_title(title)
@@ -829,24 +866,30 @@ def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: 
             if o.details.get("rows"):
                 lines += [f"### Lossy link ({label})", "",
                           "Plant, controllers, recorder and runner in a network namespace of the study's own "
-                          "(loopback only), iptables dropping UDP packets on that loopback at random. What the "
-                          "loss reaches: with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` rmw_fastrtps always adds "
-                          "Fast DDS's shared-memory transport (neither `FASTDDS_BUILTIN_TRANSPORTS=UDPv4` nor an "
-                          "XML profile removes it; measured: the SHM ports appear either way), and the namespace "
-                          "shares /dev/shm, so the samples ride shared memory and the dropped packets are "
-                          "discovery traffic and its repairs. This is a lossy-discovery study; a lossy data path "
-                          "needs the nodes on two hosts (a private /dev/shm per process, tried here, stops "
-                          "discovery altogether). It found a real race: a recorder that discovers a controller seconds late "
-                          "missed the commands published before (volatile writers); the streams are now "
-                          "transient-local (drill_plant.qos). The Fig. 9-like scenario "
+                          "(loopback only), iptables dropping UDP packets on that loopback at random, and no "
+                          "shared memory: every process sees an empty read-only /dev/shm (a mount namespace of "
+                          "its own), so Fast DDS cannot register its shared-memory transport, which rmw_fastrtps "
+                          "adds with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` whatever `FASTDDS_BUILTIN_TRANSPORTS` "
+                          "or an XML profile say, and every sample crosses the lossy loopback as UDP (column "
+                          "\"UDP datagrams\": at least five per step). Rows marked *Fast DDS defaults* run "
+                          "without a profile: a reliable stream repairs a lost sample at the writer's next "
+                          "heartbeat, every 3 s by default, and in-order delivery holds back every sample after "
+                          "it, so one lost packet stalls the loop for up to 3 s: lockstep crawls (the runner "
+                          "gives up, exit 1, the record says how far it got) and realtime spends most of the run "
+                          "in fallback. The other rows run with `config/fastdds_lossy_link.xml` (20 ms "
+                          "heartbeats, immediate answers to them). Not judged: the defaults rows. The "
+                          "Fig. 9-like scenario "
                           "(constant, switch to SMC-III at 4 s, WOB step at 7 s, 10 s).", "",
                           f"![lossy link](figures/reliability/lossy_link_{'loaded' if 'busy' in label else 'quiet'}.png)",
                           "",
-                          "| mode | loss | packets dropped | states recorded / expected | record complete | identical to clean "
-                          "| watchdog episodes | fallback steps | state->answer p99 / max [ms] | exit | wall [s] |",
+                          "| mode | loss | UDP datagrams delivered / dropped | states recorded / expected | record complete "
+                          "| identical to clean | watchdog episodes | fallback steps | state->answer p99 / max [ms] "
+                          "| exit | wall [s] |",
                           "|---|---|---|---|---|---|---|---|---|---|---|"]
                 for r in o.details["rows"]:
-                    lines.append(f"| {r['mode']} | {r['loss']:.1%} | {r['dropped_packets']} | {r.get('states')} / "
+                    mode = r["mode"] if r.get("judged", True) else f"*{r['mode']}*"
+                    lines.append(f"| {mode} | {r['loss']:.1%} | {r.get('udp_datagrams', '-')} / "
+                                 f"{r['dropped_packets']} | {r.get('states')} / "
                                  f"{r.get('states_expected')} | "
                                  f"{r.get('complete')} | {r.get('identical_to_clean', '-')} | {r.get('timeouts')} | "
                                  f"{r.get('fallback_steps')} | {r.get('latency_p99_ms', float('nan')):.1f} / "
@@ -917,19 +960,25 @@ effect at the next state, with the law's integrals kept; the change is logged an
 `-p name:=100` and in `ros2 param set`.
 
 **A lossy link.** The lossy-link rows run every process inside a network namespace the study
-creates (`ip netns add`, loopback only, deleted afterwards), with Fast DDS on UDP and iptables
-dropping that loopback's UDP packets at random (`-m statistic --mode random`); nothing leaves the
-namespace. Reliable DDS repairs a lost sample when a later sample or a heartbeat reveals the gap;
-in lockstep nothing follows an unanswered state, so the plant sends that state again, identical,
-every `lockstep_resend` (0.2 s) and the controller answers a repeated state with its cached
-command: a lost exchange costs time, never a different run. Only an exchange still missing after
-`lockstep_timeout` (1 s) runs on the fallback torque, and then it is flagged and counted. Required
-(issue 14): bit-identical and complete up to 5 % loss; 20 % is shown to find the limits. Realtime
-runs cannot wait: read their rows for watchdog episodes, fallback steps and the state-to-answer
-latency the recorder measured on its wall clock (bags are on simulated time); at 1 kHz over UDP the Python loop misses its 3 ms
-watchdog even without loss (the clean row), so compare each row with the clean one. A run whose
-record lost messages says so (verdict and exit code). The tests run the 5 % case
-(`tests/test_reliability.py`) and skip, saying why, where `ip`, `iptables` or root are missing.
+creates (`ip netns add`, loopback only, deleted afterwards) and a mount namespace whose /dev/shm is
+an empty read-only tmpfs, so Fast DDS runs on UDP alone, data and discovery, and iptables drops
+that loopback's UDP packets at random (`-m statistic --mode random`); nothing leaves the namespace.
+Reliable DDS repairs a lost sample when a heartbeat of its writer reveals the gap, and delivers in
+order, so what a loss costs is the heartbeat period: 3 s with the Fast DDS defaults (the rows
+marked so: lockstep crawls and the runner gives up, realtime runs mostly on fallback torque), 20 ms
+with the profile `drill_bringup/config/fastdds_lossy_link.xml`, which a rig on a lossy link should
+use (`FASTDDS_DEFAULT_PROFILES_FILE=ros2_ws/install/drill_bringup/share/drill_bringup/config/fastdds_lossy_link.xml`
+for every process). In lockstep the plant also sends an unanswered state again, identical, every
+`lockstep_resend` (0.2 s) and the controller answers a repeated state with its cached command: a
+lost exchange costs time, never a different run. Only an exchange still missing after
+`lockstep_timeout` (10 s in these rows: a controller switch changes the plant's content filter,
+which reaches the incoming controller's writer by discovery, itself lossy) runs on the fallback
+torque, and then it is flagged and counted. Required (issue 14): bit-identical and complete up to
+5 % loss; 20 % is shown to find the limits. Realtime runs cannot wait: read their rows for watchdog
+episodes, fallback steps and the state-to-answer latency the recorder measured on its wall clock
+(bags are on simulated time); at 1 kHz the watchdog is 3 ms, shorter than any repair, so compare
+each row with the clean one. A run whose record lost messages says so (verdict and exit code). The
+tests run the 5 % case with the profile (`tests/test_reliability.py`) and skip, saying why, where `ip`, `iptables` or root are missing.
 """
 
 
