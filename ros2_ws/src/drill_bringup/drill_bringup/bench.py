@@ -239,6 +239,8 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
                 client = FoxgloveClient(url)
                 client.wait_for(lambda: len(client.channels) >= 8, 30, "the advertised channels")
                 client.subscribe(sorted(client.topics()))
+                # the view reads the states once it has handled the subscription: only then the plant
+                pr.wait_log(f"live{tag}", "reading /drill/state", 30)
         plant = pr.start(f"plant{tag}", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
                          "-p", f"duration:={steps * 0.01}", "-p", "initial_torque:=3300.0")
         plant.wait(240)

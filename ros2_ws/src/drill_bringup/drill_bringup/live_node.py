@@ -104,8 +104,10 @@ class LiveNode(Node):
             if watched and stream not in self._streams:
                 self._streams[stream] = self._stream_node.create_subscription(
                     typ, stream, lambda _msg: None, STREAM_READ_QOS, raw=True, event_callbacks=quiet_subscription())
+                self.get_logger().info(f"reading {stream}: a client watches it")
             elif not watched and stream in self._streams:
                 self._stream_node.destroy_subscription(self._streams.pop(stream))
+                self.get_logger().info(f"stopped reading {stream}: no client watches it")
                 if stream == "/drill/state":
                     self.window = view.StickSlipWindow()  # a gap in the stream: the window starts anew
         if self._streams and self._poll_timer is None:

@@ -187,17 +187,19 @@ class StickSlipWindow:
 
 
 class RateLimiter:
-    """A token bucket: at most ``max_rate`` events per second on average, bursts of ``max_rate / 10``.
+    """A token bucket: at most ``max_rate`` events per second on average, bursts of ``max_rate / 2``.
 
-    A steady stream below the rate passes whole (every state of a 100 Hz plant under 250/s);
-    a faster one is sampled evenly. ``max_rate = 0`` lets everything pass.
+    A steady stream below the rate passes whole (every state of a 100 Hz plant under 120/s);
+    a faster one is sampled evenly. The burst is half a second of the rate: a view that was held
+    up (a busy machine) takes the states that queued meanwhile at once, and passes them whole if
+    it fell behind by less than that. ``max_rate = 0`` lets everything pass.
     """
 
     def __init__(self, max_rate: float) -> None:
         if not (math.isfinite(max_rate) and max_rate >= 0):
             raise ValueError(f"max_rate must be a finite number >= 0, got {max_rate!r}")
         self.max_rate = float(max_rate)
-        self.burst = max(1.0, self.max_rate / 10)
+        self.burst = max(1.0, self.max_rate / 2)
         self._tokens = self.burst
         self._at: float | None = None
 

@@ -60,6 +60,39 @@ def qos_yaml(q: QoSProfile) -> str:
                1 if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 2))
 
 
+class SimulatedLogClock:
+    """Log times of a bag on the simulated clock, as ``ros2 bag record --use-sim-time`` [ns].
+
+    The same for the same run whatever the load: a state or ``/clock`` at its own stamp, a command
+    at the stamp of the state it answers, anything else at the newest simulated time seen. (An
+    executor does not take the topics in publication order: "the newest time seen" for a state
+    would put it at the time of a ``/clock`` taken before it.) Publish time = log time.
+    """
+
+    #: how many states back a command's state is looked up (an older answer: the newest time seen)
+    STATES_KEPT = 4096
+
+    def __init__(self) -> None:
+        self.newest_ns = 0
+        self._state_ns: dict[int, int] = {}
+
+    def log_time(self, msg: DrillState | TorqueCommand | Clock | None) -> int:
+        """The log time of ``msg`` (None: a message without simulated time)."""
+        if isinstance(msg, DrillState):
+            t = stamp_nanoseconds(msg.header.stamp)
+            self._state_ns[msg.sequence] = t
+            if msg.sequence % self.STATES_KEPT == 0:
+                self._state_ns = {k: v for k, v in self._state_ns.items() if k > msg.sequence - self.STATES_KEPT}
+        elif isinstance(msg, Clock):
+            t = stamp_nanoseconds(msg.clock)
+        elif isinstance(msg, TorqueCommand):
+            t = self._state_ns.get(msg.state_sequence, self.newest_ns)
+        else:
+            t = self.newest_ns
+        self.newest_ns = max(self.newest_ns, t)
+        return t
+
+
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("drill_recorder")
@@ -84,7 +117,7 @@ class RecorderNode(Node):
         self.strict = p["every_state_answered"]
         self.writer = BagWriter(p["bag"], metadata=meta)
         self.integrity = RecordIntegrity()
-        self._sim_ns = 0
+        self.log_clock = SimulatedLogClock()
         #: wall receive time of each state, and state-to-answer latencies [s] (the bag is on simulated time)
         self._state_wall: dict[int, float] = {}
         self._latencies: list[float] = []
@@ -105,16 +138,10 @@ class RecorderNode(Node):
         integrity, write = self.integrity, self.writer.write
 
         def cb(data: bytes, info) -> None:
-            # log time on the simulated clock, as `ros2 bag record --use-sim-time`: the receive time on
-            # the latest simulated time seen (a state's or /clock's stamp), so it never goes back;
-            # publish time likewise (MCAP wants publish <= log). So `replay --rate 1` is real time for any run.
             m = None
             if msg_type in (DrillState, TorqueCommand, Clock):
                 m = deserialize_message(data, msg_type)
-                if msg_type is not TorqueCommand:
-                    self._sim_ns = max(self._sim_ns, stamp_nanoseconds(m.clock if msg_type is Clock
-                                                                       else m.header.stamp))
-            log_ns = self._sim_ns
+            log_ns = self.log_clock.log_time(m)
             write(topic, data, log_ns)
             gid = info.get("publisher_gid")
             lost = integrity.publication(topic, bytes(gid["data"]) if gid else None,

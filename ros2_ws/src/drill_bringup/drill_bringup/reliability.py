@@ -287,7 +287,7 @@ def second_plant_refused(work: Path) -> Outcome:
     with processes.Group(work / "two_plants_logs") as g:
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
         first = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0")
-        _wait_log(g, "plant", "plant liu", 30)
+        g.wait_log("plant", "plant liu", 30)
         second = g.start("plant2", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0")
         code = second.wait(30)
         alive = first.poll() is None
@@ -303,7 +303,7 @@ def duplicate_controller_refused(work: Path) -> Outcome:
     o = Outcome("4", "two controller nodes with the same name", "the second exits 2 with a clear message")
     with processes.Group(work / "dup_logs") as g:
         g.start("smc3", "drill_controller", "smc3")
-        _wait_log(g, "smc3", "ready", 30)
+        g.wait_log("smc3", "ready", 30)
         second = g.start("smc3_b", "drill_controller", "smc3")
         code = second.wait(30)
         log = g.log("smc3_b")
@@ -383,7 +383,7 @@ def realtime_start_waits(work: Path) -> Outcome:
         rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
         plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0",
                         "-p", "duration:=3.0", "-p", "recorder:=drill_recorder")
-        _wait_log(g, "plant", "plant liu", 30)
+        g.wait_log("plant", "plant liu", 30)
         time.sleep(2.0)  # the fault: the controller comes late
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
         code = plant.wait(60)
@@ -556,15 +556,6 @@ def _start_when_watched(lis) -> None:
     lis.wait_matched("/drill/state")
     if not lis.call(Trigger, "/drill/start", Trigger.Request()).success:
         raise RuntimeError("the plant refused /drill/start")
-
-
-def _wait_log(g: processes.Group, tag: str, text: str, timeout: float) -> None:
-    """Wait until a process logs ``text`` (its log is how it says it is up)."""
-    deadline = time.monotonic() + timeout
-    while text not in g.log(tag):
-        if time.monotonic() > deadline or g.procs[tag].poll() is not None:
-            raise RuntimeError(f"{tag} did not log {text!r} within {timeout:g} s")
-        time.sleep(0.05)
 
 
 # -- 10. a lossy link -----------------------------------------------------------------------------------

@@ -123,7 +123,20 @@ def test_rate_limiter_passes_a_slow_stream_whole_and_samples_a_fast_one(rate, ma
     lim = view.RateLimiter(max_rate)
     seconds = 10.0
     passed = sum(lim.allow(k / rate) for k in range(int(rate * seconds)))
-    assert passed == pytest.approx(expected * seconds, rel=0.02)
+    # a fast stream also gets the first burst (half a second of the rate)
+    burst = max_rate / 2 if rate > max_rate > 0 else 0.0
+    assert passed == pytest.approx(expected * seconds + burst, rel=0.01)
+
+
+@pytest.mark.parametrize("stall", [0.1, 0.3, 0.45])
+def test_rate_limiter_passes_whole_what_queued_while_the_view_was_held_up(stall):
+    # a 100 Hz stream under 120/s; the view stalls, then takes the queued states at once
+    lim = view.RateLimiter(120.0)
+    assert all(lim.allow(k / 100) for k in range(100))
+    t = 1.0 + stall
+    queued = int(round(stall * 100))
+    assert all(lim.allow(t) for _ in range(queued)), "the backlog of a short stall passes whole"
+    assert not all(lim.allow(t) for _ in range(100)), "but a burst is bounded"
 
 
 def test_rate_limiter_refuses_a_bad_rate():
