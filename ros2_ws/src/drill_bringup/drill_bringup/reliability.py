@@ -110,6 +110,7 @@ def lockstep_1khz_complete(work: Path) -> Outcome:
 def recorder_paused(work: Path) -> Outcome:
     """A recorder stopped (SIGSTOP) for 2 s mid-run: the lockstep plant waits for it; nothing lost."""
     from drill_msgs.msg import DrillState, RunStatus
+    from drill_plant.plant_node import PARAMETERS as PLANT_PARAMETERS
     from drill_plant.qos import LATCHED_QOS, RECORD_QOS
     from .listener import Listener
     o = Outcome("1", "recorder frozen (SIGSTOP) for 2 s in a lockstep run",
@@ -144,10 +145,13 @@ def recorder_paused(work: Path) -> Outcome:
     verdict = read_integrity(bag)
     o.states_recorded, o.states_expected, o.exit_code = len(seqs), 1501, code
     ran_ahead = during - at_stop
-    o.ok = code == 0 and rec_code == 0 and seqs == list(range(1501)) and during == stalled_at < 1500 \
-        and verdict.get("complete") is True
-    o.observed = (f"plant advanced {ran_ahead} states after the freeze as the listener saw it (window 64), "
-                  f"then stood still at {during} for the last second of it; "
+    # the recorder had confirmed at most what the listener saw when it froze: the plant may run one
+    # window past that, never more (without the window a lockstep plant runs thousands of states in 2 s)
+    window = PLANT_PARAMETERS["recorder_window"].default
+    o.ok = code == 0 and rec_code == 0 and seqs == list(range(1501)) and ran_ahead <= window \
+        and during < 1500 and verdict.get("complete") is True
+    o.observed = (f"plant advanced {ran_ahead} states after the freeze as the listener saw it (window {window}), "
+                  f"{during - stalled_at} of them in the last second of it, and stood at {during}; "
                   f"{len(seqs)}/1501 states recorded; plant exit {code}, recorder exit {rec_code}")
     return o
 
