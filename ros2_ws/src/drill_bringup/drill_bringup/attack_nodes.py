@@ -13,6 +13,7 @@ Each exits on SIGINT. Nothing here is part of a real graph.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import rclpy
@@ -68,6 +69,9 @@ def _build(args):
                 node.get_logger().info(f"flooded {sent[0]} commands")
 
     if args.kind == "flood":
+        # a babbling node runs on a computer of its own: here it must not take the rig's CPU, only
+        # its network (what the attack is about), so it runs at the lowest priority
+        os.nice(19)
         node.create_timer(0.001, flood)  # up to 20 per ms: 20,000 within a few seconds
     node.create_subscription(DrillState, "/drill/state", on_state, CONTROL_QOS)
     return node

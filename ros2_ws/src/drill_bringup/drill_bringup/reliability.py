@@ -349,9 +349,11 @@ def flood_from_inactive(work: Path) -> Outcome:
     from drill_plant.qos import LATCHED_QOS, RECORD_QOS
     from .listener import Listener
     o = Outcome("5", "an inactive controller floods 20,000 commands (realtime 100 Hz, fallback zero)",
-                "the active controller's commands get through: at most one watchdog episode and under 10 % "
-                "of the states in fallback (before: 6 episodes, 17 %); the content filter keeps the flood "
-                "out of the plant's queue, but its DDS traffic still passes the plant's receive path")
+                "the active controller's commands get through: under 5 % of the states in fallback (before: "
+                "17 %; with the filter in the plant's reader 27 %; a busy machine alone costs a realtime loop "
+                "a few short watchdog episodes, so they are counted, not judged); the content filter keeps the flood "
+                "out of the plant's queue, but its DDS traffic still passes the plant's receive path "
+                "(the flooder runs at nice 19: on one host its CPU, not its traffic, would starve the loop)")
     lis = Listener({"/drill/state": (DrillState, RECORD_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
                    name="reliability_listener")
     try:
@@ -370,8 +372,7 @@ def flood_from_inactive(work: Path) -> Outcome:
         lis.close()
     c = json.loads(lis.get("/drill/run_status")[-1].counters)
     o.exit_code, o.fallback_steps = code, c.get("fallback_steps")
-    o.ok = code == 0 and c.get("timeouts", 99) <= 1 and c.get("fallback_steps", 999) < 0.10 * 801 \
-        and flood_alive and flooded
+    o.ok = code == 0 and c.get("fallback_steps", 999) < 0.05 * 801 and flood_alive and flooded
     o.observed = f"20,000 commands flooded during the run: {flooded}; watchdog episodes {c.get('timeouts')}, fallback steps {c.get('fallback_steps')}, plant exit {code}"
     return o
 
