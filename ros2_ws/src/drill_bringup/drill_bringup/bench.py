@@ -219,6 +219,20 @@ def _cpu(pid: int) -> float:
     return t.user + t.system
 
 
+class ViewHeardNoStates(RuntimeError):
+    """The live view heard (almost) none of a run's states while it heard its commands.
+
+    Seen only with one core busy (twice in about ten loaded test runs); the run whose logs were read
+    was one-way: the view sent on 115 of 301 commands and no state. That is consistent with a Fast
+    DDS shared-memory port recreated under its listener: a writer that opens a port checks within
+    ``healthy_check_timeout_ms`` (1 s) that the listener is alive; a listener starved that long is
+    taken for dead, its port removed and made anew, and it waits on the old one for good, while
+    writers that opened the port before keep reaching it (eProsima/Fast-DDS#6535 describes the
+    check). Raising the timeout to 3 s through an XML profile made every match 2 s slower
+    (measured), so the benchmark repeats such a run once, and says so in its output and doc.
+    """
+
+
 def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> float:
     """Steps per second of a lockstep plant + constant controller (the plant times its own steps).
 
@@ -246,8 +260,13 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
         plant.wait(240)
         if client is not None:
             # what a viewer sees of the run: the states the view sent on, as they arrive
-            client.wait_for(lambda: len(client.messages["/drill/state"]) >= min(steps // 10, 100), 30,
-                            "the live client's states")
+            try:
+                client.wait_for(lambda: len(client.messages["/drill/state"]) >= min(steps // 10, 100), 30,
+                                "the live client's states")
+            except TimeoutError:
+                raise ViewHeardNoStates(
+                    f"the view sent on {len(client.messages['/drill/state'])} states and "
+                    f"{len(client.messages['/drill/torque_cmd'])} commands of {steps + 1}") from None
     finally:
         if client is not None:
             client.close()
@@ -275,12 +294,22 @@ def bench_live(smoke: bool, log_dir: Path) -> dict:
     """The lockstep loop without ``live``, with it and no client, with one client; interleaved repetitions."""
     steps, reps = (300, 1) if smoke else (3000, 5)
     rates: dict[str, list[float]] = {"without": [], "idle": [], "client": []}
+    repeated: list[str] = []
     for rep in range(reps):
         for mode in rates:
-            rates[mode].append(_lockstep_rate(log_dir, steps, f"_{mode}{rep}", "" if mode == "without" else mode))
+            live = "" if mode == "without" else mode
+            try:
+                rate = _lockstep_rate(log_dir, steps, f"_{mode}{rep}", live)
+            except ViewHeardNoStates as exc:
+                # once, and said: see ViewHeardNoStates
+                repeated.append(f"{mode} {rep}: {exc}")
+                print(f"[bench] live: repeating run {mode} {rep}: {exc}", file=sys.stderr)
+                rate = _lockstep_rate(log_dir, steps, f"_{mode}{rep}_again", live)
+            rates[mode].append(rate)
     med = {k: float(np.median(v)) for k, v in rates.items()}
     return {"steps": steps, "reps": reps, "steps_per_s": {k: spread(v) for k, v in rates.items()},
-            "cost_idle": 1.0 - med["idle"] / med["without"], "cost_client": 1.0 - med["client"] / med["without"]}
+            "cost_idle": 1.0 - med["idle"] / med["without"], "cost_client": 1.0 - med["client"] / med["without"],
+            "repeated": repeated}
 
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "liu",
@@ -533,7 +562,9 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           "websockets client in the benchmark process, on the same two cores. Spread (min-max steps/s): without "
           f"{ss['without']['min']:.0f}-{ss['without']['max']:.0f}, idle {ss['idle']['min']:.0f}-{ss['idle']['max']:.0f}, "
           f"client {ss['client']['min']:.0f}-{ss['client']['max']:.0f}. With no client `live` subscribes to no "
-          "control stream, so the loop does the same work as without it: a slowdown below zero is that spread.", "",
+          "control stream, so the loop does the same work as without it: a slowdown below zero is that spread."
+          + (" Repeated once because the view heard no state (a Fast DDS shared-memory port race under load, "
+             f"`bench.ViewHeardNoStates`): {'; '.join(lv['repeated'])}." if lv.get("repeated") else ""), "",
           "| realtime | achieved | period jitter p50 / p99 / max [ms] | state->command p50 / p99 [ms] | CPU plant / controller |",
           "|---|---|---|---|---|"]
     for rt in r["realtime"]:
