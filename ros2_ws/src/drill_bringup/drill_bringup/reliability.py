@@ -947,6 +947,16 @@ plugins (`nm -D libfastdds.so` shows no PKI-DH, permissions or AES-GCM symbols) 
 `ros2 security` tools) is not on PyPI. On a ROS 2 install with security enabled the graph runs
 unchanged under enclaves; we have not been able to test that.
 
+**A known limit: Fast DDS shared memory on a starved machine.** Between processes of one host
+the samples ride Fast DDS's shared-memory ports. A writer that opens a port checks, within
+`healthy_check_timeout_ms` (1 s), that the port's listener is alive; a listener starved that long
+(seen with one core busy) is taken for dead, its port removed and made anew, and the listener waits
+on the old one for good, while writers that opened the port before keep reaching it. One-way
+silence is the signature: a live view that got every command and no state (the benchmark repeats
+such a run once, and says so), and once, two stops ago, a recorder that got every state and no
+command for 10 s (the lockstep plant failed the run: loud, not lost). A 3 s timeout (an XML
+profile) made every match 2 s slower, so it is not the default; a rig on a busy host may want it.
+
 **Parameters.** Every parameter is declared with a description and, where a change while running is
 not supported (all of the plant's, a controller's name, period and gains file), `read_only`:
 `ros2 param set` is refused with the reason. A controller's gains may change while it runs: the
