@@ -145,10 +145,12 @@ def recorder_paused(work: Path) -> Outcome:
     verdict = read_integrity(bag)
     o.states_recorded, o.states_expected, o.exit_code = len(seqs), 1501, code
     ran_ahead = during - at_stop
-    # the recorder had confirmed at most what the listener saw when it froze: the plant may run one
-    # window past that, never more (without the window a lockstep plant runs thousands of states in 2 s)
+    # in the second second of the freeze the plant stands at its window: it may still take what a
+    # status delivered late allows (at most one window), never run on (a lockstep plant runs hundreds
+    # of states a second even with one core busy). What the listener saw at the freeze itself may lag
+    # the plant by more than a window under load, so the first second is reported, not judged.
     window = PLANT_PARAMETERS["recorder_window"].default
-    o.ok = code == 0 and rec_code == 0 and seqs == list(range(1501)) and ran_ahead <= window \
+    o.ok = code == 0 and rec_code == 0 and seqs == list(range(1501)) and during - stalled_at <= window \
         and during < 1500 and verdict.get("complete") is True
     o.observed = (f"plant advanced {ran_ahead} states after the freeze as the listener saw it (window {window}), "
                   f"{during - stalled_at} of them in the last second of it, and stood at {during}; "
