@@ -543,7 +543,7 @@ def _second_start(work: Path) -> str | None:
             g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
             g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0",
                     "-p", "wait_for_start:=true")
-            first = lis.call(Trigger, "/drill/start", Trigger.Request())
+            first = _call_start(lis)
             lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 30, "states")
             second = lis.call(Trigger, "/drill/start", Trigger.Request())
             n0, t0 = lis.get("/drill/state")[-1].sequence, time.monotonic()
@@ -551,17 +551,32 @@ def _second_start(work: Path) -> str | None:
             rate = (lis.get("/drill/state")[-1].sequence - n0) / (time.monotonic() - t0)
     finally:
         lis.close()
-    if not first.success or second.success or rate < 70:
-        return f"second /drill/start: first {first.success}, second {second.success} ({second.message}), " \
+    if not first or second.success or rate < 70:
+        return f"second /drill/start: first {first}, second {second.success} ({second.message}), " \
                f"rate after it {rate:.0f} Hz"
     return None
 
 
+def _call_start(lis) -> bool:
+    """Call a waiting plant's /drill/start; whether it started.
+
+    With one core busy no answer came once within 10 s. Where the request reached the plant and only
+    its answer was lost, calling again would be a second start (refused by design), so a missing
+    answer is judged by the plant's states: started if they go past state 0.
+    """
+    from std_srvs.srv import Trigger
+    try:
+        return lis.call(Trigger, "/drill/start", Trigger.Request()).success
+    except TimeoutError:
+        lis.wait_for(lambda: lis.get("/drill/state") and lis.get("/drill/state")[-1].sequence > 0, 10,
+                     "the plant's states after a /drill/start whose answer was lost")
+        return True
+
+
 def _start_when_watched(lis) -> None:
     """Start a plant (``wait_for_start``) once the listener is matched to its state stream."""
-    from std_srvs.srv import Trigger
     lis.wait_matched("/drill/state")
-    if not lis.call(Trigger, "/drill/start", Trigger.Request()).success:
+    if not _call_start(lis):
         raise RuntimeError("the plant refused /drill/start")
 
 
