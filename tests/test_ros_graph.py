@@ -66,12 +66,15 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
                           "commands from the controller")
         os.kill(c.pid, signal.SIGKILL)
         c.wait(5)
-        t_kill = stamp(listener.get("/drill/state")[-1])
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_COMMAND_TIMEOUT
                                       for m in listener.get("/drill/state")), 10, "timeout fault")
-        faulted = [m for m in listener.get("/drill/state") if m.faults & DrillState.FAULT_COMMAND_TIMEOUT]
-        assert stamp(faulted[0]) - t_kill < 0.2  # 3 control periods + delivery
         listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 1000.0, 5, "fallback")
+        # the watchdog fires within 3 control periods (+ delivery) of simulated time after the dead
+        # controller's last answer (a command carries its state's stamp). Not after the newest state
+        # the listener had at the kill: a busy listener can be seconds behind the plant.
+        t_last_answer = max(stamp(m) for m in listener.get("/drill/torque_cmd"))
+        faulted = [m for m in listener.get("/drill/state") if m.faults & DrillState.FAULT_COMMAND_TIMEOUT]
+        assert 0 < stamp(faulted[0]) - t_last_answer < 0.2
         assert g.procs["plant"].poll() is None, "the plant must survive"
         g.start("constant2", "drill_controller", "constant", "--ros-args", "-p", "torque:=5000.0")
         listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 5000.0, 20, "recovery")
