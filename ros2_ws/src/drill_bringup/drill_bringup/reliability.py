@@ -589,9 +589,9 @@ def netns_unavailable() -> str | None:
     import shutil
     if os.geteuid() != 0:
         return "needs root (ip netns, iptables)"
-    for tool in ("ip", "iptables"):
+    for tool in ("ip", "iptables", "unshare"):
         if shutil.which(tool) is None:
-            return f"{tool} not installed (Debian packages iproute2, iptables)"
+            return f"{tool} not installed (Debian packages iproute2, iptables, util-linux)"
     return None
 
 

@@ -2,17 +2,17 @@
 import itertools
 
 import pytest
-from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 
 from drill_bringup.recorder_node import SimulatedLogClock
 from drill_msgs.msg import DrillState, TorqueCommand
+from drill_plant.timebase import to_stamp
 
 STEP_NS = 1_000_000  # a 1 kHz run
 
 
-def _stamp(ns: int) -> Time:
-    return Time(sec=ns // 10**9, nanosec=ns % 10**9)
+def _stamp(ns: int):
+    return to_stamp(ns * 1e-9)
 
 
 def _state(k: int) -> DrillState:
