@@ -57,19 +57,48 @@ def _domain_is_clean(domain: int) -> bool:
     return True
 
 
+def _reserve_domain(domain: int):
+    """An exclusive lock on ``domain`` for this test, or None if another test session holds it.
+
+    A second session on this machine (a CI run beside a developer's ``make test``) sees a domain
+    as clean until the test that took it has started its first participant, about a second later:
+    the lock closes that window. The kernel drops it when the session exits, however it exits.
+    """
+    import fcntl
+    import tempfile
+    from pathlib import Path
+    locks = Path(tempfile.gettempdir()) / "drill_ros_domains"
+    locks.mkdir(exist_ok=True)
+    f = open(locks / f"{domain}.lock", "w")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        return None
+    return f
+
+
 @pytest.fixture(autouse=True)
 def _own_ros_domain(request):
-    """Each ROS test runs in a domain no earlier test (or killed run) of this machine left ports in."""
+    """Each ROS test runs in a domain no earlier test (or killed run) of this machine left ports in,
+    and that no other test session holds."""
     if request.node.get_closest_marker("ros") is None:
         yield
         return
     start = int(os.environ["DRILL_TEST_DOMAIN"])
+    lock = None
     for i in range(231):
         domain = 1 + (start + i) % 231  # 1..231: every port of the domain below 65536
         if domain not in _used_domains and _domain_is_clean(domain):
-            break
+            lock = _reserve_domain(domain)
+            if lock is not None:
+                break
     else:
         domain = start
     _used_domains.add(domain)
     os.environ["ROS_DOMAIN_ID"] = str(domain)
-    yield
+    try:
+        yield
+    finally:
+        if lock is not None:
+            lock.close()

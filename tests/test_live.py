@@ -55,6 +55,9 @@ def test_client_sees_the_states_the_plant_published(rig):
     client.subscribe(["/drill/state", "/drill/torque_cmd", "/drill/stick_slip_index"])
     listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 30, "states at the listener")
     client.wait_for(lambda: len(client.messages["/drill/state"]) > 20, 30, "states at the client")
+    # what a script starting a run after the view waits for (the plant does not wait for a viewer)
+    g.wait_log("live", "/drill/state: 1 publisher(s) matched", 10)
+    g.wait_log("live", "/drill/torque_cmd: 2 publisher(s) matched", 10)
     start = listener.get("/drill/state")[-1].sequence
     listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence >= start + 200, 30, "2 s of states")
     client.wait_for(lambda: client.messages["/drill/state"][-1][1]["sequence"] >= start + 200, 10,

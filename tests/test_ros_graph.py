@@ -1,6 +1,7 @@
 """Integration: the plant and controller nodes as real processes, seen as a user sees them."""
 import math
 import os
+import re
 import signal
 import time
 
@@ -64,17 +65,27 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         listener.wait_for(lambda: len(listener.get("/drill/torque_cmd")) > 5
                           and (st := listener.get("/drill/state")) and st[-1].sequence > 5, 20,
                           "commands from the controller")
+        said = "no valid command from 'constant' since"
+        said_before = g.log("plant").count(said)  # a loaded machine can starve the live controller too
         os.kill(c.pid, signal.SIGKILL)
         c.wait(5)
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_COMMAND_TIMEOUT
                                       for m in listener.get("/drill/state")), 10, "timeout fault")
         listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 1000.0, 5, "fallback")
-        # the watchdog fires within 3 control periods (+ delivery) of simulated time after the dead
-        # controller's last answer (a command carries its state's stamp). Not after the newest state
-        # the listener had at the kill: a busy listener can be seconds behind the plant.
-        t_last_answer = max(stamp(m) for m in listener.get("/drill/torque_cmd"))
-        faulted = [m for m in listener.get("/drill/state") if m.faults & DrillState.FAULT_COMMAND_TIMEOUT]
-        assert 0 < stamp(faulted[0]) - t_last_answer < 0.2
+        # the watchdog fires 3 control periods of simulated time after the plant took the dead
+        # controller's last answer. Timed from what the plant logs, not from what the listener saw: a
+        # busy listener can be seconds behind the plant, and a starved controller's answers arrive late.
+        listener.wait_for(lambda: g.log("plant").count(said) > said_before, 10, "the plant's fallback log")
+        taken = re.findall(r"since t = ([\d.]+) s \(it answered state (\d+) last\): fallback 'constant' "
+                           r"\(1000 N m\) from t = ([\d.]+) s", g.log("plant"))
+        assert len(taken) > said_before, g.log("plant")[-1000:]
+        t_taken, k_last, t_fallback = float(taken[-1][0]), int(taken[-1][1]), float(taken[-1][2])
+        assert k_last >= max(m.state_sequence for m in listener.get("/drill/torque_cmd")), "an answer was lost"
+        # silent once more than 0.03 s passed (at t_taken + 0.04); the log names the state after that step
+        assert t_fallback - t_taken == pytest.approx(0.05, abs=1e-6)
+        faulted = [m for m in listener.get("/drill/state")
+                   if m.faults & DrillState.FAULT_COMMAND_TIMEOUT and stamp(m) > t_taken]
+        assert stamp(faulted[0]) == pytest.approx(t_fallback, abs=1e-6), "the first faulted state is the fallback's"
         assert g.procs["plant"].poll() is None, "the plant must survive"
         g.start("constant2", "drill_controller", "constant", "--ros-args", "-p", "torque:=5000.0")
         listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 5000.0, 20, "recovery")

@@ -106,3 +106,21 @@ def test_drill_state_crosses_processes_intact():
     assert got, "no DrillState received within 15 s"
     assert got[0] == known_state()
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+
+
+def test_a_domain_another_test_session_holds_is_not_taken(tmp_path):
+    import conftest
+    domain = 9999  # no test session uses it (they take 1..231): only this test locks it
+    held = subprocess.Popen([sys.executable, "-c", (
+        "import sys; sys.path.insert(0, %r); import conftest; lock = conftest._reserve_domain(%d); "
+        "print(lock is not None, flush=True); sys.stdin.read()") % (str(ROOT), domain)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert held.stdout.readline().strip() == "True", "the other session could not take the domain"
+        assert conftest._reserve_domain(domain) is None
+    finally:
+        held.stdin.close()  # the other session ends: the kernel drops its lock
+        held.wait(30)
+    mine = conftest._reserve_domain(domain)
+    assert mine is not None
+    mine.close()

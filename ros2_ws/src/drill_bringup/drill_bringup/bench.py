@@ -220,17 +220,7 @@ def _cpu(pid: int) -> float:
 
 
 class ViewHeardNoStates(RuntimeError):
-    """The live view heard (almost) none of a run's states while it heard its commands.
-
-    Seen only with one core busy (twice in about ten loaded test runs); the run whose logs were read
-    was one-way: the view sent on 115 of 301 commands and no state. That is consistent with a Fast
-    DDS shared-memory port recreated under its listener: a writer that opens a port checks within
-    ``healthy_check_timeout_ms`` (1 s) that the listener is alive; a listener starved that long is
-    taken for dead, its port removed and made anew, and it waits on the old one for good, while
-    writers that opened the port before keep reaching it (eProsima/Fast-DDS#6535 describes the
-    check). Raising the timeout to 3 s through an XML profile made every match 2 s slower
-    (measured), so the benchmark repeats such a run once, and says so in its output and doc.
-    """
+    """The live view sent on (almost) none of a run's states while it sent on its commands."""
 
 
 def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> float:
@@ -242,6 +232,7 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
     import re
 
     from .foxglove_client import FoxgloveClient, wait_for_live_url
+    from .listener import Listener
     pr = processes.Group(log_dir)
     client = None
     try:
@@ -255,8 +246,20 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
                 client.subscribe(sorted(client.topics()))
                 # the view reads the states once it has handled the subscription: only then the plant
                 pr.wait_log(f"live{tag}", "reading /drill/state", 30)
+        # the plant waits for its controller, not for a spectator: a 0.5 s run once ended, with one core
+        # busy, before the view had matched the new plant's state writer (it sent on commands and no
+        # state). With a client the run starts once the view says it reads the plant's states.
+        waiting = ["-p", "wait_for_start:=true"] if client is not None else []
         plant = pr.start(f"plant{tag}", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                         "-p", f"duration:={steps * 0.01}", "-p", "initial_torque:=3300.0")
+                         "-p", f"duration:={steps * 0.01}", "-p", "initial_torque:=3300.0", *waiting)
+        if client is not None:
+            pr.wait_log(f"live{tag}", "/drill/state: 1 publisher(s) matched", 60)
+            starter = Listener({}, name="bench_starter")
+            try:
+                if not starter.start_plant():
+                    raise RuntimeError("the plant refused /drill/start")
+            finally:
+                starter.close()
         plant.wait(240)
         if client is not None:
             # what a viewer sees of the run: the states the view sent on, as they arrive
@@ -294,22 +297,12 @@ def bench_live(smoke: bool, log_dir: Path) -> dict:
     """The lockstep loop without ``live``, with it and no client, with one client; interleaved repetitions."""
     steps, reps = (300, 1) if smoke else (3000, 5)
     rates: dict[str, list[float]] = {"without": [], "idle": [], "client": []}
-    repeated: list[str] = []
     for rep in range(reps):
         for mode in rates:
-            live = "" if mode == "without" else mode
-            try:
-                rate = _lockstep_rate(log_dir, steps, f"_{mode}{rep}", live)
-            except ViewHeardNoStates as exc:
-                # once, and said: see ViewHeardNoStates
-                repeated.append(f"{mode} {rep}: {exc}")
-                print(f"[bench] live: repeating run {mode} {rep}: {exc}", file=sys.stderr)
-                rate = _lockstep_rate(log_dir, steps, f"_{mode}{rep}_again", live)
-            rates[mode].append(rate)
+            rates[mode].append(_lockstep_rate(log_dir, steps, f"_{mode}{rep}", "" if mode == "without" else mode))
     med = {k: float(np.median(v)) for k, v in rates.items()}
     return {"steps": steps, "reps": reps, "steps_per_s": {k: spread(v) for k, v in rates.items()},
-            "cost_idle": 1.0 - med["idle"] / med["without"], "cost_client": 1.0 - med["client"] / med["without"],
-            "repeated": repeated}
+            "cost_idle": 1.0 - med["idle"] / med["without"], "cost_client": 1.0 - med["client"] / med["without"]}
 
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "liu",
@@ -562,9 +555,8 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           "websockets client in the benchmark process, on the same two cores. Spread (min-max steps/s): without "
           f"{ss['without']['min']:.0f}-{ss['without']['max']:.0f}, idle {ss['idle']['min']:.0f}-{ss['idle']['max']:.0f}, "
           f"client {ss['client']['min']:.0f}-{ss['client']['max']:.0f}. With no client `live` subscribes to no "
-          "control stream, so the loop does the same work as without it: a slowdown below zero is that spread."
-          + (" Repeated once because the view heard no state (a Fast DDS shared-memory port race under load, "
-             f"`bench.ViewHeardNoStates`): {'; '.join(lv['repeated'])}." if lv.get("repeated") else ""), "",
+          "control stream, so the loop does the same work as without it: a slowdown below zero is that spread. "
+          "With a client the plant starts (`wait_for_start`) once the view has matched its state writer.", "",
           "| realtime | achieved | period jitter p50 / p99 / max [ms] | state->command p50 / p99 [ms] | CPU plant / controller |",
           "|---|---|---|---|---|"]
     for rt in r["realtime"]:

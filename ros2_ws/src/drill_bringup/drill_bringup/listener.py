@@ -77,6 +77,26 @@ class Listener:
             raise TimeoutError(f"service {name} did not answer within {timeout:g} s")
         return fut.result()
 
+    def start_plant(self, timeout: float = 10.0) -> bool:
+        """Call a waiting plant's ``/drill/start`` (``wait_for_start``); whether it started.
+
+        With one core busy no answer came once within 10 s. Where the request reached the plant and
+        only its answer was lost, calling again would be a second start (refused by design), so a
+        missing answer is judged by the plant's latched ``/drill/run_status``: started once it has
+        left ``STATE_WAITING``.
+        """
+        from std_srvs.srv import Trigger
+        from drill_msgs.msg import RunStatus
+        from drill_plant.qos import LATCHED_QOS
+        if not any(s.topic_name == "/drill/run_status" for s in self.node.subscriptions):
+            self.node.create_subscription(RunStatus, "/drill/run_status", self._cb("/drill/run_status"), LATCHED_QOS)
+        try:
+            return self.call(Trigger, "/drill/start", Trigger.Request(), timeout).success
+        except TimeoutError:
+            self.wait_for(lambda: any(m.state != RunStatus.STATE_WAITING for m in self.get("/drill/run_status")),
+                          timeout, "the plant's run status after a /drill/start whose answer was lost")
+            return True
+
     def publisher(self, typ, topic, qos=RECORD_QOS):
         return self.node.create_publisher(typ, topic, qos)
 

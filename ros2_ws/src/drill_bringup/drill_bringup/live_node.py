@@ -89,6 +89,7 @@ class LiveNode(Node):
         self._stream_node = rclpy.create_node("drill_live_streams", context=self.context,
                                               start_parameter_services=False)
         self._poll_timer = None
+        self._matched: dict[str, int] = {}  # publishers each read stream is matched to
         self.create_subscription(String, "/drill/active_controller", self.on_active, LATCHED_QOS,
                                  event_callbacks=quiet_subscription())
         self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS,
@@ -107,6 +108,7 @@ class LiveNode(Node):
                 self.get_logger().info(f"reading {stream}: a client watches it")
             elif not watched and stream in self._streams:
                 self._stream_node.destroy_subscription(self._streams.pop(stream))
+                self._matched.pop(stream, None)
                 self.get_logger().info(f"stopped reading {stream}: no client watches it")
                 if stream == "/drill/state":
                     self.window = view.StickSlipWindow()  # a gap in the stream: the window starts anew
@@ -125,6 +127,10 @@ class LiveNode(Node):
                                     ("/drill/torque_cmd", TorqueCommand, self.on_command)):
             sub = self._streams.get(stream)
             limiter = self._limiters[stream]
+            if sub is not None and (matched := sub.get_publisher_count()) != self._matched.get(stream):
+                # said at each change: who starts a short run after the view reads it waits for this
+                self._matched[stream] = matched
+                self.get_logger().info(f"{stream}: {matched} publisher(s) matched")
             while sub is not None:
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, True)

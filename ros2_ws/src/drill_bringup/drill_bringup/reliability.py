@@ -543,7 +543,7 @@ def _second_start(work: Path) -> str | None:
             g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
             g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=3300.0",
                     "-p", "wait_for_start:=true")
-            first = _call_start(lis)
+            first = lis.start_plant()
             lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 30, "states")
             second = lis.call(Trigger, "/drill/start", Trigger.Request())
             n0, t0 = lis.get("/drill/state")[-1].sequence, time.monotonic()
@@ -557,26 +557,10 @@ def _second_start(work: Path) -> str | None:
     return None
 
 
-def _call_start(lis) -> bool:
-    """Call a waiting plant's /drill/start; whether it started.
-
-    With one core busy no answer came once within 10 s. Where the request reached the plant and only
-    its answer was lost, calling again would be a second start (refused by design), so a missing
-    answer is judged by the plant's states: started if they go past state 0.
-    """
-    from std_srvs.srv import Trigger
-    try:
-        return lis.call(Trigger, "/drill/start", Trigger.Request()).success
-    except TimeoutError:
-        lis.wait_for(lambda: lis.get("/drill/state") and lis.get("/drill/state")[-1].sequence > 0, 10,
-                     "the plant's states after a /drill/start whose answer was lost")
-        return True
-
-
 def _start_when_watched(lis) -> None:
     """Start a plant (``wait_for_start``) once the listener is matched to its state stream."""
     lis.wait_matched("/drill/state")
-    if not _call_start(lis):
+    if not lis.start_plant():
         raise RuntimeError("the plant refused /drill/start")
 
 
@@ -964,15 +948,21 @@ plugins (`nm -D libfastdds.so` shows no PKI-DH, permissions or AES-GCM symbols) 
 `ros2 security` tools) is not on PyPI. On a ROS 2 install with security enabled the graph runs
 unchanged under enclaves; we have not been able to test that.
 
-**A known limit: Fast DDS shared memory on a starved machine.** Between processes of one host
-the samples ride Fast DDS's shared-memory ports. A writer that opens a port checks, within
-`healthy_check_timeout_ms` (1 s), that the port's listener is alive; a listener starved that long
-(seen with one core busy) is taken for dead, its port removed and made anew, and the listener waits
-on the old one for good, while writers that opened the port before keep reaching it. One-way
-silence is the signature: a live view that got every command and no state (the benchmark repeats
-such a run once, and says so), and once, two stops ago, a recorder that got every state and no
-command for 10 s (the lockstep plant failed the run: loud, not lost). A 3 s timeout (an XML
-profile) made every match 2 s slower, so it is not the default; a rig on a busy host may want it.
+**Discovery is per pair, and a spectator is not waited for.** DDS matches each reader with each
+writer on its own, and with one core busy one pair can match a second or more after another. The
+plant starts when its active controller (and the recorder it names) are matched, so nothing a run
+must have is lost to this; a spectator that matches later (the live view, an echo) misses the start
+of the run. That was the one-way silence the benchmark saw with one core busy: a 0.46 s lockstep run
+ended before the view had matched the new plant's state writer, while the view had long been matched
+to the controller (it sent on 115 commands and no state; the plant and view logs were kept). To watch
+a whole run, start the plant with `wait_for_start:=true` and call `/drill/start` once `live` logs
+`/drill/state: 1 publisher(s) matched`, as the benchmark now does. An earlier guess blamed Fast DDS's
+shared-memory health check (a port whose listener is starved past `healthy_check_timeout_ms`, 1 s,
+is taken for dead and made anew). It is withdrawn: freezing a listener (SIGSTOP) for 1 to 5 s, with
+its writer running or started while it was frozen, never stopped delivery for good (it resumed each
+time), and a 3 s timeout did not slow matching (0.2-1.2 s, as with the default). Once, three stops
+ago, a recorder got every state and no command for 10 s; its logs were not kept and the cause is not
+known. The lockstep plant failed that run (exit 1): loud, not lost.
 
 **Parameters.** Every parameter is declared with a description and, where a change while running is
 not supported (all of the plant's, a controller's name, period and gains file), `read_only`:

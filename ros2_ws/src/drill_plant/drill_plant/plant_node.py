@@ -276,9 +276,11 @@ class PlantNode(Node):
             self.finish(RunStatus.STATE_FAILED, f"{exc}; state held", 1)
             return
         if self.rt.in_fallback and not self._fallback_logged:
+            # when the last answer was taken, not its stamp: a starved controller's answers arrive late
             self.get_logger().warning(
-                f"no valid command from {self.rt.active_controller!r}: fallback {self.rt.watchdog.fallback!r} "
-                f"({self.rt.applied_torque:g} N m)")
+                f"no valid command from {self.rt.active_controller!r} since t = {self.rt.last_command_time:.3f} s "
+                f"(it answered state {self.rt.last_answered} last): fallback {self.rt.watchdog.fallback!r} "
+                f"({self.rt.applied_torque:g} N m) from t = {self.rt.time:.3f} s")
             self._fallback_logged = True
         elif not self.rt.in_fallback and self._fallback_logged:
             self.get_logger().info(f"commands from {self.rt.active_controller!r} again: normal operation")
