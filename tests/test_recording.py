@@ -184,17 +184,21 @@ def test_bags_decode_with_the_libraries_foxglove_reads_them_with(tmp_path, sourc
     for topic, entry in decoded["topics"].items():
         assert entry["count"] == len(ours.get(topic, [])), topic
         assert entry["trailing"] <= 3, f"{topic}: {entry['trailing']} bytes left: the schema does not fit the data"
-    states = decoded["topics"]["/drill/state"]["messages"]
+    # Foxglove's reader streams the file in write order, ours reads in log-time order: under load the
+    # recorder writes a message of one controller before an older one of another (at a switch)
+    states = sorted(decoded["topics"]["/drill/state"]["messages"], key=lambda f: (f["log_time"], f["msg"]["sequence"]))
+    ours["/drill/state"].sort(key=lambda e: (e[0], e[1].sequence))
     for fox, (log_time, msg) in zip(states, ours["/drill/state"]):
         m = fox["msg"]
         assert fox["log_time"] == log_time
         assert (m["sequence"], m["bit_speed"], m["table_speed"], m["weight_on_bit"], m["active_controller"]) == \
             (msg.sequence, msg.bit_speed, msg.table_speed, msg.weight_on_bit, msg.active_controller)
         assert m["velocities"] == list(msg.velocities) and m["header"]["stamp"]["nanosec"] == msg.header.stamp.nanosec
-    for fox, (_t, msg) in zip(decoded["topics"]["/drill/torque_cmd"]["messages"], ours["/drill/torque_cmd"]):
-        m = fox["msg"]
-        assert (m["state_sequence"], m["torque"], m["controller"], m["sliding_surface"]) == \
-            (msg.state_sequence, msg.torque, msg.controller, msg.sliding_surface)
+    fox_cmds = sorted((f["log_time"], f["msg"]["state_sequence"], f["msg"]["controller"], f["msg"]["torque"],
+                       f["msg"]["sliding_surface"]) for f in decoded["topics"]["/drill/torque_cmd"]["messages"])
+    our_cmds = sorted((t, m.state_sequence, m.controller, m.torque, m.sliding_surface)
+                      for t, m in ours["/drill/torque_cmd"])
+    assert fox_cmds == our_cmds
 
 
 def test_a_field_string_runs_through_ros_like_offline(tmp_path):

@@ -960,7 +960,8 @@ a whole run, start the plant with `wait_for_start:=true` and call `/drill/start`
 shared-memory health check (a port whose listener is starved past `healthy_check_timeout_ms`, 1 s,
 is taken for dead and made anew). It is withdrawn: freezing a listener (SIGSTOP) for 1 to 5 s, with
 its writer running or started while it was frozen, never stopped delivery for good (it resumed each
-time), and a 3 s timeout did not slow matching (0.2-1.2 s, as with the default). Once, three stops
+time), and a 3 s timeout (an XML profile) did not slow matching: two-node matches took 0.2-1.2 s
+in 8 runs with it, 0.2-0.6 s in 8 without. Once, three stops
 ago, a recorder got every state and no command for 10 s; its logs were not kept and the cause is not
 known. The lockstep plant failed that run (exit 1): loud, not lost.
 
