@@ -965,6 +965,18 @@ in 8 runs with it, 0.2-0.6 s in 8 without. Once, three stops
 ago, a recorder got every state and no command for 10 s; its logs were not kept and the cause is not
 known. The lockstep plant failed that run (exit 1): loud, not lost.
 
+**The test suite under load.** `make test`, and `.ci/run` on a fresh clone, are run with one core kept
+busy (`python3 -c "while True: pass"`): 5 of 5 fresh-clone runs passed on 2026-12-15 (commit 1e48cca,
+416-452 s each). What such runs found, each fixed where it was wrong: the recorder logged a state at
+the next step's time when its executor took `/clock` first (now each message at its own stamp: one
+lockstep run has the same log times whatever the load); the live view's rate limiter dropped states
+queued during a stall (its burst is now half a second); the benchmark started a short run before the
+view had matched the plant (above); the killed-controller test timed the watchdog from what a lagging
+listener had seen, then from the stamp of a late answer, instead of from when the plant took the last
+answer (the plant's warning now says when); a `/drill/start` whose answer was lost (judged by the
+plant's run status); the Foxglove decoding test compared Foxglove's file order with our log-time
+order; two test sessions on one machine could take one domain (each test now locks its domain).
+
 **Parameters.** Every parameter is declared with a description and, where a change while running is
 not supported (all of the plant's, a controller's name, period and gains file), `read_only`:
 `ros2 param set` is refused with the reason. A controller's gains may change while it runs: the
