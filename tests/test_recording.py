@@ -187,7 +187,6 @@ def test_bags_decode_with_the_libraries_foxglove_reads_them_with(tmp_path, sourc
     # Foxglove's reader streams the file in write order, ours reads in log-time order: under load the
     # recorder writes a message of one controller before an older one of another (at a switch)
     states = sorted(decoded["topics"]["/drill/state"]["messages"], key=lambda f: (f["log_time"], f["msg"]["sequence"]))
-    ours["/drill/state"].sort(key=lambda e: (e[0], e[1].sequence))
     for fox, (log_time, msg) in zip(states, ours["/drill/state"]):
         m = fox["msg"]
         assert fox["log_time"] == log_time

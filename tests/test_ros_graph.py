@@ -65,8 +65,10 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         listener.wait_for(lambda: len(listener.get("/drill/torque_cmd")) > 5
                           and (st := listener.get("/drill/state")) and st[-1].sequence > 5, 20,
                           "commands from the controller")
-        said = "no valid command from 'constant' since"
-        said_before = g.log("plant").count(said)  # a loaded machine can starve the live controller too
+        def fallbacks():  # (taken at, state answered last, fallback from) of each fallback the plant logged
+            return re.findall(r"no valid command from 'constant' since t = ([\d.]+) s \(it answered state "
+                              r"(\d+) last\): fallback 'constant' \(1000 N m\) from t = ([\d.]+) s", g.log("plant"))
+        before = len(fallbacks())  # a loaded machine can starve the live controller too
         os.kill(c.pid, signal.SIGKILL)
         c.wait(5)
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_COMMAND_TIMEOUT
@@ -75,11 +77,8 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         # the watchdog fires 3 control periods of simulated time after the plant took the dead
         # controller's last answer. Timed from what the plant logs, not from what the listener saw: a
         # busy listener can be seconds behind the plant, and a starved controller's answers arrive late.
-        listener.wait_for(lambda: g.log("plant").count(said) > said_before, 10, "the plant's fallback log")
-        taken = re.findall(r"since t = ([\d.]+) s \(it answered state (\d+) last\): fallback 'constant' "
-                           r"\(1000 N m\) from t = ([\d.]+) s", g.log("plant"))
-        assert len(taken) > said_before, g.log("plant")[-1000:]
-        t_taken, k_last, t_fallback = float(taken[-1][0]), int(taken[-1][1]), float(taken[-1][2])
+        listener.wait_for(lambda: len(fallbacks()) > before, 10, "the plant's fallback log")
+        t_taken, k_last, t_fallback = (float(v) for v in fallbacks()[-1])
         assert k_last >= max(m.state_sequence for m in listener.get("/drill/torque_cmd")), "an answer was lost"
         # silent once more than 0.03 s passed (at t_taken + 0.04); the log names the state after that step
         assert t_fallback - t_taken == pytest.approx(0.05, abs=1e-6)

@@ -39,6 +39,8 @@ from . import live_view as view
 
 #: how often the control streams' queues are read [s, wall]
 POLL_PERIOD = 0.01
+#: how often a change of the streams' matched publishers is looked for and logged [s, wall]
+MATCH_REPORT_PERIOD = 0.1
 #: their depth: what arrives between two polls, with margin (2.5 s of a 100 Hz plant)
 STREAM_READ_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: shortest simulated interval between two server-time broadcasts [s]
@@ -97,6 +99,7 @@ class LiveNode(Node):
         self.create_subscription(ParameterEvent, "/parameter_events", self.on_parameter_event,
                                  qos_profile_parameter_events, event_callbacks=quiet_subscription())
         self.create_timer(1.0, self._ask_target)
+        self.create_timer(MATCH_REPORT_PERIOD, self._report_matches)
 
     # -- graph -> clients ---------------------------------------------------------------------
     def _update_streams(self) -> None:
@@ -118,6 +121,14 @@ class LiveNode(Node):
             self.destroy_timer(self._poll_timer)
             self._poll_timer = None
 
+    def _report_matches(self) -> None:
+        """Log each change of the publishers a read stream is matched to (off the polling path)."""
+        for stream, sub in self._streams.items():
+            if (matched := sub.get_publisher_count()) != self._matched.get(stream):
+                # who starts a short run after the view reads it waits for this line
+                self._matched[stream] = matched
+                self.get_logger().info(f"{stream}: {matched} publisher(s) matched")
+
     def _log(self, topic: str, message: dict, log_time: int | None = None) -> None:
         self.channels[topic].log(message, log_time=self.sim_ns if log_time is None else log_time)
 
@@ -127,10 +138,6 @@ class LiveNode(Node):
                                     ("/drill/torque_cmd", TorqueCommand, self.on_command)):
             sub = self._streams.get(stream)
             limiter = self._limiters[stream]
-            if sub is not None and (matched := sub.get_publisher_count()) != self._matched.get(stream):
-                # said at each change: who starts a short run after the view reads it waits for this
-                self._matched[stream] = matched
-                self.get_logger().info(f"{stream}: {matched} publisher(s) matched")
             while sub is not None:
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, True)
