@@ -33,13 +33,16 @@ def test_plant_publishes_at_its_rate_and_clock_drives_sim_time(tmp_path, listene
         g.start("plant", "drill_plant", "plant", *PLANT_RT)
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 20, "states")
-        n0, w0 = len(listener.get("/drill/state")), time.monotonic()
-        # the rate over the next 200 states (2 s at 100 Hz), timed by their arrival
+        n0 = len(listener.get("/drill/state"))
+        # the rate over the next 200 states (2 s at 100 Hz), by the plant's own write times: a late
+        # joiner's history or a catch-up burst would show as states written a fraction of a period apart
         listener.wait_for(lambda: len(listener.get("/drill/state")) >= n0 + 200, 20, "200 more states")
-        n1, w1 = len(listener.get("/drill/state")), time.monotonic()
         states = listener.get("/drill/state")
-        rate = (n1 - n0) / (w1 - w0)
-        assert 85 < rate < 115, f"publish rate {rate:.1f} Hz, expected 100"
+        written = np.array(listener.write_times("/drill/state"))
+        # states of the run, not the listener's durable history: stamps after the listener's first
+        periods = np.diff(written[n0:n0 + 200])
+        assert periods.min() >= 0.01 / 4, f"two states {periods.min() * 1e3:.2f} ms apart (a burst)"
+        assert 0.0095 < np.median(periods) < 0.0105, f"median period {np.median(periods) * 1e3:.2f} ms"
         dt = np.diff([stamp(m) for m in states[-100:]])
         np.testing.assert_allclose(dt, 0.01, atol=1e-6)
         assert np.all(np.diff([m.sequence for m in states]) == 1)
@@ -120,7 +123,7 @@ def test_wob_step_by_topic_and_rejections(tmp_path, listener):
         # slipping: T_b = mu_b(w_b) R_b W, so the torque rises with W right away
         assert after.bit_torque > before.bit_torque * 1.2
         log = g.log("plant")
-        assert log.count("/drill/wob rejected") == 4 and "must be finite" in log and "above the limit" in log
+        assert log.count("/drill/wob rejected") == 4 and "must be a finite number" in log and "above the limit" in log
 
 
 def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):

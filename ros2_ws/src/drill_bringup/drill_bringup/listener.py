@@ -19,7 +19,8 @@ from drill_plant.timebase import from_stamp
 class Listener:
     """An in-process node that records messages of given topics on a background thread.
 
-    ``topics`` maps a topic to ``(message type, QoS)``; :meth:`get` returns what arrived.
+    ``topics`` maps a topic to ``(message type, QoS)``; :meth:`get` returns what arrived, and
+    :meth:`write_times` when each was written (the DDS source timestamps, the writer's clock) [s].
     """
 
     def __init__(self, topics: dict, name: str = "test_listener", use_sim_time: bool = False) -> None:
@@ -29,6 +30,7 @@ class Listener:
                                       parameter_overrides=[rclpy.parameter.Parameter(
                                           "use_sim_time", rclpy.Parameter.Type.BOOL, use_sim_time)])
         self.msgs = defaultdict(list)
+        self.written = defaultdict(list)
         self.lock = threading.Lock()
         for topic, (typ, qos) in topics.items():
             self.node.create_subscription(typ, topic, self._cb(topic), qos)
@@ -39,10 +41,16 @@ class Listener:
         self.thread.start()
 
     def _cb(self, topic):
-        def cb(m):
+        def cb(m, info):
             with self.lock:
                 self.msgs[topic].append(m)
+                self.written[topic].append(info["source_timestamp"] * 1e-9)
         return cb
+
+    def write_times(self, topic) -> list[float]:
+        """Source timestamps of what :meth:`get` returns for ``topic`` (system clock) [s]."""
+        with self.lock:
+            return list(self.written[topic])
 
     def _spin(self):
         while not self._stop:

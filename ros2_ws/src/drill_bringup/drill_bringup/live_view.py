@@ -24,7 +24,7 @@ WOB_REPEAT = 1.0
 
 PHASE_NAMES = {0: "stick", 1: "stick_to_slip", 2: "slip"}
 FAULT_NAMES = {1: "command_timeout", 2: "command_rejected", 4: "torque_saturated", 8: "wob_rejected",
-               16: "command_spoofed", 32: "command_sequence"}
+               16: "command_spoofed", 32: "command_sequence", 64: "overrun"}
 RUN_STATE_NAMES = {0: "waiting", 1: "running", 2: "completed", 3: "failed", 4: "stopped"}
 
 STATE_FIELDS = ("sequence", "table_speed", "bit_speed", "bit_torque", "weight_on_bit", "commanded_torque",

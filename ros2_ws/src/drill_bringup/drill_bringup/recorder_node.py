@@ -63,30 +63,20 @@ def qos_yaml(q: QoSProfile) -> str:
 class SimulatedLogClock:
     """Log times of a bag on the simulated clock, as ``ros2 bag record --use-sim-time`` [ns].
 
-    The same for the same run whatever the load: a state or ``/clock`` at its own stamp, a command
-    at the stamp of the state it answers, anything else at the newest simulated time seen. (An
-    executor does not take the topics in publication order: "the newest time seen" for a state
-    would put it at the time of a ``/clock`` taken before it.) Publish time = log time.
+    The same for the same run whatever the load or the order topics are taken in: a state,
+    ``/clock`` and a command at their own header stamps (a command copies the stamp of the state
+    it answers), anything else at the newest simulated time seen. Publish time = log time.
     """
-
-    #: how many states back a command's state is looked up (an older answer: the newest time seen)
-    STATES_KEPT = 4096
 
     def __init__(self) -> None:
         self.newest_ns = 0
-        self._state_ns: dict[int, int] = {}
 
     def log_time(self, msg: DrillState | TorqueCommand | Clock | None) -> int:
         """The log time of ``msg`` (None: a message without simulated time)."""
-        if isinstance(msg, DrillState):
+        if isinstance(msg, (DrillState, TorqueCommand)):
             t = stamp_nanoseconds(msg.header.stamp)
-            self._state_ns[msg.sequence] = t
-            if msg.sequence % self.STATES_KEPT == 0:
-                self._state_ns = {k: v for k, v in self._state_ns.items() if k > msg.sequence - self.STATES_KEPT}
         elif isinstance(msg, Clock):
             t = stamp_nanoseconds(msg.clock)
-        elif isinstance(msg, TorqueCommand):
-            t = self._state_ns.get(msg.state_sequence, self.newest_ns)
         else:
             t = self.newest_ns
         self.newest_ns = max(self.newest_ns, t)

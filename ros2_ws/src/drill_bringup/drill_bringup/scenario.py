@@ -35,6 +35,7 @@ from drill_controller.registry import make_law
 from drill_controller.supervisor import Supervisor
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.parameters import DrillStringParameters, ParameterError, load_parameters
+from drill_plant.requests import MAX_WEIGHT_ON_BIT, event_time_error, weight_on_bit_error
 from drill_plant.yaml_files import available, read_yaml
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -168,12 +169,17 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         if not isinstance(ev, Mapping) or "time" not in ev or set(ev) - {"time", "activate", "weight_on_bit"}:
             raise ScenarioError(f"{where}: expected {{time, activate | weight_on_bit}}, got {ev!r}")
         t = _number(f"{where}.time", ev["time"], 0.0)
+        if event_time_error("time", t):
+            raise ScenarioError(f"{where}: {event_time_error('time', t)}")
         act = ev.get("activate")
         if act is not None and act not in controllers:
             raise ScenarioError(f"{where}: activates unknown controller {act!r}; defined: {sorted(controllers)}")
         wob = ev.get("weight_on_bit")
         if wob is not None:
-            wob = _number(f"{where}.weight_on_bit", wob, 0.0)
+            reason = weight_on_bit_error(wob, plant_node.get("max_weight_on_bit", MAX_WEIGHT_ON_BIT))
+            if reason:
+                raise ScenarioError(f"{where}: {reason}")
+            wob = float(wob)
         if act is None and wob is None:
             raise ScenarioError(f"{where}: needs activate or weight_on_bit")
         timeline.append(TimelineEvent(t, act, wob))

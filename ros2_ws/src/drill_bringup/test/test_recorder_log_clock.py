@@ -38,33 +38,19 @@ def test_a_step_is_logged_at_its_own_time_in_any_order(order):
     k = 1999
     clock.log_time(_state(k - 1))
     msgs = {"clock+1": _clock(k + 1), "state": _state(k), "command": _command(k)}
-    times, newest_before = {}, {}
-    for name in order:
-        newest_before[name] = clock.newest_ns
-        times[name] = clock.log_time(msgs[name])
-    assert times["state"] == k * STEP_NS
-    assert times["clock+1"] == (k + 1) * STEP_NS
-    if order.index("state") < order.index("command"):
-        assert times["command"] == k * STEP_NS
-    else:  # an answer taken before its state: the newest time seen, never a time not yet seen
-        assert times["command"] == newest_before["command"]
+    times = {name: clock.log_time(msgs[name]) for name in order}
+    assert times == {"state": k * STEP_NS, "command": k * STEP_NS, "clock+1": (k + 1) * STEP_NS}
     assert clock.newest_ns == (k + 1) * STEP_NS
 
 
-def test_an_answer_is_logged_at_the_time_of_the_state_it_answers():
+def test_a_command_is_logged_at_its_own_header_stamp_not_its_states():
     clock = SimulatedLogClock()
     for k in range(10):
         clock.log_time(_state(k))
-    clock.log_time(_clock(10))
-    assert clock.log_time(_command(7)) == 7 * STEP_NS
-    assert clock.log_time(None) == 10 * STEP_NS, "a message without simulated time: the newest seen"
-
-
-def test_an_answer_to_an_unknown_or_forgotten_state_is_logged_at_the_newest_time():
-    clock = SimulatedLogClock()
-    n = 2 * SimulatedLogClock.STATES_KEPT + 1
-    for k in range(n):
-        clock.log_time(_state(k))
-    assert clock.log_time(_command(n + 5)) == (n - 1) * STEP_NS, "a state not seen (yet)"
-    assert clock.log_time(_command(0)) == (n - 1) * STEP_NS, "a state older than the lookup keeps"
-    assert len(clock._state_ns) <= SimulatedLogClock.STATES_KEPT + 1
+    late = _command(7)
+    late.header.stamp = _stamp(3 * STEP_NS)  # a controller that stamps what it answers differently
+    assert clock.log_time(late) == 3 * STEP_NS
+    # an answer to a state the recorder has not seen (yet), or long forgotten: still its own stamp
+    assert clock.log_time(_command(50_000)) == 50_000 * STEP_NS
+    assert clock.log_time(_command(0)) == 0
+    assert clock.log_time(None) == 50_000 * STEP_NS, "a message without simulated time: the newest seen"

@@ -17,9 +17,9 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from drill_msgs.msg import DrillState, TorqueCommand
-from drill_plant.node_main import ConfigurationError, Param, check_name, declare_parameters, run_node
-from drill_plant.qos import CONTROL_QOS, STREAM_QOS
+from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
+from drill_plant.node_main import ConfigurationError, LogThrottle, Param, check_name, declare_parameters, run_node
+from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
 from drill_plant.timebase import from_stamp
 from drill_plant.uniqueness import UniqueNameGuard
 
@@ -116,6 +116,9 @@ class ControllerNode(Node):
         self._held: Command | None = None
         self._pending = None  # a validated law with new gains, taken at the next state
         self._answer: TorqueCommand | None = None  # the last answer, for a repeated state
+        #: the newest state of this run (sequence, stamp [ns]); a state before it starts a new run
+        self._newest: tuple[int, int] | None = None
+        self._input_throttle = LogThrottle(1.0)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self._created = time.monotonic()
         self._discovery_time = fixed["discovery_time"]
@@ -136,6 +139,7 @@ class ControllerNode(Node):
         self._startup.cancel()
         self.pub = self.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
         self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
+        self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS)
         self.get_logger().info(f"{self.law_name} controller {self.name_!r} ready")
 
     def on_set_parameters(self, params) -> SetParametersResult:
@@ -154,9 +158,26 @@ class ControllerNode(Node):
         self.gains, self._pending = merged, (new, changes)
         return SetParametersResult(successful=True)
 
+    def new_run(self, why: str) -> None:
+        """Forget everything of the last run: the next state it answers is a first one."""
+        if self._newest is None and self.supervisor.active is None and self._answer is None:
+            return
+        self.get_logger().info(f"new run ({why}): law reset, nothing carried over")
+        self.supervisor.deactivate()
+        self._answer, self._held, self._newest = None, None, None
+        self._last_compute = -math.inf
+
+    def on_run_status(self, msg: RunStatus) -> None:
+        if msg.state == RunStatus.STATE_WAITING:
+            self.new_run("the plant is waiting to start")
+
     def on_state(self, msg: DrillState) -> None:
         if self.done:
             return
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._newest is not None and (msg.sequence, stamp_ns) < self._newest:
+            self.new_run(f"state {msg.sequence} at t = {stamp_ns * 1e-9:.3f} s after state {self._newest[0]}")
+        self._newest = max(self._newest or (msg.sequence, stamp_ns), (msg.sequence, stamp_ns))
         if self._pending is not None:
             new, changes = self._pending
             self._pending = None
@@ -180,9 +201,8 @@ class ControllerNode(Node):
             if activated:
                 self.get_logger().info(f"activated at t = {t:.3f} s (state {msg.sequence})")
             self._held, self._last_compute = cmd, t
-            if cmd.input_rejected:
-                self.get_logger().warning("non-finite measurement: holding the last torque",
-                                          throttle_duration_sec=1.0)
+            if cmd.input_rejected and self._input_throttle():
+                self.get_logger().warning("non-finite measurement: holding the last torque")
         cmd = self._held
         out = TorqueCommand()
         out.header = msg.header

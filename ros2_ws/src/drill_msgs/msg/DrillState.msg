@@ -15,6 +15,8 @@ uint32 FAULT_TORQUE_SATURATED=4  # the actuator limited the commanded torque
 uint32 FAULT_WOB_REJECTED=8      # a weight-on-bit request was rejected since the last state
 uint32 FAULT_COMMAND_SPOOFED=16  # a command named a controller its publisher's node is not
 uint32 FAULT_COMMAND_SEQUENCE=32 # a second answer to one state, or an answer to a state not yet published
+uint32 FAULT_OVERRUN=64          # realtime: the plant missed its wall-clock deadline before this state
+                                 # (simulated time fell behind the wall clock; see run_status counters)
 
 std_msgs/Header header       # stamp = simulated time of this state
 uint64 sequence              # 0, 1, 2, ... one per published state

@@ -2,8 +2,9 @@
 
 ``run_node`` builds the node (a bad configuration exits with code 2 and one line
 naming the parameter), spins it until shutdown or until ``done(node)``, catches
-Ctrl-C (``KeyboardInterrupt`` / ``ExternalShutdownException``), and shuts the
-executor down before rclpy (otherwise the process aborts on exit). The exit
+Ctrl-C and SIGTERM (``KeyboardInterrupt`` / ``ExternalShutdownException``), and
+shuts the executor down before rclpy (otherwise the process aborts on exit). Once
+shutting down, further SIGINT/SIGTERM are ignored (a recorder finishes its bag). The exit
 code is the node's ``exit_code`` attribute (0 if it has none).
 
 ``declare_parameters`` declares every parameter with a descriptor (description,
@@ -15,6 +16,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+import time
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
@@ -31,6 +33,25 @@ NAME_PATTERN = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
 
 class ConfigurationError(ValueError):
     """A node's parameters are invalid; the message names the parameter."""
+
+
+class LogThrottle:
+    """At most one log line per ``period`` wall seconds; ``if throttle(): logger.warning(...)``.
+
+    Decided before the logger is called: rclpy's ``throttle_duration_sec`` inspects the caller's
+    source file on every call (about 1 ms, measured here), too slow for a path taken every step.
+    """
+
+    def __init__(self, period: float = 1.0) -> None:
+        self.period = float(period)
+        self._last = -math.inf
+
+    def __call__(self) -> bool:
+        now = time.monotonic()
+        if now - self._last < self.period:
+            return False
+        self._last = now
+        return True
 
 
 def check_name(what: str, name: object) -> str | None:
@@ -151,10 +172,24 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
             raise
         # a callback that ran while a signal shut the context down: that is the shutdown, not an error
     finally:
+        # shutting down is not interrupted: a second Ctrl-C (launch forwards one) or a SIGTERM
+        # while a recorder finishes its bag would cost the bag
+        _ignore_signals()
         if on_exit is not None:
             on_exit(node, executor)
         executor.shutdown()
         code = int(getattr(node, "exit_code", 0))
         node.destroy_node()
         rclpy.try_shutdown()
+        _ignore_signals()  # rclpy restores the handlers it found when it installed its own
     return code
+
+
+def _ignore_signals() -> None:
+    """From here on SIGINT and SIGTERM do nothing: the process is on its way out."""
+    import signal
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except ValueError:  # not the main thread (a node run in-process by a test)
+            return

@@ -18,6 +18,7 @@ import json
 import math
 import sys
 import time
+from collections import deque
 
 from rclpy.duration import Duration
 from rclpy.subscription_content_filter_options import ContentFilterOptions
@@ -29,10 +30,12 @@ from std_srvs.srv import Trigger
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
-from .node_main import ConfigurationError, Param, check_name, declare_parameters, run_node
+from .node_main import ConfigurationError, LogThrottle, Param, check_name, declare_parameters, run_node
 from .parameters import ParameterError, load_parameters
 from .qos import CONTROL_QOS, LATCHED_QOS, STREAM_DEPTH, STREAM_QOS, quiet_publisher, quiet_subscription
-from .runtime import PlantRuntime, Realism, Watchdog
+from .pacing import OVERRUN_POLICIES, RealtimePacer
+from .requests import MAX_WEIGHT_ON_BIT, event_time_error
+from .runtime import FAULT_OVERRUN, PlantRuntime, Realism, Watchdog
 from .timebase import from_stamp, to_nanoseconds, to_stamp
 from .uniqueness import UniqueNameGuard
 
@@ -49,13 +52,20 @@ PARAMETERS = {
     "n_pipes": Param(0, "number of drill pipes (0: the preset's)", minimum=0, maximum=10000),
     "pipe_values": Param("", "per_pipe or split ('' : the preset's)"),
     "initial_weight_on_bit": Param(-1.0, "weight on bit at start [N] (<0: the preset's)"),
-    "max_weight_on_bit": Param(500e3, "largest accepted weight on bit [N]"),
+    "max_weight_on_bit": Param(MAX_WEIGHT_ON_BIT, "largest accepted weight on bit [N]"),
     "step": Param(0.0, "largest integration step [s], at most the control period and the string's RK4 "
                        "stability limit (0: the period, at most 0.01 s and the limit)"),
     "publish_rate": Param(100.0, "control rate: states per simulated second [Hz]"),
     "clock_mode": Param("realtime", "realtime (paced by the wall clock) or lockstep (waits for each command)"),
     "real_time_factor": Param(1.0, "realtime mode: simulated seconds per wall second"),
     "lockstep_timeout": Param(1.0, "lockstep mode: wall time to wait for a command before the fallback [s]"),
+    "max_lockstep_timeouts": Param(10, "lockstep mode: consecutive unanswered states after which the run fails "
+                                       "(0: never)", minimum=0),
+    "overrun_policy": Param("warn", "realtime mode: a missed wall-clock deadline is counted, flagged "
+                                    "(FAULT_OVERRUN) and logged (warn), or also fails the run once there "
+                                    "are more than max_overruns (fail)"),
+    "max_overruns": Param(0, "realtime mode, overrun_policy fail: overruns tolerated before the run fails",
+                          minimum=0),
     "lockstep_resend": Param(0.2, "lockstep mode: wall time after which an unanswered state is sent again, "
                                   "identical (a lost exchange need not become a timeout) [s]; 0: never"),
     "duration": Param(0.0, "stop after this simulated time [s] (0: run until stopped)"),
@@ -139,6 +149,15 @@ class PlantNode(Node):
         self.rt = PlantRuntime(params, period, p["step"] or None, realism, watchdog, p["max_weight_on_bit"],
                                p["initial_controller"], float(p["initial_torque"]))
         self.lockstep = p["clock_mode"] == "lockstep"
+        self.pacer = RealtimePacer(period / p["real_time_factor"])
+        #: realtime watchdog: wall time an answer may take [s] (command_timeout on the wall clock, judged
+        #: at steps: half a period of timer jitter is not the controller's); the states not yet answered,
+        #: with their wall publication times, oldest first
+        self._answer_deadline = (self.rt.watchdog.command_timeout + 0.5 * period) / p["real_time_factor"]
+        self._unanswered: deque[tuple[int, float]] = deque(maxlen=4096)
+        self._consecutive_timeouts = 0
+        self._throttle = {k: LogThrottle(5.0 if k == "plants" else 1.0)
+                          for k in ("plants", "spoofed", "premature", "rejected", "overrun")}
         self.duration = float(p["duration"])
         self.expected_states = int(round(self.duration / period)) + 1 if self.duration else 0
         self.recorder = p["recorder"]
@@ -202,6 +221,9 @@ class PlantNode(Node):
     def _validate(p: dict) -> None:
         if p["clock_mode"] not in ("realtime", "lockstep"):
             raise ConfigurationError(f"parameter clock_mode must be realtime or lockstep, got {p['clock_mode']!r}")
+        if p["overrun_policy"] not in OVERRUN_POLICIES:
+            raise ConfigurationError(f"parameter overrun_policy must be one of {', '.join(OVERRUN_POLICIES)}, "
+                                     f"got {p['overrun_policy']!r}")
         _positive(p, "publish_rate", "real_time_factor", "lockstep_timeout", "start_timeout",
                   "recorder_timeout", "final_timeout")
         if not (math.isfinite(p["step"]) and p["step"] >= 0):
@@ -255,6 +277,7 @@ class PlantNode(Node):
         self._blocked_since = None
         for kind, value in self.rt.apply_due_events():
             if kind == "switch":
+                self._unanswered.clear()  # the incoming controller answers from this boundary on
                 self._update_filter()
                 self._switch_pending = (value, time.monotonic(), self.rt.k)
                 self.get_logger().info(f"controller {value!r} active from t = {self.rt.time:.3f} s")
@@ -267,11 +290,13 @@ class PlantNode(Node):
         self.publish_state()
         self._awaiting, self._wait_start = True, time.monotonic()
 
-    def end_cycle(self, timed_out: bool = False) -> None:
-        """Integrate [t_k, t_k+1) and start the next cycle."""
+    def end_cycle(self, timed_out: bool = False, silent: bool | None = None) -> None:
+        """Integrate [t_k, t_k+1) and start the next cycle (``silent``: the realtime watchdog's verdict)."""
         self._awaiting = False
+        if not timed_out:
+            self._consecutive_timeouts = 0
         try:
-            self.rt.advance(timed_out)
+            self.rt.advance(timed_out, silent)
         except FloatingPointError as exc:
             self.finish(RunStatus.STATE_FAILED, f"{exc}; state held", 1)
             return
@@ -315,9 +340,14 @@ class PlantNode(Node):
         self._last_state = msg
         self._resends = 0
         self.clock_pub.publish(Clock(clock=msg.header.stamp))
-        # DDS source timestamps use the system clock: an answer stamped earlier was sent before this state
+        # this host's clock only: an answer this host received before the state was out is premature
+        # (a sender's source timestamp is another host's clock and is never compared with ours)
         self._published_ns = time.time_ns()
         self.state_pub.publish(msg)
+        if not self.lockstep:
+            written = time.monotonic()
+            self.pacer.wrote(written)
+            self._unanswered.append((rt.k, written))
 
     def _update_filter(self) -> None:
         """Filter: the active controller and every controller a scheduled switch will activate."""
@@ -432,6 +462,15 @@ class PlantNode(Node):
         if (self.lockstep or self._first_answer_pending) and self._awaiting:
             waited, resend = now - self._wait_start, self.cfg["lockstep_resend"] or 0.2
             if self.lockstep and waited > self.cfg["lockstep_timeout"]:
+                self._consecutive_timeouts += 1
+                limit = self.cfg["max_lockstep_timeouts"]
+                if limit and self._consecutive_timeouts >= limit:
+                    self._awaiting = False
+                    self.finish(RunStatus.STATE_FAILED,
+                                f"no answer from {self.rt.active_controller!r} to {limit} consecutive states "
+                                f"(to state {self.rt.k}, {self.cfg['lockstep_timeout']:g} s each; "
+                                f"max_lockstep_timeouts)", 1)
+                    return
                 self.end_cycle(timed_out=True)
             elif (self.cfg["lockstep_resend"] or self._first_answer_pending) and waited > resend * (self._resends + 1):
                 # the same message again: a controller answers a repeated state with its cached answer
@@ -441,9 +480,8 @@ class PlantNode(Node):
                 self.state_pub.publish(self._last_state)
         if now - self._last_graph_check > 1.0:
             self._last_graph_check = now
-            if self._other_plants():
-                self.get_logger().error("another plant publishes /drill/state in this domain",
-                                        throttle_duration_sec=5.0)
+            if self._other_plants() and self._throttle["plants"]():
+                self.get_logger().error("another plant publishes /drill/state in this domain")
 
     def on_duplicate(self, why: str) -> None:
         """This plant is the later of two in the domain: it steps aside (exit 2)."""
@@ -494,12 +532,55 @@ class PlantNode(Node):
     def on_realtime_tick(self) -> None:
         if self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None or self._first_answer_pending:
             return
-        # keep simulated time on the wall clock: a late tick catches up (at most 10 steps)
-        due = (time.monotonic() - self._start_wall) * self.cfg["real_time_factor"] / self.rt.control_period
-        for _ in range(max(1, min(10, int(due) - self.rt.k))):
-            self.end_cycle()
-            if self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None:
-                break
+        now = time.monotonic()
+        if not self.pacer.started:
+            self.pacer.start(now)
+            return
+        # one step per wall period: a late plant never catches up in a burst; it reports the overrun
+        tick = self.pacer.tick(now)
+        if not tick.step:
+            return
+        if tick.overrun:
+            self._on_overrun(tick)
+            if self._phase != RunStatus.STATE_RUNNING:
+                return
+        self._take_received_commands()
+        # the controller is judged by the wall time its oldest unanswered state has been out, except
+        # in a step the plant itself is late for (its answer may wait behind this tick in the queue)
+        silent = False if tick.overrun else self._controller_late(now)
+        self.end_cycle(silent=silent)
+
+    def _on_overrun(self, tick) -> None:
+        """Count, flag and log an overrun; with the fail policy, end the run past max_overruns."""
+        self.rt.counters.update(self.pacer.counters())
+        self.rt.faults |= FAULT_OVERRUN
+        if self._throttle["overrun"]():  # at most once a second: a log line costs a period at 1 kHz
+            self.get_logger().warning(
+                f"overrun at t = {self.rt.time:.3f} s: step {tick.lag * 1e3:.1f} ms late, {tick.missed} period(s) "
+                f"missed (simulated time is {self.pacer.missed_periods * self.rt.control_period:.3f} s behind the "
+                f"wall clock; {self.pacer.overruns} overrun(s))")
+        if self.cfg["overrun_policy"] == "fail" and self.pacer.overruns > self.cfg["max_overruns"]:
+            self.finish(RunStatus.STATE_FAILED,
+                        f"overrun at t = {self.rt.time:.3f} s ({tick.lag * 1e3:.1f} ms late; "
+                        f"{self.pacer.overruns} overrun(s), max_overruns {self.cfg['max_overruns']}; "
+                        f"overrun_policy fail)", 1)
+
+    def _take_received_commands(self, most: int = 64) -> None:
+        """Read the commands that arrived before this step, as a real-time target samples its inputs
+        at the start of a period: an answer waiting behind the plant's own timer is not late."""
+        for _ in range(most):
+            with self.cmd_sub.handle:
+                taken = self.cmd_sub.handle.take_message(self.cmd_sub.msg_type, self.cmd_sub.raw)
+            if taken is None:
+                return
+            self.on_command(*taken)
+
+    def _controller_late(self, now: float) -> bool:
+        """Realtime watchdog: a state the active controller must answer has been out too long (wall)."""
+        answered = self.rt.last_answered
+        while self._unanswered and self._unanswered[0][0] <= answered:
+            self._unanswered.popleft()
+        return bool(self._unanswered) and now - self._unanswered[0][1] > self._answer_deadline + 1e-9
 
     # -- inputs -------------------------------------------------------------
     def on_command(self, msg: TorqueCommand, info) -> None:
@@ -513,18 +594,18 @@ class PlantNode(Node):
             self._spoofers.add((msg.controller, sender))
             if first:  # every new impostor once, then at most once a second
                 self.get_logger().warning(f"command rejected: {reason} (first from this sender)")
-            else:
-                self.get_logger().warning(f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)",
-                                          throttle_duration_sec=1.0)
+            elif self._throttle["spoofed"]():
+                self.get_logger().warning(f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)")
             return
-        sent = info.get("source_timestamp") if info else None
+        received = info.get("received_timestamp") if info else None
         # an answer copies the header of the state it answers; one sent before that state existed
         # carries another state's stamp or an earlier source time
         stamped = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if msg.state_sequence == rt.k and (stamped != to_nanoseconds(rt.time)
-                                           or (sent and sent < self._published_ns)):
-            self.get_logger().warning(f"command rejected: {rt.reject_premature(msg.state_sequence)}",
-                                      throttle_duration_sec=1.0)
+                                           or (received and received < self._published_ns)):
+            reason = rt.reject_premature(msg.state_sequence)
+            if self._throttle["premature"]():
+                self.get_logger().warning(f"command rejected: {reason}")
             return
         if self._final_deadline is not None:
             self._final_answered = self._final_answered or msg.state_sequence == rt.k
@@ -534,8 +615,9 @@ class PlantNode(Node):
         reason = rt.submit_command(msg.torque, msg.controller, from_stamp(msg.header.stamp),
                                    msg.state_sequence, exact=self.lockstep)
         if reason is not None:
-            if not reason.startswith("answer to state") or "not yet" in reason or "second" in reason:
-                self.get_logger().warning(f"command rejected: {reason}", throttle_duration_sec=1.0)
+            if (not reason.startswith("answer to state") or "not yet" in reason or "second" in reason) \
+                    and self._throttle["rejected"]():
+                self.get_logger().warning(f"command rejected: {reason}")
             return
         if self._switch_pending and self._switch_pending[0] == msg.controller:
             name, t0, k0 = self._switch_pending
@@ -556,10 +638,9 @@ class PlantNode(Node):
                                       f"({self.rt.counters['wob_rejected']} rejected so far)")
 
     def on_set_wob(self, req: SetWeightOnBit.Request, res: SetWeightOnBit.Response):
-        at = req.at_time if req.at_time > self.rt.time else None
+        # a time not after the present means the next step; a non-finite or absurd one is refused
+        at = None if math.isfinite(req.at_time) and req.at_time <= self.rt.time else req.at_time
         reason = self.rt.request_wob(req.weight_on_bit, at)
-        if reason is None and not math.isfinite(req.at_time):
-            reason = f"at_time must be finite, got {req.at_time!r}"
         res.ok, res.message = reason is None, reason or f"WOB {req.weight_on_bit:g} N at t = {at or self.rt.time:g} s"
         if reason:
             self.get_logger().warning(f"set_weight_on_bit rejected: {reason}")
@@ -587,8 +668,8 @@ class PlantNode(Node):
                                          "activate the fallback controller instead)"
         elif bad_name:
             res.ok, res.message = False, bad_name
-        elif not math.isfinite(req.activate_at):
-            res.ok, res.message = False, f"activate_at must be finite, got {req.activate_at!r}"
+        elif event_time_error("activate_at", req.activate_at):
+            res.ok, res.message = False, event_time_error("activate_at", req.activate_at)
         elif strict and not all(self._endpoints_of(target)):
             res.ok, res.message = False, f"controller {target!r} is not running (strict switch: its command " \
                                          f"publisher and state subscription are not in the graph)"

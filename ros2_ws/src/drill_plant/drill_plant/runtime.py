@@ -24,6 +24,7 @@ from .closed_loop import period_index
 from .integrator import HybridIntegrator, HybridState, integration_step
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
+from .requests import MAX_WEIGHT_ON_BIT, event_time_error, weight_on_bit_error
 
 FAULT_COMMAND_TIMEOUT = 1
 FAULT_COMMAND_REJECTED = 2
@@ -31,6 +32,7 @@ FAULT_TORQUE_SATURATED = 4
 FAULT_WOB_REJECTED = 8
 FAULT_COMMAND_SPOOFED = 16
 FAULT_COMMAND_SEQUENCE = 32
+FAULT_OVERRUN = 64
 FALLBACKS = ("hold", "zero", "constant")
 
 
@@ -131,7 +133,7 @@ class PlantRuntime:
 
     def __init__(self, params: DrillStringParameters, control_period: float, step: float | None,
                  realism: Realism | None = None, watchdog: Watchdog | None = None,
-                 max_weight_on_bit: float = 500e3, active_controller: str = "constant",
+                 max_weight_on_bit: float = MAX_WEIGHT_ON_BIT, active_controller: str = "constant",
                  initial_torque: float = 0.0) -> None:
         if not (math.isfinite(control_period) and control_period > 0):
             raise ValueError(f"control_period must be > 0, got {control_period!r}")
@@ -158,7 +160,8 @@ class PlantRuntime:
         self.counters = {"commands": 0, "commands_rejected": 0, "commands_ignored": 0,
                          "commands_spoofed": 0, "commands_duplicate": 0, "commands_future": 0,
                          "commands_late": 0, "wob_rejected": 0, "timeouts": 0, "fallback_steps": 0,
-                         "saturated_steps": 0, "switches": 0, "states_resent": 0, "event_overflows": 0}
+                         "saturated_steps": 0, "switches": 0, "states_resent": 0, "event_overflows": 0,
+                         "overruns": 0, "overrun_periods": 0, "overrun_max_lag": 0.0}
         #: sequence number of the state the last accepted command answered (-1: none)
         self.last_answered = -1
         self._events: list[_Event] = []
@@ -173,18 +176,14 @@ class PlantRuntime:
 
     # -- requests -----------------------------------------------------------
     def validate_wob(self, value: float) -> str | None:
-        """Reason to reject a weight on bit, or None."""
-        if not isinstance(value, (int, float)) or not math.isfinite(value):
-            return f"weight on bit must be finite, got {value!r}"
-        if value < 0:
-            return f"weight on bit must be >= 0 N, got {value:g}"
-        if value > self.max_weight_on_bit:
-            return f"weight on bit {value:g} N above the limit {self.max_weight_on_bit:g} N"
-        return None
+        """Reason to reject a weight on bit, or None (:func:`drill_plant.requests.weight_on_bit_error`)."""
+        return weight_on_bit_error(value, self.max_weight_on_bit)
 
     def request_wob(self, value: float, at_time: float | None = None) -> str | None:
         """Schedule a WOB change (None: at the next step); return the rejection reason or None."""
         reason = self.validate_wob(value)
+        if reason is None and at_time is not None:
+            reason = event_time_error("at_time", at_time)
         if reason is not None:
             self.counters["wob_rejected"] += 1
             self.faults |= FAULT_WOB_REJECTED
@@ -193,7 +192,16 @@ class PlantRuntime:
         return None
 
     def request_switch(self, controller: str, at_time: float | None = None) -> float:
-        """Schedule the active controller to change; return the switch time [s]."""
+        """Schedule the active controller to change; return the switch time [s].
+
+        Raises
+        ------
+        ValueError
+            ``at_time`` is not a finite time (:func:`drill_plant.requests.event_time_error`).
+        """
+        reason = None if at_time is None else event_time_error("activate_at", at_time)
+        if reason is not None:
+            raise ValueError(reason)
         # state k is out already: the earliest boundary is t_k+1
         earliest = self.time + self.control_period
         t = earliest if at_time is None or at_time < earliest else at_time
@@ -285,10 +293,21 @@ class PlantRuntime:
             applied.append((ev.kind, ev.value))
         return applied
 
-    def torque_in_force(self, timed_out: bool = False) -> float:
-        """Torque for [t_k, t_k+1): watchdog, delay, rate limit, saturation."""
+    def torque_in_force(self, timed_out: bool = False, silent: bool | None = None) -> float:
+        """Torque for [t_k, t_k+1): watchdog, delay, rate limit, saturation.
+
+        Parameters
+        ----------
+        timed_out : bool
+            The wait for this step's command ended without one (lockstep).
+        silent : bool, optional
+            The caller's verdict on the active controller (a realtime plant judges it by wall
+            time); None: silent after ``command_timeout`` of simulated time without a command.
+        """
         wd, rl = self.watchdog, self.realism
-        silent = timed_out or (self.time - self.last_command_time > wd.command_timeout + 1e-9)
+        if silent is None:
+            silent = self.time - self.last_command_time > wd.command_timeout + 1e-9
+        silent = timed_out or silent
         if silent:
             if not self.in_fallback:
                 self.counters["timeouts"] += 1
@@ -317,15 +336,17 @@ class PlantRuntime:
             self.counters["saturated_steps"] += 1
         return u
 
-    def advance(self, timed_out: bool = False) -> None:
+    def advance(self, timed_out: bool = False, silent: bool | None = None) -> None:
         """Integrate one control period with the torque in force; k -> k+1.
+
+        ``timed_out`` and ``silent`` are the watchdog's inputs (:meth:`torque_in_force`).
 
         Raises
         ------
         FloatingPointError
             The state stopped being finite; state, modes and time are rolled back to t_k.
         """
-        u = self.torque_in_force(timed_out)
+        u = self.torque_in_force(timed_out, silent)
         self.torque_attempted = u
         st = self.state
         before = (st.x.copy(), st.stuck.copy(), st.direction.copy(), st.time.copy())

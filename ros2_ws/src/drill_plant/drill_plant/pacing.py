@@ -1,0 +1,119 @@
+"""Realtime pacing of the plant: one step per wall period, never a burst, overruns reported.
+
+A realtime plant takes its steps on a grid of wall times ``anchor + m * wall_period``
+(``wall_period`` = control period / real-time factor). A tick of the node's timer asks
+:meth:`RealtimePacer.tick` whether a step is due; the pacer answers with at most one step
+per grid slot, and never writes a state less than a quarter wall period after the last
+(:meth:`RealtimePacer.wrote`), whatever the ticks' timing.
+
+When the plant falls behind (a GC pause, a busy machine, SIGSTOP) so far that a whole slot
+passes without its step (a step three quarters of a period late belongs to the next slot), it
+does not catch up: simulated time falls behind the wall clock by the missed periods, and the
+step is an *overrun*, as a real-time target's scheduler reports a task that missed its deadline. The
+pacer counts overruns, the periods they lost and the longest lag; the plant node flags the
+state after an overrun (``FAULT_OVERRUN``), logs a warning and, with the ``fail`` policy,
+ends the run once more than ``max_overruns`` have happened.
+
+Nothing here reads a clock: the caller passes ``now`` (monotonic wall seconds), so the
+pacing is tested on a fake clock.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+OVERRUN_POLICIES = ("warn", "fail")
+#: least wall time between two written states, in wall periods
+MIN_SPACING = 0.25
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What the pacer decided at one timer tick.
+
+    Attributes
+    ----------
+    step : bool
+        A step is due now.
+    overrun : bool
+        The step is late: one or more grid slots passed without a step.
+    lag : float
+        How late the step is against the slot it should have been taken in [s] (0 on time).
+    missed : int
+        Grid slots without a step before this one (simulated time fell behind by this many periods).
+    """
+
+    step: bool
+    overrun: bool = False
+    lag: float = 0.0
+    missed: int = 0
+
+
+_IDLE = Tick(step=False)
+
+
+class RealtimePacer:
+    """Wall-clock deadlines of a realtime plant.
+
+    Parameters
+    ----------
+    wall_period : float
+        Wall time between two steps [s]: control period / real-time factor.
+    """
+
+    def __init__(self, wall_period: float) -> None:
+        if not (math.isfinite(wall_period) and wall_period > 0):
+            raise ValueError(f"wall_period must be a finite number > 0, got {wall_period!r}")
+        self.wall_period = float(wall_period)
+        self.anchor: float | None = None
+        self._slot = 0
+        self._last_write = -math.inf
+        #: overruns so far, the grid slots they lost, and the longest lag [s]
+        self.overruns = 0
+        self.missed_periods = 0
+        self.max_lag = 0.0
+
+    def start(self, now: float) -> None:
+        """Put slot 0 at ``now`` (the state just published); the next step is due one period later."""
+        self.anchor = float(now)
+        self._slot, self._last_write = 0, float(now)
+
+    @property
+    def started(self) -> bool:
+        return self.anchor is not None
+
+    def due(self) -> float:
+        """Wall time the next step is due [s]."""
+        if self.anchor is None:
+            raise RuntimeError("pacer not started")
+        return self.anchor + (self._slot + 1) * self.wall_period
+
+    def tick(self, now: float) -> Tick:
+        """Whether to take a step at ``now`` [s]; at most one step per grid slot."""
+        if self.anchor is None:
+            return _IDLE
+        # the slot a tick belongs to: a tick up to a quarter period early (float rounding; an rcl
+        # timer is never early) or up to three quarters late is its own slot's
+        slot = math.floor((now - self.anchor) / self.wall_period + 0.25)
+        if slot <= self._slot or now - self._last_write < MIN_SPACING * self.wall_period:
+            return _IDLE
+        expected = self._slot + 1
+        lag = now - (self.anchor + expected * self.wall_period)
+        missed = slot - expected
+        self._slot, self._last_write = slot, now
+        if missed == 0:
+            return Tick(step=True, lag=max(lag, 0.0))
+        self.overruns += 1
+        self.missed_periods += missed
+        self.max_lag = max(self.max_lag, lag)
+        return Tick(step=True, overrun=True, lag=lag, missed=missed)
+
+    def wrote(self, now: float) -> None:
+        """The state of the last step was written at ``now`` [s]: the next is written a quarter
+        period after it at the earliest, whatever happened between the decision and the write."""
+        self._last_write = max(self._last_write, float(now))
+
+    def counters(self) -> dict[str, float]:
+        """The run-status counters of the pacing: ``overruns``, ``overrun_periods``, ``overrun_max_lag`` [s]."""
+        return {"overruns": self.overruns, "overrun_periods": self.missed_periods,
+                "overrun_max_lag": round(self.max_lag, 6)}

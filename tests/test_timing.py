@@ -1,0 +1,170 @@
+"""Integration: a realtime plant keeps time like a rig (docs/ros_graph.md, "Timing").
+
+One state per wall period, never a catch-up burst; a plant that falls behind reports the
+overrun (counter, fault bit, log) and never blames its controller for its own stall; a lockstep
+run with no answers ends; a controller left running answers a second run as a fresh one.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
+from graph import LATCHED, QOS, Graph, Listener
+
+pytestmark = pytest.mark.ros
+
+FAULT_TIMEOUT, FAULT_OVERRUN = DrillState.FAULT_COMMAND_TIMEOUT, DrillState.FAULT_OVERRUN
+
+
+def _listener():
+    return Listener({"/drill/state": (DrillState, QOS), "/drill/run_status": (RunStatus, LATCHED),
+                     "/drill/torque_cmd": (TorqueCommand, QOS)})
+
+
+def _final(lis, timeout=30.0):
+    lis.wait_for(lambda: (st := lis.get("/drill/run_status")) and st[-1].state in (2, 3), timeout,
+                 "the plant's final run status")
+    return lis.get("/drill/run_status")[-1]
+
+
+def _run_states(lis):
+    """The states of the run, one per sequence, with the plant's write time of each [s]."""
+    seen = {}
+    for m, w in zip(lis.get("/drill/state"), lis.write_times("/drill/state")):
+        seen.setdefault(m.sequence, (m, w))
+    keys = sorted(seen)
+    return [seen[k][0] for k in keys], np.array([seen[k][1] for k in keys])
+
+
+@pytest.mark.parametrize("rate", [100, 1000])
+def test_a_frozen_realtime_plant_never_bursts_blames_no_one_and_reports_the_overrun(tmp_path, rate):
+    period = 1.0 / rate
+    lis = _listener()
+    try:
+        with Graph(tmp_path) as g:
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            # at 1 kHz a Python controller on 2 cores is late by 3 periods now and then (its own
+            # lateness, counted as such): 10 periods keep that apart from a stall of 300
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0",
+                            "-p", f"publish_rate:={rate:.1f}", "-p", "duration:=3.0",
+                            "-p", f"command_timeout:={0.03 if rate == 100 else 0.01}")
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 100 and len(lis.get("/drill/torque_cmd")) > 100,
+                         30, "the loop running, seen by the listener")
+            os.kill(plant.pid, signal.SIGSTOP)
+            frozen_at = time.time()
+            time.sleep(0.3)  # the fault itself: the plant frozen for 0.3 s
+            os.kill(plant.pid, signal.SIGCONT)
+            status = _final(lis)
+            assert plant.wait(30) == 0
+            log = g.log("plant")
+    finally:
+        lis.close()
+    states, written = _run_states(lis)
+    seq = np.array([m.sequence for m in states])
+    successive = np.diff(seq) == 1  # a 1 kHz stream may outrun an in-process Python listener
+    gaps = np.diff(written)[successive]
+    assert successive.sum() > 0.5 * len(states)
+    assert gaps.min() >= period / 4, f"two states {gaps.min() * 1e3:.3f} ms apart (a burst)"
+    # the freeze: one gap of about 0.3 s between two successive states, then one state per period
+    frozen = np.flatnonzero(successive & (np.diff(written) >= 0.25))
+    assert len(frozen) == 1, f"{len(frozen)} gaps of a freeze"
+    after = int(frozen[0]) + 1  # the first state written after the freeze
+    assert written[after] > frozen_at
+    assert any(m.faults & FAULT_OVERRUN for m in states[after:after + 3]), "no state says the plant overran"
+    assert not any(m.faults & FAULT_TIMEOUT for m in states[after - 2:after + 4]), \
+        "the plant blamed its controller for its own stall"
+    counters = json.loads(status.counters)
+    assert counters["overruns"] >= 1 and counters["overrun_max_lag"] >= 0.25
+    assert counters["overrun_periods"] >= round(0.25 / period)
+    # simulated time fell behind the wall clock by the periods lost, never caught up in a burst
+    assert status.last_sequence == round(3.0 / period)
+    assert "overrun at t =" in log
+
+
+def test_a_realtime_plant_sharing_its_core_with_a_busy_loop_still_never_bursts(tmp_path):
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("needs two cores: the plant and a busy loop on one, the controller on the other")
+    cores = sorted(os.sched_getaffinity(0))
+    lis = _listener()
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        os.sched_setaffinity(busy.pid, {cores[0]})
+        with Graph(tmp_path) as g:
+            c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0",
+                            "-p", "publish_rate:=1000.0", "-p", "duration:=2.0")
+            os.sched_setaffinity(plant.pid, {cores[0]})
+            os.sched_setaffinity(c.pid, set(cores[1:]))
+            status = _final(lis, 60)
+            assert plant.wait(30) == 0
+            log = g.log("plant")
+    finally:
+        busy.kill()
+        busy.wait()
+        lis.close()
+    states, written = _run_states(lis)
+    successive = np.diff([m.sequence for m in states]) == 1
+    gaps = np.diff(written)[successive]
+    assert gaps.min() >= 0.001 / 4, f"two states {gaps.min() * 1e3:.3f} ms apart (a burst)"
+    counters = json.loads(status.counters)
+    flagged = sum(bool(m.faults & FAULT_OVERRUN) for m in states)
+    # every overrun is counted, and flagged on the state after it (of those the listener kept)
+    assert flagged <= counters["overruns"]
+    if len(states) == status.last_sequence + 1:
+        assert flagged == counters["overruns"]
+    assert status.last_sequence == 2000
+    assert (counters["overruns"] > 0) == ("overrun at t =" in log)
+
+
+def test_a_lockstep_run_without_answers_fails_after_max_lockstep_timeouts(tmp_path):
+    lis = _listener()
+    try:
+        with Graph(tmp_path) as g:
+            # the active controller never comes: the plant starts without a match, then times out
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
+                            "-p", "initial_controller:=nobody", "-p", "start_timeout:=0.5",
+                            "-p", "lockstep_timeout:=0.1", "-p", "max_lockstep_timeouts:=5",
+                            "-p", "duration:=200.0")
+            assert plant.wait(30) == 1
+            status = _final(lis)
+    finally:
+        lis.close()
+    assert status.state == RunStatus.STATE_FAILED
+    assert "no answer from 'nobody' to 5 consecutive states" in status.reason
+    assert len({m.sequence for m in lis.get("/drill/state")}) <= 5
+
+
+def _lockstep_run(g, tag, controller):
+    lis = _listener()
+    try:
+        plant = g.start(tag, "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
+                        "-p", f"initial_controller:={controller}", "-p", "initial_torque:=3300.0",
+                        "-p", "duration:=1.0")
+        assert plant.wait(60) == 0, g.log(tag)[-800:]
+        _final(lis)
+        lis.wait_for(lambda: {m.state_sequence for m in lis.get("/drill/torque_cmd")} >= set(range(101)),
+                     10, "every answer")
+    finally:
+        lis.close()
+    answers = {}
+    for m in lis.get("/drill/torque_cmd"):
+        answers.setdefault(m.state_sequence, (m.torque, m.sliding_surface))
+    return answers
+
+
+def test_a_controller_left_running_answers_a_second_run_as_a_fresh_one(tmp_path):
+    with Graph(tmp_path) as g:
+        g.start("smc3", "drill_controller", "smc3")
+        g.wait_log("smc3", "ready", 30)
+        first = _lockstep_run(g, "plant1", "smc3")
+        second = _lockstep_run(g, "plant2", "smc3")
+        log = g.log("smc3")
+    assert len(first) == 101
+    assert second == first, "the second run's commands differ from the first's (state carried over)"
+    assert "new run" in log
