@@ -150,7 +150,7 @@ def test_scenario_errors_are_clear(tmp_path):
         load_scenario(bad)
     with pytest.raises(ScenarioError, match="activates unknown controller 'b'"):
         scenario_from_dict({**SHORT, "timeline": [{"time": 0.0, "activate": "b"}]})
-    with pytest.raises(ScenarioError, match="weight_on_bit must be >= 0"):
+    with pytest.raises(ScenarioError, match="weight on bit must be >= 0 N"):
         scenario_from_dict({**SHORT, "timeline": SHORT["timeline"] + [{"time": 1.0, "weight_on_bit": -1.0}]})
 
 

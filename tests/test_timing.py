@@ -5,6 +5,7 @@ overrun (counter, fault bit, log) and never blames its controller for its own st
 run with no answers ends; a controller left running answers a second run as a fresh one.
 """
 import json
+import re
 import os
 import signal
 import subprocess
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
+from drill_bringup import processes
 from graph import LATCHED, QOS, Graph, Listener
 
 pytestmark = pytest.mark.ros
@@ -54,8 +56,8 @@ def test_a_frozen_realtime_plant_never_bursts_blames_no_one_and_reports_the_over
             plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0",
                             "-p", f"publish_rate:={rate:.1f}", "-p", "duration:=3.0",
                             "-p", f"command_timeout:={0.03 if rate == 100 else 0.01}")
-            lis.wait_for(lambda: len(lis.get("/drill/state")) > 100 and len(lis.get("/drill/torque_cmd")) > 100,
-                         30, "the loop running, seen by the listener")
+            # the states are the plant's record of time; its answers are in its counters
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 30, "the loop running, seen by the listener")
             os.kill(plant.pid, signal.SIGSTOP)
             frozen_at = time.time()
             time.sleep(0.3)  # the fault itself: the plant frozen for 0.3 s
@@ -168,3 +170,80 @@ def test_a_controller_left_running_answers_a_second_run_as_a_fresh_one(tmp_path)
     assert len(first) == 101
     assert second == first, "the second run's commands differ from the first's (state carried over)"
     assert "new run" in log
+
+
+def _ros2cli_qos(node, topic):
+    """The QoS ``ros2 topic echo`` picks (ros2topic's choose_qos): durable and reliable when every
+    publisher offers it, otherwise volatile / best effort; depth 10."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    infos = node.get_publishers_info_by_topic(topic)
+    durable = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+    return QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
+
+
+def test_a_late_joiner_asking_what_the_publishers_offer_gets_no_history(tmp_path):
+    from rosgraph_msgs.msg import Clock
+    lis = _listener()
+    late = None
+    try:
+        with Graph(tmp_path) as g:
+            bag = tmp_path / "bag"
+            g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0",
+                            "-p", "duration:=6.0", "-p", "recorder:=drill_recorder")
+            # 2 s of run (200 states) are out before the late joiner looks at the graph
+            lis.wait_for(lambda: (st := lis.get("/drill/state")) and st[-1].sequence >= 200, 30, "2 s of run")
+            qos = {t: _ros2cli_qos(lis.node, t) for t in ("/drill/state", "/clock")}
+            joined = time.time()
+            late = Listener({"/drill/state": (DrillState, qos["/drill/state"]), "/clock": (Clock, qos["/clock"])},
+                            name="late_joiner")
+            late.wait_for(lambda: len(late.get("/drill/state")) >= 20 and len(late.get("/clock")) >= 20, 20,
+                          "the late joiner's first 20 states and clock samples")
+            assert plant.wait(60) == 0
+            rec_code = processes.stop(g.procs["recorder"])
+    finally:
+        lis.close()
+        if late is not None:
+            late.close()
+    for topic in ("/drill/state", "/clock"):
+        written = late.write_times(topic)
+        assert min(written) >= joined - 0.011, \
+            f"{topic}: a sample written {joined - min(written):.3f} s before the late joiner joined"
+    first = late.get("/drill/state")[0]
+    assert first.sequence > 200, f"the late joiner's first state is {first.sequence}: history"
+    # the recorder, which needs the history, still has every state
+    from drill_bringup.bag import read_messages
+    states = {m.sequence for _topic, m, _t in read_messages(bag, ["/drill/state"])}
+    assert states == set(range(601)), f"{601 - len(states)} states missing from the bag"
+    assert rec_code == 0
+
+
+def test_two_sigints_50_ms_apart_never_cost_the_recorder_its_bag(tmp_path):
+    lis = Listener({"/drill/recorder_status": (__import__("drill_msgs.msg", fromlist=["RecorderStatus"])
+                                                .RecorderStatus, LATCHED)})
+    bag = tmp_path / "bag"
+    try:
+        with Graph(tmp_path) as g:
+            rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0",
+                    "-p", "publish_rate:=1000.0", "-p", "recorder:=drill_recorder")
+            lis.wait_for(lambda: (st := lis.get("/drill/recorder_status")) and st[-1].states_written > 500, 30,
+                         "the recorder writing")
+            rec.send_signal(signal.SIGINT)
+            time.sleep(0.05)  # the fault itself: the second Ctrl-C launch forwards
+            rec.send_signal(signal.SIGINT)
+            code = rec.wait(30)
+            log = g.log("recorder")
+    finally:
+        lis.close()
+    assert code in (0, 3), log[-800:]
+    assert "Traceback" not in log, log[-1500:]
+    assert (bag / "metadata.yaml").is_file(), "no metadata.yaml"
+    doctor = subprocess.run([str(__import__("pathlib").Path(sys.executable).parent / "pymcap-cli"), "doctor",
+                             str(next(bag.glob("*.mcap")))], capture_output=True, text=True, timeout=120)
+    text = " ".join(doctor.stdout.split())
+    assert doctor.returncode == 0 and not re.search(r"[1-9]\d* errors?\b", text), text[-800:]

@@ -180,7 +180,7 @@ class _Listener:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from drill_msgs.msg import DrillState, TorqueCommand
-        from drill_plant.qos import RECORD_QOS
+        from drill_plant.qos import WATCH_QOS
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
@@ -192,9 +192,9 @@ class _Listener:
         def on_state(m, info):
             self.states.setdefault(m.sequence, time.perf_counter())
             self.sent.setdefault(m.sequence, int(info["source_timestamp"]))
-        self.node.create_subscription(DrillState, "/drill/state", on_state, RECORD_QOS)
+        self.node.create_subscription(DrillState, "/drill/state", on_state, WATCH_QOS)
         self.node.create_subscription(TorqueCommand, "/drill/torque_cmd",
-                                      lambda m: self.cmds.setdefault(m.state_sequence, time.perf_counter()), RECORD_QOS)
+                                      lambda m: self.cmds.setdefault(m.state_sequence, time.perf_counter()), WATCH_QOS)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.stop = False

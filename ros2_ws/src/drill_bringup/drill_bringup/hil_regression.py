@@ -23,7 +23,7 @@ from . import processes
 from rclpy.serialization import deserialize_message
 
 from .bag import BagError, read_messages, read_run_metadata
-from drill_plant.qos import RECORD_QOS
+from drill_plant.qos import WATCH_QOS
 from .replay_node import load_raw
 from .scenario_runner import controller_args
 
@@ -68,8 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     node = rclpy.create_node("drill_hil_regression")
     answers: dict[int, float] = {}
     node.create_subscription(TorqueCommand, "/drill/torque_cmd",
-                             lambda m: answers.__setitem__(m.state_sequence, m.torque), RECORD_QOS)
-    pub = node.create_publisher(DrillState, "/drill/state", RECORD_QOS)
+                             lambda m: answers.__setitem__(m.state_sequence, m.torque), WATCH_QOS)
+    pub = node.create_publisher(DrillState, "/drill/state", WATCH_QOS)
     worst, compared, late = 0.0, 0, []
     try:
         deadline = time.monotonic() + 20

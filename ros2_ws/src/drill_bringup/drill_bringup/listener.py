@@ -12,7 +12,7 @@ from collections import defaultdict
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from drill_plant.qos import RECORD_QOS
+from drill_plant.qos import WATCH_QOS
 from drill_plant.timebase import from_stamp
 
 
@@ -105,7 +105,7 @@ class Listener:
                           timeout, "the plant's run status after a /drill/start whose answer was lost")
             return True
 
-    def publisher(self, typ, topic, qos=RECORD_QOS):
+    def publisher(self, typ, topic, qos=WATCH_QOS):
         return self.node.create_publisher(typ, topic, qos)
 
     def close(self):

@@ -1,7 +1,10 @@
 """Recorder node: ``ros2 run drill_bringup record --ros-args -p bag:=bags/<name>``.
 
 Subscribes to the drill topics with raw (serialized) subscriptions and writes
-them unchanged to a rosbag2-layout MCAP bag (see :mod:`drill_bringup.bag`).
+them unchanged to a rosbag2-layout MCAP bag (see :mod:`drill_bringup.bag`): the
+state, command and clock streams from the plant's durable record path
+(``/drill/record/*``, :mod:`drill_plant.qos`) under their live names, the rest as
+published.
 It checks what it receives (:mod:`drill_bringup.integrity`): publication
 sequence gaps per publisher, state sequence gaps, head and tail, answers; it
 reports its progress on ``/drill/recorder_status`` (a lockstep plant started
@@ -26,14 +29,15 @@ from std_msgs.msg import Float64, String
 
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_plant.node_main import Param, declare_parameters, run_node
-from drill_plant.qos import LATCHED_QOS, RECORD_QOS, REQUEST_RECORD_QOS, STREAM_QOS
+from drill_plant.qos import CLOCK_QOS, LATCHED_QOS, RECORD_QOS, RECORD_TOPICS, REQUEST_RECORD_QOS, STREAM_QOS
 from drill_plant.timebase import stamp_nanoseconds
 
 from .bag import BagError, BagWriter
 from .integrity import RecordIntegrity
 from .provenance import git_revision, machine
 
-#: topic -> (type, type name, QoS)
+#: bag topic -> (type, type name, QoS); the streams are read from the plant's record path
+#: (drill_plant.qos.RECORD_TOPICS) and written under their live names
 TOPICS = {
     "/drill/state": (DrillState, "drill_msgs/msg/DrillState", RECORD_QOS),
     "/drill/torque_cmd": (TorqueCommand, "drill_msgs/msg/TorqueCommand", RECORD_QOS),
@@ -43,8 +47,9 @@ TOPICS = {
     "/drill/run_status": (RunStatus, "drill_msgs/msg/RunStatus", LATCHED_QOS),
     "/parameter_events": (ParameterEvent, "rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),
 }
-#: what a replay publishes a recorded topic with
-REPLAY_QOS = {topic: (STREAM_QOS if qos is RECORD_QOS else qos) for topic, (_t, _n, qos) in TOPICS.items()}
+#: what a replay publishes a recorded topic with: as the live graph offers it (streams volatile)
+REPLAY_QOS = {topic: (CLOCK_QOS if topic == "/clock" else STREAM_QOS if qos is RECORD_QOS else qos)
+              for topic, (_t, _n, qos) in TOPICS.items()}
 #: the recorder reports its progress at least every this many states
 STATUS_EVERY = 16
 EXIT_INCOMPLETE = 3
@@ -116,8 +121,8 @@ class RecorderNode(Node):
         for topic in topics:
             msg_type, type_name, qos = TOPICS[topic]
             self.writer.add_topic(topic, type_name, qos_yaml(REPLAY_QOS[topic]))
-            self._subs[topic] = self.create_subscription(msg_type, topic, self._callback(topic, msg_type), qos,
-                                                         raw=True)
+            self._subs[topic] = self.create_subscription(msg_type, RECORD_TOPICS.get(topic, topic),
+                                                         self._callback(topic, msg_type), qos, raw=True)
         self.status_pub = self.create_publisher(RecorderStatus, "/drill/recorder_status", LATCHED_QOS)
         self._reported = None
         self.create_timer(0.05, self.report)

@@ -111,12 +111,12 @@ def recorder_paused(work: Path) -> Outcome:
     """A recorder stopped (SIGSTOP) for 2 s mid-run: the lockstep plant waits for it; nothing lost."""
     from drill_msgs.msg import DrillState, RunStatus
     from drill_plant.plant_node import PARAMETERS as PLANT_PARAMETERS
-    from drill_plant.qos import LATCHED_QOS, RECORD_QOS
+    from drill_plant.qos import LATCHED_QOS, WATCH_QOS
     from .listener import Listener
     o = Outcome("1", "recorder frozen (SIGSTOP) for 2 s in a lockstep run",
                 "the plant stops within its window of the recorder, resumes with it; complete bag")
     bag = work / "paused"
-    lis = Listener({"/drill/state": (DrillState, RECORD_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
+    lis = Listener({"/drill/state": (DrillState, WATCH_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
                    name="reliability_listener")
     try:
         with processes.Group(work / "paused_logs") as g:
@@ -161,11 +161,11 @@ def recorder_paused(work: Path) -> Outcome:
 def recorder_killed(work: Path) -> Outcome:
     """The recorder dies mid-run: the lockstep plant fails loudly instead of finishing unrecorded."""
     from drill_msgs.msg import DrillState
-    from drill_plant.qos import RECORD_QOS
+    from drill_plant.qos import WATCH_QOS
     from .listener import Listener
     o = Outcome("1", "recorder killed (SIGKILL) in a lockstep run",
                 "the plant stops within its window and exits 1 naming the recorder")
-    lis = Listener({"/drill/state": (DrillState, RECORD_QOS)}, name="reliability_listener")
+    lis = Listener({"/drill/state": (DrillState, WATCH_QOS)}, name="reliability_listener")
     try:
         with processes.Group(work / "killed_logs") as g:
             rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={work / 'killed'}")
@@ -348,7 +348,7 @@ def misbehaving_controller(work: Path) -> Outcome:
 def flood_from_inactive(work: Path) -> Outcome:
     """20,000 commands from an inactive controller while the realtime loop runs with fallback zero."""
     from drill_msgs.msg import DrillState, RunStatus
-    from drill_plant.qos import LATCHED_QOS, RECORD_QOS
+    from drill_plant.qos import LATCHED_QOS, WATCH_QOS
     from .listener import Listener
     o = Outcome("5", "an inactive controller floods 20,000 commands (realtime 100 Hz, fallback zero)",
                 "the active controller's commands get through: under 5 % of the states in fallback (before: "
@@ -356,7 +356,7 @@ def flood_from_inactive(work: Path) -> Outcome:
                 "a few short watchdog episodes, so they are counted, not judged); the content filter keeps the flood "
                 "out of the plant's queue, but its DDS traffic still passes the plant's receive path "
                 "(the flooder runs at nice 19: on one host its CPU, not its traffic, would starve the loop)")
-    lis = Listener({"/drill/state": (DrillState, RECORD_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
+    lis = Listener({"/drill/state": (DrillState, WATCH_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
                    name="reliability_listener")
     try:
         with processes.Group(work / "flood_logs") as g:
@@ -459,13 +459,13 @@ def _set_parameter(lis, node: str, name: str, value):
 def parameter_changes(work: Path) -> Outcome:
     """ros2 param set: a gain takes effect at the next state and is recorded; a bad one and a plant one refused."""
     from drill_msgs.msg import DrillState
-    from drill_plant.qos import RECORD_QOS
+    from drill_plant.qos import WATCH_QOS
     from .listener import Listener
     o = Outcome("11", "ros2 param set on a running controller and plant",
                 "torque 3300 -> 5000 applied from the next state, recorded in /parameter_events; "
                 "a negative SMC gain and a plant parameter refused with the reason")
     bag = work / "params"
-    lis = Listener({"/drill/state": (DrillState, RECORD_QOS)}, name="reliability_listener")
+    lis = Listener({"/drill/state": (DrillState, WATCH_QOS)}, name="reliability_listener")
     try:
         with processes.Group(work / "params_logs") as g:
             rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
@@ -535,9 +535,9 @@ def tools_on_bad_input(work: Path) -> Outcome:
 def _second_start(work: Path) -> str | None:
     from std_srvs.srv import Trigger
     from drill_msgs.msg import DrillState
-    from drill_plant.qos import RECORD_QOS
+    from drill_plant.qos import WATCH_QOS
     from .listener import Listener
-    lis = Listener({"/drill/state": (DrillState, RECORD_QOS)}, name="reliability_listener")
+    lis = Listener({"/drill/state": (DrillState, WATCH_QOS)}, name="reliability_listener")
     try:
         with processes.Group(work / "start_logs") as g:
             g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")

@@ -1,7 +1,10 @@
 """Replay: ``ros2 run drill_bringup replay bags/<name> [--rate 2] [--topics /drill/state] [--remap a:=b] [--loop] [--wait-subscribers 1]``.
 
 Republishes the recorded messages (the stored CDR bytes, unchanged) with
-their original timing scaled by ``--rate``; ``/clock`` comes from the bag.
+their original timing scaled by ``--rate``; ``/clock`` comes from the bag. Each
+stream is offered as the live graph offers it (reliable, volatile: a replay is a
+live source, not a history). Graph-internal topics (``/parameter_events``,
+``/rosout``) are not replayed unless ``--topics`` names them.
 """
 from __future__ import annotations
 
@@ -12,11 +15,14 @@ import time
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
-from rclpy.serialization import deserialize_message
 
 from .bag import BagError, mcap_file
 from .recorder_node import REPLAY_QOS, TOPICS
 
+#: recorded, but part of the recording graph's own machinery: replayed only when asked for by name
+GRAPH_INTERNAL = ("/parameter_events", "/rosout")
+#: longest uninterrupted sleep between two messages [s]: a signal is answered within it
+SLEEP_SLICE = 0.1
 
 def load_raw(bag: str, topics: list[str] | None) -> list[tuple[int, str, bytes]]:
     from mcap.reader import make_reader
@@ -34,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("bag")
     ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (0: as fast as possible)")
-    ap.add_argument("--topics", nargs="*", default=None, help="topics to replay (default: all known)")
+    ap.add_argument("--topics", nargs="*", default=None,
+                    help=f"topics to replay (default: every recorded drill topic, not {', '.join(GRAPH_INTERNAL)})")
     ap.add_argument("--remap", nargs="*", default=[], help="from:=to topic remappings")
     ap.add_argument("--loop", action="store_true")
     ap.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
@@ -45,14 +52,15 @@ def main(argv: list[str] | None = None) -> int:
     if not args.rate >= 0 or args.rate == float("inf"):
         print(f"replay: --rate must be a finite number >= 0, got {args.rate}", file=sys.stderr)
         return 2
+    wanted = args.topics if args.topics is not None else [t for t in TOPICS if t not in GRAPH_INTERNAL]
     try:
-        msgs = load_raw(args.bag, args.topics)
+        msgs = load_raw(args.bag, wanted)
         bad_remap = [r for r in args.remap if ":=" not in r]
         if bad_remap:
             raise BagError(f"--remap needs from:=to, got {bad_remap}")
         if not msgs:
             have = sorted({t for _, t, _ in load_raw(args.bag, None)})
-            raise BagError(f"no messages of {args.topics} in {args.bag} (it has: {have})" if args.topics
+            raise BagError(f"no messages of {wanted} in {args.bag} (it has: {have})" if have
                            else f"{args.bag} holds no messages")
     except BagError as exc:
         print(f"replay: {exc}", file=sys.stderr)
@@ -84,17 +92,20 @@ def main(argv: list[str] | None = None) -> int:
                 if topic not in pubs:
                     continue
                 if args.rate > 0:
-                    delay = (t - t0_bag) * 1e-9 / args.rate - (time.monotonic() - t0)
-                    if delay > 0:
-                        time.sleep(delay)
-                pubs[topic].publish(deserialize_message(data, TOPICS[topic][0]))
+                    while rclpy.ok():
+                        delay = (t - t0_bag) * 1e-9 / args.rate - (time.monotonic() - t0)
+                        if delay <= 0:
+                            break
+                        time.sleep(min(delay, SLEEP_SLICE))
+                if not rclpy.ok():
+                    break
+                pubs[topic].publish(data)  # the stored bytes, unchanged
                 if args.wait_subscribers > 0 and not acked:
                     # matched on our side is not matched on theirs: the first message acknowledged
                     # by every subscriber means they all receive the rest (timing restarts after it)
                     pubs[topic].wait_for_all_acked(Duration(seconds=args.wait_timeout))
                     acked, t0 = True, time.monotonic() - ((t - t0_bag) * 1e-9 / args.rate if args.rate > 0 else 0)
-                rclpy.spin_once(node, timeout_sec=0)
-            if not args.loop:
+            if not args.loop or not rclpy.ok():
                 break
         # every message reaches the subscribers matched now before the publishers go away
         for pub in pubs.values():

@@ -23,6 +23,7 @@ from collections import deque
 from rclpy.duration import Duration
 from rclpy.subscription_content_filter_options import ContentFilterOptions
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -32,7 +33,8 @@ from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .node_main import ConfigurationError, LogThrottle, Param, check_name, declare_parameters, run_node
 from .parameters import ParameterError, load_parameters
-from .qos import CONTROL_QOS, LATCHED_QOS, STREAM_DEPTH, STREAM_QOS, quiet_publisher, quiet_subscription
+from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_DEPTH, STREAM_QOS,
+                  quiet_publisher, quiet_subscription)
 from .pacing import OVERRUN_POLICIES, RealtimePacer
 from .requests import MAX_WEIGHT_ON_BIT, event_time_error
 from .runtime import FAULT_OVERRUN, PlantRuntime, Realism, Watchdog
@@ -165,13 +167,19 @@ class PlantNode(Node):
         self.exit_code = 0
 
         self.state_pub = self.create_publisher(DrillState, "/drill/state", STREAM_QOS)
-        self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS, event_callbacks=quiet_publisher())
+        self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS, event_callbacks=quiet_publisher())
+        # the record path: the same bytes, durable, for the recorder alone (drill_plant.qos)
+        self.record_pubs = {topic: self.create_publisher(typ, RECORD_TOPICS[topic], RECORD_STREAM_QOS,
+                                                         event_callbacks=quiet_publisher())
+                            for topic, typ in (("/drill/state", DrillState), ("/clock", Clock),
+                                               ("/drill/torque_cmd", TorqueCommand))}
         self.active_pub = self.create_publisher(String, "/drill/active_controller", LATCHED_QOS,
                                                 event_callbacks=quiet_publisher())
         self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS,
                                                 event_callbacks=quiet_publisher())
         self.cmd_sub = self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS,
-                                                content_filter_options=_content_filter(self.rt.active_controller))
+                                                content_filter_options=_content_filter(self.rt.active_controller),
+                                                raw=True)
         self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS, event_callbacks=quiet_subscription())
         if self.recorder:
             self.create_subscription(RecorderStatus, "/drill/recorder_status", self.on_recorder_status, LATCHED_QOS,
@@ -339,11 +347,15 @@ class PlantNode(Node):
         msg.faults = rt.take_faults()
         self._last_state = msg
         self._resends = 0
-        self.clock_pub.publish(Clock(clock=msg.header.stamp))
+        clock = serialize_message(Clock(clock=msg.header.stamp))
+        self.clock_pub.publish(clock)
+        self.record_pubs["/clock"].publish(clock)
+        data = serialize_message(msg)
         # this host's clock only: an answer this host received before the state was out is premature
         # (a sender's source timestamp is another host's clock and is never compared with ours)
         self._published_ns = time.time_ns()
-        self.state_pub.publish(msg)
+        self.state_pub.publish(data)
+        self.record_pubs["/drill/state"].publish(data)
         if not self.lockstep:
             written = time.monotonic()
             self.pacer.wrote(written)
@@ -421,11 +433,9 @@ class PlantNode(Node):
             st = self._recorder_status
             if st is None:
                 return f"recorder {self.recorder!r} not matched"
-            # counts, not identities, are all DDS tells: the recorder must match every command
-            # publisher the plant knows of, matched or only discovered
-            publishers = max(self.cmd_sub.get_publisher_count(), self.count_publishers("/drill/torque_cmd"))
-            if st.state_publishers < 1 or st.command_publishers < publishers:
-                return f"recorder {self.recorder!r} not matched to every publisher yet"
+            # the recorder reads the record path, which only this plant publishes
+            if st.state_publishers < 1 or st.command_publishers < 1:
+                return f"recorder {self.recorder!r} not matched to the record path yet"
         return None
 
     # -- timers -------------------------------------------------------------
@@ -583,7 +593,10 @@ class PlantNode(Node):
         return bool(self._unanswered) and now - self._unanswered[0][1] > self._answer_deadline + 1e-9
 
     # -- inputs -------------------------------------------------------------
-    def on_command(self, msg: TorqueCommand, info) -> None:
+    def on_command(self, data: bytes, info) -> None:
+        # the record has every command the plant received, as received
+        self.record_pubs["/drill/torque_cmd"].publish(data)
+        msg = deserialize_message(data, TorqueCommand)
         rt = self.rt
         if msg.controller != rt.active_controller or self._phase != RunStatus.STATE_RUNNING:
             return  # the content filter's update is not instantaneous

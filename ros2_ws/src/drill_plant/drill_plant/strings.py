@@ -38,7 +38,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .yaml_files import read_yaml
+from .yaml_files import load_yaml_text, read_yaml
 
 STRING_DIR = Path(__file__).resolve().parent / "strings"
 SECTION_KINDS = ("drill_pipe", "heavy_weight_pipe", "collar")
@@ -157,7 +157,7 @@ class StringSpec:
         return float(sum(s.length for s in self.sections))
 
     def with_element_length(self, element_length: float) -> "StringSpec":
-        return dataclasses.replace(self, element_length=_positive("element_length", element_length))
+        return dataclasses.replace(self, element_length=_element_length(element_length, self.sections))
 
 
 @dataclass(frozen=True)
@@ -196,16 +196,66 @@ class LumpedString:
         return len(self.link_stiffness)
 
 
-_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+#: plausible range of every physical input of a string file: (lowest, highest, unit). A value
+#: outside is refused with the range and unit in the message (a diameter of 5.0 is inches typed
+#: as metres). docs/string_files.md lists the same table (a test keeps them equal).
+PLAUSIBLE = {
+    "top_drive.inertia": (1.0, 1e10, "kg m^2"),  # up to a speed source idealised by a huge inertia
+    "top_drive.viscous_damping": (0.0, 1e5, "N m s/rad"),
+    "length": (0.1, 20000.0, "m"),
+    "outer_diameter": (0.02, 1.0, "m"),
+    "inner_diameter": (0.0, 0.99, "m"),
+    "wall_thickness": (0.002, 0.5, "m"),
+    "shear_modulus": (10e9, 120e9, "Pa"),
+    "density": (2000.0, 20000.0, "kg/m^3"),
+    "tool_joint_factor": (1.0, 2.0, "-"),
+    "bit.radius": (0.02, 0.5, "m"),
+    "bit.inertia": (0.0, 1e3, "kg m^2"),
+    "element_length": (1.0, 1000.0, "m"),
+    "damping.ratio": (0.0, 0.99, "-"),
+    "bit_rock.static_friction_coefficient": (0.01, 2.0, "-"),
+    "bit_rock.coulomb_friction_coefficient": (0.0, 2.0, "-"),
+    "bit_rock.friction_decay_rate": (0.01, 1.0, "-"),
+    "bit_rock.friction_velocity": (0.01, 100.0, "rad/s"),
+    "bit_rock.weight_on_bit": (0.0, 500e3, "N"),
+    "bit_rock.bit_viscous_damping": (0.0, 1e5, "N m s/rad"),
+    "side_friction.static_coefficient": (0.0, 1.0, "-"),
+    "side_friction.kinetic_coefficient": (0.0, 1.0, "-"),
+    "side_friction.mud_density": (800.0, 2500.0, "kg/m^3"),
+    "side_friction.regularisation_speed": (1e-4, 10.0, "rad/s"),
+    "side_friction.stribeck_speed": (1e-4, 10.0, "rad/s"),
+    "survey.measured_depth": (0.0, 20000.0, "m"),
+    "survey.inclination": (0.0, 180.0, "deg"),
+}
+#: most lumped elements of a string (a body each): the plant's cost grows with them
+MAX_ELEMENTS = 2000
 
 
-def _positive(key: str, value: Any, allow_zero: bool = False) -> float:
-    if isinstance(value, str) and _FLOAT.match(value.strip()):
-        value = float(value)  # PyYAML (YAML 1.1) reads 79.3e9 as a string; YAML 1.2 and users mean a number
+def _positive(key: str, value: Any, allow_zero: bool = False, limits: str | None = None) -> float:
+    """``value`` as a float: a finite number > 0 (>= 0 with ``allow_zero``) inside ``PLAUSIBLE[limits]``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value < 0 or (value == 0 and not allow_zero):
         raise StringSpecError(f"{key} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
+    if limits is not None:
+        _plausible(key, float(value), limits)
     return float(value)
+
+
+def _element_length(value: Any, sections: Sequence["Section"]) -> float:
+    """A plausible element length [m] that lumps ``sections`` into at most ``MAX_ELEMENTS`` elements."""
+    element_length = _positive("element_length", value, limits="element_length")
+    elements = sum(math.ceil(sec.length / element_length - 1e-9) for sec in sections)
+    if elements > MAX_ELEMENTS:
+        raise StringSpecError(f"element_length {element_length:g} m makes {elements} elements of a "
+                              f"{sum(sec.length for sec in sections):g} m string; at most {MAX_ELEMENTS} "
+                              f"(a body each)")
+    return element_length
+
+
+def _plausible(key: str, value: float, limits: str) -> None:
+    lo, hi, unit = PLAUSIBLE[limits]
+    if not lo <= value <= hi:
+        raise StringSpecError(f"{key} = {value:g} {unit} is outside the plausible range [{lo:g}, {hi:g}] {unit}")
 
 
 def _mapping(key: str, value: Any, known: Sequence[str]) -> Mapping:
@@ -245,44 +295,53 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
                 raise StringSpecError(f"{key}: missing key {k!r}")
         if s["kind"] not in SECTION_KINDS:
             raise StringSpecError(f"{key}.kind must be one of {SECTION_KINDS}, got {s['kind']!r}")
-        vals = {k: _positive(f"{key}.{k}", s[k], allow_zero=(k == "inner_diameter"))
+        vals = {k: _positive(f"{key}.{k}", s[k], allow_zero=(k == "inner_diameter"), limits=k)
                 for k in s if k != "kind"}
         if vals["inner_diameter"] >= vals["outer_diameter"]:
-            raise StringSpecError(f"{key}.inner_diameter ({vals['inner_diameter']}) must be below "
-                                  f"outer_diameter ({vals['outer_diameter']})")
-        if vals.get("tool_joint_factor", 1.0) < 1.0:
-            raise StringSpecError(f"{key}.tool_joint_factor must be >= 1, got {vals['tool_joint_factor']}")
+            raise StringSpecError(f"{key}.inner_diameter ({vals['inner_diameter']} m) must be below "
+                                  f"outer_diameter ({vals['outer_diameter']} m)")
+        _plausible(f"{key} wall thickness", (vals["outer_diameter"] - vals["inner_diameter"]) / 2, "wall_thickness")
         sections.append(Section(kind=s["kind"], **vals))
     bit = _mapping("bit", top["bit"], ("radius", "inertia"))
     if "radius" not in bit:
         raise StringSpecError("bit: missing key 'radius'")
     damping = _mapping("damping", top.get("damping", {}), ("ratio",))
-    ratio = _positive("damping.ratio", damping.get("ratio", 0.0), allow_zero=True)
-    if ratio >= 1:
-        raise StringSpecError(f"damping.ratio must be below 1, got {ratio}")
+    ratio = _positive("damping.ratio", damping.get("ratio", 0.0), allow_zero=True, limits="damping.ratio")
     rock = _mapping("bit_rock", top.get("bit_rock", {}), [f.name for f in BitRock.__dataclass_fields__.values()])
     rock_vals = {k: _positive(f"bit_rock.{k}", v, allow_zero=k in ("weight_on_bit", "bit_viscous_damping",
-                                                                   "coulomb_friction_coefficient"))
+                                                                   "coulomb_friction_coefficient"),
+                              limits=f"bit_rock.{k}")
                  for k, v in rock.items()}
     name = top["name"]
     if not isinstance(name, str) or not name:
         raise StringSpecError(f"name must be a non-empty string, got {name!r}")
     survey = _survey(top.get("survey", []))
+    length = sum(sec.length for sec in sections)
+    if survey and survey[-1][0] < length - 1e-6:
+        raise StringSpecError(f"survey ends at {survey[-1][0]:g} m measured depth, above the bit at {length:g} m: "
+                              f"it must reach the bit")
     side = None
     if "side_friction" in top:
         raw = _mapping("side_friction", top["side_friction"],
                        [f.name for f in SideFriction.__dataclass_fields__.values()])
         side = SideFriction(**{k: _positive(f"side_friction.{k}", v, allow_zero=k != "regularisation_speed"
-                                            and k != "stribeck_speed") for k, v in raw.items()})
+                                            and k != "stribeck_speed", limits=f"side_friction.{k}")
+                               for k, v in raw.items()})
         if side.kinetic_coefficient > side.static_coefficient:
             raise StringSpecError("side_friction.kinetic_coefficient must not exceed static_coefficient")
+        denser = [i for i, sec in enumerate(sections) if sec.density <= side.mud_density]
+        if denser:
+            raise StringSpecError(f"side_friction.mud_density {side.mud_density:g} kg/m^3 is not below the density of "
+                                  f"sections{denser} ({sections[denser[0]].density:g} kg/m^3): the string would float")
+    element_length = _element_length(top["element_length"], sections)
     return StringSpec(
         survey=survey, side_friction=side,
-        name=name, top_drive_inertia=_positive("top_drive.inertia", td["inertia"]),
-        top_drive_damping=_positive("top_drive.viscous_damping", td.get("viscous_damping", 0.0), True),
-        sections=tuple(sections), bit_radius=_positive("bit.radius", bit["radius"]),
-        bit_inertia=_positive("bit.inertia", bit.get("inertia", 0.0), True),
-        element_length=_positive("element_length", top["element_length"]), damping_ratio=ratio,
+        name=name, top_drive_inertia=_positive("top_drive.inertia", td["inertia"], limits="top_drive.inertia"),
+        top_drive_damping=_positive("top_drive.viscous_damping", td.get("viscous_damping", 0.0), True,
+                                    limits="top_drive.viscous_damping"),
+        sections=tuple(sections), bit_radius=_positive("bit.radius", bit["radius"], limits="bit.radius"),
+        bit_inertia=_positive("bit.inertia", bit.get("inertia", 0.0), True, limits="bit.inertia"),
+        element_length=element_length, damping_ratio=ratio,
         bit_rock=BitRock(**rock_vals))
 
 
@@ -293,10 +352,8 @@ def _survey(raw: Any) -> tuple[tuple[float, float], ...]:
     for i, st in enumerate(raw):
         if not isinstance(st, (list, tuple)) or len(st) != 2:
             raise StringSpecError(f"survey[{i}] must be [measured_depth, inclination_deg], got {st!r}")
-        md = _positive(f"survey[{i}][0]", st[0], allow_zero=True)
-        inc = _positive(f"survey[{i}][1]", st[1], allow_zero=True)
-        if inc > 180:
-            raise StringSpecError(f"survey[{i}][1]: inclination {inc} deg must be <= 180")
+        md = _positive(f"survey[{i}][0]", st[0], allow_zero=True, limits="survey.measured_depth")
+        inc = _positive(f"survey[{i}][1]", st[1], allow_zero=True, limits="survey.inclination")
         if out and md <= out[-1][0]:
             raise StringSpecError(f"survey[{i}][0]: measured depths must increase, got {md} after {out[-1][0]}")
         out.append((md, inc))
@@ -429,8 +486,7 @@ def is_string_source(source: str | Path) -> bool:
     if not path.suffix:
         return (STRING_DIR / f"{source}.yaml").exists() and not (PRESET_DIR / f"{source}.yaml").exists()
     try:
-        import yaml
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml_text(path.read_text(encoding="utf-8"))
     except Exception:  # noqa: BLE001 - unreadable: load_parameters reports it
         return False
     return isinstance(data, Mapping) and "sections" in data

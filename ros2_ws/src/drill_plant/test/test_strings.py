@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from drill_plant.strings import (Section, StringSpecError, available_strings, load_string, lump,
+from drill_plant.strings import (PLAUSIBLE, Section, StringSpecError, available_strings, load_string, lump,
                                  natural_frequencies, spec_from_dict, two_section_frequencies)
 
 PIPE = {"kind": "drill_pipe", "outer_diameter": 0.127, "inner_diameter": 0.1086}
@@ -111,7 +111,7 @@ def test_shipped_strings_load():
     (lambda d: d["sections"][0].update(length=-1.0), r"sections\[0\].length must be"),
     (lambda d: d["sections"][0].update(kind="casing"), r"sections\[0\].kind must be one of"),
     (lambda d: d["sections"][0].update(colour="red"), r"sections\[0\]: unknown key"),
-    (lambda d: d.update(damping={"ratio": 1.5}), "damping.ratio must be below 1"),
+    (lambda d: d.update(damping={"ratio": 1.5}), r"damping.ratio = 1.5 - is outside the plausible range \[0, 0.99\]"),
     (lambda d: d.update(sections=[]), "sections must be a non-empty list"),
     (lambda d: d["top_drive"].update(inertia="heavy"), "top_drive.inertia must be a finite number"),
     (lambda d: d.update(bit_rock={"mu": 0.3}), "bit_rock: unknown key"),
@@ -209,3 +209,49 @@ def test_a_new_element_length_lumps_the_string_again_and_keeps_the_rest():
     assert coarse.weight_on_bit == 80e3 and coarse.string == "well_a"
     back = coarse.replace(element_length=10.0)  # the file's own length
     assert back.to_dict() == {**p.to_dict(), "element_length": 10.0}
+
+
+@pytest.mark.parametrize("change, match", [
+    (lambda d: d["sections"][0].update(outer_diameter=5.0, inner_diameter=4.276),
+     r"sections\[0\].outer_diameter = 5 m is outside the plausible range \[0.02, 1\] m"),
+    (lambda d: d["sections"][0].update(inner_diameter=0.1265),
+     r"sections\[0\] wall thickness = 0.00025 m is outside the plausible range \[0.002, 0.5\] m"),
+    (lambda d: d["sections"][0].update(shear_modulus=1.0), r"shear_modulus = 1 Pa is outside"),
+    (lambda d: d["sections"][0].update(density=100.0), r"density = 100 kg/m\^3 is outside"),
+    (lambda d: d["sections"][0].update(tool_joint_factor=1e12), r"tool_joint_factor = 1e\+12 - is outside"),
+    (lambda d: d["bit"].update(radius=1000.0), r"bit.radius = 1000 m is outside"),
+    (lambda d: d.update(element_length=1e-6), r"element_length = 1e-06 m is outside"),
+    (lambda d: d.update(element_length=1.0, sections=[{**PIPE, "length": 5000.0}]),
+     r"element_length 1 m makes 5000 elements of a 5000 m string; at most 2000"),
+    (lambda d: d.update(bit_rock={"friction_decay_rate": 3.0}), r"friction_decay_rate = 3 - is outside .* \[0.01, 1\]"),
+    (lambda d: d.update(bit_rock={"weight_on_bit": 1e300}), r"weight_on_bit = 1e\+300 N is outside"),
+    (lambda d: d.update(survey=[[0.0, 0.0], [50.0, 10.0]]),
+     r"survey ends at 50 m measured depth, above the bit at 100 m: it must reach the bit"),
+    (lambda d: d.update(side_friction={"mud_density": 2400.0}, sections=[{**PIPE, "length": 100.0, "density": 2300.0}]),
+     r"mud_density 2400 kg/m\^3 is not below the density of sections\[0\]"),
+])
+def test_implausible_inputs_are_refused_with_their_unit(change, match):
+    d = {"name": "t", "top_drive": {"inertia": 2900.0}, "sections": [{**PIPE, "length": 100.0}],
+         "bit": {"radius": 0.108}, "element_length": 10.0}
+    change(d)
+    with pytest.raises(StringSpecError, match=match):
+        spec_from_dict(d)
+
+
+def test_string_files_read_numbers_as_every_yaml_file_does(tmp_path):
+    f = tmp_path / "s.yaml"
+    f.write_text("name: t\ntop_drive: {inertia: 2900.0}\nbit: {radius: 0.108}\nelement_length: 10.0\n"
+                 "sections:\n  - {kind: drill_pipe, length: 100.0, outer_diameter: 0.127, inner_diameter: 0.1086,"
+                 " shear_modulus: 79.3e9, density: 7850.0}\n")
+    assert load_string(f).sections[0].shear_modulus == 79.3e9
+
+
+def test_the_documented_ranges_are_the_validated_ones():
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parents[4] / "docs" / "string_files.md").read_text()
+    rows = {}
+    for line in doc.splitlines():
+        cells = [c.strip().strip("`") for c in line.strip().strip("|").split("|")]
+        if len(cells) == 4 and cells[0] in PLAUSIBLE:
+            rows[cells[0]] = (float(cells[1]), float(cells[2]), cells[3])
+    assert rows == PLAUSIBLE
