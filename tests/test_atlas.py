@@ -1,6 +1,7 @@
 """The robustness atlas as a user runs it: on a Dask LocalCluster, resumable, reproducible."""
 import csv
 import json
+import os
 import subprocess
 
 import pytest
@@ -130,3 +131,93 @@ def _listening_beyond_loopback(pids):
             if state == "0A" and inode in inodes and not local.startswith(("0100007F:", "00000000000000000000000001000000:")):
                 bad.append(local)
     return bad
+
+
+def _atlas_cli(*args, timeout=120):
+    return subprocess.run([str(find_executable("drill_bringup", "atlas")), *args], capture_output=True, text=True,
+                          env=node_env(), timeout=timeout)
+
+
+def test_a_resume_recomputes_every_chunk_that_is_not_what_it_was_sealed_as(two_workers, tmp_path):
+    out2, _ = two_workers
+    spec = parse_spec(TINY)
+    assert run_atlas(spec, tmp_path, workers=1, chunk_size=3, progress=False, stop_after=5) == {}
+    chunks = sorted((tmp_path / "chunks").glob("chunk_*.csv"))
+    assert len(chunks) == 5
+    text = [c.read_text() for c in chunks]
+    chunks[0].write_text(text[0][: len(text[0]) // 2])          # cut mid-line
+    chunks[1].write_text(text[1].splitlines()[0] + "\n")         # header only
+    chunks[2].write_text(text[3])                                # another chunk copied over it
+    chunks[3].write_text("")                                     # empty
+    (tmp_path / "chunks" / chunks[4].name.replace(".csv", ".seal")).write_text("garbage")  # a broken seal
+    run_atlas(spec, tmp_path, workers=1, chunk_size=3, progress=False, resume=True)
+    assert _csv(tmp_path) == _csv(out2), "a resumed atlas over damaged chunks differs from an uninterrupted one"
+
+
+def test_a_resume_over_a_changed_base_or_a_corrupt_marker_is_refused_in_one_line(tmp_path):
+    out = tmp_path / "out"
+    spec = {**TINY, "grid": {"target_speed": [4.0]}, "uncertainty": {"samples": 1}}
+    assert run_atlas(parse_spec(spec), out, workers=1, chunk_size=3, progress=False, stop_after=1) == {}
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump({**spec, "base": "fig11_smc3"}))
+    p = _atlas_cli(str(changed), "--out", str(out), "--resume", "--no-figures")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "another spec, base scenario" in p.stderr, p.stderr
+    (out / "atlas_spec.json").write_text("{not json")
+    p = _atlas_cli(str(changed), "--out", str(out), "--resume", "--no-figures")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "not an atlas marker" in p.stderr, p.stderr
+
+
+def test_an_unreachable_scheduler_and_bad_option_combinations_are_one_line_exit_2(tmp_path):
+    p = _atlas_cli("nominal", "--out", str(tmp_path / "a"), "--scheduler", "tcp://127.0.0.1:9")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "cannot reach the Dask scheduler" in p.stderr, \
+        p.stderr[-800:]
+    p = _atlas_cli("nominal", "--out", str(tmp_path / "b"), "--samples", "5")
+    assert p.returncode == 2 and "--samples needs an uncertainty: section" in p.stderr, p.stderr
+    p = _atlas_cli("nominal", "--out", str(tmp_path / "c"), "--workers", "2", "--scheduler", "tcp://127.0.0.1:9")
+    assert p.returncode == 2 and "--workers sizes the local cluster" in p.stderr, p.stderr
+    assert not any((tmp_path / d).exists() for d in "abc")
+
+
+def test_a_task_carries_everything_a_worker_needs(tmp_path):
+    """A worker that cannot read the client's files (they are gone) runs the atlas of a spec whose
+    base scenario and preset are files of the client's."""
+    import shutil
+    import socket
+
+    from drill_bringup import processes
+    from drill_bringup.atlas_spec import load_spec
+    from drill_plant.parameters import PRESET_DIR
+    client_files = tmp_path / "client"
+    client_files.mkdir()
+    shutil.copy(PRESET_DIR / "liu.yaml", client_files / "my_string.yaml")
+    base = yaml.safe_load(open(find_scenario("fig9_smc3")))
+    base["plant"]["preset"] = str(client_files / "my_string.yaml")
+    (client_files / "base.yaml").write_text(yaml.safe_dump(base))
+    (client_files / "spec.yaml").write_text(yaml.safe_dump({"name": "far", "base": "base.yaml",
+                                                            "controllers": ["smc3"],
+                                                            "grid": {"target_speed": [3.0, 4.0]}}))
+    cwd = os.getcwd()
+    os.chdir(client_files)  # the spec names its base relative to where the client runs
+    try:
+        spec = load_spec("spec.yaml")
+    finally:
+        os.chdir(cwd)
+    shutil.rmtree(client_files)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    with processes.Group(tmp_path / "logs") as g:
+        g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                       "--dashboard-address", "127.0.0.1:0")
+        g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers", "1",
+                       "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
+        summary = run_atlas(spec, tmp_path / "out", scheduler=addr, chunk_size=1, progress=False)
+    assert summary["runs"] == 2
+    local = run_atlas(spec, tmp_path / "local", workers=1, chunk_size=1, progress=False)
+    assert local["runs"] == 2 and _csv(tmp_path / "out") == _csv(tmp_path / "local")
+
+
+def find_scenario(name):
+    from drill_bringup.scenario import SCENARIO_DIR
+    return SCENARIO_DIR / f"{name}.yaml"

@@ -247,3 +247,30 @@ def test_two_sigints_50_ms_apart_never_cost_the_recorder_its_bag(tmp_path):
                              str(next(bag.glob("*.mcap")))], capture_output=True, text=True, timeout=120)
     text = " ".join(doctor.stdout.split())
     assert doctor.returncode == 0 and not re.search(r"[1-9]\d* errors?\b", text), text[-800:]
+
+
+def test_requests_at_absurd_times_are_refused_and_the_plant_lives_on(tmp_path):
+    from drill_msgs.srv import SetWeightOnBit, SwitchController
+    lis = _listener()
+    try:
+        with Graph(tmp_path) as g:
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0")
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 20, 30, "the loop running")
+            for t in (float("inf"), float("-inf"), float("nan"), 1e300):
+                res = lis.call(SetWeightOnBit, "/drill/set_weight_on_bit",
+                               SetWeightOnBit.Request(weight_on_bit=40000.0, at_time=t))
+                assert not res.ok and "at_time" in res.message, (t, res.message)
+                res = lis.call(SwitchController, "/drill/switch_controller",
+                               SwitchController.Request(activate_controller="constant", activate_at=t))
+                assert not res.ok and "activate_at" in res.message, (t, res.message)
+            for w in (float("nan"), -1.0, 1e300):
+                res = lis.call(SetWeightOnBit, "/drill/set_weight_on_bit",
+                               SetWeightOnBit.Request(weight_on_bit=w, at_time=0.0))
+                assert not res.ok and "weight on bit" in res.message, (w, res.message)
+            n = len(lis.get("/drill/state"))
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > n + 20, 10, "20 more states")
+            assert plant.poll() is None, "a request killed the plant"
+            assert all(m.weight_on_bit == 30000.0 for m in lis.get("/drill/state"))
+    finally:
+        lis.close()

@@ -70,25 +70,37 @@ def test_benchmark_smoke_run(tmp_path):
     assert "[bench] live:" in out.stderr and "\r" not in out.stderr
 
 
+def _lockstep_bag(folder, seconds=3.0, rate=100):
+    """A bag as the recorder writes a lockstep run (simulated log times), with a parameter event."""
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from drill_bringup.bag import BagWriter
+    from drill_bringup.recorder_node import REPLAY_QOS, TOPICS, qos_yaml
+    from drill_plant.timebase import to_stamp
+    w = BagWriter(folder, metadata={"log_time": "simulated"})
+    for topic in ("/drill/state", "/clock", "/parameter_events"):
+        w.add_topic(topic, TOPICS[topic][1], qos_yaml(REPLAY_QOS[topic]))
+    stored = []
+    for k in range(int(seconds * rate) + 1):
+        t = k / rate
+        m = DrillState(sequence=k, bit_speed=float(k))
+        m.header.stamp = to_stamp(t)
+        data = serialize_message(m)
+        stored.append(data)
+        w.write("/clock", serialize_message(Clock(clock=m.header.stamp)), round(t * 1e9))
+        w.write("/drill/state", data, round(t * 1e9))
+        if k == 10:
+            w.write("/parameter_events", serialize_message(ParameterEvent(node="/smc3")), round(t * 1e9))
+    w.close()
+    return stored
+
+
 def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_topics(tmp_path):
     from rcl_interfaces.msg import ParameterEvent
     from rclpy.qos import DurabilityPolicy
-    from mcap.reader import make_reader
-    from drill_bringup.bag import mcap_file
     bag = tmp_path / "run"
-    with Graph(tmp_path / "rec") as g:  # a 3 s lockstep run, recorded (parameter events included)
-        rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
-        g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=3300.0")
-        plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                        "-p", "duration:=3.0", "-p", "initial_torque:=3300.0", "-p", "recorder:=drill_recorder")
-        assert plant.wait(60) == 0
-        from drill_bringup import processes
-        assert processes.stop(rec) == 0
-    with open(mcap_file(bag), "rb") as f:
-        stored = [m.data for _s, ch, m in make_reader(f).iter_messages(topics=["/drill/state"], log_time_order=True)]
-        f.seek(0)
-        recorded_events = sum(1 for _ in make_reader(f).iter_messages(topics=["/parameter_events"]))
-    assert len(stored) == 301 and recorded_events > 0
+    stored = _lockstep_bag(bag)
     lis = Listener({})
     raw = []
     lis.node.create_subscription(DrillState, "/drill/state", lambda data: raw.append((time.monotonic(), data)),
@@ -100,13 +112,12 @@ def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_
             p = g.start("replay", "drill_bringup", "replay", str(bag), "--rate", "1", "--wait-subscribers", "1")
             lis.wait_for(lambda: lis.node.get_publishers_info_by_topic("/drill/state"), 30, "the replay's writer")
             offered = lis.node.get_publishers_info_by_topic("/drill/state")[0].qos_profile
-            assert p.wait(60) == 0
-        lis.wait_for(lambda: len(raw) >= 301, 10, "every replayed state")
+            assert p.wait(60) == 0, g.log("replay")
+        lis.wait_for(lambda: len(raw) >= len(stored), 10, "every replayed state")
     finally:
         lis.close()
     assert offered.durability == DurabilityPolicy.VOLATILE
     assert [d for _t, d in raw] == stored, "the replayed bytes are not the stored bytes"
     took = raw[-1][0] - raw[0][0]
     assert took == pytest.approx(3.0, rel=0.05), f"3 s of simulated time replayed in {took:.2f} s at --rate 1"
-    assert not [n for n in events if n != "/drill_replay" and n != "/test_listener"], \
-        f"recorded parameter events replayed into the graph: {set(events)}"
+    assert "/smc3" not in events, "a recorded parameter event was replayed into the graph"

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import json
 import math
@@ -36,7 +37,7 @@ from drill_controller.registry import make_law
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.progress import Progress
 
-from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec, parse_spec
+from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec
 from .provenance import git_revision, machine
 
 WINDOW = 20.0
@@ -46,7 +47,19 @@ DEFAULT_CHUNK = 50
 
 
 class AtlasRunError(RuntimeError):
-    """An atlas could not run (no workers, a scheduler out of reach); the message says why."""
+    """An atlas could not run (no workers, a task failed on every retry); the message says why."""
+
+
+class AtlasUnreachable(AtlasRunError):
+    """The scheduler named by ``--scheduler`` cannot be reached (exit 2: a bad argument)."""
+
+
+#: wall time to connect to a running scheduler [s]
+SCHEDULER_TIMEOUT = 10.0
+#: times a task is run again when the worker running it is lost
+TASK_RETRIES = 3
+#: wall time without any worker before an atlas gives up [s]
+WORKER_TIMEOUT = 60.0
 
 
 # -- one run ---------------------------------------------------------------------
@@ -105,9 +118,11 @@ def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunRe
     return [res for res, _t, _s in _simulate(spec, runs)]
 
 
-def run_chunk(spec_source: dict[str, Any], runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """A Dask task: the rows of a chunk of runs (all of one string size), through one batch."""
-    spec = parse_spec(spec_source, spec_source.get("name", "spec"))
+def run_chunk(spec: AtlasSpec, runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A Dask task: the rows of a chunk of runs (all of one string size), through one batch.
+
+    ``spec`` is the client's parsed spec, presets included: a worker reads no file of the client's.
+    """
     return [run_row(spec, r, *out) for r, out in zip(runs, _simulate(spec, runs))]
 
 
@@ -139,16 +154,50 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def write_rows(path: Path, columns: list[str], rows: Iterable[dict[str, Any]]) -> None:
-    """CSV written whole to a temporary file, then renamed: a chunk file is complete or absent."""
+def write_rows(path: Path, columns: list[str], rows: Iterable[dict[str, Any]]) -> str:
+    """CSV written whole to a temporary file, then renamed: a chunk file is complete or absent.
+
+    Returns the SHA-256 of what was written.
+    """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
     for r in rows:
         w.writerow([_fmt(r.get(c)) for c in columns])
+    data = buf.getvalue().encode()
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(buf.getvalue())
+    tmp.write_bytes(data)
     os.replace(tmp, path)
+    return hashlib.sha256(data).hexdigest()
+
+
+def write_chunk(cdir: Path, index: int, columns: list[str], runs: list[dict[str, Any]],
+                rows: list[dict[str, Any]]) -> None:
+    """A chunk's rows, then its seal (row count, run ids, SHA-256): a resume trusts a chunk only
+    when the file matches its seal and the seal the runs the spec gives the chunk."""
+    if [int(r["run_id"]) for r in rows] != [r["run_id"] for r in runs]:
+        raise AtlasRunError(f"chunk {index}: a task returned runs {[r['run_id'] for r in rows][:5]}..., "
+                            f"expected {[r['run_id'] for r in runs][:5]}...")
+    digest = write_rows(cdir / f"chunk_{index:05d}.csv", columns, rows)
+    seal = {"rows": len(rows), "run_ids": [r["run_id"] for r in runs], "sha256": digest}
+    tmp = cdir / f"chunk_{index:05d}.seal.tmp"
+    tmp.write_text(json.dumps(seal))
+    os.replace(tmp, cdir / f"chunk_{index:05d}.seal")
+
+
+def chunk_is_sound(cdir: Path, index: int, runs: list[dict[str, Any]], columns: list[str]) -> bool:
+    """The chunk file is there, equals its seal, and holds exactly ``runs`` with ``columns``."""
+    path, seal_path = cdir / f"chunk_{index:05d}.csv", cdir / f"chunk_{index:05d}.seal"
+    try:
+        seal = json.loads(seal_path.read_text())
+        data = path.read_bytes()
+        if hashlib.sha256(data).hexdigest() != seal["sha256"] or seal["run_ids"] != [r["run_id"] for r in runs]:
+            return False
+        rows = list(csv.DictReader(io.StringIO(data.decode())))
+        return len(rows) == seal["rows"] == len(runs) and [int(r["run_id"]) for r in rows] == seal["run_ids"] \
+            and bool(rows) and list(rows[0]) == columns
+    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
+        return False
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:
@@ -194,7 +243,11 @@ def summary(spec: AtlasSpec, rows: list[dict[str, str]]) -> dict[str, Any]:
 def _client(workers: int | None, scheduler: str | None):
     from distributed import Client, LocalCluster
     if scheduler:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise AtlasUnreachable(f"cannot reach the Dask scheduler {scheduler!r} within "
+                                   f"{SCHEDULER_TIMEOUT:g} s: {exc}") from None
     n = workers or os.cpu_count() or 1
     # loopback only: the cluster's scheduler and workers never listen beyond this machine
     # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
@@ -202,6 +255,29 @@ def _client(workers: int | None, scheduler: str | None):
                            dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
                            silence_logs=40)
     return Client(cluster), cluster
+
+
+def _completed(client, futures: dict, scheduler: str | None):
+    """Futures as they finish; AtlasRunError once no worker has been connected for WORKER_TIMEOUT
+    (a lost worker's task is retried on another, but with none left nothing would ever finish)."""
+    from distributed import wait
+    pending, alone_since = set(futures), None
+    while pending:
+        done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+        yield from done
+        try:
+            workers = len(client.scheduler_info().get("workers", {}))
+        except (OSError, TimeoutError) as exc:
+            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'}: {exc}; "
+                                f"--resume finishes the atlas") from None
+        if workers:
+            alone_since = None
+        elif alone_since is None:
+            alone_since = time.monotonic()
+        elif time.monotonic() - alone_since > WORKER_TIMEOUT:
+            raise AtlasRunError(f"no Dask worker connected to {scheduler or 'the local cluster'} for "
+                                f"{WORKER_TIMEOUT:g} s with {len(pending)} chunk(s) to go; --resume finishes "
+                                f"the atlas")
 
 
 def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler: str | None = None,
@@ -220,31 +296,47 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
     if resume:
         if not marker.exists():
             raise AtlasSpecError(f"--resume: {out} holds no atlas to resume")
-        prev = json.loads(marker.read_text())
-        if prev.get("digest") != spec.digest() or prev.get("chunk_size") != chunk_size:
-            raise AtlasSpecError(f"--resume: {out} holds an atlas of another spec or chunk size")
-    else:
-        if cdir.exists():
-            shutil.rmtree(cdir)
+        try:
+            prev = json.loads(marker.read_text())
+        except (OSError, ValueError) as exc:
+            raise AtlasSpecError(f"--resume: {marker} is not an atlas marker ({exc}); start afresh without --resume")
+        if not isinstance(prev, dict) or prev.get("digest") != spec.digest() or prev.get("chunk_size") != chunk_size:
+            raise AtlasSpecError(f"--resume: {out} holds an atlas of another spec, base scenario, preset, code "
+                                 f"version or chunk size (digest {prev.get('digest') if isinstance(prev, dict) else None}"
+                                 f", now {spec.digest()}); start afresh without --resume")
+    # a chunk is trusted only when it matches its seal; anything else is computed again
+    todo = [i for i in range(len(chunks)) if not (resume and chunk_is_sound(cdir, i, chunks[i], columns))]
+    # the scheduler is reached before anything is written: an unreachable one leaves no folder behind
+    client, cluster = _client(workers, scheduler) if todo else (None, None)
+    if not resume and cdir.exists():
+        shutil.rmtree(cdir)
     cdir.mkdir(parents=True, exist_ok=True)
     marker.write_text(json.dumps({"digest": spec.digest(), "chunk_size": chunk_size, "spec": spec.source},
                                  indent=1, default=str))
-    todo = [i for i in range(len(chunks)) if not (cdir / f"chunk_{i:05d}.csv").exists()]
+    for i in todo:
+        for suffix in (".csv", ".seal"):
+            (cdir / f"chunk_{i:05d}{suffix}").unlink(missing_ok=True)
     done_runs = sum(len(c) for i, c in enumerate(chunks) if i not in set(todo))
     bar = Progress("atlas", len(runs), "runs", done_runs) if progress else None
     written = 0
     if todo:
-        client, cluster = _client(workers, scheduler)
         try:
-            from distributed import as_completed
             try:
                 client.wait_for_workers(1, timeout=120)
             except (TimeoutError, OSError) as exc:
                 raise AtlasRunError(f"no Dask worker joined {scheduler or 'the local cluster'} within 120 s") from exc
-            futures = {client.submit(run_chunk, spec.source, chunks[i], pure=False): i for i in todo}
-            for fut in as_completed(futures):
+            # the spec is sent once (scattered), each task names its chunk; a lost worker's task runs again
+            spec_future = client.scatter(spec, broadcast=True)
+            futures = {client.submit(run_chunk, spec_future, chunks[i], pure=False, retries=TASK_RETRIES): i
+                       for i in todo}
+            for fut in _completed(client, futures, scheduler):
                 i = futures[fut]
-                write_rows(cdir / f"chunk_{i:05d}.csv", columns, fut.result())
+                try:
+                    rows = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a task that failed on every retry
+                    raise AtlasRunError(f"chunk {i} failed after {TASK_RETRIES} retries: "
+                                        f"{type(exc).__name__}: {exc}") from None
+                write_chunk(cdir, i, columns, chunks[i], rows)
                 written += 1
                 if bar:
                     bar.advance(len(chunks[i]))
@@ -282,6 +374,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers is not None and args.workers < 1 or args.chunk_size < 1:
         print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)
         return 2
+    if args.workers is not None and args.scheduler:
+        print("atlas: --workers sizes the local cluster; with --scheduler the scheduler's workers run the tasks",
+              file=sys.stderr)
+        return 2
+    if args.samples is not None and args.samples < 0:
+        print(f"atlas: --samples must be >= 0, got {args.samples}", file=sys.stderr)
+        return 2
     try:
         spec = load_spec(args.spec, args.samples)
         out = Path(args.out)
@@ -289,8 +388,15 @@ def main(argv: list[str] | None = None) -> int:
     except AtlasSpecError as exc:
         print(f"atlas: {exc}", file=sys.stderr)
         return 2
+    except AtlasUnreachable as exc:
+        print(f"atlas: {exc}", file=sys.stderr)
+        return 2
     except AtlasRunError as exc:
         print(f"atlas: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a full disk, a folder that cannot be written
+        print(f"atlas: cannot write {exc.filename or args.out}: {exc.strerror or exc}; the chunks written so far "
+              f"stay, --resume finishes the atlas", file=sys.stderr)
         return 1
     if not args.no_figures:
         from .atlas_figures import make_figures

@@ -76,6 +76,8 @@ class AtlasSpec:
     bounds_scale: float = 1.0
     relative: dict[str, float] = field(default_factory=dict)
     source: dict[str, Any] = field(default_factory=dict)
+    #: every preset the spec uses, read once by the client: a task carries them (no file access)
+    presets: dict[str, DrillStringParameters] = field(default_factory=dict)
 
     @property
     def grid_keys(self) -> list[str]:
@@ -87,8 +89,12 @@ class AtlasSpec:
         return [dict(zip(keys, values)) for values in itertools.product(*(self.grid[k] for k in keys))]
 
     def digest(self) -> str:
-        """Hash of the spec as given (a resumed atlas must have the same)."""
-        return hashlib.sha256(json.dumps(self.source, sort_keys=True, default=str).encode()).hexdigest()[:16]
+        """Hash of everything a run's result depends on: the spec as given, the base scenario and
+        the presets as read, and the code (a resumed atlas must have the same)."""
+        content = {"spec": self.source, "base": dataclasses.asdict(self.base),
+                   "presets": {k: dataclasses.asdict(v) for k, v in sorted(self.presets.items())},
+                   "code": code_digest()}
+        return hashlib.sha256(json.dumps(content, sort_keys=True, default=repr).encode()).hexdigest()[:16]
 
     def sampled_parameters(self) -> list[str]:
         if not self.samples:
@@ -130,7 +136,8 @@ class AtlasSpec:
         overrides = dict(self.base.plant_overrides)
         overrides.update({k: v for k, v in cell.items() if k in PLANT_FIELDS})
         overrides.update(drawn or {})
-        preset = _preset(cell.get("preset", self.base.preset))
+        name = cell.get("preset", self.base.preset)
+        preset = self.presets[name] if name in self.presets else _preset(name)
         return preset.replace(**overrides) if overrides else preset
 
     def law_spec(self, controller: str, cell: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
@@ -148,6 +155,21 @@ class AtlasSpec:
             if key in known and key not in PLANT_FIELDS | DRIVE_KEYS | {"preset"}:
                 params[key] = value
         return spec["law"], params
+
+
+@functools.lru_cache(maxsize=None)
+def code_digest() -> str:
+    """Hash of the source of the packages an atlas run executes (physics, laws, metrics, atlas)."""
+    import drill_controller
+    import drill_plant
+    h = hashlib.sha256()
+    folders = [Path(drill_plant.__file__).parent, Path(drill_controller.__file__).parent]
+    files = [f for d in folders for f in sorted(d.rglob("*")) if f.suffix in (".py", ".c", ".h", ".yaml")]
+    files += [Path(__file__).parent / n for n in ("atlas.py", "atlas_spec.py", "scenario.py")]
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 @functools.lru_cache(maxsize=None)
@@ -247,8 +269,12 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
             raise AtlasSpecError(f"{source}: uncertainty.relative.{k}: not a plant parameter")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0 <= v < 1):
             raise AtlasSpecError(f"{source}: uncertainty.relative.{k} must be in [0, 1), got {v!r}")
+    try:
+        presets = {name: _preset(name) for name in {base.preset, *grid.get("preset", [])}}
+    except ParameterError as exc:
+        raise AtlasSpecError(f"{source}: {exc}") from exc
     spec = AtlasSpec(str(data.get("name") or Path(source).stem), base, controllers, grid, samples, seed,
-                     float(scale), {k: float(v) for k, v in relative.items()}, dict(data))
+                     float(scale), {k: float(v) for k, v in relative.items()}, dict(data), presets)
     # every cell must make a valid plant and valid laws (a bad combination fails here, not in a worker)
     for cell in spec.cells():
         try:
@@ -267,6 +293,9 @@ def load_spec(path: str | Path, samples: int | None = None) -> AtlasSpec:
     ``samples`` overrides ``uncertainty.samples`` (a larger or smaller study of the same spec).
     """
     data, path = read_yaml(path, "atlas spec", AtlasSpecError, ATLAS_DIR)
-    if samples is not None and isinstance(data, Mapping) and isinstance(data.get("uncertainty"), Mapping):
+    if samples is not None:
+        if not (isinstance(data, Mapping) and isinstance(data.get("uncertainty"), Mapping)):
+            raise AtlasSpecError(f"{path}: --samples needs an uncertainty: section in the spec "
+                                 f"(it says which parameters to draw)")
         data = {**data, "uncertainty": {**data["uncertainty"], "samples": samples}}
     return parse_spec(data, str(path))

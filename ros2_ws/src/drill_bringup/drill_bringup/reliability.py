@@ -351,11 +351,11 @@ def flood_from_inactive(work: Path) -> Outcome:
     from drill_plant.qos import LATCHED_QOS, WATCH_QOS
     from .listener import Listener
     o = Outcome("5", "an inactive controller floods 20,000 commands (realtime 100 Hz, fallback zero)",
-                "the active controller's commands get through: under 5 % of the states in fallback (before: "
-                "17 %; with the filter in the plant's reader 27 %; a busy machine alone costs a realtime loop "
-                "a few short watchdog episodes, so they are counted, not judged); the content filter keeps the flood "
-                "out of the plant's queue, but its DDS traffic still passes the plant's receive path "
-                "(the flooder runs at nice 19: on one host its CPU, not its traffic, would starve the loop)")
+                "the active controller's commands get through: no state in fallback (before the pacer: 17 % "
+                "with catch-up bursts; with the filter in the plant's reader 27 %); the content filter keeps the "
+                "flood out of the plant's queue, but its DDS traffic still passes the plant's receive path "
+                "(the flooder runs at nice 19: on one host its CPU, not its traffic, would starve the loop); "
+                "the plant's own overruns are counted and blame no one")
     lis = Listener({"/drill/state": (DrillState, WATCH_QOS), "/drill/run_status": (RunStatus, LATCHED_QOS)},
                    name="reliability_listener")
     try:
@@ -374,8 +374,9 @@ def flood_from_inactive(work: Path) -> Outcome:
         lis.close()
     c = json.loads(lis.get("/drill/run_status")[-1].counters)
     o.exit_code, o.fallback_steps = code, c.get("fallback_steps")
-    o.ok = code == 0 and c.get("fallback_steps", 999) < 0.05 * 801 and flood_alive and flooded
-    o.observed = f"20,000 commands flooded during the run: {flooded}; watchdog episodes {c.get('timeouts')}, fallback steps {c.get('fallback_steps')}, plant exit {code}"
+    o.ok = code == 0 and c.get("fallback_steps", 999) == 0 and flood_alive and flooded
+    o.observed = f"20,000 commands flooded during the run: {flooded}; watchdog episodes {c.get('timeouts')}, " \
+                 f"fallback steps {c.get('fallback_steps')}, overruns {c.get('overruns')}, plant exit {code}"
     return o
 
 
@@ -383,8 +384,8 @@ def realtime_start_waits(work: Path) -> Outcome:
     """Realtime plant started 2 s before its controller, with a recorder expected."""
     from drill_msgs.msg import DrillState
     o = Outcome("6", "realtime plant started 2 s before its controller, recorder expected",
-                "state 0 is recorded and answered: no state of the start-up (first 50) in fallback "
-                "(later fallbacks are a realtime load matter, counted in the observation)")
+                "state 0 is recorded and answered: no state of the run in fallback (the clock starts once state "
+                "0 is answered, and the plant's own overruns blame no one)")
     bag = work / "rt_start"
     with processes.Group(work / "rt_start_logs") as g:
         rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
@@ -398,12 +399,12 @@ def realtime_start_waits(work: Path) -> Outcome:
     st = _states(bag)
     c = _counters(bag)
     timed_out = [bool(m.faults & DrillState.FAULT_COMMAND_TIMEOUT) for m in st]
-    fallback, at_start = sum(timed_out), sum(timed_out[:50])
+    fallback = sum(timed_out)
     o.states_recorded, o.states_expected, o.exit_code, o.fallback_steps = len(st), 301, code, fallback
-    o.ok = code == 0 and rec_code == 0 and bool(st) and st[0].sequence == 0 and len(st) == 301 and at_start == 0
+    o.ok = code == 0 and rec_code == 0 and bool(st) and st[0].sequence == 0 and len(st) == 301 and fallback == 0
     o.observed = f"first recorded state {st[0].sequence if st else None}, {len(st)}/301 states, " \
-                 f"{at_start} of the first 50 in fallback ({fallback} in all, {c.get('timeouts')} watchdog " \
-                 f"episode(s)), plant exit {code}"
+                 f"{fallback} in fallback ({c.get('timeouts')} watchdog episode(s), {c.get('overruns')} " \
+                 f"overrun(s)), plant exit {code}"
     return o
 
 
@@ -901,19 +902,21 @@ def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: 
 
 GUARANTEES = """## The design behind the rows
 
-**Nothing recorded is lost silently.** Publishers of states, clock and commands keep 512 samples
-(`drill_plant.qos.STREAM_QOS`); a reliable KEEP_LAST writer drops a sample a reader has not
-acknowledged only once 512 newer ones exist. The recorder reports its progress on
+**Nothing recorded is lost silently.** The recorder reads the plant's durable record path
+(`/drill/record/{state,clock,torque_cmd}`: the bytes of every state and clock sample the plant
+publishes and of every command it receives; `drill_plant.qos.RECORD_STREAM_QOS`), whose writers keep
+512 samples; a reliable KEEP_LAST writer drops a sample a reader has not acknowledged only once 512
+newer ones exist. The live streams are volatile: no late joiner gets a burst of history. The recorder reports its progress on
 `/drill/recorder_status` at least every 16 states; a lockstep plant started with
 `recorder:=drill_recorder` (the scenario runner does this) never publishes more than
 `recorder_window` (64) states ahead of what the recorder has written with every answer (each state up
-to `answered_through_sequence` is recorded with its active controller's answer or a flagged timeout,
-so a controller whose writer matches the recorder late holds the run, and its durable history of
-512 reaches the recorder whenever the match completes), so it waits for a slow
+to `answered_through_sequence` is recorded with its active controller's answer or a flagged timeout;
+the record path's durable history of 512 reaches the recorder whenever its match completes, and a
+controller never needs to match the recorder at all), so it waits for a slow
 recorder instead of outrunning it (row "recorder frozen"), and fails with exit code 1 when the
 recorder makes no progress for `recorder_timeout` (row "recorder killed"). A recorder reports
-itself matched before the first state goes out (to the plant and to as many command publishers as
-the plant knows of), so the head of the run is recorded too. At the end the plant waits
+itself matched to the plant's record path before the first state goes out, so the head of the run
+is recorded too. At the end the plant waits
 until the recorder confirms the last state and its answer. The recorder checks every message: DDS
 publication sequence numbers per writer (a jump is a loss in transit), the state sequence (head,
 gaps, tail against the plant's final `RunStatus`), and in lockstep that every state has its
