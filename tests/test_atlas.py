@@ -83,23 +83,28 @@ def test_the_command_refuses_a_bad_spec_and_writes_nothing(tmp_path):
 
 def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path):
     """`--scheduler`: a `dask scheduler` and a `dask worker` started as processes (loopback only)."""
-    import socket
-
     from drill_bringup import processes
     out2, _ = two_workers
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    addr = f"tcp://127.0.0.1:{port}"
     with processes.Group(tmp_path / "logs") as g:
-        g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
-                       "--dashboard-address", "127.0.0.1:0")
-        g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers", "1",
-                       "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
+        addr = _scheduler_and_worker(g)
         run_atlas(parse_spec(TINY), tmp_path / "out", scheduler=addr, chunk_size=3, progress=False)
         listening = _listening_beyond_loopback({p.pid for p in g.procs.values()})
     assert _csv(tmp_path / "out") == _csv(out2)
     assert not listening, f"Dask processes listening beyond loopback: {listening}"
+
+
+def _scheduler_and_worker(g):
+    """A `dask scheduler` and one `dask worker` (loopback only) started in group ``g``; the address."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                   "--dashboard-address", "127.0.0.1:0")
+    g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers", "1",
+                   "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
+    return addr
 
 
 def _listening_beyond_loopback(pids):
@@ -182,7 +187,6 @@ def test_a_task_carries_everything_a_worker_needs(tmp_path):
     """A worker that cannot read the client's files (they are gone) runs the atlas of a spec whose
     base scenario and preset are files of the client's."""
     import shutil
-    import socket
 
     from drill_bringup import processes
     from drill_bringup.atlas_spec import load_spec
@@ -203,15 +207,8 @@ def test_a_task_carries_everything_a_worker_needs(tmp_path):
     finally:
         os.chdir(cwd)
     shutil.rmtree(client_files)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    addr = f"tcp://127.0.0.1:{port}"
     with processes.Group(tmp_path / "logs") as g:
-        g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
-                       "--dashboard-address", "127.0.0.1:0")
-        g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers", "1",
-                       "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
+        addr = _scheduler_and_worker(g)
         summary = run_atlas(spec, tmp_path / "out", scheduler=addr, chunk_size=1, progress=False)
     assert summary["runs"] == 2
     local = run_atlas(spec, tmp_path / "local", workers=1, chunk_size=1, progress=False)
