@@ -133,6 +133,36 @@ def _number(where: str, v: Any, minimum: float | None = None, strict: bool = Fal
     return float(v)
 
 
+#: shortest control period a scenario may ask for [s] (10 kHz), and most control steps of a run
+MIN_CONTROL_PERIOD = 1e-4
+MAX_STEPS = 100_000_000
+
+
+def _check_timeline(source: Any, timeline: list[TimelineEvent], duration: float, control_period: float) -> None:
+    """Refuse what a run could not do as written: events at or after its end, two events of one kind
+    at one control instant (the plant and the offline loop would each pick one), an absurd rate."""
+    from drill_plant.closed_loop import period_index
+    if control_period < MIN_CONTROL_PERIOD:
+        raise ScenarioError(f"{source}: control_period {control_period:g} s is below {MIN_CONTROL_PERIOD:g} s")
+    if duration / control_period > MAX_STEPS:
+        raise ScenarioError(f"{source}: duration / control_period = {duration / control_period:.3g} steps; "
+                            f"at most {MAX_STEPS:g}")
+    seen: dict[tuple[str, int], float] = {}
+    for ev in timeline:
+        what = f"activate {ev.activate}" if ev.activate else f"weight_on_bit {ev.weight_on_bit:g} N"
+        if ev.time >= duration:
+            raise ScenarioError(f"{source}: timeline event at t = {ev.time:g} s ({what}) is not before the end "
+                                f"of the run (duration {duration:g} s): it would never happen")
+        for kind in (("activate",) if ev.activate else ()) + (("weight_on_bit",) if ev.weight_on_bit is not None
+                                                               else ()):
+            k = period_index(ev.time, control_period)
+            if (kind, k) in seen:
+                raise ScenarioError(f"{source}: two {kind} events at one control instant (t = {seen[kind, k]:g} s "
+                                    f"and {ev.time:g} s, period {control_period:g} s): which one holds is "
+                                    f"ambiguous")
+            seen[kind, k] = ev.time
+
+
 def load_scenario(source: str | Path) -> Scenario:
     """Load a shipped scenario by name or a YAML file; validate it completely.
 
@@ -193,13 +223,15 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         if step > control_period * (1 + 1e-9):
             raise ScenarioError(f"{source}: plant.step ({step:g} s) must not exceed control_period "
                                 f"({control_period:g} s)")
+    duration = _number(f"{source}: duration", data.get("duration", 200.0), 0.0, strict=True)
+    _check_timeline(source, timeline, duration, control_period)
     sc = Scenario(
         name=str(data.get("name") or Path(source).stem),
         description=str(data.get("description", "")),
         preset=str(plant.get("preset", "liu")),
         plant_overrides=dict(plant.get("overrides") or {}),
         step=step,
-        duration=_number(f"{source}: duration", data.get("duration", 200.0), 0.0, strict=True),
+        duration=duration,
         control_period=control_period,
         controllers={k: dict(v) for k, v in controllers.items()},
         timeline=timeline, source=source,

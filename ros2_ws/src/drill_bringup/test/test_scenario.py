@@ -91,3 +91,21 @@ def test_an_unknown_plant_node_parameter_is_refused_by_name():
     sc = scenario_from_dict({**NODE_SCENARIO, "plant": {"node": {"lockstep_timout": 10.0}}})
     with pytest.raises(ScenarioError, match="lockstep_timout"):
         plant_args(sc, "lockstep")
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"timeline": SHORT["timeline"] + [{"time": 50.0, "activate": "smc3"}]},
+     r"timeline event at t = 50 s \(activate smc3\) is not before the end of the run \(duration 10 s\)"),
+    ({"timeline": SHORT["timeline"] + [{"time": 10.0, "weight_on_bit": 40000.0}]}, r"is not before the end"),
+    ({"timeline": SHORT["timeline"] + [{"time": 4.0, "activate": "constant"}]},
+     r"two activate events at one control instant \(t = 4 s and 4 s"),
+    ({"timeline": SHORT["timeline"] + [{"time": 5.996, "weight_on_bit": 36000.0}]},
+     r"two weight_on_bit events at one control instant"),
+    ({"control_period": 1e-9}, r"control_period 1e-09 s is below 0.0001 s"),
+    ({"duration": 1e9, "control_period": 0.001}, r"steps; at most 1e\+08"),
+    ({"timeline": SHORT["timeline"] + [{"time": 1e300, "weight_on_bit": 1.0}]}, r"later than 1e\+09 s"),
+    ({"timeline": SHORT["timeline"] + [{"time": 5.0, "weight_on_bit": 1e300}]}, r"above the limit 500000 N"),
+])
+def test_a_timeline_that_could_not_run_as_written_is_refused(change, match):
+    with pytest.raises(ScenarioError, match=match):
+        scenario_from_dict({**SHORT, **change})
