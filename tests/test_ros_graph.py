@@ -136,6 +136,8 @@ def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
         # a controller process started mid-run
         g.start("smc3", "drill_controller", "smc3")
         listener.wait_for(lambda: "smc3" in listener.node.get_node_names(), 20, "smc3 in the graph")
+        # the commands are a live stream: the listener sees smc3's only once it has matched its writer
+        listener.wait_matched("/drill/torque_cmd", 30, publishers=2)
         res = listener.call(SwitchController, "/drill/switch_controller",
                             SwitchController.Request(activate_controller="nope", strictness=2))
         assert not res.ok and "not running" in res.message

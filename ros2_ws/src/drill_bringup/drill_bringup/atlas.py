@@ -263,7 +263,10 @@ def _completed(client, futures: dict, scheduler: str | None):
     from distributed import wait
     pending, alone_since = set(futures), None
     while pending:
-        done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+        try:
+            done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+        except TimeoutError:  # nothing finished within the second: look at the workers, wait again
+            done = set()
         yield from done
         try:
             workers = len(client.scheduler_info().get("workers", {}))

@@ -56,10 +56,12 @@ class Listener:
         while not self._stop:
             self.ex.spin_once(timeout_sec=0.05)
 
-    def wait_matched(self, topic: str, timeout: float = 30.0) -> None:
-        """Wait until the subscription of ``topic`` is matched to a publisher (not a bare sleep)."""
+    def wait_matched(self, topic: str, timeout: float = 30.0, publishers: int = 1) -> None:
+        """Wait until the subscription of ``topic`` is matched to ``publishers`` publishers (the live
+        streams are volatile: what a publisher sends before the match never reaches this listener)."""
         sub = next(s for s in self.node.subscriptions if s.topic_name == topic)
-        self.wait_for(lambda: sub.get_publisher_count() > 0, timeout, f"a publisher of {topic}")
+        self.wait_for(lambda: sub.get_publisher_count() >= publishers, timeout,
+                      f"{publishers} publisher(s) of {topic} matched")
 
     def get(self, topic):
         with self.lock:
