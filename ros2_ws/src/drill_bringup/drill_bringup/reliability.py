@@ -520,7 +520,8 @@ def tools_on_bad_input(work: Path) -> Outcome:
     if r.returncode != 2 or "no messages of" not in r.stderr:
         bad.append(f"replay --topics /nosuch: exit {r.returncode} {r.stderr.strip()[-100:]!r}")
     sc = _scenario(name="override", duration=2.0, plant={"preset": "liu", "step": 0.01,
-                                                          "overrides": {"bit_inertia": 500.0}})
+                                                          "overrides": {"bit_inertia": 500.0}},
+                   timeline=[{"time": 0.0, "activate": "constant"}, {"time": 1.0, "activate": "smc3"}])
     try:
         run_scenario(sc, "lockstep", work / "override")
     except Exception as exc:  # noqa: BLE001 - the outcome reports it
