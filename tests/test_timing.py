@@ -145,6 +145,8 @@ def test_a_lockstep_run_without_answers_fails_after_max_lockstep_timeouts(tmp_pa
 def _lockstep_run(g, tag, controller):
     lis = _listener()
     try:
+        # commands are a live stream: match the running controller's writer before the run starts
+        lis.wait_matched("/drill/torque_cmd", 30)
         plant = g.start(tag, "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
                         "-p", f"initial_controller:={controller}", "-p", "initial_torque:=3300.0",
                         "-p", "duration:=1.0")
