@@ -162,7 +162,6 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
         return 0
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    _raise_on_first_signal()
     try:
         while rclpy.ok() and not done(node):
             executor.spin_once(timeout_sec=0.1)
@@ -184,21 +183,6 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
         rclpy.try_shutdown()
         _ignore_signals()  # rclpy restores the handlers it found when it installed its own
     return code
-
-
-def _raise_on_first_signal() -> None:
-    """The first SIGINT or SIGTERM ends the spin (KeyboardInterrupt); from that instant on further
-    signals are ignored, so none can land in the middle of the shutdown that follows."""
-    import signal
-
-    def first(signum, frame):
-        _ignore_signals()
-        raise KeyboardInterrupt(f"signal {signum}")
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        try:
-            signal.signal(sig, first)
-        except ValueError:  # not the main thread (a node run in-process by a test)
-            return
 
 
 def _ignore_signals() -> None:
