@@ -218,3 +218,35 @@ def test_a_task_carries_everything_a_worker_needs(tmp_path):
 def find_scenario(name):
     from drill_bringup.scenario import SCENARIO_DIR
     return SCENARIO_DIR / f"{name}.yaml"
+
+
+def test_a_scheduler_killed_mid_run_is_one_line_and_the_atlas_resumes(two_workers, tmp_path):
+    import signal
+    import time
+    from drill_bringup import processes
+    out2, _ = two_workers
+    spec = tmp_path / "tiny.yaml"
+    spec.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "out"
+    with processes.Group(tmp_path / "logs") as g:
+        addr = _scheduler_and_worker(g)
+        atlas = subprocess.Popen([str(find_executable("drill_bringup", "atlas")), str(spec), "--out", str(out),
+                                  "--scheduler", addr, "--chunk-size", "1", "--no-figures"],
+                                 env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.monotonic() + 120
+            while not list((out / "chunks").glob("*.seal")):  # the first chunk is written
+                assert atlas.poll() is None and time.monotonic() < deadline, atlas.communicate()
+                time.sleep(0.05)
+            g.procs["scheduler"].send_signal(signal.SIGKILL)
+            _, err = atlas.communicate(timeout=120)
+        finally:
+            processes.stop(atlas)
+    assert atlas.returncode == 1, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "--resume finishes the atlas" in err
+    assert not (out / "atlas.csv").exists()
+    again = _atlas_cli(str(spec), "--out", str(out), "--resume", "--workers", "1", "--chunk-size", "1",
+                       "--no-figures", timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert _csv(out) == _csv(out2)

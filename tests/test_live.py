@@ -3,6 +3,7 @@ import json
 import math
 import signal
 import time
+from collections import Counter
 
 import psutil
 import pytest
@@ -133,6 +134,42 @@ def test_live_binds_loopback_by_default_and_stops_on_sigint(rig):
     client.wait_for(lambda: not client._thread.is_alive(), 10, "the server to close the connection")
     assert "Traceback" not in g.log("live")
     assert g.procs["plant"].poll() is None, "the plant runs on without the live view"
+
+
+def test_every_request_of_a_burst_gets_one_answer(rig):
+    g, live, client, listener = rig
+    client.subscribe(["/drill/state", "/drill/live/requests"])
+    client.wait_for(lambda: client.messages["/drill/state"], 30, "states")
+    wob = client.advertise("/drill/wob", "std_msgs/msg/Float64")
+    sent = [40000.0 + k for k in range(150)]
+    for value in sent:
+        client.publish(wob, {"data": value})
+    client.wait_for(lambda: len(client.received("/drill/live/requests")) >= len(sent), 60, "an answer per request")
+    answers = [m for _, m in client.received("/drill/live/requests")]
+    assert len(answers) == len(sent)
+    outcomes = Counter(a["outcome"] for a in answers)
+    assert set(outcomes) <= {"applied", "dropped"} and outcomes["applied"] >= 1, outcomes
+    assert all(a["ok"] == (a["outcome"] == "applied") for a in answers)
+    # answered in the order sent; the plant runs with the last applied step
+    values = [json.loads(a["request"])["data"] for a in answers]
+    assert sorted(values) == sent
+    last = [v for v, a in zip(values, answers) if a["outcome"] == "applied"][-1]
+    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["weight_on_bit"] == last, 10,
+                    "the last applied WOB in the states")
+    logged = g.log("live")
+    assert logged.count(": dropped: ") == outcomes["dropped"] and logged.count(": accepted: ") >= outcomes["applied"]
+
+
+def test_live_on_a_port_in_use_says_so_in_one_line(tmp_path):
+    import socket
+    with socket.socket() as s, Graph(tmp_path) as g:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        p = g.start("live", "drill_bringup", "live", "--port", str(s.getsockname()[1]))
+        assert p.wait(30) == 2
+        log = g.log("live")
+    assert "cannot serve on 127.0.0.1:" in log and "Address already in use" in log
+    assert "Traceback" not in log
 
 
 @pytest.mark.parametrize("args,match", [(["--port", "70000"], "--port must be in [0, 65535]"),

@@ -104,6 +104,49 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     assert meta["duration"]["nanoseconds"] == 5_000_000_000
 
 
+def test_a_foreign_clock_is_flagged_recorded_and_fails_the_run(tmp_path):
+    from drill_bringup.scenario_runner import RunFailed
+    sc = scenario_from_dict({**SHORT, "duration": 3.0, "timeline": [{"time": 0.0, "activate": "smc3"}]})
+    with pytest.raises(RunFailed, match="FAULT_FOREIGN_CLOCK: a node other than the plant published /clock"):
+        run_scenario(sc, "lockstep", tmp_path / "run",
+                     companions=[("drill_bringup.attack_nodes", ["fake_clock", "--time", "1e9"])])
+    flagged = [m.sequence for m in states_of(tmp_path / "run") if m.faults & 128]
+    assert len(flagged) > 150, "states while the fake clock ran are not flagged"
+    assert "/clock is also published by ['fake_clock']" in (tmp_path / "run_logs" / "plant.log").read_text()
+    # the bag's /clock is the plant's alone
+    clocks = [m.clock.sec for _, m, _ in read_messages(tmp_path / "run", ["/clock"])]
+    assert clocks and max(clocks) <= 3
+    run, _meta = read_run(tmp_path / "run")
+    assert run.status == "faulted" and "FAULT_FOREIGN_CLOCK" in run.message
+
+
+def test_recorder_on_a_full_disk_stops_in_one_line_and_the_bag_is_recoverable(tmp_path):
+    import resource
+    from drill_bringup.processes import find_executable, node_env, stop
+    bag = tmp_path / "full"
+    log = open(tmp_path / "recorder.log", "w")
+    # a file-size limit stands in for a full disk: a write past it fails (EFBIG; Python ignores SIGXFSZ)
+    rec = subprocess.Popen([str(find_executable("drill_bringup", "record")), "--ros-args", "-p", f"bag:={bag}"],
+                           env=node_env(), stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                           preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, 100_000)))
+    try:
+        with Graph(tmp_path) as g:
+            g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=1000.0",
+                    "-p", "initial_torque:=3300.0")
+            g.start("constant", "drill_controller", "constant")
+            code = rec.wait(120)
+    finally:
+        stop(rec)
+        log.close()
+    text = (tmp_path / "recorder.log").read_text()
+    assert code == 4, text[-2000:]
+    assert text.count("cannot write") == 1 and "File too large" in text and "bag_recover" in text
+    assert "Traceback" not in text
+    assert (bag / "metadata.yaml").exists()
+    folder, count = recover(bag, tmp_path / "recovered")
+    assert count > 100
+
+
 def test_killed_recorder_is_recoverable(tmp_path):
     from drill_msgs.msg import RecorderStatus
     bag = tmp_path / "killed"

@@ -70,19 +70,27 @@ def test_benchmark_smoke_run(tmp_path):
     assert "[bench] live:" in out.stderr and "\r" not in out.stderr
 
 
-def _lockstep_bag(folder, seconds=3.0, rate=100):
-    """A bag as the recorder writes a lockstep run (simulated log times), with a parameter event."""
+def _lockstep_bag(folder, seconds=3.0, rate=100, run_states=(), state_type=None):
+    """A bag as the recorder writes a lockstep run (simulated log times), with a parameter event.
+
+    ``run_states``: RunStatus (state, reason) written at the start, the middle and the end.
+    ``state_type``: another type name stored for /drill/state (the bytes stay DrillState's).
+    """
     from rcl_interfaces.msg import ParameterEvent
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
     from drill_bringup.bag import BagWriter
     from drill_bringup.recorder_node import REPLAY_QOS, TOPICS, qos_yaml
+    from drill_msgs.msg import RunStatus
     from drill_plant.timebase import to_stamp
     w = BagWriter(folder, metadata={"log_time": "simulated"})
-    for topic in ("/drill/state", "/clock", "/parameter_events"):
-        w.add_topic(topic, TOPICS[topic][1], qos_yaml(REPLAY_QOS[topic]))
+    for topic in ("/drill/state", "/clock", "/parameter_events", "/drill/run_status"):
+        w.add_topic(topic, state_type if topic == "/drill/state" and state_type else TOPICS[topic][1],
+                    qos_yaml(REPLAY_QOS[topic]))
+    n = int(seconds * rate) + 1
+    at = {round(i * (n - 1) / max(1, len(run_states) - 1)): rs for i, rs in enumerate(run_states)}
     stored = []
-    for k in range(int(seconds * rate) + 1):
+    for k in range(n):
         t = k / rate
         m = DrillState(sequence=k, bit_speed=float(k))
         m.header.stamp = to_stamp(t)
@@ -92,8 +100,40 @@ def _lockstep_bag(folder, seconds=3.0, rate=100):
         w.write("/drill/state", data, round(t * 1e9))
         if k == 10:
             w.write("/parameter_events", serialize_message(ParameterEvent(node="/smc3")), round(t * 1e9))
+        if k in at:
+            state, reason = at[k]
+            status = RunStatus(state=state, reason=reason, last_sequence=k, expected_states=n)
+            status.header.stamp = m.header.stamp
+            w.write("/drill/run_status", serialize_message(status), round(t * 1e9))
     w.close()
     return stored
+
+
+@pytest.mark.parametrize("run_states,code,verdict", [
+    ([(0, ""), (1, ""), (2, "duration reached")], 0, "completed"),
+    ([(0, ""), (1, ""), (3, "diverged: bit speed 1e6 rad/s")], 1, "run failed: diverged: bit speed 1e6 rad/s"),
+    ([(0, ""), (1, "")], 1, "run incomplete: the record ends while the run was running"),
+    ([], 1, "run incomplete: no run status recorded")])
+def test_report_takes_the_verdict_from_the_recorded_run_status(tmp_path, run_states, code, verdict):
+    import json
+    _lockstep_bag(tmp_path / "run", run_states=run_states)
+    rep = run("drill_bringup", "report", str(tmp_path / "run"), "--out", str(tmp_path / "r"),
+              "--target-speed", "5")
+    assert rep.returncode == code, rep.stderr
+    status = json.loads((tmp_path / "r" / "run_metrics.json").read_text())["status"]
+    if code:
+        assert verdict in rep.stderr and "Traceback" not in rep.stderr
+        assert status == verdict.split()[1].rstrip(":")
+    else:
+        assert status == "completed" and rep.stderr == ""
+
+
+def test_report_refuses_a_bag_whose_state_topic_has_another_type(tmp_path):
+    _lockstep_bag(tmp_path / "run", state_type="std_msgs/msg/String", run_states=[(2, "")])
+    rep = run("drill_bringup", "report", str(tmp_path / "run"))
+    assert rep.returncode == 1 and "Traceback" not in rep.stderr
+    assert "/drill/state holds std_msgs/msg/String, not drill_msgs/msg/DrillState" in rep.stderr
+    assert len(rep.stderr.strip().splitlines()) == 1
 
 
 def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_topics(tmp_path):
@@ -121,3 +161,49 @@ def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_
     took = raw[-1][0] - raw[0][0]
     assert took == pytest.approx(3.0, rel=0.05), f"3 s of simulated time replayed in {took:.2f} s at --rate 1"
     assert "/smc3" not in events, "a recorded parameter event was replayed into the graph"
+
+
+def _bag_of_states(folder, stamps, data=None, type_name="drill_msgs/msg/DrillState"):
+    """A bag of /drill/state messages at the given simulated times (``data``: other bytes for each)."""
+    from rclpy.serialization import serialize_message
+    from drill_bringup.bag import BagWriter
+    from drill_bringup.recorder_node import REPLAY_QOS, qos_yaml
+    from drill_plant.timebase import to_stamp
+    w = BagWriter(folder, metadata={"log_time": "simulated"})
+    w.add_topic("/drill/state", type_name, qos_yaml(REPLAY_QOS["/drill/state"]))
+    for k, t in enumerate(stamps):
+        m = DrillState(sequence=k)
+        m.header.stamp = to_stamp(t)
+        w.write("/drill/state", data if data is not None else serialize_message(m), round(t * 1e9))
+    w.close()
+
+
+@pytest.mark.parametrize("make,args,match", [
+    (lambda p: _bag_of_states(p, [0.0, 0.01]), ["--rate", "1e-300"], "--rate must be 0 (as fast as possible) or in"),
+    (lambda p: _bag_of_states(p, [0.0, 0.01]), ["--topics", "/foo"], "cannot replay ['/foo']"),
+    (lambda p: _bag_of_states(p, [0.0, 0.01]), ["--topics", "/clock", "--wait-subscribers", "1"],
+     "no messages of ['/clock']"),
+    (lambda p: _bag_of_states(p, [0.0, 0.01], type_name="std_msgs/msg/String"), [],
+     "/drill/state holds std_msgs/msg/String (cdr), not drill_msgs/msg/DrillState"),
+    (lambda p: _bag_of_states(p, [0.0, 0.01], data=b"\x00\x01\x00\x00\xff\xff\xff"), [],
+     "does not decode as drill_msgs/msg/DrillState"),
+])
+def test_replay_refuses_what_it_cannot_send_in_one_line(tmp_path, make, args, match):
+    make(tmp_path / "bag")
+    out = run("drill_bringup", "replay", str(tmp_path / "bag"), *args, timeout=60)
+    assert out.returncode == 2, out.stderr
+    assert match in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_replay_announces_a_long_gap_and_ends_on_sigterm_within_it(tmp_path):
+    import signal
+    _bag_of_states(tmp_path / "bag", [0.0, 0.01, 1e6])
+    with Graph(tmp_path / "replay") as g:
+        p = g.start("replay", "drill_bringup", "replay", str(tmp_path / "bag"))
+        g.wait_log("replay", "s away (a gap in the bag's log times", 60)
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(10) == 0
+        assert time.monotonic() - t0 < 5
+        assert "Traceback" not in g.log("replay")

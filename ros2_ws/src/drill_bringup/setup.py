@@ -39,6 +39,7 @@ setup(
             "robustness = drill_bringup.robustness:main",
             "live = drill_bringup.live_node:main",
             "strings_doc = drill_bringup.strings_doc:main",
+            "hostile = drill_bringup.hostile:main",
         ],
     },
 )

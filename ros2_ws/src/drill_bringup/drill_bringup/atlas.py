@@ -18,6 +18,7 @@ distributions, example failures.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import csv
 import hashlib
 import io
@@ -267,6 +268,9 @@ def _completed(client, futures: dict, scheduler: str | None):
             done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
         except TimeoutError:  # nothing finished within the second: look at the workers, wait again
             done = set()
+        except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001 - the client gave up on its scheduler
+            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} ({type(exc).__name__}: "
+                                f"{' '.join(str(exc).split())[:200]}); --resume finishes the atlas") from None
         yield from done
         try:
             workers = len(client.scheduler_info().get("workers", {}))
@@ -374,6 +378,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per task")
     ap.add_argument("--no-figures", action="store_true")
     args = ap.parse_args(argv)
+    # Dask logs a lost connection with its traceback; the atlas says what happened in one line
+    import logging
+
+    import distributed  # noqa: F401 - configures its loggers on import: quietened after it
+    for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     if args.workers is not None and args.workers < 1 or args.chunk_size < 1:
         print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)
         return 2

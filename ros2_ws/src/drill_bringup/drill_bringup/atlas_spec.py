@@ -41,6 +41,7 @@ from drill_controller.model_inputs import with_model_inputs
 from drill_controller.registry import LAWS, law_parameters, make_law
 from drill_controller.smc import Estimates
 from drill_plant.parameters import DrillStringParameters, ParameterError, available_presets, load_parameters
+from drill_plant.requests import weight_on_bit_error
 from drill_plant.yaml_files import read_yaml
 
 from .scenario import Scenario, ScenarioError, load_scenario
@@ -178,6 +179,14 @@ def _preset(name: str) -> DrillStringParameters:
     return load_parameters(name)
 
 
+#: most runs in one atlas (controllers x cells x samples): checked before anything is built or written
+MAX_RUNS = 200_000
+#: most uncertainty samples per cell
+MAX_SAMPLES = 10_000
+#: largest |target speed| a grid may ask [rad/s] (about 480 rpm: above any rotary drive's range)
+MAX_TARGET_SPEED = 50.0
+
+
 def _number_list(where: str, values: Any, minimum: float | None = None) -> list[float]:
     if not isinstance(values, list) or not values:
         raise AtlasSpecError(f"{where} must be a non-empty list")
@@ -218,6 +227,9 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
         for name, spec in raw.items():
             if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params"}:
                 raise AtlasSpecError(f"{source}: controllers.{name} takes law and params")
+            if spec.get("params") is not None and not isinstance(spec["params"], Mapping):
+                raise AtlasSpecError(f"{source}: controllers.{name}.params must map parameter -> value, got "
+                                     f"{type(spec['params']).__name__}")
             controllers[str(name)] = {"law": spec["law"], "params": dict(spec.get("params") or {})}
     else:
         raise AtlasSpecError(f"{source}: controllers must be a non-empty list of laws or mapping of name -> law")
@@ -237,7 +249,18 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
             if not isinstance(values, list) or not values or any(v not in available_presets() for v in values):
                 raise AtlasSpecError(f"{where} must list presets of {available_presets()}, got {values!r}")
             grid[key] = list(values)
-        elif key in ("weight_on_bit", "actuator_delay") or key in PLANT_FIELDS:
+        elif key == "weight_on_bit":
+            grid[key] = _number_list(where, values, 0.0)
+            bad = [e for e in map(weight_on_bit_error, grid[key]) if e]
+            if bad:
+                raise AtlasSpecError(f"{where}: {bad[0]}")
+        elif key == "target_speed":
+            grid[key] = _number_list(where, values)
+            far = [v for v in grid[key] if abs(v) > MAX_TARGET_SPEED]
+            if far:
+                raise AtlasSpecError(f"{where}: values must be within +-{MAX_TARGET_SPEED:g} rad/s "
+                                     f"(+-{MAX_TARGET_SPEED * 30 / math.pi:.0f} rpm), got {far[0]:g} rad/s")
+        elif key == "actuator_delay" or key in PLANT_FIELDS:
             grid[key] = _number_list(where, values, 0.0)
         elif key == "max_torque":
             grid[key] = _number_list(where, values, 0.0)
@@ -253,8 +276,14 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
     if not isinstance(unc, Mapping) or set(unc) - {"samples", "seed", "bounds_scale", "relative"}:
         raise AtlasSpecError(f"{source}: uncertainty takes samples, seed, bounds_scale, relative")
     samples = unc.get("samples", 0)
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
-        raise AtlasSpecError(f"{source}: uncertainty.samples must be an integer >= 0, got {samples!r}")
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 0 <= samples <= MAX_SAMPLES:
+        raise AtlasSpecError(f"{source}: uncertainty.samples must be an integer in [0, {MAX_SAMPLES}], "
+                             f"got {samples!r}")
+    runs = len(controllers) * math.prod(len(v) for v in grid.values()) * max(1, samples)
+    if runs > MAX_RUNS:
+        raise AtlasSpecError(f"{source}: {runs:.3g} runs ({len(controllers)} controllers x "
+                             f"{math.prod(len(v) for v in grid.values())} cells x {max(1, samples)} samples); "
+                             f"an atlas has at most {MAX_RUNS} (split it into several specs)")
     seed = unc.get("seed", 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise AtlasSpecError(f"{source}: uncertainty.seed must be an integer >= 0, got {seed!r}")

@@ -7,6 +7,8 @@
 ``python -m drill_bringup.attack_nodes misbehave --as constant --torque 3300``
     a node of the active controller's name that answers each state three times: once correctly,
     once again (a second answer) and once for the next state (an answer to a state not yet published).
+``python -m drill_bringup.attack_nodes fake_clock --time 1e9``
+    a node named ``fake_clock`` publishes ``/clock`` at the given simulated time every 10 ms.
 
 Each exits on SIGINT. Nothing here is part of a real graph.
 """
@@ -33,8 +35,9 @@ def _command(name: str, torque: float, state: DrillState | None, sequence: int |
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("kind", choices=["spoof", "flood", "misbehave"])
-    ap.add_argument("--as", dest="name", required=True, help="controller name the commands carry")
+    ap.add_argument("kind", choices=["spoof", "flood", "misbehave", "fake_clock"])
+    ap.add_argument("--as", dest="name", default="", help="controller name the commands carry")
+    ap.add_argument("--time", type=float, default=1e9, help="fake_clock: the simulated time it claims [s]")
     ap.add_argument("--torque", type=float, default=1e300)
     ap.add_argument("--count", type=int, default=20000)
     args = ap.parse_args(argv)
@@ -42,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _build(args):
+    if args.kind == "fake_clock":
+        return _fake_clock(args.time)
     node = rclpy.create_node({"spoof": "spoofer", "flood": "flooder", "misbehave": args.name}[args.kind])
     pub = node.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
     sent = [0]
@@ -74,6 +79,16 @@ def _build(args):
         os.nice(19)
         node.create_timer(0.001, flood)  # up to 20 per ms: 20,000 within a few seconds
     node.create_subscription(DrillState, "/drill/state", on_state, CONTROL_QOS)
+    return node
+
+
+def _fake_clock(t: float):
+    from rosgraph_msgs.msg import Clock
+    from drill_plant.qos import CLOCK_QOS
+    from drill_plant.timebase import to_stamp
+    node = rclpy.create_node("fake_clock")
+    pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+    node.create_timer(0.01, lambda: pub.publish(Clock(clock=to_stamp(t))))
     return node
 
 

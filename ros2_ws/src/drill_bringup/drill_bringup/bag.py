@@ -139,12 +139,24 @@ class BagWriter:
         self.last_ns = max(self.last_ns, log_time_ns)
 
     def close(self, custom_data: dict[str, str] | None = None) -> Path:
+        """Finish the MCAP file and write ``metadata.yaml``.
+
+        Raises
+        ------
+        OSError
+            The file could not be finished (a full disk): ``metadata.yaml`` is still attempted,
+            and the messages written so far are recoverable with :func:`recover`.
+        """
         if not self.closed:
-            self._w.finish()
-            self._f.close()
             self.closed = True
-            write_metadata(self.folder, list(self.topics.values()), self.first_ns or 0, self.last_ns,
-                           custom_data)
+            try:
+                self._w.finish()
+            finally:
+                try:
+                    self._f.close()
+                finally:
+                    write_metadata(self.folder, list(self.topics.values()), self.first_ns or 0, self.last_ns,
+                                   custom_data)
         return self.folder
 
 
@@ -185,6 +197,11 @@ def mcap_file(bag: str | Path) -> Path:
     return files[0]
 
 
+#: the message type each drill topic must have in a bag (what the tools decode it as)
+SCHEMAS = {"/drill/state": "drill_msgs/msg/DrillState", "/drill/torque_cmd": "drill_msgs/msg/TorqueCommand",
+           "/drill/run_status": "drill_msgs/msg/RunStatus", "/clock": "rosgraph_msgs/msg/Clock"}
+
+
 def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, Any, int]]:
     """(topic, decoded message, log time ns) in log-time order, via mcap-ros2-support."""
     from mcap_ros2.decoder import DecoderFactory
@@ -192,13 +209,72 @@ def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[
     try:
         with open(path, "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            for _schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+            checked: set[int] = set()
+
+            def check(schema: Schema | None, channel: Channel) -> None:
+                expected = SCHEMAS.get(channel.topic)
+                if expected is not None and (schema is None or schema.name != expected):
+                    raise BagError(f"{path}: {channel.topic} holds {schema.name if schema else 'no schema'}, "
+                                   f"not {expected}: not a drill-string run's record")
+                checked.add(channel.id)
+            summary = reader.get_summary()  # None for a file without a summary (truncated)
+            for channel in (summary.channels.values() if summary else ()):
+                check(summary.schemas.get(channel.schema_id), channel)
+            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+                if channel.id not in checked:
+                    check(schema, channel)
                 yield channel.topic, decoded, message.log_time
     except BagError:
         raise
     except Exception as exc:  # truncated or corrupt file
         raise BagError(f"cannot read {path}: {exc} (a recorder killed mid-run? "
                        f"run: ros2 run drill_bringup bag_recover {Path(bag)})") from exc
+
+
+def read_raw(bag: str | Path, topics: list[str] | None = None,
+             types: dict[str, Any] | None = None) -> list[tuple[int, str, bytes]]:
+    """(log time ns, topic, stored CDR bytes) in log-time order, checked before anything is sent on.
+
+    Parameters
+    ----------
+    bag : path
+    topics : list of str, optional
+        Topics to read (default: all).
+    types : dict of topic -> message class, optional
+        Topics whose messages must be of that type: the stored schema name, the ``cdr``
+        encoding and every message's bytes are checked (a message that does not decode
+        as its type is refused, not sent on to a node that would fail on it).
+
+    Raises
+    ------
+    BagError
+        One line: unreadable file, another schema or encoding, bytes that do not decode.
+    """
+    from rclpy.serialization import deserialize_message
+    types = types or {}
+    out = []
+    path = mcap_file(bag)
+    try:
+        with open(path, "rb") as f:
+            for schema, ch, msg in make_reader(f).iter_messages(topics=topics, log_time_order=True):
+                typ = types.get(ch.topic)
+                if typ is not None:
+                    name = f"{typ.__module__.split('.')[0]}/msg/{typ.__name__}"
+                    if schema is None or schema.name != name or ch.message_encoding != "cdr":
+                        raise BagError(f"{path}: {ch.topic} holds {schema.name if schema else 'no schema'} "
+                                       f"({ch.message_encoding}), not {name} (cdr)")
+                    try:
+                        deserialize_message(msg.data, typ)
+                    except Exception as exc:
+                        raise BagError(f"{path}: a {ch.topic} message at log time {msg.log_time} ns does "
+                                       f"not decode as {name}: {exc}") from None
+                out.append((msg.log_time, ch.topic, msg.data))
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f"cannot read {path}: {exc} (truncated? try: ros2 run drill_bringup bag_recover "
+                       f"{Path(bag)})") from exc
+    return out
 
 
 def read_run_metadata(bag: str | Path, name: str = "drill_run") -> dict[str, str]:
@@ -218,6 +294,52 @@ def read_run_metadata(bag: str | Path, name: str = "drill_run") -> dict[str, str
 def read_integrity(bag: str | Path) -> dict[str, Any]:
     """The recorder's verdict on the record (``{}`` for bags written before it existed)."""
     return {k: json.loads(v) for k, v in read_run_metadata(bag, "drill_integrity").items()}
+
+
+def run_verdict(bag: str | Path, state_sequences: "list[int] | None" = None) -> tuple[str, str]:
+    """A recorded run's status and why: from its last RunStatus and the recorder's verdict, never a default.
+
+    Parameters
+    ----------
+    bag : path
+    state_sequences : list of int, optional
+        The recorded states' sequence numbers (read from the bag if not given).
+
+    Returns
+    -------
+    status : str
+        ``completed`` (the plant said so and nothing is missing), ``failed`` or ``stopped`` (the
+        plant said so), ``faulted`` (another node published ``/clock`` during the run), or ``incomplete`` (states missing, the recorder's verdict says the record
+        is incomplete, or the record ends before the plant's final status: a recovered bag).
+    reason : str
+        Empty for ``completed``.
+    """
+    from .integrity import RUN_STATES
+    status_msgs = [m for _t, m, _ in read_messages(bag, ["/drill/run_status"])]
+    if state_sequences is None:
+        state_sequences = [m.sequence for _t, m, _ in read_messages(bag, ["/drill/state"])]
+    seqs = sorted(set(state_sequences))
+    gaps = seqs[-1] - seqs[0] + 1 - len(seqs) if seqs else 0
+    integrity = read_integrity(bag)
+    final = status_msgs[-1] if status_msgs else None
+    if final is not None and final.state in (3, 4):  # FAILED, STOPPED
+        return RUN_STATES[final.state], final.reason or RUN_STATES[final.state]
+    if integrity.get("foreign_clock_states"):
+        return "faulted", (f"{integrity['foreign_clock_states']} states flagged FAULT_FOREIGN_CLOCK: a node "
+                           f"other than the plant published /clock during the run")
+    problems = list(integrity.get("problems", [])) if integrity.get("complete", True) is False else []
+    if gaps and not problems:
+        problems.append(f"{gaps} state(s) missing in the record")
+    if final is None:
+        problems.append("no run status recorded: whether the plant completed the run is unknown")
+    elif final.state != 2:
+        problems.append(f"the record ends while the run was {RUN_STATES.get(final.state, final.state)} "
+                        f"(the plant's final status is not in it: a recovered bag?)")
+    elif seqs and final.last_sequence > seqs[-1]:
+        problems.append(f"the plant published up to state {final.last_sequence}, the record ends at {seqs[-1]}")
+    if problems:
+        return "incomplete", "; ".join(problems)
+    return "completed", ""
 
 
 def recover(bag: str | Path, out: str | Path | None = None) -> tuple[Path, int]:

@@ -6,7 +6,8 @@ Starts the controller node (gains from the scenario stored in the bag),
 feeds it every recorded ``/drill/state`` in order (waiting for each answer,
 like the lockstep plant), and compares its torque with the recorded command
 for the same state. Exit code 1 when the largest difference exceeds the
-tolerance.
+tolerance. The output names the recorded run's verdict (``run``: completed, failed,
+stopped or incomplete, from its RunStatus and the recorder's record).
 """
 from __future__ import annotations
 
@@ -22,9 +23,8 @@ from drill_msgs.msg import DrillState, TorqueCommand
 from . import processes
 from rclpy.serialization import deserialize_message
 
-from .bag import BagError, read_messages, read_run_metadata
+from .bag import BagError, read_messages, read_raw, read_run_metadata, run_verdict
 from drill_plant.qos import WATCH_QOS
-from .replay_node import load_raw
 from .scenario_runner import controller_args
 
 
@@ -45,9 +45,11 @@ def main(argv: list[str] | None = None) -> int:
             raise BagError(f"the recorded scenario has no controller {args.controller!r} (has: {sorted(controllers)})")
         spec = controllers[args.controller]
         # the recorded bytes as real ROS messages, to publish them unchanged
-        states = [deserialize_message(data, DrillState) for _, _, data in load_raw(args.bag, ["/drill/state"])]
+        states = [deserialize_message(data, DrillState)
+                  for _, _, data in read_raw(args.bag, ["/drill/state"], {"/drill/state": DrillState})]
         recorded = {m.state_sequence: m.torque for _, m, _ in read_messages(args.bag, ["/drill/torque_cmd"])
                     if m.controller == args.controller}
+        run_status, run_reason = run_verdict(args.bag, [m.sequence for m in states])
     except (BagError, KeyError, ValueError, OSError) as exc:
         print(f"hil_regression: cannot use {args.bag}: {exc!s}"[:2000], file=sys.stderr)
         return 2
@@ -102,7 +104,10 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.try_shutdown()
     missing = sorted(set(recorded) - set(answers))[:5] or late[:5]
     print(json.dumps({"compared": compared, "recorded": len(recorded), "max_abs_difference": worst,
-                      "tolerance": args.tolerance, "unanswered": missing}))
+                      "tolerance": args.tolerance, "unanswered": missing, "run": run_status}))
+    if run_status != "completed":
+        # the recorded states are inputs all the same; the verdict says what the record is
+        print(f"hil_regression: the recorded run is {run_status}: {run_reason}", file=sys.stderr)
     if compared == 0 or compared < len(recorded) or worst > args.tolerance:
         print("hil_regression: FAILED", file=sys.stderr)
         return 1

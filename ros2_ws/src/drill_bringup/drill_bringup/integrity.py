@@ -21,6 +21,7 @@ from typing import Any
 RUN_STATES = {0: "waiting", 1: "running", 2: "completed", 3: "failed", 4: "stopped"}
 FINAL_RUN_STATES = (2, 3, 4)
 FAULT_COMMAND_TIMEOUT = 1
+FAULT_FOREIGN_CLOCK = 128
 
 
 @dataclass
@@ -36,6 +37,8 @@ class RecordIntegrity:
     last_state: int = -1
     state_gaps: int = 0  # states missing between first and last
     state_duplicates: int = 0
+    #: states the plant flagged FAULT_FOREIGN_CLOCK: another node published /clock meanwhile
+    foreign_clock_states: int = 0
     commands: int = 0
     last_command: int = -1
     #: every state up to this one is recorded with its active controller's answer (or a flagged
@@ -82,6 +85,8 @@ class RecordIntegrity:
         self.last_state = sequence
         if sequence == self._state_frontier + 1:
             self._state_frontier = sequence
+        if faults & FAULT_FOREIGN_CLOCK:
+            self.foreign_clock_states += 1
         if faults & FAULT_COMMAND_TIMEOUT and sequence > 0:
             self._timeouts.add(sequence - 1)
         if (sequence, active_controller) in self._early_answers:
@@ -146,6 +151,9 @@ class RecordIntegrity:
         if unanswered and every_state_answered:
             problems.append(f"{len(unanswered)} states without their controller's answer in the record "
                             f"(first: {unanswered[:5]})")
+        if self.foreign_clock_states:
+            problems.append(f"{self.foreign_clock_states} states flagged FAULT_FOREIGN_CLOCK: a node other "
+                            f"than the plant published /clock during the run")
         expected = self.run_last_sequence + 1 if self.run_finished and self.run_last_sequence is not None else None
         return {
             "complete": not problems,
@@ -156,6 +164,7 @@ class RecordIntegrity:
             "last_state": self.last_state,
             "state_gaps": self.state_gaps,
             "state_duplicates": self.state_duplicates,
+            "foreign_clock_states": self.foreign_clock_states,
             "tail_missing": tail,
             "commands_recorded": self.commands,
             "states_unanswered": len(unanswered),

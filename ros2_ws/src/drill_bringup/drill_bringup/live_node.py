@@ -7,8 +7,11 @@ channels and their JSON are defined in :mod:`drill_bringup.live_view`; the serve
 clock is the simulated time. A client may publish a WOB step on ``/drill/wob``
 and a controller switch on ``/drill/switch_controller`` (JSON): they go to the
 plant's ``/drill/set_weight_on_bit`` and ``/drill/switch_controller`` services,
-which validate them as for any caller; the answer (or the refusal) is shown to
-the client as a status message and on ``/drill/live/requests``.
+which validate them as for any caller. Requests go to the plant one at a time, in
+the order received; at most ``MAX_PENDING_REQUESTS`` wait, one more is dropped.
+Every request gets one answer (``applied``, ``refused`` with the reason, or
+``dropped``), shown to the client as a status message, logged, and sent on
+``/drill/live/requests``.
 """
 from __future__ import annotations
 
@@ -18,7 +21,7 @@ import math
 import queue
 import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 
 from rcl_interfaces.msg import ParameterEvent, ParameterType
 from rcl_interfaces.srv import GetParameters
@@ -31,7 +34,7 @@ from std_msgs.msg import String
 
 from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
-from drill_plant.node_main import run_node
+from drill_plant.node_main import ConfigurationError, run_node
 from drill_plant.qos import LATCHED_QOS, quiet_subscription
 from foxglove.websocket import ServerListener
 
@@ -60,9 +63,13 @@ class LiveNode(Node):
         self.channels = {topic: foxglove.Channel(topic, message_encoding="json", schema=foxglove.Schema(
             name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()))
             for topic, schema in view.CHANNELS.items()}
-        self.server = foxglove.start_server(
-            name="drill_live", host=host, port=port, capabilities=[Capability.ClientPublish, Capability.Time],
-            supported_encodings=["json"], server_listener=_ClientEvents(self._inbox, self._wake))
+        self._stream_node = None
+        try:
+            self.server = foxglove.start_server(
+                name="drill_live", host=host, port=port, capabilities=[Capability.ClientPublish, Capability.Time],
+                supported_encodings=["json"], server_listener=_ClientEvents(self._inbox, self._wake))
+        except RuntimeError as exc:  # FoxgloveError: address in use, host not local, ...
+            raise ConfigurationError(f"cannot serve on {host}:{port}: {str(exc).split(': ', 1)[-1]}") from None
         self.url = f"ws://{host}:{self.server.port}"
         self.get_logger().info(f"Foxglove WebSocket server on {self.url} (subprotocol foxglove.sdk.v1)")
 
@@ -81,6 +88,10 @@ class LiveNode(Node):
         self._service_clients = {name: self.create_client(typ, name) for typ, name in (
             (SetWeightOnBit, "/drill/set_weight_on_bit"), (SwitchController, "/drill/switch_controller"))}
         self._param_clients: dict[str, object] = {}
+        #: requests waiting for the plant, oldest first, and the one in flight (future, request, sent at)
+        self._pending: deque = deque()
+        self._in_flight: tuple | None = None
+        self.create_timer(0.1, self._expire_request)
 
         # the control streams are subscribed only while a client watches a channel made from them:
         # an unwatched live view adds no reader to the loop's writers
@@ -234,7 +245,7 @@ class LiveNode(Node):
                 topic, encoding = event[2], event[3]
                 self._client_channels[key] = (topic, encoding)
                 if topic not in view.CLIENT_TOPICS or encoding != "json":
-                    self._report(topic, "", False, f"publishing on {topic} ({encoding}) is not accepted; accepted "
+                    self._report(topic, "", "refused", f"publishing on {topic} ({encoding}) is not accepted; accepted "
                                  f"(JSON): {', '.join(sorted(view.CLIENT_TOPICS))}")
             elif kind == "unadvertise":
                 self._client_channels.pop(key, None)
@@ -249,40 +260,71 @@ class LiveNode(Node):
                 raise view.RequestError(f"encoding {encoding!r} is not accepted, only json")
             req = view.parse_request(topic, data)
         except view.RequestError as exc:
-            self._report(topic, shown, False, str(exc))
+            self._report(topic, shown, "refused", str(exc))
             return
-        if isinstance(req, view.WobRequest):
-            client = self._service_clients["/drill/set_weight_on_bit"]
-            msg = SetWeightOnBit.Request(weight_on_bit=req.weight_on_bit, at_time=req.at_time)
-        else:
-            client = self._service_clients["/drill/switch_controller"]
-            msg = SwitchController.Request(
-                activate_controller=req.activate_controller, activate_at=req.activate_at,
-                strictness=SwitchController.Request.STRICT if req.strict else SwitchController.Request.BEST_EFFORT)
-        if not client.service_is_ready():
-            self._report(topic, shown, False, f"no plant: {client.srv_name} is not available")
+        if len(self._pending) >= view.MAX_PENDING_REQUESTS:
+            self._report(topic, shown, "dropped", f"{len(self._pending)} requests already wait for the plant "
+                         f"(limit {view.MAX_PENDING_REQUESTS}): send fewer, or wait for the answers")
             return
+        self._pending.append((topic, shown, req))
+        self._send_next()
 
-        def done(fut):
-            res = fut.result()
-            if res is None:
-                self._report(topic, shown, False, f"{client.srv_name} failed")
+    def _send_next(self) -> None:
+        """Send the oldest waiting request, once the previous one is answered (the plant's order is ours)."""
+        while self._in_flight is None and self._pending:
+            topic, shown, req = self._pending.popleft()
+            if isinstance(req, view.WobRequest):
+                client = self._service_clients["/drill/set_weight_on_bit"]
+                msg = SetWeightOnBit.Request(weight_on_bit=req.weight_on_bit, at_time=req.at_time)
             else:
-                self._report(topic, shown, bool(res.ok), res.message or ("accepted" if res.ok else "refused"))
-        client.call_async(msg).add_done_callback(done)
+                client = self._service_clients["/drill/switch_controller"]
+                msg = SwitchController.Request(
+                    activate_controller=req.activate_controller, activate_at=req.activate_at,
+                    strictness=SwitchController.Request.STRICT if req.strict else SwitchController.Request.BEST_EFFORT)
+            if not client.service_is_ready():
+                self._report(topic, shown, "refused", f"no plant: {client.srv_name} is not available")
+                continue
+            future = client.call_async(msg)
+            self._in_flight = (future, client, topic, shown, time.monotonic())
+            future.add_done_callback(lambda fut, flight=self._in_flight: self._answered(flight))
 
-    def _report(self, topic: str, request: str, ok: bool, message: str) -> None:
+    def _answered(self, flight: tuple) -> None:
+        if self._in_flight is not flight:
+            return  # expired already, and reported
+        future, client, topic, shown, _sent = flight
+        self._in_flight = None
+        res = future.result() if not future.cancelled() else None
+        if res is None:
+            self._report(topic, shown, "refused", f"{client.srv_name} failed")
+        else:
+            self._report(topic, shown, "applied" if res.ok else "refused",
+                         res.message or ("accepted" if res.ok else "refused"))
+        self._send_next()
+
+    def _expire_request(self) -> None:
+        if self._in_flight is None or time.monotonic() - self._in_flight[4] < view.REQUEST_TIMEOUT:
+            return
+        future, client, topic, shown, _sent = self._in_flight
+        self._in_flight = None
+        client.remove_pending_request(future)
+        self._report(topic, shown, "refused", f"no answer from {client.srv_name} within {view.REQUEST_TIMEOUT:g} s")
+        self._send_next()
+
+    def _report(self, topic: str, request: str, outcome: str, message: str) -> None:
         from foxglove.websocket import StatusLevel
-        text = f"{topic} {request}: {'accepted' if ok else 'refused'}: {message}"
+        ok = outcome == "applied"
+        text = f"{topic} {request}: {'accepted' if ok else outcome}: {message}"
         if ok:
             self.get_logger().info(text)
         else:
             self.get_logger().warning(text)
         self.server.publish_status(text, StatusLevel.Info if ok else StatusLevel.Error)
-        self._log("/drill/live/requests", {"topic": topic, "request": request, "ok": ok, "message": message})
+        self._log("/drill/live/requests", {"topic": topic, "request": request, "ok": ok, "outcome": outcome,
+                                           "message": message})
 
     def destroy_node(self) -> None:
-        self._stream_node.destroy_node()
+        if self._stream_node is not None:
+            self._stream_node.destroy_node()
         super().destroy_node()
 
     def close(self) -> None:

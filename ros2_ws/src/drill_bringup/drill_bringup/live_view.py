@@ -75,12 +75,18 @@ CHANNELS: dict[str, dict] = {
         "last_sequence": _number("integer"), "expected_states": _number("integer")}),
     "/drill/live/requests": _schema("drill.LiveRequest", {
         "topic": {"type": "string"}, "request": {"type": "string"}, "ok": {"type": "boolean"},
+        "outcome": {"type": "string", "enum": ["applied", "refused", "dropped"]},
         "message": {"type": "string"}}),
 }
 
 #: the control stream each channel is made from (the live view subscribes to a stream while a client watches)
 STREAM_CHANNELS = {"/drill/state": ("/drill/state", "/drill/stick_slip_index", "/drill/weight_on_bit"),
                    "/drill/torque_cmd": ("/drill/torque_cmd",)}
+
+#: requests waiting for the plant beyond the one in flight; one more is dropped, and told so
+MAX_PENDING_REQUESTS = 64
+#: wall seconds a request may wait for the plant's answer before it is reported as unanswered
+REQUEST_TIMEOUT = 5.0
 
 #: topics a Foxglove client may publish on (JSON), and what each one asks of the plant
 CLIENT_TOPICS = {

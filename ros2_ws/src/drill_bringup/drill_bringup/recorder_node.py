@@ -10,7 +10,9 @@ sequence gaps per publisher, state sequence gaps, head and tail, answers; it
 reports its progress on ``/drill/recorder_status`` (a lockstep plant started
 with ``recorder:=drill_recorder`` never outruns it) and stores the verdict in
 the bag. Exit code 0: complete record; 3: something is missing (the log and
-the bag's ``drill_integrity`` metadata say what).
+the bag's ``drill_integrity`` metadata say what); 4: the bag could not be written
+(a full disk): the recorder stops at the first failed write, says so in one line,
+and what was written is recoverable with ``bag_recover``.
 SIGINT and SIGTERM finalise the bag; after SIGKILL, ``bag_recover`` rebuilds it.
 """
 from __future__ import annotations
@@ -53,6 +55,8 @@ REPLAY_QOS = {topic: (CLOCK_QOS if topic == "/clock" else STREAM_QOS if qos is R
 #: the recorder reports its progress at least every this many states
 STATUS_EVERY = 16
 EXIT_INCOMPLETE = 3
+#: the bag could not be written (a full disk, a file-size limit): recording stopped
+EXIT_WRITE_FAILED = 4
 
 
 def qos_yaml(q: QoSProfile) -> str:
@@ -117,6 +121,8 @@ class RecorderNode(Node):
         self._state_wall: dict[int, float] = {}
         self._latencies: list[float] = []
         self.exit_code = 0
+        #: the first error writing the bag; the recorder stops on it (what was written is recoverable)
+        self.write_error: OSError | None = None
         self._subs = {}
         for topic in topics:
             msg_type, type_name, qos = TOPICS[topic]
@@ -133,11 +139,20 @@ class RecorderNode(Node):
         integrity, write = self.integrity, self.writer.write
 
         def cb(data: bytes, info) -> None:
+            if self.write_error is not None:
+                return
             m = None
             if msg_type in (DrillState, TorqueCommand, Clock):
                 m = deserialize_message(data, msg_type)
             log_ns = self.log_clock.log_time(m)
-            write(topic, data, log_ns)
+            try:
+                write(topic, data, log_ns)
+            except OSError as exc:
+                self.write_error, self.exit_code = exc, EXIT_WRITE_FAILED
+                self.get_logger().error(f"cannot write {self.writer.path}: {exc.strerror or exc}: recording "
+                                        f"stops (what was written is recoverable: ros2 run drill_bringup "
+                                        f"bag_recover {self.writer.folder})")
+                return
             gid = info.get("publisher_gid")
             lost = integrity.publication(topic, bytes(gid["data"]) if gid else None,
                                          info.get("publication_sequence_number"))
@@ -190,13 +205,28 @@ class RecorderNode(Node):
             "count": len(lat), "p50": 1e3 * lat[len(lat) // 2] if lat else None,
             "p99": 1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else None,
             "max": 1e3 * lat[-1] if lat else None}
-        self.writer.add_metadata("drill_integrity", {k: json.dumps(v) for k, v in verdict.items()})
-        folder = self.writer.close(custom_data={"drill_integrity": json.dumps(verdict)})
+        if self.write_error is not None:
+            verdict["complete"] = False
+            verdict["problems"].append(f"the bag could not be written: {self.write_error}")
+        try:
+            try:
+                self.writer.add_metadata("drill_integrity", {k: json.dumps(v) for k, v in verdict.items()})
+            finally:  # metadata.yaml is written even when the MCAP file cannot be finished
+                folder = self.writer.close(custom_data={"drill_integrity": json.dumps(verdict)})
+        except OSError as exc:
+            self.exit_code = EXIT_WRITE_FAILED
+            if self.write_error is None:
+                self.get_logger().error(f"cannot finish {self.writer.path}: {exc.strerror or exc} (what was "
+                                        f"written is recoverable: ros2 run drill_bringup bag_recover "
+                                        f"{self.writer.folder})")
+            return
         counts = {t.name: t.count for t in self.writer.topics.values()}
-        if verdict["complete"]:
+        if self.write_error is not None:
+            self.get_logger().error(f"bag {folder} closed after a write error: {'; '.join(verdict['problems'])}")
+        elif verdict["complete"]:
             self.get_logger().info(f"bag {folder} closed, complete: {counts}; run {verdict['run_state']}")
         else:
-            self.exit_code = EXIT_INCOMPLETE
+            self.exit_code = self.exit_code or EXIT_INCOMPLETE
             self.get_logger().error(f"bag {folder} closed, INCOMPLETE: {'; '.join(verdict['problems'])}; "
                                     f"counts {counts}")
 
@@ -213,7 +243,8 @@ def _finish(node: RecorderNode, executor) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    return run_node(RecorderNode, "record", (BagError, ValueError, OSError), on_exit=_finish, argv=argv)
+    return run_node(RecorderNode, "record", (BagError, ValueError, OSError), on_exit=_finish, argv=argv,
+                    done=lambda node: node.write_error is not None)
 
 
 if __name__ == "__main__":

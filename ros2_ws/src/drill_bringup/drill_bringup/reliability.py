@@ -110,7 +110,7 @@ def lockstep_1khz_complete(work: Path) -> Outcome:
 def recorder_paused(work: Path) -> Outcome:
     """A recorder stopped (SIGSTOP) for 2 s mid-run: the lockstep plant waits for it; nothing lost."""
     from drill_msgs.msg import DrillState, RunStatus
-    from drill_plant.plant_node import PARAMETERS as PLANT_PARAMETERS
+    from drill_plant.plant_config import PARAMETERS as PLANT_PARAMETERS
     from drill_plant.qos import LATCHED_QOS, WATCH_QOS
     from .listener import Listener
     o = Outcome("1", "recorder frozen (SIGSTOP) for 2 s in a lockstep run",

@@ -16,24 +16,17 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 
-from .bag import BagError, mcap_file
+from .bag import BagError, read_raw
 from .recorder_node import REPLAY_QOS, TOPICS
 
 #: recorded, but part of the recording graph's own machinery: replayed only when asked for by name
 GRAPH_INTERNAL = ("/parameter_events", "/rosout")
 #: longest uninterrupted sleep between two messages [s]: a signal is answered within it
 SLEEP_SLICE = 0.1
-
-def load_raw(bag: str, topics: list[str] | None) -> list[tuple[int, str, bytes]]:
-    from mcap.reader import make_reader
-    out = []
-    try:
-        with open(mcap_file(bag), "rb") as f:
-            for _s, ch, msg in make_reader(f).iter_messages(topics=topics, log_time_order=True):
-                out.append((msg.log_time, ch.topic, msg.data))
-    except Exception as exc:
-        raise BagError(f"cannot read {bag}: {exc}") from exc
-    return out
+#: playback speed factors accepted besides 0 (as fast as possible)
+RATE_RANGE = (1e-3, 1e3)
+#: a wait for the next message longer than this [s, wall] is announced (a gap in the bag's log times)
+LONG_GAP = 10.0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,17 +42,24 @@ def main(argv: list[str] | None = None) -> int:
                          "1 s of discovery)")
     ap.add_argument("--wait-timeout", type=float, default=30.0, help="longest wait for --wait-subscribers [s]")
     args, ros_args = ap.parse_known_args(argv if argv is not None else sys.argv[1:])
-    if not args.rate >= 0 or args.rate == float("inf"):
-        print(f"replay: --rate must be a finite number >= 0, got {args.rate}", file=sys.stderr)
+    if not (args.rate == 0 or RATE_RANGE[0] <= args.rate <= RATE_RANGE[1]):
+        print(f"replay: --rate must be 0 (as fast as possible) or in [{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}], "
+              f"got {args.rate}", file=sys.stderr)
+        return 2
+    if not 0 <= args.wait_subscribers <= 1000 or not 0 < args.wait_timeout <= 3600:
+        print("replay: --wait-subscribers must be in [0, 1000] and --wait-timeout in (0, 3600] s", file=sys.stderr)
         return 2
     wanted = args.topics if args.topics is not None else [t for t in TOPICS if t not in GRAPH_INTERNAL]
     try:
-        msgs = load_raw(args.bag, wanted)
         bad_remap = [r for r in args.remap if ":=" not in r]
         if bad_remap:
             raise BagError(f"--remap needs from:=to, got {bad_remap}")
+        unknown = sorted(set(wanted) - set(TOPICS))
+        if unknown:
+            raise BagError(f"cannot replay {unknown}: replayable topics are {sorted(TOPICS)}")
+        msgs = read_raw(args.bag, wanted, {t: TOPICS[t][0] for t in wanted})
         if not msgs:
-            have = sorted({t for _, t, _ in load_raw(args.bag, None)})
+            have = sorted({t for _, t, _ in read_raw(args.bag)})
             raise BagError(f"no messages of {wanted} in {args.bag} (it has: {have})" if have
                            else f"{args.bag} holds no messages")
     except BagError as exc:
@@ -92,11 +92,13 @@ def main(argv: list[str] | None = None) -> int:
                 if topic not in pubs:
                     continue
                 if args.rate > 0:
-                    while rclpy.ok():
-                        delay = (t - t0_bag) * 1e-9 / args.rate - (time.monotonic() - t0)
-                        if delay <= 0:
-                            break
+                    delay = (t - t0_bag) * 1e-9 / args.rate - (time.monotonic() - t0)
+                    if delay > LONG_GAP:
+                        print(f"replay: the next {topic} message is {delay:.3g} s away (a gap in the bag's "
+                              f"log times; Ctrl-C ends the replay)", file=sys.stderr, flush=True)
+                    while rclpy.ok() and delay > 0:
                         time.sleep(min(delay, SLEEP_SLICE))
+                        delay = (t - t0_bag) * 1e-9 / args.rate - (time.monotonic() - t0)
                 if not rclpy.ok():
                     break
                 pubs[topic].publish(data)  # the stored bytes, unchanged
@@ -108,8 +110,10 @@ def main(argv: list[str] | None = None) -> int:
             if not args.loop or not rclpy.ok():
                 break
         # every message reaches the subscribers matched now before the publishers go away
+        # (not after a signal: the context is shut down and the user asked to stop)
         for pub in pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=args.wait_timeout))
+            if rclpy.ok():
+                pub.wait_for_all_acked(Duration(seconds=args.wait_timeout))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,5 +1,9 @@
 """Reports from bags: ``ros2 run drill_bringup report bags/<name> [bags/<other> ...]``.
 
+Exit 0 when every run completed; 1 when a bag cannot be read or a run did not complete
+(failed, stopped, or an incomplete record: the metrics and figure are still written, of what
+was recorded, and the verdict is printed with its reason).
+
 For each bag: the metrics of the offline table (same module, same
 definitions) as JSON and text, and a PNG in the paper's layout (table and bit
 speed; torque; s) marking controller switches and WOB steps. With several
@@ -19,7 +23,7 @@ from drill_controller.metrics import run_metrics
 from drill_plant.closed_loop import RunResult
 from drill_plant.timebase import from_stamp
 
-from .bag import BagError, read_integrity, read_messages, read_run_metadata
+from .bag import BagError, read_messages, read_run_metadata, run_verdict
 from .figures import RunTrace, plot_comparison, plot_run, trace_of
 
 
@@ -30,7 +34,8 @@ def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
     command that answered it (``commanded_torque``, law diagnostics), the torque that
     acted from t_k on (``applied_torque``: what state k+1 reports) and the plant's
     faults. A lockstep plant may send an unanswered state again (identical): one row
-    per state. ``status`` is the recorder's verdict (``incomplete`` if states are missing).
+    per state. ``status`` and ``message`` are the run's verdict (:func:`drill_bringup.bag.run_verdict`):
+    the plant's last recorded RunStatus and the recorder's integrity record.
     """
     states, cmds = [], {}
     for topic, msg, _t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
@@ -55,11 +60,7 @@ def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
     if np.isnan(cols["applied"][-1]):
         cols["applied"][-1] = cols["commanded"][-1]
     meta = read_run_metadata(bag)
-    integrity = read_integrity(bag)
-    seqs = np.array([m.sequence for m in states])
-    gaps = int(seqs[-1] - seqs[0] + 1 - n)
-    status = "completed" if gaps == 0 and integrity.get("complete", True) else "incomplete"
-    message = "" if status == "completed" else f"{gaps} state(s) missing in the record"
+    status, message = run_verdict(bag, [m.sequence for m in states])
     angles = np.array([list(m.angles) for m in states]) if len(states[0].angles) else None
     velocities = np.array([list(m.velocities) for m in states]) if len(states[0].velocities) else None
     if angles is None or velocities is None:  # a bag of an older recorder: speeds only
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--target-speed", type=float, default=None,
                     help="Omega_d [rad/s] (default: from the scenario stored in the bag)")
     args = ap.parse_args(argv)
-    rows, traces = {}, []
+    rows, traces, code = {}, [], 0
     for bag in args.bags:
         try:
             run, meta = read_run(bag)
@@ -128,6 +129,10 @@ def main(argv: list[str] | None = None) -> int:
         png = plot_run(trace, out / f"{trace.label}.png")
         print(_text(trace.label, m))
         print(f"  figure: {png}")
+        if run.status != "completed":
+            # the metrics are of what was recorded; the run itself did not complete
+            print(f"report: {bag}: run {run.status}: {run.message}", file=sys.stderr)
+            code = 1
         rows[trace.label], traces = m, traces + [trace]
     if len(traces) > 1:
         out = Path(args.out) if args.out else Path(args.bags[0]).parent / "comparison"
@@ -141,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         (out / "comparison.md").write_text("\n".join(table) + "\n")
         print("\n".join(table))
         print(f"comparison figure: {png}")
-    return 0
+    return code
 
 
 if __name__ == "__main__":

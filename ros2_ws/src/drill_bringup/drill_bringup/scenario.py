@@ -249,6 +249,10 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         for name, spec in sc.controllers.items():
             if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params", "model_inputs"}:
                 raise ScenarioError(f"{source}: controllers.{name} takes law, params and model_inputs")
+            if spec.get("params") is not None and not isinstance(spec["params"], Mapping):
+                raise ScenarioError(f"{source}: controllers.{name}.params must map parameter -> value "
+                                    f"(e.g. {{torque: 3300.0}}), got {type(spec['params']).__name__} "
+                                    f"{str(spec['params'])[:40]!r}")
             mi = spec.get("model_inputs", {})
             if not isinstance(mi, Mapping) or set(mi) - {"estimate_error"}:
                 raise ScenarioError(f"{source}: controllers.{name}.model_inputs takes estimate_error")

@@ -23,7 +23,7 @@ from rclpy.node import Node
 
 from drill_msgs.msg import RecorderStatus, RunStatus
 from drill_msgs.srv import SetWeightOnBit, SwitchController
-from drill_plant.plant_node import PARAMETERS as PLANT_PARAMETERS
+from drill_plant.plant_config import PARAMETERS as PLANT_PARAMETERS
 from drill_plant.qos import LATCHED_QOS
 from std_srvs.srv import Trigger
 

@@ -109,3 +109,10 @@ def test_an_unknown_plant_node_parameter_is_refused_by_name():
 def test_a_timeline_that_could_not_run_as_written_is_refused(change, match):
     with pytest.raises(ScenarioError, match=match):
         scenario_from_dict({**SHORT, **change})
+
+
+@pytest.mark.parametrize("params", [[3300.0], "torque: 3300", 3300.0])
+def test_controller_params_that_are_not_a_mapping_are_refused(params):
+    sc = {**SHORT, "controllers": {**SHORT["controllers"], "constant": {"law": "constant", "params": params}}}
+    with pytest.raises(ScenarioError, match=r"controllers.constant.params must map parameter -> value"):
+        scenario_from_dict(sc)

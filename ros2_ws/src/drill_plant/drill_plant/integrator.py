@@ -205,10 +205,7 @@ class HybridIntegrator:
         self._n = model.n_bodies
         self._inv_inertia = 1.0 / model.inertia
         n = model.n_bodies
-        self._coupling = np.zeros((2 * n, 2 * n))
-        self._coupling[:n, :n] = -model.stiffness
-        self._coupling[n:, :n] = -model.damping
-        self._coupling[n:, n:] = model.damping
+        self._coupling_matrix: np.ndarray | None = None  # the batch path's, built on first use
         p = model.params
         self._bit_radius = p.bit_radius
         self._mu_c = p.coulomb_friction_coefficient
@@ -272,6 +269,22 @@ class HybridIntegrator:
         k3 = self._rhs(x + half * k2, torque, wob, stuck, direction, a)
         k4 = self._rhs(x + hc * k3, torque, wob, stuck, direction, a)
         return x + (hc / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    @property
+    def _coupling(self) -> np.ndarray:
+        """[[-K, 0], [-C, C]] (2N x 2N): the batch right-hand side's link torques as one product.
+
+        Built when a batch is first advanced: a single run through the compiled core (the plant
+        node) never needs this dense matrix.
+        """
+        if self._coupling_matrix is None:
+            n, model = self._n, self.model
+            c = np.zeros((2 * n, 2 * n))
+            c[:n, :n] = -model.stiffness
+            c[n:, :n] = -model.damping
+            c[n:, n:] = model.damping
+            self._coupling_matrix = c
+        return self._coupling_matrix
 
     def _linear_parts(self) -> tuple:
         if self._linear is None:

@@ -20,6 +20,7 @@ pacing is tested on a fake clock.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 OVERRUN_POLICIES = ("warn", "fail")
@@ -117,3 +118,35 @@ class RealtimePacer:
         """The run-status counters of the pacing: ``overruns``, ``overrun_periods``, ``overrun_max_lag`` [s]."""
         return {"overruns": self.overruns, "overrun_periods": self.missed_periods,
                 "overrun_max_lag": round(self.max_lag, 6)}
+
+
+class AnswerDeadline:
+    """Realtime watchdog on the wall clock: the states the active controller has yet to answer.
+
+    A controller is late when its oldest unanswered state has been out longer than ``deadline``
+    wall seconds (``command_timeout`` on the wall clock plus half a period of timer jitter, which
+    is not the controller's).
+    """
+
+    def __init__(self, deadline: float, most: int = 4096) -> None:
+        self.deadline = float(deadline)
+        self._out: deque[tuple[int, float]] = deque(maxlen=most)
+
+    def sent(self, sequence: int, now: float) -> None:
+        """State ``sequence`` was written at ``now`` [s]."""
+        self._out.append((sequence, now))
+
+    def clear(self) -> None:
+        """A switch: the incoming controller answers from the boundary on."""
+        self._out.clear()
+
+    def restart(self, now: float) -> None:
+        """The plant itself stalled until ``now`` [s] (an overrun): while it stalled it could not
+        receive, so every state still out is judged from ``now`` on, not from when it was sent."""
+        self._out = deque(((k, max(t, now)) for k, t in self._out), maxlen=self._out.maxlen)
+
+    def late(self, answered: int, now: float) -> bool:
+        """Every state up to ``answered`` is answered; is the oldest other one overdue at ``now``?"""
+        while self._out and self._out[0][0] <= answered:
+            self._out.popleft()
+        return bool(self._out) and now - self._out[0][1] > self.deadline + 1e-9

@@ -18,7 +18,6 @@ import json
 import math
 import sys
 import time
-from collections import deque
 
 from rclpy.duration import Duration
 from rclpy.subscription_content_filter_options import ContentFilterOptions
@@ -31,78 +30,21 @@ from std_srvs.srv import Trigger
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
-from .node_main import ConfigurationError, LogThrottle, Param, check_name, declare_parameters, run_node
-from .parameters import ParameterError, load_parameters
-from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_DEPTH, STREAM_QOS,
+from .command_guard import CommandGuard, premature
+from .node_main import LogThrottle, declare_parameters, run_node
+from .parameters import ParameterError
+from .plant_config import PARAMETERS, build_runtime, validate
+from .recorder_gate import RecorderGate
+from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS,
                   quiet_publisher, quiet_subscription)
-from .pacing import OVERRUN_POLICIES, RealtimePacer
-from .requests import MAX_WEIGHT_ON_BIT, event_time_error
-from .runtime import FAULT_OVERRUN, PlantRuntime, Realism, Watchdog
-from .timebase import from_stamp, to_nanoseconds, to_stamp
+from .pacing import AnswerDeadline, RealtimePacer
+from .requests import switch_refusal
+from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
+from .timebase import from_stamp, stamp_nanoseconds, to_nanoseconds, to_stamp
 from .uniqueness import UniqueNameGuard
 
-#: what the graph calls a node whose endpoint is discovered before its name (rmw graph cache)
-UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
-#: a rig's top drive: ~60 kN m is a typical continuous rating
-DEFAULT_TORQUE_LIMIT = 60e3
 #: wall period of the plant's watch timer [s]: start-up, lockstep timeouts and resends, the end of a run
 WATCH_PERIOD = 0.02
-
-PARAMETERS = {
-    "preset": Param("liu", "drill-string preset (a paper parameter set or a field string such as "
-                           "vertical_3km, well_a) or a YAML file of either"),
-    "n_pipes": Param(0, "number of drill pipes (0: the preset's)", minimum=0, maximum=10000),
-    "pipe_values": Param("", "per_pipe or split ('' : the preset's)"),
-    "initial_weight_on_bit": Param(-1.0, "weight on bit at start [N] (<0: the preset's)"),
-    "max_weight_on_bit": Param(MAX_WEIGHT_ON_BIT, "largest accepted weight on bit [N]"),
-    "step": Param(0.0, "largest integration step [s], at most the control period and the string's RK4 "
-                       "stability limit (0: the period, at most 0.01 s and the limit)"),
-    "publish_rate": Param(100.0, "control rate: states per simulated second [Hz]"),
-    "clock_mode": Param("realtime", "realtime (paced by the wall clock) or lockstep (waits for each command)"),
-    "real_time_factor": Param(1.0, "realtime mode: simulated seconds per wall second"),
-    "lockstep_timeout": Param(1.0, "lockstep mode: wall time to wait for a command before the fallback [s]"),
-    "max_lockstep_timeouts": Param(10, "lockstep mode: consecutive unanswered states after which the run fails "
-                                       "(0: never)", minimum=0),
-    "overrun_policy": Param("warn", "realtime mode: a missed wall-clock deadline is counted, flagged "
-                                    "(FAULT_OVERRUN) and logged (warn), or also fails the run once there "
-                                    "are more than max_overruns (fail)"),
-    "max_overruns": Param(0, "realtime mode, overrun_policy fail: overruns tolerated before the run fails",
-                          minimum=0),
-    "lockstep_resend": Param(0.2, "lockstep mode: wall time after which an unanswered state is sent again, "
-                                  "identical (a lost exchange need not become a timeout) [s]; 0: never"),
-    "duration": Param(0.0, "stop after this simulated time [s] (0: run until stopped)"),
-    "initial_controller": Param("constant", "name of the controller active at start"),
-    "initial_torque": Param(0.0, "torque before the first command [N m]"),
-    "start_timeout": Param(10.0, "wall time to wait for the active controller (and recorder) to match, and in "
-                                 "realtime for the answer to state 0 that starts the clock [s]"),
-    "discovery_time": Param(0.5, "wall time the plant listens to the graph before its first state [s] "
-                                 "(an earlier plant in the domain makes this one exit 2)"),
-    "wait_for_start": Param(False, "hold state 0 until /drill/start (std_srvs/Trigger) is called"),
-    "recorder": Param("", "node name of a recorder the run must not outrun ('' : none)"),
-    "recorder_window": Param(64, "lockstep: most states the plant runs ahead of the recorder", minimum=1,
-                             maximum=STREAM_DEPTH // 2),
-    "recorder_timeout": Param(10.0, "wall time without recorder progress before the run fails [s]"),
-    "final_timeout": Param(5.0, "wall time to wait, after the last state, for its answer and its record [s]"),
-    "command_timeout": Param(0.0, "watchdog: simulated time without a valid command [s] (0: 3 periods)"),
-    "fallback": Param("hold", "watchdog fallback: hold, zero or constant"),
-    "fallback_torque": Param(0.0, "torque of the constant fallback [N m]"),
-    "actuator_delay": Param(0.0, "drive dead time [s]"),
-    "max_torque": Param(DEFAULT_TORQUE_LIMIT, "drive saturation, upper [N m] (a top drive's rating)"),
-    "min_torque": Param(-DEFAULT_TORQUE_LIMIT, "drive saturation, lower [N m]"),
-    "torque_rate_limit": Param(math.inf, "drive rate limit [N m/s]"),
-    "speed_noise": Param(0.0, "sensor noise std of the speeds [rad/s]"),
-    "angle_noise": Param(0.0, "sensor noise std of the angles [rad]"),
-    "noise_seed": Param(0, "seed of the sensor noise"),
-    "speed_quantum": Param(0.0, "speed sensor resolution [rad/s]"),
-    "angle_quantum": Param(0.0, "angle encoder resolution [rad]"),
-}
-
-
-def _positive(p: dict, *names: str) -> None:
-    for name in names:
-        if not (math.isfinite(p[name]) and p[name] > 0):
-            raise ConfigurationError(f"parameter {name} must be a finite number > 0, got {p[name]!r}")
-
 
 def _filter_expression(names: list[str]) -> tuple[str, list[str]]:
     """DDS content filter passing the commands of ``names`` only (at most 100 parameters)."""
@@ -123,40 +65,13 @@ class PlantNode(Node):
         super().__init__("drill_plant")
         p = declare_parameters(self, PARAMETERS)
         self.cfg = p
-        self._validate(p)
-        overrides = {}
-        if p["n_pipes"]:
-            overrides["n_pipes"] = p["n_pipes"]
-        if p["pipe_values"]:
-            overrides["pipe_values"] = p["pipe_values"]
-        if p["initial_weight_on_bit"] >= 0:
-            overrides["weight_on_bit"] = float(p["initial_weight_on_bit"])
-        period = 1.0 / p["publish_rate"]
-        if p["step"] > period * (1 + 1e-9):
-            raise ConfigurationError(f"parameter step ({p['step']:g} s) must not exceed the control period "
-                                     f"1/publish_rate ({period:g} s)")
-        params = load_parameters(p["preset"], **overrides)
-        if params.weight_on_bit > p["max_weight_on_bit"]:
-            raise ConfigurationError(f"initial weight on bit {params.weight_on_bit:g} N is above "
-                                     f"max_weight_on_bit {p['max_weight_on_bit']:g} N")
-        realism = Realism(**{k: (float(p[k]) if k != "noise_seed" else int(p[k]))
-                             for k in ("actuator_delay", "max_torque", "min_torque", "torque_rate_limit",
-                                       "speed_noise", "angle_noise", "noise_seed", "speed_quantum",
-                                       "angle_quantum")})
-        watchdog = Watchdog(p["command_timeout"] or 3 * period, p["fallback"], float(p["fallback_torque"]))
-        try:
-            PlantRuntime.check_step(params, p["step"] or None, period)
-        except ValueError as exc:
-            raise ConfigurationError(f"parameter step: {exc}") from None
-        self.rt = PlantRuntime(params, period, p["step"] or None, realism, watchdog, p["max_weight_on_bit"],
-                               p["initial_controller"], float(p["initial_torque"]))
+        validate(p)
+        self.rt = build_runtime(p)
+        params = self.rt.params
+        period = self.rt.control_period
         self.lockstep = p["clock_mode"] == "lockstep"
         self.pacer = RealtimePacer(period / p["real_time_factor"])
-        #: realtime watchdog: wall time an answer may take [s] (command_timeout on the wall clock, judged
-        #: at steps: half a period of timer jitter is not the controller's); the states not yet answered,
-        #: with their wall publication times, oldest first
-        self._answer_deadline = (self.rt.watchdog.command_timeout + 0.5 * period) / p["real_time_factor"]
-        self._unanswered: deque[tuple[int, float]] = deque(maxlen=4096)
+        self.deadline = AnswerDeadline((self.rt.watchdog.command_timeout + 0.5 * period) / p["real_time_factor"])
         self._consecutive_timeouts = 0
         self._throttle = {k: LogThrottle(5.0 if k == "plants" else 1.0)
                           for k in ("plants", "spoofed", "premature", "rejected", "overrun")}
@@ -200,11 +115,12 @@ class PlantNode(Node):
         self._final_answered = False
         self._switch_pending: tuple[str, float, int] | None = None
         self._fallback_logged = False
-        self._recorder_status: RecorderStatus | None = None
-        self._recorder_progress_wall = time.monotonic()
-        self._senders: dict[bytes, str] = {}  # publisher GID -> node name
-        self._spoofers: set[tuple[str, str | None]] = set()  # (name claimed, sender) pairs seen
+        self.gate = RecorderGate(self.recorder, p["recorder_window"], self.lockstep, time.monotonic())
+        self.guard = CommandGuard(lambda: ((e.endpoint_gid, e.node_name) for e in
+                                           self.get_publishers_info_by_topic("/drill/torque_cmd")))
         self._last_graph_check = 0.0
+        #: nodes other than this plant that publish /clock (checked with the graph, once a second)
+        self._foreign_clock: list[str] = []
         self._first_state_wall = time.monotonic()
         self._published_ns = 0
         self._last_state: DrillState | None = None
@@ -224,31 +140,6 @@ class PlantNode(Node):
             f"{p['clock_mode']} at {p['publish_rate']:g} Hz, active controller {self.rt.active_controller!r}, "
             f"drive limits [{p['min_torque']:g}, {p['max_torque']:g}] N m, "
             f"{'compiled' if self.rt.integrator.compiled is not None else 'numpy (no compiled extension)'} integrator")
-
-    @staticmethod
-    def _validate(p: dict) -> None:
-        if p["clock_mode"] not in ("realtime", "lockstep"):
-            raise ConfigurationError(f"parameter clock_mode must be realtime or lockstep, got {p['clock_mode']!r}")
-        if p["overrun_policy"] not in OVERRUN_POLICIES:
-            raise ConfigurationError(f"parameter overrun_policy must be one of {', '.join(OVERRUN_POLICIES)}, "
-                                     f"got {p['overrun_policy']!r}")
-        _positive(p, "publish_rate", "real_time_factor", "lockstep_timeout", "start_timeout",
-                  "recorder_timeout", "final_timeout")
-        if not (math.isfinite(p["step"]) and p["step"] >= 0):
-            raise ConfigurationError(f"parameter step must be a finite number >= 0, got {p['step']!r}")
-        if not (math.isfinite(p["duration"]) and p["duration"] >= 0):
-            raise ConfigurationError(f"parameter duration must be a finite number >= 0, got {p['duration']!r}")
-        if not (math.isfinite(p["discovery_time"]) and p["discovery_time"] >= 0):
-            raise ConfigurationError(f"parameter discovery_time must be >= 0, got {p['discovery_time']!r}")
-        if not (p["max_weight_on_bit"] > 0 and math.isfinite(p["max_weight_on_bit"])):
-            raise ConfigurationError(f"parameter max_weight_on_bit must be a finite number > 0, "
-                                     f"got {p['max_weight_on_bit']!r}")
-        if not math.isfinite(p["initial_torque"]):
-            raise ConfigurationError(f"parameter initial_torque must be finite, got {p['initial_torque']!r}")
-        for name in ("initial_controller",) + (("recorder",) if p["recorder"] else ()):
-            reason = check_name(f"parameter {name}", p[name])
-            if reason:
-                raise ConfigurationError(reason)
 
     # -- run status ---------------------------------------------------------
     def publish_status(self, phase: int, reason: str = "") -> None:
@@ -270,7 +161,7 @@ class PlantNode(Node):
     def _closed(self) -> bool:
         """After finish(): the final status is acknowledged by whoever must have it."""
         if self.recorder:
-            st = self._recorder_status
+            st = self.gate.status
             if st is None or not st.run_finished:
                 return time.monotonic() > self._closing_deadline
         return self.status_pub.wait_for_all_acked(Duration(seconds=0.5))
@@ -278,14 +169,14 @@ class PlantNode(Node):
     # -- cycle --------------------------------------------------------------
     def begin_cycle(self) -> None:
         """Apply due events and publish state k (unless the recorder is too far behind)."""
-        if self.lockstep and self._recorder_behind():
+        if self.lockstep and self.gate.behind(self.rt.k):
             if self._blocked_since is None:
                 self._blocked_since = time.monotonic()
             return
         self._blocked_since = None
         for kind, value in self.rt.apply_due_events():
             if kind == "switch":
-                self._unanswered.clear()  # the incoming controller answers from this boundary on
+                self.deadline.clear()
                 self._update_filter()
                 self._switch_pending = (value, time.monotonic(), self.rt.k)
                 self.get_logger().info(f"controller {value!r} active from t = {self.rt.time:.3f} s")
@@ -344,7 +235,7 @@ class PlantNode(Node):
         msg.applied_torque = rt.applied_torque
         msg.friction_phase = rt.phase
         msg.active_controller = rt.active_controller
-        msg.faults = rt.take_faults()
+        msg.faults = rt.take_faults() | (FAULT_FOREIGN_CLOCK if self._foreign_clock else 0)
         self._last_state = msg
         self._resends = 0
         clock = serialize_message(Clock(clock=msg.header.stamp))
@@ -359,7 +250,7 @@ class PlantNode(Node):
         if not self.lockstep:
             written = time.monotonic()
             self.pacer.wrote(written)
-            self._unanswered.append((rt.k, written))
+            self.deadline.sent(rt.k, written)
 
     def _update_filter(self) -> None:
         """Filter: the active controller and every controller a scheduled switch will activate."""
@@ -368,34 +259,9 @@ class PlantNode(Node):
 
     # -- recorder -----------------------------------------------------------
     def on_recorder_status(self, msg: RecorderStatus) -> None:
-        if msg.recorder != self.recorder:
-            return
-        old = self._recorder_status
-        if old is None or (msg.last_state_sequence, self._answered(msg)) != \
-                (old.last_state_sequence, self._answered(old)):
-            self._recorder_progress_wall = time.monotonic()
-        self._recorder_status = msg
-        if self._blocked_since is not None and not self._recorder_behind():
+        if self.gate.update(msg, time.monotonic()) and self._blocked_since is not None \
+                and not self.gate.behind(self.rt.k):
             self.begin_cycle()
-
-    def _recorder_behind(self) -> bool:
-        """Lockstep: state k would be more than the window ahead of what the recorder has written."""
-        if not self.recorder or self.rt.k == 0:
-            return False
-        st, w = self._recorder_status, self.cfg["recorder_window"]
-        if st is None:
-            return True
-        return self.rt.k - st.last_state_sequence > w or (self.rt.k - 1) - self._answered(st) > w
-
-    def _answered(self, st: RecorderStatus) -> int:
-        """The answers a recorder has: lockstep, every one up to this state (a late match of the
-        incoming controller's writer then holds the run, within that writer's history, instead of
-        losing its first answers); realtime, where states may go unanswered, the newest."""
-        return st.answered_through_sequence if self.lockstep else st.last_command_sequence
-
-    def _recorder_has(self, k: int, answered: bool) -> bool:
-        st = self._recorder_status
-        return st is not None and st.last_state_sequence >= k and (not answered or self._answered(st) >= k)
 
     # -- graph --------------------------------------------------------------
     def _endpoints_of(self, node_name: str) -> tuple[bool, bool]:
@@ -407,20 +273,6 @@ class PlantNode(Node):
     def _other_plants(self) -> int:
         return max(self.get_node_names().count("drill_plant") - 1, self.count_publishers("/drill/state") - 1, 0)
 
-    def _sender(self, info) -> str | None:
-        """Node name of the publisher of a command (None: not in the graph yet)."""
-        gid = info.get("publisher_gid") if info else None
-        if not gid:
-            return None
-        key = bytes(gid["data"])[:16]
-        if key not in self._senders:
-            # merge, never replace: a graph query taken mid-update must not forget a known publisher;
-            # an endpoint seen before its node's name ("_NODE_NAME_UNKNOWN_") is looked up again later
-            self._senders.update({bytes(e.endpoint_gid)[:16]: e.node_name
-                                  for e in self.get_publishers_info_by_topic("/drill/torque_cmd")
-                                  if e.node_name and e.node_name != UNKNOWN_NODE_NAME})
-        return self._senders.get(key)
-
     def _ready(self) -> str | None:
         """Why the run cannot start yet (None: ready)."""
         if time.monotonic() - self._created_wall < self.cfg["discovery_time"]:
@@ -430,7 +282,7 @@ class PlantNode(Node):
         if not (pub and sub):
             return f"controller {name!r} not matched"
         if self.recorder:
-            st = self._recorder_status
+            st = self.gate.status
             if st is None:
                 return f"recorder {self.recorder!r} not matched"
             # the recorder reads the record path, which only this plant publishes
@@ -445,6 +297,7 @@ class PlantNode(Node):
             self.done = self.done or self._closed()
             return
         if self._phase == RunStatus.STATE_WAITING:
+            self._check_clock_publishers()  # a fast lockstep run may end before the next graph check
             self._try_start(now)
             return
         if self._final_deadline is not None:
@@ -452,14 +305,14 @@ class PlantNode(Node):
             return
         if self._blocked_since is not None and not self._warned_blocked and now - self._blocked_since > 2.0:
             self._warned_blocked = True  # once per run: what the recorder has, for a failure's log
-            st = self._recorder_status
+            st = self.gate.status
             self.get_logger().warning(
                 f"state {self.rt.k} waits for recorder {self.recorder!r}: it has states to "
-                f"{st.last_state_sequence if st else -1}, every answer to {self._answered(st) if st else -1}, "
+                f"{st.last_state_sequence if st else -1}, every answer to {self.gate.answered(st) if st else -1}, "
                 f"matches {st.command_publishers if st else 0} command publisher(s); this plant matches "
                 f"{self.cmd_sub.get_publisher_count()} and knows {self.count_publishers('/drill/torque_cmd')}")
-        if self._blocked_since is not None and now - self._recorder_progress_wall > self.cfg["recorder_timeout"]:
-            st = self._recorder_status
+        if self._blocked_since is not None and now - self.gate.progress_wall > self.cfg["recorder_timeout"]:
+            st = self.gate.status
             self.finish(RunStatus.STATE_FAILED,
                         f"recorder {self.recorder!r} stopped at state "
                         f"{st.last_state_sequence if st else -1} (no progress for {self.cfg['recorder_timeout']:g} s)",
@@ -492,6 +345,19 @@ class PlantNode(Node):
             self._last_graph_check = now
             if self._other_plants() and self._throttle["plants"]():
                 self.get_logger().error("another plant publishes /drill/state in this domain")
+            self._check_clock_publishers()
+
+    def _check_clock_publishers(self) -> None:
+        """Flag every state while another node publishes /clock: this plant is the run's only clock."""
+        foreign = sorted({e.node_name or "?" for e in self.get_publishers_info_by_topic("/clock")
+                          if e.node_name != self.get_name()})
+        if foreign and foreign != self._foreign_clock:
+            self.rt.counters["foreign_clock_publishers"] = len(foreign)
+            self.get_logger().error(f"/clock is also published by {foreign}: states are flagged "
+                                    f"FAULT_FOREIGN_CLOCK while it is")
+        elif not foreign and self._foreign_clock:
+            self.get_logger().info("/clock has no other publisher again")
+        self._foreign_clock = foreign
 
     def on_duplicate(self, why: str) -> None:
         """This plant is the later of two in the domain: it steps aside (exit 2)."""
@@ -523,16 +389,16 @@ class PlantNode(Node):
 
     def _check_final(self, now: float) -> None:
         k = self.rt.k
-        recorded = not self.recorder or self._recorder_has(k, self._final_answered)
+        recorded = not self.recorder or self.gate.has(k, self._final_answered)
         if self._final_answered and recorded:
             self.finish(RunStatus.STATE_COMPLETED, f"duration {self.duration:g} s reached, {k + 1} states", 0)
         elif now > self._final_deadline:
             if not recorded:
-                st = self._recorder_status
+                st = self.gate.status
                 self.finish(RunStatus.STATE_FAILED,
                             f"recorder {self.recorder!r} confirmed state "
                             f"{st.last_state_sequence if st else -1} and answer "
-                            f"{self._answered(st) if st else -1} of {k} within "
+                            f"{self.gate.answered(st) if st else -1} of {k} within "
                             f"{self.cfg['final_timeout']:g} s", 1)
             else:
                 self.get_logger().warning(f"no answer to the last state {k} within {self.cfg['final_timeout']:g} s")
@@ -554,10 +420,12 @@ class PlantNode(Node):
             self._on_overrun(tick)
             if self._phase != RunStatus.STATE_RUNNING:
                 return
+            # while the plant stalled it received nothing: the answers out count from now
+            self.deadline.restart(now)
         self._take_received_commands()
         # the controller is judged by the wall time its oldest unanswered state has been out, except
         # in a step the plant itself is late for (its answer may wait behind this tick in the queue)
-        silent = False if tick.overrun else self._controller_late(now)
+        silent = False if tick.overrun else self.deadline.late(self.rt.last_answered, now)
         self.end_cycle(silent=silent)
 
     def _on_overrun(self, tick) -> None:
@@ -585,13 +453,6 @@ class PlantNode(Node):
                 return
             self.on_command(*taken)
 
-    def _controller_late(self, now: float) -> bool:
-        """Realtime watchdog: a state the active controller must answer has been out too long (wall)."""
-        answered = self.rt.last_answered
-        while self._unanswered and self._unanswered[0][0] <= answered:
-            self._unanswered.popleft()
-        return bool(self._unanswered) and now - self._unanswered[0][1] > self._answer_deadline + 1e-9
-
     # -- inputs -------------------------------------------------------------
     def on_command(self, data: bytes, info) -> None:
         # the record has every command the plant received, as received
@@ -600,22 +461,17 @@ class PlantNode(Node):
         rt = self.rt
         if msg.controller != rt.active_controller or self._phase != RunStatus.STATE_RUNNING:
             return  # the content filter's update is not instantaneous
-        sender = self._sender(info)
-        if info and info.get("publisher_gid") and sender != msg.controller:
+        gid = info.get("publisher_gid") if info else None
+        sender = self.guard.sender(bytes(gid["data"]) if gid else None)
+        if gid and sender != msg.controller:
             reason = rt.reject_spoofed(msg.controller, sender or "<not in the graph>")
-            first = (msg.controller, sender) not in self._spoofers
-            self._spoofers.add((msg.controller, sender))
-            if first:  # every new impostor once, then at most once a second
+            if self.guard.first_impostor(msg.controller, sender):  # each once, then once a second at most
                 self.get_logger().warning(f"command rejected: {reason} (first from this sender)")
             elif self._throttle["spoofed"]():
                 self.get_logger().warning(f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)")
             return
-        received = info.get("received_timestamp") if info else None
-        # an answer copies the header of the state it answers; one sent before that state existed
-        # carries another state's stamp or an earlier source time
-        stamped = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if msg.state_sequence == rt.k and (stamped != to_nanoseconds(rt.time)
-                                           or (received and received < self._published_ns)):
+        if premature(msg.state_sequence, rt.k, stamp_nanoseconds(msg.header.stamp),
+                     to_nanoseconds(rt.time), info.get("received_timestamp") if info else None, self._published_ns):
             reason = rt.reject_premature(msg.state_sequence)
             if self._throttle["premature"]():
                 self.get_logger().warning(f"command rejected: {reason}")
@@ -671,33 +527,20 @@ class PlantNode(Node):
 
     def on_switch(self, req: SwitchController.Request, res: SwitchController.Response):
         rt = self.rt
-        target = req.activate_controller
-        strict = req.strictness == SwitchController.Request.STRICT
-        bad_name = check_name("activate_controller", target) if target else None
-        if req.deactivate_controller and req.deactivate_controller != rt.active_controller and strict:
-            res.ok, res.message = False, f"{req.deactivate_controller!r} is not active ({rt.active_controller!r} is)"
-        elif not target:
-            res.ok, res.message = False, "nothing to activate (a plant always has one active controller: " \
-                                         "activate the fallback controller instead)"
-        elif bad_name:
-            res.ok, res.message = False, bad_name
-        elif event_time_error("activate_at", req.activate_at):
-            res.ok, res.message = False, event_time_error("activate_at", req.activate_at)
-        elif strict and not all(self._endpoints_of(target)):
-            res.ok, res.message = False, f"controller {target!r} is not running (strict switch: its command " \
-                                         f"publisher and state subscription are not in the graph)"
-        elif strict and self.get_node_names().count(target) > 1:
-            res.ok, res.message = False, f"{self.get_node_names().count(target)} nodes are named {target!r}"
-        else:
-            t = rt.request_switch(target, req.activate_at)
+        reason = switch_refusal(req.activate_controller, req.deactivate_controller, rt.active_controller,
+                                req.strictness == SwitchController.Request.STRICT, req.activate_at,
+                                lambda name: all(self._endpoints_of(name)), self.get_node_names().count)
+        if reason is None:
+            t = rt.request_switch(req.activate_controller, req.activate_at)
             # let the incoming controller's commands through before its boundary: a filter change
             # takes a moment to reach the writers
             self._update_filter()
             res.ok, res.switch_time = True, t
-            res.message = f"{target!r} active from t = {t:.3f} s"
+            res.message = f"{req.activate_controller!r} active from t = {t:.3f} s"
+        else:
+            res.ok, res.message = False, reason
+            self.get_logger().warning(f"switch refused: {reason}")
         res.active_controller = rt.active_controller
-        if not res.ok:
-            self.get_logger().warning(f"switch refused: {res.message}")
         return res
 
 

@@ -8,6 +8,7 @@ a value refused on one path is refused on all of them with the same reason.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 #: largest weight on bit a plant accepts by default [N] (``max_weight_on_bit``): about the
 #: buoyed weight of the heaviest bottom-hole assemblies
@@ -41,4 +42,31 @@ def event_time_error(name: str, value: object) -> str | None:
         return f"{name} must be a finite number of simulated seconds, got {value!r}"
     if value > MAX_EVENT_TIME:
         return f"{name} {value:g} s is later than {MAX_EVENT_TIME:g} s of simulated time"
+    return None
+
+
+def switch_refusal(activate: str, deactivate: str, active: str, strict: bool, activate_at: object,
+                   running: Callable[[str], bool], namesakes: Callable[[str], int]) -> str | None:
+    """Why a ``/drill/switch_controller`` request is refused (None: it is accepted).
+
+    The rules of ros2_control's SwitchController, for a plant that always has one active
+    controller: a strict request names the active controller if it names one to deactivate,
+    and activates a controller that is running (its command publisher and state subscription
+    are in the graph: ``running(name)``) under a name no other node has (``namesakes(name)``);
+    a best-effort request only needs a valid name and time.
+    """
+    from .node_main import check_name
+    if deactivate and deactivate != active and strict:
+        return f"{deactivate!r} is not active ({active!r} is)"
+    if not activate:
+        return "nothing to activate (a plant always has one active controller: activate the fallback " \
+               "controller instead)"
+    reason = check_name("activate_controller", activate) or event_time_error("activate_at", activate_at)
+    if reason:
+        return reason
+    if strict and not running(activate):
+        return f"controller {activate!r} is not running (strict switch: its command publisher and state " \
+               f"subscription are not in the graph)"
+    if strict and namesakes(activate) > 1:
+        return f"{namesakes(activate)} nodes are named {activate!r}"
     return None

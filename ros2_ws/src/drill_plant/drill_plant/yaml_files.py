@@ -85,4 +85,16 @@ def read_yaml(source: str | Path, kind: str, error: type[Exception],
     except UnicodeDecodeError as exc:
         raise error(f"{kind} file {path} is not UTF-8 text: {exc.reason} at byte {exc.start}") from exc
     except yaml.YAMLError as exc:
-        raise error(f"broken YAML in {path}: {exc}") from exc
+        raise error(f"broken YAML in {path}{_where(exc)}: {_problem(exc)}") from exc
+
+
+def _where(exc: yaml.YAMLError) -> str:
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    return f", line {mark.line + 1} column {mark.column + 1}" if mark is not None else ""
+
+
+def _problem(exc: yaml.YAMLError) -> str:
+    """The parser's reason on one line (its own text quotes the offending lines)."""
+    parts = [getattr(exc, "context", None), getattr(exc, "problem", None)]
+    text = "; ".join(p for p in parts if p) or str(exc)
+    return " ".join(text.split())
