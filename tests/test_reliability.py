@@ -18,6 +18,7 @@ def test_attack_is_handled_as_required(name, tmp_path):
     assert outcome.ok, f"{outcome.attack}: required {outcome.expected}; observed {outcome.observed}"
 
 
+@pytest.mark.slow  # a study: six runs through a network namespace with a lossy link (make test-all)
 def test_lockstep_over_a_lossy_link_is_bit_identical_and_realtime_reports_its_losses(tmp_path):
     why = netns_unavailable()
     if why:

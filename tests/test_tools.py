@@ -60,6 +60,7 @@ def test_report_and_truncated_bag_errors(tmp_path):
     assert fixed.returncode == 0 and "recovered" in fixed.stdout
 
 
+@pytest.mark.slow  # a benchmark: every stage of `bench --smoke` (make test-all)
 def test_benchmark_smoke_run(tmp_path):
     out = run("drill_bringup", "bench", "--smoke", "--out", str(tmp_path), timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]

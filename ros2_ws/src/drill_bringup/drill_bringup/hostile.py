@@ -248,6 +248,14 @@ def run_all(cases: list[Case], work: Path, progress: bool = False) -> list[Outco
     return out
 
 
+def area_counts(outcomes: list[Outcome]) -> list[dict]:
+    """Cases and cases held, by area, in the order of :data:`CASES` (the reliability study's section)."""
+    areas = Counter(o.case.area for o in outcomes)
+    held = Counter(o.case.area for o in outcomes if o.held)
+    return [{"area": a, "cases": n, "held": held[a],
+             "failed": [o.case.attack for o in outcomes if o.case.area == a and not o.held]} for a, n in areas.items()]
+
+
 def document(outcomes: list[Outcome], command: str) -> str:
     from .provenance import machine
     areas = Counter(o.case.area for o in outcomes)
