@@ -519,7 +519,7 @@ def tools_on_bad_input(work: Path) -> Outcome:
             if r.returncode != 2 or "Traceback" in r.stderr or not r.stderr.strip():
                 bad.append(f"{exe} on {name}: exit {r.returncode} {r.stderr.strip()[-100:]!r}")
     r = _run([_exe("drill_bringup", "replay"), str(example), "--topics", "/nosuch"], timeout=60)
-    if r.returncode != 2 or "no messages of" not in r.stderr:
+    if r.returncode != 2 or "cannot replay ['/nosuch']" not in r.stderr:
         bad.append(f"replay --topics /nosuch: exit {r.returncode} {r.stderr.strip()[-100:]!r}")
     sc = _scenario(name="override", duration=2.0, plant={"preset": "liu", "step": 0.01,
                                                           "overrides": {"bit_inertia": 500.0}},
