@@ -242,7 +242,10 @@ def _finish(node: RecorderNode, executor) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    # rclpy's own handlers end the spin on SIGINT/SIGTERM (the context shuts down); no Python-level
+    # KeyboardInterrupt, which could land inside a write and leave a corrupt chunk in the bag
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: None)
     return run_node(RecorderNode, "record", (BagError, ValueError, OSError), on_exit=_finish, argv=argv,
                     done=lambda node: node.write_error is not None)
 

@@ -30,7 +30,7 @@ from std_srvs.srv import Trigger
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
-from .command_guard import CommandGuard, premature
+from .command_guard import UNKNOWN_NODE_NAME, CommandGuard, premature
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
 from .plant_config import PARAMETERS, build_runtime, validate
@@ -349,8 +349,9 @@ class PlantNode(Node):
 
     def _check_clock_publishers(self) -> None:
         """Flag every state while another node publishes /clock: this plant is the run's only clock."""
-        foreign = sorted({e.node_name or "?" for e in self.get_publishers_info_by_topic("/clock")
-                          if e.node_name != self.get_name()})
+        foreign = sorted({e.node_name if e.node_name and e.node_name != UNKNOWN_NODE_NAME
+                          else "<a node not yet named in discovery>"
+                          for e in self.get_publishers_info_by_topic("/clock") if e.node_name != self.get_name()})
         if foreign and foreign != self._foreign_clock:
             self.rt.counters["foreign_clock_publishers"] = len(foreign)
             self.get_logger().error(f"/clock is also published by {foreign}: states are flagged "
