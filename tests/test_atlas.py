@@ -133,7 +133,8 @@ def _listening_beyond_loopback(pids):
         for line in open(table).read().splitlines()[1:]:
             f = line.split()
             local, state, inode = f[1], f[3], f[9]
-            if state == "0A" and inode in inodes and not local.startswith(("0100007F:", "00000000000000000000000001000000:")):
+            loopback = ("0100007F:", "00000000000000000000000001000000:")
+            if state == "0A" and inode in inodes and not local.startswith(loopback):
                 bad.append(local)
     return bad
 

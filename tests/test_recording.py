@@ -255,7 +255,8 @@ def test_bags_decode_with_the_libraries_foxglove_reads_them_with(tmp_path, sourc
 def test_a_field_string_runs_through_ros_like_offline(tmp_path):
     # the shipped field scenario, shortened: 251 bodies, derived model inputs in the controller nodes
     data = yaml.safe_load((Path(load_scenario("field_well_a").source)).read_text())
-    data.update(duration=12.0, timeline=[{"time": 0.0, "activate": "stiff_pi"}, {"time": 6.0, "activate": "soft_torque"},
+    data.update(duration=12.0, timeline=[{"time": 0.0, "activate": "stiff_pi"},
+                                         {"time": 6.0, "activate": "soft_torque"},
                                          {"time": 9.0, "weight_on_bit": 120000.0}])
     sc = scenario_from_dict(data)
     bag = run_scenario(sc, "lockstep", tmp_path / "field")

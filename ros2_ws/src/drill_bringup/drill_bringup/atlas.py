@@ -309,7 +309,8 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
             raise AtlasSpecError(f"--resume: {marker} is not an atlas marker ({exc}); start afresh without --resume")
         if not isinstance(prev, dict) or prev.get("digest") != spec.digest() or prev.get("chunk_size") != chunk_size:
             raise AtlasSpecError(f"--resume: {out} holds an atlas of another spec, base scenario, preset, code "
-                                 f"version or chunk size (digest {prev.get('digest') if isinstance(prev, dict) else None}"
+                                 f"version or chunk size (digest "
+                                 f"{prev.get('digest') if isinstance(prev, dict) else None}"
                                  f", now {spec.digest()}); start afresh without --resume")
     # a chunk is trusted only when it matches its seal; anything else is computed again
     todo = [i for i in range(len(chunks)) if not (resume and chunk_is_sound(cdir, i, chunks[i], columns))]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -309,7 +309,8 @@ def run_verdict(bag: str | Path, state_sequences: "list[int] | None" = None) -> 
     -------
     status : str
         ``completed`` (the plant said so and nothing is missing), ``failed`` or ``stopped`` (the
-        plant said so), ``faulted`` (another node published ``/clock`` during the run), or ``incomplete`` (states missing, the recorder's verdict says the record
+        plant said so), ``faulted`` (another node published ``/clock`` during the run), or
+        ``incomplete`` (states missing, the recorder's verdict says the record
         is incomplete, or the record ends before the plant's final status: a recovered bag).
     reason : str
         Empty for ``completed``.

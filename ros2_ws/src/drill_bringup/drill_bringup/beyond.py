@@ -128,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
            "constant 3,300 N m until the controller is switched on at 33 s, Omega_d = 3 rad/s, 200 s, "
            "metrics as in docs/paper_reproduction.md (on the true states). Control period 10 ms unless stated.", "",
            "## The controllers rigs run, against SMC-III", "",
-           f"The open-loop stick-slip frequency of the Liu string at 3,300 N m is {ind['stick_slip_frequency_hz']:.3f} Hz "
+           f"The open-loop stick-slip frequency of the Liu string at 3,300 N m is "
+           f"{ind['stick_slip_frequency_hz']:.3f} Hz "
            "(from the slip-onset instants); SoftTorque is shown at the NOTES default 0.2 Hz and tuned to it. "
            "Gains from NOTES.md with Z = sqrt(k_p J_1) = 1,400 N m s/rad and J_TD = 800 kg m^2; "
            "torque clamped to [0, 50 kN m].", "", *ind_lines, "",

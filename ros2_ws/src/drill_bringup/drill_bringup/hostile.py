@@ -146,7 +146,8 @@ CASES = [
     Case("units", "atlas target speed of 1e300 rad/s", "drill_bringup", "atlas", ("{d}/a.yaml", "--out", "{d}/out"),
          "must be within +-50 rad/s",
          setup=_yaml("a.yaml", {"controllers": ["smc3"], "grid": {"target_speed": [1e300]}})),
-    Case("units", "pipe diameter in inches (5 for 0.127 m)", "drill_plant", "modes", ("{d}/w.yaml",), "outer_diameter = 5 m is outside the plausible range [0.02, 1] m",
+    Case("units", "pipe diameter in inches (5 for 0.127 m)", "drill_plant", "modes", ("{d}/w.yaml",),
+         "outer_diameter = 5 m is outside the plausible range [0.02, 1] m",
          setup=lambda d: (d / "w.yaml").write_text(yaml.safe_dump({
              **_string(), "sections": [{**_string()["sections"][0], "outer_diameter": 5.0}]}))),
     Case("units", "mud denser than steel", "drill_plant", "modes", ("{d}/w.yaml",),

@@ -366,7 +366,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only)")
     ap.add_argument("--max-rate", type=float, default=120.0, metavar="HZ",
                     help="most states (each with its command) sent to clients per wall second; 0: every state "
-                         "(default 120: every state of a 100 Hz realtime plant, more than a screen shows, an even sample of a fast lockstep run)")
+                         "(default 120: every state of a 100 Hz realtime plant, more than a screen shows, "
+                         "an even sample of a fast lockstep run)")
     args, ros_args = ap.parse_known_args(sys.argv[1:] if argv is None else argv)
     if not 0 <= args.port <= 65535:
         print(f"live: --port must be in [0, 65535], got {args.port}", file=sys.stderr)
@@ -374,7 +375,8 @@ def main(argv: list[str] | None = None) -> int:
     if not (math.isfinite(args.max_rate) and args.max_rate >= 0):
         print(f"live: --max-rate must be a finite number >= 0, got {args.max_rate}", file=sys.stderr)
         return 2
-    return run_node(lambda: LiveNode(args.host, args.port, args.max_rate), "live", config_errors=(ValueError, RuntimeError),
+    return run_node(lambda: LiveNode(args.host, args.port, args.max_rate), "live",
+                    config_errors=(ValueError, RuntimeError),
                     on_exit=lambda node, _ex: node.close(), argv=["live", *ros_args])
 
 

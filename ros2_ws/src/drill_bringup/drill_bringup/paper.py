@@ -193,7 +193,8 @@ def write_doc(out: Path, sections: dict[str, dict], sweep: list[dict] | None) ->
              "|w_t - W_d| >= 0.05 or |w_b - W_d| >= 0.01 rad/s; chattering: torque peak-to-peak and "
              "total variation per second over the last 20 s).", ""]
     for mode, sec in sections.items():
-        lines += [f"## Through {'the ROS graph (lockstep, recorded bags)' if mode == 'ros' else 'the offline engine'}", "",
+        where = "the ROS graph (lockstep, recorded bags)" if mode == "ros" else "the offline engine"
+        lines += [f"## Through {where}", "",
                   "| Figure | Paper's claim | Our result | Verdict |", "|---|---|---|---|"]
         for fig, (result, verdict) in sec["verdicts"].items():
             claims = " / ".join(load_scenario(n).extra.get("paper", "") for n in FIGURES[fig][0]

@@ -1,4 +1,6 @@
-"""Replay: ``ros2 run drill_bringup replay bags/<name> [--rate 2] [--topics /drill/state] [--remap a:=b] [--loop] [--wait-subscribers 1]``.
+"""Replay: ``ros2 run drill_bringup replay bags/<name> [--rate 2] [--topics /drill/state] ...``.
+
+Options: ``--remap a:=b``, ``--loop``, ``--wait-subscribers 1``.
 
 Republishes the recorded messages (the stored CDR bytes, unchanged) with
 their original timing scaled by ``--rate``; ``/clock`` comes from the bag. Each

@@ -89,7 +89,8 @@ def model_section(conv, describe) -> list[str]:
          "node, `plant: {preset: well_a}` in a scenario, `preset: [well_a]` in an atlas grid; "
          "`element_length` is an override; the chain fields (inertias, stiffnesses, `n_pipes`) come from the "
          "geometry and an override of one is refused by name.", "",
-         "| string | length [m] | elements | c [m/s] | wave travel top to bit [s] | f1 / f2 / f3, fixed top [Hz] | f1 / f2, free top [Hz] |",
+         "| string | length [m] | elements | c [m/s] | wave travel top to bit [s] "
+         "| f1 / f2 / f3, fixed top [Hz] | f1 / f2, free top [Hz] |",
          "|---|---|---|---|---|---|---|"]
     for name in ("vertical_3km", "well_a"):
         fixed = describe(load_string(name), "fixed", 3)
@@ -113,7 +114,8 @@ def model_section(conv, describe) -> list[str]:
           "Two sections (5 in pipe over 200 m of 6.75 in x 2.8125 in collars, fixed top): the lumped chain at 10 m "
           "against the exact two-shaft equation Z_collar tan(omega L_p / c_p) tan(omega L_c / c_c) = Z_pipe, and the "
           "published orders of magnitude (FIELD.md):", "",
-          "| bit depth [km] | f1 published | f1 exact | f1 lumped | f2 exact | f2 lumped |", "|---|---|---|---|---|---|"]
+          "| bit depth [km] | f1 published | f1 exact | f1 lumped | f2 exact | f2 lumped |",
+          "|---|---|---|---|---|---|"]
     for r in two_section_rows():
         L.append(f"| {r['km']} | {r['published']:.3f} | {r['exact'][0]:.5f} | {r['lumped'][0]:.5f} | "
                  f"{r['exact'][1]:.5f} | {r['lumped'][1]:.5f} |")

@@ -43,7 +43,8 @@ def sweep_one(preset: str, wob: float, torques: np.ndarray, duration: float, dis
     interior = (w[1:-1] > w[:-2]) & (w[1:-1] >= w[2:]) | (w[1:-1] < w[:-2]) & (w[1:-1] <= w[2:])
     extrema = [np.unique(np.round(np.concatenate([w[1:-1, j][interior[:, j]], [w[:, j].min(), w[:, j].max()]]), 4))
                for j in range(len(torques))]
-    return {"wob": wob, "torques": torques.tolist(), "regimes": classify_regimes(w, res.phase, steady_tolerance).tolist(),
+    return {"wob": wob, "torques": torques.tolist(),
+            "regimes": classify_regimes(w, res.phase, steady_tolerance).tolist(),
             "extrema": [e.tolist() for e in extrema]}
 
 

@@ -55,3 +55,17 @@ def premature(answers: int, newest: int, stamp_ns: int, state_ns: int, received_
     sender's source timestamp is another host's clock and is never compared with ours.
     """
     return answers == newest and (stamp_ns != state_ns or bool(received_ns and received_ns < published_ns))
+
+
+def filter_expression(names: list[str]) -> tuple[str, list[str]]:
+    """DDS content filter (expression, parameters) passing the commands of ``names`` only (at most 100)."""
+    names = list(dict.fromkeys(names))[:100]
+    return " OR ".join(f"controller = %{i}" for i in range(len(names))), [f"'{n}'" for n in names]
+
+
+def command_filter(names: list[str]):
+    """The plant's command subscription filter: only these controllers' commands enter its queue,
+    so others cannot crowd the active one out (rclpy ``ContentFilterOptions``)."""
+    from rclpy.subscription_content_filter_options import ContentFilterOptions
+    expression, params = filter_expression(names)
+    return ContentFilterOptions(filter_expression=expression, expression_parameters=params)

@@ -204,7 +204,6 @@ class HybridIntegrator:
         self.step = float(step)
         self._n = model.n_bodies
         self._inv_inertia = 1.0 / model.inertia
-        n = model.n_bodies
         self._coupling_matrix: np.ndarray | None = None  # the batch path's, built on first use
         p = model.params
         self._bit_radius = p.bit_radius

@@ -114,6 +114,12 @@ class RealtimePacer:
         period after it at the earliest, whatever happened between the decision and the write."""
         self._last_write = max(self._last_write, float(now))
 
+    def describe(self, tick: Tick, sim_time: float, control_period: float) -> str:
+        """The log line of an overrun at simulated time ``sim_time`` [s]."""
+        return (f"overrun at t = {sim_time:.3f} s: step {tick.lag * 1e3:.1f} ms late, {tick.missed} period(s) "
+                f"missed (simulated time is {self.missed_periods * control_period:.3f} s behind the wall clock; "
+                f"{self.overruns} overrun(s))")
+
     def counters(self) -> dict[str, float]:
         """The run-status counters of the pacing: ``overruns``, ``overrun_periods``, ``overrun_max_lag`` [s]."""
         return {"overruns": self.overruns, "overrun_periods": self.missed_periods,
@@ -150,3 +156,49 @@ class AnswerDeadline:
         while self._out and self._out[0][0] <= answered:
             self._out.popleft()
         return bool(self._out) and now - self._out[0][1] > self.deadline + 1e-9
+
+
+class AnswerWait:
+    """The wait for the answer to the state out: lockstep timeouts and identical resends.
+
+    A lockstep plant waits ``timeout`` wall seconds for the answer, then steps with the
+    fallback (``"timeout"``), and fails the run after ``max_timeouts`` consecutive ones
+    (``"fail"``; 0: never). Meanwhile it sends the state again, identical, every ``resend``
+    seconds (``"resend"``; 0: never): a lost exchange need not become a timeout. A realtime
+    plant waiting for the answer to state 0 resends every 0.2 s (or ``resend``) and never
+    times out here.
+    """
+
+    def __init__(self, timeout: float, resend: float, max_timeouts: int) -> None:
+        self.timeout, self.resend, self.max_timeouts = float(timeout), float(resend), int(max_timeouts)
+        self.awaiting = False
+        self.since = 0.0
+        self.resends = 0
+        self.consecutive_timeouts = 0
+
+    def sent(self, now: float) -> None:
+        """A new state is out at ``now`` [s]; its answer is awaited."""
+        self.awaiting, self.since, self.resends = True, float(now), 0
+
+    def done(self, timed_out: bool) -> None:
+        """The step is taken: answered, or with the fallback after a timeout."""
+        self.awaiting = False
+        if not timed_out:
+            self.consecutive_timeouts = 0
+
+    def decide(self, now: float, lockstep: bool, first_answer: bool) -> str | None:
+        """``"fail"``, ``"timeout"``, ``"resend"`` or None at ``now`` [s] (``first_answer``: a realtime
+        plant waiting for the answer to state 0)."""
+        if not (self.awaiting and (lockstep or first_answer)):
+            return None
+        waited = now - self.since
+        if lockstep and waited > self.timeout:
+            self.consecutive_timeouts += 1
+            if self.max_timeouts and self.consecutive_timeouts >= self.max_timeouts:
+                self.awaiting = False
+                return "fail"
+            return "timeout"
+        if (self.resend or first_answer) and waited > (self.resend or 0.2) * (self.resends + 1):
+            self.resends += 1
+            return "resend"
+        return None

@@ -142,3 +142,13 @@ def build_runtime(p: dict) -> PlantRuntime:
         raise ConfigurationError(f"parameter step: {exc}") from None
     return PlantRuntime(params, period, p["step"] or None, realism, watchdog, p["max_weight_on_bit"],
                         p["initial_controller"], float(p["initial_torque"]))
+
+
+def describe(p: dict, runtime: PlantRuntime) -> str:
+    """The plant's start-up log line: string, step, WOB, clock, controller, drive, integrator."""
+    integrator = runtime.integrator
+    return (f"plant {p['preset']} n={runtime.params.n_pipes} ({runtime.model.n_bodies} bodies, step "
+            f"{integrator.step:.3g} s) WOB={runtime.weight_on_bit:g} N, {p['clock_mode']} at "
+            f"{p['publish_rate']:g} Hz, active controller {runtime.active_controller!r}, drive limits "
+            f"[{p['min_torque']:g}, {p['max_torque']:g}] N m, "
+            f"{'compiled' if integrator.compiled is not None else 'numpy (no compiled extension)'} integrator")

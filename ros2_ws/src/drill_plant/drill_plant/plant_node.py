@@ -1,16 +1,11 @@
-"""Plant node: ``ros2 run drill_plant plant``.
+"""Plant node: ``ros2 run drill_plant plant``, ROS wiring over ROS-free parts.
 
-Publishes ``/drill/state`` (drill_msgs/DrillState) and ``/clock`` every control
-period, applies the commands of the active controller from ``/drill/torque_cmd``,
-takes WOB steps on ``/drill/wob`` (std_msgs/Float64, N) and
-``/drill/set_weight_on_bit``, switches controllers on ``/drill/switch_controller``
-and reports how the run stands on ``/drill/run_status`` (latched). See
-docs/ros_graph.md and docs/reliability.md.
-
-What it trusts: a command counts only if it names the active controller, comes
-from a publisher of the node of that name, and answers the newest state once.
-A run that cannot finish as asked (divergence, recorder lost) ends with exit
-code 1 and says why in its last RunStatus.
+Publishes ``/drill/state`` (drill_msgs/DrillState) and ``/clock`` every control period, applies
+the active controller's commands from ``/drill/torque_cmd``, takes WOB steps on ``/drill/wob``
+(std_msgs/Float64, N) and ``/drill/set_weight_on_bit``, switches on ``/drill/switch_controller``,
+and reports how the run stands on ``/drill/run_status`` (latched); docs/ros_graph.md. The parts:
+:mod:`.plant_config`, :mod:`.runtime`, :mod:`.pacing`, :mod:`.recorder_gate`, :mod:`.command_guard`
+(which commands count), :mod:`.requests`. A run that cannot finish as asked exits 1, saying why.
 """
 from __future__ import annotations
 
@@ -20,7 +15,6 @@ import sys
 import time
 
 from rclpy.duration import Duration
-from rclpy.subscription_content_filter_options import ContentFilterOptions
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -30,14 +24,15 @@ from std_srvs.srv import Trigger
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
-from .command_guard import UNKNOWN_NODE_NAME, CommandGuard, premature
+from .command_guard import CommandGuard, command_filter, filter_expression, premature
+from .graph_view import controller_running, other_clock_writers, other_plants
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
-from .plant_config import PARAMETERS, build_runtime, validate
+from .plant_config import PARAMETERS, build_runtime, describe, validate
 from .recorder_gate import RecorderGate
 from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS,
                   quiet_publisher, quiet_subscription)
-from .pacing import AnswerDeadline, RealtimePacer
+from .pacing import AnswerDeadline, AnswerWait, RealtimePacer
 from .requests import switch_refusal
 from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
 from .timebase import from_stamp, stamp_nanoseconds, to_nanoseconds, to_stamp
@@ -45,17 +40,6 @@ from .uniqueness import UniqueNameGuard
 
 #: wall period of the plant's watch timer [s]: start-up, lockstep timeouts and resends, the end of a run
 WATCH_PERIOD = 0.02
-
-def _filter_expression(names: list[str]) -> tuple[str, list[str]]:
-    """DDS content filter passing the commands of ``names`` only (at most 100 parameters)."""
-    names = list(dict.fromkeys(names))[:100]
-    return " OR ".join(f"controller = %{i}" for i in range(len(names))), [f"'{n}'" for n in names]
-
-
-def _content_filter(controller: str) -> ContentFilterOptions:
-    # only the active controller's commands enter the plant's queue: others cannot crowd it out
-    expression, params = _filter_expression([controller])
-    return ContentFilterOptions(filter_expression=expression, expression_parameters=params)
 
 
 class PlantNode(Node):
@@ -67,12 +51,11 @@ class PlantNode(Node):
         self.cfg = p
         validate(p)
         self.rt = build_runtime(p)
-        params = self.rt.params
         period = self.rt.control_period
         self.lockstep = p["clock_mode"] == "lockstep"
         self.pacer = RealtimePacer(period / p["real_time_factor"])
         self.deadline = AnswerDeadline((self.rt.watchdog.command_timeout + 0.5 * period) / p["real_time_factor"])
-        self._consecutive_timeouts = 0
+        self.wait = AnswerWait(p["lockstep_timeout"], p["lockstep_resend"], p["max_lockstep_timeouts"])
         self._throttle = {k: LogThrottle(5.0 if k == "plants" else 1.0)
                           for k in ("plants", "spoofed", "premature", "rejected", "overrun")}
         self.duration = float(p["duration"])
@@ -93,7 +76,7 @@ class PlantNode(Node):
         self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS,
                                                 event_callbacks=quiet_publisher())
         self.cmd_sub = self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS,
-                                                content_filter_options=_content_filter(self.rt.active_controller),
+                                                content_filter_options=command_filter([self.rt.active_controller]),
                                                 raw=True)
         self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS, event_callbacks=quiet_subscription())
         if self.recorder:
@@ -107,8 +90,6 @@ class PlantNode(Node):
         self._created_wall = time.monotonic()
         self._start_allowed = not p["wait_for_start"]
         self._start_wall = self._created_wall
-        self._awaiting = False
-        self._wait_start = 0.0
         self._blocked_since: float | None = None  # lockstep: waiting for the recorder
         self._warned_blocked = False
         self._final_deadline: float | None = None  # after the last state
@@ -124,7 +105,6 @@ class PlantNode(Node):
         self._first_state_wall = time.monotonic()
         self._published_ns = 0
         self._last_state: DrillState | None = None
-        self._resends = 0
         self._resent_state = -1
         #: realtime: the clock starts when the active controller has answered state 0
         self._first_answer_pending = False
@@ -134,12 +114,7 @@ class PlantNode(Node):
             self.create_timer(period / p["real_time_factor"], self.on_realtime_tick)
         self.publish_status(RunStatus.STATE_WAITING, "waiting for the active controller"
                             + (f" and recorder {self.recorder!r}" if self.recorder else ""))
-        self.get_logger().info(
-            f"plant {p['preset']} n={params.n_pipes} ({self.rt.model.n_bodies} bodies, step "
-            f"{self.rt.integrator.step:.3g} s) WOB={self.rt.weight_on_bit:g} N, "
-            f"{p['clock_mode']} at {p['publish_rate']:g} Hz, active controller {self.rt.active_controller!r}, "
-            f"drive limits [{p['min_torque']:g}, {p['max_torque']:g}] N m, "
-            f"{'compiled' if self.rt.integrator.compiled is not None else 'numpy (no compiled extension)'} integrator")
+        self.get_logger().info(describe(p, self.rt))
 
     # -- run status ---------------------------------------------------------
     def publish_status(self, phase: int, reason: str = "") -> None:
@@ -187,13 +162,11 @@ class PlantNode(Node):
             self.active_pub.publish(String(data=self.rt.active_controller))
             self._first_state_wall = time.monotonic()
         self.publish_state()
-        self._awaiting, self._wait_start = True, time.monotonic()
+        self.wait.sent(time.monotonic())
 
     def end_cycle(self, timed_out: bool = False, silent: bool | None = None) -> None:
         """Integrate [t_k, t_k+1) and start the next cycle (``silent``: the realtime watchdog's verdict)."""
-        self._awaiting = False
-        if not timed_out:
-            self._consecutive_timeouts = 0
+        self.wait.done(timed_out)
         try:
             self.rt.advance(timed_out, silent)
         except FloatingPointError as exc:
@@ -237,7 +210,6 @@ class PlantNode(Node):
         msg.active_controller = rt.active_controller
         msg.faults = rt.take_faults() | (FAULT_FOREIGN_CLOCK if self._foreign_clock else 0)
         self._last_state = msg
-        self._resends = 0
         clock = serialize_message(Clock(clock=msg.header.stamp))
         self.clock_pub.publish(clock)
         self.record_pubs["/clock"].publish(clock)
@@ -255,7 +227,7 @@ class PlantNode(Node):
     def _update_filter(self) -> None:
         """Filter: the active controller and every controller a scheduled switch will activate."""
         names = [self.rt.active_controller] + self.rt.scheduled_controllers()
-        self.cmd_sub.set_content_filter(*_filter_expression(names))
+        self.cmd_sub.set_content_filter(*filter_expression(names))
 
     # -- recorder -----------------------------------------------------------
     def on_recorder_status(self, msg: RecorderStatus) -> None:
@@ -264,22 +236,12 @@ class PlantNode(Node):
             self.begin_cycle()
 
     # -- graph --------------------------------------------------------------
-    def _endpoints_of(self, node_name: str) -> tuple[bool, bool]:
-        """(has a /drill/torque_cmd publisher, has a /drill/state subscription) for a node name."""
-        pub = any(e.node_name == node_name for e in self.get_publishers_info_by_topic("/drill/torque_cmd"))
-        sub = any(e.node_name == node_name for e in self.get_subscriptions_info_by_topic("/drill/state"))
-        return pub, sub
-
-    def _other_plants(self) -> int:
-        return max(self.get_node_names().count("drill_plant") - 1, self.count_publishers("/drill/state") - 1, 0)
-
     def _ready(self) -> str | None:
         """Why the run cannot start yet (None: ready)."""
         if time.monotonic() - self._created_wall < self.cfg["discovery_time"]:
             return "listening to the graph"
         name = self.rt.active_controller
-        pub, sub = self._endpoints_of(name)
-        if not (pub and sub):
+        if not controller_running(self, name):
             return f"controller {name!r} not matched"
         if self.recorder:
             st = self.gate.status
@@ -305,53 +267,42 @@ class PlantNode(Node):
             return
         if self._blocked_since is not None and not self._warned_blocked and now - self._blocked_since > 2.0:
             self._warned_blocked = True  # once per run: what the recorder has, for a failure's log
-            st = self.gate.status
-            self.get_logger().warning(
-                f"state {self.rt.k} waits for recorder {self.recorder!r}: it has states to "
-                f"{st.last_state_sequence if st else -1}, every answer to {self.gate.answered(st) if st else -1}, "
-                f"matches {st.command_publishers if st else 0} command publisher(s); this plant matches "
-                f"{self.cmd_sub.get_publisher_count()} and knows {self.count_publishers('/drill/torque_cmd')}")
+            self.get_logger().warning(f"state {self.rt.k} waits for {self.gate.describe()}; this plant matches "
+                                      f"{self.cmd_sub.get_publisher_count()} command publisher(s) and knows "
+                                      f"{self.count_publishers('/drill/torque_cmd')}")
         if self._blocked_since is not None and now - self.gate.progress_wall > self.cfg["recorder_timeout"]:
-            st = self.gate.status
             self.finish(RunStatus.STATE_FAILED,
                         f"recorder {self.recorder!r} stopped at state "
-                        f"{st.last_state_sequence if st else -1} (no progress for {self.cfg['recorder_timeout']:g} s)",
+                        f"{self.gate.last_state} (no progress for {self.cfg['recorder_timeout']:g} s)",
                         1)
             return
-        if self._first_answer_pending and now - self._wait_start > self.cfg["start_timeout"]:
+        if self._first_answer_pending and now - self.wait.since > self.cfg["start_timeout"]:
             self.get_logger().warning(f"no answer to state 0 from {self.rt.active_controller!r} within "
                                       f"{self.cfg['start_timeout']:g} s: the realtime clock starts anyway")
             self._first_answer_pending, self._start_wall = False, now
-        if (self.lockstep or self._first_answer_pending) and self._awaiting:
-            waited, resend = now - self._wait_start, self.cfg["lockstep_resend"] or 0.2
-            if self.lockstep and waited > self.cfg["lockstep_timeout"]:
-                self._consecutive_timeouts += 1
-                limit = self.cfg["max_lockstep_timeouts"]
-                if limit and self._consecutive_timeouts >= limit:
-                    self._awaiting = False
-                    self.finish(RunStatus.STATE_FAILED,
-                                f"no answer from {self.rt.active_controller!r} to {limit} consecutive states "
-                                f"(to state {self.rt.k}, {self.cfg['lockstep_timeout']:g} s each; "
-                                f"max_lockstep_timeouts)", 1)
-                    return
-                self.end_cycle(timed_out=True)
-            elif (self.cfg["lockstep_resend"] or self._first_answer_pending) and waited > resend * (self._resends + 1):
-                # the same message again: a controller answers a repeated state with its cached answer
-                self._resends += 1
-                self._resent_state = self.rt.k
-                self.rt.counters["states_resent"] = self.rt.counters.get("states_resent", 0) + 1
-                self.state_pub.publish(self._last_state)
+        verdict = self.wait.decide(now, self.lockstep, self._first_answer_pending)
+        if verdict == "fail":
+            limit = self.cfg["max_lockstep_timeouts"]
+            self.finish(RunStatus.STATE_FAILED,
+                        f"no answer from {self.rt.active_controller!r} to {limit} consecutive states (to state "
+                        f"{self.rt.k}, {self.cfg['lockstep_timeout']:g} s each; max_lockstep_timeouts)", 1)
+            return
+        if verdict == "timeout":
+            self.end_cycle(timed_out=True)
+        elif verdict == "resend":
+            # the same message again: a controller answers a repeated state with its cached answer
+            self._resent_state = self.rt.k
+            self.rt.counters["states_resent"] = self.rt.counters.get("states_resent", 0) + 1
+            self.state_pub.publish(self._last_state)
         if now - self._last_graph_check > 1.0:
             self._last_graph_check = now
-            if self._other_plants() and self._throttle["plants"]():
+            if other_plants(self) and self._throttle["plants"]():
                 self.get_logger().error("another plant publishes /drill/state in this domain")
             self._check_clock_publishers()
 
     def _check_clock_publishers(self) -> None:
         """Flag every state while another node publishes /clock: this plant is the run's only clock."""
-        foreign = sorted({e.node_name if e.node_name and e.node_name != UNKNOWN_NODE_NAME
-                          else "<a node not yet named in discovery>"
-                          for e in self.get_publishers_info_by_topic("/clock") if e.node_name != self.get_name()})
+        foreign = other_clock_writers(self)
         if foreign and foreign != self._foreign_clock:
             self.rt.counters["foreign_clock_publishers"] = len(foreign)
             self.get_logger().error(f"/clock is also published by {foreign}: states are flagged "
@@ -395,11 +346,10 @@ class PlantNode(Node):
             self.finish(RunStatus.STATE_COMPLETED, f"duration {self.duration:g} s reached, {k + 1} states", 0)
         elif now > self._final_deadline:
             if not recorded:
-                st = self.gate.status
                 self.finish(RunStatus.STATE_FAILED,
                             f"recorder {self.recorder!r} confirmed state "
-                            f"{st.last_state_sequence if st else -1} and answer "
-                            f"{self.gate.answered(st) if st else -1} of {k} within "
+                            f"{self.gate.last_state} and answer "
+                            f"{self.gate.answered()} of {k} within "
                             f"{self.cfg['final_timeout']:g} s", 1)
             else:
                 self.get_logger().warning(f"no answer to the last state {k} within {self.cfg['final_timeout']:g} s")
@@ -434,10 +384,7 @@ class PlantNode(Node):
         self.rt.counters.update(self.pacer.counters())
         self.rt.faults |= FAULT_OVERRUN
         if self._throttle["overrun"]():  # at most once a second: a log line costs a period at 1 kHz
-            self.get_logger().warning(
-                f"overrun at t = {self.rt.time:.3f} s: step {tick.lag * 1e3:.1f} ms late, {tick.missed} period(s) "
-                f"missed (simulated time is {self.pacer.missed_periods * self.rt.control_period:.3f} s behind the "
-                f"wall clock; {self.pacer.overruns} overrun(s))")
+            self.get_logger().warning(self.pacer.describe(tick, self.rt.time, self.rt.control_period))
         if self.cfg["overrun_policy"] == "fail" and self.pacer.overruns > self.cfg["max_overruns"]:
             self.finish(RunStatus.STATE_FAILED,
                         f"overrun at t = {self.rt.time:.3f} s ({tick.lag * 1e3:.1f} ms late; "
@@ -498,7 +445,7 @@ class PlantNode(Node):
         if self._first_answer_pending and msg.state_sequence == 0:
             self._first_answer_pending, self._start_wall = False, time.monotonic()
             self.get_logger().info(f"state 0 answered by {msg.controller!r}: realtime clock started")
-        if self.lockstep and self._awaiting:
+        if self.lockstep and self.wait.awaiting:
             self.end_cycle()
 
     def on_wob(self, msg: Float64) -> None:
@@ -530,7 +477,7 @@ class PlantNode(Node):
         rt = self.rt
         reason = switch_refusal(req.activate_controller, req.deactivate_controller, rt.active_controller,
                                 req.strictness == SwitchController.Request.STRICT, req.activate_at,
-                                lambda name: all(self._endpoints_of(name)), self.get_node_names().count)
+                                lambda name: controller_running(self, name), self.get_node_names().count)
         if reason is None:
             t = rt.request_switch(req.activate_controller, req.activate_at)
             # let the incoming controller's commands through before its boundary: a filter change

@@ -70,3 +70,8 @@ class RecorderGate:
     @property
     def last_state(self) -> int:
         return self.status.last_state_sequence if self.status is not None else -1
+
+    def describe(self) -> str:
+        """What the recorder has, for a log line: states, answers, matched command publishers."""
+        return (f"recorder {self.recorder!r}: it has states to {self.last_state}, every answer to "
+                f"{self.answered()}, matches {getattr(self.status, 'command_publishers', 0)} command publisher(s)")

@@ -119,3 +119,39 @@ def test_switch_refusal_follows_switch_controller(kw, match):
             "running": lambda n: True, "namesakes": lambda n: 1, **kw}
     reason = switch_refusal(**args)
     assert (reason is None) if match is None else (match in reason), reason
+
+
+def test_answer_wait_resends_times_out_and_fails_after_the_limit():
+    from drill_plant.pacing import AnswerWait
+    w = AnswerWait(timeout=1.0, resend=0.2, max_timeouts=2)
+    assert w.decide(5.0, lockstep=True, first_answer=False) is None, "nothing out"
+    w.sent(0.0)
+    assert w.decide(0.1, True, False) is None
+    assert w.decide(0.25, True, False) == "resend" and w.decide(0.3, True, False) is None
+    assert w.decide(0.45, True, False) == "resend" and w.resends == 2
+    assert w.decide(1.01, True, False) == "timeout"
+    w.done(timed_out=True)
+    w.sent(1.01)
+    assert w.resends == 0 and w.decide(2.02, True, False) == "fail" and not w.awaiting
+    w = AnswerWait(timeout=1.0, resend=0.0, max_timeouts=0)
+    w.sent(0.0)
+    assert w.decide(0.5, True, False) is None, "resend 0: never"
+    assert w.decide(0.25, False, True) == "resend", "realtime state 0 is sent again every 0.2 s"
+    assert w.decide(99.0, False, True) == "resend" and w.decide(99.0, False, False) is None
+    for _ in range(5):
+        assert w.decide(1e3, True, False) == "timeout", "max_timeouts 0: never fails"
+    w.done(timed_out=False)
+    assert w.consecutive_timeouts == 0
+
+
+def test_log_lines_of_the_parts():
+    from drill_plant.pacing import RealtimePacer
+    from drill_plant.plant_config import describe
+    p = _defaults()
+    assert describe(p, build_runtime(p)).startswith("plant liu n=1 (4 bodies, step 0.01 s) WOB=30000 N")
+    pacer = RealtimePacer(0.01)
+    pacer.start(0.0)
+    tick = pacer.tick(0.35)
+    assert tick.overrun and pacer.describe(tick, 1.0, 0.01).startswith("overrun at t = 1.000 s: step 340.0 ms late")
+    gate = RecorderGate("rec", 4, True, 0.0)
+    assert gate.describe() == "recorder 'rec': it has states to -1, every answer to -1, matches 0 command publisher(s)"
