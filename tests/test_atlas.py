@@ -174,7 +174,8 @@ def test_a_resume_over_a_changed_base_or_a_corrupt_marker_is_refused_in_one_line
 
 
 def test_an_unreachable_scheduler_and_bad_option_combinations_are_one_line_exit_2(tmp_path):
-    p = _atlas_cli("nominal", "--out", str(tmp_path / "a"), "--scheduler", "tcp://127.0.0.1:9")
+    p = _atlas_cli("nominal", "--out", str(tmp_path / "a"), "--scheduler", "tcp://127.0.0.1:9",
+                   "--scheduler-timeout", "1")
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "cannot reach the Dask scheduler" in p.stderr, \
         p.stderr[-800:]
     p = _atlas_cli("nominal", "--out", str(tmp_path / "b"), "--samples", "5")

@@ -241,14 +241,14 @@ def summary(spec: AtlasSpec, rows: list[dict[str, str]]) -> dict[str, Any]:
 
 
 # -- running -----------------------------------------------------------------------
-def _client(workers: int | None, scheduler: str | None):
+def _client(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT):
     from distributed import Client, LocalCluster
     if scheduler:
         try:
-            return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
+            return Client(scheduler, timeout=timeout), None
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise AtlasUnreachable(f"cannot reach the Dask scheduler {scheduler!r} within "
-                                   f"{SCHEDULER_TIMEOUT:g} s: {exc}") from None
+                                   f"{timeout:g} s: {exc}") from None
     n = workers or os.cpu_count() or 1
     # loopback only: the cluster's scheduler and workers never listen beyond this machine
     # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
@@ -289,7 +289,7 @@ def _completed(client, futures: dict, scheduler: str | None):
 
 def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler: str | None = None,
               resume: bool = False, chunk_size: int = DEFAULT_CHUNK, progress: bool = True,
-              stop_after: int | None = None) -> dict[str, Any]:
+              stop_after: int | None = None, scheduler_timeout: float = SCHEDULER_TIMEOUT) -> dict[str, Any]:
     """Run (or finish) an atlas into ``out``; return the summary written to atlas.json.
 
     ``stop_after`` ends after that many chunks have been written (an interrupted atlas, for tests).
@@ -315,7 +315,7 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
     # a chunk is trusted only when it matches its seal; anything else is computed again
     todo = [i for i in range(len(chunks)) if not (resume and chunk_is_sound(cdir, i, chunks[i], columns))]
     # the scheduler is reached before anything is written: an unreachable one leaves no folder behind
-    client, cluster = _client(workers, scheduler) if todo else (None, None)
+    client, cluster = _client(workers, scheduler, scheduler_timeout) if todo else (None, None)
     if not resume and cdir.exists():
         shutil.rmtree(cdir)
     cdir.mkdir(parents=True, exist_ok=True)
@@ -375,6 +375,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786)")
+    ap.add_argument("--scheduler-timeout", type=float, default=SCHEDULER_TIMEOUT, metavar="S",
+                    help=f"longest wait to reach --scheduler [s] (default {SCHEDULER_TIMEOUT:g})")
     ap.add_argument("--resume", action="store_true", help="finish an interrupted atlas in --out")
     ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per task")
     ap.add_argument("--no-figures", action="store_true")
@@ -392,13 +394,17 @@ def main(argv: list[str] | None = None) -> int:
         print("atlas: --workers sizes the local cluster; with --scheduler the scheduler's workers run the tasks",
               file=sys.stderr)
         return 2
+    if not 0 < args.scheduler_timeout <= 3600:
+        print(f"atlas: --scheduler-timeout must be in (0, 3600] s, got {args.scheduler_timeout}", file=sys.stderr)
+        return 2
     if args.samples is not None and args.samples < 0:
         print(f"atlas: --samples must be >= 0, got {args.samples}", file=sys.stderr)
         return 2
     try:
         spec = load_spec(args.spec, args.samples)
         out = Path(args.out)
-        summary_ = run_atlas(spec, out, args.workers, args.scheduler, args.resume, args.chunk_size)
+        summary_ = run_atlas(spec, out, args.workers, args.scheduler, args.resume, args.chunk_size,
+                             scheduler_timeout=args.scheduler_timeout)
     except AtlasSpecError as exc:
         print(f"atlas: {exc}", file=sys.stderr)
         return 2
