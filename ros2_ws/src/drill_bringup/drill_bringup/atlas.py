@@ -341,9 +341,14 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
                 i = futures[fut]
                 try:
                     rows = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a task that failed on every retry
-                    raise AtlasRunError(f"chunk {i} failed after {TASK_RETRIES} retries: "
-                                        f"{type(exc).__name__}: {exc}") from None
+                except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001 - reported in one line
+                    why = f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}"
+                    if isinstance(exc, (OSError, asyncio.CancelledError)) or "Cancelled" in type(exc).__name__:
+                        # the connection, not the task: the scheduler went away while the chunk ran
+                        raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} ({why}); "
+                                            f"--resume finishes the atlas") from None
+                    raise AtlasRunError(f"chunk {i} failed after {TASK_RETRIES} retries ({why}); the chunks "
+                                        f"written so far stay, --resume finishes the atlas") from None
                 write_chunk(cdir, i, columns, chunks[i], rows)
                 written += 1
                 if bar:
