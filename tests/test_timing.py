@@ -34,6 +34,7 @@ def _start_plant(g, lis, tag, *params):
     streams are volatile: a listener that matches late never sees what came before), then start it."""
     plant = g.start(tag, "drill_plant", "plant", "--ros-args", "-p", "wait_for_start:=true", *params)
     lis.wait_matched("/drill/state", 30)
+    lis.wait_matched("/drill/run_status", 30)
     assert lis.start_plant(), "the plant refused /drill/start"
     return plant
 
@@ -138,10 +139,12 @@ def test_a_lockstep_run_without_answers_fails_after_max_lockstep_timeouts(tmp_pa
     try:
         with Graph(tmp_path) as g:
             # the active controller never comes: the plant starts without a match, then times out
-            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                            "-p", "initial_controller:=nobody", "-p", "start_timeout:=0.5",
-                            "-p", "lockstep_timeout:=0.1", "-p", "max_lockstep_timeouts:=5",
-                            "-p", "duration:=200.0")
+            # started once this listener has matched it: the run ends within a second, and its final
+            # status reaches only the readers matched by then
+            plant = _start_plant(g, lis, "plant", "-p", "clock_mode:=lockstep",
+                                 "-p", "initial_controller:=nobody", "-p", "start_timeout:=0.5",
+                                 "-p", "lockstep_timeout:=0.1", "-p", "max_lockstep_timeouts:=5",
+                                 "-p", "duration:=200.0")
             assert plant.wait(30) == 1
             status = _final(lis)
     finally:
