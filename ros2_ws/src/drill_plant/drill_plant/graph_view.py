@@ -26,3 +26,26 @@ def other_clock_writers(node: Node) -> list[str]:
     return sorted({e.node_name if e.node_name and e.node_name != UNKNOWN_NODE_NAME
                    else "<a node not yet named in discovery>"
                    for e in node.get_publishers_info_by_topic("/clock") if e.node_name != node.get_name()})
+
+
+def unmatched(node: Node, state_writer, command_reader) -> str | None:
+    """Why the plant's streams are not yet matched to every compatible endpoint the graph shows (None: they are).
+
+    Discovery puts a new controller in the graph before the plant's state writer is matched to its
+    reader (and the plant's command reader to its writer): a strict switch waits for both.
+    Counts, not identities (rclpy gives no matched-endpoint list); endpoints whose QoS can never
+    match are not counted.
+    """
+    from rclpy.qos import QoSCompatibility, qos_check_compatible
+
+    def compatible(pub_qos, sub_qos) -> bool:
+        return qos_check_compatible(pub_qos, sub_qos)[0] != QoSCompatibility.ERROR
+    readers = sum(compatible(state_writer.qos_profile, e.qos_profile)
+                  for e in node.get_subscriptions_info_by_topic("/drill/state"))
+    writers = sum(compatible(e.qos_profile, command_reader.qos_profile)
+                  for e in node.get_publishers_info_by_topic("/drill/torque_cmd"))
+    got_readers, got_writers = state_writer.get_subscription_count(), command_reader.get_publisher_count()
+    if got_readers < readers or got_writers < writers:
+        return (f"states reach {got_readers} of {readers} readers, commands come from {got_writers} of "
+                f"{writers} writers")
+    return None

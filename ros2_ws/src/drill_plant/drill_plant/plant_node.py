@@ -25,7 +25,7 @@ from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .command_guard import CommandGuard, command_filter, filter_expression, premature
-from .graph_view import controller_running, other_clock_writers, other_plants
+from .graph_view import controller_running, other_clock_writers, other_plants, unmatched
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
 from .plant_config import PARAMETERS, build_runtime, describe, validate
@@ -477,12 +477,11 @@ class PlantNode(Node):
         rt = self.rt
         reason = switch_refusal(req.activate_controller, req.deactivate_controller, rt.active_controller,
                                 req.strictness == SwitchController.Request.STRICT, req.activate_at,
-                                lambda name: controller_running(self, name), self.get_node_names().count)
+                                lambda name: controller_running(self, name), self.get_node_names().count,
+                                lambda _name: unmatched(self, self.state_pub, self.cmd_sub))
         if reason is None:
             t = rt.request_switch(req.activate_controller, req.activate_at)
-            # let the incoming controller's commands through before its boundary: a filter change
-            # takes a moment to reach the writers
-            self._update_filter()
+            self._update_filter()  # the incoming controller's commands pass before its boundary
             res.ok, res.switch_time = True, t
             res.message = f"{req.activate_controller!r} active from t = {t:.3f} s"
         else:

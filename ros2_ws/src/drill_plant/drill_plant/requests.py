@@ -46,14 +46,16 @@ def event_time_error(name: str, value: object) -> str | None:
 
 
 def switch_refusal(activate: str, deactivate: str, active: str, strict: bool, activate_at: object,
-                   running: Callable[[str], bool], namesakes: Callable[[str], int]) -> str | None:
+                   running: Callable[[str], bool], namesakes: Callable[[str], int],
+                   matching: Callable[[str], str | None] | None = None) -> str | None:
     """Why a ``/drill/switch_controller`` request is refused (None: it is accepted).
 
     The rules of ros2_control's SwitchController, for a plant that always has one active
     controller: a strict request names the active controller if it names one to deactivate,
     and activates a controller that is running (its command publisher and state subscription
     are in the graph: ``running(name)``) under a name no other node has (``namesakes(name)``);
-    a best-effort request only needs a valid name and time.
+    a best-effort request only needs a valid name and time. ``matching(name)`` says what is not
+    yet matched between the plant and the graph's endpoints (None: all matched).
     """
     from .node_main import check_name
     if deactivate and deactivate != active and strict:
@@ -69,4 +71,8 @@ def switch_refusal(activate: str, deactivate: str, active: str, strict: bool, ac
                f"subscription are not in the graph)"
     if strict and namesakes(activate) > 1:
         return f"{namesakes(activate)} nodes are named {activate!r}"
+    pending = matching(activate) if strict and matching is not None else None
+    if pending:
+        return f"controller {activate!r} is not running with the plant yet (in the graph, not yet matched: " \
+               f"{pending}); retry"
     return None

@@ -111,6 +111,8 @@ def test_answer_deadline_judges_the_oldest_unanswered_state():
     ({"activate_at": float("nan")}, "activate_at must be a finite number"),
     ({"running": lambda n: False}, "is not running"),
     ({"namesakes": lambda n: 2}, "2 nodes are named 'smc1'"),
+    ({"matching": lambda n: "states reach 1 of 2 readers"}, "not running with the plant yet"),
+    ({"strict": False, "matching": lambda n: "states reach 1 of 2 readers"}, None),
     ({"strict": False, "running": lambda n: False, "deactivate": "x"}, None),
     ({}, None),
 ])
