@@ -77,37 +77,11 @@ def _lockstep_bag(folder, seconds=3.0, rate=100, run_states=(), state_type=None)
     ``run_states``: RunStatus (state, reason) written at the start, the middle and the end.
     ``state_type``: another type name stored for /drill/state (the bytes stay DrillState's).
     """
-    from rcl_interfaces.msg import ParameterEvent
-    from rclpy.serialization import serialize_message
-    from rosgraph_msgs.msg import Clock
-    from drill_bringup.bag import BagWriter
-    from drill_bringup.recorder_node import REPLAY_QOS, TOPICS, qos_yaml
-    from drill_msgs.msg import RunStatus
-    from drill_plant.timebase import to_stamp
-    w = BagWriter(folder, metadata={"log_time": "simulated"})
-    for topic in ("/drill/state", "/clock", "/parameter_events", "/drill/run_status"):
-        w.add_topic(topic, state_type if topic == "/drill/state" and state_type else TOPICS[topic][1],
-                    qos_yaml(REPLAY_QOS[topic]))
+    from drill_bringup.synthetic_bag import write_state_bag
     n = int(seconds * rate) + 1
     at = {round(i * (n - 1) / max(1, len(run_states) - 1)): rs for i, rs in enumerate(run_states)}
-    stored = []
-    for k in range(n):
-        t = k / rate
-        m = DrillState(sequence=k, bit_speed=float(k))
-        m.header.stamp = to_stamp(t)
-        data = serialize_message(m)
-        stored.append(data)
-        w.write("/clock", serialize_message(Clock(clock=m.header.stamp)), round(t * 1e9))
-        w.write("/drill/state", data, round(t * 1e9))
-        if k == 10:
-            w.write("/parameter_events", serialize_message(ParameterEvent(node="/smc3")), round(t * 1e9))
-        if k in at:
-            state, reason = at[k]
-            status = RunStatus(state=state, reason=reason, last_sequence=k, expected_states=n)
-            status.header.stamp = m.header.stamp
-            w.write("/drill/run_status", serialize_message(status), round(t * 1e9))
-    w.close()
-    return stored
+    return write_state_bag(folder, [k / rate for k in range(n)], state_type=state_type, clock=True,
+                           parameter_event_at=10, run_status=at)
 
 
 @pytest.mark.parametrize("run_states,code,verdict", [
@@ -166,17 +140,9 @@ def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_
 
 def _bag_of_states(folder, stamps, data=None, type_name="drill_msgs/msg/DrillState"):
     """A bag of /drill/state messages at the given simulated times (``data``: other bytes for each)."""
-    from rclpy.serialization import serialize_message
-    from drill_bringup.bag import BagWriter
-    from drill_bringup.recorder_node import REPLAY_QOS, qos_yaml
-    from drill_plant.timebase import to_stamp
-    w = BagWriter(folder, metadata={"log_time": "simulated"})
-    w.add_topic("/drill/state", type_name, qos_yaml(REPLAY_QOS["/drill/state"]))
-    for k, t in enumerate(stamps):
-        m = DrillState(sequence=k)
-        m.header.stamp = to_stamp(t)
-        w.write("/drill/state", data if data is not None else serialize_message(m), round(t * 1e9))
-    w.close()
+    from drill_bringup.synthetic_bag import write_state_bag
+    write_state_bag(folder, stamps, data=data, bit_speed=lambda k: 0.0,
+                    state_type=None if type_name == "drill_msgs/msg/DrillState" else type_name)
 
 
 @pytest.mark.parametrize("make,args,match", [

@@ -52,24 +52,11 @@ ALIAS_BOMB = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
 def _bag(kind: str) -> Callable[[Path], None]:
     """A small bag of /drill/state (and RunStatus) as the recorder writes them, spoiled as ``kind`` says."""
     def make(d: Path) -> None:
-        from rclpy.serialization import serialize_message
-        from drill_msgs.msg import DrillState, RunStatus
-        from drill_plant.timebase import to_stamp
-        from .bag import BagWriter
-        from .recorder_node import REPLAY_QOS, qos_yaml
-        w = BagWriter(d / "bag", metadata={"log_time": "simulated"})
-        w.add_topic("/drill/state", "std_msgs/msg/String" if kind == "schema" else "drill_msgs/msg/DrillState",
-                    qos_yaml(REPLAY_QOS["/drill/state"]))
-        w.add_topic("/drill/run_status", "drill_msgs/msg/RunStatus", qos_yaml(REPLAY_QOS["/drill/run_status"]))
-        for k in range(101):
-            m = DrillState(sequence=k, bit_speed=1.0, table_speed=1.0)
-            m.header.stamp = to_stamp(k * 0.01)
-            data = b"\x00\x01\x00\x00\xff\xff\xff" if kind == "garbage" else serialize_message(m)
-            w.write("/drill/state", data, round(k * 0.01e9))
-        if kind == "failed":
-            w.write("/drill/run_status", serialize_message(RunStatus(state=3, reason="diverged at t = 1 s",
-                                                                     last_sequence=100)), round(1e9))
-        w.close()
+        from .synthetic_bag import write_state_bag
+        write_state_bag(d / "bag", [k * 0.01 for k in range(101)], bit_speed=lambda k: 1.0,
+                        state_type="std_msgs/msg/String" if kind == "schema" else None,
+                        data=b"\x00\x01\x00\x00\xff\xff\xff" if kind == "garbage" else None,
+                        run_status={100: (3, "diverged at t = 1 s")} if kind == "failed" else {})
         if kind == "truncated":
             f = next((d / "bag").glob("*.mcap"))
             f.write_bytes(f.read_bytes()[:300])

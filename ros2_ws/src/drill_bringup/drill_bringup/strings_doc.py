@@ -68,7 +68,8 @@ def model_section(conv, describe) -> list[str]:
          "rho I_p l (times the tool-joint factor), lumped half to each of its end nodes. The nodes are the "
          "bodies of the chain (top drive first, bit last), the elements its links: the same chain as the "
          "paper's Eq. (1), with N = elements + 1 bodies, integrated by the same hybrid RK4 with exact stick/slip "
-         "at the bit, through an O(N) right-hand side in the compiled core. A bad key is named in the "
+         "at the bit, through an O(N) right-hand side (the compiled core, and the numpy batch path above "
+         "64 bodies): no N x N matrix is built unless a linear analysis asks for it. A bad key is named in the "
          "error (`sections[1].inner_diameter (0.2) must be below outer_diameter (0.1715)`).", "",
          "- **Fluid damping**: mud drag, a damper to ground at every node proportional to its pipe inertia "
          "(c_i = 2 zeta omega_1 J_i): mode 1 has the ratio zeta, mode k the ratio zeta omega_1 / omega_k "

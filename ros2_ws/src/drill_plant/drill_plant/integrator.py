@@ -47,6 +47,9 @@ except ImportError:  # built without a C compiler: the numpy path does everythin
 #: default integration step [s]: omega_max*h = 0.02 for the Liu string (docs/model.md)
 DEFAULT_STEP = 1e-2
 MAX_EVENTS_PER_STEP = 16  # the same in _hybrid_core.c
+# Up to this many bodies the numpy batch path forms the link torques as one dense product
+# (faster than the stencil for short chains); above it the chain stencil keeps memory O(N).
+DENSE_BODIES = 64
 _LOCATE_TOL = 1e-13
 _LOCATE_MAX_ITER = 80
 
@@ -151,6 +154,7 @@ class HybridIntegrator:
         self._n = model.n_bodies
         self._inv_inertia = 1.0 / model.inertia
         self._coupling_matrix: np.ndarray | None = None  # the batch path's, built on first use
+        self._dense = self._n <= DENSE_BODIES
         p = model.params
         self._bit_radius = p.bit_radius
         self._mu_c = p.coulomb_friction_coefficient
@@ -180,28 +184,44 @@ class HybridIntegrator:
     def _rhs(self, x, torque, wob, stuck, direction, any_stuck):
         # one product gives the internal torques -(Kq + Cw) and Cw (for the dissipation)
         n = self._n
-        y = x[:, :2 * n] @ self._coupling
         w = x[:, n:2 * n]
+        if self._dense:
+            y = x[:, :2 * n] @ self._coupling
+            internal = y[:, :n]
+            viscous_work = np.einsum("ij,ij->i", y[:, n:], w)
+        else:
+            internal, viscous_work = self._chain_torques(x[:, :n], w)
         wb = x[:, 2 * n - 1]
         side_work = 0.0
         if self._side:
             t_side = self.model.side_friction(w)
-            y[:, :n] -= t_side
+            internal -= t_side
             side_work = np.einsum("ij,ij->i", t_side, w)
         t_b = slip_friction_torque(self.model.params, wb, wob, direction)
         if any_stuck:
-            t_b = np.where(stuck, y[:, n - 1], t_b)
+            t_b = np.where(stuck, internal[:, n - 1], t_b)
         dx = np.empty_like(x)
         dx[:, :n] = w
-        np.multiply(y[:, :n], self._inv_inertia, out=dx[:, n:2 * n])
+        np.multiply(internal, self._inv_inertia, out=dx[:, n:2 * n])
         dx[:, n] += torque * self._inv_inertia[0]
         dx[:, 2 * n - 1] -= t_b * self._inv_inertia[-1]
         if any_stuck:
             dx[stuck, 2 * n - 1] = 0.0
         dx[:, 2 * n] = torque * x[:, n]
-        dx[:, 2 * n + 1] = np.einsum("ij,ij->i", y[:, n:], w)
+        dx[:, 2 * n + 1] = viscous_work
         dx[:, 2 * n + 2] = t_b * wb + side_work
         return dx
+
+    def _chain_torques(self, phi: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """-(K phi + C w) of every body [N m] and the viscous power w^T C w [W], from the links."""
+        m = self.model
+        dw = w[:, :-1] - w[:, 1:]
+        link = m.link_stiffness * (phi[:, :-1] - phi[:, 1:]) + m.link_damping * dw
+        internal = -m.ground_damping * w
+        internal[:, :-1] -= link
+        internal[:, 1:] += link
+        power = np.einsum("ij,ij->i", m.link_damping * dw, dw)
+        return internal, power + np.einsum("ij,ij->i", m.ground_damping * w, w)
 
     def rk4(self, x: np.ndarray, h: np.ndarray, torque: np.ndarray, wob: np.ndarray,
             stuck: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -285,9 +305,10 @@ class HybridIntegrator:
         """The RK4 step of :meth:`rk4` for one step size h, through :class:`StageRK4`.
 
         The stages are linear but for the bit friction; with side friction (nonlinear in every
-        body's speed) the step is :meth:`rk4` itself.
+        body's speed) or above ``DENSE_BODIES`` bodies (the stage matrices are dense) the step is
+        :meth:`rk4` itself.
         """
-        if self._side:
+        if self._side or not self._dense:
             return self.rk4(x, np.full(x.shape[0], h), torque, wob, stuck, direction)
         slip_st, stick_st = self._stages(h)
         if not stuck.any():

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -34,7 +35,8 @@ class DrillStringModel:
     inertia : ndarray, shape (N,)
         Diagonal of J [kg m^2].
     damping, stiffness : ndarray, shape (N, N)
-        C [N m s/rad] and K [N m/rad] of Eq. (1).
+        C [N m s/rad] and K [N m/rad] of Eq. (1), dense, built on first access: the
+        integrators work on the chain arrays, only linear analyses need the matrices.
     link_damping, link_stiffness : ndarray, shape (N-1,)
         Damping and stiffness of the N-1 links, table side first.
     ground_damping : ndarray, shape (N,)
@@ -50,8 +52,6 @@ class DrillStringModel:
 
     params: DrillStringParameters
     inertia: np.ndarray
-    damping: np.ndarray
-    stiffness: np.ndarray
     link_damping: np.ndarray
     link_stiffness: np.ndarray
     ground_damping: np.ndarray
@@ -80,8 +80,8 @@ class DrillStringModel:
         se = np.zeros(n) if side_excess is None else np.asarray(side_excess, dtype=float)
         if sk.shape != (n,) or se.shape != (n,) or np.any(sk < 0) or np.any(se < 0):
             raise ValueError("side friction torques must be N values >= 0")
-        return cls(params, inertia, _chain(c) + np.diag(g), _chain(k), c, k, g, sk, se,
-                   float(side_regularisation_speed), float(side_stribeck_speed))
+        return cls(params, inertia, c, k, g, sk, se, float(side_regularisation_speed),
+                   float(side_stribeck_speed))
 
     @classmethod
     def from_parameters(cls, p: DrillStringParameters) -> "DrillStringModel":
@@ -99,8 +99,17 @@ class DrillStringModel:
         ground_c = np.zeros(n + 3)
         ground_c[0], ground_c[-1] = p.table_viscous_damping, p.bit_viscous_damping
         none = np.zeros(n + 3)
-        return cls(p, inertia, _chain(link_c) + np.diag(ground_c), _chain(link_k), link_c, link_k, ground_c,
-                   none, none)
+        return cls(p, inertia, link_c, link_k, ground_c, none, none)
+
+    @cached_property
+    def damping(self) -> np.ndarray:
+        """C of Eq. (1) [N m s/rad], (N, N): the links' tridiagonal part plus the ground dampers."""
+        return _chain(self.link_damping) + np.diag(self.ground_damping)
+
+    @cached_property
+    def stiffness(self) -> np.ndarray:
+        """K of Eq. (1) [N m/rad], (N, N), tridiagonal."""
+        return _chain(self.link_stiffness)
 
     @property
     def has_side_friction(self) -> bool:

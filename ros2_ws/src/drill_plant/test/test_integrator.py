@@ -151,3 +151,49 @@ def test_the_default_step_is_stable_and_a_larger_one_is_refused():
     assert integration_step(field, None, 0.01) == limit < DEFAULT_STEP
     with pytest.raises(ValueError, match="stability limit"):
         HybridIntegrator(field, 0.01)
+
+
+def test_the_chain_stencil_equals_the_dense_product():
+    """Both ways of forming the link torques give one right-hand side (the stencil above DENSE_BODIES)."""
+    rng = np.random.default_rng(3)
+    for m in (M, DrillStringModel.from_parameters(load_parameters("vertical_3km", element_length=100.0))):
+        integ = HybridIntegrator(m, compiled=False)
+        x = rng.normal(size=(3, m.state_size))
+        args = (np.full(3, 2000.0), np.full(3, 5e4), np.array([False, True, False]), np.ones(3, dtype=np.int8))
+        integ._dense = True
+        dense = integ.rhs(x, *args)
+        integ._dense = False
+        np.testing.assert_allclose(integ.rhs(x, *args), dense, rtol=1e-12, atol=1e-9 * np.abs(dense).max())
+
+
+def test_a_long_string_never_builds_a_dense_matrix():
+    """1,500 bodies: the compiled and the numpy path both run on the chain arrays alone."""
+    p = load_parameters("vertical_3km", element_length=2.0)
+    m = DrillStringModel.from_parameters(p)
+    assert m.n_bodies > 1000
+    for compiled in (True, False):
+        integ = HybridIntegrator(m, compiled=None if compiled else False)
+        if compiled and integ.compiled is None:
+            continue
+        state = HybridState.from_state(m.initial_state(), batch=1 if compiled else 2)
+        if compiled:
+            integ.advance_single(state, 0.01, 5000.0, p.weight_on_bit)
+        else:
+            integ.advance(state, 0.01, 5000.0, p.weight_on_bit)
+        assert np.all(np.isfinite(state.x))
+        assert integ._coupling_matrix is None and integ._linear is None
+    assert "stiffness" not in vars(m) and "damping" not in vars(m)
+
+
+def test_energy_balance_on_the_chain_stencil():
+    m = DrillStringModel.from_parameters(load_parameters("vertical_3km", element_length=20.0))
+    assert m.n_bodies > 64
+    integ = HybridIntegrator(m, compiled=False)
+    s = HybridState.from_state(m.initial_state())
+    integ.advance(s, 3.0, 8000.0, 5e4)
+    nb = m.n_bodies
+    x = s.x[0]
+    w_in, visc, fric = x[2 * nb:]
+    stored = m.kinetic_energy(x[nb:2 * nb]) + m.elastic_energy(x[:nb])
+    assert abs(w_in - stored - visc - fric) / w_in < 1e-6
+    assert visc > 0
