@@ -40,6 +40,7 @@ from drill_plant.progress import Progress
 
 from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec
 from .provenance import git_revision, machine
+from drill_plant.tool_main import interruptible
 
 WINDOW = 20.0
 METRICS = ["settled", "settling_time", "stick_events_after_switch_on", "ssi_last_window", "utr",
@@ -252,9 +253,18 @@ def _client(workers: int | None, scheduler: str | None, timeout: float = SCHEDUL
     n = workers or os.cpu_count() or 1
     # loopback only: the cluster's scheduler and workers never listen beyond this machine
     # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
-                           silence_logs=40)
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
+                               silence_logs=40)
+    except KeyboardInterrupt:
+        # a signal during start-up leaves a half-built cluster that Dask's exit hook cannot close
+        # (its workers end with this process): the hook would only print a traceback
+        import atexit
+
+        from distributed.deploy.spec import close_clusters
+        atexit.unregister(close_clusters)
+        raise
     return Client(cluster), cluster
 
 
@@ -372,6 +382,7 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
     return result
 
 
+@interruptible("atlas", "the chunks written so far stay; --resume finishes the atlas")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("spec", help="atlas spec (YAML file, or the name of a shipped one: nominal, uncertainty, "
@@ -386,11 +397,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per task")
     ap.add_argument("--no-figures", action="store_true")
     args = ap.parse_args(argv)
-    # Dask logs a lost connection with its traceback; the atlas says what happened in one line
+    # Dask logs a lost connection with its traceback (and its event loop, through asyncio, a task
+    # cut short by an interrupt); the atlas says what happened in one line
     import logging
 
     import distributed  # noqa: F401 - configures its loggers on import: quietened after it
-    for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core"):
+    for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core", "asyncio"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     if args.workers is not None and args.workers < 1 or args.chunk_size < 1:
         print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)

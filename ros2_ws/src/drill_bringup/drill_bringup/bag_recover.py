@@ -10,8 +10,10 @@ import argparse
 import sys
 
 from .bag import BagError, bag_summary, recover
+from drill_plant.tool_main import interruptible
 
 
+@interruptible("bag_recover")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("bag", help="bag folder (or .mcap file)")

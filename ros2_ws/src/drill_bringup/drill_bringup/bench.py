@@ -29,6 +29,7 @@ from drill_plant.simulate import simulate, simulate_batch
 
 from . import processes
 from .provenance import machine
+from drill_plant.tool_main import interruptible
 
 
 def spread(samples: list[float]) -> dict:
@@ -602,6 +603,7 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     return path
 
 
+@interruptible("bench", "its processes are stopped")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true")

@@ -22,6 +22,7 @@ from drill_plant.simulate import simulate
 
 from .figures import RunTrace, plot_comparison
 from .scenario import load_scenario, run_device, run_offline
+from drill_plant.tool_main import interruptible
 
 KEYS = ("settling_time", "stick_events_after_switch_on", "ssi_last_window", "bit_speed_mean_last_window",
         "torque_peak_to_peak", "torque_total_variation_per_s")
@@ -111,6 +112,7 @@ def findings(real: dict) -> list[str]:
     return out
 
 
+@interruptible("beyond")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs")

@@ -26,8 +26,10 @@ from rclpy.serialization import deserialize_message
 from .bag import BagError, read_messages, read_raw, read_run_metadata, run_verdict
 from drill_plant.qos import WATCH_QOS
 from .scenario_runner import controller_args
+from drill_plant.tool_main import interruptible
 
 
+@interruptible("hil_regression", "its nodes are stopped")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("bag")

@@ -24,6 +24,7 @@ from typing import Callable
 import yaml
 
 from .processes import find_executable, node_env
+from drill_plant.tool_main import interruptible
 
 #: longest a tool may take to refuse [s, wall] (ROS tools start a context; a busy machine is slow)
 TIME_BOUND = 60.0
@@ -270,6 +271,7 @@ def document(outcomes: list[Outcome], command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+@interruptible("hostile", "its processes are stopped")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=None, help="write the table here (markdown)")

@@ -27,6 +27,7 @@ from drill_plant.progress import Progress
 from . import figures
 from .figures import RunTrace, plot_comparison, plot_run
 from .scenario import ScenarioRun, load_scenario, run_offline
+from drill_plant.tool_main import interruptible
 
 #: paper figure -> scenarios, layout
 FIGURES: dict[str, tuple[list[str], str]] = {
@@ -235,6 +236,7 @@ def write_doc(out: Path, sections: dict[str, dict], sweep: list[dict] | None) ->
     return path
 
 
+@interruptible("paper", "its runs are stopped; the bags and figures written so far stay")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mode", choices=["offline", "ros", "both"], default="offline")

@@ -28,6 +28,7 @@ from typing import Callable
 from . import processes
 from .bag import BagError, read_integrity, read_messages
 from .provenance import machine
+from drill_plant.tool_main import interruptible
 
 LOCKSTEP_SHORT = {
     "name": "reliability_short", "description": "reliability study", "duration": 10.0, "control_period": 0.01,
@@ -1030,6 +1031,7 @@ tests run the 5 % case with the profile (`tests/test_reliability.py`) and skip, 
 """
 
 
+@interruptible("reliability", "its nodes are stopped")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs", help="folder for reliability.md/.json and figures/")

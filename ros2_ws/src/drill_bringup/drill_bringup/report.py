@@ -25,6 +25,7 @@ from drill_plant.timebase import from_stamp
 
 from .bag import BagError, read_messages, read_run_metadata, run_verdict
 from .figures import RunTrace, plot_comparison, plot_run, trace_of
+from drill_plant.tool_main import interruptible
 
 
 def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
@@ -107,6 +108,7 @@ def _text(name: str, m: dict) -> str:
                                        for k, v in m.items()])
 
 
+@interruptible("report")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("bags", nargs="+", help="bag folders")

@@ -24,6 +24,7 @@ from .atlas import read_rows, run_atlas, settled_count, wilson
 from .atlas_figures import make_figures
 from .atlas_spec import ATLAS_DIR, parse_spec
 from .provenance import git_revision, machine
+from drill_plant.tool_main import interruptible
 
 LAW_LABELS = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "baseline": "baseline (ref. [5], reconstr.)",
               "stiff_pi": "stiff PI", "soft_torque": "SoftTorque", "z_torque": "Z-Torque"}
@@ -331,6 +332,7 @@ def findings(results: dict, rows: dict[str, list[dict]], crit: dict[float, float
     return out
 
 
+@interruptible("robustness")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs")

@@ -31,6 +31,7 @@ from . import processes
 from .bag import read_integrity
 from .provenance import git_revision, machine
 from .scenario import Scenario, ScenarioError, load_scenario
+from drill_plant.tool_main import interruptible
 
 
 def _ros_value(v, keep_int: bool = False) -> str:
@@ -262,6 +263,7 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
     return bag if record else None
 
 
+@interruptible("scenario", "its nodes are stopped and the bag so far is closed")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario", help="scenario name (see --list) or YAML file")

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from drill_plant.strings import lump, load_string, natural_frequencies, spec_from_dict, two_section_frequencies
+from drill_plant.tool_main import interruptible
 
 PIPE = {"kind": "drill_pipe", "outer_diameter": 0.127, "inner_diameter": 0.1086}
 COLLAR = {"kind": "collar", "length": 200.0, "outer_diameter": 0.1715, "inner_diameter": 0.0714}
@@ -357,6 +358,7 @@ def write(out: Path) -> Path:
     return path
 
 
+@interruptible("strings_doc")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs")

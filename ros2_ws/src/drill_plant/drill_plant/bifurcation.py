@@ -26,6 +26,7 @@ from .plotting import plt, save
 from .progress import Progress
 from .regimes import classify_regimes
 from .simulate import simulate_batch
+from .tool_main import interruptible
 
 
 def torque_grid(tau_s: float, resolution: float, low: float = 0.4, high: float = 2.6) -> np.ndarray:
@@ -59,6 +60,7 @@ def bands(torques: list[float], regimes: list[str]) -> list[dict]:
     return out
 
 
+@interruptible("bifurcation")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="liu_n4")

@@ -13,6 +13,7 @@ import json
 import sys
 
 from .strings import StringSpecError, load_string, lump, natural_frequencies
+from .tool_main import interruptible
 
 
 def describe(spec, top: str = "fixed", count: int = 6) -> dict:
@@ -42,6 +43,7 @@ def plot_shapes(spec, top: str, count: int, path: str) -> None:
     save(fig, path)
 
 
+@interruptible("modes")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("spec", help="shipped string name or YAML file")

@@ -16,8 +16,10 @@ from .parameters import ParameterError, load_parameters
 from .plotting import plt, save, speeds_axes
 from .regimes import classify_regime
 from .simulate import simulate
+from .tool_main import interruptible
 
 
+@interruptible("open_loop")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="liu", help="preset name or YAML file")
