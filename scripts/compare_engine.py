@@ -26,7 +26,8 @@ import numpy as np
 root, out = sys.argv[1], sys.argv[2]
 if root != "installed":
     sys.path[:0] = [f"{root}/ros2_ws/src/drill_plant", f"{root}/ros2_ws/src/drill_controller",
-                    f"{root}/ros2_ws/src/drill_bringup"]
+                    f"{root}/ros2_ws/src/drill_tools", f"{root}/ros2_ws/src/drill_bringup",
+                    f"{root}/ros2_ws/src/drill_studies"]
 from drill_bringup.scenario import available_scenarios, load_scenario, run_offline
 from drill_controller.base import Measurement
 from drill_controller.registry import LAWS, make_law

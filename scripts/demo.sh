@@ -9,9 +9,10 @@ bash "$ROOT/scripts/setup.sh"
 . "$ROOT/scripts/env.sh"
 cd "$ROOT"
 BIN=ros2_ws/install/drill_bringup/lib/drill_bringup
+TOOLS=ros2_ws/install/drill_tools/lib/drill_tools
 stamp=$(date +%Y%m%d_%H%M%S)
 for sc in fig11_smc3 fig11_baseline; do
   "$BIN/scenario" "$sc" --mode lockstep --bag "bags/demo_${stamp}/$sc"
 done
-"$BIN/report" "bags/demo_${stamp}/fig11_smc3" "bags/demo_${stamp}/fig11_baseline" --out out/demo
+"$TOOLS/report" "bags/demo_${stamp}/fig11_smc3" "bags/demo_${stamp}/fig11_baseline" --out out/demo
 echo "figure: out/demo/comparison.png   bags: bags/demo_${stamp}/"

@@ -9,6 +9,6 @@ cd "$ROOT"
 B=ros2_ws/install
 $B/drill_plant/lib/drill_plant/open_loop --out docs/figures/fig2_open_loop.png
 $B/drill_plant/lib/drill_plant/bifurcation --out docs/figures/fig4_bifurcation.png
-$B/drill_bringup/lib/drill_bringup/strings_doc --out docs
-$B/drill_bringup/lib/drill_bringup/paper --mode both --out docs
+$B/drill_studies/lib/drill_studies/strings_doc --out docs
+$B/drill_studies/lib/drill_studies/paper --mode both --out docs
 mkdir -p docs/figures/demo && cp out/demo/comparison.png docs/figures/demo/ 2>/dev/null || true

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 from drill_bringup import processes
-from drill_bringup.listener import Listener, stamp  # noqa: F401
+from drill_tools.listener import Listener, stamp  # noqa: F401
 
 from drill_plant.qos import LATCHED_QOS as LATCHED, WATCH_QOS as QOS  # noqa: F401
 

@@ -7,8 +7,8 @@ import subprocess
 import pytest
 import yaml
 
-from drill_bringup.atlas import run_atlas
-from drill_bringup.atlas_spec import parse_spec
+from drill_studies.atlas import run_atlas
+from drill_studies.atlas_spec import parse_spec
 from drill_bringup.processes import find_executable, node_env
 from drill_bringup.scenario import load_scenario, run_offline
 
@@ -70,13 +70,13 @@ def test_the_command_refuses_a_bad_spec_and_writes_nothing(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({**TINY, "grid": {"target_speed": [3.0], "warp": [1.0]}}))
     out = tmp_path / "never"
-    p = subprocess.run([str(find_executable("drill_bringup", "atlas")), str(bad), "--out", str(out)],
+    p = subprocess.run([str(find_executable("drill_studies", "atlas")), str(bad), "--out", str(out)],
                        capture_output=True, text=True, env=node_env(), timeout=120)
     assert p.returncode == 2 and "grid.warp: unknown key" in p.stderr and len(p.stderr.strip().splitlines()) == 1
     assert not out.exists()
     broken = tmp_path / "broken.yaml"
     broken.write_text("grid: [unclosed")
-    p = subprocess.run([str(find_executable("drill_bringup", "atlas")), str(broken), "--out", str(out)],
+    p = subprocess.run([str(find_executable("drill_studies", "atlas")), str(broken), "--out", str(out)],
                        capture_output=True, text=True, env=node_env(), timeout=120)
     assert p.returncode == 2 and "broken YAML" in p.stderr and not out.exists()
 
@@ -140,7 +140,7 @@ def _listening_beyond_loopback(pids):
 
 
 def _atlas_cli(*args, timeout=120):
-    return subprocess.run([str(find_executable("drill_bringup", "atlas")), *args], capture_output=True, text=True,
+    return subprocess.run([str(find_executable("drill_studies", "atlas")), *args], capture_output=True, text=True,
                           env=node_env(), timeout=timeout)
 
 
@@ -191,7 +191,7 @@ def test_a_task_carries_everything_a_worker_needs(tmp_path):
     import shutil
 
     from drill_bringup import processes
-    from drill_bringup.atlas_spec import load_spec
+    from drill_studies.atlas_spec import load_spec
     from drill_plant.parameters import PRESET_DIR
     client_files = tmp_path / "client"
     client_files.mkdir()
@@ -232,7 +232,7 @@ def test_a_scheduler_killed_mid_run_is_one_line_and_the_atlas_resumes(two_worker
     out = tmp_path / "out"
     with processes.Group(tmp_path / "logs") as g:
         addr = _scheduler_and_worker(g)
-        atlas = subprocess.Popen([str(find_executable("drill_bringup", "atlas")), str(spec), "--out", str(out),
+        atlas = subprocess.Popen([str(find_executable("drill_studies", "atlas")), str(spec), "--out", str(out),
                                   "--scheduler", addr, "--chunk-size", "1", "--no-figures"],
                                  env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:

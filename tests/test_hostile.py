@@ -1,7 +1,7 @@
-"""Every hostile input of the study (drill_bringup.hostile) is refused as docs/hostile_input.md says."""
+"""Every hostile input of the study (drill_studies.hostile) is refused as docs/hostile_input.md says."""
 import pytest
 
-from drill_bringup.hostile import CASES, run_case
+from drill_studies.hostile import CASES, run_case
 
 pytestmark = pytest.mark.ros
 

@@ -4,7 +4,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PATHS = ["ros2_ws/src/drill_plant", "ros2_ws/src/drill_controller", "ros2_ws/src/drill_bringup", "tests", "scripts"]
+PATHS = [f"ros2_ws/src/{pkg}" for pkg in ("drill_plant", "drill_controller", "drill_tools", "drill_bringup",
+                                          "drill_studies")] + ["tests", "scripts"]
 
 
 def test_ruff_finds_nothing():

@@ -8,8 +8,8 @@ from collections import Counter
 import psutil
 import pytest
 
-from drill_bringup.foxglove_client import SUBPROTOCOL, FoxgloveClient, wait_for_live_url
-from drill_bringup.live_view import CHANNELS, STATE_FIELDS, layout_topics
+from drill_tools.foxglove_client import SUBPROTOCOL, FoxgloveClient, wait_for_live_url
+from drill_tools.live_view import CHANNELS, STATE_FIELDS, layout_topics
 from drill_msgs.msg import DrillState
 from graph import QOS, Graph, Listener
 
@@ -20,7 +20,7 @@ def _layout() -> dict:
     from pathlib import Path
 
     from ament_index_python.packages import get_package_share_directory
-    return json.loads((Path(get_package_share_directory("drill_bringup")) / "layouts"
+    return json.loads((Path(get_package_share_directory("drill_tools")) / "layouts"
                        / "drill_foxglove_layout.json").read_text())
 
 
@@ -31,7 +31,7 @@ def rig(tmp_path):
     with Graph(tmp_path) as g:
         g.start("smc3", "drill_controller", "smc3")
         g.start("smc1", "drill_controller", "smc1")
-        live = g.start("live", "drill_bringup", "live", "--port", "0")
+        live = g.start("live", "drill_tools", "live", "--port", "0")
         g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_controller:=smc3")
         url = wait_for_live_url(lambda: g.log("live"), live)
         client = FoxgloveClient(url)
@@ -165,7 +165,7 @@ def test_live_on_a_port_in_use_says_so_in_one_line(tmp_path):
     with socket.socket() as s, Graph(tmp_path) as g:
         s.bind(("127.0.0.1", 0))
         s.listen()
-        p = g.start("live", "drill_bringup", "live", "--port", str(s.getsockname()[1]))
+        p = g.start("live", "drill_tools", "live", "--port", str(s.getsockname()[1]))
         assert p.wait(30) == 2
         log = g.log("live")
     assert "cannot serve on 127.0.0.1:" in log and "Address already in use" in log
@@ -176,6 +176,6 @@ def test_live_on_a_port_in_use_says_so_in_one_line(tmp_path):
                                         (["--max-rate", "nan"], "--max-rate must be a finite number")])
 def test_live_refuses_bad_arguments(tmp_path, args, match):
     with Graph(tmp_path) as g:
-        p = g.start("live", "drill_bringup", "live", *args)
+        p = g.start("live", "drill_tools", "live", *args)
         assert p.wait(30) == 2
         assert match in g.log("live")

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from drill_bringup.bag import BagError, read_messages, recover
-from drill_bringup.report import bag_metrics, read_run
+from drill_tools.bag import BagError, read_messages, recover
+from drill_tools.report import bag_metrics, read_run
 from drill_bringup.scenario import load_scenario, run_offline, scenario_from_dict
 from drill_bringup.scenario_runner import run_scenario
 from graph import LATCHED, QOS, Graph, Listener
@@ -109,7 +109,7 @@ def test_a_foreign_clock_is_flagged_recorded_and_fails_the_run(tmp_path):
     from rosgraph_msgs.msg import Clock
     sc = scenario_from_dict({**SHORT, "duration": 3.0, "timeline": [{"time": 0.0, "activate": "smc3"}]})
     with Graph(tmp_path / "fake") as g:
-        g.start_module("fake_clock", "drill_bringup.attack_nodes", "fake_clock", "--time", "1e9")
+        g.start_module("fake_clock", "drill_studies.attack_nodes", "fake_clock", "--time", "1e9")
         # in the graph before the plant starts (a 3 s lockstep run takes a fraction of a second)
         lis = Listener({"/clock": (Clock, QOS)}, name="fake_clock_watch")
         try:
@@ -135,7 +135,7 @@ def test_recorder_on_a_full_disk_stops_in_one_line_and_the_bag_is_recoverable(tm
     bag = tmp_path / "full"
     log = open(tmp_path / "recorder.log", "w")
     # a file-size limit stands in for a full disk: a write past it fails (EFBIG; Python ignores SIGXFSZ)
-    rec = subprocess.Popen([str(find_executable("drill_bringup", "record")), "--ros-args", "-p", f"bag:={bag}"],
+    rec = subprocess.Popen([str(find_executable("drill_tools", "record")), "--ros-args", "-p", f"bag:={bag}"],
                            env=node_env(), stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
                            preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, 100_000)))
     try:
@@ -162,7 +162,7 @@ def test_killed_recorder_is_recoverable(tmp_path):
     with Graph(tmp_path) as g:
         lis = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)}, name="killed_recorder_watch")
         try:
-            rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+            rec = g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
             g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=1000.0",
                     "-p", "initial_torque:=3300.0")
             g.start("constant", "drill_controller", "constant")

@@ -1,13 +1,13 @@
 """Integration: every attack and fault of docs/reliability.md, against the real nodes.
 
-Each attack (drill_bringup.reliability) starts the nodes as processes, attacks them
+Each attack (drill_studies.reliability) starts the nodes as processes, attacks them
 and judges what a user sees: exit codes, the bag and its integrity verdict, the
-plant's counters and logs. ``ros2 run drill_bringup reliability`` runs the same
+plant's counters and logs. ``ros2 run drill_studies reliability`` runs the same
 functions to write the doc.
 """
 import pytest
 
-from drill_bringup.reliability import ATTACKS, lossy_link, netns_unavailable, run_attack
+from drill_studies.reliability import ATTACKS, lossy_link, netns_unavailable, run_attack
 
 pytestmark = pytest.mark.ros
 

@@ -219,10 +219,10 @@ def test_drive_saturation_is_applied_and_flagged(tmp_path, listener):
 
 
 def test_sigterm_finalises_the_bag(tmp_path):
-    from drill_bringup.bag import read_messages
+    from drill_tools.bag import read_messages
     bag = tmp_path / "term"
     with Graph(tmp_path) as g:
-        rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+        rec = g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
         g.start("plant", "drill_plant", "plant", *PLANT_RT)
         g.start("constant", "drill_controller", "constant")
         status = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)}, name="status_listener")

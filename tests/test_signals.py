@@ -13,9 +13,9 @@ import yaml
 from drill_bringup.processes import find_executable, node_env
 
 
-def _start(tmp_path, exe, *args):
+def _start(tmp_path, pkg, exe, *args):
     err = open(tmp_path / f"{exe}.err", "w")
-    proc = subprocess.Popen([str(find_executable("drill_bringup", exe)), *args], env=node_env(),
+    proc = subprocess.Popen([str(find_executable(pkg, exe)), *args], env=node_env(),
                             stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
     return proc, err
 
@@ -50,7 +50,7 @@ def _terminate(proc, err_path):
 
 def test_sigterm_stops_a_scenario_with_its_nodes_and_keeps_a_sound_bag(tmp_path):
     bag = tmp_path / "run"
-    proc, err = _start(tmp_path, "scenario", "fig9_smc3", "--bag", str(bag))
+    proc, err = _start(tmp_path, "drill_bringup", "scenario", "fig9_smc3", "--bag", str(bag))
     try:
         # the recorder has written states: the run is under way
         _wait(proc, lambda: any(p.stat().st_size > 4096 for p in bag.glob("*.mcap")), 90, "bag written")
@@ -72,8 +72,8 @@ def test_sigterm_stops_an_atlas_with_its_workers_and_resume_finishes_it(tmp_path
                                     "grid": {"target_speed": [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]},
                                     "uncertainty": {"samples": 4, "seed": 1, "bounds_scale": 1.0}}))
     out = tmp_path / "atlas"
-    proc, err = _start(tmp_path, "atlas", str(spec), "--out", str(out), "--workers", "2", "--chunk-size", "2",
-                       "--no-figures")
+    proc, err = _start(tmp_path, "drill_studies", "atlas", str(spec), "--out", str(out), "--workers", "2",
+                       "--chunk-size", "2", "--no-figures")
     try:
         _wait(proc, lambda: len(list((out / "chunks").glob("chunk_*.csv"))) >= 1, 120, "chunk written")
         code, lines, alive, started = _terminate(proc, Path(err.name))
@@ -83,7 +83,7 @@ def test_sigterm_stops_an_atlas_with_its_workers_and_resume_finishes_it(tmp_path
     assert code == 130 and alive == [], (code, alive, lines)
     assert lines[-1] == "atlas: stopped by a signal; the chunks written so far stay; --resume finishes the atlas"
     assert not any("Traceback" in line for line in lines), lines
-    done = subprocess.run([str(find_executable("drill_bringup", "atlas")), str(spec), "--out", str(out),
+    done = subprocess.run([str(find_executable("drill_studies", "atlas")), str(spec), "--out", str(out),
                            "--workers", "2", "--chunk-size", "2", "--no-figures", "--resume"],
                           env=node_env(), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr

@@ -204,7 +204,7 @@ def test_a_late_joiner_asking_what_the_publishers_offer_gets_no_history(tmp_path
     try:
         with Graph(tmp_path) as g:
             bag = tmp_path / "bag"
-            g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+            g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
             g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
             plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0",
                                  "-p", "duration:=6.0", "-p", "recorder:=drill_recorder")
@@ -229,7 +229,7 @@ def test_a_late_joiner_asking_what_the_publishers_offer_gets_no_history(tmp_path
     first = late.get("/drill/state")[0]
     assert first.sequence > 200, f"the late joiner's first state is {first.sequence}: history"
     # the recorder, which needs the history, still has every state
-    from drill_bringup.bag import read_messages
+    from drill_tools.bag import read_messages
     states = {m.sequence for _topic, m, _t in read_messages(bag, ["/drill/state"])}
     assert states == set(range(601)), f"{601 - len(states)} states missing from the bag"
     assert rec_code == 0
@@ -241,7 +241,7 @@ def test_two_sigints_50_ms_apart_never_cost_the_recorder_its_bag(tmp_path):
     bag = tmp_path / "bag"
     try:
         with Graph(tmp_path) as g:
-            rec = g.start("recorder", "drill_bringup", "record", "--ros-args", "-p", f"bag:={bag}")
+            rec = g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
             g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
             g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0",
                     "-p", "publish_rate:=1000.0", "-p", "recorder:=drill_recorder")

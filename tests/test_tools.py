@@ -33,7 +33,7 @@ def test_replay_republishes_states_with_their_timing(tmp_path):
     try:
         with Graph(tmp_path) as g:
             t0 = time.monotonic()
-            p = g.start("replay", "drill_bringup", "replay", str(EXAMPLE), "--rate", "10",
+            p = g.start("replay", "drill_tools", "replay", str(EXAMPLE), "--rate", "10",
                         "--topics", "/drill/state", "/clock", "--wait-subscribers", "1")
             assert p.wait(90) == 0
             wall = time.monotonic() - t0
@@ -47,22 +47,22 @@ def test_replay_republishes_states_with_their_timing(tmp_path):
 
 
 def test_report_and_truncated_bag_errors(tmp_path):
-    rep = run("drill_bringup", "report", str(EXAMPLE), "--out", str(tmp_path / "r"))
+    rep = run("drill_tools", "report", str(EXAMPLE), "--out", str(tmp_path / "r"))
     assert rep.returncode == 0 and (tmp_path / "r" / "example_smc3_switch.png").exists()
     assert "stick_events_after_switch_on" in rep.stdout
     bad = tmp_path / "bad"
     bad.mkdir()
     data = (EXAMPLE / "example_smc3_switch_0.mcap").read_bytes()
     (bad / "bad_0.mcap").write_bytes(data[: len(data) // 3])
-    rep = run("drill_bringup", "report", str(bad))
+    rep = run("drill_tools", "report", str(bad))
     assert rep.returncode == 1 and "bag_recover" in rep.stderr
-    fixed = run("drill_bringup", "bag_recover", str(bad), "--out", str(tmp_path / "fixed"))
+    fixed = run("drill_tools", "bag_recover", str(bad), "--out", str(tmp_path / "fixed"))
     assert fixed.returncode == 0 and "recovered" in fixed.stdout
 
 
 @pytest.mark.slow  # a benchmark: every stage of `bench --smoke` (make test-all)
 def test_benchmark_smoke_run(tmp_path):
-    out = run("drill_bringup", "bench", "--smoke", "--out", str(tmp_path), timeout=300)
+    out = run("drill_studies", "bench", "--smoke", "--out", str(tmp_path), timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     doc = (tmp_path / "benchmarks_smoke.md").read_text()
     assert "| lockstep / ping-pong |" in doc and "lost: **0**" in doc
@@ -77,7 +77,7 @@ def _lockstep_bag(folder, seconds=3.0, rate=100, run_states=(), state_type=None)
     ``run_states``: RunStatus (state, reason) written at the start, the middle and the end.
     ``state_type``: another type name stored for /drill/state (the bytes stay DrillState's).
     """
-    from drill_bringup.synthetic_bag import write_state_bag
+    from drill_tools.synthetic_bag import write_state_bag
     n = int(seconds * rate) + 1
     at = {round(i * (n - 1) / max(1, len(run_states) - 1)): rs for i, rs in enumerate(run_states)}
     return write_state_bag(folder, [k / rate for k in range(n)], state_type=state_type, clock=True,
@@ -92,7 +92,7 @@ def _lockstep_bag(folder, seconds=3.0, rate=100, run_states=(), state_type=None)
 def test_report_takes_the_verdict_from_the_recorded_run_status(tmp_path, run_states, code, verdict):
     import json
     _lockstep_bag(tmp_path / "run", run_states=run_states)
-    rep = run("drill_bringup", "report", str(tmp_path / "run"), "--out", str(tmp_path / "r"),
+    rep = run("drill_tools", "report", str(tmp_path / "run"), "--out", str(tmp_path / "r"),
               "--target-speed", "5")
     assert rep.returncode == code, rep.stderr
     status = json.loads((tmp_path / "r" / "run_metrics.json").read_text())["status"]
@@ -105,7 +105,7 @@ def test_report_takes_the_verdict_from_the_recorded_run_status(tmp_path, run_sta
 
 def test_report_refuses_a_bag_whose_state_topic_has_another_type(tmp_path):
     _lockstep_bag(tmp_path / "run", state_type="std_msgs/msg/String", run_states=[(2, "")])
-    rep = run("drill_bringup", "report", str(tmp_path / "run"))
+    rep = run("drill_tools", "report", str(tmp_path / "run"))
     assert rep.returncode == 1 and "Traceback" not in rep.stderr
     assert "/drill/state holds std_msgs/msg/String, not drill_msgs/msg/DrillState" in rep.stderr
     assert len(rep.stderr.strip().splitlines()) == 1
@@ -124,7 +124,7 @@ def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_
     lis.node.create_subscription(ParameterEvent, "/parameter_events", lambda m: events.append(m.node), QOS)
     try:
         with Graph(tmp_path / "replay") as g:
-            p = g.start("replay", "drill_bringup", "replay", str(bag), "--rate", "1", "--wait-subscribers", "1")
+            p = g.start("replay", "drill_tools", "replay", str(bag), "--rate", "1", "--wait-subscribers", "1")
             lis.wait_for(lambda: lis.node.get_publishers_info_by_topic("/drill/state"), 30, "the replay's writer")
             offered = lis.node.get_publishers_info_by_topic("/drill/state")[0].qos_profile
             assert p.wait(60) == 0, g.log("replay")
@@ -140,7 +140,7 @@ def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_
 
 def _bag_of_states(folder, stamps, data=None, type_name="drill_msgs/msg/DrillState"):
     """A bag of /drill/state messages at the given simulated times (``data``: other bytes for each)."""
-    from drill_bringup.synthetic_bag import write_state_bag
+    from drill_tools.synthetic_bag import write_state_bag
     write_state_bag(folder, stamps, data=data, bit_speed=lambda k: 0.0,
                     state_type=None if type_name == "drill_msgs/msg/DrillState" else type_name)
 
@@ -157,7 +157,7 @@ def _bag_of_states(folder, stamps, data=None, type_name="drill_msgs/msg/DrillSta
 ])
 def test_replay_refuses_what_it_cannot_send_in_one_line(tmp_path, make, args, match):
     make(tmp_path / "bag")
-    out = run("drill_bringup", "replay", str(tmp_path / "bag"), *args, timeout=60)
+    out = run("drill_tools", "replay", str(tmp_path / "bag"), *args, timeout=60)
     assert out.returncode == 2, out.stderr
     assert match in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
@@ -167,7 +167,7 @@ def test_replay_announces_a_long_gap_and_ends_on_sigterm_within_it(tmp_path):
     import signal
     _bag_of_states(tmp_path / "bag", [0.0, 0.01, 1e6])
     with Graph(tmp_path / "replay") as g:
-        p = g.start("replay", "drill_bringup", "replay", str(tmp_path / "bag"))
+        p = g.start("replay", "drill_tools", "replay", str(tmp_path / "bag"))
         g.wait_log("replay", "s away (a gap in the bag's log times", 60)
         t0 = time.monotonic()
         p.send_signal(signal.SIGTERM)

@@ -12,7 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "ros2_ws" / "src"
-PY_PACKAGES = ["drill_plant", "drill_controller", "drill_bringup"]
+PY_PACKAGES = ["drill_plant", "drill_controller", "drill_tools", "drill_bringup", "drill_studies"]
 
 
 def _setup_py_entry_points(pkg):
@@ -69,10 +69,25 @@ def test_package_metadata_is_consistent(pkg):
     setup = (SRC / pkg / "setup.py").read_text()
     assert f'package_name = "{pkg}"' in setup
     assert f'version="{xml.findtext("version")}"' in setup
-    code = "\n".join(p.read_text() for p in (SRC / pkg / pkg).glob("*.py"))
-    for dep in ("rclpy", "drill_msgs", "drill_plant", "drill_controller", "std_msgs", "rosgraph_msgs"):
-        if re.search(rf"^\s*(from|import) {dep}\b", code, re.M) and dep != pkg:
-            assert dep in deps, f"{pkg} imports {dep} but package.xml does not depend on it"
+    test_deps = deps | {e.text for e in xml if e.tag == "test_depend"}
+    for folder, declared in ((SRC / pkg / pkg, deps), (SRC / pkg / "test", test_deps)):
+        code = "\n".join(p.read_text() for p in folder.glob("*.py"))
+        for dep in ("rclpy", "drill_msgs", *PY_PACKAGES, "std_msgs", "std_srvs", "rosgraph_msgs", "rcl_interfaces"):
+            if re.search(rf"^\s*(from|import) {dep}\b", code, re.M) and dep != pkg:
+                assert dep in declared, f"{pkg} imports {dep} in {folder.name}/ but package.xml does not declare it"
+
+
+@pytest.mark.parametrize("pkg", PY_PACKAGES)
+def test_dependencies_point_one_way(pkg):
+    """plant <- controller <- tools <- bringup <- studies: a package imports only those before it."""
+    xml = ET.parse(SRC / pkg / "package.xml").getroot()
+    declared = {e.text for e in xml if e.tag in ("depend", "exec_depend", "build_depend", "test_depend")}
+    later = PY_PACKAGES[PY_PACKAGES.index(pkg) + 1:]
+    assert not declared & set(later), f"{pkg} depends on {sorted(declared & set(later))}, which come after it"
+    for folder in (SRC / pkg / pkg, SRC / pkg / "test"):
+        for f in folder.rglob("*.py"):
+            used = set(re.findall(r"^\s*(?:from|import) (drill_\w+)", f.read_text(), re.M)) & set(later)
+            assert not used, f"{f.relative_to(SRC)} imports {sorted(used)}, which come after {pkg}"
 
 
 @pytest.mark.ros

@@ -10,6 +10,7 @@
   <depend>rclpy</depend>
   <depend>std_msgs</depend>
   <depend>rosgraph_msgs</depend>
+  <depend>rcl_interfaces</depend>
   <depend>drill_plant</depend>
   <depend>drill_msgs</depend>
   <exec_depend>python3-numpy</exec_depend>

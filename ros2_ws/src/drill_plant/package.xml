@@ -11,6 +11,7 @@
   <depend>std_msgs</depend>
   <depend>std_srvs</depend>
   <depend>rosgraph_msgs</depend>
+  <depend>rcl_interfaces</depend>
   <depend>drill_msgs</depend>
   <build_depend>python3-dev</build_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -1,1 +1,1 @@
-"""drill_bringup."""
+"""Bringup of the drill-string simulator: launch file, configuration, scenarios, the scenario runner."""

@@ -23,7 +23,7 @@ from drill_msgs.msg import DrillState, TorqueCommand
 from . import processes
 from rclpy.serialization import deserialize_message
 
-from .bag import BagError, read_messages, read_raw, read_run_metadata, run_verdict
+from drill_tools.bag import BagError, read_messages, read_raw, read_run_metadata, run_verdict
 from drill_plant.qos import WATCH_QOS
 from .scenario_runner import controller_args
 from drill_plant.tool_main import interruptible

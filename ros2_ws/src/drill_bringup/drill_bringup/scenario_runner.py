@@ -28,8 +28,8 @@ from drill_plant.qos import LATCHED_QOS
 from std_srvs.srv import Trigger
 
 from . import processes
-from .bag import read_integrity
-from .provenance import git_revision, machine
+from drill_tools.bag import read_integrity
+from drill_tools.provenance import git_revision, machine
 from .scenario import Scenario, ScenarioError, load_scenario
 from drill_plant.tool_main import interruptible
 
@@ -205,7 +205,7 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
         if record:
             meta_file = log_dir / "run_metadata.json"
             meta_file.write_text(json.dumps(meta))
-            recorder = start("drill_bringup", "record",
+            recorder = start("drill_tools", "record",
                              ["--ros-args", "-p", f"bag:={bag}", "-p", f"metadata_file:={meta_file}",
                               "-p", f"every_state_answered:={'true' if mode == 'lockstep' else 'false'}"],
                              "recorder")
@@ -288,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     print(bag)
     if args.report:
-        from .report import main as report_main
+        from drill_tools.report import main as report_main
         return report_main([str(bag)])
     return 0
 

@@ -21,7 +21,7 @@ def generate_launch_description():
         "clock_mode": "lockstep", "duration": 200.0, "initial_controller": "constant",
         "wait_for_start": True, "recorder": "drill_recorder"}])
     return LaunchDescription([
-        Node(package="drill_bringup", executable="record", parameters=[{"bag": "bags/fig9_launch"}]),
+        Node(package="drill_tools", executable="record", parameters=[{"bag": "bags/fig9_launch"}]),
         Node(package="drill_controller", executable="constant", name="constant",
              parameters=[{"torque": 3300.0}]),
         Node(package="drill_controller", executable="smc3", name="smc3"),

@@ -4,7 +4,7 @@ Side friction along a field string (:mod:`drill_plant.model`) is a regularised l
 exact event location for hundreds of bodies would stop the fixed-step integrator at every
 zero crossing. Its error is measured here on a string where the exact answer exists: the Liu
 string with its bit-rock law of Eq. (2) integrated exactly (located stick/slip events) and the
-same law as a regularised side friction on the bit (``ros2 run drill_bringup strings_doc`` puts
+same law as a regularised side friction on the bit (``ros2 run drill_studies strings_doc`` puts
 the table in docs/strings.md; test_regularisation.py checks the trend).
 """
 from __future__ import annotations

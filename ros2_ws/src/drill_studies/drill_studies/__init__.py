@@ -1,0 +1,1 @@
+"""Studies of the drill-string simulator: each writes a document in docs/ from runs of the graph or the core."""

@@ -1,0 +1,71 @@
+"""Bare two-process ping-pong with the drill message types: the ceiling of a lockstep loop.
+
+``python -m drill_studies.pingpong pong`` echoes every DrillState as a TorqueCommand;
+``ping N`` sends N states one at a time, each after the answer to the previous one, and
+prints the round trips per second.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from drill_msgs.msg import DrillState, TorqueCommand
+
+from drill_plant.qos import RECORD_QOS
+
+
+def pong() -> None:
+    rclpy.init()
+    node = rclpy.create_node("bench_pong")
+    pub = node.create_publisher(TorqueCommand, "/bench/cmd", RECORD_QOS)
+
+    def answer(m: DrillState) -> None:
+        out = TorqueCommand()
+        out.header, out.state_sequence, out.torque = m.header, m.sequence, 1.0
+        pub.publish(out)
+    node.create_subscription(DrillState, "/bench/state", answer, RECORD_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        while rclpy.ok():
+            ex.spin_once(timeout_sec=0.1)
+    except Exception:
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
+def ping(n: int, bodies: int = 4) -> float:
+    rclpy.init()
+    node = rclpy.create_node("bench_ping")
+    pub = node.create_publisher(DrillState, "/bench/state", RECORD_QOS)
+    got = []
+    node.create_subscription(TorqueCommand, "/bench/cmd", lambda m: got.append(m.state_sequence), RECORD_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    deadline = time.monotonic() + 20
+    while (pub.get_subscription_count() == 0 or node.count_publishers("/bench/cmd") == 0) \
+            and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+    time.sleep(0.5)
+    msg = DrillState()
+    msg.angles, msg.velocities = [0.0] * bodies, [0.0] * bodies
+    t0 = time.perf_counter()
+    for k in range(n):
+        msg.sequence = k
+        pub.publish(msg)
+        while not got or got[-1] != k:
+            ex.spin_once(timeout_sec=1.0)
+    rate = n / (time.perf_counter() - t0)
+    rclpy.try_shutdown()
+    return rate
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "pong":
+        pong()
+    else:
+        print(ping(int(sys.argv[2])))

@@ -1,0 +1,29 @@
+"""The benchmark's bookkeeping that needs no ROS graph."""
+from pathlib import Path
+
+import pytest
+
+from drill_studies import bench
+
+
+def test_a_live_run_whose_view_heard_no_state_fails_the_benchmark(monkeypatch, tmp_path):
+    calls = []
+
+    def fake_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> float:
+        calls.append(tag)
+        if live == "client":
+            raise bench.ViewHeardNoStates("the view sent on 0 states and 115 commands of 301")
+        return 1000.0
+
+    monkeypatch.setattr(bench, "_lockstep_rate", fake_rate)
+    with pytest.raises(bench.ViewHeardNoStates):
+        bench.bench_live(True, tmp_path)
+    assert calls == ["_without0", "_idle0", "_client0"]  # not run again: a lost stream is a failure
+
+
+def test_live_costs_are_relative_to_the_loop_without_the_view(monkeypatch, tmp_path):
+    rates = {"": 1000.0, "idle": 990.0, "client": 800.0}
+    monkeypatch.setattr(bench, "_lockstep_rate", lambda log_dir, steps, tag="", live="": rates[live])
+    r = bench.bench_live(True, tmp_path)
+    assert r["cost_idle"] == pytest.approx(0.01)
+    assert r["cost_client"] == pytest.approx(0.2)
