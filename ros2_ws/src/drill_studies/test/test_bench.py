@@ -1,9 +1,9 @@
-"""The benchmark's bookkeeping that needs no ROS graph."""
+"""The graph benchmark's bookkeeping that needs no ROS graph."""
 from pathlib import Path
 
 import pytest
 
-from drill_studies import bench
+from drill_studies import bench_graph as bench
 
 
 def test_a_live_run_whose_view_heard_no_state_fails_the_benchmark(monkeypatch, tmp_path):

@@ -1,0 +1,161 @@
+"""Benchmark stages of the offline engine: the closed loop against its references, the atlas, Fig. 4."""
+from __future__ import annotations
+
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drill_controller.base import Measurement, torque_source
+from drill_controller.registry import make_law
+from drill_plant.closed_loop import LoopSpec, run_batch
+from drill_plant.integrator import HybridIntegrator, HybridState
+from drill_plant.model import DrillStringModel
+from drill_plant.parameters import load_parameters
+from drill_plant.reference import closed_loop_reference
+from drill_plant.simulate import simulate, simulate_batch
+
+from drill_bringup import processes
+
+
+
+def spread(samples: list[float]) -> dict:
+    a = np.asarray(samples, dtype=float)
+    return {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()), "n": len(a)}
+
+
+def timed(fn, reps: int, warmup: int = 1) -> list[float]:
+    for _ in range(warmup):
+        fn()
+    out = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+# -- offline engine -------------------------------------------------------------
+def _python_sampled(law):
+    """The law sampled from Python every period: the single-run path before the compiled loop."""
+    inner = torque_source(law)
+    return lambda t, angles, velocities: inner(t, angles, velocities)
+
+
+def _numpy_run(p, law, duration: float, period: float) -> None:
+    """The numpy integrator (compiled=False) under the law, a Python loop: the reference path."""
+    model = DrillStringModel.from_parameters(p)
+    integ = HybridIntegrator(model, min(0.01, period), compiled=False)
+    state = HybridState.from_state(model.initial_state())
+    nb = model.n_bodies
+    for k in range(int(round(duration / period))):
+        x = state.x[0]
+        u = law.update(Measurement(k * period, x[:nb].copy(), x[nb:2 * nb].copy())).torque
+        integ.advance(state, period, u, p.weight_on_bit)
+
+
+def _uncertain_specs(p, b: int, seed: int = 1) -> list:
+    """B SMC-III runs on strings drawn within the paper's bounds (Table 2), WOB and target varied."""
+    rng = np.random.default_rng(seed)
+    specs = []
+    for _ in range(b):
+        true = p.replace(table_inertia=float(rng.uniform(650.0, 950.0)),
+                         pipe_stiffness=float(rng.uniform(600.0, 800.0)),
+                         weight_on_bit=float(rng.uniform(20e3, 50e3)))
+        law = make_law("smc3", {"target_speed": float(rng.uniform(2.0, 5.0))})
+        specs.append(LoopSpec(true, [make_law("constant", {"torque": 3300.0}), law], [(0.0, 0), (33.0, 1)]))
+    return specs
+
+
+def bench_offline(smoke: bool) -> dict:
+    """Liu n = 1: one SMC-III run at 1 kHz and 100 Hz, and a batch, each against baselines of the same run.
+
+    Baselines: the law sampled from Python each period through the same cycle (the
+    single-run path as it was), the numpy integrator in a Python loop, and scipy's
+    solve_ivp with events (drill_plant.reference).
+    """
+    p = load_parameters("liu")
+    duration = 2.0 if smoke else 200.0
+    reps = 1 if smoke else 3
+    res: dict = {}
+    for period in (0.001, 0.01):
+        hz = f"{1 / period:.0f} Hz"
+        ours = timed(lambda: simulate(p, torque_source(make_law("smc3")), duration, period), reps)
+        python = timed(lambda: simulate(p, _python_sampled(make_law("smc3")), duration, period), 1, 0)[0]
+        numpy_wall = timed(lambda: _numpy_run(p, make_law("smc3"), duration, period), 1, 0)[0]
+        scipy_dur = duration if period == 0.01 else duration / 10
+        t0 = time.perf_counter()
+        closed_loop_reference(p, torque_source(make_law("smc3")), scipy_dur, period)
+        scipy_wall = (time.perf_counter() - t0) * duration / scipy_dur
+        med = float(np.median(ours))
+        res[f"{hz} smc3"] = {"duration_s": duration, "ours_s": spread(ours), "python_sampled_s": python,
+                             "numpy_path_s": numpy_wall, "scipy_solve_ivp_s": scipy_wall,
+                             "scipy_measured_over_s": scipy_dur,
+                             "speedup_vs_python_sampled": python / med, "speedup_vs_numpy": numpy_wall / med,
+                             "speedup_vs_scipy": scipy_wall / med}
+    b = 20 if smoke else 1000
+    dur = 10.0 if smoke else 200.0
+    specs = _uncertain_specs(p, b)
+    t0 = time.perf_counter()
+    batch = run_batch(specs, dur, 0.01, 0.01, record_every=10)
+    wall = time.perf_counter() - t0
+    single = res["100 Hz smc3"]
+    single_rate = single["duration_s"] / single["python_sampled_s"]
+    rate = b * dur / wall
+    res["batch"] = {"batch": b, "duration_s": dur, "control_period_s": 0.01, "step_s": 0.01, "wall_s": wall,
+                    "sim_s_per_wall_s": rate, "completed": int(np.sum(batch.status == 0)),
+                    "single_python_sampled_sim_s_per_wall_s": single_rate,
+                    "scipy_sim_s_per_wall_s": single["duration_s"] / single["scipy_solve_ivp_s"],
+                    "ratio_vs_single_path": rate / single_rate,
+                    "ratio_vs_scipy": rate / (single["duration_s"] / single["scipy_solve_ivp_s"])}
+    bo = 8 if smoke else 256
+    dur_o = 5.0 if smoke else 60.0
+    torques = np.linspace(2500.0, 9000.0, bo)
+    wall_o = timed(lambda: simulate_batch(p, torques, dur_o, record_period=0.05), 1, 0)[0]
+    res["open_loop_batch"] = {"batch": bo, "duration_s": dur_o, "sim_s_per_wall_s": bo * dur_o / wall_o}
+    return res
+
+
+def bench_atlas(smoke: bool, out: Path) -> dict:
+    """An SMC-III atlas of 10,000 Monte Carlo runs (Liu, 200 s, 10 ms) on a 2-worker LocalCluster, start-up included.
+
+    Baselines in the same run: the same runs one at a time through the compiled single-run path
+    (a batch of one each) and through the Python-sampled path, each timed on a subset and scaled.
+    """
+    from .atlas import loop_spec_of, run_atlas
+    from .atlas_spec import parse_spec
+    n = 200 if smoke else 10000
+    spec = parse_spec({"name": "bench_atlas", "base": "fig9_smc3", "controllers": ["smc3"],
+                       "uncertainty": {"samples": n, "seed": 5, "bounds_scale": 1.0}})
+    t0 = time.perf_counter()
+    summary = run_atlas(spec, out / "bench_atlas", workers=2, progress=False)
+    wall = time.perf_counter() - t0
+    runs = spec.runs()
+    subset = runs[:10 if smoke else 40]
+    base = spec.base
+    t0 = time.perf_counter()
+    for r in subset:
+        run_batch([loop_spec_of(spec, r)[0]], base.duration, base.control_period, base.step)
+    single = (time.perf_counter() - t0) / len(subset)
+    few = subset[:3]
+    t0 = time.perf_counter()
+    for r in few:
+        ls = loop_spec_of(spec, r)[0]
+        law = ls.laws[1]
+        simulate(ls.params, _python_sampled(law), base.duration, base.control_period)
+    python_single = (time.perf_counter() - t0) / len(few)
+    return {"runs": n, "workers": 2, "wall_s": wall, "runs_per_s": n / wall,
+            "settled": summary["controllers"]["smc3"]["settled"],
+            "single_compiled_s_per_run": single, "single_python_sampled_s_per_run": python_single,
+            "ratio_vs_single_compiled": single * n / wall, "ratio_vs_single_python_sampled": python_single * n / wall}
+
+
+def bench_fig4(smoke: bool, out: Path) -> dict:
+    exe = processes.find_executable("drill_plant", "bifurcation")
+    args = ["--out", str(out / "fig4_bench.png")]
+    if smoke:
+        args += ["--wob", "30000", "--duration", "4", "--discard", "2", "--resolution", "500"]
+    t0 = time.perf_counter()
+    subprocess.run([str(exe), *args], check=True, capture_output=True, env=processes.node_env())
+    return {"wall_s": time.perf_counter() - t0, "default": not smoke}
