@@ -25,7 +25,7 @@ from typing import Any
 
 from drill_plant.model import DrillStringModel
 from drill_plant.parameters import DrillStringParameters
-from drill_plant.strings import natural_frequencies
+from drill_plant.torsional_modes import natural_frequencies
 
 from .base import ConfigError
 
@@ -38,7 +38,7 @@ def string_quantities(params: DrillStringParameters) -> dict[str, float]:
     """The string's quantities the rules use (SI): J_t, k_1, c_1, c_rt, Z = sqrt(k_1 J_1), f_1."""
     m = DrillStringModel.from_parameters(params)
     if params.string:
-        from drill_plant.strings import lumped_of
+        from drill_plant.string_presets import lumped_of
         chain = lumped_of(params.string, params.element_length)
         first_element = 2 * (chain.inertia[0] - chain.spec.top_drive_inertia)  # node 0 holds half of it
     else:

@@ -20,7 +20,8 @@ def test_on_the_paper_string_the_rule_gives_table_1():
 
 
 def test_on_a_field_string_z_is_the_pipe_impedance_and_f1_the_clamped_mode():
-    from drill_plant.strings import load_string, lump, natural_frequencies
+    from drill_plant.strings import load_string, lump
+    from drill_plant.torsional_modes import natural_frequencies
     p = load_parameters("vertical_3km")
     q = string_quantities(p)
     pipe = load_string("vertical_3km").sections[0]

@@ -87,7 +87,7 @@ class DrillStringModel:
     def from_parameters(cls, p: DrillStringParameters) -> "DrillStringModel":
         """The paper's chain from Table-1 style parameters, or a field string's from its geometry."""
         if p.string:
-            from .strings import model_of_parameters
+            from .string_presets import model_of_parameters
             return model_of_parameters(p)
         n = p.n_pipes
         jp, kp, cp = p.pipe_inertia, p.pipe_stiffness, p.pipe_damping

@@ -12,7 +12,8 @@ import argparse
 import json
 import sys
 
-from .strings import StringSpecError, load_string, lump, natural_frequencies
+from .strings import StringSpecError, load_string, lump
+from .torsional_modes import natural_frequencies
 from .tool_main import interruptible
 
 

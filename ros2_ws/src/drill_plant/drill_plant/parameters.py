@@ -109,7 +109,7 @@ class DrillStringParameters:
         """
         string = changes.get("string", self.string)
         if string and {"element_length", "string"} & set(changes):
-            from .strings import parameters_of_string
+            from .string_presets import parameters_of_string
             keep = {k: v for k, v in self.to_dict().items() if k not in CHAIN_FIELDS and k != "string"}
             keep.update({k: v for k, v in changes.items() if k != "string"})
             return parameters_of_string(string, **keep)
@@ -166,7 +166,7 @@ def _validate(p: DrillStringParameters) -> None:
     if p.element_length < 0:
         raise ParameterError(f"element_length must be >= 0, got {p.element_length!r}")
     if p.string:
-        from .strings import check_chain_fields
+        from .string_presets import check_chain_fields
         check_chain_fields(p)
 
 
@@ -190,7 +190,7 @@ def load_parameters(source: str | Path, **overrides: Any) -> DrillStringParamete
     ParameterError
         Unknown preset, unreadable or broken YAML, or an invalid value.
     """
-    from .strings import is_string_source, parameters_of_string
+    from .string_presets import is_string_source, parameters_of_string
     if is_string_source(source):
         return parameters_of_string(source, **overrides)
     data, path = read_yaml(source, "preset", ParameterError, PRESET_DIR)

@@ -29,7 +29,6 @@ impedance ``Z = I_p sqrt(G rho)``; fixed top and free bit: ``f_k = (2k - 1) c / 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +36,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .yaml_files import load_yaml_text, read_yaml
+from .yaml_files import read_yaml
 
 STRING_DIR = Path(__file__).resolve().parent / "strings"
 SECTION_KINDS = ("drill_pipe", "heavy_weight_pipe", "collar")
@@ -394,6 +393,7 @@ def lump(spec: StringSpec) -> LumpedString:
     undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own, depth_arr, zero, zero, zero)
     fluid = np.zeros(len(inertia))
     if spec.damping_ratio > 0:
+        from .torsional_modes import natural_frequencies  # it builds on LumpedString
         omega1 = 2 * math.pi * natural_frequencies(undamped, "fixed", 1)[0]
         fluid = 2 * spec.damping_ratio * omega1 * pipe_inertia
     kinetic, excess = _side_friction(spec, depth_arr, section_of)
@@ -420,162 +420,3 @@ def _side_friction(spec: StringSpec, depth: np.ndarray,
             static[node] += 0.5 * sf.static_coefficient * rub
     kinetic[0] = kinetic[-1] = static[0] = static[-1] = 0.0
     return kinetic, static - kinetic
-
-
-def natural_frequencies(chain: LumpedString, top: str = "fixed", count: int | None = None,
-                        vectors: bool = False):
-    """Undamped natural frequencies [Hz], ascending, of the chain with a fixed or free top.
-
-    ``top="fixed"``: the top node is clamped (a stiff speed-controlled drive); ``"free"``: it
-    moves with the top-drive inertia, and the rigid-body mode (0 Hz) is left out. With
-    ``vectors``, also the mode shapes (angles of all N nodes, the largest scaled to 1).
-    """
-    from scipy.linalg import eigh_tridiagonal
-    if top not in ("fixed", "free"):
-        raise ValueError(f"top must be 'fixed' or 'free', got {top!r}")
-    k, j = chain.link_stiffness, chain.inertia
-    diag = np.zeros(len(j))
-    diag[:-1] += k
-    diag[1:] += k
-    first = 1 if top == "fixed" else 0
-    d, e, m = diag[first:], -k[first:], j[first:]
-    # M^-1/2 K M^-1/2: symmetric tridiagonal, eigenvalues omega^2
-    s = 1.0 / np.sqrt(m)
-    d_s, e_s = d * s * s, e * s[:-1] * s[1:]
-    n = len(d_s)
-    skip = 0 if top == "fixed" else 1
-    hi = n - 1 if count is None else min(n - 1, count - 1 + skip)
-    w2, v = eigh_tridiagonal(d_s, e_s, select="i", select_range=(0, hi))
-    w2, v = w2[skip:], v[:, skip:]
-    freqs = np.sqrt(np.maximum(w2, 0.0)) / (2 * math.pi)
-    if not vectors:
-        return freqs
-    shapes = v * s[:, None]
-    if first:
-        shapes = np.vstack([np.zeros((1, shapes.shape[1])), shapes])
-    shapes /= np.abs(shapes).max(axis=0)
-    return freqs, shapes
-
-
-def two_section_frequencies(upper: Section, lower: Section, count: int = 2) -> np.ndarray:
-    """Exact first frequencies [Hz] of two shafts in series, fixed top, free bottom.
-
-    With ``a_i = omega L_i / c_i``: ``Z_lower tan(a_upper) tan(a_lower) = Z_upper``
-    (angle and torque continuous at the joint; uniform case: ``a_1 + a_2 = pi/2``).
-    """
-    from scipy.optimize import brentq
-
-    def g(omega):
-        a1, a2 = omega * upper.length / upper.wave_speed, omega * lower.length / lower.wave_speed
-        # the form without poles: Z_l sin a1 sin a2 - Z_u cos a1 cos a2
-        return lower.impedance * np.sin(a1) * np.sin(a2) - upper.impedance * np.cos(a1) * np.cos(a2)
-
-    grid = np.linspace(1e-6, 2 * math.pi * 10.0, 200001)
-    vals = g(grid)
-    roots = [brentq(lambda w: float(g(w)), grid[i], grid[i + 1], xtol=1e-12)
-             for i in np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[:count]]
-    return np.array(roots) / (2 * math.pi)
-
-
-# -- field strings as plant presets ---------------------------------------------------------------
-def is_string_source(source: str | Path) -> bool:
-    """A shipped string's name (not also a paper preset) or a YAML file describing a string."""
-    from .parameters import PRESET_DIR
-    path = Path(source)
-    if not path.suffix:
-        return (STRING_DIR / f"{source}.yaml").exists() and not (PRESET_DIR / f"{source}.yaml").exists()
-    try:
-        data = load_yaml_text(path.read_text(encoding="utf-8"))
-    except Exception:  # noqa: BLE001 - unreadable: load_parameters reports it
-        return False
-    return isinstance(data, Mapping) and "sections" in data
-
-
-def _string_key(source: str | Path) -> str:
-    path = Path(source)
-    return str(source) if not path.suffix else str(path.resolve())
-
-
-@functools.lru_cache(maxsize=32)
-def _lumped(source: str, element_length: float, mtime: float) -> LumpedString:
-    spec = load_string(source)
-    if element_length > 0:
-        spec = spec.with_element_length(element_length)
-    return lump(spec)
-
-
-def lumped_of(source: str | Path, element_length: float = 0.0) -> LumpedString:
-    """The lumped chain of a string (cached; a changed file is read again)."""
-    key = _string_key(source)
-    path = Path(key) if Path(key).suffix else STRING_DIR / f"{key}.yaml"
-    try:
-        mtime = path.stat().st_mtime
-    except OSError:
-        mtime = 0.0
-    return _lumped(key, float(element_length), mtime)
-
-
-def chain_fields(chain: LumpedString) -> dict[str, Any]:
-    """The DrillStringParameters chain fields a string implies (parameters.CHAIN_FIELDS)."""
-    j, k, c = chain.inertia, chain.link_stiffness, chain.link_damping
-    return {"n_pipes": len(j) - 3, "pipe_values": "per_pipe", "table_inertia": float(j[0]),
-            "pipe_inertia": float(j[1]), "collar_inertia": float(j[-2]), "bit_inertia": float(j[-1]),
-            "pipe_damping": float(c[0]), "pipe_collar_damping": float(c[-2]), "collar_bit_damping": float(c[-1]),
-            "pipe_stiffness": float(k[0]), "pipe_collar_stiffness": float(k[-2]),
-            "collar_bit_stiffness": float(k[-1])}
-
-
-def parameters_of_string(source: str | Path, **overrides: Any):
-    """DrillStringParameters of a field string: its chain, its bit-rock friction, then ``overrides``.
-
-    Only the fields outside ``parameters.CHAIN_FIELDS`` (friction, WOB, bit radius, top and bit
-    viscous damping) and ``element_length`` can be overridden; the chain comes from the geometry.
-    """
-    from .parameters import CHAIN_FIELDS, DrillStringParameters, ParameterError
-    try:
-        spec = load_string(source)
-        fixed = sorted(set(overrides) & set(CHAIN_FIELDS))
-        if fixed:
-            raise ParameterError(f"{fixed} of field string {spec.name!r} come from its pipe geometry; "
-                                 f"change the string file instead")
-        chain = lumped_of(source, float(overrides.get("element_length", 0.0) or 0.0))
-    except StringSpecError as exc:
-        raise ParameterError(str(exc)) from None
-    rock = spec.bit_rock
-    data = {**chain_fields(chain), "static_friction_coefficient": rock.static_friction_coefficient,
-            "coulomb_friction_coefficient": rock.coulomb_friction_coefficient,
-            "friction_decay_rate": rock.friction_decay_rate, "friction_velocity": rock.friction_velocity,
-            "weight_on_bit": rock.weight_on_bit, "bit_radius": spec.bit_radius,
-            "table_viscous_damping": spec.top_drive_damping, "bit_viscous_damping": rock.bit_viscous_damping,
-            "string": _string_key(source)}
-    data.update(overrides)
-    return DrillStringParameters.from_dict(data, source=f"string {spec.name}")
-
-
-def check_chain_fields(p) -> None:
-    """Raise ParameterError when a chain field of ``p`` is not what its string implies."""
-    from .parameters import ParameterError
-    try:
-        chain = lumped_of(p.string, p.element_length)
-    except StringSpecError as exc:
-        raise ParameterError(f"string {p.string!r}: {exc}") from None
-    for name, value in chain_fields(chain).items():
-        have = getattr(p, name)
-        same = have == value if isinstance(value, (str, int)) else math.isclose(have, value, rel_tol=1e-9,
-                                                                                 abs_tol=1e-12)
-        if not same:
-            raise ParameterError(f"{name} = {have!r} does not match field string {p.string!r} ({value!r}): "
-                                 f"the chain comes from the pipe geometry; change the string file instead")
-
-
-def model_of_parameters(p):
-    """The DrillStringModel of a field-string parameter set (chain from geometry, the rest from ``p``)."""
-    from .model import DrillStringModel
-    chain = lumped_of(p.string, p.element_length)
-    ground = chain.fluid_damping.copy()
-    ground[0] += p.table_viscous_damping
-    ground[-1] += p.bit_viscous_damping
-    sf = chain.spec.side_friction or SideFriction()
-    return DrillStringModel.from_chain(p, chain.inertia, chain.link_stiffness, chain.link_damping, ground,
-                                       chain.side_kinetic, chain.side_excess, sf.regularisation_speed,
-                                       sf.stribeck_speed)

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from drill_plant.strings import (PLAUSIBLE, Section, StringSpecError, available_strings, load_string, lump,
-                                 natural_frequencies, spec_from_dict, two_section_frequencies)
+                                 spec_from_dict)
+from drill_plant.torsional_modes import natural_frequencies, two_section_frequencies
 
 PIPE = {"kind": "drill_pipe", "outer_diameter": 0.127, "inner_diameter": 0.1086}
 COLLAR = {"kind": "collar", "length": 200.0, "outer_diameter": 0.1715, "inner_diameter": 0.0714}

@@ -17,7 +17,7 @@ from drill_controller.registry import make_law
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.friction import PHASE_STICK
 from drill_plant.parameters import DrillStringParameters, load_parameters
-from drill_plant.strings import lumped_of
+from drill_plant.string_presets import lumped_of
 
 #: the laws compared on a field string, and the control period each needs [s]
 CONTROLLERS = {"smc1": 0.01, "smc2": 0.01, "smc3": 0.01, "baseline": 0.01, "stiff_pi": 0.01,

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drill_plant.strings import lump, load_string, natural_frequencies, spec_from_dict, two_section_frequencies
+from drill_plant.strings import lump, load_string, spec_from_dict
+from drill_plant.torsional_modes import natural_frequencies, two_section_frequencies
 from drill_plant.tool_main import interruptible
 
 PIPE = {"kind": "drill_pipe", "outer_diameter": 0.127, "inner_diameter": 0.1086}
@@ -223,7 +224,7 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
           "| controller | stick-slip index | stuck fraction | mean bit / table speed [rad/s] | mean torque [kN m] "
           "| bit-speed period, last 60 s [s] | nearest mode (top clamped) |",
           "|---|---|---|---|---|---|---|"]
-    from drill_plant.strings import natural_frequencies as nf
+    from drill_plant.torsional_modes import natural_frequencies as nf
     modes = nf(lump(load_string("well_a")), "fixed", 4)
     periods = {}
     k1_ratio = string_quantities(load_parameters("well_a"))["pipe_stiffness"] / load_parameters("liu").pipe_stiffness
