@@ -51,8 +51,13 @@ def test_lockstep_runs_are_bit_identical_and_follow_the_timeline(tmp_path):
     assert (500, "smc3") in cmds and (500, "constant") not in cmds and (499, "constant") in cmds
 
 
-def test_fig9_through_ros_matches_the_offline_run(tmp_path):
+@pytest.mark.parametrize("duration", [
+    pytest.param(60.0, id="through_the_switch_60s"),
+    pytest.param(None, id="whole_200s", marks=pytest.mark.slow)])  # the whole figure: make test-all, `paper`
+def test_fig9_through_ros_matches_the_offline_run(tmp_path, duration):
     sc = load_scenario("fig9_smc3")
+    if duration is not None:
+        sc = scenario_from_dict({**sc.to_dict(), "duration": duration})
     bag = run_scenario(sc, "lockstep", tmp_path / "fig9")
     run, meta = read_run(bag)
     ros = bag_metrics(run, meta)
@@ -65,7 +70,7 @@ def test_fig9_through_ros_matches_the_offline_run(tmp_path):
     np.testing.assert_allclose(run.applied_torque, off_run.result.applied_torque, rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(run.bit_torque, off_run.result.bit_torque, rtol=1e-9, atol=1e-6)
     assert list(run.active) == list(off_run.result.active)
-    assert ros["settling_time"] == pytest.approx(off["settling_time"], abs=0.011)
+    assert ros["settling_time"] == pytest.approx(off["settling_time"], abs=0.011, nan_ok=True)
     assert ros["stick_events_after_switch_on"] == off["stick_events_after_switch_on"]
     for key in ("final_abs_s", "torque_peak_to_peak", "ssi_last_window", "bit_speed_mean_last_window"):
         assert ros[key] == pytest.approx(off[key], rel=1e-6, abs=1e-9), key

@@ -12,7 +12,9 @@ from drill_studies.reliability import ATTACKS, lossy_link, netns_unavailable, ru
 pytestmark = pytest.mark.ros
 
 
-@pytest.mark.parametrize("name", [n for n in ATTACKS if n != "lossy_link"])
+# the 1 kHz lockstep record is also tests/test_recording.py's 1 kHz test: here only in make test-all
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "lockstep_1khz_complete" else n
+                                  for n in ATTACKS if n != "lossy_link"])
 def test_attack_is_handled_as_required(name, tmp_path):
     outcome = run_attack(name, tmp_path)
     assert outcome.ok, f"{outcome.attack}: required {outcome.expected}; observed {outcome.observed}"
