@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -23,46 +22,6 @@ from .bench_offline import spread, timed  # noqa: F401
 
 
 # -- ROS graph --------------------------------------------------------------------
-class _Listener:
-    """Receive times of states and commands, on a background thread."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from drill_msgs.msg import DrillState, TorqueCommand
-        from drill_plant.qos import WATCH_QOS
-        self.rclpy = rclpy
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("bench_listener", context=self.ctx)
-        self.states: dict[int, float] = {}
-        self.sent: dict[int, int] = {}  # the plant's own write time of each state (DDS source timestamp) [ns]
-        self.cmds: dict[int, float] = {}
-
-        def on_state(m, info):
-            self.states.setdefault(m.sequence, time.perf_counter())
-            self.sent.setdefault(m.sequence, int(info["source_timestamp"]))
-        self.node.create_subscription(DrillState, "/drill/state", on_state, WATCH_QOS)
-        self.node.create_subscription(TorqueCommand, "/drill/torque_cmd",
-                                      lambda m: self.cmds.setdefault(m.state_sequence, time.perf_counter()), WATCH_QOS)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        self.stop = False
-        self.th = threading.Thread(target=self._spin, daemon=True)
-        self.th.start()
-
-    def _spin(self):
-        while not self.stop:
-            self.ex.spin_once(timeout_sec=0.05)
-
-    def close(self):
-        self.stop = True
-        self.th.join(2)
-        self.ex.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.ctx)
-
-
 def _cpu(pid: int) -> float:
     import psutil
     t = psutil.Process(pid).cpu_times()
@@ -157,30 +116,41 @@ def bench_live(smoke: bool, log_dir: Path) -> dict:
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "liu",
                    torque: float = 3300.0) -> dict:
+    from drill_msgs.msg import DrillState, TorqueCommand
+    from drill_plant.qos import WATCH_QOS
+    from drill_tools.listener import Listener
     pr = processes.Group(log_dir)
-    lis = _Listener()
+    lis = Listener({"/drill/state": (DrillState, WATCH_QOS), "/drill/torque_cmd": (TorqueCommand, WATCH_QOS)},
+                   name="bench_listener")
     tag = f"{preset}_{rate:g}"
     try:
         c = pr.start(f"constant_{tag}", "drill_controller", "constant", "--ros-args", "-p", f"torque:={torque!r}")
-        time.sleep(1.0)
+        lis.wait_matched("/drill/torque_cmd")
         p = pr.start(f"plant_{tag}", "drill_plant", "plant", "--ros-args", "-p", f"publish_rate:={rate}",
                      "-p", f"initial_torque:={torque!r}", "-p", f"preset:={preset}")
-        time.sleep(2.0)
+        # measured once the loop runs: a second of states answered after the first answer
+        lis.wait_for(lambda: len(lis.get("/drill/torque_cmd")) > rate, 60, "a second of answered states")
         cpu0 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
         w0 = time.perf_counter()
-        time.sleep(seconds)
+        time.sleep(seconds)  # the measurement window itself
         cpu1 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
         w1 = time.perf_counter()
-        seqs = sorted(s for s, t in lis.states.items() if w0 <= t <= w1)
-        times = np.array([lis.states[s] for s in seqs])
+        states, sent, cmds = {}, {}, {}
+        for m, t, w in zip(lis.get("/drill/state"), lis.receive_times("/drill/state"), lis.write_times("/drill/state")):
+            states.setdefault(m.sequence, t)
+            sent.setdefault(m.sequence, w)
+        for m, t in zip(lis.get("/drill/torque_cmd"), lis.receive_times("/drill/torque_cmd")):
+            cmds.setdefault(m.state_sequence, t)
+        seqs = sorted(s for s, t in states.items() if w0 <= t <= w1)
+        times = np.array([states[s] for s in seqs])
         # the plant's rate from its sequence numbers (robust to the listener missing a message)
         achieved = (seqs[-1] - seqs[0]) / (times[-1] - times[0])
         received = len(seqs) / (seqs[-1] - seqs[0] + 1)
         jitter = np.abs(np.diff(times) - 1.0 / rate) * 1e3
         # the plant's own publication instants (source timestamps): its period, free of the listener's scheduling
-        written = np.array([lis.sent[s] for s in seqs]) * 1e-9
+        written = np.array([sent[s] for s in seqs])
         pub_jitter = np.abs(np.diff(written) - 1.0 / rate) * 1e3
-        lat = np.array([lis.cmds[s] - lis.states[s] for s in seqs if s in lis.cmds]) * 1e3
+        lat = np.array([cmds[s] - states[s] for s in seqs if s in cmds]) * 1e3
     finally:
         lis.close()
         pr.close()
@@ -293,7 +263,7 @@ def bench_memory(smoke: bool, log_dir: Path) -> dict:
         rec = pr.start("recorder_mem", "drill_tools", "record", "--ros-args", "-p",
                        f"bag:={log_dir / 'bench_memory_bag'}")
         c = pr.start("constant_mem", "drill_controller", "constant")
-        time.sleep(1.0)
+        # the lockstep plant waits for its controller in the graph
         p = pr.start("plant_mem", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
                      "-p", f"duration:={sim_minutes * 60}", "-p", "initial_torque:=3300.0")
         t0 = time.perf_counter()

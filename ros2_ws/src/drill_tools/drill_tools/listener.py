@@ -19,8 +19,9 @@ from drill_plant.timebase import from_stamp
 class Listener:
     """An in-process node that records messages of given topics on a background thread.
 
-    ``topics`` maps a topic to ``(message type, QoS)``; :meth:`get` returns what arrived, and
-    :meth:`write_times` when each was written (the DDS source timestamps, the writer's clock) [s].
+    ``topics`` maps a topic to ``(message type, QoS)``; :meth:`get` returns what arrived,
+    :meth:`write_times` when each was written (the DDS source timestamps, the writer's clock) [s]
+    and :meth:`receive_times` when this listener's callback ran (``time.perf_counter``) [s].
     """
 
     def __init__(self, topics: dict, name: str = "test_listener", use_sim_time: bool = False) -> None:
@@ -31,6 +32,7 @@ class Listener:
                                           "use_sim_time", rclpy.Parameter.Type.BOOL, use_sim_time)])
         self.msgs = defaultdict(list)
         self.written = defaultdict(list)
+        self.received = defaultdict(list)
         self.lock = threading.Lock()
         for topic, (typ, qos) in topics.items():
             self.node.create_subscription(typ, topic, self._cb(topic), qos)
@@ -42,10 +44,17 @@ class Listener:
 
     def _cb(self, topic):
         def cb(m, info):
+            now = time.perf_counter()
             with self.lock:
                 self.msgs[topic].append(m)
                 self.written[topic].append(info["source_timestamp"] * 1e-9)
+                self.received[topic].append(now)
         return cb
+
+    def receive_times(self, topic) -> list[float]:
+        """When each message of :meth:`get` reached this listener (``time.perf_counter``) [s]."""
+        with self.lock:
+            return list(self.received[topic])
 
     def write_times(self, topic) -> list[float]:
         """Source timestamps of what :meth:`get` returns for ``topic`` (system clock) [s]."""
