@@ -11,5 +11,7 @@ export AMENT_PREFIX_PATH="$VIRTUAL_ENV"
 _drill_u=$-; set +u
 # shellcheck disable=SC1091
 . "$_DRILL_ROOT/ros2_ws/install/setup.bash"
+# `ros2 run` where there is no ros2cli (the pip-installed ROS 2 has none); a real one stays first
+if ! command -v ros2 >/dev/null 2>&1; then export PATH="$_DRILL_ROOT/scripts/bin:$PATH"; fi
 case $_drill_u in *u*) set -u;; esac
 unset _drill_u

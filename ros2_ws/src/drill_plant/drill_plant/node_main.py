@@ -160,7 +160,19 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
     except (KeyboardInterrupt, ExternalShutdownException):
         rclpy.try_shutdown()
         return 0
-    executor = SingleThreadedExecutor()
+    try:
+        if not rclpy.ok():
+            raise ExternalShutdownException()
+        executor = SingleThreadedExecutor()
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a signal between building the node and its executor: that is the shutdown
+        _ignore_signals()
+        code = int(getattr(node, "exit_code", 0))
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return code
     executor.add_node(node)
     try:
         while rclpy.ok() and not done(node):
