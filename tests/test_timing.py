@@ -99,6 +99,44 @@ def test_a_frozen_realtime_plant_never_bursts_blames_no_one_and_reports_the_over
     assert "overrun at t =" in log
 
 
+def test_a_plant_that_overruns_step_after_step_still_finds_a_dead_controller(tmp_path):
+    """Stopped 20 ms in every 25 (every step an overrun), the plant forgives its own stalls, not the silence."""
+    import threading
+    lis = _listener()
+    stop = threading.Event()
+    try:
+        with Graph(tmp_path) as g:
+            c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0", "-p", "fallback:=constant",
+                                 "-p", "fallback_torque:=1000.0")
+            lis.wait_for(lambda: len(lis.get("/drill/torque_cmd")) > 20, 30, "the loop running")
+
+            def stall():  # the fault itself: the plant runs 5 ms in every 25
+                while not stop.is_set():
+                    os.kill(plant.pid, signal.SIGSTOP)
+                    time.sleep(0.02)
+                    os.kill(plant.pid, signal.SIGCONT)
+                    time.sleep(0.005)
+            stalls = threading.Thread(target=stall, daemon=True)
+            stalls.start()
+            try:
+                lis.wait_for(lambda: sum(bool(m.faults & FAULT_OVERRUN) for m in lis.get("/drill/state")) > 20,
+                             30, "steps that overran")
+                os.kill(c.pid, signal.SIGKILL)
+                c.wait(5)
+                pattern = r"no valid command from 'constant' since t = ([\d.]+) s .*from t = ([\d.]+) s"
+                lis.wait_for(lambda: re.search(pattern, g.log("plant")), 30, "the plant's fallback")
+            finally:  # the plant running again before it is stopped
+                stop.set()
+                stalls.join(2)
+                os.kill(plant.pid, signal.SIGCONT)
+            t_taken, t_fallback = (float(v) for v in re.findall(pattern, g.log("plant"))[-1])
+    finally:
+        lis.close()
+    # found about as soon as on time (4 periods): the stalls were forgiven, the silence was not
+    assert 0.03 < t_fallback - t_taken <= 0.1, (t_taken, t_fallback)
+
+
 def test_a_realtime_plant_sharing_its_core_with_a_busy_loop_still_never_bursts(tmp_path):
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip("needs two cores: the plant and a busy loop on one, the controller on the other")

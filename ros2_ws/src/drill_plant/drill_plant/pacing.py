@@ -146,10 +146,13 @@ class AnswerDeadline:
         """A switch: the incoming controller answers from the boundary on."""
         self._out.clear()
 
-    def restart(self, now: float) -> None:
-        """The plant itself stalled until ``now`` [s] (an overrun): while it stalled it could not
-        receive, so every state still out is judged from ``now`` on, not from when it was sent."""
-        self._out = deque(((k, max(t, now)) for k, t in self._out), maxlen=self._out.maxlen)
+    def forgive(self, stall: float, now: float) -> None:
+        """The plant itself stalled for ``stall`` [s] until ``now`` (an overrun): it could not
+        receive meanwhile, so the stall does not count against any state still out (each is judged
+        as if sent ``stall`` later, never later than ``now``). Only the stall is forgiven: a plant
+        that overruns step after step still finds a dead controller within a few steps."""
+        stall = max(float(stall), 0.0)
+        self._out = deque(((k, min(t + stall, now)) for k, t in self._out), maxlen=self._out.maxlen)
 
     def late(self, answered: int, now: float) -> bool:
         """Every state up to ``answered`` is answered; is the oldest other one overdue at ``now``?"""

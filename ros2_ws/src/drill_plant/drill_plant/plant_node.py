@@ -371,13 +371,12 @@ class PlantNode(Node):
             self._on_overrun(tick)
             if self._phase != RunStatus.STATE_RUNNING:
                 return
-            # while the plant stalled it received nothing: the answers out count from now
-            self.deadline.restart(now)
+            # while the plant stalled it received nothing: the stall does not count against the answers out
+            self.deadline.forgive(tick.lag, now)
         self._take_received_commands()
-        # the controller is judged by the wall time its oldest unanswered state has been out, except
-        # in a step the plant itself is late for (its answer may wait behind this tick in the queue)
-        silent = False if tick.overrun else self.deadline.late(self.rt.last_answered, now)
-        self.end_cycle(silent=silent)
+        # the controller is judged by the wall time its oldest unanswered state has been out, the
+        # plant's own stalls left out
+        self.end_cycle(silent=self.deadline.late(self.rt.last_answered, now))
 
     def _on_overrun(self, tick) -> None:
         """Count, flag and log an overrun; with the fail policy, end the run past max_overruns."""

@@ -98,10 +98,28 @@ def test_answer_deadline_judges_the_oldest_unanswered_state():
     d.sent(1, 0.01)
     assert not d.late(-1, 0.03) and d.late(-1, 0.031)
     assert not d.late(0, 0.031) and d.late(0, 0.041), "answered through 0: state 1 is the oldest"
-    d.restart(1.0)  # the plant stalled until t = 1 s: what is out is judged from then
-    assert not d.late(0, 1.03) and d.late(0, 1.031)
+    d.forgive(0.96, 1.0)  # the plant stalled 0.96 s until t = 1 s: state 1 counts as sent at 0.97
+    assert not d.late(0, 1.0) and d.late(0, 1.001)
+    d.sent(2, 1.0)
+    d.forgive(5.0, 1.002)  # a stall longer than the wait: never judged as sent after now
+    assert not d.late(1, 1.032) and d.late(1, 1.033)
     d.clear()
     assert not d.late(-1, 10.0)
+
+
+def test_a_dead_controller_is_found_under_overrun_after_overrun():
+    """Every step 25 ms apart at 10 ms periods (15 ms late each): the stalls are forgiven, the silence is not."""
+    d = AnswerDeadline(0.035)
+    now, found = 0.0, None
+    d.sent(0, now)  # the controller never answers
+    for step in range(1, 50):
+        now += 0.025
+        d.forgive(0.015, now)
+        if d.late(-1, now):
+            found = step
+            break
+        d.sent(step, now)
+    assert found is not None and found <= 5, found
 
 
 @pytest.mark.parametrize("kw, match", [
