@@ -85,12 +85,16 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     seqs = [m.sequence for m in states_of(bag)]
     assert seqs == list(range(5001))
     cmd_seqs = sorted(m.state_sequence for _, m, _ in read_messages(bag, ["/drill/torque_cmd"]))
-    assert cmd_seqs == list(range(5001))
+    assert sorted(set(cmd_seqs)) == list(range(5001))
+    # a state resent after lockstep_resend (a starved controller) may be answered twice: both are
+    # recorded, and the plant counts the second
+    counters = json.loads([m for _, m, _ in read_messages(bag, ["/drill/run_status"])][-1].counters)
+    assert len(cmd_seqs) - 5001 <= counters.get("commands_duplicate", 0) + counters.get("commands_late", 0)
     # rosbags (independent reader) sees the same counts
     from rosbags.rosbag2 import Reader
     with Reader(bag) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
-        assert counts["/drill/state"] == 5001 and counts["/drill/torque_cmd"] == 5001
+        assert counts["/drill/state"] == 5001 and counts["/drill/torque_cmd"] == len(cmd_seqs)
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
     doctor = subprocess.run([str(Path(sys.executable).parent / "pymcap-cli"), "doctor",

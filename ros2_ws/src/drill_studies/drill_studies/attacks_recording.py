@@ -33,7 +33,8 @@ def lockstep_1khz_complete(work: Path) -> Outcome:
     # twice: both answers are recorded, and the plant counts the second as a duplicate
     duplicates = len(answers) - len(set(answers))
     o.ok = (seqs == list(range(5001)) and sorted(set(answers)) == list(range(5001))
-            and duplicates <= counters.get("commands_duplicate", 0) and verdict.get("complete") is True)
+            and duplicates <= counters.get("commands_duplicate", 0) + counters.get("commands_late", 0)
+            and verdict.get("complete") is True)
     o.observed = (f"{len(seqs)} states, {len(answers)} answers ({duplicates} second answers to resent states, "
                   f"{counters.get('states_resent', 0)} resent); verdict complete={verdict.get('complete')}")
     return o
