@@ -58,9 +58,14 @@ def start(package: str, executable: str, args: Sequence[str] = (),
 def start_module(module: str, args: Sequence[str] = (), env: Mapping[str, str] | None = None,
                  log: IO | None = None) -> subprocess.Popen:
     """Start ``python -m module args...`` (helpers that are not ROS executables)."""
-    return subprocess.Popen([sys.executable, "-m", module, *args], env=node_env(env),
-                            stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+    return start_command([sys.executable, "-m", module, *args], env=env, log=log)
+
+
+def start_command(argv: Sequence[str], env: Mapping[str, str] | None = None,
+                  log: IO | None = None) -> subprocess.Popen:
+    """Start any command (a user's node, in any language) with the project's environment."""
+    return subprocess.Popen(list(argv), env=node_env(env), stdout=log or subprocess.DEVNULL,
+                            stderr=subprocess.STDOUT, start_new_session=True)
 
 
 def stop(proc: subprocess.Popen, timeout: float = 5.0) -> int:
@@ -123,6 +128,12 @@ class Group:
                      env: Mapping[str, str] | None = None) -> subprocess.Popen:
         """``python -m module args...`` as ``tag``."""
         self.procs[tag] = start_module(module, list(args), env=env, log=self._log(tag))
+        return self.procs[tag]
+
+    def start_command(self, tag: str, argv: Sequence[str],
+                      env: Mapping[str, str] | None = None) -> subprocess.Popen:
+        """Any command as ``tag`` (a user's node)."""
+        self.procs[tag] = start_command(argv, env=env, log=self._log(tag))
         return self.procs[tag]
 
     def log(self, tag: str) -> str:
