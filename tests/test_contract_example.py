@@ -20,7 +20,10 @@ def test_the_contract_example_drives_a_lockstep_run_cleanly(tmp_path):
         with Graph(tmp_path) as g:
             ctl = g.start_command("my_pi", [sys.executable, str(tmp_path / "my_pi.py")])
             plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                            "-p", "duration:=2.0", "-p", "initial_controller:=my_pi")
+                            "-p", "duration:=2.0", "-p", "initial_controller:=my_pi", "-p", "wait_for_start:=true")
+            # the run is short: started once this listener hears the plant's latched status
+            lis.wait_matched("/drill/run_status", 30)
+            assert lis.start_plant(), "the plant refused /drill/start"
             assert plant.wait(120) == 0, g.log("plant")[-1500:]
             lis.wait_for(lambda: (st := lis.get("/drill/run_status")) and st[-1].state == RunStatus.STATE_COMPLETED,
                          30, "the completed run status")

@@ -37,14 +37,15 @@ def _terminate(proc, err_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    alive = []
-    for c in children:
+    # what it started ends with it: a helper may take a moment to see its parent gone (the
+    # multiprocessing resource tracker reads until its pipe closes), never longer than 10 s
+    _gone, alive = psutil.wait_procs(children, timeout=10)
+    for c in alive:
         try:
-            if c.status() != psutil.STATUS_ZOMBIE:
-                alive.append(c.pid)
-                c.kill()
+            c.kill()
         except psutil.NoSuchProcess:
             pass
+    alive = [c.pid for c in alive]
     return code, err_path.read_text().strip().splitlines(), alive, len(children)
 
 

@@ -195,11 +195,14 @@ def test_a_lockstep_run_without_answers_fails_after_max_lockstep_timeouts(tmp_pa
 def _lockstep_run(g, tag, controller):
     lis = _listener()
     try:
-        # commands are a live stream: match the running controller's writer before the run starts
-        lis.wait_matched("/drill/torque_cmd", 30)
-        plant = _start_plant(g, lis, tag, "-p", "clock_mode:=lockstep",
-                             "-p", f"initial_controller:={controller}", "-p", "initial_torque:=3300.0",
-                             "-p", "duration:=1.0")
+        plant = g.start(tag, "drill_plant", "plant", "--ros-args", "-p", "wait_for_start:=true",
+                        "-p", "clock_mode:=lockstep", "-p", f"initial_controller:={controller}",
+                        "-p", "initial_torque:=3300.0", "-p", "duration:=1.0")
+        # the streams are live: every writer matched before the run starts (a controller offers
+        # commands once it hears a plant)
+        for topic in ("/drill/state", "/drill/run_status", "/drill/torque_cmd"):
+            lis.wait_matched(topic, 30)
+        assert lis.start_plant(), "the plant refused /drill/start"
         assert plant.wait(60) == 0, g.log(tag)[-800:]
         _final(lis)
         lis.wait_for(lambda: {m.state_sequence for m in lis.get("/drill/torque_cmd")} >= set(range(101)),
@@ -215,7 +218,7 @@ def _lockstep_run(g, tag, controller):
 def test_a_controller_left_running_answers_a_second_run_as_a_fresh_one(tmp_path):
     with Graph(tmp_path) as g:
         g.start("smc3", "drill_controller", "smc3")
-        g.wait_log("smc3", "ready", 30)
+        g.wait_log("smc3", "listening for a plant", 30)
         first = _lockstep_run(g, "plant1", "smc3")
         second = _lockstep_run(g, "plant2", "smc3")
         log = g.log("smc3")

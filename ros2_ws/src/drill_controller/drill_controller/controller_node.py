@@ -123,6 +123,7 @@ class ControllerNode(Node):
         self._created = time.monotonic()
         self._discovery_time = fixed["discovery_time"]
         self.pub = None
+        self._state_sub = None
         self._guard = UniqueNameGuard(self, self.name_, self.on_duplicate)
         self._startup = self.create_timer(0.05, self.on_startup)
 
@@ -133,14 +134,31 @@ class ControllerNode(Node):
         self.exit_code, self.done = 2, True
 
     def on_startup(self) -> None:
-        """After the discovery window (an earlier namesake is usually heard by then), join the loop."""
+        """After the discovery window (an earlier namesake is usually heard by then), join the loop:
+        listen to the states, and offer commands once this node's state reader has matched a plant.
+
+        The command writer is what makes a plant count this controller as running (a strict switch
+        to it is accepted then). A match is two discoveries, one per side, and either can lag by a
+        discovery repair (seconds): created after this side's match, the writer's presence in the
+        graph means this controller hears the plant's states; the plant waits for its own side.
+        """
         if time.monotonic() - self._created < self._discovery_time or self.done:
+            return
+        if self._state_sub is None:
+            self._state_sub = self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
+            self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS)
+            self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening for a plant")
+        if self._state_sub.get_publisher_count() >= 1:
+            self._offer_commands()
+        # else: no plant heard yet, checked again at the next tick
+
+    def _offer_commands(self) -> None:
+        """Create the command writer (once): this controller hears a plant."""
+        if self.pub is not None:
             return
         self._startup.cancel()
         self.pub = self.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
-        self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
-        self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS)
-        self.get_logger().info(f"{self.law_name} controller {self.name_!r} ready")
+        self.get_logger().info(f"{self.law_name} controller {self.name_!r} ready (hears a plant's states)")
 
     def on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params if p.name in self.gain_names}
@@ -174,6 +192,7 @@ class ControllerNode(Node):
     def on_state(self, msg: DrillState) -> None:
         if self.done:
             return
+        self._offer_commands()  # a state heard is a match, whatever the tick has seen
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self._newest is not None and (msg.sequence, stamp_ns) < self._newest:
             self.new_run(f"state {msg.sequence} at t = {stamp_ns * 1e-9:.3f} s after state {self._newest[0]}")

@@ -136,11 +136,12 @@ class AnswerDeadline:
 
     def __init__(self, deadline: float, most: int = 4096) -> None:
         self.deadline = float(deadline)
-        self._out: deque[tuple[int, float]] = deque(maxlen=most)
+        #: (sequence, written or forgiven at [s], forgiven once)
+        self._out: deque[tuple[int, float, bool]] = deque(maxlen=most)
 
     def sent(self, sequence: int, now: float) -> None:
         """State ``sequence`` was written at ``now`` [s]."""
-        self._out.append((sequence, now))
+        self._out.append((sequence, now, False))
 
     def clear(self) -> None:
         """A switch: the incoming controller answers from the boundary on."""
@@ -148,11 +149,13 @@ class AnswerDeadline:
 
     def forgive(self, stall: float, now: float) -> None:
         """The plant itself stalled for ``stall`` [s] until ``now`` (an overrun): it could not
-        receive meanwhile, so the stall does not count against any state still out (each is judged
-        as if sent ``stall`` later, never later than ``now``). Only the stall is forgiven: a plant
-        that overruns step after step still finds a dead controller within a few steps."""
+        receive meanwhile. A state still out is judged from ``now`` on at its first stall (its
+        answer may still be on its way in), and ``stall`` later at each further one, never later
+        than ``now``: a plant that overruns step after step still finds a dead controller within a
+        few steps."""
         stall = max(float(stall), 0.0)
-        self._out = deque(((k, min(t + stall, now)) for k, t in self._out), maxlen=self._out.maxlen)
+        self._out = deque(((k, min(t + stall, now) if once else max(t, now), True)
+                           for k, t, once in self._out), maxlen=self._out.maxlen)
 
     def late(self, answered: int, now: float) -> bool:
         """Every state up to ``answered`` is answered; is the oldest other one overdue at ``now``?"""

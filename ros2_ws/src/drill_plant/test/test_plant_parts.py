@@ -98,11 +98,12 @@ def test_answer_deadline_judges_the_oldest_unanswered_state():
     d.sent(1, 0.01)
     assert not d.late(-1, 0.03) and d.late(-1, 0.031)
     assert not d.late(0, 0.031) and d.late(0, 0.041), "answered through 0: state 1 is the oldest"
-    d.forgive(0.96, 1.0)  # the plant stalled 0.96 s until t = 1 s: state 1 counts as sent at 0.97
-    assert not d.late(0, 1.0) and d.late(0, 1.001)
+    d.forgive(0.5, 1.0)  # the plant's first stall, until t = 1 s: what is out is judged from then
+    assert not d.late(0, 1.03) and d.late(0, 1.031)
     d.sent(2, 1.0)
-    d.forgive(5.0, 1.002)  # a stall longer than the wait: never judged as sent after now
-    assert not d.late(1, 1.032) and d.late(1, 1.033)
+    d.forgive(0.005, 1.02)  # another: state 1 (forgiven before) 5 ms later, state 2 (first) from now
+    assert not d.late(0, 1.035) and d.late(0, 1.036)
+    assert not d.late(1, 1.05) and d.late(1, 1.051)
     d.clear()
     assert not d.late(-1, 10.0)
 

@@ -397,12 +397,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per task")
     ap.add_argument("--no-figures", action="store_true")
     args = ap.parse_args(argv)
-    # Dask logs a lost connection with its traceback (and its event loop, through asyncio, a task
-    # cut short by an interrupt); the atlas says what happened in one line
+    # Dask logs a lost connection with its traceback (and its event loop, through asyncio and
+    # tornado, a task cut short by an interrupt); the atlas says what happened in one line
     import logging
 
     import distributed  # noqa: F401 - configures its loggers on import: quietened after it
-    for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core", "asyncio"):
+    for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core", "asyncio",
+                 "tornado.application"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     if args.workers is not None and args.workers < 1 or args.chunk_size < 1:
         print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)

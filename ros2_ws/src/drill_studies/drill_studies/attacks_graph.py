@@ -34,7 +34,7 @@ def duplicate_controller_refused(work: Path) -> Outcome:
     o = Outcome("4", "two controller nodes with the same name", "the second exits 2 with a clear message")
     with processes.Group(work / "dup_logs") as g:
         g.start("smc3", "drill_controller", "smc3")
-        g.wait_log("smc3", "ready", 30)
+        g.wait_log("smc3", "listening for a plant", 30)
         second = g.start("smc3_b", "drill_controller", "smc3")
         code = second.wait(30)
         log = g.log("smc3_b")

@@ -125,7 +125,6 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
     tag = f"{preset}_{rate:g}"
     try:
         c = pr.start(f"constant_{tag}", "drill_controller", "constant", "--ros-args", "-p", f"torque:={torque!r}")
-        lis.wait_matched("/drill/torque_cmd")
         p = pr.start(f"plant_{tag}", "drill_plant", "plant", "--ros-args", "-p", f"publish_rate:={rate}",
                      "-p", f"initial_torque:={torque!r}", "-p", f"preset:={preset}")
         # measured once the loop runs: a second of states answered after the first answer
