@@ -84,9 +84,12 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         t_taken, k_last, t_fallback = (float(v) for v in fallbacks()[-1])
         assert k_last >= max(m.state_sequence for m in listener.get("/drill/torque_cmd")), "an answer was lost"
         # silent once the state after its last answer has been out 0.03 s (+ half a period of tick
-        # jitter) of wall time, judged at a step: the step at t_taken + 0.04 on time; a late tick
-        # judges a period earlier, an overrun step (the plant's own stall) a period later
-        assert 0.04 - 1e-6 <= t_fallback - t_taken <= 0.06 + 1e-6, t_fallback - t_taken
+        # jitter) of wall time, judged at a step: the step at t_taken + 0.04 on time, a late tick a
+        # period later; an overrun step (the plant's own stall) starts the wait again from its end:
+        # up to 0.04 s more each
+        overruns = sum(1 for m in listener.get("/drill/state")
+                       if m.faults & DrillState.FAULT_OVERRUN and t_taken < stamp(m) <= t_fallback + 1e-9)
+        assert 0.04 - 1e-6 <= t_fallback - t_taken <= 0.06 + 0.04 * overruns + 1e-6, (t_fallback - t_taken, overruns)
         faulted = [m for m in listener.get("/drill/state")
                    if m.faults & DrillState.FAULT_COMMAND_TIMEOUT and stamp(m) > t_taken]
         assert stamp(faulted[0]) == pytest.approx(t_fallback, abs=1e-6), "the first faulted state is the fallback's"

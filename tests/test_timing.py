@@ -133,8 +133,8 @@ def test_a_plant_that_overruns_step_after_step_still_finds_a_dead_controller(tmp
             t_taken, t_fallback = (float(v) for v in re.findall(pattern, g.log("plant"))[-1])
     finally:
         lis.close()
-    # found about as soon as on time (4 periods): the stalls were forgiven, the silence was not
-    assert 0.03 < t_fallback - t_taken <= 0.1, (t_taken, t_fallback)
+    # the stalls are forgiven for at most 0.5 s of wall time (about 20 of these steps), the silence is not
+    assert 0.03 < t_fallback - t_taken <= 0.3, (t_taken, t_fallback)
 
 
 def test_a_realtime_plant_sharing_its_core_with_a_busy_loop_still_never_bursts(tmp_path):

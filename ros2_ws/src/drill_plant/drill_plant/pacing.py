@@ -126,42 +126,47 @@ class RealtimePacer:
                 "overrun_max_lag": round(self.max_lag, 6)}
 
 
+#: longest a plant's own stalls may delay the judgement of one state [s, wall]: a freeze of up
+#: to this long never blames the controller; a dead one is found at most this late
+FORGIVE_AT_MOST = 0.5
+
+
 class AnswerDeadline:
     """Realtime watchdog on the wall clock: the states the active controller has yet to answer.
 
     A controller is late when its oldest unanswered state has been out longer than ``deadline``
     wall seconds (``command_timeout`` on the wall clock plus half a period of timer jitter, which
-    is not the controller's).
+    is not the controller's), the plant's own stalls left out: after an overrun the states out
+    are judged from the end of the stall, but never from later than ``forgive_at_most`` after
+    they were sent, so a plant that overruns step after step still finds a dead controller.
     """
 
-    def __init__(self, deadline: float, most: int = 4096) -> None:
+    def __init__(self, deadline: float, most: int = 4096, forgive_at_most: float = FORGIVE_AT_MOST) -> None:
         self.deadline = float(deadline)
-        #: (sequence, written or forgiven at [s], forgiven once)
-        self._out: deque[tuple[int, float, bool]] = deque(maxlen=most)
+        self.forgive_at_most = float(forgive_at_most)
+        #: (sequence, written at [s], judged from [s])
+        self._out: deque[tuple[int, float, float]] = deque(maxlen=most)
 
     def sent(self, sequence: int, now: float) -> None:
         """State ``sequence`` was written at ``now`` [s]."""
-        self._out.append((sequence, now, False))
+        self._out.append((sequence, now, now))
 
     def clear(self) -> None:
         """A switch: the incoming controller answers from the boundary on."""
         self._out.clear()
 
-    def forgive(self, stall: float, now: float) -> None:
-        """The plant itself stalled for ``stall`` [s] until ``now`` (an overrun): it could not
-        receive meanwhile. A state still out is judged from ``now`` on at its first stall (its
-        answer may still be on its way in), and ``stall`` later at each further one, never later
-        than ``now``: a plant that overruns step after step still finds a dead controller within a
-        few steps."""
-        stall = max(float(stall), 0.0)
-        self._out = deque(((k, min(t + stall, now) if once else max(t, now), True)
-                           for k, t, once in self._out), maxlen=self._out.maxlen)
+    def forgive(self, now: float) -> None:
+        """The plant itself stalled until ``now`` [s] (an overrun): it could not receive meanwhile
+        (nor, just after, read what arrived), so every state still out is judged from ``now`` on,
+        at most ``forgive_at_most`` after it was sent."""
+        self._out = deque(((k, t, min(max(judged, now), t + self.forgive_at_most)) for k, t, judged in self._out),
+                          maxlen=self._out.maxlen)
 
     def late(self, answered: int, now: float) -> bool:
         """Every state up to ``answered`` is answered; is the oldest other one overdue at ``now``?"""
         while self._out and self._out[0][0] <= answered:
             self._out.popleft()
-        return bool(self._out) and now - self._out[0][1] > self.deadline + 1e-9
+        return bool(self._out) and now - self._out[0][2] > self.deadline + 1e-9
 
 
 class AnswerWait:

@@ -371,8 +371,8 @@ class PlantNode(Node):
             self._on_overrun(tick)
             if self._phase != RunStatus.STATE_RUNNING:
                 return
-            # while the plant stalled it received nothing: the stall does not count against the answers out
-            self.deadline.forgive(tick.lag, now)
+            # while the plant stalled it received nothing: the answers out are judged from now on
+            self.deadline.forgive(now)
         self._take_received_commands()
         # the controller is judged by the wall time its oldest unanswered state has been out, the
         # plant's own stalls left out

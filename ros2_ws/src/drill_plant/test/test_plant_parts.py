@@ -98,29 +98,27 @@ def test_answer_deadline_judges_the_oldest_unanswered_state():
     d.sent(1, 0.01)
     assert not d.late(-1, 0.03) and d.late(-1, 0.031)
     assert not d.late(0, 0.031) and d.late(0, 0.041), "answered through 0: state 1 is the oldest"
-    d.forgive(0.5, 1.0)  # the plant's first stall, until t = 1 s: what is out is judged from then
-    assert not d.late(0, 1.03) and d.late(0, 1.031)
-    d.sent(2, 1.0)
-    d.forgive(0.005, 1.02)  # another: state 1 (forgiven before) 5 ms later, state 2 (first) from now
-    assert not d.late(0, 1.035) and d.late(0, 1.036)
-    assert not d.late(1, 1.05) and d.late(1, 1.051)
+    d.forgive(0.3)  # the plant stalled until t = 0.3 s: what is out is judged from then
+    assert not d.late(0, 0.33) and d.late(0, 0.331)
+    d.forgive(2.0)  # a stall past forgive_at_most (0.5 s): state 1 is judged from 0.51 at the latest
+    assert d.late(0, 2.0) and not d.late(1, 2.0)
     d.clear()
     assert not d.late(-1, 10.0)
 
 
 def test_a_dead_controller_is_found_under_overrun_after_overrun():
-    """Every step 25 ms apart at 10 ms periods (15 ms late each): the stalls are forgiven, the silence is not."""
+    """Every step 25 ms apart at 10 ms periods (each an overrun): forgiven at most 0.5 s, then found."""
     d = AnswerDeadline(0.035)
     now, found = 0.0, None
     d.sent(0, now)  # the controller never answers
-    for step in range(1, 50):
+    for step in range(1, 100):
         now += 0.025
-        d.forgive(0.015, now)
+        d.forgive(now)
         if d.late(-1, now):
-            found = step
+            found = now
             break
         d.sent(step, now)
-    assert found is not None and found <= 5, found
+    assert found is not None and 0.5 < found <= 0.5 + 0.035 + 0.025, found
 
 
 @pytest.mark.parametrize("kw, match", [
