@@ -133,9 +133,12 @@ def test_wob_step_by_topic_and_rejections(tmp_path, listener):
 
 def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
     # lockstep: "within one period" must not depend on how busy the machine is (realtime latency is
-    # logged by the plant and measured by the benchmarks)
+    # logged by the plant and measured by the benchmarks). The plant waits up to 10 s for the
+    # incoming controller's first answer: a first sample lost at a new match is repaired only at the
+    # next Fast DDS heartbeat (3 s by default; open, docs/suite_runs.md); the switch semantics hold either way
     with Graph(tmp_path) as g:
-        g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "clock_mode:=lockstep")
+        g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "clock_mode:=lockstep",
+                "-p", "lockstep_timeout:=10.0")
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 100, 30, "states")
         # a controller process started mid-run
