@@ -109,40 +109,63 @@ class SoftTorque(SpeedPI):
         return [*super()._kernel_parameters(), self.inertia_compensation, self.acceleration_filter]
 
 
+#: Z-Torque's pipe-torque sources: a torque sub on the top pipe, or the drive's estimate
+PIPE_TORQUE_SOURCES = ("drive_estimate", "torque_sub")
+
+
 @dataclass
 class ZTorque(SpeedPI):
-    """Z-Torque: the PI acts on e = Omega_set - omega_f - 0.25 tau_hat / Z.
+    """Z-Torque: a stiff speed PI on e = Omega_set - omega_f - wave_gain tau_bp / Z.
 
-    tau_hat = (motor torque - J_TD * filtered acceleration) is the estimated
-    pipe torque at the surface, high-passed (``torque_highpass``) so only the
-    torsional wave, not the mean drilling torque, feeds back, and low-passed
-    (``torque_lowpass``). omega_f is the encoder speed low-passed
-    (``encoder_filter``); the command passes a drive lag (``drive_filter``).
+    The top drive is made to look like a matched impedance to the torsional waves coming
+    up the string (Aarsnes, di Meglio & Shor 2018, eqs. 14-15; Dwars 2015): the speed
+    reference is lowered by the band-passed top-pipe torque over the pipe impedance Z.
+    omega_f is the encoder speed low-passed (``encoder_filter``); tau_bp is the pipe torque
+    high-passed (``torque_highpass``: only the wave, not the mean drilling torque) and
+    low-passed (``torque_lowpass``). Two forms a rig can run (``pipe_torque``):
 
-    The acceleration feedback needs a fast loop: with the stiff gains it is
-    unstable at a 10 ms control period and stable at 1 ms (docs/controllers.md).
+    * ``torque_sub``: the torque measured on the top pipe, k_1 (phi_t - phi_1) with the
+      sub calibrated to the top link (``torque_sub_stiffness`` [N m/rad]);
+    * ``drive_estimate``: drive torque minus J_TD times the top drive's acceleration, both
+      over the same control period and through the same filter, so the drive's own
+      command cancels out of the estimate (it is the pipe torque when J_TD is right).
+
+    Defaults are the published tuning (DrillPyze ``controllers.z_torque``, after Aarsnes et
+    al. 2018): Kp = 100 Z and Ki = 5 J_TD (a stiff inner loop, which the impedance feedback
+    needs), wave gain 1 (feedback 1/Z), 1 ms encoder and low-pass filters, 10 s high-pass,
+    no drive lag. NORCE's TopdriveController uses wave gain 0.25, high-pass 20 s, low-pass
+    5 ms, encoder 2 ms (docs/controllers.md). ``proportional_gain`` / ``integral_gain``
+    left unset follow Z and J_TD.
     """
 
     name: str = "z_torque"
     KERNEL = 7
     impedance: float = LIU_PIPE_IMPEDANCE
     top_drive_inertia: float = 800.0
-    wave_gain: float = 0.25
-    encoder_filter: float = 0.002
-    drive_filter: float = 0.005
-    acceleration_filter: float = 0.005
-    torque_lowpass: float = 0.005
-    torque_highpass: float = 20.0
+    wave_gain: float = 1.0
+    encoder_filter: float = 0.001
+    drive_filter: float = 0.0
+    torque_lowpass: float = 0.001
+    torque_highpass: float = 10.0
+    pipe_torque: str = "drive_estimate"
+    torque_sub_stiffness: float = 700.0
+    proportional_gain: float = float("nan")
+    integral_gain: float = float("nan")
 
     def __post_init__(self) -> None:
-        for name in ("impedance", "top_drive_inertia"):
+        for name in ("impedance", "top_drive_inertia", "torque_sub_stiffness"):
             check_gain(name, getattr(self, name))
-        for name in ("wave_gain", "encoder_filter", "drive_filter", "acceleration_filter",
-                     "torque_lowpass", "torque_highpass"):
+        for name in ("wave_gain", "encoder_filter", "drive_filter", "torque_lowpass", "torque_highpass"):
             check_gain(name, getattr(self, name), allow_zero=True)
+        if self.pipe_torque not in PIPE_TORQUE_SOURCES:
+            raise ConfigError(f"pipe_torque must be one of {PIPE_TORQUE_SOURCES}, got {self.pipe_torque!r}")
+        if math.isnan(self.proportional_gain):
+            self.proportional_gain = 100.0 * self.impedance
+        if math.isnan(self.integral_gain):
+            self.integral_gain = 5.0 * self.top_drive_inertia
         super().__post_init__()
 
     def _kernel_parameters(self) -> list[float]:
         return [*super()._kernel_parameters(), self.impedance, self.top_drive_inertia, self.wave_gain,
-                self.encoder_filter, self.drive_filter, self.acceleration_filter, self.torque_lowpass,
-                self.torque_highpass]
+                self.encoder_filter, self.drive_filter, float(self.pipe_torque == "torque_sub"),
+                self.torque_lowpass, self.torque_highpass, self.torque_sub_stiffness]

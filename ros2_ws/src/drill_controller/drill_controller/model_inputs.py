@@ -14,7 +14,8 @@ The rule, one per kind of input (docs/strings.md, "Controllers on any string"):
   ``sqrt(k_p J_1)`` of Table 1 on the paper's).
 * **SoftTorque**: ``Z``, ``J_t`` and the tuning frequency = the string's first natural
   frequency with the top clamped (the stick-slip mode a stiff drive sees).
-* **Z-Torque**: ``Z`` and ``J_t``.
+* **Z-Torque**: ``Z``, ``J_t`` and, for its torque-sub form, the first link's stiffness
+  ``k_1`` the sub is calibrated to; its gains follow from ``Z`` and ``J_t`` (published tuning).
 
 ``estimate_error`` scales every model input (not the gains' numeric factors): an atlas axis.
 """
@@ -78,7 +79,7 @@ def model_inputs(law: str, params: DrillStringParameters, estimate_error: float 
     if law == "soft_torque":
         return {"impedance": z, "top_drive_inertia": jt, "tuning_frequency": q["first_frequency"] * f}
     if law == "z_torque":
-        return {"impedance": z, "top_drive_inertia": jt}
+        return {"impedance": z, "top_drive_inertia": jt, "torque_sub_stiffness": q["pipe_stiffness"] * f}
     return {}
 
 

@@ -16,7 +16,8 @@
  *   speed PI     p[3] target_speed, p[4] proportional_gain, p[5] integral_gain, then
  *                soft_torque: inertia_compensation, acceleration_filter;
  *                z_torque: impedance, top_drive_inertia, wave_gain, encoder_filter,
- *                drive_filter, acceleration_filter, torque_lowpass, torque_highpass
+ *                drive_filter, pipe_torque (0 drive estimate, 1 torque sub), torque_lowpass,
+ *                torque_highpass, torque_sub_stiffness
  * State vector z (LAW_STATE_SIZE): z[0] time of the last update (NaN: never reset),
  *   z[1] last torque, then the law's integrals and filters.
  * Measurement mv: table_speed, table_twist, pipe_speed, bit_speed, table_angle.
@@ -88,20 +89,33 @@ static void smc_compute(int kind, const double *p, double *z, const double *mv, 
 
 /* -- speed PI family: z[2] integral, z[3] saturated at the last update,
  *    soft_torque z[4] previous speed, z[5] filtered acceleration,
- *    z_torque z[4] filtered speed, z[5] its previous value, z[6] filtered acceleration,
- *    z[7] wave torque (low-passed), z[8] mean pipe torque (the high-pass's low part) */
+ *    z_torque z[4] filtered speed, z[5] previous raw speed, z[7] band-passed pipe torque,
+ *    z[8] its slow part (the high-pass's low-pass) */
+
+/*
+ * The pipe torque at the top that Z-Torque feeds back [N m], before its band-pass.
+ * Torque sub: the measured twist of the calibrated top link, k_1 (phi_t - phi_1).
+ * Drive estimate: the drive torque held over the last period minus J_TD times the speed
+ * change over the same period. Both terms span the same interval and pass the same
+ * filter, so the drive's own command cancels (J_TD dw = (T - T_pipe) dt): what is fed
+ * back is the pipe torque, not a loop through the law's own output.
+ */
+static double zt_pipe_torque(const double *p, const double *z, const double *mv, double dt)
+{
+    if (p[11] != 0.0)
+        return p[14] * mv[1];
+    return z[1] - p[7] * (mv[0] - z[5]) / dt;
+}
+
 static double pi_speed_error(int kind, const double *p, double *z, const double *mv, double dt)
 {
     if (kind != LAW_Z_TORQUE)
         return p[3] - mv[0];
-    double impedance = p[6], jtd = p[7], wave = p[8];
+    double impedance = p[6], wave = p[8];
     if (dt > 0.0) {
+        double pipe_torque = zt_pipe_torque(p, z, mv, dt);
         z[4] = law_lowpass(z[4], mv[0], dt, p[9]);
-        double raw_acc = (z[4] - z[5]) / dt;
-        z[6] = law_lowpass(z[6], raw_acc, dt, p[11]);
-        z[5] = z[4];
-        /* the motor torque is what was last applied (after the limits), not the raw PI output */
-        double pipe_torque = z[1] - jtd * z[6];
+        z[5] = mv[0];
         z[8] = law_lowpass(z[8], pipe_torque, dt, p[13]);
         z[7] = law_lowpass(z[7], pipe_torque - z[8], dt, p[12]);
     }
@@ -116,8 +130,9 @@ static void pi_reset(int kind, const double *p, double *z, const double *mv)
         z[5] = 0.0;
     } else if (kind == LAW_Z_TORQUE) {
         z[4] = z[5] = mv[0];
-        z[6] = z[7] = 0.0;
-        z[8] = z[1];
+        z[7] = 0.0;
+        /* the pipe carries the torque acting (steady state) or what the sub reads */
+        z[8] = p[11] != 0.0 ? p[14] * mv[1] : z[1];
     }
     double e = pi_speed_error(kind, p, z, mv, 0.0);
     z[2] = (z[1] - p[4] * e) / p[5];

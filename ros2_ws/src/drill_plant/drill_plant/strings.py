@@ -15,13 +15,21 @@ stiffness-proportional damping it does not make the short discretisation modes s
 so the explicit step stays at the wave-speed limit.
 
 Side friction (deviated wells): with a survey (measured depth, inclination), the
-soft-string normal force per length is the buoyed weight times the sine of the
-inclination, ``q = g A (rho - rho_mud) f_tj sin(inc)`` (the curvature term of the
-build sections is left out); an element of length ``l`` and outer radius ``r``
-rubs with ``mu q l r``, lumped half to each end node. The top and the bit node
-carry none (the bit's contact is the bit-rock law). The Coulomb law with a static
-peak is regularised (:class:`drill_plant.model.DrillStringModel`): its error against
-the exact stick-slip treatment is measured in docs/strings.md.
+soft-string normal force per length of each element (:mod:`drill_plant.torque_drag`,
+Johancsik et al. 1984) is the buoyed weight ``w = g A (rho - rho_mud) f_tj`` normal to the
+pipe and the effective tension pulled round the build, ``n = |T dtheta/ds - w sin(inc)|``,
+the tension integrated from the bit (``-WOB``, the string's ``bit_rock.weight_on_bit``)
+upwards. An element of length ``l`` and outer radius ``r`` rubs with ``mu n l r``, lumped
+half to each end node. The top and the bit node carry none (the bit's contact is the
+bit-rock law). The Coulomb law with a static peak is regularised
+(:class:`drill_plant.model.DrillStringModel`): static ``mu_s`` decaying to kinetic ``mu_k``
+over ``stribeck_speed`` (1 rad/s by default, the peers' static-to-kinetic transition);
+its error against the exact stick-slip treatment is measured in docs/strings.md. The
+normal force is that of the string's own WOB: a WOB step during a run changes the load
+on the bit, not the wall's.
+
+Along-string damping is given either as the first mode's ratio (``damping.ratio``) or as a
+rate (``damping.rate`` [1/s], ``alpha`` directly, as DrillPyze's ``k_t``).
 
 Wave theory of a uniform shaft: torsional wave speed ``c = sqrt(G / rho)``,
 impedance ``Z = I_p sqrt(G rho)``; fixed top and free bit: ``f_k = (2k - 1) c / 4L``.
@@ -36,6 +44,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .torque_drag import soft_string_loads
 from .yaml_files import read_yaml
 
 STRING_DIR = Path(__file__).resolve().parent / "strings"
@@ -113,14 +122,15 @@ class SideFriction:
     regularisation_speed : float
         eps of the regularised sign [rad/s].
     stribeck_speed : float
-        Speed over which the static excess decays [rad/s].
+        Speed over which the static excess decays [rad/s]: the static-to-kinetic transition
+        (1 rad/s, DrillPyze's ``omega_c``).
     """
 
     static_coefficient: float = 0.45
     kinetic_coefficient: float = 0.25
     mud_density: float = 1200.0
     regularisation_speed: float = 0.05
-    stribeck_speed: float = 0.1
+    stribeck_speed: float = 1.0
 
 
 GRAVITY = 9.81
@@ -138,6 +148,7 @@ class StringSpec:
     top_drive_damping: float = 0.0
     bit_inertia: float = 0.0
     damping_ratio: float = 0.0
+    damping_rate: float = 0.0
     bit_rock: BitRock = field(default_factory=BitRock)
     survey: tuple[tuple[float, float], ...] = ()
     side_friction: SideFriction | None = None
@@ -211,6 +222,7 @@ PLAUSIBLE = {
     "bit.inertia": (0.0, 1e3, "kg m^2"),
     "element_length": (1.0, 1000.0, "m"),
     "damping.ratio": (0.0, 0.99, "-"),
+    "damping.rate": (0.0, 10.0, "1/s"),
     "bit_rock.static_friction_coefficient": (0.01, 2.0, "-"),
     "bit_rock.coulomb_friction_coefficient": (0.0, 2.0, "-"),
     "bit_rock.friction_decay_rate": (0.01, 1.0, "-"),
@@ -303,8 +315,11 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
     bit = _mapping("bit", top["bit"], ("radius", "inertia"))
     if "radius" not in bit:
         raise StringSpecError("bit: missing key 'radius'")
-    damping = _mapping("damping", top.get("damping", {}), ("ratio",))
+    damping = _mapping("damping", top.get("damping", {}), ("ratio", "rate"))
+    if len(damping) > 1:
+        raise StringSpecError("damping: give ratio or rate, not both")
     ratio = _positive("damping.ratio", damping.get("ratio", 0.0), allow_zero=True, limits="damping.ratio")
+    rate = _positive("damping.rate", damping.get("rate", 0.0), allow_zero=True, limits="damping.rate")
     rock = _mapping("bit_rock", top.get("bit_rock", {}), [f.name for f in BitRock.__dataclass_fields__.values()])
     rock_vals = {k: _positive(f"bit_rock.{k}", v, allow_zero=k in ("weight_on_bit", "bit_viscous_damping",
                                                                    "coulomb_friction_coefficient"),
@@ -339,7 +354,7 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
                                     limits="top_drive.viscous_damping"),
         sections=tuple(sections), bit_radius=_positive("bit.radius", bit["radius"], limits="bit.radius"),
         bit_inertia=_positive("bit.inertia", bit.get("inertia", 0.0), True, limits="bit.inertia"),
-        element_length=element_length, damping_ratio=ratio,
+        element_length=element_length, damping_ratio=ratio, damping_rate=rate,
         bit_rock=BitRock(**rock_vals))
 
 
@@ -391,7 +406,7 @@ def lump(spec: StringSpec) -> LumpedString:
     own[0], own[-1] = spec.top_drive_damping, spec.bit_rock.bit_viscous_damping
     zero = np.zeros(len(inertia))
     undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own, depth_arr, zero, zero, zero)
-    fluid = np.zeros(len(inertia))
+    fluid = spec.damping_rate * pipe_inertia
     if spec.damping_ratio > 0:
         from .torsional_modes import natural_frequencies  # it builds on LumpedString
         omega1 = 2 * math.pi * natural_frequencies(undamped, "fixed", 1)[0]
@@ -409,12 +424,11 @@ def _side_friction(spec: StringSpec, depth: np.ndarray,
     sf = spec.side_friction
     if sf is None or not spec.survey:
         return kinetic, static
-    mid = 0.5 * (depth[:-1] + depth[1:])
-    sin_inc = np.abs(np.sin(spec.inclination(mid)))
+    weight = np.array([GRAVITY * math.pi * (s.outer_diameter ** 2 - s.inner_diameter ** 2) / 4
+                       * (s.density - sf.mud_density) * s.tool_joint_factor for s in section_of])
+    loads = soft_string_loads(depth, spec.inclination, weight, spec.bit_rock.weight_on_bit)
     for e, s in enumerate(section_of):
-        area = math.pi * (s.outer_diameter ** 2 - s.inner_diameter ** 2) / 4
-        q = GRAVITY * area * (s.density - sf.mud_density) * s.tool_joint_factor * sin_inc[e]
-        rub = q * (depth[e + 1] - depth[e]) * s.outer_diameter / 2  # [N m] per unit mu
+        rub = loads.normal_force[e] * (depth[e + 1] - depth[e]) * s.outer_diameter / 2  # [N m] per unit mu
         for node in (e, e + 1):
             kinetic[node] += 0.5 * sf.kinetic_coefficient * rub
             static[node] += 0.5 * sf.static_coefficient * rub

@@ -169,25 +169,26 @@ def test_element_length_changes_the_lumping(tmp_path):
     assert coarse.n_pipes == 60 - 3 + 1 and coarse.element_length == 50.0
 
 
-def test_side_friction_is_the_buoyed_weight_on_the_survey():
-    spec = load_string("well_a")
-    chain = lump(spec)
-    sf = spec.side_friction
-    assert np.all(chain.side_kinetic[chain.node_depth < 1500.0] == 0.0)  # the node at 1,500 m rubs below
-    assert chain.side_kinetic[-1] == 0.0 and chain.side_kinetic[0] == 0.0
-    # analytic: mu_k r g A (rho - rho_mud) * int sin(inc) ds over each section (inc linear 0 -> 60 deg
-    # from 1,500 to 2,100 m, then 60 deg); the bit node's half element carries none
-    pipe, collar = spec.sections
-
-    def rub(s, length_sin):
-        area = math.pi * (s.outer_diameter ** 2 - s.inner_diameter ** 2) / 4
-        return sf.kinetic_coefficient * s.outer_diameter / 2 * 9.81 * area * (s.density - sf.mud_density) * length_sin
-
-    build = 600.0 / (math.pi / 3) * (1 - math.cos(math.pi / 3))
-    expected = rub(pipe, build + (2270.0 - 2100.0) * math.sin(math.pi / 3)) \
-        + rub(collar, (230.0 - 5.0) * math.sin(math.pi / 3))
-    assert chain.side_kinetic.sum() == pytest.approx(expected, rel=2e-3)
-    np.testing.assert_allclose(chain.side_excess, chain.side_kinetic * (0.45 / 0.25 - 1), rtol=1e-12)
+def test_tension_lifts_a_build_and_presses_a_drop():
+    """In a build the tension pulls the pipe towards the high side against its weight; in a drop it adds."""
+    from drill_plant.torque_drag import soft_string_loads
+    depth = np.linspace(0.0, 1000.0, 101)
+    w = np.full(100, 300.0)
+    build = soft_string_loads(depth, lambda d: np.radians(30.0 + 0.03 * np.asarray(d)), w, 0.0)
+    drop = soft_string_loads(depth, lambda d: np.radians(60.0 - 0.03 * np.asarray(d)), w, 0.0)
+    hold = soft_string_loads(depth, lambda d: np.full_like(np.asarray(d, dtype=float), math.radians(45.0)), w, 0.0)
+    assert build.tension[0] == pytest.approx(np.sum(300.0 * 10.0 * np.cos(np.radians(30.0 + 0.03 * (depth[1:]
+                                                                                                  - 5.0))))
+                                             - 0.5 * 300.0 * 10.0 * math.cos(math.radians(30.15)), rel=1e-9)
+    np.testing.assert_allclose(hold.normal_force, 300.0 * math.sin(math.radians(45.0)), rtol=1e-12)
+    kappa = math.radians(0.03)
+    np.testing.assert_allclose(build.normal_force, np.abs(build.tension * kappa - 300.0 * np.sin(
+        np.radians(30.0 + 0.03 * (depth[:-1] + 5.0)))), rtol=1e-12)
+    np.testing.assert_allclose(drop.normal_force, drop.tension * kappa + 300.0 * np.sin(
+        np.radians(60.0 - 0.03 * (depth[:-1] + 5.0))), rtol=1e-12)
+    # WOB puts the bottom in compression: less tension, so more normal force in the build
+    loaded = soft_string_loads(depth, lambda d: np.radians(30.0 + 0.03 * np.asarray(d)), w, 50e3)
+    np.testing.assert_allclose(loaded.tension, build.tension - 50e3, rtol=1e-12)
 
 
 @pytest.mark.parametrize("bad, message", [

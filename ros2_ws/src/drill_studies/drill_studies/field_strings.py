@@ -156,3 +156,101 @@ def energy_residual(preset: str = "well_a", torque: float = 15e3, duration: floa
     stored = float(model.kinetic_energy(x[nb:2 * nb]) + model.elastic_energy(x[:nb]))
     return abs(w_in - stored - visc - fric) / w_in, {"work_in": w_in, "stored": stored, "viscous": visc,
                                                       "friction": fric}
+
+
+# -- the peers' published checks (docs/strings.md, "Against the peers") --------------------------
+RPM = 2 * math.pi / 60
+#: DrillPyze's test case: its Well A off bottom, 60 rpm, 60 s, the bit's swing over the last 20 s
+PEER_CASE = "drillpyze_well_a"
+
+
+def reference_wall_torque(spec, weight_on_bit: float, step: float = 0.5, curvature: bool = True) -> float:
+    """Surface torque of a string rotating against its wall friction at kinetic mu [N m], independently.
+
+    The vector soft-string form ``|T dt/ds + w z_perp|`` (Johancsik et al. 1984, as DrillPyze writes
+    it) on a fine grid from the survey's unit tangents, the tension stepped from the bit up; the
+    reference the lumped chain's wall friction (:mod:`drill_plant.torque_drag`) is checked against.
+    ``curvature=False`` leaves the tension term out (the weight-only normal force).
+    """
+    sf = spec.side_friction
+    bottoms = np.cumsum([s.length for s in spec.sections])
+    torque, tension, depth = 0.0, -float(weight_on_bit), spec.length
+
+    def tangent(a: float) -> np.ndarray:  # x horizontal, z down
+        return np.array([math.sin(a), 0.0, math.cos(a)])
+
+    while depth > 1e-9:
+        top = max(0.0, depth - step)
+        section = spec.sections[int(np.searchsorted(bottoms, 0.5 * (top + depth)))]
+        area = math.pi * (section.outer_diameter ** 2 - section.inner_diameter ** 2) / 4
+        w = 9.81 * area * (section.density - sf.mud_density) * section.tool_joint_factor
+        inc_top, inc_mid, inc_bottom = spec.inclination(np.array([top, 0.5 * (top + depth), depth]))
+        kappa = (tangent(inc_bottom) - tangent(inc_top)) / (depth - top)
+        t_mid = tangent(inc_mid)
+        z_perp = np.array([0.0, 0.0, 1.0]) - t_mid[2] * t_mid
+        mid_tension = tension + 0.5 * w * (depth - top) * t_mid[2]
+        normal = np.linalg.norm((mid_tension * kappa if curvature else 0.0) + w * z_perp)
+        torque += sf.kinetic_coefficient * normal * (depth - top) * section.outer_diameter / 2
+        tension += w * (depth - top) * t_mid[2]
+        depth = top
+    return torque
+
+
+@dataclass
+class OffBottomRun:
+    """One off-bottom start-up on the peers' case: the bit's speed over the last 20 s [rpm]."""
+
+    label: str
+    swing: float
+    lowest: float
+    mean: float
+    period: float               # of the bit speed's fundamental over the last half (nan: no stick)
+    run: RunResult
+
+
+def off_bottom_runs(cases, preset: str = PEER_CASE, period: float = 0.001,
+                    duration: float = 60.0, target_rpm: float = 60.0) -> list[OffBottomRun]:
+    """DrillPyze's off-bottom test on ``preset``: each (label, law, params) from rest at ``target_rpm``.
+
+    Laws get the string's model inputs; ``stiff_pi`` gets DrillPyze's stiff gains (Kp = 100 Z,
+    Ki = 5 J_TD) unless ``params`` says otherwise.
+    """
+    p = load_parameters(preset)
+    q = string_quantities(p)
+    specs = []
+    for _label, law, params in cases:
+        gains = {"proportional_gain": 100 * q["impedance"], "integral_gain": 5 * q["table_inertia"]} \
+            if law == "stiff_pi" else {}
+        specs.append(LoopSpec(p, [make_law(law, with_model_inputs(
+            law, {"target_speed": target_rpm * RPM, **gains, **params}, p))]))
+    batch = run_batch(specs, duration, period, record_every=max(1, round(0.01 / period)))
+    out = []
+    for i, (label, _law, _params) in enumerate(cases):
+        run = batch.run(i)
+        late = run.time > duration - 20.0
+        rpm = run.bit_speed[late] / RPM
+        half = run.time > duration / 2  # the period over the last half: finer in frequency
+        per, _ = stick_slip_period(run.time[half], run.bit_speed[half],
+                                   np.where(run.bit_speed[half] < 0.1, PHASE_STICK, PHASE_STICK + 2))
+        out.append(OffBottomRun(label, float(rpm.max() - rpm.min()), float(rpm.min()), float(rpm.mean()),
+                                per, run))
+    return out
+
+
+def steady_rotation_torque(preset: str = PEER_CASE, target_rpm: float = 80.0,
+                           duration: float = 90.0) -> tuple[float, float]:
+    """(drive torque less the fluid drag, wall torque of torque and drag) [N m] rotating steadily.
+
+    SoftTorque at f1 turns the string off bottom at ``target_rpm`` without stick-slip; over the
+    last 10 s the drive torque minus the fluid damping's torque is the wall friction's, which
+    soft-string torque and drag gives from the survey (:func:`reference_wall_torque`).
+    """
+    p = load_parameters(preset)
+    law = make_law("soft_torque", with_model_inputs("soft_torque", {"target_speed": target_rpm * RPM}, p))
+    run = run_batch([LoopSpec(p, [law])], duration, 0.01).run(0)
+    chain = lumped_of(p.string, p.element_length)
+    late = run.time > duration - 10.0
+    drag = run.velocities[late] @ chain.fluid_damping
+    spec = chain.spec
+    return float(np.mean(run.applied_torque[late] - drag)), reference_wall_torque(spec,
+                                                                                  spec.bit_rock.weight_on_bit)

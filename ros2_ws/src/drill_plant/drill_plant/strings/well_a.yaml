@@ -19,7 +19,7 @@ survey:                       # [measured depth m, inclination deg]; linear in b
   - [2100.0, 60.0]
   - [2500.0, 60.0]
 side_friction: {static_coefficient: 0.45, kinetic_coefficient: 0.25, mud_density: 1200.0,
-                regularisation_speed: 0.05, stribeck_speed: 0.1}
+                regularisation_speed: 0.05, stribeck_speed: 1.0}
 bit_rock:
   static_friction_coefficient: 0.3
   coulomb_friction_coefficient: 0.195
