@@ -40,11 +40,12 @@ export PATH="$VENV/bin:$PATH"
 export VIRTUAL_ENV="$VENV"
 cd "$ROOT/ros2_ws"
 stamp="$ROOT/ros2_ws/install/.drill_build_stamp"
-if [ -f "$stamp" ] && [ -z "$(find src -newer "$stamp" -print -quit)" ]; then
+# the example plugin package (examples/) is built with the workspace: the suite runs it
+if [ -f "$stamp" ] && [ -z "$(find src ../examples -newer "$stamp" -print -quit)" ]; then
   echo "[setup] workspace up to date"
 else
   echo "[setup] colcon build"
-  colcon --log-base log build --event-handlers console_direct- --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >/tmp/drill_colcon_$$.log 2>&1 \
+  colcon --log-base log build --base-paths src ../examples --event-handlers console_direct- --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >/tmp/drill_colcon_$$.log 2>&1 \
     || { cat /tmp/drill_colcon_$$.log; exit 1; }
   rm -f /tmp/drill_colcon_$$.log
   touch "$stamp"

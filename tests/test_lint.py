@@ -5,7 +5,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PATHS = [f"ros2_ws/src/{pkg}" for pkg in ("drill_plant", "drill_controller", "drill_tools", "drill_bringup",
-                                          "drill_studies")] + ["tests", "scripts"]
+                                          "drill_studies")] + ["tests", "scripts", "examples"]
 
 
 def test_ruff_finds_nothing():

@@ -24,6 +24,7 @@ setup(
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={
-        "console_scripts": [f"{law} = drill_controller.controller_node:main_{law}" for law in LAWS],
+        "console_scripts": [f"{law} = drill_controller.controller_node:main_{law}" for law in LAWS]
+        + ["law = drill_controller.controller_node:main_law"],
     },
 )

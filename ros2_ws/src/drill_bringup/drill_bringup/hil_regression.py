@@ -25,7 +25,7 @@ from rclpy.serialization import deserialize_message
 
 from drill_tools.bag import BagError, read_messages, read_raw, read_run_metadata, run_verdict
 from drill_plant.qos import WATCH_QOS
-from .scenario_runner import controller_args
+from .scenario_runner import controller_command
 from drill_plant.tool_main import interruptible
 
 
@@ -46,6 +46,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.controller not in controllers:
             raise BagError(f"the recorded scenario has no controller {args.controller!r} (has: {sorted(controllers)})")
         spec = controllers[args.controller]
+        if spec.get("external"):
+            raise BagError(f"controller {args.controller!r} was an external node of yours; hil_regression replays "
+                           f"the states to a controller of ours it starts")
         # the recorded bytes as real ROS messages, to publish them unchanged
         states = [deserialize_message(data, DrillState)
                   for _, _, data in read_raw(args.bag, ["/drill/state"], {"/drill/state": DrillState})]
@@ -67,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"hil_regression: --param needs KEY=NUMBER, got {kv!r}", file=sys.stderr)
             return 2
     spec = {**spec, "params": params}
-    proc = processes.start("drill_controller", spec["law"], controller_args(args.controller, spec))
+    proc = processes.start("drill_controller", *controller_command(args.controller, spec))
     rclpy.init()
     node = rclpy.create_node("drill_hil_regression")
     answers: dict[int, float] = {}

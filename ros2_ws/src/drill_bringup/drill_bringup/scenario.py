@@ -22,6 +22,8 @@ so a figure made either way comes from the same definition.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,8 +34,10 @@ import numpy as np
 from drill_controller.base import ConfigError, ControlLaw, Measurement
 from drill_controller.metrics import run_metrics
 from drill_controller.registry import make_law
+from drill_controller.sampled import needs_sampling, run_sampled_spec
 from drill_controller.supervisor import Supervisor
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
+from drill_plant.names import check_name
 from drill_plant.parameters import DrillStringParameters, ParameterError, load_parameters
 from drill_plant.requests import MAX_WEIGHT_ON_BIT, event_time_error, weight_on_bit_error
 from drill_plant.yaml_files import available, read_yaml
@@ -73,6 +77,29 @@ class Scenario:
     def parameters(self) -> DrillStringParameters:
         return load_parameters(self.preset, **self.plant_overrides)
 
+    def is_external(self, name: str) -> bool:
+        """The controller is a node the user starts (``external: true``), in any language, on any host."""
+        return bool(self.controllers[name].get("external"))
+
+    def with_controller_under_test(self, node_name: str) -> "Scenario":
+        """This scenario with the external node ``node_name`` in place of its controller under test.
+
+        The controller activated last (after the constant-torque start) is replaced; its target
+        speed is kept for the metrics. Raises ScenarioError for a name a node cannot have or
+        one the scenario already uses for another controller.
+        """
+        reason = check_name("controller under test", node_name)
+        if reason:
+            raise ScenarioError(reason)
+        old = self.controller_under_test
+        if node_name != old and node_name in self.controllers:
+            raise ScenarioError(f"{node_name!r} already names another controller of {self.name}")
+        target = self.target_speed()
+        controllers = {(node_name if k == old else k): v for k, v in self.controllers.items()}
+        controllers[node_name] = {"external": True, **({"target_speed": target} if math.isfinite(target) else {})}
+        timeline = [dataclasses.replace(e, activate=node_name) if e.activate == old else e for e in self.timeline]
+        return dataclasses.replace(self, controllers=controllers, timeline=timeline)
+
     def controller_parameters(self, name: str) -> dict[str, Any]:
         """The law parameters of a controller: derived model inputs (if asked), then its params."""
         spec = self.controllers[name]
@@ -86,6 +113,9 @@ class Scenario:
         return float((self.controllers[name].get("model_inputs") or {}).get("estimate_error", 0.0))
 
     def make_controller(self, name: str) -> ControlLaw:
+        if self.is_external(name):
+            raise ScenarioError(f"controller {name} is external (a node you start): this scenario runs only "
+                                f"through the graph (`scenario {self.name}`)")
         return make_law(self.controllers[name]["law"], self.controller_parameters(name), name=name)
 
     @property
@@ -107,7 +137,10 @@ class Scenario:
         return self.activations[-1].activate
 
     def target_speed(self) -> float:
-        law = self.make_controller(self.controller_under_test)
+        name = self.controller_under_test
+        if self.is_external(name):
+            return float(self.controllers[name].get("target_speed", math.nan))
+        law = self.make_controller(name)
         return float(getattr(law, "target_speed", math.nan))
 
     def to_dict(self) -> dict[str, Any]:
@@ -247,8 +280,19 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
                 raise
             raise ScenarioError(f"{source}: plant.step: {exc}") from None
         for name, spec in sc.controllers.items():
+            if isinstance(spec, Mapping) and spec.get("external") is not None:
+                if spec["external"] is not True or set(spec) - {"external", "target_speed"}:
+                    raise ScenarioError(f"{source}: controllers.{name}: an external controller takes "
+                                        f"external: true and optionally target_speed (for the metrics)")
+                if "target_speed" in spec:
+                    _number(f"{source}: controllers.{name}.target_speed", spec["target_speed"])
+                reason = check_name(f"{source}: controllers.{name}", name)
+                if reason:
+                    raise ScenarioError(reason)
+                continue
             if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params", "model_inputs"}:
-                raise ScenarioError(f"{source}: controllers.{name} takes law, params and model_inputs")
+                raise ScenarioError(f"{source}: controllers.{name} takes law, params and model_inputs "
+                                    f"(or external: true)")
             if spec.get("params") is not None and not isinstance(spec["params"], Mapping):
                 raise ScenarioError(f"{source}: controllers.{name}.params must map parameter -> value "
                                     f"(e.g. {{torque: 3300.0}}), got {type(spec['params']).__name__} "
@@ -286,8 +330,15 @@ def loop_spec(sc: Scenario, params: DrillStringParameters | None = None) -> Loop
 
 
 def run_offline(sc: Scenario) -> ScenarioRun:
-    """Run a scenario with the offline engine (the compiled closed loop, a batch of one)."""
-    result = run_batch([loop_spec(sc)], sc.duration, sc.control_period, sc.step).run(0)
+    """Run a scenario with the offline engine (the compiled closed loop, a batch of one).
+
+    A law without a compiled kernel (a plugin law) is sampled from Python through the same
+    cycle (:func:`drill_controller.sampled.run_sampled_spec`).
+    """
+    spec = loop_spec(sc)
+    if needs_sampling(spec):
+        return ScenarioRun(sc, run_sampled_spec(spec, sc.duration, sc.control_period, sc.step))
+    result = run_batch([spec], sc.duration, sc.control_period, sc.step).run(0)
     return ScenarioRun(sc, result)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -21,6 +22,7 @@ import rclpy
 import yaml
 from rclpy.node import Node
 
+from drill_controller.registry import BUILTIN_LAWS
 from drill_msgs.msg import RecorderStatus, RunStatus
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 from drill_plant.plant_config import PARAMETERS as PLANT_PARAMETERS
@@ -58,6 +60,13 @@ def controller_args(name: str, spec: dict, model_from: str | Path | None = None)
         for sub, v in items:
             args += ["-p", f"{key}.{sub}:={_ros_value(v)}" if sub else f"{key}:={_ros_value(v)}"]
     return args
+
+
+def controller_command(name: str, spec: dict, model_from: str | Path | None = None) -> tuple[str, list[str]]:
+    """(drill_controller executable, its arguments) for a controller of a scenario: a built-in law
+    has an executable of its own, a plugin law runs as ``law NAME``."""
+    args = controller_args(name, spec, model_from)
+    return (spec["law"], args) if spec["law"] in BUILTIN_LAWS else ("law", [spec["law"], *args])
 
 
 def plant_args(sc: Scenario, mode: str, extra: dict | None = None, preset_file: Path | None = None) -> list[str]:
@@ -166,7 +175,7 @@ def log_tails(log_dir: Path, lines: int = 12) -> str:
 def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                  log_dir: Path | None = None, plant_extra: dict | None = None,
                  timeout: float | None = None, record: bool = True,
-                 companions: Sequence[tuple[str, Sequence[str]]] = ()) -> Path | None:
+                 companions: Sequence[tuple[str, Sequence[str]]] = (), external_wait: float = 60.0) -> Path | None:
     """Run a scenario through the ROS graph; return the bag folder (None if not recorded).
 
     ``companions`` are extra ``python -m module args`` processes (tag from the module name)
@@ -211,14 +220,25 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                              "recorder")
             expected.append("drill_recorder")
         for name, spec in sc.controllers.items():
-            start("drill_controller", spec["law"], controller_args(name, spec, preset_file), name)
+            if sc.is_external(name):  # the user's node: waited for by name below, never started here
+                continue
+            start("drill_controller", *controller_command(name, spec, preset_file), name)
             expected.append(name)
         for module, args in companions:
             log = open(log_dir / f"{module.rsplit('.', 1)[-1]}_{len(logs)}.log", "w")
             logs.append(log)
             procs.append(processes.start_module(module, list(args), log=log))
+        external = [name for name in sc.controllers if sc.is_external(name)]
+        if external:
+            try:
+                client.wait_for_nodes(external, timeout=external_wait, procs=procs)
+            except RunFailed:
+                missing = [n for n in external if n not in client.get_node_names()]
+                raise RunFailed(f"external controller(s) {missing} did not appear in {external_wait:g} s: start "
+                                f"yours with -r __node:=NAME in ROS_DOMAIN_ID "
+                                f"{os.environ.get('ROS_DOMAIN_ID', '0')}") from None
         plant = start("drill_plant", "plant", plant_args(sc, mode, extra, preset_file), "plant")
-        client.wait_for_nodes(expected + ["drill_plant"], timeout=30.0, procs=procs)
+        client.wait_for_nodes(expected + external + ["drill_plant"], timeout=30.0, procs=procs)
         client.send_timeline(sc)
         # the plant starts once its controller and the recorder are matched (it waits, not us)
         client.call(client.start, Trigger.Request())
@@ -271,6 +291,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bag", default=None, help="bag folder (default bags/<name>_<time>)")
     ap.add_argument("--report", action="store_true", help="write the report of the bag afterwards")
     ap.add_argument("--list", action="store_true", help="list the shipped scenarios")
+    ap.add_argument("--controller-under-test", metavar="NODE_NAME", default=None,
+                    help="run your own node NODE_NAME (started by you, any language, any host of the domain) "
+                         "in place of the scenario's controller under test")
+    ap.add_argument("--external-wait", type=float, default=60.0,
+                    help="how long to wait for external controller nodes to appear [s]")
     args = ap.parse_args(argv)
     if args.list:
         from .scenario import available_scenarios
@@ -278,11 +303,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         sc = load_scenario(args.scenario)
+        if args.controller_under_test:
+            sc = sc.with_controller_under_test(args.controller_under_test)
     except ScenarioError as exc:
         print(f"scenario: {exc}", file=sys.stderr)
         return 2
     try:
-        bag = run_scenario(sc, args.mode, Path(args.bag) if args.bag else None)
+        bag = run_scenario(sc, args.mode, Path(args.bag) if args.bag else None, external_wait=args.external_wait)
     except (RunFailed, ScenarioError) as exc:
         print(f"scenario: {exc}", file=sys.stderr)
         return 1

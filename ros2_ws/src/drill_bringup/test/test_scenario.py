@@ -116,3 +116,28 @@ def test_controller_params_that_are_not_a_mapping_are_refused(params):
     sc = {**SHORT, "controllers": {**SHORT["controllers"], "constant": {"law": "constant", "params": params}}}
     with pytest.raises(ScenarioError, match=r"controllers.constant.params must map parameter -> value"):
         scenario_from_dict(sc)
+
+
+def test_a_controller_under_test_of_the_users_own_replaces_the_scenarios():
+    sc = load_scenario("fig9_smc3").with_controller_under_test("mypi")
+    assert sc.controllers["mypi"] == {"external": True, "target_speed": 3.0} and "smc3" not in sc.controllers
+    assert [(e.time, e.activate) for e in sc.activations] == [(0.0, "constant"), (33.0, "mypi")]
+    assert sc.is_external("mypi") and sc.target_speed() == 3.0
+    assert scenario_from_dict(sc.to_dict()).to_dict() == sc.to_dict()
+    with pytest.raises(ScenarioError, match="controller mypi is external"):
+        run_offline(sc)
+    with pytest.raises(ScenarioError, match="must be a node name"):
+        load_scenario("fig9_smc3").with_controller_under_test("my-pi")
+    with pytest.raises(ScenarioError, match="already names another controller"):
+        load_scenario("fig9_smc3").with_controller_under_test("constant")
+
+
+@pytest.mark.parametrize("spec, match", [
+    ({"external": True, "law": "smc3"}, "external: true and optionally target_speed"),
+    ({"external": "yes"}, "external: true and optionally target_speed"),
+    ({"external": True, "target_speed": "fast"}, "target_speed must be a finite number"),
+])
+def test_a_bad_external_controller_is_refused_by_name(spec, match):
+    data = {**SHORT, "controllers": {**SHORT["controllers"], "smc3": spec}}
+    with pytest.raises(ScenarioError, match=match):
+        scenario_from_dict(data)

@@ -168,6 +168,8 @@ class ControlLaw:
     name: str = "law"
     limits: TorqueLimits = field(default_factory=TorqueLimits)
     KERNEL: ClassVar[int | None] = None
+    #: the control period the law is designed for [s] (None: any); an atlas runs it there
+    DESIGN_PERIOD: ClassVar[float | None] = None
 
     def __post_init__(self) -> None:
         self._last_time: float | None = None

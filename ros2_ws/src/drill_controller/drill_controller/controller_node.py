@@ -243,6 +243,16 @@ def main(law: str | None = None, argv: list[str] | None = None) -> int:
                     argv=argv)
 
 
+def main_law(argv: list[str] | None = None) -> int:
+    """``ros2 run drill_controller law NAME [--ros-args ...]``: any law by name, plugin laws included."""
+    from rclpy.utilities import remove_ros_args
+    args = remove_ros_args(list(sys.argv if argv is None else argv))[1:]
+    if len(args) != 1:
+        print(f"usage: law NAME [--ros-args ...]; NAME one of {sorted(LAWS)}", file=sys.stderr)
+        return 2
+    return main(args[0], argv)
+
+
 def _entry(law: str):
     def run() -> int:
         return main(law)

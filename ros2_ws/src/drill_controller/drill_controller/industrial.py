@@ -140,6 +140,7 @@ class ZTorque(SpeedPI):
 
     name: str = "z_torque"
     KERNEL = 7
+    DESIGN_PERIOD = 0.001  # its 1 ms encoder and torque filters must be resolved
     impedance: float = LIU_PIPE_IMPEDANCE
     top_drive_inertia: float = 800.0
     wave_gain: float = 1.0

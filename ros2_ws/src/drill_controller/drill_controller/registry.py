@@ -1,7 +1,15 @@
-"""Control laws by name, built from plain mappings (YAML or ROS parameters) with validation."""
+"""Control laws by name, built from plain mappings (YAML or ROS parameters) with validation.
+
+Besides the built-in laws, a law class in a package of the user's own is found by name when
+that package registers it in the entry-point group ``drill_controller.laws`` (``setup.py``:
+``entry_points={"drill_controller.laws": ["my_pi = my_pkg.law:MyPI"]}``): the controller node
+(``ros2 run drill_controller law my_pi``), scenarios, offline runs and the atlas then take it
+like any other, with no edit to this package (docs/controller_contract.md, "Plugin laws").
+"""
 from __future__ import annotations
 
 import dataclasses
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -12,7 +20,7 @@ from .constant import ConstantTorque
 from .industrial import SoftTorque, StiffPI, ZTorque
 from .smc import SMC1, SMC2, SMC3, Baseline, Estimates
 
-LAWS: dict[str, type[ControlLaw]] = {
+BUILTIN_LAWS: dict[str, type[ControlLaw]] = {
     "constant": ConstantTorque,
     "smc1": SMC1,
     "smc2": SMC2,
@@ -22,6 +30,37 @@ LAWS: dict[str, type[ControlLaw]] = {
     "soft_torque": SoftTorque,
     "z_torque": ZTorque,
 }
+#: the entry-point group plugin laws register in
+PLUGIN_GROUP = "drill_controller.laws"
+
+
+def discover_plugins() -> tuple[dict[str, type[ControlLaw]], dict[str, str]]:
+    """Plugin laws of the installed packages: (name -> class, name -> why it was not taken).
+
+    A plugin must be a dataclass subclass of :class:`drill_controller.base.ControlLaw` and may
+    not take a built-in law's name.
+    """
+    found: dict[str, type[ControlLaw]] = {}
+    refused: dict[str, str] = {}
+    for ep in entry_points(group=PLUGIN_GROUP):
+        if ep.name in BUILTIN_LAWS:
+            refused[ep.name] = f"plugin {ep.value!r} takes the name of a built-in law"
+            continue
+        try:
+            cls = ep.load()
+        except Exception as exc:  # noqa: BLE001 - a broken plugin must not stop the built-in laws
+            refused[ep.name] = f"plugin {ep.value!r} failed to load: {type(exc).__name__}: {exc}"
+            continue
+        if not (isinstance(cls, type) and issubclass(cls, ControlLaw) and dataclasses.is_dataclass(cls)):
+            refused[ep.name] = f"plugin {ep.value!r} is not a dataclass subclass of drill_controller.base.ControlLaw"
+            continue
+        found[ep.name] = cls
+    return found, refused
+
+
+_PLUGINS, PLUGIN_ERRORS = discover_plugins()
+#: every law by name: the built-in ones, then the plugins found at import
+LAWS: dict[str, type[ControlLaw]] = {**BUILTIN_LAWS, **_PLUGINS}
 
 _NESTED = {"estimates": Estimates, "limits": TorqueLimits}
 
@@ -42,7 +81,8 @@ def _law_class(law: str) -> type[ControlLaw]:
     try:
         return LAWS[law]
     except KeyError:
-        raise ConfigError(f"unknown controller {law!r}; known: {sorted(LAWS)}") from None
+        why = f" ({PLUGIN_ERRORS[law]})" if law in PLUGIN_ERRORS else ""
+        raise ConfigError(f"unknown controller {law!r}{why}; known: {sorted(LAWS)}") from None
 
 
 def make_law(law: str, params: Mapping[str, Any] | None = None, name: str | None = None) -> ControlLaw:

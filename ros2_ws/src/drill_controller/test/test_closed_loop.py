@@ -140,3 +140,24 @@ def test_actuator_delay_matches_the_device_runtime(delay):
     if d:
         assert (loop.applied_torque[:d] == 3300.0).all()
         np.testing.assert_array_equal(loop.applied_torque[d:], loop.commanded_torque[:-d])
+
+
+def test_a_law_sampled_from_python_gives_the_compiled_run():
+    """The Python-sampled path (plugin laws) runs the same cycle: a kernel law sampled from Python
+    through it matches the compiled loop, activations and WOB steps included."""
+    from drill_controller.sampled import needs_sampling, run_sampled_spec
+    from drill_plant.closed_loop import LoopSpec, run_batch
+    from drill_plant.parameters import load_parameters
+    p = load_parameters("liu")
+    spec = LoopSpec(p, [make_law("constant", {"torque": 3300.0}), make_law("smc3", {"target_speed": 3.0})],
+                    ((0.0, 0), (20.0, 1)), ((30.0, 35000.0),), drive_limits=(0.0, 20e3))
+    assert not needs_sampling(spec)
+    compiled = run_batch([spec], 60.0, 0.01, 0.01, record_every=2).run(0)
+    spec2 = LoopSpec(p, [make_law("constant", {"torque": 3300.0}), make_law("smc3", {"target_speed": 3.0})],
+                     ((0.0, 0), (20.0, 1)), ((30.0, 35000.0),), drive_limits=(0.0, 20e3))
+    sampled = run_sampled_spec(spec2, 60.0, 0.01, 0.01, record_every=2)
+    np.testing.assert_allclose(sampled.bit_speed, compiled.bit_speed, atol=1e-9)
+    np.testing.assert_allclose(sampled.applied_torque, compiled.applied_torque, atol=1e-6)
+    assert list(sampled.active) == list(compiled.active)
+    np.testing.assert_allclose(sampled.diagnostics["sliding_surface"], compiled.diagnostics["sliding_surface"],
+                               atol=1e-9)

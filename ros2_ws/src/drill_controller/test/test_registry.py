@@ -54,3 +54,24 @@ def test_shipped_gain_file_is_the_paper(tmp_path):
 
 def test_literal_table_term_option():
     assert isinstance(make_law("smc3", {"table_term": "angle"}), SMC3)
+
+
+def test_plugins_that_cannot_be_taken_are_refused_with_their_reason(monkeypatch):
+    """A plugin that takes a built-in law's name, fails to import, or is not a ControlLaw dataclass is
+    not taken; asking for it by name gives the reason."""
+    from importlib.metadata import EntryPoint
+
+    from drill_controller import registry
+    eps = [EntryPoint("smc3", "drill_controller.constant:ConstantTorque", registry.PLUGIN_GROUP),
+           EntryPoint("broken", "no_such_module_anywhere:Law", registry.PLUGIN_GROUP),
+           EntryPoint("not_a_law", "math:sqrt", registry.PLUGIN_GROUP),
+           EntryPoint("fine", "drill_controller.constant:ConstantTorque", registry.PLUGIN_GROUP)]
+    monkeypatch.setattr(registry, "entry_points", lambda group: [e for e in eps if e.group == group])
+    found, refused = registry.discover_plugins()
+    assert list(found) == ["fine"]
+    assert "built-in" in refused["smc3"]
+    assert "failed to load: ModuleNotFoundError" in refused["broken"]
+    assert "not a dataclass subclass" in refused["not_a_law"]
+    monkeypatch.setattr(registry, "PLUGIN_ERRORS", refused)
+    with pytest.raises(ConfigError, match=r"unknown controller 'broken' \(plugin .*failed to load"):
+        make_law("broken")

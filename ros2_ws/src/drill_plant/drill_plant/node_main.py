@@ -14,7 +14,6 @@ type them (``-p publish_rate:=100``).
 from __future__ import annotations
 
 import math
-import re
 import sys
 import time
 from dataclasses import dataclass
@@ -27,8 +26,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from .names import NAME_PATTERN, check_name  # noqa: F401 - the nodes' name rule, re-exported
+
 #: a controller (node) name: what ROS accepts as a node name, and short enough to copy into every state
-NAME_PATTERN = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
 
 
 class ConfigurationError(ValueError):
@@ -52,15 +52,6 @@ class LogThrottle:
             return False
         self._last = now
         return True
-
-
-def check_name(what: str, name: object) -> str | None:
-    """Reason why ``name`` is not a valid controller/node name, or None."""
-    if not isinstance(name, str) or not NAME_PATTERN.match(name):
-        shown = repr(name) if len(repr(name)) <= 40 else repr(name)[:37] + "...'"
-        return (f"{what} must be a node name (a letter, then letters, digits or _; at most 64 "
-                f"characters), got {shown}")
-    return None
 
 
 @dataclass(frozen=True)

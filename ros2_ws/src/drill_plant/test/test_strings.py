@@ -257,3 +257,25 @@ def test_the_documented_ranges_are_the_validated_ones():
         if len(cells) == 4 and cells[0] in PLAUSIBLE:
             rows[cells[0]] = (float(cells[1]), float(cells[2]), cells[3])
     assert rows == PLAUSIBLE
+
+
+def test_damping_as_a_rate_is_alpha_directly():
+    """``damping.rate`` (DrillPyze's k_t) damps every node to ground with rate x its pipe inertia;
+    giving both a ratio and a rate is refused."""
+    base = {"name": "x", "top_drive": {"inertia": 500.0}, "bit": {"radius": 0.1}, "element_length": 10.0,
+            "sections": [{**PIPE, "length": 100.0}]}
+    chain = lump(spec_from_dict({**base, "damping": {"rate": 0.1}}))
+    bare = lump(spec_from_dict(base))
+    pipe_inertia = bare.inertia.copy()
+    pipe_inertia[0] -= 500.0
+    np.testing.assert_allclose(chain.fluid_damping, 0.1 * pipe_inertia, rtol=1e-12)
+    with pytest.raises(StringSpecError, match="ratio or rate"):
+        spec_from_dict({**base, "damping": {"rate": 0.1, "ratio": 0.02}})
+    with pytest.raises(StringSpecError, match=r"damping.rate = 50 1/s is outside"):
+        spec_from_dict({**base, "damping": {"rate": 50.0}})
+
+
+def test_wall_friction_turns_kinetic_over_the_peers_speed_by_default():
+    from drill_plant.strings import SideFriction
+    assert SideFriction().stribeck_speed == 1.0
+    assert load_string("drillpyze_well_a").side_friction.stribeck_speed == 1.0

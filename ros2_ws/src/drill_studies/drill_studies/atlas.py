@@ -35,6 +35,7 @@ import numpy as np
 
 from drill_controller.metrics import BIT_BAND, TABLE_BAND, run_metrics
 from drill_controller.registry import make_law
+from drill_controller.sampled import needs_sampling, run_sampled_spec
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.progress import Progress
 
@@ -111,7 +112,11 @@ def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[Run
     """(result, target speed, switch-on) of runs of one string size, through one batch."""
     built = [loop_spec_of(spec, r) for r in runs]
     base = spec.base
-    batch = run_batch([b[0] for b in built], base.duration, base.control_period, base.step)
+    period = float(runs[0]["control_period"])  # a chunk holds one period (chunks_of)
+    every = max(1, round(base.control_period / period))  # rows at the base period
+    if any(needs_sampling(b[0]) for b in built):  # a plugin law: sampled from Python, run by run
+        return [(run_sampled_spec(b[0], base.duration, period, base.step, every), b[1], b[2]) for b in built]
+    batch = run_batch([b[0] for b in built], base.duration, period, base.step, record_every=every)
     return [(batch.run(i), b[1], b[2]) for i, b in enumerate(built)]
 
 
@@ -130,11 +135,12 @@ def run_chunk(spec: AtlasSpec, runs: list[dict[str, Any]]) -> list[dict[str, Any
 
 # -- chunks and files ------------------------------------------------------------
 def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]], size: int) -> list[list[dict[str, Any]]]:
-    """Runs grouped by string size (a batch needs one), then cut into chunks of ``size``: fixed by the spec."""
-    by_size: dict[int, list[dict[str, Any]]] = {}
+    """Runs grouped by string size and control period (a batch needs one of each), then cut into
+    chunks of ``size``: fixed by the spec."""
+    by_size: dict[tuple[int, float], list[dict[str, Any]]] = {}
     for r in runs:
         n = spec.plant_parameters({k: r[k] for k in spec.grid_keys}).n_bodies
-        by_size.setdefault(n, []).append(r)
+        by_size.setdefault((n, float(r["control_period"])), []).append(r)
     out = []
     for n in sorted(by_size):
         group = by_size[n]
@@ -143,7 +149,8 @@ def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]], size: int) -> list[li
 
 
 def columns_of(spec: AtlasSpec) -> list[str]:
-    return ["run_id", "controller", *spec.grid_keys, "sample", *spec.sampled_parameters(), *METRICS]
+    return ["run_id", "controller", "control_period", *spec.grid_keys, "sample", *spec.sampled_parameters(),
+            *METRICS]
 
 
 def _fmt(v: Any) -> str:

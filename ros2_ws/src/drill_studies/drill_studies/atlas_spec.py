@@ -5,6 +5,8 @@ A spec (YAML)::
     name: strings_vs_speed
     base: fig9_smc3              # scenario: timeline, duration, control period, step, pre-switch torque
     controllers: [smc1, smc3, soft_torque]   # registry laws (default gains) or {name: {law, params}}
+                                 # ({..., control_period: 0.001} runs one at its own period; a law
+                                 # with a design period, Z-Torque's 1 ms, runs there by default)
     grid:                        # crossed
       preset: [liu, liu_n4]
       weight_on_bit: [20000.0, 40000.0]
@@ -110,8 +112,9 @@ class AtlasSpec:
         for name in self.controllers:
             for ci, cell in enumerate(cells):
                 for s in samples:
-                    out.append({"run_id": len(out), "controller": name, "cell": ci, **cell, "sample": s,
-                                **self.draw(ci, s, cell)})
+                    out.append({"run_id": len(out), "controller": name,
+                                "control_period": self.control_period(name), "cell": ci, **cell,
+                                "sample": s, **self.draw(ci, s, cell)})
         return out
 
     def draw(self, cell_index: int, sample: int, cell: Mapping[str, Any]) -> dict[str, float]:
@@ -140,6 +143,16 @@ class AtlasSpec:
         name = cell.get("preset", self.base.preset)
         preset = self.presets[name] if name in self.presets else _preset(name)
         return preset.replace(**overrides) if overrides else preset
+
+    def control_period(self, controller: str) -> float:
+        """The control period a controller runs at [s]: its spec's, else its law's design period
+        where that is shorter than the base scenario's, else the base scenario's."""
+        spec = self.controllers[controller]
+        if spec.get("control_period") is not None:
+            return float(spec["control_period"])
+        design = LAWS[spec["law"]].DESIGN_PERIOD
+        base = float(self.base.control_period)
+        return min(base, design) if design else base
 
     def law_spec(self, controller: str, cell: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
         """(law, params) of a controller in a cell: grid controller parameters and target applied.
@@ -226,12 +239,17 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
             controllers[law] = {"law": law, "params": {}}
     elif isinstance(raw, Mapping) and raw:
         for name, spec in raw.items():
-            if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params"}:
-                raise AtlasSpecError(f"{source}: controllers.{name} takes law and params")
+            if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params",
+                                                                                "control_period"}:
+                raise AtlasSpecError(f"{source}: controllers.{name} takes law, params and control_period")
             if spec.get("params") is not None and not isinstance(spec["params"], Mapping):
                 raise AtlasSpecError(f"{source}: controllers.{name}.params must map parameter -> value, got "
                                      f"{type(spec['params']).__name__}")
             controllers[str(name)] = {"law": spec["law"], "params": dict(spec.get("params") or {})}
+            if spec.get("control_period") is not None:
+                period = _number_list(f"{source}: controllers.{name}.control_period", [spec["control_period"]],
+                                      minimum=1e-4)[0]
+                controllers[str(name)]["control_period"] = period
     else:
         raise AtlasSpecError(f"{source}: controllers must be a non-empty list of laws or mapping of name -> law")
     for name, spec in controllers.items():

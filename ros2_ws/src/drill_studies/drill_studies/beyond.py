@@ -53,8 +53,10 @@ def industrial(figdir: Path) -> tuple[list[str], dict]:
             ("SoftTorque, f = 0.2 Hz", "ind_soft_torque", {}, "NOTES default"),
             (f"SoftTorque, f = {f_ss:.3f} Hz", "ind_soft_torque", {"tuning_frequency": f_ss},
              "tuned to the open-loop stick-slip frequency"),
-            ("Z-Torque, 1 ms", "ind_z_torque", {}, "stiff gains, control period 1 ms"),
-            ("Z-Torque, 10 ms", "ind_z_torque", {"__period": 0.01}, "stiff gains, control period 10 ms")]
+            ("Z-Torque, 1 ms", "ind_z_torque", {}, "published tuning, control period 1 ms (its design period)"),
+            ("Z-Torque, 10 ms", "ind_z_torque", {"__period": 0.01}, "published tuning, control period 10 ms"),
+            ("Z-Torque, torque sub, 1 ms", "ind_z_torque", {"pipe_torque": "torque_sub"},
+             "published tuning, the top-pipe torque measured (no J_TD in the loop)")]
     lines, metrics, traces = list(HEADER), {}, []
     for label, name, params, setting in runs:
         sc = copy.deepcopy(load_scenario(name))

@@ -13,15 +13,21 @@ import numpy as np
 
 from drill_controller.metrics import run_metrics
 from drill_controller.model_inputs import string_quantities, with_model_inputs
-from drill_controller.registry import make_law
+from drill_controller.registry import LAWS, make_law
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.friction import PHASE_STICK
 from drill_plant.parameters import DrillStringParameters, load_parameters
 from drill_plant.string_presets import lumped_of
 
-#: the laws compared on a field string, and the control period each needs [s]
-CONTROLLERS = {"smc1": 0.01, "smc2": 0.01, "smc3": 0.01, "baseline": 0.01, "stiff_pi": 0.01,
-               "soft_torque": 0.01, "z_torque": 0.001}
+#: the laws compared on a field string
+CONTROLLERS = ("smc1", "smc2", "smc3", "baseline", "stiff_pi", "soft_torque", "z_torque")
+#: control period of a law without a design period of its own [s]
+CONTROL_PERIOD = 0.01
+
+
+def design_period(law: str) -> float:
+    """The period a law runs at here: its design period (Z-Torque's 1 ms), else 10 ms [s]."""
+    return LAWS[law].DESIGN_PERIOD or CONTROL_PERIOD
 
 
 def string_stiffness(params: DrillStringParameters) -> float:
@@ -94,14 +100,15 @@ def stick_slip_period_rows(preset: str = "vertical_3km", speeds=(1.0, 2.0, 3.0, 
 
 
 def controller_runs(preset: str = "well_a", target_speed: float = 8.0, duration: float = 120.0,
-                    estimate_error: float = 0.0) -> dict[str, tuple[RunResult, dict]]:
-    """Every law of :data:`CONTROLLERS` from rest on ``preset`` at ``target_speed`` [rad/s].
+                    estimate_error: float = 0.0, laws=CONTROLLERS) -> dict[str, tuple[RunResult, dict]]:
+    """Every law of ``laws`` from rest on ``preset`` at ``target_speed`` [rad/s].
 
     Returns law -> (run, metrics of the last 20 s: stick-slip index, stuck fraction, torque).
     """
     p = load_parameters(preset)
     out = {}
-    for law, period in CONTROLLERS.items():
+    for law in laws:
+        period = design_period(law)
         params = with_model_inputs(law, {"target_speed": target_speed}, p, estimate_error)
         spec = LoopSpec(p, [make_law(law, params)], ((0.0, 0),), ())
         run = run_batch([spec], duration, period, record_every=max(1, int(round(0.01 / period)))).run(0)

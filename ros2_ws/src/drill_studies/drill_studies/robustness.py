@@ -27,7 +27,8 @@ from drill_tools.provenance import git_revision, machine
 from drill_plant.tool_main import interruptible
 
 LAW_LABELS = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "baseline": "baseline (ref. [5], reconstr.)",
-              "stiff_pi": "stiff PI", "soft_torque": "SoftTorque", "z_torque": "Z-Torque"}
+              "stiff_pi": "stiff PI", "soft_torque": "SoftTorque", "z_torque": "Z-Torque",
+              "z_torque_sub": "Z-Torque (torque sub)"}
 
 
 def friction_slope(p, speed: float, wob: float) -> float:
@@ -82,6 +83,68 @@ def series_stiffness(p) -> float:
     return float(1.0 / np.sum(1.0 / m.link_stiffness))
 
 
+def z_torque_forms(speed_window: float = 20.0) -> dict[str, tuple[float, float, float]]:
+    """The nominal Z-Torque run (ind_z_torque at its 1 ms design period) in three forms.
+
+    Returns form -> (mean table speed, mean bit speed [rad/s], torque peak-to-peak [N m]) over
+    the last ``speed_window`` s: the drive estimate on the Table-2 inertia estimate (the atlas's
+    form), the drive estimate on the true table inertia, and the torque sub.
+    """
+    from drill_bringup.scenario import load_scenario, run_offline
+    liu = load_parameters("liu")
+    out = {}
+    for form, params in (("estimate, J_TD = 800 (Table 2)", {}),
+                         (f"estimate, J_TD = {liu.table_inertia:.0f} (true)", {"top_drive_inertia": liu.table_inertia}),
+                         ("torque sub", {"pipe_torque": "torque_sub"})):
+        sc = load_scenario("ind_z_torque")
+        law = sc.controller_under_test
+        sc.controllers[law]["params"] = {**(sc.controllers[law].get("params") or {}), **params}
+        sc.control_period = 0.001
+        r = run_offline(sc).result
+        late = r.time >= r.time[-1] - speed_window
+        out[form] = (float(np.mean(r.table_speed[late])), float(np.mean(r.bit_speed[late])),
+                     float(np.ptp(r.applied_torque[late])))
+    return out
+
+
+def z_torque_settling(duration: float = 600.0, band: float = 0.01) -> float:
+    """When the nominal torque-sub Z-Torque run's bit speed enters the settling band for good [s]."""
+    from drill_bringup.scenario import load_scenario, run_offline
+    sc = load_scenario("ind_z_torque")
+    law = sc.controller_under_test
+    sc.controllers[law]["params"] = {**(sc.controllers[law].get("params") or {}), "pipe_torque": "torque_sub"}
+    sc.duration = duration
+    r = run_offline(sc).result
+    outside = np.nonzero(np.abs(r.bit_speed - 3.0) >= band)[0]
+    return float(r.time[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(r.time) else math.nan
+
+
+def z_torque_reading(u1: list[dict], share: str, share_sub: str, liu) -> str:
+    """The Z-Torque bullet: its shares (drive estimate, torque sub), and why, from the nominal run's forms."""
+    forms = z_torque_forms()
+    sub = [r for r in u1 if r["controller"] == "z_torque_sub"]
+    calm = 100.0 * sum(float(r["ssi_last_window"]) < 0.05 for r in sub) / max(1, len(sub))
+    smc3 = [r for r in u1 if r["controller"] == "smc3"]
+    calm3 = 100.0 * sum(float(r["ssi_last_window"]) < 0.05 for r in smc3) / max(1, len(smc3))
+    settle = z_torque_settling()
+    listed = "; ".join(f"{k}: table / bit {v[0]:.3f} / {v[1]:.3f} rad/s, torque peak-to-peak {v[2]:.0f} N m"
+                       for k, v in forms.items())
+    gain = 100.0 * abs(liu.table_inertia - 800.0) / liu.table_inertia
+    return (f"- **Z-Torque** ({share} of the 1x runs, at its 1 ms design period with the published tuning and "
+            "the drive estimate). The estimate is drive torque minus J_TD times the acceleration; with J_TD "
+            f"off the true table inertia by dJ it feeds back dJ / J of the law's own command, through Kp / Z = 100: "
+            f"a loop gain of {gain:.0f} with the Table-2 estimate on the nominal string (800 against "
+            f"{liu.table_inertia:.0f} kg m^2; the Monte Carlo draws the true inertia within 800 +/- 150), "
+            "and the drive chatters between its limits. The same nominal run (last 20 s): " + listed + ". The "
+            f"torque sub needs no inertia. **Z-Torque on a torque sub** removes the stick-slip (stick-slip index "
+            f"below 0.05 over the last 20 s in {calm:.0f} % of the 1x runs; SMC-III: {calm3:.0f} %) but is settled "
+            f"in only {share_sub}: it returns to the set point slowly, and the nominal "
+            f"run's bit enters the 0.01 rad/s band for good only at {settle:.0f} s, too late for the criterion "
+            "(inside the band over the whole last 20 s of the 200 s run). "
+            "The drive-estimate form fails here by its estimate's inertia, not by its principle; on a rig that "
+            "means a torque sub, or J_TD identified to about 1 %.")
+
+
 def why(rows: dict[str, list[dict]], crit: dict[float, float]) -> list[str]:
     """The physics behind the failures, with the numbers computed here (model facts, not fits)."""
     presets = ["liu", "liu_n4", "liu_n4_split", "navarro_lopez_4dof"]
@@ -133,10 +196,7 @@ def why(rows: dict[str, list[dict]], crit: dict[float, float]) -> list[str]:
           "A likely reason, not tested here: the SMCs' equivalent control uses x3, the first-pipe speed, which on "
           "the split string is the speed a quarter of the way down, and k_p-hat is the whole pipe's stiffness "
           f"while the first segment's is {4 * liu.pipe_stiffness:.0f} N m/rad.",
-          f"- **Z-Torque** ({pct(u1, controller='z_torque')} of the 1x runs). Its acceleration feedback needs a fast "
-          "loop: at the 10 ms control period of the Fig. 9 timeline the drive chatters between its limits (nominal "
-          "figure); docs/controllers.md shows it stable at 1 ms. This atlas runs every law at 10 ms, so that is a "
-          "result about the period, not about the law at its design rate.",
+          z_torque_reading(u1, pct(u1, controller='z_torque'), pct(u1, controller='z_torque_sub'), liu),
           f"- **Stiff PI** ({pct(u1, controller='stiff_pi')}). A stiff speed loop holds the table speed, which makes the "
           "table a fixed end: the string's first mode gets no damping from the drive and the bit keeps oscillating "
           "about the target (nominal figure). SoftTorque is the same PI tuned to absorb that mode.",
@@ -187,7 +247,8 @@ def write_doc(out: Path, results: dict[str, dict], rows: dict[str, list[dict]], 
          f"Generated by `{command}` on {m['date']} ({m['cpu']}, {m['cores']} cores; git {git_revision()}; "
          f"{wall / 60:.1f} min wall for {sum(r['runs'] for r in results.values()):,} closed-loop runs of 200 s). "
          "Every run: the Fig. 9 timeline (constant 3,300 N m, the controller under test from 33 s, 200 s, control "
-         "period and step 10 ms) through the batched closed loop (`drill_plant.closed_loop`) on Dask; specs in "
+         "period and step 10 ms, Z-Torque at its 1 ms design period: the CSV column `control_period`) through the "
+         "batched closed loop (`drill_plant.closed_loop`) on Dask; specs in "
          "`ros2_ws/src/drill_studies/drill_studies/atlases/`, outputs in `docs/robustness/<atlas>/` "
          "(`atlas.json`: every rate with its 95 % Wilson interval, per controller and per cell; figures).", "",
          "**Settled** = bit and table inside the settling bands (|w_b - W_d| < 0.01, |w_t - W_d| < 0.05 rad/s) "

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drill_plant.strings import lump, load_string, spec_from_dict
+from drill_plant.strings import STRING_DIR, lump, load_string, spec_from_dict
 from drill_plant.torsional_modes import natural_frequencies, two_section_frequencies
 from drill_plant.tool_main import interruptible
 
@@ -26,13 +26,13 @@ def _spec(sections, element_length=10.0):
                            "bit": {"radius": 0.108}, "element_length": element_length})
 
 
-def convergence_rows(length: float = 3000.0) -> list[tuple[float, float, float]]:
+def convergence_rows(length: float = 3000.0, elements=ELEMENTS) -> list[tuple[float, float, float]]:
     """(element length, relative error of f1, of f2) for a uniform pipe, fixed top, free bit."""
     spec = _spec([{**PIPE, "length": length}])
     c = spec.sections[0].wave_speed
     exact = np.array([1.0, 3.0]) * c / (4 * length)
     rows = []
-    for el in ELEMENTS:
+    for el in elements:
         f = natural_frequencies(lump(spec.with_element_length(el)), "fixed", 2)
         rows.append((el, *(f / exact - 1)))
     return rows
@@ -74,16 +74,21 @@ def model_section(conv, describe) -> list[str]:
          "64 bodies): no N x N matrix is built unless a linear analysis asks for it. A bad key is named in the "
          "error (`sections[1].inner_diameter (0.2) must be below outer_diameter (0.1715)`).", "",
          "- **Fluid damping**: mud drag, a damper to ground at every node proportional to its pipe inertia "
-         "(c_i = 2 zeta omega_1 J_i): mode 1 has the ratio zeta, mode k the ratio zeta omega_1 / omega_k "
-         "(tested against the damped eigenvalues). Stiffness-proportional damping would damp the short "
-         "discretisation modes hard and make them stiff for the explicit step; this form keeps the step at "
-         "the wave-speed limit.",
-         "- **Side friction** (`well_a`): soft-string normal force per length = buoyed weight x sin(inclination) "
-         "along the survey (linear between stations; the curvature term of the build is left out), times "
+         "(c_i = alpha J_i, alpha = 2 zeta omega_1 from `damping.ratio`, or the rate `damping.rate` directly as "
+         "DrillPyze's k_t): mode 1 has the ratio zeta, mode k the ratio zeta omega_1 / omega_k (tested against "
+         "the damped eigenvalues). Stiffness-proportional damping would damp the short discretisation modes "
+         "hard and make them stiff for the explicit step; this form keeps the step at the wave-speed limit.",
+         "- **Side friction** (`well_a`, `drillpyze_well_a`): soft-string torque and drag (Johancsik et al. "
+         "1984; `drill_plant/torque_drag.py`): the normal force per length of each element is "
+         "|T dtheta/ds - w sin(inclination)|, the buoyed weight normal to the pipe and the effective tension "
+         "pulled round the build, the tension integrated from the bit (-WOB, the string's own) upwards; times "
          "mu and the pipe's outer radius, lumped half to each node; a regularised Coulomb law with a static "
-         "peak per node, T = (T_k + (T_s - T_k) exp(-|w| / v_s)) w / sqrt(w^2 + eps^2) (eps = 0.05 rad/s, "
-         "v_s = 0.1 rad/s); the top and the bit node carry none. Its error against the exact treatment is "
-         "measured below.",
+         "peak per node, T = (T_k + (T_s - T_k) exp(-|w| / v_s)) w / sqrt(w^2 + eps^2) (eps = 0.05 rad/s; "
+         "the static-to-kinetic transition v_s = 1 rad/s, the peers' value, `side_friction.stribeck_speed`); "
+         "the top and the bit node carry none. Its error against the exact treatment is measured below, the "
+         "torque and drag against an independent calculation in \"Against the peers\". The wall's normal "
+         "force is that of the string's own WOB: a WOB step during a run changes the bit's load, not the "
+         "wall's.",
          "- **Step**: the plant and the offline engine choose an RK4 step inside the stability limit of the "
          "chain (stiffest mode, damping, the side friction's slope) unless one is given; a larger one is "
          f"refused with the limit (`well_a`: {_well_a_limit() * 1e3:.2f} ms at 10 m elements, set by the "
@@ -95,7 +100,7 @@ def model_section(conv, describe) -> list[str]:
          "| string | length [m] | elements | c [m/s] | wave travel top to bit [s] "
          "| f1 / f2 / f3, fixed top [Hz] | f1 / f2, free top [Hz] |",
          "|---|---|---|---|---|---|---|"]
-    for name in ("vertical_3km", "well_a"):
+    for name in ("vertical_3km", "well_a", "drillpyze_well_a"):
         fixed = describe(load_string(name), "fixed", 3)
         free = describe(load_string(name), "free", 2)
         L.append(f"| `{name}` | {fixed['length_m']:.0f} | {fixed['elements']} | {fixed['wave_speed_m_s']:.0f} | "
@@ -123,6 +128,31 @@ def model_section(conv, describe) -> list[str]:
         L.append(f"| {r['km']} | {r['published']:.3f} | {r['exact'][0]:.5f} | {r['lumped'][0]:.5f} | "
                  f"{r['exact'][1]:.5f} | {r['lumped'][1]:.5f} |")
     return L
+
+
+def soft_bullet(runs, periods, modes) -> str:
+    """The SoftTorque reading of the well_a runs, with the same run at the wall's old 0.1 rad/s transition."""
+    import math
+    import tempfile
+
+    from . import field_strings as fs
+    ssi = runs["soft_torque"][1]["ssi_last_window"]
+    tuned = ("its PI, tuned to f1 with Kp = 4 Z, gives the top drive about the pipe's impedance near the first "
+             "mode, so the top absorbs that torsional wave instead of reflecting it")
+    if ssi < 0.5:
+        return f"- **SoftTorque** removes the stick-slip (index {ssi:.2f}): {tuned}."
+    text = (STRING_DIR / "well_a.yaml").read_text()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "well_a_sharp_wall.yaml"
+        path.write_text(text.replace("stribeck_speed: 1.0", "stribeck_speed: 0.1"))
+        sharp = fs.controller_runs(str(path), 8.0, 120.0, laws=("soft_torque",))["soft_torque"][1]
+    period = periods["soft_torque"]
+    mode = "" if math.isnan(period) else (f" at period {period:.2f} s (1/f2 = {1 / modes[1]:.2f} s)")
+    return (f"- **SoftTorque** keeps a stick-slip here (index {ssi:.2f}{mode}): {tuned}, and the oscillation left "
+            f"is another one. The wall's friction is what changes it: the same run with the wall's static excess "
+            f"decaying over 0.1 rad/s instead of the peers' 1 rad/s ends at index "
+            f"{sharp['ssi_last_window']:.2f}. Friction that stays static up to 1 rad/s along 1 km of deviated "
+            f"hole is a second stick-slip source, away from the top drive.")
 
 
 def study_sections(figdir: Path, plt, save) -> list[str]:
@@ -155,6 +185,8 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
     ax.set_title("a 1 rad/s top-drive step on 3,000 m of pipe (10 m elements)", fontsize=9)
     ax.legend(fontsize=8)
     save(fig, figdir / "speed_step.png")
+    from .peers_doc import peers_section
+    peers = peers_section(figdir, plt, save, convergence_rows(2000.0, (5.0,))[0][1], arrival / l_over_c - 1)
     residual, terms = fs.energy_residual("well_a")
     L += ["", f"A top-drive speed step (1 rad/s, top drive held by a large inertia, no bit friction) reaches the "
           f"bit of the uniform 3,000 m string after **{arrival:.3f} s** against L/c = {l_over_c:.3f} s "
@@ -219,8 +251,8 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
           "axis): SMC estimates from the top drive's own equation (J_t = top drive + half the first element, "
           "k_1 and c_1 of the first element, c_rt), bounds 20 % of each; stiff PI Kp = 50 Z, Ki = 5 J_t with "
           "Z = sqrt(k_1 J_1) = I_p sqrt(G rho) of the top pipe; SoftTorque tuned to f1 (top clamped); Z-Torque "
-          "from Z and J_t at its 1 ms control period. From rest, target 8 rad/s (76 rpm), 120 s, WOB 100 kN, "
-          "metrics over the last 20 s:", "",
+          "from Z and J_t (published gains and filters) at its 1 ms design period. From rest, target 8 rad/s "
+          "(76 rpm), 120 s, WOB 100 kN, metrics over the last 20 s:", "",
           "| controller | stick-slip index | stuck fraction | mean bit / table speed [rad/s] | mean torque [kN m] "
           "| bit-speed period, last 60 s [s] | nearest mode (top clamped) |",
           "|---|---|---|---|---|---|---|"]
@@ -252,9 +284,7 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
     calm = [law for law, (_r, m) in runs.items() if m["ssi_last_window"] < 0.5]
     L += ["", f"Stick-slip index below 0.5 at the end: {', '.join(calm) if calm else 'none'}; the others keep it. "
           "What the runs show (results, reported as found):", "",
-          "- **SoftTorque** removes the stick-slip: its PI, tuned to f1 with Kp = 4 Z, gives the top drive about "
-          "the pipe's impedance near the first mode, so the top absorbs the torsional wave instead of reflecting "
-          "it.",
+          soft_bullet(runs, periods, modes),
           "- **Stiff PI** holds the top at 8 rad/s and the bit goes through the classic first-mode stick-slip "
           f"(period {periods['stiff_pi']:.2f} s against 1/f1 = {1 / modes[0]:.2f} s: build-up plus the "
           "fundamental, as on `vertical_3km`). A stiff top drive is a fixed end for the wave.",
@@ -267,11 +297,18 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
           "wave guide. Which of these feeds the second mode is not isolated here (the estimate-error atlas "
           "axis and the control period are the next things to vary); the paper's claim of stick-slip "
           "suppression does not carry over to this string with the derived inputs.",
-          f"- **Z-Torque** (its wave gain and filters as tuned on the paper's string, Z and J_t from `well_a`): "
-          f"stick-slip index {runs['z_torque'][1]['ssi_last_window']:.2f}, bit-speed period "
-          f"{periods['z_torque']:.2f} s (first mode).", ""]
+          f"- **Z-Torque** (published tuning: Kp = 100 Z, Ki = 5 J_t, wave gain 1, 1 ms filters, 10 s high-pass, "
+          f"the drive estimate; Z and J_t from `well_a`, 1 ms period): stick-slip index "
+          f"{runs['z_torque'][1]['ssi_last_window']:.2f}"
+          + (f", bit-speed period {periods['z_torque']:.2f} s." if not math.isnan(periods['z_torque'])
+             else ", no sustained stick-slip.")
+          + (" On bottom at 100 kN the stick-slip is driven at the bit by the bit-rock law's velocity weakening "
+             "(Eq. (2)), not by the wall; the off-bottom case of \"Against the peers\", where only the wall "
+             "sticks, is the one it is published for."
+             if runs['z_torque'][1]['ssi_last_window'] >= 0.5 else ""), ""]
     for law in runs:
         L += [f"![{law} on well_a](figures/strings/well_a_{law}.png)", ""]
+    L += peers
     L += field_atlas_section(figdir, plt, save)
     return L
 

@@ -34,6 +34,19 @@ def test_chunks_hold_one_string_size_and_do_not_depend_on_workers():
     assert sorted(r["run_id"] for c in chunks for r in c) == list(range(24))
 
 
+def test_a_law_runs_at_its_design_period_in_chunks_of_its_own():
+    """Z-Torque's 1 ms filters need its 1 ms loop: the atlas runs it there (the others at the base
+    scenario's 10 ms) unless the spec says otherwise, and a chunk holds one period."""
+    spec = parse_spec({**GOOD, "controllers": {"smc3": {"law": "smc3"}, "z_torque": {"law": "z_torque"},
+                                               "z_slow": {"law": "z_torque", "control_period": 0.01}}})
+    periods = {r["controller"]: r["control_period"] for r in spec.runs()}
+    assert periods == {"smc3": 0.01, "z_torque": 0.001, "z_slow": 0.01}
+    for c in chunks_of(spec, spec.runs(), 7):
+        assert len({r["control_period"] for r in c}) == 1
+    with pytest.raises(AtlasSpecError, match="control_period"):
+        parse_spec({**GOOD, "controllers": {"z": {"law": "z_torque", "control_period": -1.0}}})
+
+
 @pytest.mark.parametrize("change, match", [
     ({"controllers": ["smc9"]}, "controllers: unknown controller 'smc9'"),
     ({"controllers": []}, "controllers must be"),

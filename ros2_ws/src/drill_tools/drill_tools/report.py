@@ -97,9 +97,12 @@ def bag_metrics(run: RunResult, meta: dict, target_speed: float | None = None) -
     if target_speed is None and "scenario" in meta:
         sc = json.loads(meta["scenario"])
         name = run.active[switches[-1]] if switches else sc["timeline"][0]["activate"]
-        params = sc["controllers"].get(name, {}).get("params") or {}
-        from drill_controller.registry import make_law
-        target_speed = getattr(make_law(sc["controllers"][name]["law"], params), "target_speed", np.nan)
+        spec = sc["controllers"].get(name, {})
+        if spec.get("external"):  # the user's node: the scenario keeps its target for the metrics
+            target_speed = spec.get("target_speed", np.nan)
+        else:
+            from drill_controller.registry import make_law
+            target_speed = getattr(make_law(spec["law"], spec.get("params") or {}), "target_speed", np.nan)
     return run_metrics(run, float(target_speed if target_speed is not None else np.nan), switch_on)
 
 

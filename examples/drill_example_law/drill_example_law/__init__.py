@@ -1,0 +1,1 @@
+"""An example plugin law (see law.py)."""
