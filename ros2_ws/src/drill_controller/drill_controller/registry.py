@@ -77,6 +77,13 @@ def law_parameters(law: str) -> dict[str, Any]:
     return out
 
 
+def run_period(law: str, default: float) -> float:
+    """The control period law ``law`` runs at where ``default`` is the harness's [s]: its design
+    period (Z-Torque's 1 ms) where that is shorter, else ``default``."""
+    design = _law_class(law).DESIGN_PERIOD
+    return min(default, design) if design else default
+
+
 def _law_class(law: str) -> type[ControlLaw]:
     try:
         return LAWS[law]

@@ -40,7 +40,7 @@ import numpy as np
 
 from drill_controller.base import ConfigError
 from drill_controller.model_inputs import with_model_inputs
-from drill_controller.registry import LAWS, law_parameters, make_law
+from drill_controller.registry import LAWS, law_parameters, make_law, run_period
 from drill_controller.smc import Estimates
 from drill_plant.parameters import DrillStringParameters, ParameterError, available_presets, load_parameters
 from drill_plant.requests import weight_on_bit_error
@@ -150,9 +150,7 @@ class AtlasSpec:
         spec = self.controllers[controller]
         if spec.get("control_period") is not None:
             return float(spec["control_period"])
-        design = LAWS[spec["law"]].DESIGN_PERIOD
-        base = float(self.base.control_period)
-        return min(base, design) if design else base
+        return run_period(spec["law"], float(self.base.control_period))
 
     def law_spec(self, controller: str, cell: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
         """(law, params) of a controller in a cell: grid controller parameters and target applied.

@@ -13,21 +13,16 @@ import numpy as np
 
 from drill_controller.metrics import run_metrics
 from drill_controller.model_inputs import string_quantities, with_model_inputs
-from drill_controller.registry import LAWS, make_law
+from drill_controller.registry import make_law, run_period
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
-from drill_plant.friction import PHASE_STICK
+from drill_plant.friction import PHASE_SLIP, PHASE_STICK
 from drill_plant.parameters import DrillStringParameters, load_parameters
 from drill_plant.string_presets import lumped_of
 
 #: the laws compared on a field string
 CONTROLLERS = ("smc1", "smc2", "smc3", "baseline", "stiff_pi", "soft_torque", "z_torque")
-#: control period of a law without a design period of its own [s]
+#: control period of the studies here; a law with a shorter design period runs at that [s]
 CONTROL_PERIOD = 0.01
-
-
-def design_period(law: str) -> float:
-    """The period a law runs at here: its design period (Z-Torque's 1 ms), else 10 ms [s]."""
-    return LAWS[law].DESIGN_PERIOD or CONTROL_PERIOD
 
 
 def string_stiffness(params: DrillStringParameters) -> float:
@@ -108,7 +103,7 @@ def controller_runs(preset: str = "well_a", target_speed: float = 8.0, duration:
     p = load_parameters(preset)
     out = {}
     for law in laws:
-        period = design_period(law)
+        period = run_period(law, CONTROL_PERIOD)
         params = with_model_inputs(law, {"target_speed": target_speed}, p, estimate_error)
         spec = LoopSpec(p, [make_law(law, params)], ((0.0, 0),), ())
         run = run_batch([spec], duration, period, record_every=max(1, int(round(0.01 / period)))).run(0)
@@ -238,7 +233,7 @@ def off_bottom_runs(cases, preset: str = PEER_CASE, period: float = 0.001,
         rpm = run.bit_speed[late] / RPM
         half = run.time > duration / 2  # the period over the last half: finer in frequency
         per, _ = stick_slip_period(run.time[half], run.bit_speed[half],
-                                   np.where(run.bit_speed[half] < 0.1, PHASE_STICK, PHASE_STICK + 2))
+                                   np.where(run.bit_speed[half] < 0.1, PHASE_STICK, PHASE_SLIP))
         out.append(OffBottomRun(label, float(rpm.max() - rpm.min()), float(rpm.min()), float(rpm.mean()),
                                 per, run))
     return out

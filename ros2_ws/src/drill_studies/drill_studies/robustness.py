@@ -23,6 +23,7 @@ from drill_plant.yaml_files import read_yaml
 from .atlas import read_rows, run_atlas, settled_count, wilson
 from .atlas_figures import make_figures
 from .atlas_spec import ATLAS_DIR, parse_spec
+from drill_controller.registry import run_period
 from drill_tools.provenance import git_revision, machine
 from drill_plant.tool_main import interruptible
 
@@ -83,40 +84,43 @@ def series_stiffness(p) -> float:
     return float(1.0 / np.sum(1.0 / m.link_stiffness))
 
 
+def nominal_z_torque(params: dict, duration: float | None = None) -> Any:
+    """The nominal Z-Torque scenario (ind_z_torque, at its design period) with ``params`` over its own."""
+    from drill_bringup.scenario import load_scenario, run_offline
+    sc = load_scenario("ind_z_torque")
+    law = sc.controller_under_test
+    sc.controllers[law]["params"] = {**(sc.controllers[law].get("params") or {}), **params}
+    sc.control_period = run_period(sc.controllers[law]["law"], sc.control_period)
+    if duration is not None:
+        sc.duration = duration
+    return run_offline(sc)
+
+
 def z_torque_forms(speed_window: float = 20.0) -> dict[str, tuple[float, float, float]]:
-    """The nominal Z-Torque run (ind_z_torque at its 1 ms design period) in three forms.
+    """The nominal Z-Torque run in three forms.
 
     Returns form -> (mean table speed, mean bit speed [rad/s], torque peak-to-peak [N m]) over
     the last ``speed_window`` s: the drive estimate on the Table-2 inertia estimate (the atlas's
     form), the drive estimate on the true table inertia, and the torque sub.
     """
-    from drill_bringup.scenario import load_scenario, run_offline
     liu = load_parameters("liu")
     out = {}
     for form, params in (("estimate, J_TD = 800 (Table 2)", {}),
                          (f"estimate, J_TD = {liu.table_inertia:.0f} (true)", {"top_drive_inertia": liu.table_inertia}),
                          ("torque sub", {"pipe_torque": "torque_sub"})):
-        sc = load_scenario("ind_z_torque")
-        law = sc.controller_under_test
-        sc.controllers[law]["params"] = {**(sc.controllers[law].get("params") or {}), **params}
-        sc.control_period = 0.001
-        r = run_offline(sc).result
+        r = nominal_z_torque(params).result
         late = r.time >= r.time[-1] - speed_window
         out[form] = (float(np.mean(r.table_speed[late])), float(np.mean(r.bit_speed[late])),
                      float(np.ptp(r.applied_torque[late])))
     return out
 
 
-def z_torque_settling(duration: float = 600.0, band: float = 0.01) -> float:
-    """When the nominal torque-sub Z-Torque run's bit speed enters the settling band for good [s]."""
-    from drill_bringup.scenario import load_scenario, run_offline
-    sc = load_scenario("ind_z_torque")
-    law = sc.controller_under_test
-    sc.controllers[law]["params"] = {**(sc.controllers[law].get("params") or {}), "pipe_torque": "torque_sub"}
-    sc.duration = duration
-    r = run_offline(sc).result
-    outside = np.nonzero(np.abs(r.bit_speed - 3.0) >= band)[0]
-    return float(r.time[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(r.time) else math.nan
+def z_torque_settling(duration: float = 600.0) -> float:
+    """When the nominal torque-sub Z-Torque run's bit speed enters the settling band for good [s]
+    (the metrics' bit settling time, from t = 0; nan if it never does)."""
+    run = nominal_z_torque({"pipe_torque": "torque_sub"}, duration)
+    settled = run.metrics()["settling_time_bit"]
+    return math.nan if settled is None else settled + run.scenario.switch_on
 
 
 def z_torque_reading(u1: list[dict], share: str, share_sub: str, liu) -> str:

@@ -142,6 +142,8 @@ def soft_bullet(runs, periods, modes) -> str:
     if ssi < 0.5:
         return f"- **SoftTorque** removes the stick-slip (index {ssi:.2f}): {tuned}."
     text = (STRING_DIR / "well_a.yaml").read_text()
+    if "stribeck_speed: 1.0" not in text:
+        raise ValueError("well_a.yaml no longer states stribeck_speed: 1.0; the sharp-wall twin needs it")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "well_a_sharp_wall.yaml"
         path.write_text(text.replace("stribeck_speed: 1.0", "stribeck_speed: 0.1"))
