@@ -1,24 +1,30 @@
 """The controller of docs/controller_contract.md, run as written against a lockstep plant."""
 import json
 import re
-import sys
 from pathlib import Path
 
 from drill_msgs.msg import RunStatus
 from graph import LATCHED, Graph, Listener
 
 ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "drill_example_controller"
+
+
+def test_the_contract_shows_the_example_package_as_it_is():
+    doc = (ROOT / "docs" / "controller_contract.md").read_text()
+    code = re.search(r"## 8\. .*?```python\n(.*?)```", doc, re.S).group(1)
+    assert code == (EXAMPLE / "drill_example_controller" / "my_pi.py").read_text()
+    imports = set(re.findall(r"^(?:from|import) (\w+)", code, re.M))
+    assert imports == {"math", "rclpy", "drill_msgs"}, "the example uses nothing of ours but drill_msgs"
+    deps = set(re.findall(r"<depend>(\w+)</depend>", (EXAMPLE / "package.xml").read_text()))
+    assert deps == {"rclpy", "drill_msgs"}
 
 
 def test_the_contract_example_drives_a_lockstep_run_cleanly(tmp_path):
-    doc = (ROOT / "docs" / "controller_contract.md").read_text()
-    code = re.search(r"## 8\. .*?```python\n(.*?)```", doc, re.S).group(1)
-    assert "drill_plant" not in code and "drill_controller" not in code, "the example imports only drill_msgs"
-    (tmp_path / "my_pi.py").write_text(code)
     lis = Listener({"/drill/run_status": (RunStatus, LATCHED)}, name="contract_watch")
     try:
         with Graph(tmp_path) as g:
-            ctl = g.start_command("my_pi", [sys.executable, str(tmp_path / "my_pi.py")])
+            ctl = g.start("my_pi", "drill_example_controller", "my_pi")
             plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
                             "-p", "duration:=2.0", "-p", "initial_controller:=my_pi", "-p", "wait_for_start:=true")
             # the run is short: started once this listener hears the plant's latched status
@@ -44,15 +50,13 @@ def test_the_contract_example_runs_a_shipped_scenario_as_its_controller_under_te
 
     from drill_bringup.scenario import load_scenario
     from drill_tools.report import bag_metrics, read_run
-    doc = (ROOT / "docs" / "controller_contract.md").read_text()
-    (tmp_path / "my_pi.py").write_text(re.search(r"## 8\. .*?```python\n(.*?)```", doc, re.S).group(1))
     short = load_scenario("fig9_smc3").to_dict()
     short.update(name="fig9_short", duration=8.0, timeline=[{"time": 0.0, "activate": "constant"},
                                                             {"time": 4.0, "activate": "smc3"}])
     (tmp_path / "fig9_short.yaml").write_text(yaml.safe_dump(short))
     bag = tmp_path / "bag"
     with Graph(tmp_path) as g:
-        ctl = g.start_command("my_pi", [sys.executable, str(tmp_path / "my_pi.py")])
+        ctl = g.start("my_pi", "drill_example_controller", "my_pi")
         run = g.start("scenario", "drill_bringup", "scenario", str(tmp_path / "fig9_short.yaml"),
                       "--controller-under-test", "my_pi", "--bag", str(bag))
         assert run.wait(300) == 0, g.log("scenario")[-2000:]

@@ -26,6 +26,7 @@ setup(
         "console_scripts": [
             "scenario = drill_bringup.scenario_runner:main",
             "hil_regression = drill_bringup.hil_regression:main",
+            "conformance = drill_bringup.conformance:main",
         ],
     },
 )
