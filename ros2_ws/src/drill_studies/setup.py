@@ -6,7 +6,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["atlases/*.yaml", "templates/*.md"]},
+    package_data={package_name: ["atlases/*.yaml", "templates/*.md", "scorecard_set/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -26,6 +26,7 @@ setup(
             "beyond = drill_studies.beyond:main",
             "reliability = drill_studies.reliability:main",
             "atlas = drill_studies.atlas:main",
+            "scorecard = drill_studies.scorecard:main",
             "robustness = drill_studies.robustness:main",
             "strings_doc = drill_studies.strings_doc:main",
             "hostile = drill_studies.hostile:main",

@@ -125,6 +125,11 @@ def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunRe
     return [res for res, _t, _s in _simulate(spec, runs)]
 
 
+def rows_and_records(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[dict[str, Any], RunResult]]:
+    """(CSV row, full record) of runs of one string size and period (one batch): the scorecard's."""
+    return [(run_row(spec, r, *out), out[0]) for r, out in zip(runs, _simulate(spec, runs))]
+
+
 def run_chunk(spec: AtlasSpec, runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """A Dask task: the rows of a chunk of runs (all of one string size), through one batch.
 
