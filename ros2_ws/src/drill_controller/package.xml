@@ -18,7 +18,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-scipy</test_depend>
+  <exec_depend>python3-scipy</exec_depend>  <!-- the observer: exact discretisation (observer.py) -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -27,6 +27,7 @@ setup(
             "reliability = drill_studies.reliability:main",
             "atlas = drill_studies.atlas:main",
             "scorecard = drill_studies.scorecard:main",
+            "sensing = drill_studies.sensing_study:main",
             "robustness = drill_studies.robustness:main",
             "strings_doc = drill_studies.strings_doc:main",
             "hostile = drill_studies.hostile:main",

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,7 @@ def needs_sampling(spec: LoopSpec) -> bool:
 
 
 def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, step: float | None = None,
-                     record_every: int = 1) -> RunResult:
+                     record_every: int = 1, sensing: Any = None) -> RunResult:
     """One run of ``spec`` with its laws sampled from Python (any law, kernel or not).
 
     Parameters
@@ -41,6 +42,9 @@ def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, ste
         Largest integration step [s].
     record_every : int
         Keep every R-th control period in the result.
+    sensing : drill_controller.sensing.SensingChain, optional
+        What the laws are given: by default the true state; with a chain, its estimate from the
+        surface sensors and the telemetry (the chain keeps the estimates beside the truth).
 
     Returns
     -------
@@ -65,6 +69,8 @@ def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, ste
         if slot is None:
             return np.array([held[0]])
         m = Measurement(k * control_period, x[0, :nb].copy(), x[0, nb:2 * nb].copy(), float(loop.applied[0]))
+        if sensing is not None:
+            m = sensing.measurement(k, m)
         cmd, _ = supervisor.step(names[slot], m)
         if k <= n_periods:
             active[k] = names[slot]
