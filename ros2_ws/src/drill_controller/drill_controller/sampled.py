@@ -55,6 +55,8 @@ def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, ste
     names = [law.name for law in spec.laws]
     supervisor = Supervisor(dict(zip(names, spec.laws)))
     starts = sorted((period_index(t, control_period), slot) for t, slot in spec.activations)
+    if step is not None:
+        step = min(step, control_period)  # as run_batch and simulate take it
     # the cycle's own law slot holds nothing: the torque comes from Python every period
     loop = ClosedLoop([dataclasses.replace(spec, laws=[ConstantTorque(torque=0.0)], activations=())],
                       control_period, step)

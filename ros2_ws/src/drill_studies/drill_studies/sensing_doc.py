@@ -1,0 +1,140 @@
+"""docs/sensing.md from the rows of the sensing study (:mod:`drill_studies.sensing_study`)."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from drill_plant.plotting import plt, save
+from drill_tools.provenance import git_revision, machine
+
+from .sensing_study import CASES, LAWS
+
+NAMES = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "soft_torque": "SoftTorque", "stiff_pi": "stiff PI",
+         "z_torque": "Z-Torque"}
+
+
+def _nominal(rows, law, case):
+    return next((r for r in rows if r["law"] == law and r["case"] == case and r["bounds"] == 0.0
+                 and not r["sensors"]), None)
+
+
+def _cell(r) -> str:
+    if r is None:
+        return "-"
+    return f"yes, {r['settling_time']:.0f} s" if r["settled"] else f"**no**, SSI {r['ssi_last_window']:.2f}"
+
+
+def figure(out: Path, rows) -> str:
+    shown = [c for c in ("surface", "mud-pulse 3 bit/s", "wired pipe")]
+    fig, axes = plt.subplots(len(shown), 1, figsize=(8, 7), sharex=True)
+    for ax, case in zip(axes, shown):
+        r = _nominal(rows, "smc3", case)
+        tr = r["trace"]
+        ax.plot(tr["time"], tr["bit_speed"], color="black", lw=0.8, label="bit speed (truth)")
+        ax.plot(tr["time"], tr["estimate"], color="tab:red", lw=0.8, label="estimate")
+        ax.set(ylabel="[rad/s]", title=f"SMC-III on the {case} estimate")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    save(fig, out / "sensing" / "sensing_estimates.png")
+    return "sensing/sensing_estimates.png"
+
+
+def write_doc(out: Path, rows: list[dict[str, Any]], wall: float, command: str) -> Path:
+    labels = [c[0] for c in CASES]
+    fig = figure(out, rows)
+    lines = ["# Sensing: the controllers on what a rig can measure", "",
+             "The paper assumes every state it needs is measured and names an observer as the practical need "
+             "(Section 3, after Eq. 12). This page runs the controllers on what a rig knows: the surface sensors "
+             "(top-drive angle, speed, drive torque at the control rate; `drill_plant/sensors.py`), downhole "
+             "telemetry (`drill_plant/telemetry.py`) and an observer (`drill_controller/observer.py`: a Kalman "
+             "filter on the string the controller may know, the nominal string with the Table-2 estimates, the "
+             "bit torque as a random-walk unknown input, delayed frames applied at their sample by filtering "
+             "again from there). The table is given to the law as read, every other body as estimated "
+             "(`drill_controller/sensing.py`). Fig. 9's timeline throughout: constant 3,300 N m (stick-slip), "
+             "the law switched on at 33 s, 3 rad/s, 30 kN, 200 s, offline through the Python-sampled loop.", "",
+             "Defaults (FIELD.md ranges): surface speed noise 0.005 rad/s, a 4,096-count encoder, drive torque "
+             "noise 50 N m in 10 N m steps; mud-pulse frames of 100 bits, 10 of them the bit speed over 0-25 rad/s "
+             "(0.024 rad/s), sampled when the frame starts, 3,000 m at 1,300 m/s and 0.2 s decoding: the value "
+             "is 2.5 s plus one frame time old when it arrives, and refreshed every frame time (100, 33 and 8 s "
+             "at 1, 3, 12 bit/s); wired pipe 57,600 bit/s, 64-bit frames, 10 ms, one frame per control period.", "",
+             "## 1. The estimate against the truth (SMC-III runs)", "",
+             "| sensing | bit-speed RMS error in stick-slip (10-33 s) [rad/s] | in steady drilling (last 20 s) | "
+             "converged (end of the last 2 s with RMS error > 0.1 rad/s) [s] | frames |", "|---|---|---|---|---|"]
+    for label in labels[1:]:
+        r = _nominal(rows, "smc3", label)
+        lines.append(f"| {label} | {r['rms_stick_slip']:.3f} | {r['rms_steady']:.4f} | {r['converged_at']:.1f} | "
+                     f"{r['frames']} |")
+    lines += ["", f"![estimate against truth]({fig})", "",
+              "## 2. Who settles on what (nominal string)", "",
+              "| law | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
+    for law in LAWS:
+        lines.append(f"| {NAMES[law]} | " + " | ".join(_cell(_nominal(rows, law, c)) for c in labels) + " |")
+    lines += ["", "Settled: bit and table within 0.01 and 0.05 rad/s of the target over the last 20 s (settling "
+              "time from switch-on); otherwise the stick-slip index of the last 20 s. SoftTorque, the stiff PI and "
+              "Z-Torque read the table speed and the drive torque only: on every observer case they run on the "
+              "surface readings as read; Z-Torque (1 ms) is run on the truth and the surface only.", "",
+              "## 3. Sensor noise (SMC-III, surface)", "", "| surface sensors | settled |", "|---|---|",
+              f"| defaults | {_cell(_nominal(rows, 'smc3', 'surface'))} |"]
+    for r in rows:
+        if r["law"] == "smc3" and r["sensors"]:
+            lines.append(f"| {', '.join(f'{k} {v:g}' for k, v in r['sensors'].items())} | {_cell(r)} |")
+    lines += ["", "## 4. Monte Carlo (1x and 2x the Table-2 bounds, bit friction +-10 %)", "",
+              "| law | sensing | 1x settled | 2x settled |", "|---|---|---|---|"]
+    for law in ("smc3", "soft_torque"):
+        for label in ("truth", "surface", "wired pipe"):
+            cells = []
+            for b in (1.0, 2.0):
+                rs = [r for r in rows if r["law"] == law and r["case"] == label and r["bounds"] == b]
+                cells.append(f"{sum(r['settled'] for r in rs)}/{len(rs)}")
+            lines.append(f"| {NAMES[law]} | {label} | {cells[0]} | {cells[1]} |")
+    lines += ["", "## Findings", ""] + findings(rows) + ["", "## Not built yet (issue 25)", "",
+              "The chain runs offline only: no surface-sensor topic from the plant, no telemetry or observer node, "
+              "no `sensing` input parameter of the controller nodes, no atlas axis `sensing` (and the observer "
+              "runs in Python, far from the 5,000 simulated s per wall s the atlas asks), no shipped "
+              "`fig9_smc3_mud_pulse` scenarios, no bag streams or report view, no fault bit for a diverged "
+              "observer. The telemetry's latency axis and a friction-aware observer are next.", ""]
+    m = machine()
+    lines += [f"Made by `{command}` in {wall:.0f} s on {m['cpu']} ({m['cores']} cores), revision "
+              f"{git_revision()[:12]}.", ""]
+    path = out / "sensing.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def findings(rows) -> list[str]:
+    out = []
+    s = {c[0]: _nominal(rows, "smc3", c[0]) for c in CASES}
+    surf, mud, wired = s["surface"], s["mud-pulse 3 bit/s"], s["wired pipe"]
+    if surf["rms_steady"] < 0.1 and surf["rms_stick_slip"] > 0.3:
+        out.append(f"- **From the surface alone the bit is found in steady drilling, not in stick-slip.** The "
+                   f"observer's bit-speed error is {surf['rms_steady']:.3f} rad/s RMS once drilling is steady, "
+                   f"{surf['rms_stick_slip']:.2f} rad/s in the stick-slip before switch-on: the bit's torque jumps "
+                   f"at every stick and slip, and what reaches the table of them has passed the string's low-pass "
+                   f"chain; a random-walk bit torque cannot follow them.")
+    else:
+        out.append(f"- From the surface alone: bit-speed RMS error {surf['rms_steady']:.3f} rad/s in steady "
+                   f"drilling, {surf['rms_stick_slip']:.2f} rad/s in stick-slip.")
+    if abs(mud["rms_stick_slip"] - surf["rms_stick_slip"]) < 0.05 * surf["rms_stick_slip"]:
+        out.append(f"- **Mud pulse adds next to nothing to control.** A bit-speed value arrives "
+                   f"{2.5 + 100 / 3:.0f} s after its sample at 3 bit/s, longer than a stick-slip period (about "
+                   f"4-5 s) and than the switch-on transient; the estimate with mud pulse is the surface estimate "
+                   f"(RMS in stick-slip {mud['rms_stick_slip']:.2f} against {surf['rms_stick_slip']:.2f} rad/s).")
+    else:
+        out.append(f"- Mud pulse at 3 bit/s: RMS in stick-slip {mud['rms_stick_slip']:.2f} rad/s against "
+                   f"{surf['rms_stick_slip']:.2f} from the surface alone.")
+    out.append(f"- Wired pipe, a frame every control period 10 ms late: RMS error {wired['rms_stick_slip']:.3f} "
+               f"rad/s in stick-slip, {wired['rms_steady']:.4f} steady.")
+    from .atlas import wilson
+    for b in (1.0, 2.0):
+        parts = []
+        for label in ("truth", "surface"):
+            rs = [r for r in rows if r["law"] == "smc3" and r["case"] == label and r["bounds"] == b]
+            k = sum(r["settled"] for r in rs)
+            lo, hi = wilson(k, len(rs))
+            parts.append(f"{k}/{len(rs)} on the {label} ({100 * lo:.0f}-{100 * hi:.0f} %)")
+        out.append(f"- Monte Carlo {b:g}x, SMC-III: settled " + ", ".join(parts) + "; with this few strings "
+                   "the intervals say how much a difference means.")
+    for law in ("smc1", "smc2", "smc3"):
+        t, f = _nominal(rows, law, "truth"), _nominal(rows, law, "surface")
+        out.append(f"- **{NAMES[law]}**: on the truth {_cell(t)}; on the surface estimate {_cell(f)}.")
+    return out
