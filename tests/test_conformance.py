@@ -40,6 +40,7 @@ def test_the_contract_example_conforms(tmp_path):
     check_controller(tmp_path, "my_pi")
 
 
+@pytest.mark.slow
 def test_a_controller_that_carries_state_across_runs_fails_new_run_only(tmp_path):
     check_controller(tmp_path, "broken_pi", "carry", clause="new_run")
 

@@ -1,7 +1,10 @@
 """The sensing study's runs: the law on the chain's estimate, scored as the atlas scores."""
+import pytest
+
 from drill_studies.sensing_study import CASES, jobs, run_case
 
 
+@pytest.mark.slow
 def test_smc3_on_wired_pipe_estimates_is_scored_with_its_estimate_error():
     r = run_case("smc3", [c[0] for c in CASES].index("wired pipe"), keep=True)
     assert r["case"] == "wired pipe" and r["frames"] > 19_000  # one frame per control period
