@@ -12,8 +12,9 @@ SET = load_set()
 
 
 def test_the_set_is_versioned_and_every_item_is_a_valid_spec_for_every_reference():
-    assert SET.version == 1 and set(SET.references) == {"smc3", "soft_torque", "z_torque", "stiff_pi"}
-    assert list(SET.items) == ["fig9", "fig11", "wob_steps", "delay", "saturation", "mc_1x", "mc_2x"]
+    assert SET.version == 2 and set(SET.references) == {"smc3", "soft_torque", "z_torque", "stiff_pi"}
+    assert list(SET.items) == ["fig9", "fig11", "wob_steps", "delay", "saturation", "fig9_surface",
+                               "fig9_mud_pulse", "mc_1x", "mc_2x"]
     for name, item in SET.items.items():
         spec = item_spec(name, item, {"cut": {"law": "smc1"}, **SET.references})
         assert spec.control_period("z_torque") == 0.001 and spec.control_period("cut") == 0.01
@@ -40,6 +41,16 @@ def test_an_external_run_is_the_item_cell_and_draw_with_the_node_under_test():
     assert external_runs(item_spec("fig11", SET.items["fig11"], SET.references), "my_pi", 3.0) == []
 
 
+def test_a_sensing_item_runs_the_law_on_the_estimate_not_the_truth():
+    from drill_studies.scorecard import run_offline
+    spec = item_spec("fig9_surface", SET.items["fig9_surface"], {"smc3": {"law": "smc3"}})
+    (row, rec), = run_offline(spec, SET.items["fig9_surface"]["sensing"])
+    (truth_row, truth), = run_offline(item_spec("fig9", SET.items["fig9"], {"smc3": {"law": "smc3"}}))
+    assert len(rec.time) == len(truth.time) == 20001
+    assert row["settled"] and row["settling_time"] != truth_row["settling_time"]  # 92 s against 87 s
+    assert not (rec.commanded_torque[3400:] == truth.commanded_torque[3400:]).all()
+
+
 def test_summaries_count_settled_runs_and_take_medians_of_the_settled():
     rows = [{"settled": True, "settling_time": 80.0, "ssi_last_window": 0.0, "torque_total_variation_per_s": 1.0,
              "torque_peak_to_peak": 2.0},
@@ -56,9 +67,9 @@ def test_a_plugin_law_gets_a_page_beside_the_references(tmp_path):
     assert all(s["runs"] == 1 for s in page["items"]["fig9"].values())
     # SMC-III on Fig. 9 settles (docs/paper_reproduction.md); the stiff PI does not (docs/robustness.md)
     assert page["items"]["fig9"]["smc3"]["settled"] == 1 and page["items"]["fig9"]["stiff_pi"]["settled"] == 0
-    assert json.loads((tmp_path / "scorecard.json").read_text())["set_version"] == 1
+    assert json.loads((tmp_path / "scorecard.json").read_text())["set_version"] == 2
     md = (tmp_path / "scorecard.md").read_text()
-    assert "| **damped_pi (under test)** |" in md and "Set version **1**" in md
+    assert "| **damped_pi (under test)** |" in md and "Set version **2**" in md
     assert (tmp_path / "scorecard_bit_speed.png").stat().st_size > 10_000
     assert math.isfinite(page["items"]["saturation"]["damped_pi"]["torque_peak_to_peak"])
     assert page["items"]["saturation"]["damped_pi"]["torque_peak_to_peak"] <= 10_000.0

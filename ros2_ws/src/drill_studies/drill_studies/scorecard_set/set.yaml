@@ -1,5 +1,5 @@
 # The scorecard's benchmark set. Changing anything here that changes a score changes `version`.
-version: 1
+version: 2
 description: "Paper Figs. 9 and 11, a WOB step series, actuator dead time, torque saturation, and the
   1x and 2x Monte Carlo at the paper's operating points; Fig. 9's timeline (constant 3,300 N m, the
   controller under test switched on at 33 s) throughout."
@@ -30,6 +30,16 @@ items:
     what: "Fig. 9 with the drive limited to 5,000 N m"
     base: fig9_smc3
     grid: {target_speed: [3.0], max_torque: [5000.0]}
+  fig9_surface:
+    what: "Fig. 9 on what the surface gives: the top-drive sensors and the observer (docs/sensing.md)"
+    base: fig9_smc3
+    grid: {target_speed: [3.0]}
+    sensing: {mode: surface}
+  fig9_mud_pulse:
+    what: "Fig. 9 on the surface sensors, the observer and mud-pulse telemetry at 3 bit/s"
+    base: fig9_smc3
+    grid: {target_speed: [3.0]}
+    sensing: {mode: mud_pulse, bit_rate: 3.0}
   mc_1x:
     what: "Monte Carlo, J_t, k_p, c_p, c_rt within 1x the Table-2 bounds, bit friction +-10 %, 3 and 4 rad/s x 30 and 40 kN"
     base: fig9_smc3
