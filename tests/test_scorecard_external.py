@@ -12,8 +12,9 @@ from graph import Graph
 def test_the_contract_example_gets_a_scorecard_through_the_graph(tmp_path):
     with Graph(tmp_path) as g:
         ctl = g.start("my_pi", "drill_example_controller", "my_pi")
-        card = g.start("scorecard", "drill_studies", "scorecard", "my_pi", "--external", "--items", "fig9,fig11,fig9_surface",
-                       "--out", str(tmp_path / "card"), "--bags", str(tmp_path / "bags"))
+        card = g.start("scorecard", "drill_studies", "scorecard", "my_pi", "--external",
+                       "--items", "fig9,fig11,fig9_surface", "--out", str(tmp_path / "card"),
+                       "--bags", str(tmp_path / "bags"))
         assert card.wait(600) == 0, g.log("scorecard")[-2000:]
         assert ctl.poll() is None, "the example controller died"
     page = json.loads((tmp_path / "card" / "scorecard.json").read_text())

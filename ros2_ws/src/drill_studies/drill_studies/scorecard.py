@@ -11,7 +11,7 @@ period, stiff PI) on the same strings, and scored with the atlas's row metrics
   run offline, through the atlas's batches (a plugin law through the Python-sampled path).
 * ``NAME --external``: a running node of that name (any language, any host of the domain), through
   the graph: each run a lockstep scenario with the node as its controller under test, recorded to
-  a bag (``bags/scorecard_NAME/``); the references run offline on the same strings (their graph
+  a bag (``bags/scorecard_NAME_<time>/``); the references run offline on the same strings (their graph
   runs equal their offline runs: docs/paper_reproduction.md). The contract has no set-point
   channel: only the cells at the node's ``--target-speed`` are run, and the Monte Carlo takes
   ``external_samples`` per cell.
@@ -181,6 +181,11 @@ def score(name: str, external: bool = False, out: Path | None = None, items: lis
         why = PLUGIN_ERRORS.get(name, f"known: {sorted(LAWS)}")
         raise ScorecardError(f"unknown control law {name!r} ({why}); a node of yours: --external")
     out = out or Path("scorecards") / name
+    if external:
+        if bags is None:  # a fresh folder per scorecard, as the scenario runner makes one per run
+            bags = Path("bags") / f"scorecard_{name}_{time.strftime('%Y%m%d_%H%M%S')}"
+        elif bags.exists() and any(bags.iterdir()):
+            raise ScorecardError(f"--bags {bags} exists and is not empty: the runs' bags would collide")
     out.mkdir(parents=True, exist_ok=True)
     refs = {k: v for k, v in ss.references.items() if k != name}
     controllers = refs if external else {name: {"law": name}, **refs}
@@ -203,7 +208,7 @@ def score(name: str, external: bool = False, out: Path | None = None, items: lis
                                       f"{target:g} rad/s (the contract has no set-point channel)")
                 continue
             done = [(r, res) for r, res in done if {k: r[k] for k in spec.grid_keys} in cells]
-            done += run_external(spec, name, target, bags or Path("bags") / f"scorecard_{name}", wait)
+            done += run_external(spec, name, target, bags, wait)
         by: dict[str, list] = {}
         for row, res in done:
             by.setdefault(row["controller"], []).append((row, res))
@@ -230,8 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--target-speed", type=float, default=3.0,
                     help="--external: the node's target speed [rad/s]; only the set's cells at it are run")
     ap.add_argument("--external-wait", type=float, default=60.0, help="--external: wait for the node [s]")
-    ap.add_argument("--bags", type=Path, default=None, help="--external: folder of the bags (default "
-                                                             "bags/scorecard_NAME)")
+    ap.add_argument("--bags", type=Path, default=None, help="--external: folder of the bags, new or empty "
+                                                             "(default bags/scorecard_NAME_<time>)")
     args = ap.parse_args(argv)
     from drill_bringup.scenario_runner import RunFailed
     try:

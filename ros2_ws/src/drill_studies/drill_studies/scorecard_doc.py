@@ -62,7 +62,7 @@ def write_page(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any
     from .scorecard import SCORES
     cut = page["controller_under_test"]
     files = figures(out, page, records)
-    mode = (f"a running node, through the graph (lockstep runs, recorded to `bags/scorecard_{cut}/`), at its "
+    mode = (f"a running node, through the graph (lockstep runs, recorded to `bags/scorecard_{cut}_<time>/`), at its "
             f"target {page['target_speed']:g} rad/s: only the cells at that speed are run, the Monte Carlo "
             f"with {page['external_samples']} samples per cell; the references offline on the same strings"
             if page["mode"] == "external" else "a control law, offline (the atlas's batches)")

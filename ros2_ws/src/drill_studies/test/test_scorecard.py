@@ -79,7 +79,11 @@ def test_a_plugin_law_gets_a_page_beside_the_references(tmp_path):
     (("no_such_law",), "unknown control law 'no_such_law'"),
     (("smc3", False, None, ["fig99"]), "unknown item(s) ['fig99']"),
     (("1bad", True), "the node name must be a node name"),
+    (("my_pi", True, None, None, 3.0, 60.0, None, "__bags__"), "exists and is not empty"),
 ])
 def test_what_cannot_be_scored_is_refused_in_one_line(tmp_path, args, message):
+    if args[-1] == "__bags__":
+        (tmp_path / "bags" / "old_run").mkdir(parents=True)
+        args = (*args[:-1], tmp_path / "bags")
     with pytest.raises(ScorecardError, match=re.escape(message)):
         score(*args)
