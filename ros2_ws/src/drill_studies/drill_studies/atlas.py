@@ -114,10 +114,23 @@ def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[Run
     base = spec.base
     period = float(runs[0]["control_period"])  # a chunk holds one period (chunks_of)
     every = max(1, round(base.control_period / period))  # rows at the base period
+    if any(r.get("sensing", "truth") != "truth" for r in runs):  # the law on estimates: run by run
+        return [(run_sampled_spec(b[0], base.duration, period, base.step, every,
+                                  sensing=_sensing_chain(spec, r, period)), b[1], b[2]) for r, b in zip(runs, built)]
     if any(needs_sampling(b[0]) for b in built):  # a plugin law: sampled from Python, run by run
         return [(run_sampled_spec(b[0], base.duration, period, base.step, every), b[1], b[2]) for b in built]
     batch = run_batch([b[0] for b in built], base.duration, period, base.step, record_every=every)
     return [(batch.run(i), b[1], b[2]) for i, b in enumerate(built)]
+
+
+def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):
+    """The sensing chain of a run with a ``sensing`` cell (None for the truth): on the cell's nominal
+    string, the one the controller may know, not the run's drawn true string."""
+    mode = run.get("sensing", "truth")
+    if mode == "truth":
+        return None
+    from drill_controller.sensing import Sensing, SensingChain
+    return SensingChain(Sensing.of(mode), spec.plant_parameters({k: run[k] for k in spec.grid_keys}), period)
 
 
 def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunResult]:

@@ -13,6 +13,8 @@ A spec (YAML)::
       target_speed: [2.0, 4.0]   # every controller's target
       actuator_delay: [0.0, 0.2] # also max_torque, any plant parameter, any controller parameter
       estimate_error: [-0.3, 0.0, 0.3]  # model inputs derived from each cell's string, this much off
+      sensing: [truth, surface]  # what the law is given (drill_controller.sensing; docs/sensing.md):
+                                 # any but truth runs run by run through the sampled loop
     uncertainty:                 # optional Monte Carlo over the true plant, crossed with the grid
       samples: 100
       seed: 1
@@ -281,6 +283,11 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
             grid[key] = _number_list(where, values, 0.0)
         elif key == "max_torque":
             grid[key] = _number_list(where, values, 0.0)
+        elif key == "sensing":
+            from drill_controller.sensing import MODES
+            if not isinstance(values, list) or not values or any(v not in MODES for v in values):
+                raise AtlasSpecError(f"{where} must list sensing modes of {list(MODES)}, got {values!r}")
+            grid[key] = list(values)
         elif key == "estimate_error":
             grid[key] = _number_list(where, values, -0.99)
         elif key == "target_speed" or key in law_keys:

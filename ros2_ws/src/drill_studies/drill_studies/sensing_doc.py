@@ -39,7 +39,7 @@ def figure(out: Path, rows) -> str:
     return "sensing/sensing_estimates.png"
 
 
-def write_doc(out: Path, rows: list[dict[str, Any]], wall: float, command: str) -> Path:
+def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, float], wall: float, command: str) -> Path:
     labels = [c[0] for c in CASES]
     fig = figure(out, rows)
     lines = ["# Sensing: the controllers on what a rig can measure", "",
@@ -87,12 +87,21 @@ def write_doc(out: Path, rows: list[dict[str, Any]], wall: float, command: str) 
                 rs = [r for r in rows if r["law"] == law and r["case"] == label and r["bounds"] == b]
                 cells.append(f"{sum(r['settled'] for r in rs)}/{len(rs)}")
             lines.append(f"| {NAMES[law]} | {label} | {cells[0]} | {cells[1]} |")
-    lines += ["", "## Findings", ""] + findings(rows) + ["", "## Not built yet (issue 25)", "",
-              "The chain runs offline only: no surface-sensor topic from the plant, no telemetry or observer node, "
-              "no `sensing` input parameter of the controller nodes, no atlas axis `sensing` (and the observer "
-              "runs in Python, far from the 5,000 simulated s per wall s the atlas asks), no shipped "
-              "`fig9_smc3_mud_pulse` scenarios, no bag streams or report view, no fault bit for a diverged "
-              "observer. The telemetry's latency axis and a friction-aware observer are next.", ""]
+    lines += ["", "## 5. In the atlas", "",
+              "An atlas grid takes `sensing: [truth, surface, mud_pulse, wired_pipe]` (CSV column `sensing`, "
+              "defaults of each mode); a run on estimates is run by run through the sampled loop with the "
+              "chain on the cell's nominal string. Speed, SMC-III on Fig. 9 through the atlas's chunk function, "
+              "one core, measured in this run:", "",
+              "| loop | simulated s per wall s |", "|---|---|",
+              f"| full state, compiled batch of 20 strings | {speed['full_state']:,.0f} |",
+              f"| surface estimate, observer in Python | {speed['observer']:,.0f} |", "",
+              f"The observer costs a factor {speed['full_state'] / speed['observer']:,.0f}: the atlas with it is "
+              f"far from the 5,000 simulated s per wall s the issue asks; a compiled filter is the next step.",
+              "", "## Findings", ""] + findings(rows) + ["", "## Not built yet (issue 25)", "",
+              "The chain runs offline (scenario items of the scorecard, this study, the atlas): no surface-sensor "
+              "topic from the plant, no telemetry or observer node, no `sensing` input parameter of the controller "
+              "nodes, no shipped `fig9_smc3_mud_pulse` scenarios, no bag streams or report view, no fault bit for a "
+              "diverged observer. The telemetry's latency axis and a friction-aware observer are next.", ""]
     m = machine()
     lines += [f"Made by `{command}` in {wall:.0f} s on {m['cpu']} ({m['cores']} cores), revision "
               f"{git_revision()[:12]}.", ""]

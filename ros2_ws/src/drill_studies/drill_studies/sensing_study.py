@@ -109,6 +109,24 @@ def run_study(samples: int, workers: int) -> list[dict[str, Any]]:
         return list(pool.map(_run, todo))
 
 
+def atlas_speed(batch: int = 20) -> dict[str, float]:
+    """Simulated seconds per wall second on one core, through the atlas's chunk function: SMC-III
+    on the full state (the compiled batch of ``batch`` Monte Carlo strings) and on the surface
+    estimate (run by run, the observer in Python)."""
+    from .atlas import run_chunk
+    from .atlas_spec import parse_spec
+    out = {}
+    for name, grid, unc in (("full_state", {"target_speed": [3.0]}, {"samples": batch, **UNCERTAINTY}),
+                            ("observer", {"target_speed": [3.0], "sensing": ["surface"]}, {})):
+        spec = parse_spec({"name": name, "base": "fig9_smc3", "controllers": {"smc3": {"law": "smc3"}},
+                           "grid": grid, **({"uncertainty": unc} if unc else {})}, "sensing speed")
+        runs = spec.runs()
+        start = time.perf_counter()
+        run_chunk(spec, runs)
+        out[name] = len(runs) * spec.base.duration / (time.perf_counter() - start)
+    return out
+
+
 @interruptible("sensing", "nothing is written")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="sensing", description=__doc__.splitlines()[0])
@@ -121,8 +139,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     start = time.monotonic()
     rows = run_study(args.samples, args.workers)
+    speed = atlas_speed()
     from .sensing_doc import write_doc
-    print(write_doc(args.out, rows, time.monotonic() - start,
+    print(write_doc(args.out, rows, speed, time.monotonic() - start,
                     f"ros2 run drill_studies sensing --out {args.out} --samples {args.samples}"))
     (args.out / "sensing").mkdir(parents=True, exist_ok=True)
     (args.out / "sensing" / "sensing.json").write_text(json.dumps(

@@ -19,3 +19,18 @@ def test_the_truth_case_has_no_estimate_error_and_the_plan_covers_every_law_and_
     assert {(j["law"], j["case"]) for j in plan if "samples" not in j and "sensors" not in j} >= {
         (law, c) for law in ("smc1", "smc2", "smc3", "soft_torque", "stiff_pi") for c in range(len(CASES))}
     assert sum(1 for j in plan if j.get("samples")) == 2 * 3 * 2 * 2
+
+
+def test_the_atlas_takes_sensing_as_a_grid_axis():
+    from drill_studies.atlas import columns_of, run_chunk
+    from drill_studies.atlas_spec import AtlasSpecError, parse_spec
+    spec = parse_spec({"name": "s", "base": "fig9_smc3", "controllers": {"smc3": {"law": "smc3"}},
+                       "grid": {"sensing": ["truth", "surface"]}})
+    assert "sensing" in columns_of(spec)
+    rows = run_chunk(spec, spec.runs())  # a chunk with a sensing run: run by run, the truth sampled too
+    assert [r["sensing"] for r in rows] == ["truth", "surface"]
+    batched, = run_chunk(spec, spec.runs()[:1])  # the truth alone: the compiled batch
+    assert abs(rows[0]["settling_time"] - batched["settling_time"]) <= 0.0101
+    assert rows[1]["settled"] and abs(rows[1]["settling_time"] - rows[0]["settling_time"]) > 1.0
+    with pytest.raises(AtlasSpecError, match="grid.sensing must list sensing modes"):
+        parse_spec({"name": "s", "base": "fig9_smc3", "controllers": ["smc3"], "grid": {"sensing": ["psychic"]}})
