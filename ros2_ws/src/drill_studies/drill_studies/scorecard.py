@@ -83,32 +83,14 @@ def item_spec(name: str, item: dict[str, Any], controllers: dict[str, dict[str, 
         raise ScorecardError(str(exc)) from None
 
 
-def run_offline(spec, sensing: dict[str, Any] | None = None) -> list[tuple[dict[str, Any], Any]]:
-    """(row, record) of every run of an item, in run order: through the atlas's batches, or with
-    ``sensing`` (``{mode, telemetry changes}``) run by run through the sampled loop and the chain."""
+def run_offline(spec) -> list[tuple[dict[str, Any], Any]]:
+    """(row, record) of every run of an item, through the atlas's chunks (a ``sensing`` cell and a
+    plugin law run by run through the sampled loop), in run order."""
     from .atlas import chunks_of, rows_and_records
-    if sensing:
-        return [_run_sensing(spec, run, sensing) for run in spec.runs()]
     out = []
     for chunk in chunks_of(spec, spec.runs(), 64):
         out += rows_and_records(spec, chunk)
     return sorted(out, key=lambda rr: rr[0]["run_id"])
-
-
-def _run_sensing(spec, run: dict[str, Any], sensing: dict[str, Any]) -> tuple[dict[str, Any], Any]:
-    """One run of an item with its law on the sensing chain's measurement (docs/sensing.md)."""
-    from drill_controller.sampled import run_sampled_spec
-    from drill_controller.sensing import Sensing, SensingChain
-
-    from .atlas import loop_spec_of, run_row
-    ls, target, switch_on = loop_spec_of(spec, run)
-    period = float(run["control_period"])
-    options = {k: v for k, v in sensing.items() if k != "mode"}
-    chain = SensingChain(Sensing.of(sensing["mode"], **options),
-                         spec.plant_parameters({k: run[k] for k in spec.grid_keys}), period)
-    every = max(1, round(spec.base.control_period / period))
-    result = run_sampled_spec(ls, spec.base.duration, period, spec.base.step, every, sensing=chain)
-    return run_row(spec, run, result, target, switch_on), result
 
 
 def external_runs(spec, node: str, target: float) -> list[dict[str, Any]]:
@@ -196,11 +178,11 @@ def score(name: str, external: bool = False, out: Path | None = None, items: lis
     for item_name in items or list(ss.items):
         item = ss.items[item_name]
         spec = item_spec(item_name, item, controllers, ss.external_samples if external else None)
-        if external and item.get("sensing"):
+        if external and "sensing" in item["grid"]:
             skipped[item_name] = ("not run: a node of its own senses for itself (the sensing chain is offline "
                                   "only so far)")
             continue
-        done = run_offline(spec, item.get("sensing"))
+        done = run_offline(spec)
         if external:
             cells = [c for c in spec.cells() if c.get("target_speed", target) == target]
             if not cells:

@@ -44,7 +44,8 @@ def test_an_external_run_is_the_item_cell_and_draw_with_the_node_under_test():
 def test_a_sensing_item_runs_the_law_on_the_estimate_not_the_truth():
     from drill_studies.scorecard import run_offline
     spec = item_spec("fig9_surface", SET.items["fig9_surface"], {"smc3": {"law": "smc3"}})
-    (row, rec), = run_offline(spec, SET.items["fig9_surface"]["sensing"])
+    (row, rec), = run_offline(spec)
+    assert row["sensing"] == "surface"
     (truth_row, truth), = run_offline(item_spec("fig9", SET.items["fig9"], {"smc3": {"law": "smc3"}}))
     assert len(rec.time) == len(truth.time) == 20001
     assert row["settled"] and row["settling_time"] != truth_row["settling_time"]  # 92 s against 87 s

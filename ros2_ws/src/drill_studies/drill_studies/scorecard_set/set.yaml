@@ -33,13 +33,11 @@ items:
   fig9_surface:
     what: "Fig. 9 on what the surface gives: the top-drive sensors and the observer (docs/sensing.md)"
     base: fig9_smc3
-    grid: {target_speed: [3.0]}
-    sensing: {mode: surface}
+    grid: {target_speed: [3.0], sensing: [surface]}
   fig9_mud_pulse:
     what: "Fig. 9 on the surface sensors, the observer and mud-pulse telemetry at 3 bit/s"
     base: fig9_smc3
-    grid: {target_speed: [3.0]}
-    sensing: {mode: mud_pulse, bit_rate: 3.0}
+    grid: {target_speed: [3.0], sensing: [mud_pulse]}
   mc_1x:
     what: "Monte Carlo, J_t, k_p, c_p, c_rt within 1x the Table-2 bounds, bit friction +-10 %, 3 and 4 rad/s x 30 and 40 kN"
     base: fig9_smc3
