@@ -68,10 +68,19 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         listener.wait_for(lambda: len(listener.get("/drill/torque_cmd")) > 5
                           and (st := listener.get("/drill/state")) and st[-1].sequence > 5, 20,
                           "commands from the controller")
+        fallback_line = re.compile(r"no valid command from 'constant' since t = ([\d.]+) s \(it answered state "
+                                   r"(\d+) last\): fallback 'constant' \(1000 N m\) from t = ([\d.]+) s")
+
         def fallbacks():  # (taken at, state answered last, fallback from) of each fallback the plant logged
-            return re.findall(r"no valid command from 'constant' since t = ([\d.]+) s \(it answered state "
-                              r"(\d+) last\): fallback 'constant' \(1000 N m\) from t = ([\d.]+) s", g.log("plant"))
-        before = len(fallbacks())  # a loaded machine can starve the live controller too
+            return fallback_line.findall(g.log("plant"))
+
+        def in_fallback():
+            """The plant's log ends inside a fallback episode: one logged and not ended by "normal operation".
+            A loaded machine can starve the live controller too: an episode may have begun (and may or may
+            not have ended) before the kill; the one the dead controller leaves never ends."""
+            log = g.log("plant")
+            ends = [m.end() for m in fallback_line.finditer(log)]
+            return bool(ends) and ends[-1] > log.rfind("normal operation")
         os.kill(c.pid, signal.SIGKILL)
         c.wait(5)
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_COMMAND_TIMEOUT
@@ -80,7 +89,7 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         # the watchdog fires 3 control periods of simulated time after the plant took the dead
         # controller's last answer. Timed from what the plant logs, not from what the listener saw: a
         # busy listener can be seconds behind the plant, and a starved controller's answers arrive late.
-        listener.wait_for(lambda: len(fallbacks()) > before, 10, "the plant's fallback log")
+        listener.wait_for(in_fallback, 10, "the plant's fallback log")
         t_taken, k_last, t_fallback = (float(v) for v in fallbacks()[-1])
         assert k_last >= max(m.state_sequence for m in listener.get("/drill/torque_cmd")), "an answer was lost"
         # silent once the state after its last answer has been out 0.03 s (+ half a period of tick
