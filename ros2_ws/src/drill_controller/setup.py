@@ -25,6 +25,6 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [f"{law} = drill_controller.controller_node:main_{law}" for law in LAWS]
-        + ["law = drill_controller.controller_node:main_law"],
+        + ["law = drill_controller.controller_node:main_law", "observer = drill_controller.observer_node:main"],
     },
 )

@@ -31,6 +31,7 @@ setup(
             "bifurcation = drill_plant.bifurcation:main",
             "open_loop = drill_plant.open_loop:main",
             "modes = drill_plant.modes:main",
+            "telemetry = drill_plant.telemetry_node:main",
         ],
     },
 )

@@ -16,6 +16,9 @@ A scenario file::
       - {time: 0.0, activate: constant}
       - {time: 33.0, activate: smc3}
       - {time: 150.0, weight_on_bit: 40000.0}
+    sensing: {mode: mud_pulse} # optional: what the laws are given (drill_controller.sensing.Sensing):
+                               # truth (default), surface, mud_pulse, wired_pipe; sensors, telemetry,
+                               # observer: settings of each part
 
 The offline run (:func:`run_offline`) and the ROS runner use the same object,
 so a figure made either way comes from the same definition.
@@ -35,6 +38,7 @@ from drill_controller.base import ConfigError, ControlLaw, Measurement
 from drill_controller.metrics import run_metrics
 from drill_controller.registry import make_law
 from drill_controller.sampled import needs_sampling, run_sampled_spec
+from drill_controller.sensing import Sensing, SensingChain
 from drill_controller.supervisor import Supervisor
 from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
 from drill_plant.names import check_name
@@ -73,6 +77,17 @@ class Scenario:
     extra: dict[str, Any] = field(default_factory=dict)
     #: parameters of the plant node itself (``plant.node``: e.g. ``lockstep_timeout``), not of the string
     plant_node: dict[str, Any] = field(default_factory=dict)
+    #: what the laws are given (``sensing:``; empty: the true state)
+    sensing: dict[str, Any] = field(default_factory=dict)
+
+    def sensing_spec(self) -> Sensing:
+        """The scenario's :class:`~drill_controller.sensing.Sensing` (``truth`` when it names none)."""
+        return Sensing.from_dict(dict(self.sensing))
+
+    def sensing_chain(self) -> SensingChain | None:
+        """A fresh sensing chain of one run (None for the truth)."""
+        spec = self.sensing_spec()
+        return None if spec.mode == "truth" else SensingChain(spec, self.parameters(), self.control_period)
 
     def parameters(self) -> DrillStringParameters:
         return load_parameters(self.preset, **self.plant_overrides)
@@ -151,7 +166,7 @@ class Scenario:
                 "duration": self.duration, "control_period": self.control_period,
                 "controllers": self.controllers,
                 "timeline": [{k: v for k, v in vars(e).items() if v is not None} for e in self.timeline],
-                **self.extra}
+                **({"sensing": self.sensing} if self.sensing else {}), **self.extra}
 
 
 def available_scenarios() -> list[str]:
@@ -212,7 +227,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{source}: expected a mapping")
     known = {"name", "description", "plant", "duration", "control_period", "controllers",
-             "timeline", "paper"}
+             "timeline", "paper", "sensing"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ScenarioError(f"{source}: unknown key(s) {unknown}; known: {sorted(known)}")
@@ -249,6 +264,9 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     timeline.sort(key=lambda e: e.time)
     if not any(e.activate for e in timeline):
         raise ScenarioError(f"{source}: the timeline activates no controller")
+    if not isinstance(data.get("sensing") or {}, Mapping):
+        raise ScenarioError(f"{source}: sensing must be a mapping (mode, sensors, telemetry, observer), "
+                            f"got {data['sensing']!r}")
     control_period = _number(f"{source}: control_period", data.get("control_period", 0.01), 0.0, strict=True)
     step = None
     if "step" in plant:
@@ -270,7 +288,12 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         timeline=timeline, source=source,
         extra={"paper": data["paper"]} if "paper" in data else {},
         plant_node=dict(plant_node),
+        sensing=dict(data.get("sensing") or {}),
     )
+    try:
+        sc.sensing_spec()
+    except ValueError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
     try:
         from drill_plant.runtime import PlantRuntime
         try:
@@ -332,12 +355,14 @@ def loop_spec(sc: Scenario, params: DrillStringParameters | None = None) -> Loop
 def run_offline(sc: Scenario) -> ScenarioRun:
     """Run a scenario with the offline engine (the compiled closed loop, a batch of one).
 
-    A law without a compiled kernel (a plugin law) is sampled from Python through the same
-    cycle (:func:`drill_controller.sampled.run_sampled_spec`).
+    A law without a compiled kernel (a plugin law), or a scenario whose laws run on a sensing
+    chain (``sensing:``), is sampled from Python through the same cycle
+    (:func:`drill_controller.sampled.run_sampled_spec`).
     """
     spec = loop_spec(sc)
-    if needs_sampling(spec):
-        return ScenarioRun(sc, run_sampled_spec(spec, sc.duration, sc.control_period, sc.step))
+    chain = sc.sensing_chain()
+    if needs_sampling(spec) or chain is not None:
+        return ScenarioRun(sc, run_sampled_spec(spec, sc.duration, sc.control_period, sc.step, sensing=chain))
     result = run_batch([spec], sc.duration, sc.control_period, sc.step).run(0)
     return ScenarioRun(sc, result)
 

@@ -27,6 +27,7 @@ from drill_msgs.msg import RecorderStatus, RunStatus
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 from drill_plant.plant_config import PARAMETERS as PLANT_PARAMETERS
 from drill_plant.qos import LATCHED_QOS
+from drill_plant.sensing_parameters import sensing_arguments
 from std_srvs.srv import Trigger
 
 from . import processes
@@ -62,10 +63,11 @@ def controller_args(name: str, spec: dict, model_from: str | Path | None = None)
     return args
 
 
-def controller_command(name: str, spec: dict, model_from: str | Path | None = None) -> tuple[str, list[str]]:
+def controller_command(name: str, spec: dict, model_from: str | Path | None = None,
+                       source: str = "state") -> tuple[str, list[str]]:
     """(drill_controller executable, its arguments) for a controller of a scenario: a built-in law
-    has an executable of its own, a plugin law runs as ``law NAME``."""
-    args = controller_args(name, spec, model_from)
+    has an executable of its own, a plugin law runs as ``law NAME``; ``source`` is its ``input``."""
+    args = controller_args(name, spec, model_from) + ([] if source == "state" else ["-p", f"input:={source}"])
     return (spec["law"], args) if spec["law"] in BUILTIN_LAWS else ("law", [spec["law"], *args])
 
 
@@ -88,6 +90,39 @@ def plant_args(sc: Scenario, mode: str, extra: dict | None = None, preset_file: 
         declared = PLANT_PARAMETERS[k].default
         args += ["-p", f"{k}:={_ros_value(v, keep_int=isinstance(declared, int) and not isinstance(declared, bool))}"]
     return args
+
+
+def _typed_args(values: dict, declared: dict) -> list[str]:
+    """``-p name:=value`` for each of ``values``, typed as ``declared`` (name -> Param) declares it."""
+    args = []
+    for k, v in values.items():
+        d = declared[k].default
+        args += ["-p", f"{k}:={_ros_value(v, keep_int=isinstance(d, int) and not isinstance(d, bool))}"]
+    return args
+
+
+def sensing_nodes(sc: Scenario, preset_file: Path) -> list[tuple[str, str, list[str], str]]:
+    """The (package, executable, arguments, log tag) of the telemetry and observer nodes of a
+    scenario's ``sensing`` (none for the truth), and the plant parameters they need."""
+    from drill_controller.observer_node import PARAMETERS as OBSERVER_PARAMETERS
+    spec = sc.sensing_spec()
+    if spec.mode == "truth":
+        return []
+    link = None if spec.mode == "surface" else spec.mode
+    tel = sensing_arguments(telemetry=sc.sensing.get("telemetry") if link else None, mode=link)
+    sensors = sensing_arguments(sensors=sc.sensing.get("sensors"))
+    observer = {f"observer.{k}": v for k, v in (sc.sensing.get("observer") or {}).items()}
+    unknown = sorted(set(observer) - set(OBSERVER_PARAMETERS))
+    if unknown:
+        raise ScenarioError(f"sensing.observer: the observer node has no parameter(s) {unknown}")
+    nodes = []
+    if link:
+        nodes.append(("drill_plant", "telemetry", ["--ros-args", *_typed_args(tel, OBSERVER_PARAMETERS)],
+                      "telemetry"))
+    nodes.append(("drill_controller", "observer",
+                  ["--ros-args", "-p", f"model_from:={preset_file}", "-p", f"control_period:={sc.control_period!r}",
+                   *_typed_args({**sensors, **tel, **observer}, OBSERVER_PARAMETERS)], "observer"))
+    return nodes
 
 
 class RunFailed(RuntimeError):
@@ -219,10 +254,18 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                               "-p", f"every_state_answered:={'true' if mode == 'lockstep' else 'false'}"],
                              "recorder")
             expected.append("drill_recorder")
+        chain = sensing_nodes(sc, preset_file)
+        for pkg, exe, args, tag in chain:
+            start(pkg, exe, args, tag)
+            expected.append(f"drill_{tag}")
+        if chain:  # the plant reads with the observer's sensors, and waits for the chain's readers
+            extra.update(sensing_arguments(sensors=sc.sensing.get("sensors")))
+            extra["wait_for_readers"] = ",".join(f"drill_{tag}" for *_, tag in chain)
         for name, spec in sc.controllers.items():
             if sc.is_external(name):  # the user's node: waited for by name below, never started here
                 continue
-            start("drill_controller", *controller_command(name, spec, preset_file), name)
+            start("drill_controller", *controller_command(name, spec, preset_file,
+                                                          "estimate" if chain else "state"), name)
             expected.append(name)
         for module, args in companions:
             log = open(log_dir / f"{module.rsplit('.', 1)[-1]}_{len(logs)}.log", "w")

@@ -103,6 +103,10 @@ class Command:
                 "switching": self.switching}
 
 
+#: what a measurement holds: x1, x2 = phi_t - phi_1, x3, the bit speed, the table angle, the drive torque
+MEASURED = ("table_speed", "table_twist", "pipe_speed", "bit_speed", "table_angle", "drive_torque")
+
+
 class ConfigError(ValueError):
     """Invalid controller configuration; the message names the parameter."""
 
@@ -170,6 +174,12 @@ class ControlLaw:
     KERNEL: ClassVar[int | None] = None
     #: the control period the law is designed for [s] (None: any); an atlas runs it there
     DESIGN_PERIOD: ClassVar[float | None] = None
+    #: the measurements it uses, of :data:`MEASURED`; a node refuses an input that lacks one
+    READS: ClassVar[tuple[str, ...]] = ("table_speed", "table_twist", "pipe_speed", "bit_speed")
+
+    def reads(self) -> tuple[str, ...]:
+        """What this law, as configured, reads of its measurement (docs/controllers.md, "Inputs")."""
+        return self.READS
 
     def __post_init__(self) -> None:
         self._last_time: float | None = None

@@ -14,6 +14,7 @@ class ConstantTorque(ControlLaw):
     name: str = "constant"
     torque: float = 3300.0
     KERNEL = 0
+    READS = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -1,6 +1,7 @@
 """Controller nodes: ``ros2 run drill_controller smc1 | smc2 | smc3 | baseline | constant | ...``.
 
-Each node wraps one control law. It subscribes to ``/drill/state`` and, while
+Each node wraps one control law. It subscribes to ``/drill/state`` (``input``: or the observer's
+``/drill/state_estimate``, or the top drive's ``/drill/surface``) and, while
 the plant names it as the active controller, answers every state with a
 ``/drill/torque_cmd``. When it becomes active it resets its law from that
 measurement (bumpless: its integrals start at switch-on). Gains are ROS
@@ -17,7 +18,7 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
+from drill_msgs.msg import DrillState, RunStatus, SurfaceMeasurement, TorqueCommand
 from drill_plant.node_main import ConfigurationError, LogThrottle, Param, check_name, declare_parameters, run_node
 from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
 from drill_plant.timebase import from_stamp
@@ -29,6 +30,31 @@ from .supervisor import Supervisor
 
 #: wall time a controller listens to the graph before it answers: a second node of its name is refused
 DISCOVERY_TIME = 0.5
+#: ``input`` -> (topic, message type): the true state, the observer's estimate, the top drive's sensors
+INPUTS = {"state": ("/drill/state", DrillState), "estimate": ("/drill/state_estimate", DrillState),
+          "surface": ("/drill/surface", SurfaceMeasurement)}
+#: what the surface sensors give (drill_controller.base.MEASURED)
+SURFACE_READS = {"table_speed", "table_angle", "drive_torque"}
+
+
+def input_refusal(law_name: str, reads: tuple[str, ...], source: str) -> str | None:
+    """Why input ``source`` cannot feed a law that reads ``reads`` (None: it can)."""
+    if source not in INPUTS:
+        return f"parameter input must be one of {sorted(INPUTS)}, got {source!r}"
+    missing = [r for r in reads if r not in SURFACE_READS]
+    if source == "surface" and missing:
+        return (f"parameter input: law {law_name} reads {', '.join(missing)}, which input surface (the top "
+                f"drive's sensors) cannot provide: use input estimate (ros2 run drill_controller observer) or state")
+    return None
+
+
+def surface_as_state(msg: SurfaceMeasurement) -> DrillState:
+    """A surface reading in the state's form for a law that reads only the table and the drive torque:
+    every body holds the table's values (a law reading any other is refused, :func:`input_refusal`)."""
+    return DrillState(header=msg.header, sequence=msg.sequence, angles=[msg.table_angle] * 3,
+                      velocities=[msg.table_speed] * 3, table_speed=msg.table_speed, bit_speed=msg.table_speed,
+                      applied_torque=msg.drive_torque, commanded_torque=msg.commanded_torque,
+                      weight_on_bit=msg.weight_on_bit, active_controller=msg.active_controller, faults=msg.faults)
 
 
 def _flatten(params: dict) -> dict:
@@ -83,6 +109,9 @@ class ControllerNode(Node):
                                     "top-drive inertia, SoftTorque frequency) from this plant preset or string "
                                     "('' : the law's defaults; see drill_controller.model_inputs)"),
             "estimate_error": Param(0.0, "with model_from: relative error of every model input (-0.1: 10 % low)"),
+            "input": Param("state", "what the law is given: state (/drill/state, the truth, as the paper assumes), "
+                                    "estimate (/drill/state_estimate, the observer's) or surface (/drill/surface, "
+                                    "the top drive's sensors; laws that read downhole values are refused)"),
         })
         self.name_ = fixed["controller_name"]
         reason = check_name("parameter controller_name", self.name_)
@@ -106,7 +135,12 @@ class ControllerNode(Node):
                        f"{law} parameter {key} (takes effect at the next state)", read_only=False)
             for key, v in defaults.items()})
         self.gains = values
-        self.supervisor = Supervisor({self.name_: make_law(law, _nest(values), name=self.name_)})
+        first = make_law(law, _nest(values), name=self.name_)
+        self.input = fixed["input"]
+        reason = input_refusal(law, first.reads(), self.input)
+        if reason:
+            raise ConfigurationError(reason)
+        self.supervisor = Supervisor({self.name_: first})
         self.period = float(fixed["control_period"])
         if not (math.isfinite(self.period) and self.period >= 0):
             raise ConfigurationError(f"parameter control_period must be >= 0, got {self.period!r}")
@@ -145,9 +179,12 @@ class ControllerNode(Node):
         if time.monotonic() - self._created < self._discovery_time or self.done:
             return
         if self._state_sub is None:
-            self._state_sub = self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
+            topic, msg_type = INPUTS[self.input]
+            callback = self.on_state if msg_type is DrillState else (lambda m: self.on_state(surface_as_state(m)))
+            self._state_sub = self.create_subscription(msg_type, topic, callback, CONTROL_QOS)
             self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS)
-            self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening for a plant")
+            self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening on {topic} "
+                                   f"(input {self.input})")
         if self._state_sub.get_publisher_count() >= 1:
             self._offer_commands()
         # else: no plant heard yet, checked again at the next tick
@@ -173,6 +210,10 @@ class ControllerNode(Node):
         except (ConfigError, TypeError, ValueError) as exc:
             self.get_logger().warning(f"gain change refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
+        reason = input_refusal(self.law_name, new.reads(), self.input)
+        if reason:
+            self.get_logger().warning(f"gain change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
         self.gains, self._pending = merged, (new, changes)
         return SetParametersResult(successful=True)
 

@@ -37,6 +37,7 @@ class SpeedPI(ControlLaw):
 
     name: str = "speed_pi"
     KERNEL = 5
+    READS = ("table_speed",)
     target_speed: float = 3.0
     proportional_gain: float = 50.0 * LIU_PIPE_IMPEDANCE
     integral_gain: float = 5.0 * 800.0
@@ -140,6 +141,9 @@ class ZTorque(SpeedPI):
 
     name: str = "z_torque"
     KERNEL = 7
+
+    def reads(self) -> tuple[str, ...]:
+        return ("table_speed", "table_twist") if self.pipe_torque == "torque_sub" else ("table_speed", "drive_torque")
     DESIGN_PERIOD = 0.001  # its 1 ms encoder and torque filters must be resolved
     impedance: float = LIU_PIPE_IMPEDANCE
     top_drive_inertia: float = 800.0

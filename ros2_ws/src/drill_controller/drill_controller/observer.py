@@ -31,6 +31,11 @@ from drill_plant.model import DrillStringModel
 from drill_plant.sensors import SurfaceReading, SurfaceSensors
 from drill_plant.telemetry import Frame
 
+#: fault bits of an estimate (drill_msgs/DrillState FAULT_*)
+FAULT_ESTIMATE_DIVERGED = 256
+FAULT_TELEMETRY_REJECTED = 512
+FAULT_TELEMETRY_LATE = 1024
+
 
 @dataclass(frozen=True)
 class ObserverSettings:
@@ -44,11 +49,19 @@ class ObserverSettings:
         Model error on each body's speed [rad/s / sqrt(s)].
     history : float
         Stored past [s] for delayed frames (at least the link's latency).
+    divergence_ratio : float
+        The filter counts as diverged, and restarts, when the mean normalised innovation squared
+        of the table-speed reading over ``divergence_window`` exceeds this (a consistent filter
+        keeps it near 1).
+    divergence_window : float
+        [s].
     """
 
     bit_torque_rate: float = 1000.0
     speed_process: float = 0.05
     history: float = 60.0
+    divergence_ratio: float = 1000.0
+    divergence_window: float = 1.0
 
 
 @dataclass
@@ -63,12 +76,21 @@ class Estimate:
         [N m].
     bit_speed_std : float
         Standard deviation of the bit-speed estimate [rad/s].
+    std : ndarray (2N+1,)
+        Standard deviation of every estimated quantity: angles, speeds, bit torque.
+    innovation_ratio : float
+        Mean normalised innovation squared of the table speed over the divergence window.
+    faults : int
+        ``FAULT_*`` bits of this instant.
     """
 
     angles: np.ndarray
     velocities: np.ndarray
     bit_torque: float
     bit_speed_std: float
+    std: np.ndarray | None = None
+    innovation_ratio: float = 0.0
+    faults: int = 0
 
 
 def discretise(model: DrillStringModel, period: float, settings: ObserverSettings):
@@ -131,12 +153,25 @@ class StringObserver:
         self.r_surface = np.diag([max(var_angle, 1e-10), max(var_speed, 1e-8)])
         self.frame_variance = {k: max(v, 1e-8) for k, v in (frame_variance or {}).items()}
         self.keep = max(1, int(round(settings.history / period)))
-        self.frames_too_old = 0
-        self.steps: dict[int, _Step] = {}
+        self.settings = settings
+        self.counters = dict.fromkeys(("frames_used", "frames_rejected", "frames_out_of_order", "frames_too_old",
+                                       "restarts"), 0)
+        self._window = max(1, int(round(settings.divergence_window / period)))
+        self.restart()
+
+    @property
+    def frames_too_old(self) -> int:
+        return self.counters["frames_too_old"]
+
+    def restart(self) -> None:
+        """Forget every estimate (the start of a run, or after a divergence); counters are kept."""
         size = 2 * self.n + 1
+        self.steps: dict[int, _Step] = {}
         self.x = np.zeros(size)
         self.p = np.diag([1e-4] * self.n + [1e-2] * self.n + [1e6])
         self._last = -1
+        self._nis: list[float] = []
+        self._newest_sample = -math.inf
 
     def _surface(self, x, p, reading: SurfaceReading):
         y = np.array([reading.table_angle, reading.table_speed])
@@ -144,6 +179,8 @@ class StringObserver:
             return x, p  # a sensor fault: no update this step
         h = np.zeros((2, len(x)))
         h[0, 0], h[1, self.n] = 1.0, 1.0
+        v = y[1] - x[self.n]
+        self._speed_nis = v * v / (p[self.n, self.n] + self.r_surface[1, 1])
         return self._update(x, p, h, y, self.r_surface)
 
     def _frame(self, x, p, frame: Frame):
@@ -174,9 +211,29 @@ class StringObserver:
         u = drive_torque if math.isfinite(drive_torque) else 0.0
         return self.ad @ x + self.bd * u, self.ad @ p @ self.ad.T + self.qd
 
+    def _usable(self, frame: Frame) -> bool:
+        """A frame with every value finite and not lost; counts what it is."""
+        if frame.lost or not frame.values or not all(isinstance(v, float) and math.isfinite(v)
+                                                     for v in frame.values.values()):
+            self.counters["frames_rejected"] += 1
+            return False
+        if frame.sample_time < self._newest_sample:
+            self.counters["frames_out_of_order"] += 1
+        self._newest_sample = max(self._newest_sample, frame.sample_time)
+        return True
+
     def step(self, k: int, reading: SurfaceReading, frames: list[Frame] = ()) -> Estimate:
         """Control instant ``k``: its surface reading (its drive torque acted over the last period)
-        and the frames that arrived since the last instant."""
+        and the frames that arrived since the last instant.
+
+        A lost, malformed or non-finite frame is counted and not filtered (``FAULT_TELEMETRY_REJECTED``);
+        when the innovations say the filter diverged (or its state is not finite) it restarts from
+        this reading (``FAULT_ESTIMATE_DIVERGED``). The estimate is always finite."""
+        faults, self._speed_nis = 0, 0.0
+        usable = [f for f in frames if self._usable(f)]
+        if len(usable) < len(frames):
+            faults |= FAULT_TELEMETRY_REJECTED
+        frames = usable
         if self._last < 0:
             prior = (self.x, self.p)
         else:
@@ -187,15 +244,27 @@ class StringObserver:
         for f in frames:
             j = int(round(f.sample_time / self.period))
             if j not in self.steps:
-                self.frames_too_old += 1
+                self.counters["frames_too_old"] += 1
                 continue
             self.steps[j].frames.append(f)
+            self.counters["frames_used"] += 1
             first = min(first, j)
         x, p = self._correct(first)
         for i in range(first + 1, k + 1):  # filter again from the oldest step a frame changed
             st = self.steps[i]
             st.prior_x, st.prior_p = self._predict(x, p, st.reading.drive_torque)
+            self._speed_nis = 0.0
             x, p = self._correct(i)
+        self._nis = (self._nis + [self._speed_nis])[-self._window:]
+        ratio = float(np.mean(self._nis))
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))) or (
+                len(self._nis) == self._window and ratio > self.settings.divergence_ratio):
+            self.counters["restarts"] += 1
+            self.restart()
+            x, p = self._surface(self.x, self.p, reading)
+            self.steps[k] = _Step(self.x, self.p, reading)
+            faults |= FAULT_ESTIMATE_DIVERGED
         self.x, self.p, self._last = x, p, k
         n = self.n
-        return Estimate(x[:n].copy(), x[n:2 * n].copy(), float(x[2 * n]), float(math.sqrt(p[2 * n - 1, 2 * n - 1])))
+        std = np.sqrt(np.maximum(np.diag(p), 0.0))
+        return Estimate(x[:n].copy(), x[n:2 * n].copy(), float(x[2 * n]), float(std[2 * n - 1]), std, ratio, faults)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from drill_plant.closed_loop import ClosedLoop, LoopSpec, RunResult, period_index
+from drill_plant.timebase import wire_time
 
 from .base import Measurement
 from .constant import ConstantTorque
@@ -70,7 +71,8 @@ def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, ste
         slot = next((s for i, s in reversed(starts) if i <= k), None)
         if slot is None:
             return np.array([held[0]])
-        m = Measurement(k * control_period, x[0, :nb].copy(), x[0, nb:2 * nb].copy(), float(loop.applied[0]))
+        # the time a node reads from the state's stamp, so a law's integrals match the graph's bit for bit
+        m = Measurement(wire_time(k * control_period), x[0, :nb].copy(), x[0, nb:2 * nb].copy(), float(loop.applied[0]))
         if sensing is not None:
             m = sensing.measurement(k, m)
         cmd, _ = supervisor.step(names[slot], m)

@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drill_plant.parameters import DrillStringParameters
-from drill_plant.sensors import SurfaceSensors
-from drill_plant.telemetry import Telemetry, TelemetryLink
+from drill_plant.sensors import SurfaceReading, SurfaceSensors
+from drill_plant.telemetry import Frame, Telemetry, TelemetryLink
 
 from .base import Measurement
-from .observer import ObserverSettings, StringObserver
+from .observer import Estimate, ObserverSettings, StringObserver
 
 MODES = ("truth", "surface", "mud_pulse", "wired_pipe")
 
@@ -46,11 +46,35 @@ class Sensing:
     @classmethod
     def of(cls, mode: str, **telemetry) -> "Sensing":
         """A mode at its defaults; ``telemetry`` changes the link's (``bit_rate=12.0``)."""
-        if mode == "mud_pulse":
-            return cls(mode, telemetry=Telemetry(**telemetry))
-        if mode == "wired_pipe":
-            return cls(mode, telemetry=Telemetry.wired_pipe(**telemetry))
+        if mode in ("mud_pulse", "wired_pipe"):
+            return cls(mode, telemetry=Telemetry.of(mode, **telemetry))
+        if telemetry:
+            raise ValueError(f"sensing mode {mode!r} has no telemetry to set ({sorted(telemetry)})")
         return cls(mode)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Sensing":
+        """A scenario's ``sensing:`` mapping: ``{mode, sensors: {...}, telemetry: {...}, observer: {...}}``
+        (each part's names as in :class:`SurfaceSensors`, :meth:`Telemetry.of`, :class:`ObserverSettings`).
+
+        Raises
+        ------
+        ValueError
+            One line naming what is wrong.
+        """
+        if not isinstance(data, dict) or set(data) - {"mode", "sensors", "telemetry", "observer"}:
+            raise ValueError(f"sensing takes mode, sensors, telemetry, observer; got {data!r}")
+        parts = {}
+        for key in ("sensors", "telemetry", "observer"):
+            parts[key] = data.get(key) or {}
+            if not isinstance(parts[key], dict):
+                raise ValueError(f"sensing.{key} must map setting -> value, got {parts[key]!r}")
+        try:
+            base = cls.of(str(data.get("mode", "truth")), **parts["telemetry"])
+            return dataclasses.replace(base, sensors=SurfaceSensors(**parts["sensors"]),
+                                       observer=ObserverSettings(**parts["observer"]))
+        except TypeError as exc:
+            raise ValueError(f"sensing: {exc}") from None
 
     def link(self) -> Telemetry:
         return self.telemetry if self.telemetry is not None else Telemetry(mode="none")
@@ -88,6 +112,20 @@ class SensingChain:
         self._observer = None if self.sensing.mode == "truth" else StringObserver(
             known_model(self.known), self.control_period, self.sensing.sensors, variance, settings)
 
+    @property
+    def observer(self) -> StringObserver | None:
+        return self._observer
+
+    def estimate(self, k: int, t: float, reading: SurfaceReading, frames: list[Frame]) -> tuple[Measurement, Estimate]:
+        """What the law is given at control instant ``k`` (time ``t``) from the surface ``reading`` and
+        the telemetry ``frames`` that arrived since the last instant, and the observer's estimate:
+        what is measured is given as measured (the table), the rest as estimated. The observer node
+        calls this with what it receives; :meth:`measurement` with what the chain itself reads."""
+        e = self._observer.step(k, reading, frames)
+        angles, velocities = e.angles.copy(), e.velocities.copy()
+        angles[0], velocities[0] = reading.table_angle, reading.table_speed
+        return Measurement(t, angles, velocities, reading.drive_torque), e
+
     def measurement(self, k: int, true: Measurement) -> Measurement:
         """The law's measurement at control instant ``k`` from the true one."""
         if self._observer is None:
@@ -96,13 +134,9 @@ class SensingChain:
             reading = self.sensing.sensors.read(k, float(true.angles[0]), float(true.velocities[0]),
                                                 float(true.applied_torque))
             frames = self._link.step(true.time, {"bit_speed": float(true.velocities[-1])})
-            e = self._observer.step(k, reading, frames)
+            est, e = self.estimate(k, true.time, reading, frames)
             self.log["bit_speed_std"].append(e.bit_speed_std)
             self.log["frames"].append(len(frames))
-            # what is measured is given as measured (the table), the rest as estimated
-            angles, velocities = e.angles.copy(), e.velocities.copy()
-            angles[0], velocities[0] = reading.table_angle, reading.table_speed
-            est = Measurement(true.time, angles, velocities, reading.drive_torque)
         self.log["time"].append(true.time)
         self.log["bit_speed"].append(float(true.velocities[-1]))
         self.log["bit_speed_estimate"].append(float(est.velocities[-1]))

@@ -16,8 +16,12 @@ uint32 FAULT_WOB_REJECTED=8      # a weight-on-bit request was rejected since th
 uint32 FAULT_COMMAND_SPOOFED=16  # a command named a controller its publisher's node is not
 uint32 FAULT_COMMAND_SEQUENCE=32 # a second answer to one state, or an answer to a state not yet published
 uint32 FAULT_OVERRUN=64          # realtime: the plant missed its wall-clock deadline before this state
-uint32 FAULT_FOREIGN_CLOCK=128   # a node other than the plant publishes /clock (sim-time nodes may follow it)
                                  # (simulated time fell behind the wall clock; see run_status counters)
+uint32 FAULT_FOREIGN_CLOCK=128   # a node other than the plant publishes /clock (sim-time nodes may follow it)
+# Observer faults, on /drill/state_estimate (drill_controller.observer)
+uint32 FAULT_ESTIMATE_DIVERGED=256   # the innovations say the filter no longer fits the readings: it was restarted
+uint32 FAULT_TELEMETRY_REJECTED=512  # a malformed, non-finite or lost telemetry frame was not filtered
+uint32 FAULT_TELEMETRY_LATE=1024     # lockstep: an expected frame had not come within telemetry_timeout
 
 std_msgs/Header header       # stamp = simulated time of this state
 uint64 sequence              # 0, 1, 2, ... one per published state

@@ -10,10 +10,35 @@ from rclpy.node import Node
 from .command_guard import UNKNOWN_NODE_NAME
 
 
+#: what a controller may read: the state, the observer's estimate or the surface sensors (its ``input``)
+CONTROLLER_INPUTS = ("/drill/state", "/drill/state_estimate", "/drill/surface")
+
+
 def controller_running(node: Node, name: str) -> bool:
-    """A node of this name has a ``/drill/torque_cmd`` publisher and a ``/drill/state`` subscription."""
+    """A node of this name has a ``/drill/torque_cmd`` publisher and a subscription to one of the
+    :data:`CONTROLLER_INPUTS`."""
     return (any(e.node_name == name for e in node.get_publishers_info_by_topic("/drill/torque_cmd"))
-            and any(e.node_name == name for e in node.get_subscriptions_info_by_topic("/drill/state")))
+            and any(e.node_name == name for topic in CONTROLLER_INPUTS
+                    for e in node.get_subscriptions_info_by_topic(topic)))
+
+
+def readers_pending(node: Node, names: str, state_writer, surface=None) -> str | None:
+    """Why the nodes ``names`` (comma-separated) cannot be counted on to read the first state yet
+    (None: they can): each must show a reader of ``/drill/state`` or ``/drill/surface`` (the
+    plant's ``surface`` stream, if any) in the graph, and each writer must be matched to every
+    reader the graph shows of its topic."""
+    names = [n.strip() for n in names.split(",") if n.strip()]
+    if not names:
+        return None
+    writers = {"/drill/state": state_writer, **({"/drill/surface": surface.live} if surface else {})}
+    readers = {t: node.get_subscriptions_info_by_topic(t) for t in writers}
+    for name in names:
+        if not any(e.node_name == name for infos in readers.values() for e in infos):
+            return f"{name!r} reads none of {sorted(writers)} yet"
+    for topic, pub in writers.items():
+        if pub.get_subscription_count() < len(readers[topic]):
+            return f"{topic} reaches {pub.get_subscription_count()} of {len(readers[topic])} readers"
+    return None
 
 
 def other_plants(node: Node) -> int:

@@ -15,10 +15,13 @@ from .parameters import load_parameters
 from .qos import STREAM_DEPTH
 from .requests import MAX_WEIGHT_ON_BIT
 from .runtime import PlantRuntime, Realism, Watchdog
+from .sensing_parameters import SENSOR_PARAMETERS
 
 #: a rig's top drive: ~60 kN m is a typical continuous rating
 DEFAULT_TORQUE_LIMIT = 60e3
 PARAMETERS = {
+    **SENSOR_PARAMETERS,
+    "publish_surface": Param(True, "publish what the surface sensors read (sensors.*) on /drill/surface"),
     "preset": Param("liu", "drill-string preset (a paper parameter set or a field string such as "
                            "vertical_3km, well_a) or a YAML file of either"),
     "n_pipes": Param(0, "number of drill pipes (0: the preset's)", minimum=0, maximum=10000),
@@ -49,6 +52,8 @@ PARAMETERS = {
                                  "(an earlier plant in the domain makes this one exit 2)"),
     "wait_for_start": Param(False, "hold state 0 until /drill/start (std_srvs/Trigger) is called"),
     "recorder": Param("", "node name of a recorder the run must not outrun ('' : none)"),
+    "wait_for_readers": Param("", "comma-separated node names (telemetry, observer) whose /drill/state or "
+                                  "/drill/surface readers must be matched before state 0"),
     "recorder_window": Param(64, "lockstep: most states the plant runs ahead of the recorder", minimum=1,
                              maximum=STREAM_DEPTH // 2),
     "recorder_timeout": Param(10.0, "wall time without recorder progress before the run fails [s]"),

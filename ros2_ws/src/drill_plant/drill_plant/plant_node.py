@@ -1,6 +1,7 @@
 """Plant node: ``ros2 run drill_plant plant``, ROS wiring over ROS-free parts.
 
-Publishes ``/drill/state`` (drill_msgs/DrillState) and ``/clock`` every control period, applies
+Publishes ``/drill/state`` (drill_msgs/DrillState, the truth), ``/drill/surface`` (what the surface
+sensors read, :mod:`.surface_stream`) and ``/clock`` every control period, applies
 the active controller's commands from ``/drill/torque_cmd``, takes WOB steps on ``/drill/wob``
 (std_msgs/Float64, N) and ``/drill/set_weight_on_bit``, switches on ``/drill/switch_controller``,
 and reports how the run stands on ``/drill/run_status`` (latched); docs/ros_graph.md. The parts:
@@ -25,7 +26,7 @@ from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .command_guard import CommandGuard, command_filter, filter_expression, premature
-from .graph_view import controller_running, other_clock_writers, other_plants, unmatched
+from .graph_view import controller_running, other_clock_writers, other_plants, readers_pending, unmatched
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
 from .plant_config import PARAMETERS, build_runtime, describe, validate
@@ -35,6 +36,8 @@ from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD
 from .pacing import AnswerDeadline, AnswerWait, RealtimePacer
 from .requests import switch_refusal
 from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
+from .sensing_parameters import sensors_from
+from .surface_stream import SurfaceStream
 from .timebase import from_stamp, stamp_nanoseconds, to_nanoseconds, to_stamp
 from .uniqueness import UniqueNameGuard
 
@@ -71,6 +74,7 @@ class PlantNode(Node):
                                                          event_callbacks=quiet_publisher())
                             for topic, typ in (("/drill/state", DrillState), ("/clock", Clock),
                                                ("/drill/torque_cmd", TorqueCommand))}
+        self.surface = SurfaceStream(self, sensors_from(p)) if p["publish_surface"] else None
         self.active_pub = self.create_publisher(String, "/drill/active_controller", LATCHED_QOS,
                                                 event_callbacks=quiet_publisher())
         self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS,
@@ -116,7 +120,6 @@ class PlantNode(Node):
                             + (f" and recorder {self.recorder!r}" if self.recorder else ""))
         self.get_logger().info(describe(p, self.rt))
 
-    # -- run status ---------------------------------------------------------
     def publish_status(self, phase: int, reason: str = "") -> None:
         self._phase = phase
         msg = RunStatus(state=phase, reason=reason, last_sequence=self.rt.k, expected_states=self.expected_states,
@@ -135,18 +138,14 @@ class PlantNode(Node):
 
     def _closed(self) -> bool:
         """After finish(): the final status is acknowledged by whoever must have it."""
-        if self.recorder:
-            st = self.gate.status
-            if st is None or not st.run_finished:
-                return time.monotonic() > self._closing_deadline
+        if self.recorder and not (self.gate.status and self.gate.status.run_finished):
+            return time.monotonic() > self._closing_deadline
         return self.status_pub.wait_for_all_acked(Duration(seconds=0.5))
 
-    # -- cycle --------------------------------------------------------------
     def begin_cycle(self) -> None:
         """Apply due events and publish state k (unless the recorder is too far behind)."""
         if self.lockstep and self.gate.behind(self.rt.k):
-            if self._blocked_since is None:
-                self._blocked_since = time.monotonic()
+            self._blocked_since = self._blocked_since or time.monotonic()
             return
         self._blocked_since = None
         for kind, value in self.rt.apply_due_events():
@@ -219,6 +218,8 @@ class PlantNode(Node):
         self._published_ns = time.time_ns()
         self.state_pub.publish(data)
         self.record_pubs["/drill/state"].publish(data)
+        if self.surface is not None:
+            self.surface.publish(msg)
         if not self.lockstep:
             written = time.monotonic()
             self.pacer.wrote(written)
@@ -243,6 +244,8 @@ class PlantNode(Node):
         name = self.rt.active_controller
         if not controller_running(self, name):
             return f"controller {name!r} not matched"
+        if why := readers_pending(self, self.cfg["wait_for_readers"], self.state_pub, self.surface):
+            return why
         if self.recorder:
             st = self.gate.status
             if st is None:
@@ -294,6 +297,8 @@ class PlantNode(Node):
             self._resent_state = self.rt.k
             self.rt.counters["states_resent"] = self.rt.counters.get("states_resent", 0) + 1
             self.state_pub.publish(self._last_state)
+            if self.surface is not None:
+                self.surface.resend()
         if now - self._last_graph_check > 1.0:
             self._last_graph_check = now
             if other_plants(self) and self._throttle["plants"]():
@@ -448,10 +453,8 @@ class PlantNode(Node):
             self.end_cycle()
 
     def on_wob(self, msg: Float64) -> None:
-        reason = self.rt.request_wob(msg.data)
-        if reason is not None:
-            self.get_logger().warning(f"/drill/wob rejected: {reason} "
-                                      f"({self.rt.counters['wob_rejected']} rejected so far)")
+        if (reason := self.rt.request_wob(msg.data)) is not None:
+            self.get_logger().warning(f"/drill/wob rejected: {reason} ({self.rt.counters['wob_rejected']} so far)")
 
     def on_set_wob(self, req: SetWeightOnBit.Request, res: SetWeightOnBit.Response):
         # a time not after the present means the next step; a non-finite or absurd one is refused
@@ -463,13 +466,12 @@ class PlantNode(Node):
         return res
 
     def on_start(self, req: Trigger.Request, res: Trigger.Response):
-        if self._start_allowed:
+        if self._start_allowed:  # else the start-up wait (and its timeout) counts from now
             res.success, res.message = False, "already started" if self._phase != RunStatus.STATE_WAITING \
                 else "already starting (waiting for the controller to match)"
-            return res
-        # the start-up wait (and its timeout) counts from now
-        self._start_allowed, self._start_wall = True, time.monotonic()
-        res.success, res.message = True, "starting once the active controller is matched"
+        else:
+            self._start_allowed, self._start_wall = True, time.monotonic()
+            res.success, res.message = True, "starting once the active controller is matched"
         return res
 
     def on_switch(self, req: SwitchController.Request, res: SwitchController.Response):

@@ -56,7 +56,9 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 
 #: live topic -> the record-path topic the plant republishes it on
 RECORD_TOPICS = {"/drill/state": "/drill/record/state", "/drill/torque_cmd": "/drill/record/torque_cmd",
-                 "/clock": "/drill/record/clock"}
+                 "/clock": "/drill/record/clock", "/drill/surface": "/drill/record/surface",
+                 "/drill/telemetry": "/drill/record/telemetry", "/drill/state_estimate": "/drill/record/state_estimate",
+                 "/drill/state_estimate/uncertainty": "/drill/record/state_estimate/uncertainty"}
 
 
 def quiet_publisher() -> PublisherEventCallbacks:

@@ -20,6 +20,7 @@ control rate delivers at most one frame per control period.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -104,6 +105,25 @@ class Telemetry:
                     overhead_bits=48, signal_speed=3000.0 / 0.01, decode_delay=0.0)
         return cls(**{**base, **changes})
 
+    @classmethod
+    def of(cls, mode: str, bit_speed_bits: int | None = None, bit_speed_max: float | None = None,
+           **changes) -> "Telemetry":
+        """The link ``mode`` (``none``, ``mud_pulse``, ``wired_pipe``) at its defaults with ``changes``;
+        ``bit_speed_bits`` and ``bit_speed_max`` [rad/s] change the bit speed's place in the frame."""
+        base = cls.wired_pipe() if mode == "wired_pipe" else cls(mode=mode)
+        if bit_speed_bits is not None or bit_speed_max is not None:
+            old = next(f for f in base.fields if f.name == "bit_speed")
+            new = FrameField("bit_speed", int(bit_speed_bits if bit_speed_bits is not None else old.bits),
+                             old.low, float(bit_speed_max if bit_speed_max is not None else old.high))
+            if new.bits < 1 or new.bits > 32 or not (math.isfinite(new.high) and new.high > new.low):
+                raise ValueError(f"telemetry: bit_speed_bits must be 1-32 and bit_speed_max > {new.low:g}, "
+                                 f"got {new.bits} and {new.high!r}")
+            changes["fields"] = tuple(new if f.name == "bit_speed" else f for f in base.fields)
+        unknown = sorted(set(changes) - {f for f in cls.__dataclass_fields__ if f != "mode"})
+        if unknown:
+            raise ValueError(f"telemetry: unknown setting(s) {unknown}")
+        return dataclasses.replace(base, **changes)
+
     @property
     def frame_bits(self) -> int:
         return self.overhead_bits + sum(f.bits for f in self.fields)
@@ -142,6 +162,9 @@ class Frame:
     lost: bool = False
 
 
+LINK_CODES = {"mud_pulse": 1, "wired_pipe": 2}
+
+
 @dataclass
 class TelemetryLink:
     """The link of one run: frames sampled from the true downhole values, released when they arrive."""
@@ -149,6 +172,7 @@ class TelemetryLink:
     telemetry: Telemetry
     _next: int = 0
     _in_flight: list = field(default_factory=list)
+    _arrived_total: int = 0
 
     def step(self, t: float, downhole: dict) -> list[Frame]:
         """At control instant ``t`` with the true ``downhole`` values: the frames that arrive by ``t``."""
@@ -167,4 +191,15 @@ class TelemetryLink:
             self._next = max(self._next + 1, math.floor(t / tel.frame_time + 1e-9) + 1)
         arrived = [f for f in self._in_flight if f.arrival_time <= t + 1e-12]
         self._in_flight = [f for f in self._in_flight if f.arrival_time > t + 1e-12]
+        self._arrived_total += len(arrived)
         return arrived
+
+    def expected(self, t: float) -> int:
+        """Frames that have arrived by control instant ``t`` on a link stepped at every instant up to
+        ``t`` (the surface decoder knows the frame schedule: the observer waits for these)."""
+        self.step(t, {})
+        return self._arrived_total
+
+    def reset(self) -> None:
+        """A new run: no frame sent."""
+        self._next, self._in_flight, self._arrived_total = 0, [], 0

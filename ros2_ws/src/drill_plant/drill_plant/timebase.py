@@ -6,8 +6,10 @@ wire a time is a ``builtin_interfaces/Time`` of integer nanoseconds
 """
 from __future__ import annotations
 
-from builtin_interfaces.msg import Time as TimeMsg
-from rclpy.time import Time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # ROS types only where a stamp is made or read: wire_time is ROS-free
+    from builtin_interfaces.msg import Time as TimeMsg
 
 
 def to_nanoseconds(t: float) -> int:
@@ -15,8 +17,16 @@ def to_nanoseconds(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def wire_time(t: float) -> float:
+    """The time a node reads back from the stamp of ``t``: ``from_stamp(to_stamp(t))``, bit for bit
+    (offline loops give their laws this time, so a law sees what it sees through the graph)."""
+    ns = to_nanoseconds(t)
+    return ns // 1_000_000_000 + (ns % 1_000_000_000) * 1e-9
+
+
 def to_stamp(t: float) -> TimeMsg:
     """Seconds -> ``builtin_interfaces/Time``."""
+    from rclpy.time import Time
     return Time(nanoseconds=to_nanoseconds(t)).to_msg()
 
 
@@ -27,4 +37,5 @@ def from_stamp(stamp: TimeMsg) -> float:
 
 def stamp_nanoseconds(stamp: TimeMsg) -> int:
     """``builtin_interfaces/Time`` -> integer nanoseconds (exact)."""
+    from rclpy.time import Time
     return Time.from_msg(stamp).nanoseconds

@@ -199,7 +199,10 @@ def mcap_file(bag: str | Path) -> Path:
 
 #: the message type each drill topic must have in a bag (what the tools decode it as)
 SCHEMAS = {"/drill/state": "drill_msgs/msg/DrillState", "/drill/torque_cmd": "drill_msgs/msg/TorqueCommand",
-           "/drill/run_status": "drill_msgs/msg/RunStatus", "/clock": "rosgraph_msgs/msg/Clock"}
+           "/drill/run_status": "drill_msgs/msg/RunStatus", "/clock": "rosgraph_msgs/msg/Clock",
+           "/drill/surface": "drill_msgs/msg/SurfaceMeasurement", "/drill/telemetry": "drill_msgs/msg/TelemetryFrame",
+           "/drill/state_estimate": "drill_msgs/msg/DrillState",
+           "/drill/state_estimate/uncertainty": "drill_msgs/msg/EstimateUncertainty"}
 
 
 def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, Any, int]]:

@@ -29,7 +29,8 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
-from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
+from drill_msgs.msg import (DrillState, EstimateUncertainty, RecorderStatus, RunStatus, SurfaceMeasurement,
+                            TelemetryFrame, TorqueCommand)
 from drill_plant.node_main import Param, declare_parameters, run_node
 from drill_plant.qos import CLOCK_QOS, LATCHED_QOS, RECORD_QOS, RECORD_TOPICS, REQUEST_RECORD_QOS, STREAM_QOS
 from drill_plant.timebase import stamp_nanoseconds
@@ -44,11 +45,17 @@ TOPICS = {
     "/drill/state": (DrillState, "drill_msgs/msg/DrillState", RECORD_QOS),
     "/drill/torque_cmd": (TorqueCommand, "drill_msgs/msg/TorqueCommand", RECORD_QOS),
     "/clock": (Clock, "rosgraph_msgs/msg/Clock", RECORD_QOS),
+    "/drill/surface": (SurfaceMeasurement, "drill_msgs/msg/SurfaceMeasurement", RECORD_QOS),
+    "/drill/telemetry": (TelemetryFrame, "drill_msgs/msg/TelemetryFrame", RECORD_QOS),
+    "/drill/state_estimate": (DrillState, "drill_msgs/msg/DrillState", RECORD_QOS),
+    "/drill/state_estimate/uncertainty": (EstimateUncertainty, "drill_msgs/msg/EstimateUncertainty", RECORD_QOS),
     "/drill/wob": (Float64, "std_msgs/msg/Float64", REQUEST_RECORD_QOS),
     "/drill/active_controller": (String, "std_msgs/msg/String", LATCHED_QOS),
     "/drill/run_status": (RunStatus, "drill_msgs/msg/RunStatus", LATCHED_QOS),
     "/parameter_events": (ParameterEvent, "rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),
 }
+#: the types whose log time is their own stamp (SimulatedLogClock)
+STAMPED = (DrillState, TorqueCommand, Clock, SurfaceMeasurement, TelemetryFrame, EstimateUncertainty)
 #: what a replay publishes a recorded topic with: as the live graph offers it (streams volatile)
 REPLAY_QOS = {topic: (CLOCK_QOS if topic == "/clock" else STREAM_QOS if qos is RECORD_QOS else qos)
               for topic, (_t, _n, qos) in TOPICS.items()}
@@ -74,15 +81,16 @@ class SimulatedLogClock:
 
     The same for the same run whatever the load or the order topics are taken in: a state,
     ``/clock`` and a command at their own header stamps (a command copies the stamp of the state
-    it answers), anything else at the newest simulated time seen. Publish time = log time.
+    it answers), anything else with a header (surface readings, estimates, telemetry frames: their
+    arrival) at its stamp, anything else at the newest simulated time seen. Publish time = log time.
     """
 
     def __init__(self) -> None:
         self.newest_ns = 0
 
-    def log_time(self, msg: DrillState | TorqueCommand | Clock | None) -> int:
+    def log_time(self, msg) -> int:
         """The log time of ``msg`` (None: a message without simulated time)."""
-        if isinstance(msg, (DrillState, TorqueCommand)):
+        if msg is not None and hasattr(msg, "header"):
             t = stamp_nanoseconds(msg.header.stamp)
         elif isinstance(msg, Clock):
             t = stamp_nanoseconds(msg.clock)
@@ -142,7 +150,7 @@ class RecorderNode(Node):
             if self.write_error is not None:
                 return
             m = None
-            if msg_type in (DrillState, TorqueCommand, Clock):
+            if msg_type in STAMPED:
                 m = deserialize_message(data, msg_type)
             log_ns = self.log_clock.log_time(m)
             try:
@@ -159,7 +167,7 @@ class RecorderNode(Node):
             if lost:
                 self.get_logger().error(f"{lost} message(s) of {topic} lost before the recorder "
                                         f"(publication sequence gap)")
-            if msg_type is DrillState:
+            if topic == "/drill/state":
                 self._state_wall.setdefault(m.sequence, time.monotonic())
                 integrity.state(m.sequence, m.active_controller, m.faults)
                 if m.sequence % STATUS_EVERY == 0:

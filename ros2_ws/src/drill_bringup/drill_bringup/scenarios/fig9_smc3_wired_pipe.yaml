@@ -1,0 +1,12 @@
+name: fig9_smc3_wired_pipe
+description: "Fig. 9 on wired drill pipe: SMC-III on the observer's estimates (Eqs. 30+33), delta1 = 1e-2, delta2 = 1e-5, kappa = 1"
+plant: {preset: liu, step: 0.01}
+duration: 200.0
+control_period: 0.01
+controllers:
+  constant: {law: constant, params: {torque: 3300.0}}
+  smc3: {law: smc3, params: {target_speed: 3.0, surface_gain: 0.3, delta1: 0.01, delta2: 0.00001, kappa: 1.0}}
+timeline:
+  - {time: 0.0, activate: constant}
+  - {time: 33.0, activate: smc3}
+sensing: {mode: wired_pipe}   # surface sensors + 57.6 kbit/s wired pipe at their defaults (docs/sensing.md)

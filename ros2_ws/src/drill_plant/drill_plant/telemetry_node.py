@@ -1,0 +1,82 @@
+"""Telemetry node: ``ros2 run drill_plant telemetry``, the downhole tool and its link to the surface.
+
+The downhole tool samples the true bit speed (it sits at the bit: it reads ``/drill/state``);
+each frame is sent bit by bit and decoded at the surface :class:`drill_plant.telemetry.Telemetry`
+``latency`` seconds later. The node publishes each decoded frame on ``/drill/telemetry``
+(drill_msgs/TelemetryFrame; ``header.stamp`` = simulated arrival time, ``sample_stamp`` = the
+sample's) at the first state at or after its arrival, and the same on the recorder's path.
+Parameters ``telemetry.*`` (:mod:`drill_plant.sensing_parameters`); ``telemetry.mode: none``
+publishes nothing. A state older than the newest starts a new run: no frame carries over.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from rclpy.node import Node
+from rclpy.serialization import serialize_message
+
+from drill_msgs.msg import DrillState, TelemetryFrame
+
+from .node_main import ConfigurationError, declare_parameters, run_node
+from .qos import CONTROL_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS, quiet_publisher
+from .sensing_parameters import TELEMETRY_PARAMETERS, telemetry_from
+from .telemetry import LINK_CODES, Frame, TelemetryLink
+from .timebase import from_stamp, stamp_nanoseconds, to_stamp
+
+
+def frame_message(frame: Frame, link: str) -> TelemetryFrame:
+    """The message of a decoded frame."""
+    msg = TelemetryFrame(frame_index=frame.index, link=LINK_CODES[link], names=list(frame.values),
+                         values=[float(v) for v in frame.values.values()], lost=frame.lost)
+    msg.header.stamp, msg.header.frame_id = to_stamp(frame.arrival_time), "surface"
+    msg.sample_stamp = to_stamp(frame.sample_time)
+    return msg
+
+
+class TelemetryNode(Node):
+    """Thin ROS adapter around :class:`drill_plant.telemetry.TelemetryLink`."""
+
+    def __init__(self) -> None:
+        super().__init__("drill_telemetry")
+        p = declare_parameters(self, TELEMETRY_PARAMETERS)
+        self.telemetry = telemetry_from(p)
+        if self.telemetry.mode == "none":
+            raise ConfigurationError("parameter telemetry.mode is none: there is no link to run "
+                                     "(mud_pulse or wired_pipe)")
+        self.link = TelemetryLink(self.telemetry)
+        self.frames_sent = 0
+        self._newest: tuple[int, int] | None = None
+        self.pub = self.create_publisher(TelemetryFrame, "/drill/telemetry", STREAM_QOS)
+        self.record_pub = self.create_publisher(TelemetryFrame, RECORD_TOPICS["/drill/telemetry"], RECORD_STREAM_QOS,
+                                                event_callbacks=quiet_publisher())
+        self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
+        tel = self.telemetry
+        self.get_logger().info(
+            f"{tel.mode} telemetry: {tel.bit_rate:g} bit/s, {tel.frame_bits}-bit frames (every "
+            f"{tel.frame_time:.3f} s), depth {tel.depth:g} m, latency {tel.latency:.3f} s, "
+            f"bit error rate {tel.bit_error_rate:g}")
+
+    def on_state(self, msg: DrillState) -> None:
+        key = (msg.sequence, stamp_nanoseconds(msg.header.stamp))
+        if self._newest is not None:
+            if key == self._newest:
+                return  # a lockstep resend: this instant was sampled already
+            if key < self._newest:
+                self.get_logger().info(f"new run (state {msg.sequence} after {self._newest[0]}): link emptied")
+                self.link.reset()
+        self._newest = key
+        downhole = {"bit_speed": msg.bit_speed if math.isfinite(msg.bit_speed) else math.nan}
+        for frame in self.link.step(from_stamp(msg.header.stamp), downhole):
+            data = serialize_message(frame_message(frame, self.telemetry.mode))
+            self.pub.publish(data)
+            self.record_pub.publish(data)
+            self.frames_sent += 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(TelemetryNode, "telemetry", (ConfigurationError, ValueError), argv=argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
