@@ -174,6 +174,24 @@ CASES = [
          ("--ros-args", "-p", "initial_weight_on_bit:=1e300"), "above max_weight_on_bit"),
     Case("flags", "plant with a NaN publish rate", "drill_plant", "plant",
          ("--ros-args", "-p", "publish_rate:=.nan"), "publish_rate"),
+    # -- sensing -----------------------------------------------------------------------------
+    Case("sensing", "SMC-III on the surface sensors alone", "drill_controller", "smc3",
+         ("--ros-args", "-p", "input:=surface"), "law smc3 reads table_twist, pipe_speed, bit_speed"),
+    Case("sensing", "a controller input that does not exist", "drill_controller", "soft_torque",
+         ("--ros-args", "-p", "input:=psychic"), "parameter input must be one of"),
+    Case("sensing", "negative sensor noise", "drill_plant", "plant",
+         ("--ros-args", "-p", "sensors.speed_noise:=-0.1"), "sensors.speed_noise must be in"),
+    Case("sensing", "an unknown telemetry link", "drill_plant", "telemetry",
+         ("--ros-args", "-p", "telemetry.mode:=carrier_pigeon"), "telemetry.mode must be one of"),
+    Case("sensing", "a 0-bit bit speed in the frame", "drill_plant", "telemetry",
+         ("--ros-args", "-p", "telemetry.mode:=mud_pulse", "-p", "telemetry.bit_speed_bits:=0"),
+         "bit_speed_bits must be 1-32"),
+    Case("sensing", "an observer on a string file that does not exist", "drill_controller", "observer",
+         ("--ros-args", "-p", "model_from:=/nonexistent/string.yaml"), "parameter model_from"),
+    Case("sensing", "a scenario on a sensing mode that does not exist", "drill_bringup", "scenario",
+         ("{d}/s.yaml",), "sensing mode must be one of", setup=_yaml("s.yaml", {
+             "controllers": {"c": {"law": "constant"}}, "timeline": [{"time": 0.0, "activate": "c"}],
+             "sensing": {"mode": "psychic"}})),
 ]
 
 
