@@ -52,7 +52,7 @@ def test_lockstep_runs_are_bit_identical_and_follow_the_timeline(tmp_path):
 
 
 @pytest.mark.parametrize("duration", [
-    pytest.param(60.0, id="through_the_switch_60s"),
+    pytest.param(45.0, id="through_the_switch_45s"),
     pytest.param(None, id="whole_200s", marks=pytest.mark.slow)])  # the whole figure: make test-all, `paper`
 def test_fig9_through_ros_matches_the_offline_run(tmp_path, duration):
     sc = load_scenario("fig9_smc3")

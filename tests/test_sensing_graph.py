@@ -13,6 +13,7 @@ import pytest
 from drill_bringup.scenario import load_scenario, loop_spec, scenario_from_dict
 from drill_bringup.scenario_runner import run_scenario
 from drill_controller.sampled import run_sampled_spec
+from drill_studies.sensing_graph import first_answers
 from drill_msgs.msg import DrillState, EstimateUncertainty, SurfaceMeasurement, TelemetryFrame
 from drill_tools.bag import read_messages
 from graph import QOS, Graph, Listener, stamp
@@ -25,6 +26,7 @@ STREAMS = ("/drill/state", "/drill/surface", "/drill/telemetry", "/drill/state_e
 
 def _check_against_offline(sc, bag):
     msgs = {topic: [m for _t, m, _ in read_messages(bag, [topic])] for topic in STREAMS}
+    msgs["/drill/torque_cmd"] = first_answers(msgs["/drill/torque_cmd"])
     n = int(round(sc.duration / sc.control_period)) + 1
     for topic in STREAMS:
         if topic != "/drill/telemetry":
@@ -57,18 +59,20 @@ def _check_frames(frames, tel, period):
 
 
 def test_mud_pulse_through_the_graph_is_its_offline_run_and_the_bag_holds_all_four_streams(tmp_path):
-    """fig9_smc3_mud_pulse at 12 bit/s (frames every 8.3 s, 10.8 s late), 40 s: through the switch-on."""
+    """fig9_smc3_mud_pulse at 12 bit/s (frames every 8.3 s, 10.8 s late), SMC-III on from 20 s, 30 s."""
     base = load_scenario("fig9_smc3_mud_pulse").to_dict()
-    sc = scenario_from_dict({**base, "duration": 40.0, "sensing": {"mode": "mud_pulse",
-                                                                   "telemetry": {"bit_rate": 12.0}}})
+    timeline = [{"time": 0.0, "activate": "constant"}, {"time": 20.0, "activate": "smc3"}]
+    sc = scenario_from_dict({**base, "duration": 30.0, "timeline": timeline,
+                             "sensing": {"mode": "mud_pulse", "telemetry": {"bit_rate": 12.0}}})
     bag = run_scenario(sc, "lockstep", tmp_path / "mud")
     msgs = _check_against_offline(sc, bag)
     tel = sc.sensing_spec().telemetry
     frames = msgs["/drill/telemetry"]
-    assert len(frames) == 4  # sampled at 0, 8.3, 16.7, 25 s; the next arrives after 40 s
+    assert len(frames) == 3  # sampled at 0, 8.3, 16.7 s; the next arrives after 30 s
     _check_frames(frames, tel, sc.control_period)
     unc = msgs["/drill/state_estimate/uncertainty"]
-    assert unc[-1].frames_used == 4 and unc[-1].frames_rejected == 0
+    assert unc[-1].frames_used == 3 and unc[-1].frames_rejected == 0
+    assert {m.controller for m in msgs["/drill/torque_cmd"]} == {"constant", "smc3"}
     assert all(len(u.velocity_std) == len(msgs["/drill/state"][0].velocities) for u in unc)
 
 

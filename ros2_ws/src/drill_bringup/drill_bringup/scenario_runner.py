@@ -117,8 +117,8 @@ def sensing_nodes(sc: Scenario, preset_file: Path) -> list[tuple[str, str, list[
         raise ScenarioError(f"sensing.observer: the observer node has no parameter(s) {unknown}")
     nodes = []
     if link:
-        nodes.append(("drill_plant", "telemetry", ["--ros-args", *_typed_args(tel, OBSERVER_PARAMETERS)],
-                      "telemetry"))
+        nodes.append(("drill_plant", "telemetry", ["--ros-args", "-p", "wait_for_reader:=true",
+                                                   *_typed_args(tel, OBSERVER_PARAMETERS)], "telemetry"))
     nodes.append(("drill_controller", "observer",
                   ["--ros-args", "-p", f"model_from:={preset_file}", "-p", f"control_period:={sc.control_period!r}",
                    *_typed_args({**sensors, **tel, **observer}, OBSERVER_PARAMETERS)], "observer"))

@@ -87,12 +87,21 @@ class ObserverNode(Node):
                                                     event_callbacks=quiet_publisher())
                        for topic, typ in (("/drill/state_estimate", DrillState),
                                           ("/drill/state_estimate/uncertainty", EstimateUncertainty))}
-        self.create_subscription(SurfaceMeasurement, "/drill/surface", self.on_surface, CONTROL_QOS)
-        if mode != "surface":
-            self.create_subscription(TelemetryFrame, "/drill/telemetry", self.on_frame, WATCH_QOS)
-        self.create_timer(0.05, self._process)
+        self._frame_sub = None if mode == "surface" else self.create_subscription(
+            TelemetryFrame, "/drill/telemetry", self.on_frame, WATCH_QOS)
+        self._surface_sub = None
+        self.create_timer(0.05, self.on_timer)
         self.get_logger().info(f"observer on {mode} (model {p['model_from']!r} with the Table-2 estimates, "
                                f"period {self.period:g} s)")
+
+    def on_timer(self) -> None:
+        """Read the surface once the telemetry is heard (a plant waiting for this node's surface
+        reader then knows no frame can be missed), and give up frames overdue."""
+        if self._surface_sub is None and (self._frame_sub is None or self._frame_sub.get_publisher_count() >= 1):
+            self._surface_sub = self.create_subscription(SurfaceMeasurement, "/drill/surface", self.on_surface,
+                                                         CONTROL_QOS)
+            self.get_logger().info("reading /drill/surface" + (" (telemetry heard)" if self._frame_sub else ""))
+        self._process()
 
     def _start_run(self) -> None:
         self.chain = SensingChain(self.sensing, self._nominal, self.period)
@@ -100,6 +109,7 @@ class ObserverNode(Node):
         self._queue: deque = deque()  # (reading message, frames due, wall time queued)
         self._frames: list[Frame] = []  # received, not yet given to the filter
         self._received: set[int] = set()
+        self._given_up = 0  # frames due that never came (counted once, at their timeout)
         self._newest: tuple[int, int] | None = None
         self._last_out: tuple[bytes, bytes] | None = None
         self._faults = 0
@@ -135,14 +145,15 @@ class ObserverNode(Node):
     def _process(self) -> None:
         while self._queue:
             msg, due, queued = self._queue[0]
-            late = len(self._received) < due
-            if late and time.monotonic() - queued < self.timeout:
+            missing = due - len(self._received) - self._given_up
+            if missing > 0 and time.monotonic() - queued < self.timeout:
                 return  # wait for the frames due by this instant
             self._queue.popleft()
-            if late:
+            if missing > 0:
+                self._given_up += missing
                 self._faults |= FAULT_TELEMETRY_LATE
-                self.get_logger().warning(f"reading {msg.sequence}: {due - len(self._received)} frame(s) due not "
-                                          f"received in {self.timeout:g} s: estimating without them")
+                self.get_logger().warning(f"reading {msg.sequence}: {missing} frame(s) due not received in "
+                                          f"{self.timeout:g} s: estimating without them")
             self._estimate(msg)
 
     def _estimate(self, msg: SurfaceMeasurement) -> None:

@@ -116,7 +116,8 @@ def declare_parameters(node: Node, spec: Mapping[str, Param]) -> dict[str, Any]:
                 f"got {overrides[name].value!r}") from None
         except InvalidParameterValueException:
             raise ConfigurationError(
-                f"parameter {name} must be in [{p.minimum}, {p.maximum}], got {overrides[name].value!r}") from None
+                f"parameter {name} must be in [{'-inf' if p.minimum is None else p.minimum}, "
+                f"{'inf' if p.maximum is None else p.maximum}], got {overrides[name].value!r}") from None
         values[name] = node.get_parameter(name).value
         if isinstance(p.default, float):
             floats.add(name)

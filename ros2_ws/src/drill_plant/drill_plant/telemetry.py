@@ -146,7 +146,7 @@ class Frame:
     Attributes
     ----------
     index : int
-        Frames sent so far (0, 1, ...).
+        Frames sent before this one in the run (0, 1, 2, ...).
     sample_time, arrival_time : float
         Simulated time it was sampled downhole and decoded at the surface [s].
     values : dict of str -> float
@@ -170,7 +170,8 @@ class TelemetryLink:
     """The link of one run: frames sampled from the true downhole values, released when they arrive."""
 
     telemetry: Telemetry
-    _next: int = 0
+    _next: int = 0  # the next frame slot (slot i starts at i * frame_time)
+    _sent: int = 0
     _in_flight: list = field(default_factory=list)
     _arrived_total: int = 0
 
@@ -183,10 +184,11 @@ class TelemetryLink:
             lost = False
             if tel.bit_error_rate > 0:
                 p_lost = 1.0 - (1.0 - tel.bit_error_rate) ** tel.frame_bits
-                lost = bool(np.random.default_rng([tel.seed, self._next]).random() < p_lost)
+                lost = bool(np.random.default_rng([tel.seed, self._sent]).random() < p_lost)
             values = {f.name: math.nan if lost else f.encode(float(downhole.get(f.name, math.nan)))
                       for f in tel.fields}
-            self._in_flight.append(Frame(self._next, t, t + tel.latency, values, lost))
+            self._in_flight.append(Frame(self._sent, t, t + tel.latency, values, lost))
+            self._sent += 1
             # the next frame starts after this instant (one frame per control period at most)
             self._next = max(self._next + 1, math.floor(t / tel.frame_time + 1e-9) + 1)
         arrived = [f for f in self._in_flight if f.arrival_time <= t + 1e-12]
@@ -202,4 +204,4 @@ class TelemetryLink:
 
     def reset(self) -> None:
         """A new run: no frame sent."""
-        self._next, self._in_flight, self._arrived_total = 0, [], 0
+        self._next, self._sent, self._in_flight, self._arrived_total = 0, 0, [], 0

@@ -18,7 +18,7 @@ from rclpy.serialization import serialize_message
 
 from drill_msgs.msg import DrillState, TelemetryFrame
 
-from .node_main import ConfigurationError, declare_parameters, run_node
+from .node_main import ConfigurationError, Param, declare_parameters, run_node
 from .qos import CONTROL_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS, quiet_publisher
 from .sensing_parameters import TELEMETRY_PARAMETERS, telemetry_from
 from .telemetry import LINK_CODES, Frame, TelemetryLink
@@ -39,7 +39,9 @@ class TelemetryNode(Node):
 
     def __init__(self) -> None:
         super().__init__("drill_telemetry")
-        p = declare_parameters(self, TELEMETRY_PARAMETERS)
+        p = declare_parameters(self, {**TELEMETRY_PARAMETERS, "wait_for_reader": Param(
+            False, "sample the downhole only once /drill/telemetry has a reader (an observer): a plant waiting "
+                   "for this node's state reader then starts with the link heard")})
         self.telemetry = telemetry_from(p)
         if self.telemetry.mode == "none":
             raise ConfigurationError("parameter telemetry.mode is none: there is no link to run "
@@ -50,12 +52,20 @@ class TelemetryNode(Node):
         self.pub = self.create_publisher(TelemetryFrame, "/drill/telemetry", STREAM_QOS)
         self.record_pub = self.create_publisher(TelemetryFrame, RECORD_TOPICS["/drill/telemetry"], RECORD_STREAM_QOS,
                                                 event_callbacks=quiet_publisher())
-        self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
+        self._state_sub = None
+        self._wait_for_reader = p["wait_for_reader"]
+        self._startup = self.create_timer(0.05, self.on_startup)
+        self.on_startup()
         tel = self.telemetry
         self.get_logger().info(
             f"{tel.mode} telemetry: {tel.bit_rate:g} bit/s, {tel.frame_bits}-bit frames (every "
             f"{tel.frame_time:.3f} s), depth {tel.depth:g} m, latency {tel.latency:.3f} s, "
             f"bit error rate {tel.bit_error_rate:g}")
+
+    def on_startup(self) -> None:
+        if self._state_sub is None and (not self._wait_for_reader or self.pub.get_subscription_count() >= 1):
+            self._startup.cancel()
+            self._state_sub = self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
 
     def on_state(self, msg: DrillState) -> None:
         key = (msg.sequence, stamp_nanoseconds(msg.header.stamp))

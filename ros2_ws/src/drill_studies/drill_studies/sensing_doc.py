@@ -4,6 +4,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from drill_plant.plotting import plt, save
 from drill_tools.provenance import git_revision, machine
 
@@ -39,7 +41,8 @@ def figure(out: Path, rows) -> str:
     return "sensing/sensing_estimates.png"
 
 
-def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, float], wall: float, command: str) -> Path:
+def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, float], wall: float, command: str,
+              graph: list[dict[str, Any]] | None = None) -> Path:
     labels = [c[0] for c in CASES]
     fig = figure(out, rows)
     lines = ["# Sensing: the controllers on what a rig can measure", "",
@@ -97,17 +100,56 @@ def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, float], wa
               f"| surface estimate, observer in Python | {speed['observer']:,.0f} |", "",
               f"The observer costs a factor {speed['full_state'] / speed['observer']:,.0f}: the atlas with it is "
               f"far from the 5,000 simulated s per wall s the issue asks; a compiled filter is the next step.",
-              "", "## Findings", ""] + findings(rows) + ["", "## Not built yet (issue 25)", "",
-              "The chain runs offline (scenario items of the scorecard, this study, the atlas): no surface-sensor "
-              "topic from the plant, no telemetry or observer node, no `sensing` input parameter of the controller "
-              "nodes, no shipped `fig9_smc3_mud_pulse` scenarios, no bag streams or report view, no fault bit for a "
-              "diverged observer. The telemetry's latency axis and a friction-aware observer are next.", ""]
+              "", "## Findings", ""] + findings(rows) + [""] + graph_section(out, graph)
     m = machine()
     lines += [f"Made by `{command}` in {wall:.0f} s on {m['cpu']} ({m['cores']} cores), revision "
               f"{git_revision()[:12]}.", ""]
     path = out / "sensing.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def graph_figure(out: Path, row: dict[str, Any]) -> str:
+    from drill_tools.figures import EstimateTrace, plot_estimate
+    tr = row["trace"]
+    plot_estimate(EstimateTrace(np.asarray(tr["time"]), np.asarray(tr["bit_speed"]), np.asarray(tr["estimate"]),
+                                frames=list(zip(tr["frame_sample"], tr["frame_time"], tr["frame_value"]))),
+                  out / "sensing" / "sensing_graph.png", f"{row['scenario']} through the graph (from its bag)")
+    return "sensing/sensing_graph.png"
+
+
+def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
+    lines = ["## 6. Through the graph", "",
+             "The same chain as nodes (docs/ros_graph.md, \"Sensing\"): the plant publishes the surface sensors on "
+             "`/drill/surface` beside the true `/drill/state`; `ros2 run drill_plant telemetry` samples the bit "
+             "downhole and publishes each decoded frame on `/drill/telemetry` when it reaches the surface; "
+             "`ros2 run drill_controller observer` reads those two only and publishes `/drill/state_estimate` "
+             "(a DrillState, same sequence and stamp) and `/drill/state_estimate/uncertainty`; a controller started "
+             "with `-p input:=estimate` runs on it. A scenario's `sensing:` key starts all of it "
+             "(`ros2 run drill_bringup scenario fig9_smc3_mud_pulse`). The observer waits for the frames the "
+             "link's schedule says are due by each instant, so a lockstep run is its offline run bit for bit.", ""]
+    if not graph:
+        return lines + ["(Not run by this invocation: `--no-graph`.)", ""]
+    lines += ["| scenario | wall [s] | max abs bit speed, graph - offline [rad/s] | max abs estimate, graph - "
+              "offline | frames | least delay / transit / latency [s] | least sample spacing / frame time [s] | "
+              "estimates with a fault | settled (offline) |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in graph:
+        m = r["metrics"]
+        settled = f"yes, {m['settling_time']:.0f} s" if m.get("settling_time") is not None else \
+            f"**no**, SSI {m['ssi_last_window']:.2f}"
+        lines.append(f"| `{r['scenario']}` | {r['wall']:.0f} | {r['bit_speed_diff']:.1e} | {r['estimate_diff']:.1e} "
+                     f"| {r['frames']} | {r['min_delay']:.3f} / {r['transit']:.3f} / {r['latency']:.3f} | "
+                     f"{r['min_spacing']:.3f} / {r['frame_time']:.4f} | {r['faults']} | {settled} |")
+    counts = graph[0]["counts"]
+    lines += ["", f"Each bag holds every stream: `{graph[0]['scenario']}` has "
+              + ", ".join(f"{n:,} on `{t}`" for t, n in counts.items()) + ". Every frame arrived at least its "
+              "transit time (depth / signal speed) after its sample, and frames were sampled no closer than "
+              "one frame time (a wired-pipe frame takes 1.1 ms: one per 10 ms control period).", "",
+              f"![through the graph]({graph_figure(out, graph[0])})", "",
+              "## Not built yet (issue 25)", "",
+              "A compiled filter (the atlas runs the observer in Python, far below 5,000 simulated s per wall s); the "
+              "telemetry's latency as an atlas axis; a friction-aware observer.", ""]
+    return lines
 
 
 def findings(rows) -> list[str]:

@@ -133,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("docs"), help="folder of sensing.md (figures in sensing/)")
     ap.add_argument("--samples", type=int, default=6, help="Monte Carlo strings per bound and case")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-graph", action="store_true", help="leave out the shipped scenarios through the ROS graph")
     args = ap.parse_args(argv)
     if not 1 <= args.samples <= 100 or not 1 <= args.workers <= 64:
         print("sensing: --samples must be in [1, 100] and --workers in [1, 64]", file=sys.stderr)
@@ -140,9 +141,14 @@ def main(argv: list[str] | None = None) -> int:
     start = time.monotonic()
     rows = run_study(args.samples, args.workers)
     speed = atlas_speed()
+    graph = None
+    if not args.no_graph:
+        from .sensing_graph import graph_rows
+        graph = graph_rows()
     from .sensing_doc import write_doc
     print(write_doc(args.out, rows, speed, time.monotonic() - start,
-                    f"ros2 run drill_studies sensing --out {args.out} --samples {args.samples}"))
+                    f"ros2 run drill_studies sensing --out {args.out} --samples {args.samples}"
+                    + (" --no-graph" if args.no_graph else ""), graph))
     (args.out / "sensing").mkdir(parents=True, exist_ok=True)
     (args.out / "sensing" / "sensing.json").write_text(json.dumps(
         [{k: v for k, v in r.items() if k != "trace"} for r in rows], indent=0, default=float) + "\n")

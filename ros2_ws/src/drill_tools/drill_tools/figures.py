@@ -90,3 +90,34 @@ def plot_comparison(traces: Sequence[RunTrace], path: str | Path, title: str = "
     if title:
         fig.suptitle(title, fontsize=10)
     return save(fig, path)
+
+
+@dataclass
+class EstimateTrace:
+    """The observer against the truth in one run (a bag with ``/drill/state_estimate``), SI units."""
+
+    time: np.ndarray
+    bit_speed: np.ndarray
+    estimate: np.ndarray
+    estimate_std: np.ndarray | None = None
+    #: each telemetry frame: (sample time, arrival time, bit speed value) [s, s, rad/s]
+    frames: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+def plot_estimate(trace: EstimateTrace, path: str | Path, title: str = "") -> Path:
+    """Bit speed: the truth, the observer's estimate (with its 2-sigma band) and each telemetry frame
+    as a bar from its sample to its arrival at the value it carried."""
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    ax.plot(trace.time, trace.bit_speed, color="black", lw=0.8, label="bit speed (truth, /drill/state)")
+    ax.plot(trace.time, trace.estimate, color="tab:red", lw=0.8, label="estimate (/drill/state_estimate)")
+    if trace.estimate_std is not None:
+        ax.fill_between(trace.time, trace.estimate - 2 * trace.estimate_std, trace.estimate + 2 * trace.estimate_std,
+                        color="tab:red", alpha=0.15, lw=0, label="estimate +- 2 sigma")
+    for i, (sample, arrival, value) in enumerate(trace.frames):
+        ax.plot([sample, arrival], [value, value], color="tab:blue", lw=1.5,
+                label="telemetry frame: sample to arrival" if i == 0 else None)
+        ax.plot([arrival], [value], "o", color="tab:blue", ms=4)
+    ax.set(xlabel="time [s]", ylabel="[rad/s]", title=title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    return save(fig, path)

@@ -114,7 +114,8 @@ class LiveNode(Node):
 
     # -- graph -> clients ---------------------------------------------------------------------
     def _update_streams(self) -> None:
-        for stream, typ in (("/drill/state", DrillState), ("/drill/torque_cmd", TorqueCommand)):
+        for stream, typ in (("/drill/state", DrillState), ("/drill/torque_cmd", TorqueCommand),
+                            ("/drill/state_estimate", DrillState)):
             watched = any(self._watchers[ch] > 0 for ch in view.STREAM_CHANNELS[stream])
             if watched and stream not in self._streams:
                 self._streams[stream] = self._stream_node.create_subscription(
@@ -146,7 +147,8 @@ class LiveNode(Node):
     def _poll(self) -> None:
         """Take what the streams queued since the last poll; decode and send on what the rate allows."""
         for stream, typ, handle in (("/drill/state", DrillState, self.on_state),
-                                    ("/drill/torque_cmd", TorqueCommand, self.on_command)):
+                                    ("/drill/torque_cmd", TorqueCommand, self.on_command),
+                                    ("/drill/state_estimate", DrillState, self.on_estimate)):
             sub = self._streams.get(stream)
             limiter = self._limiters[stream]
             while sub is not None:
@@ -186,6 +188,12 @@ class LiveNode(Node):
         if self.channels["/drill/torque_cmd"].has_sinks():
             ns = Time.from_msg(msg.header.stamp).nanoseconds
             self._log("/drill/torque_cmd", view.command_json(msg, ns * 1e-9), ns)
+
+    def on_estimate(self, msg: DrillState) -> None:
+        self.forwarded["/drill/state_estimate"] += 1
+        if self.channels["/drill/state_estimate"].has_sinks():
+            ns = Time.from_msg(msg.header.stamp).nanoseconds
+            self._log("/drill/state_estimate", view.estimate_json(msg, ns * 1e-9), ns)
 
     def on_active(self, msg: String) -> None:
         self.active = msg.data

@@ -62,6 +62,12 @@ CHANNELS: dict[str, dict] = {
         "controller": {"type": "string"}, "sliding_surface": _number("number", "rad/s", True),
         "equivalent_torque": _number("number", "N m", True), "switching_torque": _number("number", "N m", True),
         "input_rejected": {"type": "boolean"}}),
+    "/drill/state_estimate": _schema("drill.StateEstimate", {
+        "time": _number("number", "s, simulated: stamp of the estimated state"),
+        "sequence": _number("integer"),
+        "table_speed": _number("number", "rad/s, as read", True), "bit_speed": _number("number", "rad/s", True),
+        "bit_torque": _number("number", "N m", True), "faults": _number("integer"),
+        "fault_names": {"type": "array", "items": {"type": "string"}}}),
     "/drill/active_controller": _schema("drill.ActiveController", {"data": {"type": "string"}}),
     "/drill/weight_on_bit": _schema("drill.WeightOnBit", {"data": _number("number", "N", True)}),
     "/drill/target_speed": _schema("drill.TargetSpeed", {
@@ -81,7 +87,8 @@ CHANNELS: dict[str, dict] = {
 
 #: the control stream each channel is made from (the live view subscribes to a stream while a client watches)
 STREAM_CHANNELS = {"/drill/state": ("/drill/state", "/drill/stick_slip_index", "/drill/weight_on_bit"),
-                   "/drill/torque_cmd": ("/drill/torque_cmd",)}
+                   "/drill/torque_cmd": ("/drill/torque_cmd",),
+                   "/drill/state_estimate": ("/drill/state_estimate",)}
 
 #: requests waiting for the plant beyond the one in flight; one more is dropped, and told so
 MAX_PENDING_REQUESTS = 64
@@ -138,6 +145,13 @@ def state_json(msg: Any, time: float, target_speed: float = math.nan) -> dict:
     out["fault_names"] = names_of(msg.faults, FAULT_NAMES)
     out["target_speed"] = finite_or_none(target_speed)
     return out
+
+
+def estimate_json(msg: Any, time: float) -> dict:
+    """The ``/drill/state_estimate`` channel's message of the observer's ``drill_msgs/DrillState``."""
+    return {"time": time, "sequence": msg.sequence, "table_speed": finite_or_none(msg.table_speed),
+            "bit_speed": finite_or_none(msg.bit_speed), "bit_torque": finite_or_none(msg.bit_torque),
+            "faults": msg.faults, "fault_names": names_of(msg.faults, FAULT_NAMES)}
 
 
 def command_json(msg: Any, time: float) -> dict:

@@ -6,8 +6,9 @@ was recorded, and the verdict is printed with its reason).
 
 For each bag: the metrics of the offline table (same module, same
 definitions) as JSON and text, and a PNG in the paper's layout (table and bit
-speed; torque; s) marking controller switches and WOB steps. With several
-bags, also one comparison figure and one table.
+speed; torque; s) marking controller switches and WOB steps; a run with an observer also
+gets ``<label>_estimate.png`` (bit speed: truth, estimate, telemetry frames) and its estimate's
+RMS error. With several bags, also one comparison figure and one table.
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ from drill_plant.closed_loop import RunResult
 from drill_plant.timebase import from_stamp
 
 from .bag import BagError, read_messages, read_run_metadata, run_verdict
-from .figures import RunTrace, plot_comparison, plot_run, trace_of
+from .figures import EstimateTrace, RunTrace, plot_comparison, plot_estimate, plot_run, trace_of
 from drill_plant.tool_main import interruptible
 
 
@@ -78,6 +79,29 @@ def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
         flags=np.array([m.faults for m in states]), status=status, message=message,
         control_period=float(np.median(np.diff(time))) if n > 1 else float("nan"))
     return run, meta
+
+
+def read_estimate(bag: str | Path) -> EstimateTrace | None:
+    """The observer's estimates of a recorded run against its true states, with the telemetry frames
+    (None when the run had no observer: no ``/drill/state_estimate`` in the bag)."""
+    topics = ["/drill/state", "/drill/state_estimate", "/drill/state_estimate/uncertainty", "/drill/telemetry"]
+    got: dict[str, dict] = {t: {} for t in topics}
+    frames = []
+    for topic, msg, _t in read_messages(bag, topics):
+        if topic == "/drill/telemetry":
+            frames.append((from_stamp(msg.sample_stamp), from_stamp(msg.header.stamp),
+                           dict(zip(msg.names, msg.values)).get("bit_speed", np.nan)))
+        else:
+            got[topic].setdefault(msg.sequence, msg)
+    both = sorted(set(got["/drill/state"]) & set(got["/drill/state_estimate"]))
+    if not both:
+        return None
+    unc = got["/drill/state_estimate/uncertainty"]
+    std = np.array([unc[k].velocity_std[-1] if k in unc and len(unc[k].velocity_std) else np.nan for k in both])
+    return EstimateTrace(np.array([from_stamp(got["/drill/state"][k].header.stamp) for k in both]),
+                         np.array([got["/drill/state"][k].bit_speed for k in both]),
+                         np.array([got["/drill/state_estimate"][k].bit_speed for k in both]), std,
+                         sorted(f for f in frames if np.isfinite(f[2])))
 
 
 def run_label(bag: str | Path, meta: dict[str, Any]) -> str:
@@ -134,6 +158,14 @@ def main(argv: list[str] | None = None) -> int:
         png = plot_run(trace, out / f"{trace.label}.png")
         print(_text(trace.label, m))
         print(f"  figure: {png}")
+        est = read_estimate(bag)
+        if est is not None:
+            err = est.estimate - est.bit_speed
+            m["estimate_rms_error"] = float(np.sqrt(np.nanmean(err ** 2)))
+            (out / f"{trace.label}_metrics.json").write_text(json.dumps(m, indent=1))
+            print(f"  observer: bit-speed estimate RMS error {m['estimate_rms_error']:.4f} rad/s over "
+                  f"{len(err)} states, {len(est.frames)} telemetry frames; figure: "
+                  f"{plot_estimate(est, out / f'{trace.label}_estimate.png', f'{trace.label}: estimate vs truth')}")
         if run.status != "completed":
             # the metrics are of what was recorded; the run itself did not complete
             print(f"report: {bag}: run {run.status}: {run.message}", file=sys.stderr)
