@@ -19,7 +19,7 @@ from rclpy.serialization import serialize_message
 from drill_msgs.msg import DrillState, TelemetryFrame
 
 from .node_main import ConfigurationError, Param, declare_parameters, run_node
-from .qos import CONTROL_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS, quiet_publisher
+from .qos import RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS, WATCH_QOS, quiet_publisher
 from .sensing_parameters import TELEMETRY_PARAMETERS, telemetry_from
 from .telemetry import LINK_CODES, Frame, TelemetryLink
 from .timebase import from_stamp, stamp_nanoseconds, to_stamp
@@ -48,6 +48,7 @@ class TelemetryNode(Node):
                                      "(mud_pulse or wired_pipe)")
         self.link = TelemetryLink(self.telemetry)
         self.frames_sent = 0
+        self.states_missed = 0
         self._newest: tuple[int, int] | None = None
         self.pub = self.create_publisher(TelemetryFrame, "/drill/telemetry", STREAM_QOS)
         self.record_pub = self.create_publisher(TelemetryFrame, RECORD_TOPICS["/drill/telemetry"], RECORD_STREAM_QOS,
@@ -65,7 +66,9 @@ class TelemetryNode(Node):
     def on_startup(self) -> None:
         if self._state_sub is None and (not self._wait_for_reader or self.pub.get_subscription_count() >= 1):
             self._startup.cancel()
-            self._state_sub = self.create_subscription(DrillState, "/drill/state", self.on_state, CONTROL_QOS)
+            # every state, deep: the plant does not wait for this node, and a state it missed could be the
+            # instant a frame is sampled or arrives (the observer waits for that frame at that instant)
+            self._state_sub = self.create_subscription(DrillState, "/drill/state", self.on_state, WATCH_QOS)
 
     def on_state(self, msg: DrillState) -> None:
         key = (msg.sequence, stamp_nanoseconds(msg.header.stamp))
@@ -75,6 +78,10 @@ class TelemetryNode(Node):
             if key < self._newest:
                 self.get_logger().info(f"new run (state {msg.sequence} after {self._newest[0]}): link emptied")
                 self.link.reset()
+            elif msg.sequence > self._newest[0] + 1:
+                self.states_missed += msg.sequence - self._newest[0] - 1
+                self.get_logger().error(f"states {self._newest[0] + 1}-{msg.sequence - 1} never reached the "
+                                        f"downhole tool ({self.states_missed} so far): frames due then come late")
         self._newest = key
         downhole = {"bit_speed": msg.bit_speed if math.isfinite(msg.bit_speed) else math.nan}
         for frame in self.link.step(from_stamp(msg.header.stamp), downhole):

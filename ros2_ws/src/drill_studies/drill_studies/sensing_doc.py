@@ -147,8 +147,9 @@ def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
               "one frame time (a wired-pipe frame takes 1.1 ms: one per 10 ms control period).", "",
               f"![through the graph]({graph_figure(out, graph[0])})", "",
               "## Not built yet (issue 25)", "",
-              "A compiled filter (the atlas runs the observer in Python, far below 5,000 simulated s per wall s); the "
-              "telemetry's latency as an atlas axis; a friction-aware observer.", ""]
+              "A compiled filter (the atlas runs the observer in Python, far below 5,000 simulated s per wall s); "
+              "the link's settings (rate, latency) as atlas axes (the atlas takes the mode at its defaults; this "
+              "study varies them); a friction-aware observer.", ""]
     return lines
 
 
@@ -175,6 +176,12 @@ def findings(rows) -> list[str]:
                    f"{surf['rms_stick_slip']:.2f} from the surface alone.")
     out.append(f"- Wired pipe, a frame every control period 10 ms late: RMS error {wired['rms_stick_slip']:.3f} "
                f"rad/s in stick-slip, {wired['rms_steady']:.4f} steady.")
+    lat = [(label, s[label]) for label in ("wired pipe", "wired pipe, 0.1 s latency", "wired pipe, 1 s latency",
+                                           "mud-pulse 12 bit/s", "mud-pulse 12 bit/s, 6,000 m")]
+    out.append("- **Latency** (SMC-III): " + "; ".join(
+        f"{label}: bit-speed RMS error {r['rms_stick_slip']:.3f} rad/s in stick-slip, {_cell(r)}" for label, r in lat)
+        + ". A frame older than the stick-slip's own time scale (a period of about 4-5 s, the slip phase about "
+          "1 s) tells the filter where the bit was, not where it is: the estimate is as good as the surface's.")
     from .atlas import wilson
     for b in (1.0, 2.0):
         parts = []

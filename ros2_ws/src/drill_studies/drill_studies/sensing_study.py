@@ -4,8 +4,9 @@ Every run is Fig. 9's timeline (constant 3,300 N m, the law switched on at 33 s,
 30 kN) offline, through the Python-sampled closed loop with a
 :class:`drill_controller.sensing.SensingChain` between the plant and the law: the truth, the
 surface sensors with the observer, the same with mud-pulse telemetry at 1, 3 and 12 bit/s, or
-with wired drill pipe. It writes docs/sensing.md, docs/sensing/*.png and sensing.json: the
-observer's bit-speed error against the truth, how often each law settles, and the Monte Carlo.
+with wired drill pipe, and the fastest links at longer latencies. It writes docs/sensing.md,
+docs/sensing/*.png and sensing.json: the observer's bit-speed error against the truth, how often
+each law settles, and the Monte Carlo.
 """
 from __future__ import annotations
 
@@ -24,7 +25,11 @@ from drill_plant.tool_main import interruptible
 #: (label, mode, telemetry changes) of every sensing case
 CASES = [("truth", "truth", {}), ("surface", "surface", {}), ("mud-pulse 1 bit/s", "mud_pulse", {"bit_rate": 1.0}),
          ("mud-pulse 3 bit/s", "mud_pulse", {"bit_rate": 3.0}), ("mud-pulse 12 bit/s", "mud_pulse", {"bit_rate": 12.0}),
-         ("wired pipe", "wired_pipe", {})]
+         ("wired pipe", "wired_pipe", {}),
+         # latency: the same links slower to arrive (a deeper tool, a slower wire)
+         ("mud-pulse 12 bit/s, 6,000 m", "mud_pulse", {"bit_rate": 12.0, "depth": 6000.0}),
+         ("wired pipe, 0.1 s latency", "wired_pipe", {"signal_speed": 3000.0 / 0.1}),
+         ("wired pipe, 1 s latency", "wired_pipe", {"signal_speed": 3000.0})]
 LAWS = ["smc1", "smc2", "smc3", "soft_torque", "stiff_pi", "z_torque"]
 #: laws that read the table and the drive torque only: their inputs are the same in every observer case
 SURFACE_LAWS = {"soft_torque", "stiff_pi", "z_torque"}
