@@ -144,7 +144,8 @@ def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
     lines += ["", f"Each bag holds every stream: `{graph[0]['scenario']}` has "
               + ", ".join(f"{n:,} on `{t}`" for t, n in counts.items()) + ". Every frame arrived at least its "
               "transit time (depth / signal speed) after its sample, and frames were sampled no closer than "
-              "one frame time (a wired-pipe frame takes 1.1 ms: one per 10 ms control period).", "",
+              "one frame time less one control period (a frame is sampled at the first control instant of its "
+              "slot; a wired-pipe frame takes 1.1 ms: one per 10 ms control period).", "",
               f"![through the graph]({graph_figure(out, graph[0])})", "",
               "## Not built yet (issue 25)", "",
               "A compiled filter (the atlas runs the observer in Python, far below 5,000 simulated s per wall s); "
