@@ -130,7 +130,16 @@ def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):
     if mode == "truth":
         return None
     from drill_controller.sensing import Sensing, SensingChain
-    return SensingChain(Sensing.of(mode), spec.plant_parameters({k: run[k] for k in spec.grid_keys}), period)
+    parts: dict[str, dict[str, Any]] = {"telemetry": {}, "sensors": {}}
+    for key in spec.grid_keys:
+        part, _, setting = key.partition(".")
+        if part in parts and setting:
+            value = run[key]
+            parts[part][setting] = int(value) if setting in ("bit_speed_bits", "overhead_bits", "seed") else value
+    if mode in ("truth", "surface"):
+        parts["telemetry"] = {}  # no link to set
+    sensing = Sensing.from_dict({"mode": mode, **parts})
+    return SensingChain(sensing, spec.plant_parameters({k: run[k] for k in spec.grid_keys}), period)
 
 
 def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunResult]:

@@ -15,6 +15,8 @@ A spec (YAML)::
       estimate_error: [-0.3, 0.0, 0.3]  # model inputs derived from each cell's string, this much off
       sensing: [truth, surface]  # what the law is given (drill_controller.sensing; docs/sensing.md):
                                  # any but truth runs run by run through the sampled loop
+      telemetry.bit_rate: [3.0, 12.0]  # a setting of the sensing cell's link (Telemetry.of), or
+      sensors.speed_noise: [0.005]     # of its surface sensors (SurfaceSensors); CSV column = the key
     uncertainty:                 # optional Monte Carlo over the true plant, crossed with the grid
       samples: 100
       seed: 1
@@ -288,14 +290,24 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
             if not isinstance(values, list) or not values or any(v not in MODES for v in values):
                 raise AtlasSpecError(f"{where} must list sensing modes of {list(MODES)}, got {values!r}")
             grid[key] = list(values)
+        elif key.startswith(("telemetry.", "sensors.")):
+            grid[key] = _number_list(where, values)
+            from drill_controller.sensing import Sensing
+            part, setting = key.split(".", 1)
+            for v in grid[key]:  # each value as the part takes it (a mud-pulse link for telemetry.*)
+                try:
+                    Sensing.from_dict({"mode": "mud_pulse", part: {setting: int(v) if setting in (
+                        "bit_speed_bits", "overhead_bits", "seed") else v}})
+                except ValueError as exc:
+                    raise AtlasSpecError(f"{where}: {exc}") from None
         elif key == "estimate_error":
             grid[key] = _number_list(where, values, -0.99)
         elif key == "target_speed" or key in law_keys:
             grid[key] = _number_list(where, values)
         else:
             raise AtlasSpecError(f"{where}: unknown key; grid takes preset, weight_on_bit, target_speed, "
-                                 f"actuator_delay, max_torque, estimate_error, a plant parameter or a "
-                                 f"controller parameter")
+                                 f"actuator_delay, max_torque, estimate_error, sensing, telemetry.<setting>, "
+                                 f"sensors.<setting>, a plant parameter or a controller parameter")
     unc = data.get("uncertainty") or {}
     if not isinstance(unc, Mapping) or set(unc) - {"samples", "seed", "bounds_scale", "relative"}:
         raise AtlasSpecError(f"{source}: uncertainty takes samples, seed, bounds_scale, relative")

@@ -91,8 +91,10 @@ def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, float], wa
                 cells.append(f"{sum(r['settled'] for r in rs)}/{len(rs)}")
             lines.append(f"| {NAMES[law]} | {label} | {cells[0]} | {cells[1]} |")
     lines += ["", "## 5. In the atlas", "",
-              "An atlas grid takes `sensing: [truth, surface, mud_pulse, wired_pipe]` (CSV column `sensing`, "
-              "defaults of each mode); a run on estimates is run by run through the sampled loop with the "
+              "An atlas grid takes `sensing: [truth, surface, mud_pulse, wired_pipe]` (CSV column `sensing`) "
+              "and any setting of the link or the sensors as an axis of its own (`telemetry.bit_rate: [1.0, 3.0, "
+              "12.0]`, `telemetry.depth`, `telemetry.signal_speed`, `sensors.speed_noise`, ...; CSV column = the "
+              "key); a run on estimates is run by run through the sampled loop with the "
               "chain on the cell's nominal string. Speed, SMC-III on Fig. 9 through the atlas's chunk function, "
               "one core, measured in this run:", "",
               "| loop | simulated s per wall s |", "|---|---|",
@@ -149,8 +151,7 @@ def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
               f"![through the graph]({graph_figure(out, graph[0])})", "",
               "## Not built yet (issue 25)", "",
               "A compiled filter (the atlas runs the observer in Python, far below 5,000 simulated s per wall s); "
-              "the link's settings (rate, latency) as atlas axes (the atlas takes the mode at its defaults; this "
-              "study varies them); a friction-aware observer.", ""]
+              "a friction-aware observer.", ""]
     return lines
 
 

@@ -34,3 +34,22 @@ def test_the_atlas_takes_sensing_as_a_grid_axis():
     assert rows[1]["settled"] and abs(rows[1]["settling_time"] - rows[0]["settling_time"]) > 1.0
     with pytest.raises(AtlasSpecError, match="grid.sensing must list sensing modes"):
         parse_spec({"name": "s", "base": "fig9_smc3", "controllers": ["smc3"], "grid": {"sensing": ["psychic"]}})
+
+
+def test_the_atlas_takes_the_link_and_sensor_settings_as_grid_axes():
+    from drill_studies.atlas import _sensing_chain, columns_of
+    from drill_studies.atlas_spec import AtlasSpecError, parse_spec
+    spec = parse_spec({"name": "s", "base": "fig9_smc3", "controllers": {"smc3": {"law": "smc3"}},
+                       "grid": {"sensing": ["surface", "mud_pulse"], "telemetry.bit_rate": [3.0, 12.0],
+                                "telemetry.depth": [6000.0], "sensors.speed_noise": [0.01]}})
+    assert {"sensing", "telemetry.bit_rate", "sensors.speed_noise"} <= set(columns_of(spec))
+    chains = {(r["sensing"], r["telemetry.bit_rate"]): _sensing_chain(spec, r, 0.01).sensing for r in spec.runs()}
+    mud = chains["mud_pulse", 12.0]
+    assert mud.telemetry.bit_rate == 12.0 and mud.telemetry.depth == 6000.0 and mud.sensors.speed_noise == 0.01
+    assert chains["surface", 12.0].telemetry is None and chains["surface", 3.0].sensors.speed_noise == 0.01
+    with pytest.raises(AtlasSpecError, match="grid.telemetry.bit_rate"):
+        parse_spec({"name": "s", "base": "fig9_smc3", "controllers": ["smc3"],
+                    "grid": {"sensing": ["mud_pulse"], "telemetry.bit_rate": [0.0]}})
+    with pytest.raises(AtlasSpecError, match="unknown setting"):
+        parse_spec({"name": "s", "base": "fig9_smc3", "controllers": ["smc3"],
+                    "grid": {"sensing": ["mud_pulse"], "telemetry.baud": [3.0]}})
