@@ -1,6 +1,6 @@
 name: fig11_smc3_mud_pulse
 description: "Fig. 11 on mud-pulse telemetry: smc3 on the observer's estimates, Omega_d = 4 rad/s, lambda = 0.1, WOB 30 -> 40 kN at 150 s"
-plant: {preset: liu, step: 0.01}
+plant: {preset: liu, step: 0.01, node: {lockstep_timeout: 5.0}}  # a frame arriving re-filters up to 36 s of history (about 0.2 s of wall time)
 duration: 250.0
 control_period: 0.01
 controllers:

@@ -1,6 +1,6 @@
 name: fig9_smc3_wired_pipe
 description: "Fig. 9 on wired drill pipe: SMC-III on the observer's estimates (Eqs. 30+33), delta1 = 1e-2, delta2 = 1e-5, kappa = 1"
-plant: {preset: liu, step: 0.01}
+plant: {preset: liu, step: 0.01, node: {lockstep_timeout: 5.0}}  # a frame arriving re-filters up to 36 s of history (about 0.2 s of wall time)
 duration: 200.0
 control_period: 0.01
 controllers:
