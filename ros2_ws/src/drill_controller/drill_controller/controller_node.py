@@ -183,8 +183,8 @@ class ControllerNode(Node):
             callback = self.on_state if msg_type is DrillState else (lambda m: self.on_state(surface_as_state(m)))
             self._state_sub = self.create_subscription(msg_type, topic, callback, CONTROL_QOS)
             self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS)
-            self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening on {topic} "
-                                   f"(input {self.input})")
+            self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening for a plant "
+                                   f"on {topic} (input {self.input})")
         if self._state_sub.get_publisher_count() >= 1:
             self._offer_commands()
         # else: no plant heard yet, checked again at the next tick

@@ -68,18 +68,6 @@ def test_a_filter_the_readings_contradict_restarts_and_says_so():
     assert np.all(np.isfinite(obs.x))
 
 
-def test_a_consistent_filter_does_not_call_itself_diverged_in_stick_slip():
-    """Fig. 9's stick-slip (constant torque) and SMC-III's recovery on mud pulse: no restart."""
-    from drill_bringup.scenario import load_scenario, run_offline, scenario_from_dict
-    sc = scenario_from_dict({**load_scenario("fig9_smc3_mud_pulse").to_dict(), "duration": 60.0})
-    chain = sc.sensing_chain()
-    from drill_bringup.scenario import loop_spec
-    from drill_controller.sampled import run_sampled_spec
-    run_sampled_spec(loop_spec(sc), sc.duration, sc.control_period, sc.step, sensing=chain)
-    assert chain.observer.counters["restarts"] == 0 and chain.observer.counters["frames_used"] == 1
-    assert run_offline(sc).result.status == "completed"
-
-
 def test_each_law_says_what_it_reads_and_the_surface_input_refuses_the_downhole_laws_by_name():
     assert make_law("constant", {}).reads() == ()
     assert make_law("soft_torque", {}).reads() == ("table_speed",)

@@ -47,7 +47,7 @@ def test_an_integer_is_accepted_for_a_float(make_node, value):
     ("count", 2.0, "parameter count must be an integer, got 2.0"),
     ("mode", 3, "parameter mode must be a string, got 3"),
     ("rate", "fast", "parameter rate must be a number, got 'fast'"),
-    ("rate", -1.0, r"parameter rate must be in \[0.0, None\]"),
+    ("rate", -1.0, r"parameter rate must be in \[0.0, inf\]"),
 ])
 def test_a_wrong_type_or_range_is_one_line_naming_the_parameter(make_node, name, value, match):
     with pytest.raises(ConfigurationError, match=match):
