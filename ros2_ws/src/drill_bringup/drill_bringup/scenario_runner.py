@@ -261,6 +261,7 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
         if chain:  # the plant reads with the observer's sensors, and waits for the chain's readers
             extra.update(sensing_arguments(sensors=sc.sensing.get("sensors")))
             extra["wait_for_readers"] = ",".join(f"drill_{tag}" for *_, tag in chain)
+            extra["publish_surface"] = True
         for name, spec in sc.controllers.items():
             if sc.is_external(name):  # the user's node: waited for by name below, never started here
                 continue

@@ -21,7 +21,8 @@ from .sensing_parameters import SENSOR_PARAMETERS
 DEFAULT_TORQUE_LIMIT = 60e3
 PARAMETERS = {
     **SENSOR_PARAMETERS,
-    "publish_surface": Param(True, "publish what the surface sensors read (sensors.*) on /drill/surface"),
+    "publish_surface": Param(False, "publish what the surface sensors read (sensors.*) on /drill/surface "
+                                    "(a scenario with sensing: sets it; off by default: about 0.1 ms per state)"),
     "preset": Param("liu", "drill-string preset (a paper parameter set or a field string such as "
                            "vertical_3km, well_a) or a YAML file of either"),
     "n_pipes": Param(0, "number of drill pipes (0: the preset's)", minimum=0, maximum=10000),
