@@ -77,6 +77,7 @@ def test_fig9_through_ros_matches_the_offline_run(tmp_path, duration):
     assert json.loads(meta["scenario"])["name"] == "fig9_smc3" and meta["git_revision"]
 
 
+@pytest.mark.slow  # 20 s of a 1 kHz lockstep run: make test-all (the recorder under load: the reliability tests)
 def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     sc = scenario_from_dict({**SHORT, "duration": 5.0, "control_period": 0.001,
                              "plant": {"preset": "liu", "step": 0.001},

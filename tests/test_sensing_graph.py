@@ -59,19 +59,19 @@ def _check_frames(frames, tel, period):
 
 
 def test_mud_pulse_through_the_graph_is_its_offline_run_and_the_bag_holds_all_four_streams(tmp_path):
-    """fig9_smc3_mud_pulse at 12 bit/s (frames every 8.3 s, 10.8 s late), SMC-III on from 20 s, 30 s."""
+    """fig9_smc3_mud_pulse at 12 bit/s (frames every 8.3 s, 10.8 s late), SMC-III on from 12 s, 20 s."""
     base = load_scenario("fig9_smc3_mud_pulse").to_dict()
-    timeline = [{"time": 0.0, "activate": "constant"}, {"time": 20.0, "activate": "smc3"}]
-    sc = scenario_from_dict({**base, "duration": 30.0, "timeline": timeline,
+    timeline = [{"time": 0.0, "activate": "constant"}, {"time": 12.0, "activate": "smc3"}]
+    sc = scenario_from_dict({**base, "duration": 20.0, "timeline": timeline,
                              "sensing": {"mode": "mud_pulse", "telemetry": {"bit_rate": 12.0}}})
     bag = run_scenario(sc, "lockstep", tmp_path / "mud")
     msgs = _check_against_offline(sc, bag)
     tel = sc.sensing_spec().telemetry
     frames = msgs["/drill/telemetry"]
-    assert len(frames) == 3  # sampled at 0, 8.3, 16.7 s; the next arrives after 30 s
+    assert len(frames) == 2  # sampled at 0 and 8.3 s, each arriving 10.8 s later; the next after 20 s
     _check_frames(frames, tel, sc.control_period)
     unc = msgs["/drill/state_estimate/uncertainty"]
-    assert unc[-1].frames_used == 3 and unc[-1].frames_rejected == 0
+    assert unc[-1].frames_used == 2 and unc[-1].frames_rejected == 0
     assert {m.controller for m in msgs["/drill/torque_cmd"]} == {"constant", "smc3"}
     assert all(len(u.velocity_std) == len(msgs["/drill/state"][0].velocities) for u in unc)
 

@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger
 
 from . import processes
 from drill_tools.bag import read_integrity
+from drill_tools.recorder_node import RUN_TOPICS, SENSING_TOPICS
 from drill_tools.provenance import git_revision, machine
 from .scenario import Scenario, ScenarioError, load_scenario
 from drill_plant.tool_main import interruptible
@@ -249,9 +250,11 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
         if record:
             meta_file = log_dir / "run_metadata.json"
             meta_file.write_text(json.dumps(meta))
+            topics = list(RUN_TOPICS) + (list(SENSING_TOPICS) if sc.sensing_spec().mode != "truth" else [])
             recorder = start("drill_tools", "record",
                              ["--ros-args", "-p", f"bag:={bag}", "-p", f"metadata_file:={meta_file}",
-                              "-p", f"every_state_answered:={'true' if mode == 'lockstep' else 'false'}"],
+                              "-p", f"every_state_answered:={'true' if mode == 'lockstep' else 'false'}",
+                              "-p", f"topics:=[{','.join(repr(t) for t in topics)}]"],
                              "recorder")
             expected.append("drill_recorder")
         chain = sensing_nodes(sc, preset_file)

@@ -22,6 +22,7 @@ way; one older than the history is counted and ignored). Runs are deterministic.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -157,6 +158,12 @@ class StringObserver:
         self.counters = dict.fromkeys(("frames_used", "frames_rejected", "frames_out_of_order", "frames_too_old",
                                        "restarts"), 0)
         self._window = max(1, int(round(settings.divergence_window / period)))
+        size = 2 * self.n + 1
+        self._identity = np.eye(size)
+        self._h_surface = np.zeros((2, size))
+        self._h_surface[0, 0], self._h_surface[1, self.n] = 1.0, 1.0
+        self._h_bit = np.zeros((1, size))
+        self._h_bit[0, 2 * self.n - 1] = 1.0
         self.restart()
 
     @property
@@ -170,15 +177,14 @@ class StringObserver:
         self.x = np.zeros(size)
         self.p = np.diag([1e-4] * self.n + [1e-2] * self.n + [1e6])
         self._last = -1
-        self._nis: list[float] = []
+        self._nis: deque = deque(maxlen=self._window)
         self._newest_sample = -math.inf
 
     def _surface(self, x, p, reading: SurfaceReading):
         y = np.array([reading.table_angle, reading.table_speed])
         if not np.all(np.isfinite(y)):
             return x, p  # a sensor fault: no update this step
-        h = np.zeros((2, len(x)))
-        h[0, 0], h[1, self.n] = 1.0, 1.0
+        h = self._h_surface
         v = y[1] - x[self.n]
         self._speed_nis = v * v / (p[self.n, self.n] + self.r_surface[1, 1])
         return self._update(x, p, h, y, self.r_surface)
@@ -187,17 +193,15 @@ class StringObserver:
         for name, value in frame.values.items():
             if name != "bit_speed" or frame.lost or not math.isfinite(value):
                 continue
-            h = np.zeros((1, len(x)))
-            h[0, 2 * self.n - 1] = 1.0
+            h = self._h_bit
             x, p = self._update(x, p, h, np.array([value]), np.array([[self.frame_variance.get(name, 1e-4)]]))
         return x, p
 
-    @staticmethod
-    def _update(x, p, h, y, r):
+    def _update(self, x, p, h, y, r):
         s = h @ p @ h.T + r
         gain = np.linalg.solve(s, h @ p).T
         x = x + gain @ (y - h @ x)
-        ikh = np.eye(len(x)) - gain @ h
+        ikh = self._identity - gain @ h
         return x, ikh @ p @ ikh.T + gain @ r @ gain.T  # Joseph form: stays symmetric and positive
 
     def _correct(self, k: int):
@@ -255,9 +259,9 @@ class StringObserver:
             st.prior_x, st.prior_p = self._predict(x, p, st.reading.drive_torque)
             self._speed_nis = 0.0
             x, p = self._correct(i)
-        self._nis = (self._nis + [self._speed_nis])[-self._window:]
-        ratio = float(np.mean(self._nis))
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))) or (
+        self._nis.append(self._speed_nis)
+        ratio = sum(self._nis) / len(self._nis)
+        if not math.isfinite(float(x.sum() + p.sum())) or (
                 len(self._nis) == self._window and ratio > self.settings.divergence_ratio):
             self.counters["restarts"] += 1
             self.restart()

@@ -54,6 +54,10 @@ TOPICS = {
     "/drill/run_status": (RunStatus, "drill_msgs/msg/RunStatus", LATCHED_QOS),
     "/parameter_events": (ParameterEvent, "rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),
 }
+#: what a run records by default; a run with a sensing chain adds SENSING_TOPICS (each reader costs the
+#: recorder's executor a wait-set entry per state, so streams nobody publishes are not read)
+SENSING_TOPICS = ("/drill/surface", "/drill/telemetry", "/drill/state_estimate", "/drill/state_estimate/uncertainty")
+RUN_TOPICS = tuple(t for t in TOPICS if t not in SENSING_TOPICS)
 #: the types whose log time is their own stamp (SimulatedLogClock)
 STAMPED = (DrillState, TorqueCommand, Clock, SurfaceMeasurement, TelemetryFrame, EstimateUncertainty)
 #: what a replay publishes a recorded topic with: as the live graph offers it (streams volatile)
@@ -105,7 +109,7 @@ class RecorderNode(Node):
         super().__init__("drill_recorder")
         p = declare_parameters(self, {
             "bag": Param("bags/run", "bag folder to create"),
-            "topics": Param(list(TOPICS), "topics to record"),
+            "topics": Param(list(RUN_TOPICS), "topics to record (the sensing streams too: SENSING_TOPICS)"),
             "metadata_file": Param("", "JSON file of run metadata (scenario, gains, ...) stored in the bag"),
             "every_state_answered": Param(False, "lockstep runs: a state without its controller's answer "
                                                  "(and no plant timeout) counts as a record loss"),
