@@ -84,13 +84,10 @@ def plant_args(sc: Scenario, mode: str, extra: dict | None = None, preset_file: 
             if name not in PLANT_PARAMETERS:
                 raise ScenarioError(f"plant override {key!r} needs a preset file (run_scenario writes one)")
             params[name] = value
-    args = ["--ros-args"]
-    for k, v in params.items():
-        if k not in PLANT_PARAMETERS:
-            raise ScenarioError(f"unknown plant parameter {k!r}; known: {sorted(PLANT_PARAMETERS)}")
-        declared = PLANT_PARAMETERS[k].default
-        args += ["-p", f"{k}:={_ros_value(v, keep_int=isinstance(declared, int) and not isinstance(declared, bool))}"]
-    return args
+    unknown = [k for k in params if k not in PLANT_PARAMETERS]
+    if unknown:
+        raise ScenarioError(f"unknown plant parameter {unknown[0]!r}; known: {sorted(PLANT_PARAMETERS)}")
+    return ["--ros-args", *_typed_args(params, PLANT_PARAMETERS)]
 
 
 def _typed_args(values: dict, declared: dict) -> list[str]:
@@ -104,7 +101,7 @@ def _typed_args(values: dict, declared: dict) -> list[str]:
 
 def sensing_nodes(sc: Scenario, preset_file: Path) -> list[tuple[str, str, list[str], str]]:
     """The (package, executable, arguments, log tag) of the telemetry and observer nodes of a
-    scenario's ``sensing`` (none for the truth), and the plant parameters they need."""
+    scenario's ``sensing`` (none for the truth)."""
     from drill_controller.observer_node import PARAMETERS as OBSERVER_PARAMETERS
     spec = sc.sensing_spec()
     if spec.mode == "truth":
