@@ -155,12 +155,17 @@ def parameter_errors(work: Path) -> Outcome:
     o = Outcome("7", f"{len(PARAMETER_CASES)} bad parameters; ints for float parameters",
                 "one line naming the parameter and exit 2 (no traceback); publish_rate:=100 and "
                 "target_speed:=3 accepted")
-    bad = []
-    for (pkg, exe), args, code, text in PARAMETER_CASES:
+    from concurrent.futures import ThreadPoolExecutor
+
+    def refused(case) -> str | None:
+        (pkg, exe), args, code, text = case
         r = run_tool([executable(pkg, exe), "--ros-args", *args], timeout=30)
         out = r.stdout + r.stderr
         if r.returncode != code or text not in out or "Traceback" in out:
-            bad.append(f"{exe} {args[1][:40]}: exit {r.returncode}, {out.strip()[:120]!r}")
+            return f"{exe} {args[1][:40]}: exit {r.returncode}, {out.strip()[:120]!r}"
+        return None
+    with ThreadPoolExecutor(max_workers=2) as pool:  # short processes that refuse at start: two at once
+        bad = [b for b in pool.map(refused, PARAMETER_CASES) if b]
     params_file = work / "bad_params.yaml"
     params_file.write_text("drill_plant:\n  ros__parameters:\n    publish_rate: fast\n")
     r = run_tool([executable("drill_plant", "plant"), "--ros-args", "--params-file", str(params_file)], timeout=30)

@@ -246,14 +246,23 @@ def run_case(case: Case, work: Path) -> Outcome:
     return Outcome(case, code, out, wall, problems)
 
 
-def run_all(cases: list[Case], work: Path, progress: bool = False) -> list[Outcome]:
-    out = []
-    for i, case in enumerate(cases):
-        out.append(run_case(case, work / f"case_{i:02d}"))
+def run_all(cases: list[Case], work: Path, progress: bool = False, workers: int = 1) -> list[Outcome]:
+    """Every case, each in its own folder of ``work``, in the order given.
+
+    ``workers`` > 1 runs that many cases at once (each is one short process that refuses its input;
+    none starts a long-lived node), for a quicker check; the study's walls are taken one at a time.
+    """
+    def one(i: int) -> Outcome:
+        outcome = run_case(cases[i], work / f"case_{i:02d}")
         if progress:
-            print(f"[hostile] {case.area}: {case.attack}: {'held' if out[-1].held else out[-1].problems}",
-                  file=sys.stderr, flush=True)
-    return out
+            print(f"[hostile] {outcome.case.area}: {outcome.case.attack}: "
+                  f"{'held' if outcome.held else outcome.problems}", file=sys.stderr, flush=True)
+        return outcome
+    if workers <= 1:
+        return [one(i) for i in range(len(cases))]
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(one, range(len(cases))))
 
 
 def area_counts(outcomes: list[Outcome]) -> list[dict]:
