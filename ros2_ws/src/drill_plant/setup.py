@@ -11,7 +11,8 @@ setup(
     package_data={package_name: ["presets/*.yaml", "strings/*.yaml"]},
     # the compiled core: integrator, control-law kernels and the batched closed loop (required)
     ext_modules=[Extension("drill_plant._hybrid_core", ["drill_plant/_hybrid_core.c"],
-                           depends=["drill_plant/_control_laws.h"], extra_compile_args=["-O2", "-std=c99"])],
+                           depends=["drill_plant/_control_laws.h", "drill_plant/_batch_steps.h"],
+                           extra_compile_args=["-O2", "-std=c99"])],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

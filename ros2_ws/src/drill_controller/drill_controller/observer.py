@@ -121,6 +121,12 @@ def discretise(model: DrillStringModel, period: float, settings: ObserverSetting
     return ad, bd, 0.5 * (qd + qd.T)
 
 
+def initial_covariance(n_bodies: int) -> np.ndarray:
+    """The covariance a filter starts from: angles to 0.01 rad, speeds to 0.1 rad/s, the bit
+    torque unknown (1,000 N m)."""
+    return np.diag([1e-4] * n_bodies + [1e-2] * n_bodies + [1e6])
+
+
 @dataclass
 class _Step:
     prior_x: np.ndarray
@@ -175,7 +181,7 @@ class StringObserver:
         size = 2 * self.n + 1
         self.steps: dict[int, _Step] = {}
         self.x = np.zeros(size)
-        self.p = np.diag([1e-4] * self.n + [1e-2] * self.n + [1e6])
+        self.p = initial_covariance(self.n)
         self._last = -1
         self._nis: deque = deque(maxlen=self._window)
         self._newest_sample = -math.inf

@@ -792,10 +792,15 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
     Py_RETURN_NONE;
 }
 
+#include "_batch_steps.h"
+
 static PyMethodDef module_methods[] = {
     {"law_reset", (PyCFunction)py_law_reset, METH_VARARGS, law_reset_doc},
     {"law_update", (PyCFunction)py_law_update, METH_VARARGS, law_update_doc},
     {"closed_loop", (PyCFunction)(void (*)(void))py_closed_loop, METH_VARARGS | METH_KEYWORDS, closed_loop_doc},
+    {"laws_step", (PyCFunction)py_laws_step, METH_VARARGS, laws_step_doc},
+    {"sensed_step", (PyCFunction)py_sensed_step, METH_VARARGS, sensed_step_doc},
+    {"covariance_step", (PyCFunction)py_covariance_step, METH_VARARGS, covariance_step_doc},
     {NULL, NULL, 0, NULL},
 };
 

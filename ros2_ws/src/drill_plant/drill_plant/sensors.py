@@ -9,6 +9,7 @@ else is drawn, and the offline loop and a node give the same readings.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -32,6 +33,17 @@ class SurfaceReading:
     table_angle: float
     table_speed: float
     drive_torque: float
+
+
+NOISE_BLOCK = 1024
+
+
+@functools.lru_cache(maxsize=256)
+def _noise_block(seed: int, block: int) -> np.ndarray:
+    """The noise draws of samples ``block * NOISE_BLOCK`` onwards, as :meth:`SurfaceSensors.read` draws
+    them (an atlas's batches of one seed read each block once per process)."""
+    ks = range(block * NOISE_BLOCK, (block + 1) * NOISE_BLOCK)
+    return np.array([np.random.default_rng([seed, k]).standard_normal(3) for k in ks])
 
 
 def _quantise(value: float, quantum: float) -> float:
@@ -82,6 +94,32 @@ class SurfaceSensors:
             _quantise(table_angle + self.angle_noise * n[0], self.angle_quantum),
             _quantise(table_speed + self.speed_bias + self.speed_noise * n[1], self.speed_quantum),
             _quantise(drive_torque + self.torque_bias + self.torque_noise * n[2], self.torque_quantum))
+
+    def noise(self, k: int) -> np.ndarray:
+        """The standard normal draws (angle, speed, torque) of sample ``k``, as :meth:`read` draws them
+        (from blocks kept per process: a batch reads each block once)."""
+        return _noise_block(self.seed, k // NOISE_BLOCK)[k % NOISE_BLOCK]
+
+    def parameters(self) -> np.ndarray:
+        """angle, speed, torque noise; speed, torque bias; angle, speed, torque quantum (the compiled
+        batch's order, ``drill_plant._hybrid_core.sensed_step``)."""
+        return np.array([self.angle_noise, self.speed_noise, self.torque_noise, self.speed_bias, self.torque_bias,
+                         self.angle_quantum, self.speed_quantum, self.torque_quantum], dtype=float)
+
+    def read_batch(self, k: int, table_angle: np.ndarray, table_speed: np.ndarray,
+                   drive_torque: np.ndarray) -> np.ndarray:
+        """:meth:`read` for B runs at one instant (the same noise draw for each): (B, 3) of table
+        angle [rad], table speed [rad/s] and drive torque [N m], value for value as :meth:`read`
+        gives them (numpy rounds half to even, as ``round`` does)."""
+        n = self.noise(k)
+        out = np.empty((len(table_angle), 3))
+        for i, (value, quantum) in enumerate(((table_angle + self.angle_noise * n[0], self.angle_quantum),
+                                              (table_speed + self.speed_bias + self.speed_noise * n[1],
+                                               self.speed_quantum),
+                                              (drive_torque + self.torque_bias + self.torque_noise * n[2],
+                                               self.torque_quantum))):
+            out[:, i] = value if quantum <= 0 else quantum * np.round(value / quantum)
+        return out
 
     def variances(self) -> tuple[float, float, float]:
         """Variance of each reading's error (noise plus uniform quantisation) [SI^2]: the observer's R."""

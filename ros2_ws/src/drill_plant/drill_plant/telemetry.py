@@ -48,6 +48,11 @@ class FrameField:
         q = round((min(max(value, self.low), self.high) - self.low) / self.quantum())
         return self.low + q * self.quantum()
 
+    def encode_array(self, values: np.ndarray) -> np.ndarray:
+        """:meth:`encode` of many values at once (the same numbers; NaN where not finite)."""
+        q = np.round((np.clip(values, self.low, self.high) - self.low) / self.quantum())
+        return np.where(np.isfinite(values), self.low + q * self.quantum(), np.nan)
+
 
 @dataclass(frozen=True)
 class Telemetry:
@@ -195,6 +200,11 @@ class TelemetryLink:
         self._in_flight = [f for f in self._in_flight if f.arrival_time > t + 1e-12]
         self._arrived_total += len(arrived)
         return arrived
+
+    @property
+    def sent(self) -> int:
+        """Frames sampled so far (the next frame's index)."""
+        return self._sent
 
     def expected(self, t: float) -> int:
         """Frames that have arrived by control instant ``t`` on a link stepped at every instant up to

@@ -114,13 +114,23 @@ def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[Run
     base = spec.base
     period = float(runs[0]["control_period"])  # a chunk holds one period (chunks_of)
     every = max(1, round(base.control_period / period))  # rows at the base period
-    if any(r.get("sensing", "truth") != "truth" for r in runs):  # the law on estimates: run by run
-        return [(run_sampled_spec(b[0], base.duration, period, base.step, every,
-                                  sensing=_sensing_chain(spec, r, period)), b[1], b[2]) for r, b in zip(runs, built)]
-    if any(needs_sampling(b[0]) for b in built):  # a plugin law: sampled from Python, run by run
-        return [(run_sampled_spec(b[0], base.duration, period, base.step, every), b[1], b[2]) for b in built]
-    batch = run_batch([b[0] for b in built], base.duration, period, base.step, record_every=every)
-    return [(batch.run(i), b[1], b[2]) for i, b in enumerate(built)]
+    chains = [_sensing_chain(spec, r, period) for r in runs]
+    results: list[RunResult | None] = [None] * len(runs)
+    sensed = [i for i, c in enumerate(chains) if c is not None]
+    if sensed:  # the laws on estimates: runs of one cell share their filter (run_sensed_batch)
+        from drill_controller.sensed_batch import run_sensed_batch
+        for i, res in zip(sensed, run_sensed_batch([built[i][0] for i in sensed], [chains[i] for i in sensed],
+                                                   base.duration, period, base.step, every)):
+            results[i] = res
+    truth = [i for i, c in enumerate(chains) if c is None]
+    if any(needs_sampling(built[i][0]) for i in truth):  # a plugin law: sampled from Python, run by run
+        for i in truth:
+            results[i] = run_sampled_spec(built[i][0], base.duration, period, base.step, every)
+    elif truth:
+        batch = run_batch([built[i][0] for i in truth], base.duration, period, base.step, record_every=every)
+        for j, i in enumerate(truth):
+            results[i] = batch.run(j)
+    return [(res, b[1], b[2]) for res, b in zip(results, built)]
 
 
 def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):

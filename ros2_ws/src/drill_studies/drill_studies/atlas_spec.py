@@ -14,7 +14,7 @@ A spec (YAML)::
       actuator_delay: [0.0, 0.2] # also max_torque, any plant parameter, any controller parameter
       estimate_error: [-0.3, 0.0, 0.3]  # model inputs derived from each cell's string, this much off
       sensing: [truth, surface]  # what the law is given (drill_controller.sensing; docs/sensing.md):
-                                 # any but truth runs run by run through the sampled loop
+                                 # the runs of a cell share one filter (drill_controller.sensed_batch)
       telemetry.bit_rate: [3.0, 12.0]  # a setting of the sensing cell's link (Telemetry.of), or
       sensors.speed_noise: [0.005]     # of its surface sensors (SurfaceSensors); CSV column = the key
     uncertainty:                 # optional Monte Carlo over the true plant, crossed with the grid

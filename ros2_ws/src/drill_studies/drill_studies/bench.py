@@ -22,7 +22,7 @@ from drill_plant.tool_main import interruptible
 
 from .bench_graph import (ViewHeardNoStates, bench_lockstep, bench_live, bench_memory, bench_realtime,  # noqa: F401
                           bench_recorder, bench_report, bench_strings)
-from .bench_offline import bench_atlas, bench_fig4, bench_offline, spread, timed  # noqa: F401
+from .bench_offline import bench_atlas, bench_fig4, bench_offline, bench_sensing_atlas, spread, timed  # noqa: F401
 
 
 TARGETS = [
@@ -30,6 +30,8 @@ TARGETS = [
     ("one SMC-III run, 200 s at 1 kHz [s]", lambda r: r["offline"]["1000 Hz smc3"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
     ("atlas of 10,000 SMC-III runs, 2 workers, start-up included [s]", lambda r: r["atlas"]["wall_s"], "<= 180 s", lambda v: v <= 180.0),
     ("default Fig. 4 diagram", lambda r: r["fig4"]["wall_s"], "<= 120 s", lambda v: v <= 120.0),
+    ("atlas with the observer in the loop: SMC-III on the surface estimate, a cell's first chunk, one core "
+     "[sim s / wall s]", lambda r: r["sensing_atlas"]["surface"]["first_chunk"], ">= 5000", lambda v: v >= 5000),
     ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"], ">= 1000", lambda v: v >= 1000),
     ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.5", lambda v: v >= 0.5),
     ("recorder loss at 1 kHz (states)", lambda r: r["recorder"]["lost"], "0", lambda v: v == 0),
@@ -93,6 +95,24 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           f"compiled single-run path (ratio **{r['atlas']['ratio_vs_single_compiled']:.1f}x**), "
           f"{r['atlas']['single_python_sampled_s_per_run']:.2f} s each through the Python-sampled path "
           f"(ratio {r['atlas']['ratio_vs_single_python_sampled']:.0f}x).", "",
+          "## The atlas with the observer in the loop", ""]
+    sa = r["sensing_atlas"]
+    L += [f"SMC-III on Fig. 9 through the atlas's chunk function, one core, a chunk of {sa['runs']} Monte Carlo strings "
+          f"({sa['duration_s']:g} s each): on the full state (the compiled batch, the baseline of this table) and on "
+          "each sensing mode's estimate (`drill_controller/sensed_batch.py`: sensors, observer and laws compiled, "
+          "one filter covariance for the runs of a cell). A cell's first chunk computes the covariance; the next "
+          "chunk of the cell in the same process replays its gains.", "",
+          "| loop | simulated s per wall s | vs full state | settled |", "|---|---|---|---|",
+          f"| full state, compiled batch | {sa['full_state']:,.0f} | 1 | {sa['full_state_settled']}/{sa['runs']} |"]
+    for mode in ("surface", "mud_pulse", "wired_pipe"):
+        m = sa[mode]
+        L += [f"| {mode}, first chunk | {m['first_chunk']:,.0f} | {m['first_chunk'] / sa['full_state']:.2f} | "
+              f"{m['settled']}/{sa['runs']} |",
+              f"| {mode}, next chunk | {m['next_chunk']:,.0f} | {m['next_chunk'] / sa['full_state']:.2f} | |"]
+    L += [f"| surface, one run through the sampled loop (the path before) | {sa['run_by_run_surface']:,.0f} | "
+          f"{sa['run_by_run_surface'] / sa['full_state']:.4f} | |", "",
+          "A frame to filter (wired pipe: every period, 20 ms after its sample; mud pulse: every 33 s) takes the "
+          "numpy path, which filters again from the frame's sample step; the other steps are one compiled call.", "",
           "## ROS graph", ""]
     ls = r["lockstep"]
     L += [f"Lockstep (plant + constant controller, {ls['steps']} steps): "
@@ -172,6 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     r: dict = {"machine": machine()}
     steps = [("offline", lambda: bench_offline(args.smoke)),
              ("atlas", lambda: bench_atlas(args.smoke, work)),
+             ("sensing_atlas", lambda: bench_sensing_atlas(args.smoke)),
              ("fig4", lambda: bench_fig4(args.smoke, work)),
              ("lockstep", lambda: bench_lockstep(args.smoke, work)),
              ("live", lambda: bench_live(args.smoke, work)),

@@ -159,3 +159,56 @@ def bench_fig4(smoke: bool, out: Path) -> dict:
     t0 = time.perf_counter()
     subprocess.run([str(exe), *args], check=True, capture_output=True, env=processes.node_env())
     return {"wall_s": time.perf_counter() - t0, "default": not smoke}
+
+
+# -- the atlas with the observer in the loop ------------------------------------------------------
+SENSING_MODES = ("surface", "mud_pulse", "wired_pipe")
+
+
+def bench_sensing_atlas(smoke: bool) -> dict:
+    """SMC-III on Fig. 9 through the atlas's chunk function, one core, one chunk of Monte Carlo strings
+    (the atlas's default chunk size): on the full state (the compiled batch, the baseline) and on each
+    sensing mode's estimate (:mod:`drill_controller.sensed_batch`), a cell's first chunk (its filter's
+    covariance computed) and its next one (the gains replayed); and one run through the run-by-run
+    sampled path with the observer, the path every sensing run took before."""
+    from drill_controller.sampled import run_sampled_spec
+    from drill_controller.sensed_batch import _PLANS
+
+    from .atlas import DEFAULT_CHUNK, _sensing_chain, loop_spec_of, run_chunk
+    from .atlas_spec import parse_spec
+    from .sensing_study import UNCERTAINTY
+    samples = 4 if smoke else DEFAULT_CHUNK
+
+    def spec_of(mode: str | None):
+        grid = {"target_speed": [3.0], **({"sensing": [mode]} if mode else {})}
+        return parse_spec({"name": f"bench_{mode or 'full_state'}", "base": "fig9_smc3",
+                           "controllers": {"smc3": {"law": "smc3"}}, "grid": grid,
+                           "uncertainty": {"samples": samples, **UNCERTAINTY}}, "bench")
+
+    def speed(spec, runs) -> tuple[float, list]:
+        t0 = time.perf_counter()
+        rows = run_chunk(spec, runs)
+        return len(runs) * spec.base.duration / (time.perf_counter() - t0), rows
+
+    full = spec_of(None)
+    runs = full.runs()
+    run_chunk(full, runs[:1])  # warm-up: imports, the preset, the compiled core
+    full_speed, full_rows = speed(full, runs)
+    out = {"runs": len(runs), "duration_s": full.base.duration, "full_state": full_speed,
+           "full_state_settled": sum(r["settled"] for r in full_rows)}
+    for mode in SENSING_MODES:
+        spec = spec_of(mode)
+        _PLANS.clear()
+        first, rows = speed(spec, spec.runs())
+        then, _ = speed(spec, spec.runs())
+        out[mode] = {"first_chunk": first, "next_chunk": then, "settled": sum(r["settled"] for r in rows),
+                     "ratio_first_to_full_state": first / full_speed}
+    spec = spec_of("surface")
+    run = spec.runs()[0]
+    ls = loop_spec_of(spec, run)[0]
+    period = float(run["control_period"])
+    t0 = time.perf_counter()
+    run_sampled_spec(ls, spec.base.duration, period, spec.base.step, 1, sensing=_sensing_chain(spec, run, period))
+    out["run_by_run_surface"] = spec.base.duration / (time.perf_counter() - t0)
+    out["surface"]["ratio_vs_run_by_run"] = out["surface"]["first_chunk"] / out["run_by_run_surface"]
+    return out

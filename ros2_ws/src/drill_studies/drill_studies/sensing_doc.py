@@ -41,7 +41,7 @@ def figure(out: Path, rows) -> str:
     return "sensing/sensing_estimates.png"
 
 
-def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, float], wall: float, command: str,
+def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, Any], wall: float, command: str,
               graph: list[dict[str, Any]] | None = None) -> Path:
     labels = [c[0] for c in CASES]
     fig = figure(out, rows)
@@ -94,15 +94,22 @@ def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, float], wa
               "An atlas grid takes `sensing: [truth, surface, mud_pulse, wired_pipe]` (CSV column `sensing`) "
               "and any setting of the link or the sensors as an axis of its own (`telemetry.bit_rate: [1.0, 3.0, "
               "12.0]`, `telemetry.depth`, `telemetry.signal_speed`, `sensors.speed_noise`, ...; CSV column = the "
-              "key); a run on estimates is run by run through the sampled loop with the "
-              "chain on the cell's nominal string. Speed, SMC-III on Fig. 9 through the atlas's chunk function, "
-              "one core, measured in this run:", "",
-              "| loop | simulated s per wall s |", "|---|---|",
-              f"| full state, compiled batch of 20 strings | {speed['full_state']:,.0f} |",
-              f"| surface estimate, observer in Python | {speed['observer']:,.0f} |", "",
-              f"The observer costs a factor {speed['full_state'] / speed['observer']:,.0f}: the atlas with it is "
-              f"far from the 5,000 simulated s per wall s the issue asks; a compiled filter is the next step.",
-              "", "## Findings", ""] + findings(rows) + [""] + graph_section(out, graph)
+              "key); the chain is on the cell's nominal string, and the runs of a cell share one filter "
+              "covariance, each keeping its own estimate (`drill_controller/sensed_batch.py`; the same filter "
+              "as the observer node's). Speed, SMC-III on Fig. 9 through the atlas's chunk function, one core, "
+              f"a chunk of {speed['runs']} Monte Carlo strings, measured in this run (the `bench` stage "
+              "`sensing_atlas`; a cell's first chunk computes the covariance, the next one replays its gains):", "",
+              "| loop | simulated s per wall s | vs full state |", "|---|---|---|",
+              f"| full state, compiled batch | {speed['full_state']:,.0f} | 1 |"]
+    for mode in ("surface", "mud_pulse", "wired_pipe"):
+        lines += [f"| {mode}, first chunk / next chunk | {speed[mode]['first_chunk']:,.0f} / "
+                  f"{speed[mode]['next_chunk']:,.0f} | {speed[mode]['first_chunk'] / speed['full_state']:.2f} |"]
+    lines += [f"| surface, run by run through the sampled loop (the observer node's path) | "
+              f"{speed['run_by_run_surface']:,.0f} | {speed['run_by_run_surface'] / speed['full_state']:.4f} |", "",
+              "A frame to filter (wired pipe: one every control period; mud pulse: one per 33 s) takes the numpy "
+              "path, which filters again from the frame's sample step: that is what wired pipe pays.",
+              "", "## Findings", ""]
+    lines += findings(rows) + [""] + graph_section(out, graph)
     m = machine()
     lines += [f"Made by `{command}` in {wall:.0f} s on {m['cpu']} ({m['cores']} cores), revision "
               f"{git_revision()[:12]}.", ""]
@@ -149,9 +156,9 @@ def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
               "one frame time less one control period (a frame is sampled at the first control instant of its "
               "slot; a wired-pipe frame takes 1.1 ms: one per 10 ms control period).", "",
               f"![through the graph]({graph_figure(out, graph[0])})", "",
-              "## Not built yet (issue 25)", "",
-              "A compiled filter (the atlas runs the observer in Python, far below 5,000 simulated s per wall s); "
-              "a friction-aware observer.", ""]
+              "## Not built yet", "",
+              "A friction-aware observer (the bit torque is a random walk here, not the stick/slip law); the "
+              "re-filtering of a delayed frame compiled (wired pipe in the atlas runs it in numpy).", ""]
     return lines
 
 

@@ -114,22 +114,11 @@ def run_study(samples: int, workers: int) -> list[dict[str, Any]]:
         return list(pool.map(_run, todo))
 
 
-def atlas_speed(batch: int = 20) -> dict[str, float]:
-    """Simulated seconds per wall second on one core, through the atlas's chunk function: SMC-III
-    on the full state (the compiled batch of ``batch`` Monte Carlo strings) and on the surface
-    estimate (run by run, the observer in Python)."""
-    from .atlas import run_chunk
-    from .atlas_spec import parse_spec
-    out = {}
-    for name, grid, unc in (("full_state", {"target_speed": [3.0]}, {"samples": batch, **UNCERTAINTY}),
-                            ("observer", {"target_speed": [3.0], "sensing": ["surface"]}, {})):
-        spec = parse_spec({"name": name, "base": "fig9_smc3", "controllers": {"smc3": {"law": "smc3"}},
-                           "grid": grid, **({"uncertainty": unc} if unc else {})}, "sensing speed")
-        runs = spec.runs()
-        start = time.perf_counter()
-        run_chunk(spec, runs)
-        out[name] = len(runs) * spec.base.duration / (time.perf_counter() - start)
-    return out
+def atlas_speed() -> dict[str, Any]:
+    """Simulated seconds per wall second on one core through the atlas's chunk function, on the full
+    state and with the observer in the loop: the benchmark's stage (``bench_offline.bench_sensing_atlas``)."""
+    from .bench_offline import bench_sensing_atlas
+    return bench_sensing_atlas(smoke=False)
 
 
 @interruptible("sensing", "nothing is written")
