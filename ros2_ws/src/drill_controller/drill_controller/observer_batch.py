@@ -9,18 +9,18 @@ on the values measured, so the runs share one covariance sequence and each keeps
 estimate: one covariance step serves the batch, and each state step is a row of a matrix
 product. :class:`BatchObserver` is that filter, step for step the same as
 :meth:`StringObserver.step` (the same predictions, the same sequential updates in the same
-order, the same re-filtering from a delayed frame's sample step). A step with no frame to filter,
-almost every step, is compiled (``drill_plant._hybrid_core``: ``covariance_step`` for the shared
-covariance, ``sensed_step`` for the runs' readings, estimates and laws); the others run in numpy.
-The arithmetic is the same, summed in another order: the estimates agree to rounding (tested).
-The gains of a batch can be kept (``record``) and replayed by the next batch of the same filter and
-schedule (``plan``), which then computes no covariance at all.
+order, the same re-filtering from a delayed frame's sample step), compiled
+(``drill_plant._hybrid_core``: ``covariance_step`` for the shared covariance, ``state_pass`` for
+the runs' estimates, and for the common step with no frame to filter ``sensed_step``, which also
+reads the sensors and steps the laws). The arithmetic is the same, summed in another order: the
+estimates agree to rounding (tested). The gains of a batch can be kept (``record``) and replayed
+by the next batch of the same filter and schedule (``plan``), which then computes no covariance.
 
 What a shared covariance cannot follow is a run of its own: a run whose innovations say its
 filter diverged (the one-run filter restarts it) or whose reading is not finite (the one-run
-filter skips that update). Such a run is marked in :attr:`BatchObserver.alone`, from the step
-it happened at; its estimates from then on are not the one-run filter's, and the caller runs it
-again alone (:func:`drill_controller.sensed_batch.run_sensed_batch` does).
+filter skips that update). Such a run is marked in :attr:`BatchObserver.alone` (judged when
+asked); its estimates from the step it happened at on are not the one-run filter's, and the
+caller runs it again alone (:func:`drill_controller.sensed_batch.run_sensed_batch` does).
 """
 from __future__ import annotations
 
@@ -31,6 +31,10 @@ from drill_plant.closed_loop import require_core
 from drill_plant.telemetry import Frame
 
 from .observer import StringObserver, initial_covariance
+
+
+NIS_BLOCK = 1024  # rows of the innovation history allocated at once
+_NO_VALUES = np.zeros((0, 1))
 
 
 class BatchObserver:
@@ -51,88 +55,87 @@ class BatchObserver:
 
     def __init__(self, one: StringObserver, batch: int, plan: dict | None = None, record: dict | None = None) -> None:
         self.n, self.period, self.batch = one.n, one.period, int(batch)
+        self.size = size = 2 * self.n + 1
         self._plan, self._record = plan, (None if plan is not None else record)
-        self.ad, self.bd, self.qd = np.ascontiguousarray(one.ad), np.ascontiguousarray(one.bd), one.qd
-        self.r_surface, self.frame_variance, self.keep = one.r_surface, one.frame_variance, one.keep
-        self.settings, self._window = one.settings, one._window
+        self.ad, self.bd = np.ascontiguousarray(one.ad), np.ascontiguousarray(one.bd)
+        self.qd, self.r_surface = np.ascontiguousarray(one.qd), np.ascontiguousarray(one.r_surface)
+        self.r_frame = np.array([[one.frame_variance.get("bit_speed", 1e-4)]])
+        self.keep, self.settings, self._window = one.keep, one.settings, one._window
         self._identity = one._identity
-        self._p0 = initial_covariance(self.n)
-        self._speed_nis = np.zeros(self.batch)
-        self._open: tuple = ()
         self._core = require_core()
         # the compiled covariance step is O(size^3) in plain loops: for the lumped strings of a study
-        self._compiled = 2 * self.n + 1 <= 64
+        self._compiled = size <= 64
         self._surface_index = np.array([0, self.n], dtype=np.int8)
-        self.qd, self.r_surface = np.ascontiguousarray(self.qd), np.ascontiguousarray(self.r_surface)
-        #: runs the shared covariance cannot follow (see the module docstring), and the step it began
-        self.alone = np.zeros(self.batch, dtype=bool)
-        self.alone_from = np.full(self.batch, -1)
+        self._bit_index = np.array([2 * self.n - 1], dtype=np.int8)
+        self._no_offsets, self._no_frame_gains = np.zeros(0), np.zeros((0, size))
+        self._flagged = np.zeros(self.batch, dtype=bool)  # runs with a frame value that was not finite
         self.counters = dict.fromkeys(("frames_used", "frames_rejected", "frames_out_of_order", "frames_too_old"), 0)
-        size = 2 * self.n + 1
         self.x = np.zeros((self.batch, size))
-        self.p = self._p0.copy()
-        self.steps: dict[int, list] = {}  # k -> [prior x (B, S), prior P, reading (B, 3), frames]
+        self.p = initial_covariance(self.n)
+        # the last ``keep`` steps: each run's prior and reading in rings (slot k % keep), and by step
+        # the prior covariance and the frames filed there (frame, each run's value)
+        self.priors = np.zeros((self.keep, self.batch, size))
+        self.readings = np.zeros((self.keep, self.batch, 3))
+        self.steps: dict[int, list] = {}
         self._last = -1
-        self._nis = np.zeros((self._window, self.batch))  # the last window's innovation ratios
+        self._nis_blocks: list[np.ndarray] = []  # every step's normalised table-speed innovations
         self._nis_count = 0
-        self._nis_sum = np.zeros(self.batch)
         self._newest_sample = -math.inf
+        self._open: tuple = ()
 
-    def _mark_alone(self, runs: np.ndarray, k: int) -> None:
-        new = runs & ~self.alone
-        self.alone |= new
-        self.alone_from[new] = k
-
-    def _gain(self, p, index: list[int], r: np.ndarray):
-        """Gain and posterior covariance of observing the states ``index`` with noise ``r`` (Joseph form)."""
-        hp = p[index, :]
-        s = hp[:, index] + r
+    def _update(self, p, index: np.ndarray, r: np.ndarray, prior_out=None, predict: bool = False):
+        """(gain, posterior, innovation variance) of observing the states ``index`` with noise ``r``,
+        after predicting ``p`` one period when ``predict`` (the prior then goes to ``prior_out``)."""
+        size, m = self.size, len(index)
+        if self._compiled:
+            prior = prior_out if prior_out is not None else np.empty((size, size))
+            post, gain = np.empty((size, size)), np.empty((size, m))
+            innovation = self._core.covariance_step(size, int(predict), p, self.ad, self.qd, index, r, prior, post,
+                                                    gain)
+            return gain, post, innovation
+        if predict:
+            p = self.ad @ p @ self.ad.T + self.qd
+            if prior_out is not None:
+                prior_out[:] = p
+        idx = list(index)
+        hp = p[idx, :]
+        s = hp[:, idx] + r
         gain = np.ascontiguousarray(np.linalg.solve(s, hp).T)
         ikh = self._identity.copy()
-        ikh[:, index] -= gain
-        return gain, ikh @ p @ ikh.T + gain @ r @ gain.T
+        ikh[:, idx] -= gain
+        return gain, ikh @ p @ ikh.T + gain @ r @ gain.T, float(s[m - 1, m - 1])
 
-    def _covariance_pass(self, k: int, first: int):
-        """The covariance from step ``first`` to ``k`` (their stored priors renewed): per step, the
-        surface gain, each frame's gain and the table-speed innovation variance; and the posterior."""
-        n, bit = self.n, 2 * self.n - 1
-        r_frame = np.array([[self.frame_variance.get("bit_speed", 1e-4)]])
-        gains = []
-        p = self.steps[first][1]
-        for i in range(first, k + 1):
+    def _covariance_pass(self, k: int, first: int, predict_first: bool):
+        """The covariance from step ``first`` to ``k``, each step's prior stored: the plan entry
+        (first, surface gains (T, size, 2), frame offsets (F,), frame gains (F, size), the table-speed
+        innovation variance at k) and the posterior."""
+        size = self.size
+        if first == k and not self.steps[k][1] and self._compiled:  # the common step, without a frame
+            st = self.steps[k]
+            st[0], post, gains = np.empty((size, size)), np.empty((size, size)), np.empty((1, size, 2))
+            innovation = self._core.covariance_step(size, int(predict_first), self.p, self.ad, self.qd,
+                                                    self._surface_index, self.r_surface, st[0], post, gains[0])
+            return (first, gains, self._no_offsets, self._no_frame_gains, innovation), post
+        gains = np.empty((k - first + 1, size, 2))
+        offsets, frame_gains = [], []
+        p = self.p if first == k else self.steps[first][0]
+        innovation = math.nan
+        for j, i in enumerate(range(first, k + 1)):
             st = self.steps[i]
-            if i > first:
-                p = self.ad @ p @ self.ad.T + self.qd
-                st[1] = p
-            innovation = p[n, n] + self.r_surface[1, 1]
-            g_surface, p = self._gain(p, [0, n], self.r_surface)
-            g_frames = []
-            for _f in st[3]:
-                g, p = self._gain(p, [bit], r_frame)
-                g_frames.append(g)
-            gains.append((g_surface, g_frames, innovation))
-        return gains, p
-
-    def _state_pass(self, k: int, first: int, gains) -> np.ndarray:
-        """Each run's estimate from step ``first`` to ``k`` with the covariance pass's gains."""
-        n, bit = self.n, 2 * self.n - 1
-        x = self.steps[first][0]
-        for i, (g_surface, g_frames, innovation) in zip(range(first, k + 1), gains):
-            st = self.steps[i]
-            reading = st[2]
-            if i > first:
-                torque = reading[:, 2]
-                u = np.where(np.isfinite(torque), torque, 0.0)
-                x = x @ self.ad.T + u[:, None] * self.bd
-                st[0] = x
-            y = reading[:, :2]
-            if i == k:
-                v = y[:, 1] - x[:, n]
-                self._speed_nis = v * v / innovation
-            x = x + (y - x[:, [0, n]]) @ g_surface.T
-            for (_f, values), g in zip(st[3], g_frames):
-                x = x + (values[:, None] - x[:, [bit]]) @ g.T
-        return x
+            predict = i > first or predict_first
+            if predict or st[0] is None:
+                st[0] = np.empty((size, size))
+                if not predict:
+                    st[0][:] = p
+            gain, p, innovation = self._update(p, self._surface_index, self.r_surface, st[0] if predict else None,
+                                               predict)
+            gains[j] = gain
+            for _frame in st[1]:
+                g, p, _ = self._update(p, self._bit_index, self.r_frame)
+                offsets.append(float(j))
+                frame_gains.append(g[:, 0])
+        entry = (first, gains, np.array(offsets), np.array(frame_gains).reshape(-1, size), innovation)
+        return entry, p
 
     def _usable(self, frame: Frame) -> bool:
         if frame.lost or not frame.values or not all(isinstance(v, float) and math.isfinite(v)
@@ -163,26 +166,26 @@ class BatchObserver:
         ndarray (B, 2N + 1)
             Each run's estimate: angles, speeds, bit torque.
         """
-        self.open(k, frames)
-        return self.filter(k, reading)
+        return self.filter(k, reading, self.open(k, frames))
 
-    def open(self, k: int, frames: list[tuple[Frame, np.ndarray]] = ()):
+    def open(self, k: int, frames: list[tuple[Frame, np.ndarray]] = ()) -> tuple:
         """The part of step ``k`` that needs no reading: frames filed at their sample steps, and the
         covariance (computed, or taken from the plan).
 
         Returns
         -------
-        tuple or None
-            ``(predict, gain, innovation)`` when the step filters no frame: the caller may then do
-            the state step itself (``drill_plant._hybrid_core.sensed_step``) and hand it to
-            :meth:`close`; None when frames are to be filtered (then :meth:`filter`).
+        tuple
+            The pass's arguments of ``drill_plant._hybrid_core.state_pass`` and ``sensed_step``
+            (keep ... innovation, then the estimate and innovation buffers): a caller doing the step
+            itself writes the reading into the rings' slot ``k % keep`` (``sensed_step`` does) and
+            hands the estimate to :meth:`close`; or :meth:`filter` does it from the readings.
         """
         usable = [(f, v) for f, v in frames if self._usable(f)]
         for _f, v in usable:  # usable by the schedule, but a run's value is not finite: its own filter
             if not np.isfinite(v).all():
-                self._mark_alone(~np.isfinite(v), k)
+                self._flagged |= ~np.isfinite(v)
         predict = self._last >= 0
-        self.steps[k] = step = [None, None, None, []]
+        self.steps[k] = [None, []]
         self.steps.pop(k - self.keep, None)
         first = k
         for f, v in usable:
@@ -190,71 +193,71 @@ class BatchObserver:
             if j not in self.steps:
                 self.counters["frames_too_old"] += 1
                 continue
-            self.steps[j][3].append((f, v))
+            self.steps[j][1].append((f, v))
             self.counters["frames_used"] += 1
             first = min(first, j)
         if self._plan is not None:
             if k not in self._plan:
                 raise RuntimeError(f"observer plan has no step {k}")
-            plan_first, gains = self._plan[k]
-            if plan_first != first:
-                raise RuntimeError(f"observer plan of step {k} starts at {plan_first}, the frames at {first}")
-            p = None
-        elif first == k and not step[3] and self._compiled:  # the common step: compiled
-            size = 2 * self.n + 1
-            step[1], p, gain = np.empty((size, size)), np.empty((size, size)), np.empty((size, 2))
-            innovation = self._core.covariance_step(size, int(predict), self.p, self.ad, self.qd,
-                                                    self._surface_index, self.r_surface, step[1], p, gain)
-            gains = [(gain, [], innovation)]
+            entry, p = self._plan[k], None
+            if entry[0] != first:
+                raise RuntimeError(f"observer plan of step {k} starts at {entry[0]}, the frames at {first}")
         else:
-            step[1] = self.ad @ self.p @ self.ad.T + self.qd if predict else self.p
-            gains, p = self._covariance_pass(k, first)
-        if self._record is not None:
-            self._record[k] = (first, gains)
-        self._open = (k, first, predict, gains, p)
-        if first == k and not step[3]:
-            return predict, gains[0][0], float(gains[0][2])
-        return None
+            entry, p = self._covariance_pass(k, first, predict and first == k)
+            if self._record is not None:
+                self._record[k] = entry
+        n_frames = len(entry[2])
+        values = _NO_VALUES if not n_frames else np.ascontiguousarray(
+            [v for i in range(first, k + 1) for _f, v in self.steps[i][1]])
+        self._open = (k, p)
+        return (self.keep, first, k, int(predict and first == k), n_frames, self.x, self.priors, self.readings,
+                self.ad, self.bd, entry[1], entry[2], entry[3], values, entry[4], np.empty_like(self.x),
+                self.nis_row())
 
-    def filter(self, k: int, reading: np.ndarray) -> np.ndarray:
-        """Step ``k`` (after :meth:`open`) in numpy from the runs' readings: the estimates (B, 2N + 1)."""
-        _k, first, predict, gains, p = self._open
-        step = self.steps[k]
-        step[2] = reading
-        if predict:
-            torque = reading[:, 2]
-            step[0] = self.x @ self.ad.T + np.where(np.isfinite(torque), torque, 0.0)[:, None] * self.bd
-        else:
-            step[0] = self.x
-        return self._close(k, reading, self._state_pass(k, first, gains), p)
+    def slot(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The rings' views of step ``k``: each run's prior (B, size) and reading (B, 3)."""
+        return self.priors[k % self.keep], self.readings[k % self.keep]
 
-    def close(self, k: int, reading: np.ndarray, prior: np.ndarray, estimate: np.ndarray, nis: np.ndarray) -> None:
-        """Step ``k`` (after :meth:`open`) done by the caller: each run's reading, prior and estimate,
-        and its normalised table-speed innovation."""
-        step = self.steps[k]
-        step[0], step[2] = prior, reading
-        self._speed_nis = nis
-        self._close(k, reading, estimate, self._open[4])
+    def filter(self, k: int, reading: np.ndarray, arguments: tuple) -> np.ndarray:
+        """Step ``k`` from the runs' readings (B, 3) and :meth:`open`'s ``arguments``: the estimates
+        (B, 2N + 1)."""
+        self.readings[k % self.keep] = reading
+        self._core.state_pass(self.batch, self.size, *arguments)
+        return self._close(k, arguments[-2], self._open[1])
 
-    def _close(self, k: int, reading: np.ndarray, x: np.ndarray, p) -> np.ndarray:
-        if not math.isfinite(float(reading[:, :2].sum() + x.sum())):
-            # the one-run filter skips the update of a reading that is not finite and restarts a
-            # state that is not: such a run needs a covariance of its own from here
-            self._mark_alone(~np.isfinite(reading[:, :2]).all(axis=1) | ~np.isfinite(x.sum(axis=1)), k)
-        if p is not None and not np.isfinite(p.sum()):
-            self._mark_alone(np.ones(self.batch, dtype=bool), k)
-        # the mean of the last window's ratios, kept as a running sum (summed afresh every window)
-        slot = self._nis_count % self._window
-        if slot == 0:
-            self._nis_sum = self._nis.sum(axis=0)
-        self._nis_sum += self._speed_nis - self._nis[slot]
-        self._nis[slot] = self._speed_nis
-        self._nis_count += 1
-        if self._nis_count >= self._window:
-            over = self._nis_sum > self.settings.divergence_ratio * self._window
-            if over.any():
-                self._mark_alone(over, k)
+    def close(self, k: int, estimate: np.ndarray) -> None:
+        """Step ``k`` (after :meth:`open`) done by the caller, the rings' slot and :meth:`nis_row`
+        written: each run's estimate."""
+        self._close(k, estimate, self._open[1])
+
+    def _close(self, k: int, x: np.ndarray, p) -> np.ndarray:
         if p is not None:
             self.p = p
         self.x, self._last = x, k
+        self._nis_count += 1
         return x
+
+    def nis_row(self) -> np.ndarray:
+        """Where this step's normalised table-speed innovations (B,) go (a view into the history)."""
+        block, row = divmod(self._nis_count, NIS_BLOCK)
+        if block == len(self._nis_blocks):
+            self._nis_blocks.append(np.zeros((NIS_BLOCK, self.batch)))
+        return self._nis_blocks[block][row]
+
+    @property
+    def alone(self) -> np.ndarray:
+        """Runs the shared covariance could not follow (module docstring): a frame value that was not
+        finite; an estimate that is not finite now (a reading that was not, which the one-run filter
+        skips, or a state that was not, which it restarts: either stays in the estimate); or a window
+        of ``divergence_window`` whose mean normalised innovation exceeded ``divergence_ratio`` (the
+        one-run filter restarts there)."""
+        flags = self._flagged | ~np.isfinite(self.x).all(axis=1)
+        if self.p is not None and not np.isfinite(self.p).all():
+            flags[:] = True
+        w = self._window
+        if self._nis_count >= w:
+            nis = np.concatenate(self._nis_blocks)[:self._nis_count]
+            c = np.cumsum(nis, axis=0)
+            sums = c[w - 1:] - np.vstack((np.zeros((1, self.batch)), c[:-w]))
+            flags = flags | (sums > self.settings.divergence_ratio * w).any(axis=0)
+        return flags

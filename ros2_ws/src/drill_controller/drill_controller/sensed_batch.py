@@ -7,9 +7,10 @@ is given the table as read and the rest as estimated. :func:`run_sensed_batch` r
 once with the same semantics: runs whose chains are the same (sensing settings, the nominal string
 the observer knows, the first activation instant) share the sensors' noise draws, the link's
 frame schedule and the observer's covariance (:class:`~drill_controller.observer_batch.BatchObserver`),
-and their laws are stepped by the compiled kernels in one call per instant
-(``drill_plant._hybrid_core.laws_step``, the kernels a controller node runs). What stays per run
-is its true string, its state estimate and its law's state.
+and each instant is one compiled call for every run: the sensors' readings, the downhole tool's
+sample, the observer's pass and the laws (``drill_plant._hybrid_core.sensed_step``, with the law
+kernels a controller node runs). What stays per run is its true string, its state estimate and its
+law's state.
 
 The results are those of :func:`run_sampled_spec` for each run to rounding (the filter's products
 are summed in another order; tested). A run the shared covariance cannot follow (its filter
@@ -132,11 +133,13 @@ def _run_group(specs: list[LoopSpec], chain: SensingChain, duration: float, cont
     sensor_parameters = sensors.parameters()
     link = TelemetryLink(chain.sensing.link())  # the frame schedule; each run's values are kept here
     field = next((f for f in link.telemetry.fields if f.name == "bit_speed"), None)
+    field_values = np.zeros(3 + b)  # the bit speed's range and quantum, then each run's sampled value
+    if field is not None:
+        field_values[:3] = field.low, field.high, field.quantum()
     sampled: dict[int, np.ndarray] = {}
     diag = np.zeros((n_periods + 1, b, 3))
     held = np.array([float(s.initial_torque) for s in specs])
     out = np.zeros((b, 5))
-    size = 2 * nb + 1
 
     def torque(k: int, x: np.ndarray) -> np.ndarray:
         if k < first:
@@ -144,27 +147,14 @@ def _run_group(specs: list[LoopSpec], chain: SensingChain, duration: float, cont
         t = wire_time(k * control_period)
         sent = link.sent
         arrived = link.step(t, {"bit_speed": 0.0})
-        if link.sent > sent and field is not None:
-            sampled[sent] = field.encode_array(x[:, 2 * nb - 1])
-        slot, reset = slot_at[k], reset_at[k]
-        compiled = observer.open(k, [(f, sampled.pop(f.index)) for f in arrived])
-        if compiled is not None:  # no frame to filter: sensors, observer and laws in one compiled step
-            predict, gain, innovation = compiled
-            reading, prior, est, nis = np.empty((b, 3)), np.empty((b, size)), observer.x.copy(), np.empty(b)
-            core.sensed_step(b, nb, n_law, t, int(predict), x, loop.applied, sensors.noise(k), sensor_parameters,
-                             reading, observer.ad, observer.bd, gain, innovation, est, prior, nis, kinds, params,
-                             state, slot, reset, out, held)
-            observer.close(k, reading, prior, est, nis)
-        else:
-            reading = sensors.read_batch(k, x[:, 0], x[:, nb], loop.applied)
-            est = observer.filter(k, reading)
-            angle, speed = reading[:, 0], reading[:, 1]
-            mv = np.column_stack((speed, angle - est[:, 1], est[:, nb + 1], est[:, 2 * nb - 1], angle))
-            finite = (np.isfinite(reading[:, :2]).all(axis=1) & np.isfinite(est[:, :2 * nb]).all(axis=1))
-            core.laws_step(b, n_law, t, kinds, params, state, slot, reset, mv, np.ascontiguousarray(reading[:, 2]),
-                           finite.astype(np.int8), out)
-            on = slot >= 0
-            held[on] = np.where(np.isfinite(out[on, 0]), out[on, 0], held[on])
+        sample = int(link.sent > sent and field is not None)
+        arguments = observer.open(k, [(f, sampled.pop(f.index)) for f in arrived])
+        # sensors, the frame's sample, the observer's pass and the laws: one compiled step
+        core.sensed_step(b, nb, n_law, t, x, loop.applied, sensors.noise(k), sensor_parameters, field_values, sample,
+                         *arguments, kinds, params, state, slot_at[k], reset_at[k], out, held)
+        if sample:
+            sampled[sent] = field_values[3:].copy()
+        observer.close(k, arguments[-2])
         diag[k] = out[:, 1:4]
         return held
 

@@ -10,7 +10,7 @@ from drill_controller.registry import make_law
 from drill_controller.sampled import run_sampled_spec
 from drill_controller.sensed_batch import _PLANS, run_sensed_batch
 from drill_controller.sensing import Sensing, SensingChain
-from drill_plant.closed_loop import LoopSpec
+from drill_plant.closed_loop import LoopSpec, require_core
 from drill_plant.parameters import load_parameters
 from drill_plant.sensors import SurfaceReading, SurfaceSensors
 from drill_plant.telemetry import FrameField, Telemetry, TelemetryLink
@@ -32,18 +32,34 @@ def _specs(n: int) -> list[LoopSpec]:
                      [(0.0, 0), (2.0, 1)]) for i in range(n)]
 
 
-def test_batched_sensor_readings_and_frame_values_equal_the_one_run_ones():
-    s = SurfaceSensors(speed_noise=0.01, torque_noise=20.0, speed_quantum=0.001, seed=4)
-    angles, speeds, torques = np.array([0.3, -2.0, 1e3]), np.array([2.5, 0.0, 7.1]), np.array([3300.0, 0.0, -4e3])
-    for k in (0, 5, 1023, 1024, 30000):
-        batch = s.read_batch(k, angles, speeds, torques)
-        for i in range(3):
-            one = s.read(k, angles[i], speeds[i], torques[i])
-            assert tuple(batch[i]) == (one.table_angle, one.table_speed, one.drive_torque)
+def test_the_compiled_step_reads_the_sensors_samples_the_bit_and_steps_the_laws_as_one_runs_do():
+    """sensed_step's readings are SurfaceSensors.read's, its frame values FrameField.encode's and its
+    torque the law's, value for value (quantisation rounds half to even in both)."""
+    sensors = SurfaceSensors(speed_noise=0.01, torque_noise=20.0, speed_quantum=0.001, seed=4)
     f = FrameField("bit_speed", 10, 0.0, 25.0)
-    values = np.array([-1.0, 0.0, 3.3333, 12.5, 24.99, 30.0, np.nan, np.inf])
-    assert [float(v) if np.isfinite(v) else "nan" for v in f.encode_array(values)] == \
-        [f.encode(float(v)) if np.isfinite(f.encode(float(v))) else "nan" for v in values]
+    chain = _chain("surface")
+    b, nb = 3, 4
+    x = np.zeros((b, 2 * nb + 3))
+    x[:, 0], x[:, nb], x[:, 2 * nb - 1] = [0.3, -2.0, 1e3], [2.5, 0.0, 7.1], [3.3333, 30.0, -1.0]
+    applied = np.array([3300.0, 0.0, -4e3])
+    law = ConstantTorque(torque=4321.0)
+    kind, p = law.kernel()
+    kinds, params = np.full((b, 1), kind, dtype=np.int8), np.tile(p, (b, 1, 1))
+    state, out, held = np.full((b, 1, 16), np.nan), np.zeros((b, 5)), np.zeros(b)
+    field = np.r_[f.low, f.high, f.quantum(), np.zeros(b)]
+    for k in (0, 1):
+        observer = BatchObserver(chain.observer, b)
+        if k:
+            observer.filter(0, np.zeros((b, 3)), observer.open(0))
+        arguments = observer.open(k)
+        require_core().sensed_step(b, nb, 1, k * PERIOD, x, applied, sensors.noise(k), sensors.parameters(), field, 1,
+                                   *arguments, kinds, params, state, np.zeros(b, dtype=np.int8),
+                                   np.ones(b, dtype=np.int8), out, held)
+        for i in range(b):
+            one = sensors.read(k, x[i, 0], x[i, nb], applied[i])
+            assert tuple(observer.readings[k][i]) == (one.table_angle, one.table_speed, one.drive_torque)
+            assert field[3 + i] == f.encode(float(x[i, 2 * nb - 1]))
+        assert list(held) == [4321.0] * b and np.isfinite(arguments[-2]).all()
 
 
 def test_the_batched_filter_equals_the_one_run_filter_with_delayed_lost_and_reordered_frames():

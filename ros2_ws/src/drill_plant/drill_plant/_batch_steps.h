@@ -1,78 +1,11 @@
 /*
- * Compiled steps for batches stepped from Python (drill_controller.sensed_batch): the laws of B
- * runs at one instant, the shared covariance step of a batch's observer, and one control instant
- * of B runs on a rig's sensing (sensors, observer, laws). Included by _hybrid_core.c after its
+ * Compiled steps for batches stepped from Python (drill_controller.sensed_batch): the shared
+ * covariance step of a batch's observer, its state pass over the runs, and one control instant of
+ * B runs on a rig's sensing (sensors, the downhole tool's sample, the observer's pass, the laws). Included by _hybrid_core.c after its
  * argument helpers (Arg, take_buffer) and the law kernels (_control_laws.h).
  */
 #ifndef DRILL_BATCH_STEPS_H
 #define DRILL_BATCH_STEPS_H
-
-PyDoc_STRVAR(laws_step_doc,
-"laws_step(batch, law_slots, time, law_kind, law_params, law_state, slot, reset, measurement, applied, finite, out)\n"
-"--\n\n"
-"One control instant of B runs' laws, each run's law in slot[b] (-1: none, out untouched):\n"
-"reset first where reset[b] (from its measurement and applied[b], the torque acting: bumpless),\n"
-"then updated, as drill_controller.base.ControlLaw.reset and update do for a run of one.\n"
-"law_kind (B, L) int8, law_params (B, L, LAW_PARAM_SIZE), law_state (B, L, LAW_STATE_SIZE)\n"
-"(updated in place), slot, reset, finite (B,) int8, measurement (B, 5): table_speed,\n"
-"table_twist, pipe_speed, bit_speed, table_angle; out (B, 5): torque, sliding_surface,\n"
-"equivalent, switching, input_rejected.");
-
-static PyObject *py_laws_step(PyObject *mod, PyObject *args)
-{
-    int batch, n_law;
-    double t;
-    PyObject *o[9];
-    if (!PyArg_ParseTuple(args, "iidOOOOOOOOO", &batch, &n_law, &t, &o[0], &o[1], &o[2], &o[3], &o[4], &o[5],
-                          &o[6], &o[7], &o[8]))
-        return NULL;
-    if (batch < 1 || n_law < 1) {
-        PyErr_SetString(PyExc_ValueError, "laws_step: batch and law_slots must be >= 1");
-        return NULL;
-    }
-    Py_ssize_t B = batch, L = n_law;
-    Arg a[9] = {
-        {"law_kind", o[0], "b", B * L, 0}, {"law_params", o[1], "d", B * L * LAW_PARAM_SIZE, 0},
-        {"law_state", o[2], "d", B * L * LAW_STATE_SIZE, 1}, {"slot", o[3], "b", B, 0},
-        {"reset", o[4], "b", B, 0}, {"measurement", o[5], "d", B * 5, 0}, {"applied", o[6], "d", B, 0},
-        {"finite", o[7], "b", B, 0}, {"out", o[8], "d", B * 5, 1},
-    };
-    int ok = 1;
-    for (int i = 0; i < 9 && ok; i++)
-        ok = take_buffer(&a[i]) == 0;
-    if (ok) {
-        const signed char *kind = a[0].view.buf, *slot = a[3].view.buf, *reset = a[4].view.buf,
-                          *finite = a[7].view.buf;
-        const double *params = a[1].view.buf, *mv = a[5].view.buf, *applied = a[6].view.buf;
-        double *state = a[2].view.buf, *out = a[8].view.buf;
-        for (Py_ssize_t b = 0; b < B && ok; b++) {
-            if (slot[b] < 0)
-                continue;
-            if (slot[b] >= L || kind[b * L + slot[b]] < 0 || kind[b * L + slot[b]] >= LAW_COUNT) {
-                PyErr_Format(PyExc_ValueError, "laws_step: run %zd has slot %d of %zd or an unknown law", b,
-                             (int)slot[b], L);
-                ok = 0;
-                break;
-            }
-            Py_ssize_t j = b * L + slot[b];
-            if (reset[b])
-                law_reset(kind[j], params + j * LAW_PARAM_SIZE, state + j * LAW_STATE_SIZE, t, mv + 5 * b,
-                          applied[b]);
-            LawOutput lo;
-            law_update(kind[j], params + j * LAW_PARAM_SIZE, state + j * LAW_STATE_SIZE, t, mv + 5 * b,
-                       finite[b] != 0, &lo);
-            double *o5 = out + 5 * b;
-            o5[0] = lo.torque; o5[1] = lo.sliding_surface; o5[2] = lo.equivalent; o5[3] = lo.switching;
-            o5[4] = lo.rejected;
-        }
-    }
-    for (int i = 0; i < 9; i++)
-        if (a[i].held)
-            PyBuffer_Release(&a[i].view);
-    if (!ok)
-        return NULL;
-    Py_RETURN_NONE;
-}
 
 PyDoc_STRVAR(covariance_step_doc,
 "covariance_step(size, predict, p, ad, qd, index, r, prior, posterior, gain)\n"
@@ -203,6 +136,127 @@ static PyObject *py_covariance_step(PyObject *mod, PyObject *args)
     return PyFloat_FromDouble(innovation);
 }
 
+/* The observer's state pass of one run (see state_pass_doc); tmp holds size doubles. */
+typedef struct {
+    Py_ssize_t B, S, R, F;   /* runs, filter size, ring length, frames */
+    long first, k;
+    int predict_first;
+    const double *x_prev, *readings, *ad, *bd, *gains, *frame_step, *frame_gain, *frame_value;
+    double innovation;
+    double *priors;
+} Pass;
+
+static void pass_run(const Pass *ps, Py_ssize_t b, double *x, double *nis, double *tmp)
+{
+    Py_ssize_t S = ps->S, B = ps->B, speed = S / 2, bit = S - 2, f = 0;
+    for (long i = ps->first; i <= ps->k; i++) {
+        Py_ssize_t slot = (Py_ssize_t)(i % ps->R);
+        double *pr = ps->priors + (slot * B + b) * S;
+        const double *y = ps->readings + (slot * B + b) * 3;
+        const double *src = i == ps->first ? ps->x_prev + b * S : x;
+        if (i > ps->first || ps->predict_first) {
+            double u = isfinite(y[2]) ? y[2] : 0.0;
+            for (Py_ssize_t r = 0; r < S; r++) {
+                double acc = 0.0;
+                for (Py_ssize_t c = 0; c < S; c++)
+                    acc += ps->ad[r * S + c] * src[c];
+                tmp[r] = acc + u * ps->bd[r];
+            }
+            memcpy(pr, tmp, S * sizeof(double));
+        } else if (ps->first == ps->k) {
+            memcpy(pr, src, S * sizeof(double));
+        }
+        memcpy(x, pr, S * sizeof(double));
+        const double *g = ps->gains + (i - ps->first) * S * 2;
+        double v0 = y[0] - x[0], v1 = y[1] - x[speed];
+        if (i == ps->k)
+            *nis = v1 * v1 / ps->innovation;
+        for (Py_ssize_t r = 0; r < S; r++)
+            x[r] += g[2 * r] * v0 + g[2 * r + 1] * v1;
+        for (; f < ps->F && (long)ps->frame_step[f] == i - ps->first; f++) {
+            double v = ps->frame_value[f * B + b] - x[bit];
+            for (Py_ssize_t r = 0; r < S; r++)
+                x[r] += ps->frame_gain[f * S + r] * v;
+        }
+    }
+}
+
+/* The 11 arrays of a pass at a[0..10], in state_pass's order; checks the steps. */
+static int pass_take(Pass *ps, Arg *a, PyObject **o)
+{
+    if (ps->B < 1 || ps->S < 7 || ps->S % 2 == 0 || ps->R < 1 || ps->first < 0 || ps->k < ps->first
+        || ps->k - ps->first >= ps->R || ps->F < 0) {
+        PyErr_SetString(PyExc_ValueError, "observer pass: bad sizes or steps (k - first must be below keep)");
+        return -1;
+    }
+    Py_ssize_t B = ps->B, S = ps->S, R = ps->R, T = ps->k - ps->first + 1, F = ps->F;
+    Arg spec[11] = {
+        {"x_prev", o[0], "d", B * S, 0}, {"priors", o[1], "d", R * B * S, 1}, {"readings", o[2], "d", R * B * 3, 1},
+        {"ad", o[3], "d", S * S, 0}, {"bd", o[4], "d", S, 0}, {"gains", o[5], "d", T * S * 2, 0},
+        {"frame_step", o[6], "d", F, 0}, {"frame_gain", o[7], "d", F * S, 0}, {"frame_value", o[8], "d", F * B, 0},
+        {"x", o[9], "d", B * S, 1}, {"nis", o[10], "d", B, 1},
+    };
+    for (int i = 0; i < 11; i++) {
+        a[i] = spec[i];
+        if (take_buffer(&a[i]) < 0)
+            return -1;
+    }
+    ps->x_prev = a[0].view.buf; ps->priors = a[1].view.buf; ps->readings = a[2].view.buf;
+    ps->ad = a[3].view.buf; ps->bd = a[4].view.buf; ps->gains = a[5].view.buf; ps->frame_step = a[6].view.buf;
+    ps->frame_gain = a[7].view.buf; ps->frame_value = a[8].view.buf;
+    return 0;
+}
+
+#define PASS_ARGS_DOC \
+"keep, first, k, predict_first, n_frames, x_prev, priors, readings, ad, bd, gains, frame_step, frame_gain,\n" \
+"frame_value, innovation, x, nis"
+#define PASS_ARGS_TEXT \
+"The observer's pass (drill_controller.observer_batch) runs from step first to step k with a shared\n" \
+"covariance's gains: each step's prior (the step before predicted with ad, bd and the reading's drive\n" \
+"torque, 0 if not finite) kept in the ring priors (keep, B, size) at the step modulo keep, then the\n" \
+"surface update with gains[i - first] (size, 2) from the ring readings (keep, B, 3), then the step's\n" \
+"frames in order (frame_step (F,): offsets from first, as float64; frame_gain (F, size); frame_value\n" \
+"(F, B): each run's decoded bit speed). The prior of step first is x_prev predicted when\n" \
+"predict_first is 1, x_prev itself when it is 0 and first == k, and the stored one otherwise. x (B,\n" \
+"size) receives the estimates at k, nis each run's normalised table-speed innovation at k (over\n" \
+"innovation).\n"
+
+PyDoc_STRVAR(state_pass_doc,
+"state_pass(batch, size, " PASS_ARGS_DOC ")\n--\n\n" PASS_ARGS_TEXT);
+
+static PyObject *py_state_pass(PyObject *mod, PyObject *args)
+{
+    int batch, size, keep, predict_first, n_frames;
+    long first, k;
+    double innovation;
+    PyObject *o[11];
+    if (!PyArg_ParseTuple(args, "iiilliiOOOOOOOOOdOO", &batch, &size, &keep, &first, &k, &predict_first, &n_frames,
+                          &o[0], &o[1], &o[2], &o[3], &o[4], &o[5], &o[6], &o[7], &o[8], &innovation, &o[9], &o[10]))
+        return NULL;
+    Pass ps = {batch, size, keep, n_frames, first, k, predict_first};
+    ps.innovation = innovation;
+    Arg a[11];
+    memset(a, 0, sizeof a);
+    int ok = pass_take(&ps, a, o) == 0;
+    double *tmp = ok ? malloc(ps.S * sizeof(double)) : NULL;
+    if (ok && tmp == NULL) {
+        PyErr_NoMemory();
+        ok = 0;
+    }
+    if (ok) {
+        double *X = a[9].view.buf, *nis = a[10].view.buf;
+        for (Py_ssize_t b = 0; b < ps.B; b++)
+            pass_run(&ps, b, X + b * ps.S, nis + b, tmp);
+    }
+    free(tmp);
+    for (int i = 0; i < 11; i++)
+        if (a[i].held)
+            PyBuffer_Release(&a[i].view);
+    if (!ok)
+        return NULL;
+    Py_RETURN_NONE;
+}
+
 /* Sensor parameters of sensed_step, as drill_plant.sensors.SurfaceSensors has them. */
 enum { SN_ANGLE_NOISE, SN_SPEED_NOISE, SN_TORQUE_NOISE, SN_SPEED_BIAS, SN_TORQUE_BIAS, SN_ANGLE_Q, SN_SPEED_Q,
        SN_TORQUE_Q, SN_COUNT };
@@ -213,81 +267,80 @@ static double quantise(double value, double quantum)
 }
 
 PyDoc_STRVAR(sensed_step_doc,
-"sensed_step(batch, n_bodies, law_slots, time, predict, x, applied, noise, sensors, reading, ad, bd, gain,\n"
-"            innovation, estimate, prior, nis, law_kind, law_params, law_state, slot, reset, out, held)\n"
+"sensed_step(batch, n_bodies, law_slots, time, x, applied, noise, sensors, field, sample, "
+PASS_ARGS_DOC ", law_kind, law_params, law_state, slot, reset, out, held)\n"
 "--\n\n"
-"One control instant of B runs whose laws read a rig's sensing, when no telemetry frame is to be\n"
-"filtered (drill_controller.sensed_batch): the surface sensors read each run's true state x (B, 2N+3)\n"
-"and drive torque applied (B,) with the instant's noise draw (3,) and the sensor parameters\n"
-"(SurfaceSensors: angle, speed, torque noise, speed and torque bias, angle, speed, torque quantum)\n"
-"into reading (B, 3); the observer predicts each estimate (B, 2N+1) with ad, bd (skipped when\n"
-"predict is 0), keeps it in prior, and updates it with the shared gain (2N+1, 2) from the reading's\n"
-"table angle and speed (nis: the normalised table-speed innovation, over innovation); each run's law\n"
-"in slot[b] is reset where reset[b] and updated on the table as read and the rest as estimated (as\n"
-"laws_step); held[b] takes its torque when finite.");
+"One control instant k of B runs whose laws read a rig's sensing (drill_controller.sensed_batch):\n"
+"the surface sensors read each run's true state x (B, 2N+3) and drive torque applied (B,) with the\n"
+"instant's noise draw (3,) and the sensor parameters (SurfaceSensors: angle, speed, torque noise,\n"
+"speed and torque bias, angle, speed, torque quantum) into the ring readings' slot k; when sample is\n"
+"1 the downhole tool samples each run's true bit speed into frame values out of field (low, high,\n"
+"quantum, FrameField.encode; field[3..] receives nothing, sample_out is field's tail of B values);\n"
+"then the observer's pass; then each run's law in slot[b] is reset where reset[b] and updated on the\n"
+"table as read and the rest as estimated (as drill_controller.base.ControlLaw does for a run of one),\n"
+"and held[b] takes its torque when finite.\n"
+PASS_ARGS_TEXT);
 
 static PyObject *py_sensed_step(PyObject *mod, PyObject *args)
 {
-    int batch, n, n_law, predict;
+    int batch, n, n_law, sample, keep, predict_first, n_frames;
+    long first, k;
     double t, innovation;
-    PyObject *o[19];
-    if (!PyArg_ParseTuple(args, "iiidiOOOOOOOOdOOOOOOOOOO", &batch, &n, &n_law, &t, &predict, &o[0], &o[1], &o[2],
-                          &o[3], &o[4], &o[5], &o[6], &o[7], &innovation, &o[8], &o[9], &o[10], &o[11], &o[12],
-                          &o[13], &o[14], &o[15], &o[16], &o[17]))
+    PyObject *o[23];
+    if (!PyArg_ParseTuple(args, "iiidOOOOOiilliiOOOOOOOOOdOOOOOOOOO", &batch, &n, &n_law, &t, &o[11], &o[12],
+                          &o[13], &o[14], &o[15], &sample, &keep, &first, &k, &predict_first, &n_frames, &o[0],
+                          &o[1], &o[2], &o[3], &o[4], &o[5], &o[6], &o[7], &o[8], &innovation, &o[9], &o[10],
+                          &o[16], &o[17], &o[18], &o[19], &o[20], &o[21], &o[22]))
         return NULL;
-    if (batch < 1 || n < 3 || n > 2048 || n_law < 1) {
-        PyErr_SetString(PyExc_ValueError, "sensed_step: batch >= 1, 3 to 2048 bodies and a law slot needed");
+    if (n < 3 || n > 2048 || n_law < 1) {
+        PyErr_SetString(PyExc_ValueError, "sensed_step: 3 to 2048 bodies and a law slot needed");
         return NULL;
     }
+    Pass ps = {batch, 2 * n + 1, keep, n_frames, first, k, predict_first};
+    ps.innovation = innovation;
     Py_ssize_t B = batch, N = n, M = 2 * n + 3, S = 2 * n + 1, L = n_law;
-    Arg a[18] = {
-        {"x", o[0], "d", B * M, 0}, {"applied", o[1], "d", B, 0}, {"noise", o[2], "d", 3, 0},
-        {"sensors", o[3], "d", SN_COUNT, 0}, {"reading", o[4], "d", B * 3, 1},
-        {"ad", o[5], "d", S * S, 0}, {"bd", o[6], "d", S, 0}, {"gain", o[7], "d", S * 2, 0},
-        {"estimate", o[8], "d", B * S, 1}, {"prior", o[9], "d", B * S, 1}, {"nis", o[10], "d", B, 1},
-        {"law_kind", o[11], "b", B * L, 0}, {"law_params", o[12], "d", B * L * LAW_PARAM_SIZE, 0},
-        {"law_state", o[13], "d", B * L * LAW_STATE_SIZE, 1}, {"slot", o[14], "b", B, 0},
-        {"reset", o[15], "b", B, 0}, {"out", o[16], "d", B * 5, 1}, {"held", o[17], "d", B, 1},
-    };
-    int ok = 1;
-    for (int i = 0; i < 18 && ok; i++)
-        ok = take_buffer(&a[i]) == 0;
+    Arg a[23];
+    memset(a, 0, sizeof a);
+    int ok = pass_take(&ps, a, o) == 0;
+    if (ok) {
+        Arg rest[12] = {
+            {"x", o[11], "d", B * M, 0}, {"applied", o[12], "d", B, 0}, {"noise", o[13], "d", 3, 0},
+            {"sensors", o[14], "d", SN_COUNT, 0}, {"field", o[15], "d", 3 + B, 1},
+            {"law_kind", o[16], "b", B * L, 0}, {"law_params", o[17], "d", B * L * LAW_PARAM_SIZE, 0},
+            {"law_state", o[18], "d", B * L * LAW_STATE_SIZE, 1}, {"slot", o[19], "b", B, 0},
+            {"reset", o[20], "b", B, 0}, {"out", o[21], "d", B * 5, 1}, {"held", o[22], "d", B, 1},
+        };
+        for (int i = 0; i < 12 && ok; i++) {
+            a[11 + i] = rest[i];
+            ok = take_buffer(&a[11 + i]) == 0;
+        }
+    }
     double *tmp = ok ? malloc(S * sizeof(double)) : NULL;
     if (ok && tmp == NULL) {
         PyErr_NoMemory();
         ok = 0;
     }
     if (ok) {
-        const double *X = a[0].view.buf, *applied = a[1].view.buf, *nz = a[2].view.buf, *sn = a[3].view.buf;
-        const double *ad = a[5].view.buf, *bd = a[6].view.buf, *g = a[7].view.buf, *params = a[12].view.buf;
-        double *rd = a[4].view.buf, *E = a[8].view.buf, *prior = a[9].view.buf, *nis = a[10].view.buf;
-        double *state = a[13].view.buf, *out = a[16].view.buf, *held = a[17].view.buf;
-        const signed char *kind = a[11].view.buf, *slot = a[14].view.buf, *reset = a[15].view.buf;
+        const double *X = a[11].view.buf, *applied = a[12].view.buf, *nz = a[13].view.buf, *sn = a[14].view.buf;
+        const double *params = a[17].view.buf;
+        double *field = a[15].view.buf, *E = a[9].view.buf, *nis = a[10].view.buf;
+        double *state = a[18].view.buf, *out = a[21].view.buf, *held = a[22].view.buf;
+        double *rd = (double *)ps.readings + (Py_ssize_t)(k % keep) * B * 3;
+        const signed char *kind = a[16].view.buf, *slot = a[19].view.buf, *reset = a[20].view.buf;
         for (Py_ssize_t b = 0; b < B && ok; b++) {
             const double *x = X + b * M;
-            double *y = rd + 3 * b, *e = E + b * S, *pr = prior + b * S;
+            double *y = rd + 3 * b, *e = E + b * S;
             y[0] = quantise(x[0] + sn[SN_ANGLE_NOISE] * nz[0], sn[SN_ANGLE_Q]);
             y[1] = quantise(x[N] + sn[SN_SPEED_BIAS] + sn[SN_SPEED_NOISE] * nz[1], sn[SN_SPEED_Q]);
             y[2] = quantise(applied[b] + sn[SN_TORQUE_BIAS] + sn[SN_TORQUE_NOISE] * nz[2], sn[SN_TORQUE_Q]);
-            if (predict) {
-                double u = isfinite(y[2]) ? y[2] : 0.0;
-                for (Py_ssize_t i = 0; i < S; i++) {
-                    double acc = 0.0;
-                    for (Py_ssize_t j = 0; j < S; j++)
-                        acc += ad[i * S + j] * e[j];
-                    tmp[i] = acc + u * bd[i];
-                }
-                memcpy(e, tmp, S * sizeof(double));
+            if (sample) {
+                double v = x[2 * N - 1], lo = field[0], hi = field[1], q = field[2];
+                field[3 + b] = isfinite(v) ? lo + nearbyint(((v < lo ? lo : (v > hi ? hi : v)) - lo) / q) * q : NAN;
             }
-            memcpy(pr, e, S * sizeof(double));
-            double v0 = y[0] - e[0], v1 = y[1] - e[N];
-            nis[b] = v1 * v1 / innovation;
+            pass_run(&ps, b, e, nis + b, tmp);
             int finite = isfinite(y[0]) && isfinite(y[1]);
-            for (Py_ssize_t i = 0; i < S; i++) {
-                e[i] += g[2 * i] * v0 + g[2 * i + 1] * v1;
-                if (i < 2 * N)
-                    finite = finite && isfinite(e[i]);
-            }
+            for (Py_ssize_t i = 1; i < 2 * N && finite; i++)
+                finite = i == N || isfinite(e[i]);
             if (slot[b] < 0)
                 continue;
             if (slot[b] >= L || kind[b * L + slot[b]] < 0 || kind[b * L + slot[b]] >= LAW_COUNT) {
@@ -311,7 +364,7 @@ static PyObject *py_sensed_step(PyObject *mod, PyObject *args)
         }
     }
     free(tmp);
-    for (int i = 0; i < 18; i++)
+    for (int i = 0; i < 23; i++)
         if (a[i].held)
             PyBuffer_Release(&a[i].view);
     if (!ok)

@@ -798,9 +798,9 @@ static PyMethodDef module_methods[] = {
     {"law_reset", (PyCFunction)py_law_reset, METH_VARARGS, law_reset_doc},
     {"law_update", (PyCFunction)py_law_update, METH_VARARGS, law_update_doc},
     {"closed_loop", (PyCFunction)(void (*)(void))py_closed_loop, METH_VARARGS | METH_KEYWORDS, closed_loop_doc},
-    {"laws_step", (PyCFunction)py_laws_step, METH_VARARGS, laws_step_doc},
     {"sensed_step", (PyCFunction)py_sensed_step, METH_VARARGS, sensed_step_doc},
     {"covariance_step", (PyCFunction)py_covariance_step, METH_VARARGS, covariance_step_doc},
+    {"state_pass", (PyCFunction)py_state_pass, METH_VARARGS, state_pass_doc},
     {NULL, NULL, 0, NULL},
 };
 

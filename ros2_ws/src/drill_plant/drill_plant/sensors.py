@@ -106,21 +106,6 @@ class SurfaceSensors:
         return np.array([self.angle_noise, self.speed_noise, self.torque_noise, self.speed_bias, self.torque_bias,
                          self.angle_quantum, self.speed_quantum, self.torque_quantum], dtype=float)
 
-    def read_batch(self, k: int, table_angle: np.ndarray, table_speed: np.ndarray,
-                   drive_torque: np.ndarray) -> np.ndarray:
-        """:meth:`read` for B runs at one instant (the same noise draw for each): (B, 3) of table
-        angle [rad], table speed [rad/s] and drive torque [N m], value for value as :meth:`read`
-        gives them (numpy rounds half to even, as ``round`` does)."""
-        n = self.noise(k)
-        out = np.empty((len(table_angle), 3))
-        for i, (value, quantum) in enumerate(((table_angle + self.angle_noise * n[0], self.angle_quantum),
-                                              (table_speed + self.speed_bias + self.speed_noise * n[1],
-                                               self.speed_quantum),
-                                              (drive_torque + self.torque_bias + self.torque_noise * n[2],
-                                               self.torque_quantum))):
-            out[:, i] = value if quantum <= 0 else quantum * np.round(value / quantum)
-        return out
-
     def variances(self) -> tuple[float, float, float]:
         """Variance of each reading's error (noise plus uniform quantisation) [SI^2]: the observer's R."""
         def var(noise: float, quantum: float) -> float:

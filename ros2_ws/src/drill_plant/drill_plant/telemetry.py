@@ -48,11 +48,6 @@ class FrameField:
         q = round((min(max(value, self.low), self.high) - self.low) / self.quantum())
         return self.low + q * self.quantum()
 
-    def encode_array(self, values: np.ndarray) -> np.ndarray:
-        """:meth:`encode` of many values at once (the same numbers; NaN where not finite)."""
-        q = np.round((np.clip(values, self.low, self.high) - self.low) / self.quantum())
-        return np.where(np.isfinite(values), self.low + q * self.quantum(), np.nan)
-
 
 @dataclass(frozen=True)
 class Telemetry:

@@ -101,7 +101,8 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           f"({sa['duration_s']:g} s each): on the full state (the compiled batch, the baseline of this table) and on "
           "each sensing mode's estimate (`drill_controller/sensed_batch.py`: sensors, observer and laws compiled, "
           "one filter covariance for the runs of a cell). A cell's first chunk computes the covariance; the next "
-          "chunk of the cell in the same process replays its gains.", "",
+          "chunk of the cell in the same process replays its gains. Not timed: the sensors' noise draws of the "
+          f"seed, made once per process ({sa['noise_draws_s']:.2f} s for the run's length).", "",
           "| loop | simulated s per wall s | vs full state | settled |", "|---|---|---|---|",
           f"| full state, compiled batch | {sa['full_state']:,.0f} | 1 | {sa['full_state_settled']}/{sa['runs']} |"]
     for mode in ("surface", "mud_pulse", "wired_pipe"):

@@ -193,8 +193,15 @@ def bench_sensing_atlas(smoke: bool) -> dict:
     full = spec_of(None)
     runs = full.runs()
     run_chunk(full, runs[:1])  # warm-up: imports, the preset, the compiled core
+    # the sensors' noise draws of a seed are made once per process (a worker's first chunk pays them)
+    from drill_plant.sensors import SurfaceSensors
+    t0 = time.perf_counter()
+    noise = SurfaceSensors()
+    for k in range(0, int(round(full.base.duration / full.base.control_period)) + 1, 1024):
+        noise.noise(k)
+    noise_s = time.perf_counter() - t0
     full_speed, full_rows = speed(full, runs)
-    out = {"runs": len(runs), "duration_s": full.base.duration, "full_state": full_speed,
+    out = {"runs": len(runs), "duration_s": full.base.duration, "full_state": full_speed, "noise_draws_s": noise_s,
            "full_state_settled": sum(r["settled"] for r in full_rows)}
     for mode in SENSING_MODES:
         spec = spec_of(mode)
