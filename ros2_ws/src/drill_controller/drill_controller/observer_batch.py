@@ -116,6 +116,20 @@ class BatchObserver:
             innovation = self._core.covariance_step(size, int(predict_first), self.p, self.ad, self.qd,
                                                     self._surface_index, self.r_surface, st[0], post, gains[0])
             return (first, gains, self._no_offsets, self._no_frame_gains, innovation), post
+        if self._compiled:  # a pass over delayed frames: one compiled call
+            counts = np.array([len(self.steps[i][1]) for i in range(first, k + 1)], dtype=float)
+            steps, n_frames = len(counts), int(counts.sum())
+            priors, gains = np.empty((steps, size, size)), np.empty((steps, size, 2))
+            frame_gains, post = np.empty((n_frames, size)), np.empty((size, size))
+            start = self.p if first == k else self.steps[first][0]
+            innovation = self._core.covariance_pass(size, steps, int(predict_first), n_frames, start, self.ad,
+                                                    self.qd, self._surface_index, self.r_surface, counts,
+                                                    self._bit_index, self.r_frame, priors, gains, frame_gains, post)
+            for j, i in enumerate(range(first, k + 1)):
+                if j > 0 or first == k:
+                    self.steps[i][0] = priors[j]
+            offsets = np.repeat(np.arange(steps, dtype=float), counts.astype(int))
+            return (first, gains, offsets, frame_gains, innovation), post
         gains = np.empty((k - first + 1, size, 2))
         offsets, frame_gains = [], []
         p = self.p if first == k else self.steps[first][0]

@@ -7,14 +7,103 @@
 #ifndef DRILL_BATCH_STEPS_H
 #define DRILL_BATCH_STEPS_H
 
+/*
+ * One step of a Kalman filter's covariance: prior = ad p ad' + qd (prior = p when predict is 0),
+ * then the update observing the m (1 or 2) states idx with noise covariance r: gain = prior H'
+ * (H prior H' + r)^-1 (S x m), posterior = (I - gain H) prior (I - gain H)' + gain r gain' (Joseph
+ * form). Returns the last observed state's innovation variance. work holds S * S doubles.
+ */
+static double cov_update(Py_ssize_t S, int predict, const double *p, const double *ad, const double *qd,
+                         const int *idx, Py_ssize_t m, const double *r, double *pr, double *post, double *g,
+                         double *t)
+{
+    if (predict) {
+        for (Py_ssize_t i = 0; i < S; i++)          /* t = ad p */
+            for (Py_ssize_t j = 0; j < S; j++) {
+                double acc = 0.0;
+                for (Py_ssize_t l = 0; l < S; l++)
+                    acc += ad[i * S + l] * p[l * S + j];
+                t[i * S + j] = acc;
+            }
+        for (Py_ssize_t i = 0; i < S; i++)          /* prior = t ad' + qd */
+            for (Py_ssize_t j = 0; j < S; j++) {
+                double acc = 0.0;
+                for (Py_ssize_t l = 0; l < S; l++)
+                    acc += t[i * S + l] * ad[j * S + l];
+                pr[i * S + j] = acc + qd[i * S + j];
+            }
+    } else if (pr != p) {
+        memcpy(pr, p, S * S * sizeof(double));
+    }
+    /* s = H prior H' + r (m x m); gain' = s^-1 H prior, by elimination with partial pivoting */
+    double sm[4];
+    for (Py_ssize_t c = 0; c < m; c++)
+        for (Py_ssize_t d = 0; d < m; d++)
+            sm[c * m + d] = pr[idx[c] * S + idx[d]] + r[c * m + d];
+    double innovation = sm[(m - 1) * m + (m - 1)];
+    if (m == 1) {
+        for (Py_ssize_t j = 0; j < S; j++)
+            g[j] = pr[idx[0] * S + j] / sm[0];
+    } else {
+        int r0 = fabs(sm[0]) >= fabs(sm[2]) ? 0 : 1, r1 = 1 - r0;
+        double a00 = sm[r0 * 2], a01 = sm[r0 * 2 + 1], a10 = sm[r1 * 2], a11 = sm[r1 * 2 + 1];
+        double l = a10 / a00, u11 = a11 - l * a01;
+        for (Py_ssize_t j = 0; j < S; j++) {
+            double b0 = pr[idx[r0] * S + j], b1 = pr[idx[r1] * S + j];
+            double x1 = (b1 - l * b0) / u11;
+            g[j * 2 + 1] = x1;
+            g[j * 2] = (b0 - a01 * x1) / a00;
+        }
+    }
+    /* t = A prior with A = I - gain H; posterior = t A' + gain r gain' */
+    for (Py_ssize_t i = 0; i < S; i++)
+        for (Py_ssize_t j = 0; j < S; j++) {
+            double acc = pr[i * S + j];
+            for (Py_ssize_t c = 0; c < m; c++)
+                acc -= g[i * m + c] * pr[idx[c] * S + j];
+            t[i * S + j] = acc;
+        }
+    for (Py_ssize_t i = 0; i < S; i++)
+        for (Py_ssize_t j = 0; j < S; j++) {
+            double acc = t[i * S + j];
+            for (Py_ssize_t c = 0; c < m; c++)
+                acc -= t[i * S + idx[c]] * g[j * m + c];
+            double grg = 0.0;
+            for (Py_ssize_t c = 0; c < m; c++)
+                for (Py_ssize_t d = 0; d < m; d++)
+                    grg += g[i * m + c] * r[c * m + d] * g[j * m + d];
+            post[i * S + j] = acc + grg;
+        }
+    return innovation;
+}
+
+static int index_of(PyObject *obj, Py_ssize_t S, int *idx, Py_ssize_t *m)
+{
+    Py_buffer ib;
+    if (PyObject_GetBuffer(obj, &ib, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+        return -1;
+    *m = ib.len;
+    int bad = ib.itemsize != 1 || ib.format == NULL || strcmp(ib.format, "b") != 0 || *m < 1 || *m > 2;
+    for (Py_ssize_t c = 0; c < *m && !bad; c++) {
+        idx[c] = ((const signed char *)ib.buf)[c];
+        bad = idx[c] < 0 || idx[c] >= S;
+    }
+    PyBuffer_Release(&ib);
+    if (bad) {
+        PyErr_SetString(PyExc_ValueError, "covariance: index must be 1 or 2 int8 states of the filter");
+        return -1;
+    }
+    return 0;
+}
+
 PyDoc_STRVAR(covariance_step_doc,
 "covariance_step(size, predict, p, ad, qd, index, r, prior, posterior, gain)\n"
 "--\n\n"
 "One step of a Kalman filter's covariance (drill_controller.observer_batch): prior = ad p ad' + qd\n"
 "(prior = p when predict is 0), then the update observing the states index (1 or 2 of them, int8)\n"
 "with noise covariance r: gain = prior H' (H prior H' + r)^-1 (size, m), posterior in Joseph form\n"
-"(I - gain H) prior (I - gain H)' + gain r gain'. Returns H prior H' + r's first diagonal term of\n"
-"the second observed state (the table-speed innovation variance) when m is 2, else the first.");
+"(I - gain H) prior (I - gain H)' + gain r gain'. Returns the last observed state's innovation\n"
+"variance (H prior H' + r).");
 
 static PyObject *py_covariance_step(PyObject *mod, PyObject *args)
 {
@@ -26,22 +115,10 @@ static PyObject *py_covariance_step(PyObject *mod, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "covariance_step: size must be 1 to 4096");
         return NULL;
     }
-    Py_ssize_t S = size;
-    Py_buffer ib;
-    if (PyObject_GetBuffer(o[3], &ib, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
-        return NULL;
-    Py_ssize_t m = ib.len;
+    Py_ssize_t S = size, m;
     int idx[2] = {0, 0};
-    int bad = ib.itemsize != 1 || ib.format == NULL || strcmp(ib.format, "b") != 0 || m < 1 || m > 2;
-    for (Py_ssize_t c = 0; c < m && !bad; c++) {
-        idx[c] = ((const signed char *)ib.buf)[c];
-        bad = idx[c] < 0 || idx[c] >= S;
-    }
-    PyBuffer_Release(&ib);
-    if (bad) {
-        PyErr_SetString(PyExc_ValueError, "covariance_step: index must be 1 or 2 int8 states of the filter");
+    if (index_of(o[3], S, idx, &m) < 0)
         return NULL;
-    }
     Arg a[7] = {
         {"p", o[0], "d", S * S, 0}, {"ad", o[1], "d", S * S, 0}, {"qd", o[2], "d", S * S, 0},
         {"r", o[4], "d", m * m, 0}, {"prior", o[5], "d", S * S, 1}, {"posterior", o[6], "d", S * S, 1},
@@ -50,85 +127,91 @@ static PyObject *py_covariance_step(PyObject *mod, PyObject *args)
     int ok = 1;
     for (int i = 0; i < 7 && ok; i++)
         ok = take_buffer(&a[i]) == 0;
-    double *t = ok ? malloc(2 * S * S * sizeof(double)) : NULL;
+    double *t = ok ? malloc(S * S * sizeof(double)) : NULL;
     if (ok && t == NULL) {
         PyErr_NoMemory();
         ok = 0;
     }
     double innovation = NAN;
-    if (ok) {
-        const double *p = a[0].view.buf, *ad = a[1].view.buf, *qd = a[2].view.buf, *r = a[3].view.buf;
-        double *pr = a[4].view.buf, *post = a[5].view.buf, *g = a[6].view.buf, *u = t + S * S;
-        if (predict) {
-            for (Py_ssize_t i = 0; i < S; i++)          /* t = ad p */
-                for (Py_ssize_t j = 0; j < S; j++) {
-                    double acc = 0.0;
-                    for (Py_ssize_t l = 0; l < S; l++)
-                        acc += ad[i * S + l] * p[l * S + j];
-                    t[i * S + j] = acc;
-                }
-            for (Py_ssize_t i = 0; i < S; i++)          /* prior = t ad' + qd */
-                for (Py_ssize_t j = 0; j < S; j++) {
-                    double acc = 0.0;
-                    for (Py_ssize_t l = 0; l < S; l++)
-                        acc += t[i * S + l] * ad[j * S + l];
-                    pr[i * S + j] = acc + qd[i * S + j];
-                }
-        } else {
-            memcpy(pr, p, S * S * sizeof(double));
-        }
-        /* s = H prior H' + r (m x m); gain' = s^-1 H prior, by elimination with partial pivoting */
-        double sm[4], hp[2 * 4096];
-        for (Py_ssize_t c = 0; c < m; c++) {
-            for (Py_ssize_t d = 0; d < m; d++)
-                sm[c * m + d] = pr[idx[c] * S + idx[d]] + r[c * m + d];
-            memcpy(hp + c * S, pr + idx[c] * S, S * sizeof(double));
-        }
-        innovation = sm[(m - 1) * m + (m - 1)];
-        if (m == 1) {
-            for (Py_ssize_t j = 0; j < S; j++)
-                g[j] = hp[j] / sm[0];
-        } else {
-            int r0 = fabs(sm[0]) >= fabs(sm[2]) ? 0 : 1, r1 = 1 - r0;
-            double a00 = sm[r0 * 2], a01 = sm[r0 * 2 + 1], a10 = sm[r1 * 2], a11 = sm[r1 * 2 + 1];
-            double l = a10 / a00, u11 = a11 - l * a01;
-            for (Py_ssize_t j = 0; j < S; j++) {
-                double b0 = hp[r0 * S + j], b1 = hp[r1 * S + j];
-                double x1 = (b1 - l * b0) / u11;
-                g[j * 2 + 1] = x1;
-                g[j * 2] = (b0 - a01 * x1) / a00;
-            }
-        }
-        /* A = I - gain H; posterior = A prior A' + gain r gain' */
-        for (Py_ssize_t i = 0; i < S; i++)
-            for (Py_ssize_t j = 0; j < S; j++) {
-                double acc = 0.0;
-                for (Py_ssize_t l = 0; l < S; l++) {
-                    double ail = (i == l ? 1.0 : 0.0);
-                    for (Py_ssize_t c = 0; c < m; c++)
-                        if (l == idx[c]) ail -= g[i * m + c];
-                    acc += ail * pr[l * S + j];
-                }
-                u[i * S + j] = acc;
-            }
-        for (Py_ssize_t i = 0; i < S; i++)
-            for (Py_ssize_t j = 0; j < S; j++) {
-                double acc = 0.0;
-                for (Py_ssize_t l = 0; l < S; l++) {
-                    double ajl = (j == l ? 1.0 : 0.0);
-                    for (Py_ssize_t c = 0; c < m; c++)
-                        if (l == idx[c]) ajl -= g[j * m + c];
-                    acc += u[i * S + l] * ajl;
-                }
-                double grg = 0.0;
-                for (Py_ssize_t c = 0; c < m; c++)
-                    for (Py_ssize_t d = 0; d < m; d++)
-                        grg += g[i * m + c] * r[c * m + d] * g[j * m + d];
-                post[i * S + j] = acc + grg;
-            }
-    }
+    if (ok)
+        innovation = cov_update(S, predict, a[0].view.buf, a[1].view.buf, a[2].view.buf, idx, m, a[3].view.buf,
+                                a[4].view.buf, a[5].view.buf, a[6].view.buf, t);
     free(t);
     for (int i = 0; i < 7; i++)
+        if (a[i].held)
+            PyBuffer_Release(&a[i].view);
+    if (!ok)
+        return NULL;
+    return PyFloat_FromDouble(innovation);
+}
+
+PyDoc_STRVAR(covariance_pass_doc,
+"covariance_pass(size, steps, predict_first, p, ad, qd, surface_index, r_surface, frames, frame_index,\n"
+"                r_frame, priors, gains, frame_gains, posterior)\n"
+"--\n\n"
+"The shared covariance over steps consecutive steps (drill_controller.observer_batch): at each, the\n"
+"prior (p at the first step, predicted when predict_first; the step before's posterior predicted\n"
+"after) into priors (steps, size, size), the surface update's gain into gains (steps, size, 2),\n"
+"then frames[j] (float64 counts) frame updates with gains into frame_gains (F, size, 1), as\n"
+"covariance_step does one by one. The posterior after the last goes to posterior; returns the\n"
+"last step's table-speed innovation variance.");
+
+static PyObject *py_covariance_pass(PyObject *mod, PyObject *args)
+{
+    int size, steps, predict_first, n_frames;
+    PyObject *o[12];
+    if (!PyArg_ParseTuple(args, "iiiiOOOOOOOOOOOO", &size, &steps, &predict_first, &n_frames, &o[0], &o[1], &o[2],
+                          &o[3], &o[4], &o[5], &o[6], &o[7], &o[8], &o[9], &o[10], &o[11]))
+        return NULL;
+    if (size < 1 || size > 4096 || steps < 1 || n_frames < 0) {
+        PyErr_SetString(PyExc_ValueError, "covariance_pass: size 1 to 4096, steps >= 1, frames >= 0");
+        return NULL;
+    }
+    Py_ssize_t S = size, T = steps, F = n_frames, ms, mf;
+    int is[2] = {0, 0}, ifr[2] = {0, 0};
+    if (index_of(o[3], S, is, &ms) < 0 || index_of(o[6], S, ifr, &mf) < 0)
+        return NULL;
+    Arg a[10] = {
+        {"p", o[0], "d", S * S, 0}, {"ad", o[1], "d", S * S, 0}, {"qd", o[2], "d", S * S, 0},
+        {"r_surface", o[4], "d", ms * ms, 0}, {"frames", o[5], "d", T, 0}, {"r_frame", o[7], "d", mf * mf, 0},
+        {"priors", o[8], "d", T * S * S, 1}, {"gains", o[9], "d", T * S * ms, 1},
+        {"frame_gains", o[10], "d", F * S * mf, 1}, {"posterior", o[11], "d", S * S, 1},
+    };
+    int ok = 1;
+    for (int i = 0; i < 10 && ok; i++)
+        ok = take_buffer(&a[i]) == 0;
+    double *work = ok ? malloc(3 * S * S * sizeof(double)) : NULL;
+    if (ok && work == NULL) {
+        PyErr_NoMemory();
+        ok = 0;
+    }
+    double innovation = NAN;
+    if (ok) {
+        const double *ad = a[1].view.buf, *qd = a[2].view.buf, *rs = a[3].view.buf, *frames = a[4].view.buf,
+                     *rf = a[5].view.buf;
+        double *pri = a[6].view.buf, *gains = a[7].view.buf, *fg = a[8].view.buf, *out = a[9].view.buf;
+        double *t = work, *cur = work + S * S, *next = work + 2 * S * S;
+        memcpy(cur, a[0].view.buf, S * S * sizeof(double));
+        Py_ssize_t f = 0;
+        for (Py_ssize_t j = 0; j < T && ok; j++) {
+            double *pr = pri + j * S * S;
+            innovation = cov_update(S, j > 0 || predict_first, cur, ad, qd, is, ms, rs, pr, next,
+                                    gains + j * S * ms, t);
+            double *sw = cur; cur = next; next = sw;
+            for (long c = 0; c < (long)frames[j]; c++, f++) {
+                if (f >= F) {
+                    PyErr_SetString(PyExc_ValueError, "covariance_pass: more frames than frame_gains holds");
+                    ok = 0;
+                    break;
+                }
+                cov_update(S, 0, cur, ad, qd, ifr, mf, rf, cur, next, fg + f * S * mf, t);
+                sw = cur; cur = next; next = sw;
+            }
+        }
+        memcpy(out, cur, S * S * sizeof(double));
+    }
+    free(work);
+    for (int i = 0; i < 10; i++)
         if (a[i].held)
             PyBuffer_Release(&a[i].view);
     if (!ok)

@@ -801,6 +801,7 @@ static PyMethodDef module_methods[] = {
     {"sensed_step", (PyCFunction)py_sensed_step, METH_VARARGS, sensed_step_doc},
     {"covariance_step", (PyCFunction)py_covariance_step, METH_VARARGS, covariance_step_doc},
     {"state_pass", (PyCFunction)py_state_pass, METH_VARARGS, state_pass_doc},
+    {"covariance_pass", (PyCFunction)py_covariance_pass, METH_VARARGS, covariance_pass_doc},
     {NULL, NULL, 0, NULL},
 };
 

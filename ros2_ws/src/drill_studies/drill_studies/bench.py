@@ -112,8 +112,9 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
               f"| {mode}, next chunk | {m['next_chunk']:,.0f} | {m['next_chunk'] / sa['full_state']:.2f} | |"]
     L += [f"| surface, one run through the sampled loop (the path before) | {sa['run_by_run_surface']:,.0f} | "
           f"{sa['run_by_run_surface'] / sa['full_state']:.4f} | |", "",
-          "A frame to filter (wired pipe: every period, 20 ms after its sample; mud pulse: every 33 s) takes the "
-          "numpy path, which filters again from the frame's sample step; the other steps are one compiled call.", "",
+          "Every instant is one compiled call for all the runs (sensors, the downhole sample, the observer, the "
+          "laws); a frame filters again from its sample step (wired pipe: every period, two periods back; mud "
+          "pulse: every 33 s, about 36 s back), which is what wired pipe pays.", "",
           "## ROS graph", ""]
     ls = r["lockstep"]
     L += [f"Lockstep (plant + constant controller, {ls['steps']} steps): "

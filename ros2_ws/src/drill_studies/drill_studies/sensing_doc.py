@@ -106,8 +106,10 @@ def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, Any], wall
                   f"{speed[mode]['next_chunk']:,.0f} | {speed[mode]['first_chunk'] / speed['full_state']:.2f} |"]
     lines += [f"| surface, run by run through the sampled loop (the observer node's path) | "
               f"{speed['run_by_run_surface']:,.0f} | {speed['run_by_run_surface'] / speed['full_state']:.4f} |", "",
-              "A frame to filter (wired pipe: one every control period; mud pulse: one per 33 s) takes the numpy "
-              "path, which filters again from the frame's sample step: that is what wired pipe pays.",
+              "A frame filters again from its sample step (wired pipe: a frame every control period, two "
+              "periods old when it arrives; mud pulse: one per 33 s, about 36 s old), compiled like every "
+              "other step; wired pipe pays that pass at every step. Against the 5,000 simulated s per wall s "
+              "of issue 25: " + _against_target(speed) + ".",
               "", "## Findings", ""]
     lines += findings(rows) + [""] + graph_section(out, graph)
     m = machine()
@@ -157,9 +159,22 @@ def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
               "slot; a wired-pipe frame takes 1.1 ms: one per 10 ms control period).", "",
               f"![through the graph]({graph_figure(out, graph[0])})", "",
               "## Not built yet", "",
-              "A friction-aware observer (the bit torque is a random walk here, not the stick/slip law); the "
-              "re-filtering of a delayed frame compiled (wired pipe in the atlas runs it in numpy).", ""]
+              "A friction-aware observer (the bit torque is a random walk here, not the stick/slip law).", ""]
     return lines
+
+
+def _against_target(speed: dict[str, Any], target: float = 5000.0) -> str:
+    """Each sensing mode's first and next chunk against the atlas speed target, in words."""
+    def verdict(v: float) -> str:
+        return "meets it" if v >= target else "is below it"
+    out = []
+    for mode in ("surface", "mud_pulse", "wired_pipe"):
+        first, then = speed[mode]["first_chunk"], speed[mode]["next_chunk"]
+        text = f"{mode} {verdict(first)} on a cell's first chunk"
+        if (first >= target) != (then >= target):
+            text += f" and {verdict(then)} on the next"
+        out.append(text)
+    return "; ".join(out)
 
 
 def findings(rows) -> list[str]:
