@@ -44,6 +44,12 @@ TARGETS = [
 ]
 
 
+def _med(stage: dict, key: str) -> str:
+    """A stage's median with its min-max."""
+    x = stage["spread"][key]
+    return f"{x['median']:,.0f} [{x['min']:,.0f}-{x['max']:,.0f}]"
+
+
 def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     m = r["machine"]
     o = r["offline"]
@@ -103,13 +109,14 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           "one filter covariance for the runs of a cell). A cell's first chunk computes the covariance; the next "
           "chunk of the cell in the same process replays its gains. Not timed: the sensors' noise draws of the "
           f"seed, made once per process ({sa['noise_draws_s']:.2f} s for the run's length).", "",
+          f"Medians of {sa['repetitions']} interleaved repetitions, min-max in brackets.", "",
           "| loop | simulated s per wall s | vs full state | settled |", "|---|---|---|---|",
-          f"| full state, compiled batch | {sa['full_state']:,.0f} | 1 | {sa['full_state_settled']}/{sa['runs']} |"]
+          f"| full state, compiled batch | {_med(sa, 'full_state')} | 1 | {sa['full_state_settled']}/{sa['runs']} |"]
     for mode in ("surface", "mud_pulse", "wired_pipe"):
         m = sa[mode]
-        L += [f"| {mode}, first chunk | {m['first_chunk']:,.0f} | {m['first_chunk'] / sa['full_state']:.2f} | "
+        L += [f"| {mode}, first chunk | {_med(sa, mode + ' first')} | {m['first_chunk'] / sa['full_state']:.2f} | "
               f"{m['settled']}/{sa['runs']} |",
-              f"| {mode}, next chunk | {m['next_chunk']:,.0f} | {m['next_chunk'] / sa['full_state']:.2f} | |"]
+              f"| {mode}, next chunk | {_med(sa, mode + ' next')} | {m['next_chunk'] / sa['full_state']:.2f} | |"]
     L += [f"| surface, one run through the sampled loop (the path before) | {sa['run_by_run_surface']:,.0f} | "
           f"{sa['run_by_run_surface'] / sa['full_state']:.4f} | |", "",
           "Every instant is one compiled call for all the runs (sensors, the downhole sample, the observer, the "

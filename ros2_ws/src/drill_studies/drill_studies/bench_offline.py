@@ -200,15 +200,29 @@ def bench_sensing_atlas(smoke: bool) -> dict:
     for k in range(0, int(round(full.base.duration / full.base.control_period)) + 1, 1024):
         noise.noise(k)
     noise_s = time.perf_counter() - t0
-    full_speed, full_rows = speed(full, runs)
+    # repetitions interleaved, so that a slow spell of the machine falls on every loop alike
+    reps = 1 if smoke else 3
+    samples_of: dict[str, list[float]] = {"full_state": []}
+    settled: dict[str, int] = {}
+    for _ in range(reps):
+        v, rows = speed(full, runs)
+        samples_of["full_state"].append(v)
+        settled["full_state"] = sum(r["settled"] for r in rows)
+        for mode in SENSING_MODES:
+            spec = spec_of(mode)
+            _PLANS.clear()
+            first, rows = speed(spec, spec.runs())
+            then, _ = speed(spec, spec.runs())
+            samples_of.setdefault(f"{mode} first", []).append(first)
+            samples_of.setdefault(f"{mode} next", []).append(then)
+            settled[mode] = sum(r["settled"] for r in rows)
+    med = {k: spread(v) for k, v in samples_of.items()}
+    full_speed = med["full_state"]["median"]
     out = {"runs": len(runs), "duration_s": full.base.duration, "full_state": full_speed, "noise_draws_s": noise_s,
-           "full_state_settled": sum(r["settled"] for r in full_rows)}
+           "full_state_settled": settled["full_state"], "repetitions": reps, "spread": med}
     for mode in SENSING_MODES:
-        spec = spec_of(mode)
-        _PLANS.clear()
-        first, rows = speed(spec, spec.runs())
-        then, _ = speed(spec, spec.runs())
-        out[mode] = {"first_chunk": first, "next_chunk": then, "settled": sum(r["settled"] for r in rows),
+        first, then = med[f"{mode} first"]["median"], med[f"{mode} next"]["median"]
+        out[mode] = {"first_chunk": first, "next_chunk": then, "settled": settled[mode],
                      "ratio_first_to_full_state": first / full_speed}
     spec = spec_of("surface")
     run = spec.runs()[0]
