@@ -121,6 +121,19 @@ def discretise(model: DrillStringModel, period: float, settings: ObserverSetting
     return ad, bd, 0.5 * (qd + qd.T)
 
 
+def usable_frame(frame: Frame, counters: dict[str, int], newest_sample: float) -> tuple[bool, float]:
+    """Whether a frame can be filtered (not lost, every value finite), counted in ``counters``
+    (``frames_rejected``, ``frames_out_of_order``: sampled before ``newest_sample``); and the newest
+    sample time [s] after it."""
+    if frame.lost or not frame.values or not all(isinstance(v, float) and math.isfinite(v)
+                                                 for v in frame.values.values()):
+        counters["frames_rejected"] += 1
+        return False, newest_sample
+    if frame.sample_time < newest_sample:
+        counters["frames_out_of_order"] += 1
+    return True, max(newest_sample, frame.sample_time)
+
+
 def initial_covariance(n_bodies: int) -> np.ndarray:
     """The covariance a filter starts from: angles to 0.01 rad, speeds to 0.1 rad/s, the bit
     torque unknown (1,000 N m)."""
@@ -222,15 +235,8 @@ class StringObserver:
         return self.ad @ x + self.bd * u, self.ad @ p @ self.ad.T + self.qd
 
     def _usable(self, frame: Frame) -> bool:
-        """A frame with every value finite and not lost; counts what it is."""
-        if frame.lost or not frame.values or not all(isinstance(v, float) and math.isfinite(v)
-                                                     for v in frame.values.values()):
-            self.counters["frames_rejected"] += 1
-            return False
-        if frame.sample_time < self._newest_sample:
-            self.counters["frames_out_of_order"] += 1
-        self._newest_sample = max(self._newest_sample, frame.sample_time)
-        return True
+        usable, self._newest_sample = usable_frame(frame, self.counters, self._newest_sample)
+        return usable
 
     def step(self, k: int, reading: SurfaceReading, frames: list[Frame] = ()) -> Estimate:
         """Control instant ``k``: its surface reading (its drive torque acted over the last period)

@@ -30,7 +30,7 @@ import numpy as np
 from drill_plant.closed_loop import require_core
 from drill_plant.telemetry import Frame
 
-from .observer import StringObserver, initial_covariance
+from .observer import StringObserver, initial_covariance, usable_frame
 
 
 NIS_BLOCK = 1024  # rows of the innovation history allocated at once
@@ -152,14 +152,8 @@ class BatchObserver:
         return entry, p
 
     def _usable(self, frame: Frame) -> bool:
-        if frame.lost or not frame.values or not all(isinstance(v, float) and math.isfinite(v)
-                                                     for v in frame.values.values()):
-            self.counters["frames_rejected"] += 1
-            return False
-        if frame.sample_time < self._newest_sample:
-            self.counters["frames_out_of_order"] += 1
-        self._newest_sample = max(self._newest_sample, frame.sample_time)
-        return True
+        usable, self._newest_sample = usable_frame(frame, self.counters, self._newest_sample)
+        return usable
 
     def step(self, k: int, reading: np.ndarray, frames: list[tuple[Frame, np.ndarray]] = ()) -> np.ndarray:
         """Control instant ``k`` of every run, as :meth:`StringObserver.step` (:meth:`open` then
