@@ -85,14 +85,9 @@ class BatchObserver:
 
     def _update(self, p, index: np.ndarray, r: np.ndarray, prior_out=None, predict: bool = False):
         """(gain, posterior, innovation variance) of observing the states ``index`` with noise ``r``,
-        after predicting ``p`` one period when ``predict`` (the prior then goes to ``prior_out``)."""
-        size, m = self.size, len(index)
-        if self._compiled:
-            prior = prior_out if prior_out is not None else np.empty((size, size))
-            post, gain = np.empty((size, size)), np.empty((size, m))
-            innovation = self._core.covariance_step(size, int(predict), p, self.ad, self.qd, index, r, prior, post,
-                                                    gain)
-            return gain, post, innovation
+        after predicting ``p`` one period when ``predict`` (the prior then goes to ``prior_out``): the
+        numpy step, for filters too large for the compiled one."""
+        m = len(index)
         if predict:
             p = self.ad @ p @ self.ad.T + self.qd
             if prior_out is not None:
@@ -221,10 +216,6 @@ class BatchObserver:
         return (self.keep, first, k, int(predict and first == k), n_frames, self.x, self.priors, self.readings,
                 self.ad, self.bd, entry[1], entry[2], entry[3], values, entry[4], np.empty_like(self.x),
                 self.nis_row())
-
-    def slot(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """The rings' views of step ``k``: each run's prior (B, size) and reading (B, 3)."""
-        return self.priors[k % self.keep], self.readings[k % self.keep]
 
     def filter(self, k: int, reading: np.ndarray, arguments: tuple) -> np.ndarray:
         """Step ``k`` from the runs' readings (B, 3) and :meth:`open`'s ``arguments``: the estimates
