@@ -35,12 +35,14 @@ res = {}
 for name in available_scenarios():
     r = run_offline(load_scenario(name)).result
     s = r.diagnostics.get("sliding_surface")
-    res["scenario " + name] = np.column_stack([r.time, r.velocities, r.angles, r.torque, r.bit_torque, r.phase,
-                                              r.weight_on_bit, np.zeros(len(r.time)) if s is None else s]).tolist()
+    surface = np.zeros(len(r.time)) if s is None else s
+    res["scenario " + name] = np.column_stack([r.time, r.velocities, r.angles, r.torque,
+                                              r.bit_torque, r.phase, r.weight_on_bit,
+                                              surface]).tolist()
 seq = np.random.default_rng(1).normal(size=(400, 8))
 for law in sorted(LAWS):
-    for variant, params in (("default", {}), ("limits", {"limits": {"max_torque": 2000.0, "min_torque": -500.0,
-                                                                    "max_rate": 20000.0}})):
+    limits = {"max_torque": 2000.0, "min_torque": -500.0, "max_rate": 20000.0}
+    for variant, params in (("default", {}), ("limits", {"limits": limits})):
         l = make_law(law, params)
         rows, t = [], 0.0
         l.reset(Measurement(0.0, np.zeros(4), np.zeros(4), 1234.0))
@@ -52,14 +54,15 @@ for law in sorted(LAWS):
             if i == 200:
                 l.reset(Measurement(t, ang, vel, 555.0))
             c = l.update(Measurement(t, ang, vel))
-            rows.append([c.torque, c.sliding_surface, c.equivalent, c.switching, float(c.input_rejected)])
+            rows.append([c.torque, c.sliding_surface, c.equivalent, c.switching,
+                         float(c.input_rejected)])
         res[f"law {law}/{variant}"] = rows
 json.dump(res, open(out, "w"))
 '''
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("rev", help="git revision to compare with")
     ap.add_argument("--tol", type=float, default=0.0, help="largest allowed absolute difference")
     args = ap.parse_args()
@@ -67,8 +70,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "old"
         old.mkdir()
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.rev, "ros2_ws/src"], check=True,
-                                 capture_output=True).stdout
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.rev, "ros2_ws/src"],
+                                 check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
         subprocess.run([sys.executable, "setup.py", "build_ext", "--inplace", "-q"],
                        cwd=old / "ros2_ws/src/drill_plant", check=True, capture_output=True)
@@ -92,7 +95,8 @@ def main() -> int:
         d = float(np.nanmax(np.abs(a - b))) if a.size else 0.0
         nan_mismatch = bool(np.any(np.isnan(a) != np.isnan(b)))
         worst = max(worst, d, np.inf if nan_mismatch else 0.0)
-        print(f"{key}: max |difference| {d:.3g}{' (NaN positions differ)' if nan_mismatch else ''}")
+        print(
+            f"{key}: max |difference| {d:.3g}{' (NaN positions differ)' if nan_mismatch else ''}")
     print(f"largest difference against {args.rev}: {worst:.3g}")
     return 0 if worst <= args.tol else 1
 

@@ -1,4 +1,5 @@
-"""Helpers for the integration tests: real node processes, stopped by PID; an in-process listener."""
+"""Helpers for the integration tests: real node processes, stopped by PID; an in-process
+listener."""
 # the listener lives in the package: the reliability study uses it too
 from __future__ import annotations
 

@@ -33,7 +33,8 @@ def test_two_workers_give_every_run_and_a_summary(two_workers):
     rows = list(csv.DictReader(open(out / "atlas.csv")))
     assert [int(r["run_id"]) for r in rows] == list(range(16))
     assert {r["controller"] for r in rows} == {"smc3", "stiff_pi"}
-    assert all(r["diverged"] in ("true", "false") and r["settled"] in ("true", "false") for r in rows)
+    assert all(r["diverged"] in ("true", "false") and r["settled"] in ("true", "false")
+               for r in rows)
     s = json.loads((out / "atlas.json").read_text())
     assert s["runs"] == 16 and s["git_revision"] and set(s["controllers"]) == {"smc3", "stiff_pi"}
     lo, hi = s["controllers"]["smc3"]["wilson95"]
@@ -58,8 +59,8 @@ def test_a_resumed_atlas_equals_an_uninterrupted_one(two_workers, tmp_path):
 
 
 def test_the_nominal_fig9_point_settles_as_in_the_paper_reproduction(tmp_path):
-    summary = run_atlas(parse_spec({"name": "nominal", "base": "fig9_smc3", "controllers": ["smc3"]}),
-                        tmp_path, workers=1, progress=False)
+    summary = run_atlas(parse_spec({"name": "nominal", "base": "fig9_smc3",
+                                    "controllers": ["smc3"]}), tmp_path, workers=1, progress=False)
     row = next(csv.DictReader(open(tmp_path / "atlas.csv")))
     off = run_offline(load_scenario("fig9_smc3")).metrics()
     assert row["settled"] == "true" and summary["controllers"]["smc3"]["settled"] == 1
@@ -70,19 +71,21 @@ def test_the_command_refuses_a_bad_spec_and_writes_nothing(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({**TINY, "grid": {"target_speed": [3.0], "warp": [1.0]}}))
     out = tmp_path / "never"
-    p = subprocess.run([str(find_executable("drill_studies", "atlas")), str(bad), "--out", str(out)],
-                       capture_output=True, text=True, env=node_env(), timeout=120)
-    assert p.returncode == 2 and "grid.warp: unknown key" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    p = subprocess.run([str(find_executable("drill_studies", "atlas")), str(bad), "--out",
+                        str(out)], capture_output=True, text=True, env=node_env(), timeout=120)
+    assert (p.returncode == 2 and "grid.warp: unknown key" in p.stderr
+            and len(p.stderr.strip().splitlines()) == 1)
     assert not out.exists()
     broken = tmp_path / "broken.yaml"
     broken.write_text("grid: [unclosed")
-    p = subprocess.run([str(find_executable("drill_studies", "atlas")), str(broken), "--out", str(out)],
-                       capture_output=True, text=True, env=node_env(), timeout=120)
+    p = subprocess.run([str(find_executable("drill_studies", "atlas")), str(broken), "--out",
+                        str(out)], capture_output=True, text=True, env=node_env(), timeout=120)
     assert p.returncode == 2 and "broken YAML" in p.stderr and not out.exists()
 
 
 def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path):
-    """`--scheduler`: a `dask scheduler` and a `dask worker` started as processes (loopback only)."""
+    """`--scheduler`: a `dask scheduler` and a `dask worker` started as processes (loopback
+    only)."""
     from drill_bringup import processes
     out2, _ = two_workers
     with processes.Group(tmp_path / "logs") as g:
@@ -94,21 +97,23 @@ def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path):
 
 
 def _scheduler_and_worker(g):
-    """A `dask scheduler` and one `dask worker` (loopback only) started in group ``g``; the address."""
+    """A `dask scheduler` and one `dask worker` (loopback only) started in group ``g``; the
+    address."""
     import socket
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     addr = f"tcp://127.0.0.1:{port}"
-    g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
-                   "--dashboard-address", "127.0.0.1:0")
-    g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers", "1",
-                   "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
+    g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port",
+                   str(port), "--dashboard-address", "127.0.0.1:0")
+    g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers",
+                   "1", "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
     return addr
 
 
 def _listening_beyond_loopback(pids):
-    """Listening TCP sockets of these processes (and their children) not on 127.0.0.1 (from /proc)."""
+    """Listening TCP sockets of these processes (and their children) not on 127.0.0.1 (from
+    /proc)."""
     import os
     children = set(pids)
     for d in os.listdir("/proc"):
@@ -140,8 +145,8 @@ def _listening_beyond_loopback(pids):
 
 
 def _atlas_cli(*args, timeout=120):
-    return subprocess.run([str(find_executable("drill_studies", "atlas")), *args], capture_output=True, text=True,
-                          env=node_env(), timeout=timeout)
+    return subprocess.run([str(find_executable("drill_studies", "atlas")), *args],
+                          capture_output=True, text=True, env=node_env(), timeout=timeout)
 
 
 def test_a_resume_recomputes_every_chunk_that_is_not_what_it_was_sealed_as(two_workers, tmp_path):
@@ -155,32 +160,38 @@ def test_a_resume_recomputes_every_chunk_that_is_not_what_it_was_sealed_as(two_w
     chunks[1].write_text(text[1].splitlines()[0] + "\n")         # header only
     chunks[2].write_text(text[3])                                # another chunk copied over it
     chunks[3].write_text("")                                     # empty
-    (tmp_path / "chunks" / chunks[4].name.replace(".csv", ".seal")).write_text("garbage")  # a broken seal
+    # a broken seal
+    (tmp_path / "chunks" / chunks[4].name.replace(".csv", ".seal")).write_text("garbage")
     run_atlas(spec, tmp_path, workers=1, chunk_size=3, progress=False, resume=True)
-    assert _csv(tmp_path) == _csv(out2), "a resumed atlas over damaged chunks differs from an uninterrupted one"
+    assert _csv(tmp_path) == _csv(
+        out2), "a resumed atlas over damaged chunks differs from an uninterrupted one"
 
 
 def test_a_resume_over_a_changed_base_or_a_corrupt_marker_is_refused_in_one_line(tmp_path):
     out = tmp_path / "out"
     spec = {**TINY, "grid": {"target_speed": [4.0]}, "uncertainty": {"samples": 1}}
-    assert run_atlas(parse_spec(spec), out, workers=1, chunk_size=3, progress=False, stop_after=1) == {}
+    assert run_atlas(parse_spec(spec), out, workers=1, chunk_size=3, progress=False,
+                     stop_after=1) == {}
     changed = tmp_path / "changed.yaml"
     changed.write_text(yaml.safe_dump({**spec, "base": "fig11_smc3"}))
     p = _atlas_cli(str(changed), "--out", str(out), "--resume", "--no-figures")
-    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "another spec, base scenario" in p.stderr, p.stderr
+    assert (p.returncode == 2 and p.stderr.count("\n") == 1
+            and "another spec, base scenario" in p.stderr), p.stderr
     (out / "atlas_spec.json").write_text("{not json")
     p = _atlas_cli(str(changed), "--out", str(out), "--resume", "--no-figures")
-    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "not an atlas marker" in p.stderr, p.stderr
+    assert (p.returncode == 2 and p.stderr.count("\n") == 1
+            and "not an atlas marker" in p.stderr), p.stderr
 
 
 def test_an_unreachable_scheduler_and_bad_option_combinations_are_one_line_exit_2(tmp_path):
     p = _atlas_cli("nominal", "--out", str(tmp_path / "a"), "--scheduler", "tcp://127.0.0.1:9",
                    "--scheduler-timeout", "1")
-    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "cannot reach the Dask scheduler" in p.stderr, \
-        p.stderr[-800:]
+    assert (p.returncode == 2 and p.stderr.count("\n") == 1
+            and "cannot reach the Dask scheduler" in p.stderr), p.stderr[-800:]
     p = _atlas_cli("nominal", "--out", str(tmp_path / "b"), "--samples", "5")
     assert p.returncode == 2 and "--samples needs an uncertainty: section" in p.stderr, p.stderr
-    p = _atlas_cli("nominal", "--out", str(tmp_path / "c"), "--workers", "2", "--scheduler", "tcp://127.0.0.1:9")
+    p = _atlas_cli("nominal", "--out", str(tmp_path / "c"), "--workers", "2", "--scheduler",
+                   "tcp://127.0.0.1:9")
     assert p.returncode == 2 and "--workers sizes the local cluster" in p.stderr, p.stderr
     assert not any((tmp_path / d).exists() for d in "abc")
 
@@ -232,9 +243,10 @@ def test_a_scheduler_killed_mid_run_is_one_line_and_the_atlas_resumes(two_worker
     out = tmp_path / "out"
     with processes.Group(tmp_path / "logs") as g:
         addr = _scheduler_and_worker(g)
-        atlas = subprocess.Popen([str(find_executable("drill_studies", "atlas")), str(spec), "--out", str(out),
-                                  "--scheduler", addr, "--chunk-size", "1", "--no-figures"],
-                                 env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        atlas = subprocess.Popen([str(find_executable("drill_studies", "atlas")), str(
+            spec), "--out", str(out), "--scheduler", addr, "--chunk-size", "1", "--no-figures"],
+                                 env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 text=True)
         try:
             deadline = time.monotonic() + 120
             while not list((out / "chunks").glob("*.seal")):  # the first chunk is written
@@ -248,7 +260,7 @@ def test_a_scheduler_killed_mid_run_is_one_line_and_the_atlas_resumes(two_worker
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert "--resume finishes the atlas" in err
     assert not (out / "atlas.csv").exists()
-    again = _atlas_cli(str(spec), "--out", str(out), "--resume", "--workers", "1", "--chunk-size", "1",
-                       "--no-figures", timeout=300)
+    again = _atlas_cli(str(spec), "--out", str(out), "--resume", "--workers", "1", "--chunk-size",
+                       "1", "--no-figures", timeout=300)
     assert again.returncode == 0, again.stderr
     assert _csv(out) == _csv(out2)

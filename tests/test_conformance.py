@@ -1,5 +1,5 @@
-"""``ros2 run drill_bringup conformance NODE_NAME`` against running nodes: the contract's example, its
-broken variants (examples/drill_example_controller) and one of ours."""
+"""``ros2 run drill_bringup conformance NODE_NAME`` against running nodes: the contract's example,
+its broken variants (examples/drill_example_controller) and one of ours."""
 import re
 
 import pytest
@@ -7,9 +7,11 @@ import pytest
 from graph import Graph
 
 LINE = re.compile(r"^(PASS|FAIL) (\w+) +(.*)$", re.M)
-CLAUSES = ["join", "name", "qos", "answers_once", "sequence_and_stamp", "publisher", "torque_finite", "activation",
-           "inactive", "switch_back", "new_run", "non_finite", "deadline_100hz", "deadline_1khz"]
-#: a Python round trip within 3.5 ms for 99 % of 2,000 states: met on a quiet 2-core host, not with a core
+CLAUSES = (["join", "name", "qos", "answers_once", "sequence_and_stamp", "publisher",
+            "torque_finite", "activation", "inactive", "switch_back", "new_run", "non_finite",
+            "deadline_100hz", "deadline_1khz"])
+#: a Python round trip within 3.5 ms for 99 % of 2,000 states: met on a quiet 2-core host, not with
+#: a core
 #: busy (docs/controller_contract.md, section 11); the verdict is this host's, not the controller's
 HOST_BOUND = {"deadline_1khz"}
 
@@ -21,7 +23,8 @@ def conformance(g, node, wait=60):
     return rc, {m.group(2): m.group(1) for m in LINE.finditer(out)}, out
 
 
-def check_controller(tmp_path, executable, *args, node="my_pi", clause=None, package="drill_example_controller"):
+def check_controller(tmp_path, executable, *args, node="my_pi", clause=None,
+                     package="drill_example_controller"):
     with Graph(tmp_path) as g:
         ctl = g.start("controller", package, executable, *args)
         rc, verdicts, out = conformance(g, node)
@@ -46,8 +49,8 @@ def test_a_controller_that_carries_state_across_runs_fails_new_run_only(tmp_path
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fault,clause", [("twice", "answers_once"), ("sequence", "sequence_and_stamp"),
-                                          ("late", "deadline_1khz")])
+@pytest.mark.parametrize("fault,clause", [
+    ("twice", "answers_once"), ("sequence", "sequence_and_stamp"), ("late", "deadline_1khz")])
 def test_each_broken_example_fails_its_own_clause(tmp_path, fault, clause):
     check_controller(tmp_path, "broken_pi", fault, clause=clause)
 
@@ -61,5 +64,6 @@ def test_an_absent_node_exits_2_in_one_line(tmp_path):
     with Graph(tmp_path) as g:
         rc, verdicts, out = conformance(g, "nobody_here", wait=2)
     assert rc == 2 and not verdicts
-    assert out.strip() == ("conformance: no node named 'nobody_here' appeared in 2 s (ROS_DOMAIN_ID and "
-                           "ROS_AUTOMATIC_DISCOVERY_RANGE must be the controller's)")
+    assert out.strip() == ("conformance: no node named 'nobody_here' appeared in 2 s "
+                           "(ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE must be the "
+                           "controller's)")

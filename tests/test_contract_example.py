@@ -15,7 +15,8 @@ def test_the_contract_shows_the_example_package_as_it_is():
     code = re.search(r"## 8\. .*?```python\n(.*?)```", doc, re.S).group(1)
     assert code == (EXAMPLE / "drill_example_controller" / "my_pi.py").read_text()
     imports = set(re.findall(r"^(?:from|import) (\w+)", code, re.M))
-    assert imports == {"math", "rclpy", "drill_msgs"}, "the example uses nothing of ours but drill_msgs"
+    assert imports == {"math", "rclpy",
+                       "drill_msgs"}, "the example uses nothing of ours but drill_msgs"
     deps = set(re.findall(r"<depend>(\w+)</depend>", (EXAMPLE / "package.xml").read_text()))
     assert deps == {"rclpy", "drill_msgs"}
 
@@ -25,27 +26,30 @@ def test_the_contract_example_drives_a_lockstep_run_cleanly(tmp_path):
     try:
         with Graph(tmp_path) as g:
             ctl = g.start("my_pi", "drill_example_controller", "my_pi")
-            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                            "-p", "duration:=2.0", "-p", "initial_controller:=my_pi", "-p", "wait_for_start:=true")
+            plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
+                             "clock_mode:=lockstep", "-p", "duration:=2.0", "-p",
+                             "initial_controller:=my_pi", "-p", "wait_for_start:=true"))
             # the run is short: started once this listener hears the plant's latched status
             lis.wait_matched("/drill/run_status", 30)
             assert lis.start_plant(), "the plant refused /drill/start"
             assert plant.wait(120) == 0, g.log("plant")[-1500:]
-            lis.wait_for(lambda: (st := lis.get("/drill/run_status")) and st[-1].state == RunStatus.STATE_COMPLETED,
-                         30, "the completed run status")
+            lis.wait_for(lambda: (st := lis.get("/drill/run_status"))
+                         and st[-1].state == RunStatus.STATE_COMPLETED, 30,
+                         "the completed run status")
             assert ctl.poll() is None, "the example controller died"
     finally:
         lis.close()
     counters = json.loads(lis.get("/drill/run_status")[-1].counters)
     assert lis.get("/drill/run_status")[-1].last_sequence == 200
-    for key in ("fallback_steps", "timeouts", "commands_rejected", "commands_duplicate", "commands_spoofed",
-                "commands_late", "commands_future"):
+    for key in ("fallback_steps", "timeouts", "commands_rejected", "commands_duplicate",
+                "commands_spoofed", "commands_late", "commands_future"):
         assert counters.get(key, 0) == 0, (key, counters)
 
 
 def test_the_contract_example_runs_a_shipped_scenario_as_its_controller_under_test(tmp_path):
-    """`scenario NAME --controller-under-test my_pi`: the user's node, started by the user, replaces the
-    scenario's controller under test; the run records to a complete bag and reports as ours do."""
+    """`scenario NAME --controller-under-test my_pi`: the user's node, started by the user,
+    replaces the scenario's controller under test; the run records to a complete bag and reports as
+    ours do."""
     import yaml
 
     from drill_bringup.scenario import load_scenario
@@ -63,7 +67,8 @@ def test_the_contract_example_runs_a_shipped_scenario_as_its_controller_under_te
         assert ctl.poll() is None, "the example controller died"
     result, meta = read_run(bag)
     assert result.status == "completed" and len(result.time) == 801
-    assert list(result.active[:400]) == ["constant"] * 400 and set(result.active[400:]) == {"my_pi"}
+    assert list(result.active[:400]) == ["constant"] * 400 and set(result.active[400:]) == {
+        "my_pi"}
     scenario = json.loads(meta["scenario"])
     assert scenario["controllers"]["my_pi"] == {"external": True, "target_speed": 3.0}
     assert "smc3" not in scenario["controllers"]
@@ -72,7 +77,8 @@ def test_the_contract_example_runs_a_shipped_scenario_as_its_controller_under_te
 
 def test_an_absent_controller_under_test_is_named_in_one_line(tmp_path):
     with Graph(tmp_path) as g:
-        run = g.start("scenario", "drill_bringup", "scenario", "fig9_smc3", "--controller-under-test", "nobody_here",
-                      "--external-wait", "3", "--bag", str(tmp_path / "bag"))
+        run = (g.start("scenario", "drill_bringup", "scenario", "fig9_smc3",
+                       "--controller-under-test", "nobody_here", "--external-wait", "3", "--bag",
+                       str(tmp_path / "bag")))
         assert run.wait(120) == 1
         assert "external controller(s) ['nobody_here'] did not appear in 3 s" in g.log("scenario")

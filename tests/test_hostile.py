@@ -1,4 +1,5 @@
-"""Every hostile input of the study (drill_studies.hostile) is refused as docs/hostile_input.md says."""
+"""Every hostile input of the study (drill_studies.hostile) is refused as docs/hostile_input.md
+says."""
 import pytest
 
 from drill_studies.hostile import CASES, run_all

@@ -1,11 +1,13 @@
-"""Lint in the suite: ruff (pinned in requirements.txt, configured in ruff.toml) over every package and test."""
+"""Lint in the suite: ruff (pinned in requirements.txt, configured in ruff.toml) over every package
+and test."""
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PATHS = [f"ros2_ws/src/{pkg}" for pkg in ("drill_plant", "drill_controller", "drill_tools", "drill_bringup",
-                                          "drill_studies")] + ["tests", "scripts", "examples"]
+PATHS = ([f"ros2_ws/src/{pkg}"
+          for pkg in ("drill_plant", "drill_controller", "drill_tools", "drill_bringup",
+                      "drill_studies")] + ["tests", "scripts", "examples"])
 
 
 def test_ruff_finds_nothing():

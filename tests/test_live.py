@@ -26,7 +26,8 @@ def _layout() -> dict:
 
 @pytest.fixture
 def rig(tmp_path):
-    """Plant (realtime, 100 Hz) under smc3, smc1 standing by, live on a free port; a ROS listener; a client."""
+    """Plant (realtime, 100 Hz) under smc3, smc1 standing by, live on a free port; a ROS listener;
+    a client."""
     listener = Listener({"/drill/state": (DrillState, QOS)})
     with Graph(tmp_path) as g:
         g.start("smc3", "drill_controller", "smc3")
@@ -37,8 +38,8 @@ def rig(tmp_path):
         client = FoxgloveClient(url)
         try:
             client.wait_for(lambda: client.server_info is not None
-                            and {ch["topic"] for ch in client.channels.values()} >= set(CHANNELS), 20,
-                            "serverInfo and the advertised channels")
+                            and {ch["topic"] for ch in client.channels.values()} >= set(CHANNELS),
+                            20, "serverInfo and the advertised channels")
             yield g, live, client, listener
         finally:
             client.close()
@@ -50,9 +51,11 @@ def test_client_sees_the_states_the_plant_published(rig):
     assert client.ws.subprotocol == SUBPROTOCOL
     assert {"clientPublish", "time"} <= set(client.server_info["capabilities"])
     topics = client.topics()
-    assert layout_topics(_layout()) <= set(topics), "the layout names a channel live does not advertise"
+    assert layout_topics(_layout()) <= set(topics), (
+        "the layout names a channel live does not advertise")
     for topic, schema in CHANNELS.items():
-        assert topics[topic]["encoding"] == "json" and json.loads(topics[topic]["schema"]) == schema
+        assert (topics[topic]["encoding"] == "json"
+                and json.loads(topics[topic]["schema"]) == schema)
     client.subscribe(["/drill/state", "/drill/torque_cmd", "/drill/stick_slip_index"])
     listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 30, "states at the listener")
     client.wait_for(lambda: len(client.messages["/drill/state"]) > 20, 30, "states at the client")
@@ -60,21 +63,26 @@ def test_client_sees_the_states_the_plant_published(rig):
     g.wait_log("live", "/drill/state: 1 publisher(s) matched", 10)
     g.wait_log("live", "/drill/torque_cmd: 2 publisher(s) matched", 10)
     start = listener.get("/drill/state")[-1].sequence
-    listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence >= start + 200, 30, "2 s of states")
+    listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence >= start + 200, 30,
+                      "2 s of states")
     client.wait_for(lambda: client.messages["/drill/state"][-1][1]["sequence"] >= start + 200, 10,
                     "the client to catch up")
-    published = {m.sequence: m for m in listener.get("/drill/state") if start < m.sequence <= start + 200}
+    published = {m.sequence: m for m in listener.get("/drill/state")
+                 if start < m.sequence <= start + 200}
     received = {m["sequence"]: (t, m) for t, m in client.received("/drill/state")}
     got = [s for s in published if s in received]
-    assert len(got) >= 0.9 * len(published), f"{len(got)} of {len(published)} states reached the client"
+    assert len(got) >= 0.9 * len(published), (
+        f"{len(got)} of {len(published)} states reached the client")
     for s in got:
         log_time, m = received[s]
         ros = published[s]
-        assert log_time == ros.header.stamp.sec * 10**9 + ros.header.stamp.nanosec, "log time = simulated time"
+        assert log_time == ros.header.stamp.sec * 10**9 + ros.header.stamp.nanosec, (
+            "log time = simulated time")
         for f in STATE_FIELDS:
             assert m[f] == getattr(ros, f), f
     cmds = client.received("/drill/torque_cmd")
-    assert cmds and cmds[-1][1]["controller"] == "smc3" and math.isfinite(cmds[-1][1]["sliding_surface"])
+    assert cmds and cmds[-1][1]["controller"] == "smc3" and math.isfinite(
+        cmds[-1][1]["sliding_surface"])
     assert client.times and client.times[-1] > 0
     # the index of a string in stick-slip under SMC-III's start-up: a number or 'bit stopped'
     ssi = client.received("/drill/stick_slip_index")[-1][1]
@@ -98,7 +106,8 @@ def test_client_publishes_go_through_the_plants_validation(rig):
     sent_at = client.messages["/drill/state"][-1][1]["sequence"]
     client.wait_for(lambda: client.messages["/drill/state"][-1][1]["weight_on_bit"] == 42000.0, 10,
                     "the WOB step in the states")
-    first = next(m["sequence"] for _, m in client.received("/drill/state") if m["weight_on_bit"] == 42000.0)
+    first = next(m["sequence"] for _, m in client.received("/drill/state")
+                 if m["weight_on_bit"] == 42000.0)
     assert first <= sent_at + 3, "the step takes effect at the next integration step"
     for bad in ({"data": -1.0}, {"data": "heavy"}, b"{not json", {"weight_on_bit": 1e12}):
         client.publish(wob, bad)
@@ -109,21 +118,23 @@ def test_client_publishes_go_through_the_plants_validation(rig):
     assert len(errors) >= 5 and all("refused" in s["message"] for s in errors)
     # the run goes on, with the accepted WOB
     seq = client.messages["/drill/state"][-1][1]["sequence"]
-    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["sequence"] > seq + 20, 10, "more states")
+    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["sequence"] > seq + 20, 10,
+                    "more states")
     assert client.messages["/drill/state"][-1][1]["weight_on_bit"] == 42000.0
     assert g.procs["plant"].poll() is None and live.poll() is None
     client.publish(switch, {"activate_controller": "smc1", "strictness": "strict"})
     client.wait_for(lambda: len(answers()) >= 7, 20, "the answer to a switch")
     assert answers()[6]["ok"], answers()[6]
-    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["active_controller"] == "smc1", 10,
-                    "smc1 driving the plant")
-    client.wait_for(lambda: client.received("/drill/active_controller")[-1][1]["data"] == "smc1", 10,
-                    "the active-controller channel")
+    client.wait_for(lambda: client.messages["/drill/state"][-1][1]["active_controller"] == "smc1",
+                    10, "smc1 driving the plant")
+    client.wait_for(lambda: client.received("/drill/active_controller")[-1][1]["data"] == "smc1",
+                    10, "the active-controller channel")
 
 
 def test_live_binds_loopback_by_default_and_stops_on_sigint(rig):
     g, live, client, listener = rig
-    sockets = [c for c in psutil.Process(live.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+    sockets = [c for c in psutil.Process(live.pid).net_connections(kind="inet")
+               if c.status == psutil.CONN_LISTEN]
     assert sockets and all(c.laddr.ip == "127.0.0.1" for c in sockets), sockets
     client.subscribe(["/drill/state"])
     client.wait_for(lambda: client.messages["/drill/state"], 30, "states")
@@ -131,7 +142,8 @@ def test_live_binds_loopback_by_default_and_stops_on_sigint(rig):
     live.send_signal(signal.SIGINT)
     assert live.wait(10) == 0
     assert time.monotonic() - t0 < 10
-    client.wait_for(lambda: not client._thread.is_alive(), 10, "the server to close the connection")
+    client.wait_for(lambda: not client._thread.is_alive(), 10,
+                    "the server to close the connection")
     assert "Traceback" not in g.log("live")
     assert g.procs["plant"].poll() is None, "the plant runs on without the live view"
 
@@ -144,7 +156,8 @@ def test_every_request_of_a_burst_gets_one_answer(rig):
     sent = [40000.0 + k for k in range(150)]
     for value in sent:
         client.publish(wob, {"data": value})
-    client.wait_for(lambda: len(client.received("/drill/live/requests")) >= len(sent), 60, "an answer per request")
+    client.wait_for(lambda: len(client.received("/drill/live/requests")) >= len(sent), 60,
+                    "an answer per request")
     answers = [m for _, m in client.received("/drill/live/requests")]
     assert len(answers) == len(sent)
     outcomes = Counter(a["outcome"] for a in answers)
@@ -157,7 +170,8 @@ def test_every_request_of_a_burst_gets_one_answer(rig):
     client.wait_for(lambda: client.messages["/drill/state"][-1][1]["weight_on_bit"] == last, 10,
                     "the last applied WOB in the states")
     logged = g.log("live")
-    assert logged.count(": dropped: ") == outcomes["dropped"] and logged.count(": accepted: ") >= outcomes["applied"]
+    assert (logged.count(": dropped: ") == outcomes["dropped"]
+            and logged.count(": accepted: ") >= outcomes["applied"])
 
 
 def test_live_on_a_port_in_use_says_so_in_one_line(tmp_path):
@@ -173,7 +187,8 @@ def test_live_on_a_port_in_use_says_so_in_one_line(tmp_path):
 
 
 @pytest.mark.parametrize("args,match", [(["--port", "70000"], "--port must be in [0, 65535]"),
-                                        (["--max-rate", "nan"], "--max-rate must be a finite number")])
+                                        (["--max-rate", "nan"],
+                                         "--max-rate must be a finite number")])
 def test_live_refuses_bad_arguments(tmp_path, args, match):
     with Graph(tmp_path) as g:
         p = g.start("live", "drill_tools", "live", *args)

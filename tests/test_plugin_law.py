@@ -1,4 +1,5 @@
-"""A plugin law (examples/drill_example_law) as a controller node: `ros2 run drill_controller law damped_pi`."""
+"""A plugin law (examples/drill_example_law) as a controller node: `ros2 run drill_controller law
+damped_pi`."""
 import json
 
 from drill_msgs.msg import RunStatus
@@ -11,22 +12,24 @@ def test_the_plugin_law_node_drives_a_lockstep_run_cleanly(tmp_path):
         with Graph(tmp_path) as g:
             ctl = g.start("damped_pi", "drill_controller", "law", "damped_pi", "--ros-args",
                           "-p", "target_speed:=3.0")
-            g.wait_log("damped_pi", "listening for a plant", 60)
-            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                            "-p", "duration:=2.0", "-p", "initial_controller:=damped_pi",
-                            "-p", "wait_for_start:=true")
+            lis.wait_node("damped_pi", 60, subscribes="/drill/state")
+            plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
+                             "clock_mode:=lockstep", "-p", "duration:=2.0", "-p",
+                             "initial_controller:=damped_pi", "-p", "wait_for_start:=true"))
             lis.wait_matched("/drill/run_status", 30)
             assert lis.start_plant(), "the plant refused /drill/start"
             assert plant.wait(120) == 0, g.log("plant")[-1500:]
-            lis.wait_for(lambda: (st := lis.get("/drill/run_status")) and st[-1].state == RunStatus.STATE_COMPLETED,
-                         30, "the completed run status")
+            lis.wait_for(lambda: (st := lis.get("/drill/run_status"))
+                         and st[-1].state == RunStatus.STATE_COMPLETED, 30,
+                         "the completed run status")
             assert ctl.poll() is None, g.log("damped_pi")[-1500:]
     finally:
         lis.close()
     status = lis.get("/drill/run_status")[-1]
     counters = json.loads(status.counters)
     assert status.last_sequence == 200
-    for key in ("fallback_steps", "timeouts", "commands_rejected", "commands_duplicate", "commands_spoofed"):
+    for key in ("fallback_steps", "timeouts", "commands_rejected", "commands_duplicate",
+                "commands_spoofed"):
         assert counters.get(key, 0) == 0, (key, counters)
 
 
@@ -47,10 +50,12 @@ def test_a_scenario_with_the_plugin_law_records_like_its_offline_run(tmp_path):
     from drill_bringup.scenario_runner import run_scenario
     from drill_tools.report import read_run
     sc = scenario_from_dict({
-        "name": "plugin", "duration": 6.0, "control_period": 0.01, "plant": {"preset": "liu", "step": 0.01},
+        "name": "plugin", "duration": 6.0, "control_period": 0.01,
+        "plant": {"preset": "liu", "step": 0.01},
         "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}},
                         "damped_pi": {"law": "damped_pi", "params": {"target_speed": 3.0}}},
-        "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 3.0, "activate": "damped_pi"}]})
+        "timeline": [{"time": 0.0, "activate": "constant"},
+                     {"time": 3.0, "activate": "damped_pi"}]})
     bag = run_scenario(sc, "lockstep", tmp_path / "plugin")
     run, _meta = read_run(bag)
     off = run_offline(sc).result

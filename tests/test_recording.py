@@ -47,13 +47,15 @@ def test_lockstep_runs_are_bit_identical_and_follow_the_timeline(tmp_path):
     assert first_smc3.sequence == 500
     first_wob = next(m for m in st if m.weight_on_bit == 40000.0)
     assert first_wob.sequence == 1200
-    cmds = {(m.state_sequence, m.controller) for _, m, _ in read_messages(tmp_path / "run0", ["/drill/torque_cmd"])}
+    cmds = {(m.state_sequence, m.controller) for _, m,
+            _ in read_messages(tmp_path / "run0", ["/drill/torque_cmd"])}
     assert (500, "smc3") in cmds and (500, "constant") not in cmds and (499, "constant") in cmds
 
 
 @pytest.mark.parametrize("duration", [
     pytest.param(45.0, id="through_the_switch_45s"),
-    pytest.param(None, id="whole_200s", marks=pytest.mark.slow)])  # the whole figure: make test-all, `paper`
+    # the whole figure: make test-all, `paper`
+    pytest.param(None, id="whole_200s", marks=pytest.mark.slow)])
 def test_fig9_through_ros_matches_the_offline_run(tmp_path, duration):
     sc = load_scenario("fig9_smc3")
     if duration is not None:
@@ -67,17 +69,20 @@ def test_fig9_through_ros_matches_the_offline_run(tmp_path, duration):
     assert run.status == "completed" and len(run.time) == len(off_run.result.time)
     np.testing.assert_allclose(run.bit_speed, off_run.result.bit_speed, rtol=0, atol=1e-8)
     np.testing.assert_allclose(run.angles, off_run.result.angles, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(run.applied_torque, off_run.result.applied_torque, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(run.applied_torque, off_run.result.applied_torque, rtol=1e-9,
+                               atol=1e-6)
     np.testing.assert_allclose(run.bit_torque, off_run.result.bit_torque, rtol=1e-9, atol=1e-6)
     assert list(run.active) == list(off_run.result.active)
     assert ros["settling_time"] == pytest.approx(off["settling_time"], abs=0.011, nan_ok=True)
     assert ros["stick_events_after_switch_on"] == off["stick_events_after_switch_on"]
-    for key in ("final_abs_s", "torque_peak_to_peak", "ssi_last_window", "bit_speed_mean_last_window"):
+    for key in ("final_abs_s", "torque_peak_to_peak", "ssi_last_window",
+                "bit_speed_mean_last_window"):
         assert ros[key] == pytest.approx(off[key], rel=1e-6, abs=1e-9), key
     assert json.loads(meta["scenario"])["name"] == "fig9_smc3" and meta["git_revision"]
 
 
-@pytest.mark.slow  # 20 s of a 1 kHz lockstep run: make test-all (the recorder under load: the reliability tests)
+# 20 s of a 1 kHz lockstep run: make test-all (the recorder under load: the reliability tests)
+@pytest.mark.slow
 def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     sc = scenario_from_dict({**SHORT, "duration": 5.0, "control_period": 0.001,
                              "plant": {"preset": "liu", "step": 0.001},
@@ -89,8 +94,10 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     assert sorted(set(cmd_seqs)) == list(range(5001))
     # a state resent after lockstep_resend (a starved controller) may be answered twice: both are
     # recorded, and the plant counts the second
-    counters = json.loads([m for _, m, _ in read_messages(bag, ["/drill/run_status"])][-1].counters)
-    assert len(cmd_seqs) - 5001 <= counters.get("commands_duplicate", 0) + counters.get("commands_late", 0)
+    counters = json.loads([m for _, m,
+                           _ in read_messages(bag, ["/drill/run_status"])][-1].counters)
+    assert len(cmd_seqs) - 5001 <= counters.get("commands_duplicate",
+                                                0) + counters.get("commands_late", 0)
     # rosbags (independent reader) sees the same counts
     from rosbags.rosbag2 import Reader
     with Reader(bag) as r:
@@ -104,7 +111,8 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     # log times on the simulated clock: 5 s of run are 5 s of bag, whatever the wall time was
     from mcap.reader import make_reader
     with open(bag / "khz_0.mcap", "rb") as f:
-        logs = [(ch.topic, m.log_time, m.publish_time) for _s, ch, m in make_reader(f).iter_messages(
+        logs = [(ch.topic, m.log_time, m.publish_time) for _s, ch,
+                m in make_reader(f).iter_messages(
             topics=["/drill/state", "/drill/torque_cmd"])]
     state_logs = sorted(t for topic, t, _p in logs if topic == "/drill/state")
     assert state_logs[0] == 0 and state_logs[-1] == 5_000_000_000
@@ -117,16 +125,19 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
 def test_a_foreign_clock_is_flagged_recorded_and_fails_the_run(tmp_path):
     from drill_bringup.scenario_runner import RunFailed
     from rosgraph_msgs.msg import Clock
-    sc = scenario_from_dict({**SHORT, "duration": 3.0, "timeline": [{"time": 0.0, "activate": "smc3"}]})
+    sc = scenario_from_dict({**SHORT, "duration": 3.0,
+                             "timeline": [{"time": 0.0, "activate": "smc3"}]})
     with Graph(tmp_path / "fake") as g:
         g.start_module("fake_clock", "drill_studies.attack_nodes", "fake_clock", "--time", "1e9")
         # in the graph before the plant starts (a 3 s lockstep run takes a fraction of a second)
         lis = Listener({"/clock": (Clock, QOS)}, name="fake_clock_watch")
         try:
-            lis.wait_for(lambda: any(m.clock.sec >= 10**9 for m in lis.get("/clock")), 30, "the fake clock")
+            lis.wait_for(lambda: any(m.clock.sec >= 10**9 for m in lis.get("/clock")), 30,
+                         "the fake clock")
         finally:
             lis.close()
-        with pytest.raises(RunFailed, match="FAULT_FOREIGN_CLOCK: a node other than the plant published /clock"):
+        with pytest.raises(
+            RunFailed, match="FAULT_FOREIGN_CLOCK: a node other than the plant published /clock"):
             run_scenario(sc, "lockstep", tmp_path / "run")
     flagged = [m.sequence for m in states_of(tmp_path / "run") if m.faults & 128]
     assert len(flagged) > 150, "states while the fake clock ran are not flagged"
@@ -144,10 +155,12 @@ def test_recorder_on_a_full_disk_stops_in_one_line_and_the_bag_is_recoverable(tm
     from drill_bringup.processes import find_executable, node_env, stop
     bag = tmp_path / "full"
     log = open(tmp_path / "recorder.log", "w")
-    # a file-size limit stands in for a full disk: a write past it fails (EFBIG; Python ignores SIGXFSZ)
-    rec = subprocess.Popen([str(find_executable("drill_tools", "record")), "--ros-args", "-p", f"bag:={bag}"],
-                           env=node_env(), stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                           preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, 100_000)))
+    # a file-size limit stands in for a full disk: a write past it fails (EFBIG; Python ignores
+    # SIGXFSZ)
+    rec = (subprocess.Popen([str(find_executable("drill_tools", "record")), "--ros-args", "-p",
+                             f"bag:={bag}"], env=node_env(), stdout=log, stderr=subprocess.STDOUT,
+                             start_new_session=True, preexec_fn=lambda: resource.setrlimit(
+                                 resource.RLIMIT_FSIZE, (100_000, 100_000))))
     try:
         with Graph(tmp_path) as g:
             g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=1000.0",
@@ -170,19 +183,22 @@ def test_killed_recorder_is_recoverable(tmp_path):
     from drill_msgs.msg import RecorderStatus
     bag = tmp_path / "killed"
     with Graph(tmp_path) as g:
-        lis = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)}, name="killed_recorder_watch")
+        lis = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)},
+                       name="killed_recorder_watch")
         try:
             rec = g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
             g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "publish_rate:=1000.0",
                     "-p", "initial_torque:=3300.0")
             g.start("constant", "drill_controller", "constant")
-            # killed once it has written well over a chunk of states and commands (the status says so)
-            lis.wait_for(lambda: (st := lis.get("/drill/recorder_status")) and st[-1].states_written > 2000
-                         and st[-1].commands_written > 2000, 60, "2,000 states and commands recorded")
+            # killed once it has written well over a chunk of states and commands (the status says
+            # so)
+            lis.wait_for(lambda: (st := lis.get("/drill/recorder_status"))
+                         and st[-1].states_written > 2000 and st[-1].commands_written > 2000, 60,
+                         "2,000 states and commands recorded")
             status = lis.get("/drill/recorder_status")[-1]
         finally:
-            # closed before the kill: a participant sending to a SIGKILLed node's shared-memory port
-            # can hang or crash inside Fast DDS (seen here: a segfault in destroy_node)
+            # closed before the kill: a participant sending to a SIGKILLed node's shared-memory
+            # port can hang or crash inside Fast DDS (seen here: a segfault in destroy_node)
             lis.close()
         os.kill(rec.pid, signal.SIGKILL)
         rec.wait(5)
@@ -195,7 +211,8 @@ def test_killed_recorder_is_recoverable(tmp_path):
     seq = [m.sequence for m in st]
     assert all(b > a for a, b in zip(seq, seq[1:])), "in order, no duplicate"
     # a realtime 1 kHz run does not wait for its recorder: on a busy machine the writer's history
-    # can overrun it. Any gap up to the recorder's last report must be in that report, never silent.
+    # can overrun it. Any gap up to the recorder's last report must be in that report, never
+    # silent.
     gaps = sum(b - a - 1 for a, b in zip(seq, seq[1:]) if b <= status.last_state_sequence)
     assert gaps <= status.messages_lost, (gaps, status.messages_lost)
     assert len(seq) >= 0.9 * (seq[-1] - seq[0] + 1)
@@ -213,7 +230,8 @@ def test_scenario_errors_are_clear(tmp_path):
     with pytest.raises(ScenarioError, match="activates unknown controller 'b'"):
         scenario_from_dict({**SHORT, "timeline": [{"time": 0.0, "activate": "b"}]})
     with pytest.raises(ScenarioError, match="weight on bit must be >= 0 N"):
-        scenario_from_dict({**SHORT, "timeline": SHORT["timeline"] + [{"time": 1.0, "weight_on_bit": -1.0}]})
+        scenario_from_dict({**SHORT, "timeline": SHORT["timeline"] + [{"time": 1.0,
+                                                                       "weight_on_bit": -1.0}]})
 
 
 def _foxglove_decode(mcap: Path) -> dict:
@@ -221,11 +239,12 @@ def _foxglove_decode(mcap: Path) -> dict:
     import shutil
     tool = Path(__file__).resolve().parents[1] / "tools" / "foxglove_decode"
     if shutil.which("node") is None:
-        pytest.skip("node is not installed: the Foxglove decoding check needs it (scripts/setup.sh installs "
-                    "its npm packages when node is there)")
+        pytest.skip("node is not installed: the Foxglove decoding check needs it "
+                    "(scripts/setup.sh installs its npm packages when node is there)")
     assert (tool / "node_modules" / "@foxglove" / "rosmsg2-serialization").is_dir(), \
         "node is here but tools/foxglove_decode/node_modules is not: run scripts/setup.sh"
-    out = subprocess.run(["node", str(tool / "decode.mjs"), str(mcap)], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(["node", str(tool / "decode.mjs"), str(mcap)], capture_output=True,
+                         text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:] + out.stdout[-2000:]
     return json.loads(out.stdout)
 
@@ -245,25 +264,32 @@ def test_bags_decode_with_the_libraries_foxglove_reads_them_with(tmp_path, sourc
     assert {t for t, e in decoded["topics"].items() if e["count"]} == set(ours)
     for topic, entry in decoded["topics"].items():
         assert entry["count"] == len(ours.get(topic, [])), topic
-        assert entry["trailing"] <= 3, f"{topic}: {entry['trailing']} bytes left: the schema does not fit the data"
-    # Foxglove's reader streams the file in write order, ours reads in log-time order: under load the
-    # recorder writes a message of one controller before an older one of another (at a switch)
-    states = sorted(decoded["topics"]["/drill/state"]["messages"], key=lambda f: (f["log_time"], f["msg"]["sequence"]))
+        assert entry["trailing"] <= 3, (
+            f"{topic}: {entry['trailing']} bytes left: the schema does not fit the data")
+    # Foxglove's reader streams the file in write order, ours reads in log-time order: under load
+    # the recorder writes a message of one controller before an older one of another (at a switch)
+    states = sorted(decoded["topics"]["/drill/state"]["messages"],
+                    key=lambda f: (f["log_time"], f["msg"]["sequence"]))
     for fox, (log_time, msg) in zip(states, ours["/drill/state"]):
         m = fox["msg"]
         assert fox["log_time"] == log_time
-        assert (m["sequence"], m["bit_speed"], m["table_speed"], m["weight_on_bit"], m["active_controller"]) == \
-            (msg.sequence, msg.bit_speed, msg.table_speed, msg.weight_on_bit, msg.active_controller)
-        assert m["velocities"] == list(msg.velocities) and m["header"]["stamp"]["nanosec"] == msg.header.stamp.nanosec
-    fox_cmds = sorted((f["log_time"], f["msg"]["state_sequence"], f["msg"]["controller"], f["msg"]["torque"],
-                       f["msg"]["sliding_surface"]) for f in decoded["topics"]["/drill/torque_cmd"]["messages"])
+        assert (m["sequence"], m["bit_speed"], m["table_speed"], m["weight_on_bit"],
+                m["active_controller"]) == \
+            (msg.sequence, msg.bit_speed, msg.table_speed, msg.weight_on_bit,
+             msg.active_controller)
+        assert (m["velocities"] == list(msg.velocities)
+                and m["header"]["stamp"]["nanosec"] == msg.header.stamp.nanosec)
+    fox_cmds = sorted((f["log_time"], f["msg"]["state_sequence"], f["msg"]["controller"],
+                       f["msg"]["torque"], f["msg"]["sliding_surface"])
+                       for f in decoded["topics"]["/drill/torque_cmd"]["messages"])
     our_cmds = sorted((t, m.state_sequence, m.controller, m.torque, m.sliding_surface)
                       for t, m in ours["/drill/torque_cmd"])
     assert fox_cmds == our_cmds
 
 
 def test_a_field_string_runs_through_ros_like_offline(tmp_path):
-    # the shipped field scenario, shortened: 251 bodies, derived model inputs in the controller nodes
+    # the shipped field scenario, shortened: 251 bodies, derived model inputs in the controller
+    # nodes
     data = yaml.safe_load((Path(load_scenario("field_well_a").source)).read_text())
     data.update(duration=12.0, timeline=[{"time": 0.0, "activate": "stiff_pi"},
                                          {"time": 6.0, "activate": "soft_torque"},
@@ -276,7 +302,8 @@ def test_a_field_string_runs_through_ros_like_offline(tmp_path):
     assert next(m for m in st if m.active_controller == "soft_torque").sequence == 600
     off = run_offline(sc).result
     run, _meta = read_run(bag)
-    # the same engine and laws; time reaches the nodes as ns stamps, so a located stick event may move by ~1e-9 s
+    # the same engine and laws; time reaches the nodes as ns stamps, so a located stick event may
+    # move by ~1e-9 s
     np.testing.assert_allclose(run.bit_speed, off.bit_speed, rtol=0, atol=1e-6)
     np.testing.assert_allclose(run.applied_torque, off.applied_torque, rtol=1e-7, atol=1e-4)
     assert list(run.active) == list(off.active)

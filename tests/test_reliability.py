@@ -12,15 +12,19 @@ from drill_studies.reliability import ATTACKS, lossy_link, netns_unavailable, ru
 pytestmark = pytest.mark.ros
 
 
-# the 1 kHz lockstep record is also tests/test_recording.py's 1 kHz test: here only in make test-all
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "lockstep_1khz_complete" else n
-                                  for n in ATTACKS if n != "lossy_link"])
+# the 1 kHz lockstep record is also tests/test_recording.py's 1 kHz test: here only in make
+# test-all
+@pytest.mark.parametrize("name",
+                         [pytest.param(n, marks=pytest.mark.slow) if n == "lockstep_1khz_complete"
+                          else n for n in ATTACKS if n != "lossy_link"])
 def test_attack_is_handled_as_required(name, tmp_path):
     outcome = run_attack(name, tmp_path)
-    assert outcome.ok, f"{outcome.attack}: required {outcome.expected}; observed {outcome.observed}"
+    assert outcome.ok, (
+        f"{outcome.attack}: required {outcome.expected}; observed {outcome.observed}")
 
 
-@pytest.mark.slow  # a study: six runs through a network namespace with a lossy link (make test-all)
+# a study: six runs through a network namespace with a lossy link (make test-all)
+@pytest.mark.slow
 def test_lockstep_over_a_lossy_link_is_bit_identical_and_realtime_reports_its_losses(tmp_path):
     why = netns_unavailable()
     if why:

@@ -1,4 +1,5 @@
-"""`ros2 run` after `source scripts/env.sh`, as the README says, with the pip-installed ROS 2 (no ros2cli)."""
+"""`ros2 run` after `source scripts/env.sh`, as the README says, with the pip-installed ROS 2 (no
+ros2cli)."""
 import os
 import signal
 import subprocess
@@ -13,14 +14,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _shell(command: str, **kw) -> subprocess.Popen:
-    """``command`` in a fresh bash that sources scripts/env.sh (keeping this test's ROS_DOMAIN_ID)."""
+    """``command`` in a fresh bash that sources scripts/env.sh (keeping this test's
+    ROS_DOMAIN_ID)."""
     return subprocess.Popen(["bash", "-c", f". scripts/env.sh && {command}"], cwd=ROOT, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, **kw)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                            **kw)
 
 
 def test_ros2_run_runs_a_lockstep_plant_to_its_end():
     ctl = _shell("exec ros2 run drill_controller constant --ros-args -p torque:=3300.0")
-    plant = _shell("exec ros2 run drill_plant plant --ros-args -p clock_mode:=lockstep -p duration:=1.0")
+    plant = _shell(
+        "exec ros2 run drill_plant plant --ros-args -p clock_mode:=lockstep -p duration:=1.0")
     try:
         out, err = plant.communicate(timeout=120)
         assert plant.returncode == 0, err[-1500:]
@@ -34,7 +38,8 @@ def test_ros2_run_runs_a_lockstep_plant_to_its_end():
 
 def test_sigterm_to_ros2_run_stops_the_node_itself():
     lis = Listener({"/drill/run_status": (RunStatus, LATCHED)}, name="ros2_run_watch")
-    plant = _shell("exec ros2 run drill_plant plant --ros-args -p clock_mode:=lockstep -p duration:=1.0")
+    plant = _shell(
+        "exec ros2 run drill_plant plant --ros-args -p clock_mode:=lockstep -p duration:=1.0")
     try:
         # waiting for its controller: in the graph, its run status latched
         lis.wait_for(lambda: lis.get("/drill/run_status"), 60, "the plant's run status")
@@ -47,7 +52,8 @@ def test_sigterm_to_ros2_run_stops_the_node_itself():
             os.killpg(plant.pid, signal.SIGKILL)
             plant.wait(5)
     err = plant.stderr.read()
-    assert plant.returncode == 0 and "Traceback" not in err and "Exception ignored" not in err, err[-1500:]
+    assert (plant.returncode == 0 and "Traceback" not in err
+            and "Exception ignored" not in err), err[-1500:]
     leftover = subprocess.run(["pgrep", "-s", str(plant.pid)], capture_output=True, text=True)
     assert leftover.stdout.strip() == "", f"processes left in the session: {leftover.stdout}"
 
@@ -68,5 +74,6 @@ def test_ros2_run_prefix_and_arguments_pass_through():
     p = _shell("ros2 run --prefix 'echo PREFIX' drill_plant plant --ros-args -p publish_rate:=100")
     out, err = p.communicate(timeout=60)
     assert p.returncode == 0, err
-    assert out.split() == ["PREFIX", str(ROOT / "ros2_ws/install/drill_plant/lib/drill_plant/plant"),
+    assert out.split() == ["PREFIX",
+                           str(ROOT / "ros2_ws/install/drill_plant/lib/drill_plant/plant"),
                            "--ros-args", "-p", "publish_rate:=100"]

@@ -35,14 +35,18 @@ def test_plant_publishes_at_its_rate_and_clock_drives_sim_time(tmp_path, listene
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 20, "states")
         n0 = len(listener.get("/drill/state"))
         # the rate over the next 200 states (2 s at 100 Hz), by the plant's own write times: a late
-        # joiner's history or a catch-up burst would show as states written a fraction of a period apart
-        listener.wait_for(lambda: len(listener.get("/drill/state")) >= n0 + 200, 20, "200 more states")
+        # joiner's history or a catch-up burst would show as states written a fraction of a period
+        # apart
+        listener.wait_for(lambda: len(listener.get("/drill/state")) >= n0 + 200, 20,
+                          "200 more states")
         states = listener.get("/drill/state")
         written = np.array(listener.write_times("/drill/state"))
         # states of the run, not the listener's durable history: stamps after the listener's first
         periods = np.diff(written[n0:n0 + 200])
-        assert periods.min() >= 0.01 / 4, f"two states {periods.min() * 1e3:.2f} ms apart (a burst)"
-        assert 0.0095 < np.median(periods) < 0.0105, f"median period {np.median(periods) * 1e3:.2f} ms"
+        assert periods.min() >= 0.01 / 4, (
+            f"two states {periods.min() * 1e3:.2f} ms apart (a burst)")
+        assert 0.0095 < np.median(periods) < 0.0105, (
+            f"median period {np.median(periods) * 1e3:.2f} ms")
         dt = np.diff([stamp(m) for m in states[-100:]])
         np.testing.assert_allclose(dt, 0.01, atol=1e-6)
         assert np.all(np.diff([m.sequence for m in states]) == 1)
@@ -63,21 +67,26 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
     with Graph(tmp_path) as g:
         g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "fallback:=constant",
                 "-p", "fallback_torque:=1000.0")
-        c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
-        # the controller's own answers, and the clock running on them (6,000 N m is also the initial torque)
+        c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
+                    "torque:=6000.0")
+        # the controller's own answers, and the clock running on them (6,000 N m is also the
+        # initial torque)
         listener.wait_for(lambda: len(listener.get("/drill/torque_cmd")) > 5
                           and (st := listener.get("/drill/state")) and st[-1].sequence > 5, 20,
                           "commands from the controller")
-        fallback_line = re.compile(r"no valid command from 'constant' since t = ([\d.]+) s \(it answered state "
-                                   r"(\d+) last\): fallback 'constant' \(1000 N m\) from t = ([\d.]+) s")
+        fallback_line = re.compile(r"no valid command from 'constant' since t = ([\d.]+) s \(it "
+                                   r"answered state (\d+) last\): fallback 'constant' \(1000 N "
+                                   r"m\) from t = ([\d.]+) s")
 
-        def fallbacks():  # (taken at, state answered last, fallback from) of each fallback the plant logged
+        # (taken at, state answered last, fallback from) of each fallback the plant logged
+        def fallbacks():
             return fallback_line.findall(g.log("plant"))
 
         def in_fallback():
-            """The plant's log ends inside a fallback episode: one logged and not ended by "normal operation".
-            A loaded machine can starve the live controller too: an episode may have begun (and may or may
-            not have ended) before the kill; the one the dead controller leaves never ends."""
+            """The plant's log ends inside a fallback episode: one logged and not ended by "normal
+            operation". A loaded machine can starve the live controller too: an episode may have
+            begun (and may or may not have ended) before the kill; the one the dead controller
+            leaves never ends."""
             log = g.log("plant")
             ends = [m.end() for m in fallback_line.finditer(log)]
             return bool(ends) and ends[-1] > log.rfind("normal operation")
@@ -85,26 +94,33 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         c.wait(5)
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_COMMAND_TIMEOUT
                                       for m in listener.get("/drill/state")), 10, "timeout fault")
-        listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 1000.0, 5, "fallback")
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 1000.0, 5,
+                          "fallback")
         # the watchdog fires 3 control periods of simulated time after the plant took the dead
-        # controller's last answer. Timed from what the plant logs, not from what the listener saw: a
-        # busy listener can be seconds behind the plant, and a starved controller's answers arrive late.
+        # controller's last answer. Timed from what the plant logs, not from what the listener saw:
+        # a busy listener can be seconds behind the plant, and a starved controller's answers
+        # arrive late.
         listener.wait_for(in_fallback, 10, "the plant's fallback log")
         t_taken, k_last, t_fallback = (float(v) for v in fallbacks()[-1])
-        assert k_last >= max(m.state_sequence for m in listener.get("/drill/torque_cmd")), "an answer was lost"
+        assert k_last >= max(m.state_sequence
+                             for m in listener.get("/drill/torque_cmd")), "an answer was lost"
         # silent once the state after its last answer has been out 0.03 s (+ half a period of tick
         # jitter) of wall time, judged at a step: the step at t_taken + 0.04 on time, a late tick a
         # period later; an overrun step (the plant's own stall) starts the wait again from its end:
         # up to 0.04 s more each
         overruns = sum(1 for m in listener.get("/drill/state")
-                       if m.faults & DrillState.FAULT_OVERRUN and t_taken < stamp(m) <= t_fallback + 1e-9)
-        assert 0.04 - 1e-6 <= t_fallback - t_taken <= 0.06 + 0.04 * overruns + 1e-6, (t_fallback - t_taken, overruns)
+                       if m.faults & DrillState.FAULT_OVERRUN
+                       and t_taken < stamp(m) <= t_fallback + 1e-9)
+        assert 0.04 - 1e-6 <= t_fallback - t_taken <= 0.06 + 0.04 * overruns + 1e-6, (
+            t_fallback - t_taken, overruns)
         faulted = [m for m in listener.get("/drill/state")
                    if m.faults & DrillState.FAULT_COMMAND_TIMEOUT and stamp(m) > t_taken]
-        assert stamp(faulted[0]) == pytest.approx(t_fallback, abs=1e-6), "the first faulted state is the fallback's"
+        assert stamp(faulted[0]) == pytest.approx(
+            t_fallback, abs=1e-6), "the first faulted state is the fallback's"
         assert g.procs["plant"].poll() is None, "the plant must survive"
         g.start("constant2", "drill_controller", "constant", "--ros-args", "-p", "torque:=5000.0")
-        listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 5000.0, 20, "recovery")
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 5000.0, 20,
+                          "recovery")
         last = listener.get("/drill/state")[-1]
         assert not last.faults & DrillState.FAULT_COMMAND_TIMEOUT
         assert "fallback" in g.log("plant") and "normal operation" in g.log("plant")
@@ -114,37 +130,44 @@ def test_wob_step_by_topic_and_rejections(tmp_path, listener):
     with Graph(tmp_path) as g:
         g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "real_time_factor:=8.0")
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
-        listener.wait_for(lambda: listener.get("/drill/state") and stamp(listener.get("/drill/state")[-1]) > 40
-                          and listener.get("/drill/state")[-1].friction_phase == DrillState.PHASE_SLIP,
-                          60, "steady rotation")
+        listener.wait_for(lambda: listener.get("/drill/state")
+                          and stamp(listener.get("/drill/state")[-1]) > 40
+                          and listener.get("/drill/state")[-1].friction_phase
+                          == DrillState.PHASE_SLIP, 60, "steady rotation")
         pub = listener.publisher(Float64, "/drill/wob")
         before = listener.get("/drill/state")[-1]
         assert before.weight_on_bit == 30000.0 and before.friction_phase == DrillState.PHASE_SLIP
         for bad in (float("nan"), -5.0, 1e9, float("inf")):
             pub.publish(Float64(data=bad))
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_WOB_REJECTED
-                                      for m in listener.get("/drill/state")), 10, "rejection fault")
+                                      for m in listener.get("/drill/state")), 10,
+                                      "rejection fault")
         # 30 more states (0.3 s of run) carry no trace of the refused values
         n_seen = len(listener.get("/drill/state"))
-        listener.wait_for(lambda: len(listener.get("/drill/state")) >= n_seen + 30, 10, "30 more states")
+        listener.wait_for(lambda: len(listener.get("/drill/state")) >= n_seen + 30, 10,
+                          "30 more states")
         assert all(m.weight_on_bit == 30000.0 for m in listener.get("/drill/state"))
         assert all(math.isfinite(m.bit_torque) for m in listener.get("/drill/state"))
         pub.publish(Float64(data=40000.0))
-        listener.wait_for(lambda: listener.get("/drill/state")[-1].weight_on_bit == 40000.0, 10, "WOB step")
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].weight_on_bit == 40000.0, 10,
+                          "WOB step")
         k40 = next(m.sequence for m in listener.get("/drill/state") if m.weight_on_bit == 40000.0)
-        listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence > k40 + 1, 10, "a state after the step")
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence > k40 + 1, 10,
+                          "a state after the step")
         after = listener.get("/drill/state")[-1]
         # slipping: T_b = mu_b(w_b) R_b W, so the torque rises with W right away
         assert after.bit_torque > before.bit_torque * 1.2
         log = g.log("plant")
-        assert log.count("/drill/wob rejected") == 4 and "must be a finite number" in log and "above the limit" in log
+        assert log.count("/drill/wob rejected") == 4
+        assert "must be a finite number" in log and "above the limit" in log
 
 
 def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
     # lockstep: "within one period" must not depend on how busy the machine is (realtime latency is
     # logged by the plant and measured by the benchmarks). The plant waits up to 10 s for the
-    # incoming controller's first answer: a first sample lost at a new match is repaired only at the
-    # next Fast DDS heartbeat (3 s by default; open, docs/suite_runs.md); the switch semantics hold either way
+    # incoming controller's first answer: a first sample lost at a new match is repaired only at
+    # the next Fast DDS heartbeat (3 s by default; open, docs/suite_runs.md); the switch semantics
+    # hold either way
     with Graph(tmp_path) as g:
         g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "clock_mode:=lockstep",
                 "-p", "lockstep_timeout:=10.0")
@@ -152,13 +175,16 @@ def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
         listener.wait_for(lambda: len(listener.get("/drill/state")) > 100, 30, "states")
         # a controller process started mid-run
         g.start("smc3", "drill_controller", "smc3")
-        listener.wait_for(lambda: "smc3" in listener.node.get_node_names(), 20, "smc3 in the graph")
-        # the commands are a live stream: the listener sees smc3's only once it has matched its writer
+        listener.wait_for(lambda: "smc3" in listener.node.get_node_names(), 20,
+                          "smc3 in the graph")
+        # the commands are a live stream: the listener sees smc3's only once it has matched its
+        # writer
         listener.wait_matched("/drill/torque_cmd", 30, publishers=2)
         res = listener.call(SwitchController, "/drill/switch_controller",
                             SwitchController.Request(activate_controller="nope", strictness=2))
         assert not res.ok and "not running" in res.message
-        # the plant discovers the new node on its own (up to ~1 s): a strict switch is refused until then
+        # the plant discovers the new node on its own (up to ~1 s): a strict switch is refused
+        # until then
         deadline = time.monotonic() + 10
         while True:
             res = listener.call(SwitchController, "/drill/switch_controller",
@@ -168,10 +194,11 @@ def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
             assert "not running" in res.message
             time.sleep(0.2)
         assert res.ok, res.message
-        listener.wait_for(lambda: any(m.active_controller == "smc3" for m in listener.get("/drill/state")),
-                          5, "switch")
+        listener.wait_for(lambda: any(m.active_controller == "smc3"
+                                      for m in listener.get("/drill/state")), 5, "switch")
         k = next(m.sequence for m in listener.get("/drill/state") if m.active_controller == "smc3")
-        # event-driven: the answer to state k and the state after it reach the listener on a busy machine too
+        # event-driven: the answer to state k and the state after it reach the listener on a busy
+        # machine too
         listener.wait_for(lambda: any(c.state_sequence == k and c.controller == "smc3"
                                       for c in listener.get("/drill/torque_cmd"))
                           and any(m.sequence == k + 1 for m in listener.get("/drill/state")),
@@ -212,7 +239,8 @@ def test_controller_bad_gain_fails_with_a_named_message(tmp_path, exe, args, mat
 
 def test_plant_reads_a_params_file(tmp_path, listener):
     from drill_bringup.processes import find_executable
-    cfg = find_executable("drill_plant", "plant").parents[2] / "share/drill_plant/config/plant.yaml"
+    cfg = find_executable("drill_plant",
+                          "plant").parents[2] / "share/drill_plant/config/plant.yaml"
     assert cfg.exists()
     with Graph(tmp_path) as g:
         g.start("constant", "drill_controller", "constant")
@@ -225,10 +253,11 @@ def test_drive_saturation_is_applied_and_flagged(tmp_path, listener):
     with Graph(tmp_path) as g:
         g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "max_torque:=2000.0")
         g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
-        listener.wait_for(lambda: any(m.commanded_torque == 6000.0 for m in listener.get("/drill/state")),
-                          20, "commands")
+        listener.wait_for(lambda: any(m.commanded_torque == 6000.0
+                                      for m in listener.get("/drill/state")), 20, "commands")
         k = next(m.sequence for m in listener.get("/drill/state") if m.commanded_torque == 6000.0)
-        listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence > k, 10, "the state after a command")
+        listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence > k, 10,
+                          "the state after a command")
         last = listener.get("/drill/state")[-1]
         assert last.applied_torque == 2000.0 and last.faults & DrillState.FAULT_TORQUE_SATURATED
 
@@ -240,10 +269,11 @@ def test_sigterm_finalises_the_bag(tmp_path):
         rec = g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
         g.start("plant", "drill_plant", "plant", *PLANT_RT)
         g.start("constant", "drill_controller", "constant")
-        status = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)}, name="status_listener")
+        status = Listener({"/drill/recorder_status": (RecorderStatus, LATCHED)},
+                          name="status_listener")
         try:
-            status.wait_for(lambda: any(m.states_written > 200 for m in status.get("/drill/recorder_status")),
-                            60, "the recorder writing states")
+            status.wait_for(lambda: any(m.states_written > 200 for m in status.get(
+                "/drill/recorder_status")), 60, "the recorder writing states")
         finally:
             status.close()
         os.kill(rec.pid, signal.SIGTERM)
@@ -256,8 +286,8 @@ def test_sigterm_finalises_the_bag(tmp_path):
 def test_a_field_string_preset_runs_in_the_plant_node(tmp_path, listener):
     with Graph(tmp_path) as g:
         # a step above the string's RK4 limit is refused, naming the limit (exit 2)
-        bad = g.start("plant_bad_step", "drill_plant", "plant", "--ros-args", "-p", "preset:=well_a",
-                      "-p", "step:=0.01")
+        bad = g.start("plant_bad_step", "drill_plant", "plant", "--ros-args", "-p",
+                      "preset:=well_a", "-p", "step:=0.01")
         assert bad.wait(60) == 2
         assert "stability limit" in g.log("plant_bad_step")
         g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "preset:=well_a",

@@ -29,7 +29,8 @@ def _wait(proc, ready, timeout, what):
 
 
 def _terminate(proc, err_path):
-    """SIGTERM; the exit code, the stderr lines and the children that outlived it (stopped here by PID)."""
+    """SIGTERM; the exit code, the stderr lines and the children that outlived it (stopped here by
+    PID)."""
     children = psutil.Process(proc.pid).children(recursive=True)
     os.kill(proc.pid, signal.SIGTERM)
     try:
@@ -54,38 +55,45 @@ def test_sigterm_stops_a_scenario_with_its_nodes_and_keeps_a_sound_bag(tmp_path)
     proc, err = _start(tmp_path, "drill_bringup", "scenario", "fig9_smc3", "--bag", str(bag))
     try:
         # the recorder has written states: the run is under way
-        _wait(proc, lambda: any(p.stat().st_size > 4096 for p in bag.glob("*.mcap")), 90, "bag written")
+        _wait(proc, lambda: any(p.stat().st_size > 4096 for p in bag.glob("*.mcap")), 90,
+              "bag written")
         code, lines, alive, started = _terminate(proc, Path(err.name))
     finally:
         err.close()
     assert started >= 4, "the runner had not started its nodes"
     assert code == 130 and alive == [], (code, alive, lines)
-    assert lines == ["scenario: stopped by a signal; its nodes are stopped and the bag so far is closed"], lines
+    assert lines == [
+        "scenario: stopped by a signal; its nodes are stopped and the bag so far is closed"], lines
     assert (bag / "metadata.yaml").is_file()
-    doctor = subprocess.run([str(Path(sys.executable).parent / "pymcap-cli"), "doctor", str(next(bag.glob("*.mcap")))],
-                            capture_output=True, text=True, timeout=120)
-    assert doctor.returncode == 0 and "passed MCAP doctor checks" in " ".join(doctor.stdout.split()), doctor.stdout
+    doctor = subprocess.run([str(Path(sys.executable).parent / "pymcap-cli"), "doctor", str(
+        next(bag.glob("*.mcap")))], capture_output=True, text=True, timeout=120)
+    assert doctor.returncode == 0 and "passed MCAP doctor checks" in " ".join(
+        doctor.stdout.split()), doctor.stdout
 
 
 def test_sigterm_stops_an_atlas_with_its_workers_and_resume_finishes_it(tmp_path):
     spec = tmp_path / "spec.yaml"
-    spec.write_text(yaml.safe_dump({"name": "sig", "base": "fig9_smc3", "controllers": ["smc3", "stiff_pi"],
+    spec.write_text(yaml.safe_dump({"name": "sig", "base": "fig9_smc3",
+                                    "controllers": ["smc3", "stiff_pi"],
                                     "grid": {"target_speed": [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]},
-                                    "uncertainty": {"samples": 4, "seed": 1, "bounds_scale": 1.0}}))
+                                    "uncertainty": {"samples": 4, "seed": 1,
+                                                    "bounds_scale": 1.0}}))
     out = tmp_path / "atlas"
-    proc, err = _start(tmp_path, "drill_studies", "atlas", str(spec), "--out", str(out), "--workers", "2",
-                       "--chunk-size", "2", "--no-figures")
+    proc, err = _start(tmp_path, "drill_studies", "atlas", str(spec), "--out", str(out),
+                       "--workers", "2", "--chunk-size", "2", "--no-figures")
     try:
-        _wait(proc, lambda: len(list((out / "chunks").glob("chunk_*.csv"))) >= 1, 120, "chunk written")
+        _wait(proc, lambda: len(list((out / "chunks").glob("chunk_*.csv"))) >= 1, 120,
+              "chunk written")
         code, lines, alive, started = _terminate(proc, Path(err.name))
     finally:
         err.close()
     assert started >= 2, "the atlas had not started its workers"
     assert code == 130 and alive == [], (code, alive, lines)
-    assert lines[-1] == "atlas: stopped by a signal; the chunks written so far stay; --resume finishes the atlas"
+    assert (lines[-1] == "atlas: stopped by a signal; the chunks written so far stay; --resume "
+                         "finishes the atlas")
     assert not any("Traceback" in line for line in lines), lines
-    done = subprocess.run([str(find_executable("drill_studies", "atlas")), str(spec), "--out", str(out),
-                           "--workers", "2", "--chunk-size", "2", "--no-figures", "--resume"],
+    done = subprocess.run([str(find_executable("drill_studies", "atlas")), str(spec), "--out", str(
+        out), "--workers", "2", "--chunk-size", "2", "--no-figures", "--resume"],
                           env=node_env(), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     rows = list(csv.DictReader(open(out / "atlas.csv")))

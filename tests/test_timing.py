@@ -31,8 +31,10 @@ def _listener():
 
 def _start_plant(g, lis, tag, *params):
     """Start a plant that holds state 0 until this listener has matched its state writer (the live
-    streams are volatile: a listener that matches late never sees what came before), then start it."""
-    plant = g.start(tag, "drill_plant", "plant", "--ros-args", "-p", "wait_for_start:=true", *params)
+    streams are volatile: a listener that matches late never sees what came before), then start
+    it."""
+    plant = g.start(tag, "drill_plant", "plant", "--ros-args", "-p", "wait_for_start:=true",
+                    *params)
     lis.wait_matched("/drill/state", 30)
     lis.wait_matched("/drill/run_status", 30)
     assert lis.start_plant(), "the plant refused /drill/start"
@@ -55,19 +57,22 @@ def _run_states(lis):
 
 
 @pytest.mark.parametrize("rate", [100, 1000])
-def test_a_frozen_realtime_plant_never_bursts_blames_no_one_and_reports_the_overrun(tmp_path, rate):
+def test_a_frozen_realtime_plant_never_bursts_blames_no_one_and_reports_the_overrun(
+    tmp_path, rate):
     period = 1.0 / rate
     lis = _listener()
     try:
         with Graph(tmp_path) as g:
-            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
+                    "torque:=6000.0")
             # at 1 kHz a Python controller on 2 cores is late by 3 periods now and then (its own
             # lateness, counted as such): 10 periods keep that apart from a stall of 300
             plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0",
                                  "-p", f"publish_rate:={rate:.1f}", "-p", "duration:=3.0",
                                  "-p", f"command_timeout:={0.03 if rate == 100 else 0.01}")
             # the states are the plant's record of time; its answers are in its counters
-            lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 30, "the loop running, seen by the listener")
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 30,
+                         "the loop running, seen by the listener")
             os.kill(plant.pid, signal.SIGSTOP)
             frozen_at = time.time()
             time.sleep(0.3)  # the fault itself: the plant frozen for 0.3 s
@@ -88,7 +93,8 @@ def test_a_frozen_realtime_plant_never_bursts_blames_no_one_and_reports_the_over
     assert len(frozen) == 1, f"{len(frozen)} gaps of a freeze"
     after = int(frozen[0]) + 1  # the first state written after the freeze
     assert written[after] > frozen_at
-    assert any(m.faults & FAULT_OVERRUN for m in states[after:after + 3]), "no state says the plant overran"
+    assert any(m.faults & FAULT_OVERRUN
+               for m in states[after:after + 3]), "no state says the plant overran"
     assert not any(m.faults & FAULT_TIMEOUT for m in states[after - 2:after + 4]), \
         "the plant blamed its controller for its own stall"
     counters = json.loads(status.counters)
@@ -100,15 +106,17 @@ def test_a_frozen_realtime_plant_never_bursts_blames_no_one_and_reports_the_over
 
 
 def test_a_plant_that_overruns_step_after_step_still_finds_a_dead_controller(tmp_path):
-    """Stopped 20 ms in every 25 (every step an overrun), the plant forgives its own stalls, not the silence."""
+    """Stopped 20 ms in every 25 (every step an overrun), the plant forgives its own stalls, not
+    the silence."""
     import threading
     lis = _listener()
     stop = threading.Event()
     try:
         with Graph(tmp_path) as g:
-            c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
-            plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0", "-p", "fallback:=constant",
-                                 "-p", "fallback_torque:=1000.0")
+            c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
+                        "torque:=6000.0")
+            plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0", "-p",
+                                 "fallback:=constant", "-p", "fallback_torque:=1000.0")
             lis.wait_for(lambda: len(lis.get("/drill/torque_cmd")) > 20, 30, "the loop running")
 
             def stall():  # the fault itself: the plant runs 5 ms in every 25
@@ -120,12 +128,14 @@ def test_a_plant_that_overruns_step_after_step_still_finds_a_dead_controller(tmp
             stalls = threading.Thread(target=stall, daemon=True)
             stalls.start()
             try:
-                lis.wait_for(lambda: sum(bool(m.faults & FAULT_OVERRUN) for m in lis.get("/drill/state")) > 20,
-                             30, "steps that overran")
+                lis.wait_for(lambda: sum(bool(m.faults & FAULT_OVERRUN) for m in lis.get(
+                    "/drill/state")) > 20, 30, "steps that overran")
                 os.kill(c.pid, signal.SIGKILL)
                 c.wait(5)
-                pattern = r"no valid command from 'constant' since t = ([\d.]+) s .*from t = ([\d.]+) s"
-                lis.wait_for(lambda: re.search(pattern, g.log("plant")), 30, "the plant's fallback")
+                pattern = (
+                    r"no valid command from 'constant' since t = ([\d.]+) s .*from t = ([\d.]+) s")
+                lis.wait_for(lambda: re.search(pattern, g.log("plant")), 30,
+                             "the plant's fallback")
             finally:  # the plant running again before it is stopped
                 stop.set()
                 stalls.join(2)
@@ -133,20 +143,23 @@ def test_a_plant_that_overruns_step_after_step_still_finds_a_dead_controller(tmp
             t_taken, t_fallback = (float(v) for v in re.findall(pattern, g.log("plant"))[-1])
     finally:
         lis.close()
-    # the stalls are forgiven for at most 0.5 s of wall time (about 20 of these steps), the silence is not
+    # the stalls are forgiven for at most 0.5 s of wall time (about 20 of these steps), the silence
+    # is not
     assert 0.03 < t_fallback - t_taken <= 0.3, (t_taken, t_fallback)
 
 
 def test_a_realtime_plant_sharing_its_core_with_a_busy_loop_still_never_bursts(tmp_path):
     if len(os.sched_getaffinity(0)) < 2:
-        pytest.skip("needs two cores: the plant and a busy loop on one, the controller on the other")
+        pytest.skip(
+            "needs two cores: the plant and a busy loop on one, the controller on the other")
     cores = sorted(os.sched_getaffinity(0))
     lis = _listener()
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
         os.sched_setaffinity(busy.pid, {cores[0]})
         with Graph(tmp_path) as g:
-            c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            c = g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
+                        "torque:=6000.0")
             plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0",
                                  "-p", "publish_rate:=1000.0", "-p", "duration:=2.0")
             os.sched_setaffinity(plant.pid, {cores[0]})
@@ -177,8 +190,8 @@ def test_a_lockstep_run_without_answers_fails_after_max_lockstep_timeouts(tmp_pa
     try:
         with Graph(tmp_path) as g:
             # the active controller never comes: the plant starts without a match, then times out
-            # started once this listener has matched it: the run ends within a second, and its final
-            # status reaches only the readers matched by then
+            # started once this listener has matched it: the run ends within a second, and its
+            # final status reaches only the readers matched by then
             plant = _start_plant(g, lis, "plant", "-p", "clock_mode:=lockstep",
                                  "-p", "initial_controller:=nobody", "-p", "start_timeout:=0.5",
                                  "-p", "lockstep_timeout:=0.1", "-p", "max_lockstep_timeouts:=5",
@@ -205,8 +218,8 @@ def _lockstep_run(g, tag, controller):
         assert lis.start_plant(), "the plant refused /drill/start"
         assert plant.wait(60) == 0, g.log(tag)[-800:]
         _final(lis)
-        lis.wait_for(lambda: {m.state_sequence for m in lis.get("/drill/torque_cmd")} >= set(range(101)),
-                     10, "every answer")
+        lis.wait_for(lambda: {m.state_sequence for m in lis.get("/drill/torque_cmd")} >= set(
+            range(101)), 10, "every answer")
     finally:
         lis.close()
     answers = {}
@@ -216,14 +229,19 @@ def _lockstep_run(g, tag, controller):
 
 
 def test_a_controller_left_running_answers_a_second_run_as_a_fresh_one(tmp_path):
-    with Graph(tmp_path) as g:
-        g.start("smc3", "drill_controller", "smc3")
-        g.wait_log("smc3", "listening for a plant", 30)
-        first = _lockstep_run(g, "plant1", "smc3")
-        second = _lockstep_run(g, "plant2", "smc3")
-        log = g.log("smc3")
+    watch = Listener({}, name="carry_watch")
+    try:
+        with Graph(tmp_path) as g:
+            g.start("smc3", "drill_controller", "smc3")
+            watch.wait_node("smc3", 30, subscribes="/drill/state")
+            first = _lockstep_run(g, "plant1", "smc3")
+            second = _lockstep_run(g, "plant2", "smc3")
+            log = g.log("smc3")
+    finally:
+        watch.close()
     assert len(first) == 101
-    assert second == first, "the second run's commands differ from the first's (state carried over)"
+    assert second == first, (
+        "the second run's commands differ from the first's (state carried over)")
     assert "new run" in log
 
 
@@ -232,10 +250,13 @@ def _ros2cli_qos(node, topic):
     publisher offers it, otherwise volatile / best effort; depth 10."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     infos = node.get_publishers_info_by_topic(topic)
-    durable = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-    return QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
+    durable = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                  for i in infos)
+    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                                   for i in infos)
+    return QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
+                      else DurabilityPolicy.VOLATILE, reliability=ReliabilityPolicy.RELIABLE
+                      if reliable else ReliabilityPolicy.BEST_EFFORT)
 
 
 def test_a_late_joiner_asking_what_the_publishers_offer_gets_no_history(tmp_path):
@@ -246,17 +267,19 @@ def test_a_late_joiner_asking_what_the_publishers_offer_gets_no_history(tmp_path
         with Graph(tmp_path) as g:
             bag = tmp_path / "bag"
             g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
-            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
+                    "torque:=6000.0")
             plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0",
                                  "-p", "duration:=6.0", "-p", "recorder:=drill_recorder")
             # 2 s of run (200 states) are out before the late joiner looks at the graph
-            lis.wait_for(lambda: (st := lis.get("/drill/state")) and st[-1].sequence >= 200, 30, "2 s of run")
+            lis.wait_for(lambda: (st := lis.get("/drill/state")) and st[-1].sequence >= 200, 30,
+                         "2 s of run")
             qos = {t: _ros2cli_qos(lis.node, t) for t in ("/drill/state", "/clock")}
             joined = time.time()
-            late = Listener({"/drill/state": (DrillState, qos["/drill/state"]), "/clock": (Clock, qos["/clock"])},
-                            name="late_joiner")
-            late.wait_for(lambda: len(late.get("/drill/state")) >= 20 and len(late.get("/clock")) >= 20, 20,
-                          "the late joiner's first 20 states and clock samples")
+            late = Listener({"/drill/state": (DrillState, qos["/drill/state"]),
+                             "/clock": (Clock, qos["/clock"])}, name="late_joiner")
+            late.wait_for(lambda: len(late.get("/drill/state")) >= 20 and len(late.get(
+                "/clock")) >= 20, 20, "the late joiner's first 20 states and clock samples")
             assert plant.wait(60) == 0
             rec_code = processes.stop(g.procs["recorder"])
     finally:
@@ -265,8 +288,9 @@ def test_a_late_joiner_asking_what_the_publishers_offer_gets_no_history(tmp_path
             late.close()
     for topic in ("/drill/state", "/clock"):
         written = late.write_times(topic)
-        assert min(written) >= joined - 0.011, \
-            f"{topic}: a sample written {joined - min(written):.3f} s before the late joiner joined"
+        assert min(written) >= joined - 0.011, (
+            f"{topic}: a sample written {joined - min(written):.3f} s before the late joiner "
+            "joined")
     first = late.get("/drill/state")[0]
     assert first.sequence > 200, f"the late joiner's first state is {first.sequence}: history"
     # the recorder, which needs the history, still has every state
@@ -277,17 +301,19 @@ def test_a_late_joiner_asking_what_the_publishers_offer_gets_no_history(tmp_path
 
 
 def test_two_sigints_50_ms_apart_never_cost_the_recorder_its_bag(tmp_path):
-    lis = Listener({"/drill/recorder_status": (__import__("drill_msgs.msg", fromlist=["RecorderStatus"])
+    lis = Listener({"/drill/recorder_status": (__import__("drill_msgs.msg",
+                                                          fromlist=["RecorderStatus"])
                                                 .RecorderStatus, LATCHED)})
     bag = tmp_path / "bag"
     try:
         with Graph(tmp_path) as g:
             rec = g.start("recorder", "drill_tools", "record", "--ros-args", "-p", f"bag:={bag}")
-            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
+                    "torque:=6000.0")
             g.start("plant", "drill_plant", "plant", "--ros-args", "-p", "initial_torque:=6000.0",
                     "-p", "publish_rate:=1000.0", "-p", "recorder:=drill_recorder")
-            lis.wait_for(lambda: (st := lis.get("/drill/recorder_status")) and st[-1].states_written > 500, 30,
-                         "the recorder writing")
+            lis.wait_for(lambda: (st := lis.get("/drill/recorder_status"))
+                         and st[-1].states_written > 500, 30, "the recorder writing")
             rec.send_signal(signal.SIGINT)
             time.sleep(0.05)  # the fault itself: the second Ctrl-C launch forwards
             rec.send_signal(signal.SIGINT)
@@ -299,8 +325,9 @@ def test_two_sigints_50_ms_apart_never_cost_the_recorder_its_bag(tmp_path):
     assert code is not None, log[-800:]
     assert "Traceback" not in log, log[-1500:]
     assert (bag / "metadata.yaml").is_file(), "no metadata.yaml"
-    doctor = subprocess.run([str(__import__("pathlib").Path(sys.executable).parent / "pymcap-cli"), "doctor",
-                             str(next(bag.glob("*.mcap")))], capture_output=True, text=True, timeout=120)
+    doctor = subprocess.run([str(__import__("pathlib").Path(sys.executable).parent / "pymcap-cli"),
+                             "doctor", str(next(bag.glob("*.mcap")))], capture_output=True,
+                             text=True, timeout=120)
     text = " ".join(doctor.stdout.split())
     assert doctor.returncode == 0 and not re.search(r"[1-9]\d* errors?\b", text), text[-800:]
 
@@ -310,7 +337,8 @@ def test_requests_at_absurd_times_are_refused_and_the_plant_lives_on(tmp_path):
     lis = _listener()
     try:
         with Graph(tmp_path) as g:
-            g.start("constant", "drill_controller", "constant", "--ros-args", "-p", "torque:=6000.0")
+            g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
+                    "torque:=6000.0")
             plant = _start_plant(g, lis, "plant", "-p", "initial_torque:=6000.0")
             lis.wait_for(lambda: len(lis.get("/drill/state")) > 20, 30, "the loop running")
             for t in (float("inf"), float("-inf"), float("nan"), 1e300):
@@ -318,7 +346,8 @@ def test_requests_at_absurd_times_are_refused_and_the_plant_lives_on(tmp_path):
                                SetWeightOnBit.Request(weight_on_bit=40000.0, at_time=t))
                 assert not res.ok and "at_time" in res.message, (t, res.message)
                 res = lis.call(SwitchController, "/drill/switch_controller",
-                               SwitchController.Request(activate_controller="constant", activate_at=t))
+                               SwitchController.Request(activate_controller="constant",
+                                                        activate_at=t))
                 assert not res.ok and "activate_at" in res.message, (t, res.message)
             for w in (float("nan"), -1.0, 1e300):
                 res = lis.call(SetWeightOnBit, "/drill/set_weight_on_bit",

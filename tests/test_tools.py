@@ -86,10 +86,12 @@ def _lockstep_bag(folder, seconds=3.0, rate=100, run_states=(), state_type=None)
 
 @pytest.mark.parametrize("run_states,code,verdict", [
     ([(0, ""), (1, ""), (2, "duration reached")], 0, "completed"),
-    ([(0, ""), (1, ""), (3, "diverged: bit speed 1e6 rad/s")], 1, "run failed: diverged: bit speed 1e6 rad/s"),
+    ([(0, ""), (1, ""), (3, "diverged: bit speed 1e6 rad/s")], 1,
+     "run failed: diverged: bit speed 1e6 rad/s"),
     ([(0, ""), (1, "")], 1, "run incomplete: the record ends while the run was running"),
     ([], 1, "run incomplete: no run status recorded")])
-def test_report_takes_the_verdict_from_the_recorded_run_status(tmp_path, run_states, code, verdict):
+def test_report_takes_the_verdict_from_the_recorded_run_status(tmp_path, run_states, code,
+                                                               verdict):
     import json
     _lockstep_bag(tmp_path / "run", run_states=run_states)
     rep = run("drill_tools", "report", str(tmp_path / "run"), "--out", str(tmp_path / "r"),
@@ -118,14 +120,17 @@ def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_
     stored = _lockstep_bag(bag)
     lis = Listener({})
     raw = []
-    lis.node.create_subscription(DrillState, "/drill/state", lambda data: raw.append((time.monotonic(), data)),
-                                 QOS, raw=True)
+    lis.node.create_subscription(DrillState, "/drill/state",
+                                 lambda data: raw.append((time.monotonic(), data)), QOS, raw=True)
     events = []
-    lis.node.create_subscription(ParameterEvent, "/parameter_events", lambda m: events.append(m.node), QOS)
+    lis.node.create_subscription(ParameterEvent, "/parameter_events",
+                                 lambda m: events.append(m.node), QOS)
     try:
         with Graph(tmp_path / "replay") as g:
-            p = g.start("replay", "drill_tools", "replay", str(bag), "--rate", "1", "--wait-subscribers", "1")
-            lis.wait_for(lambda: lis.node.get_publishers_info_by_topic("/drill/state"), 30, "the replay's writer")
+            p = g.start("replay", "drill_tools", "replay", str(bag), "--rate", "1",
+                        "--wait-subscribers", "1")
+            lis.wait_for(lambda: lis.node.get_publishers_info_by_topic("/drill/state"), 30,
+                         "the replay's writer")
             offered = lis.node.get_publishers_info_by_topic("/drill/state")[0].qos_profile
             assert p.wait(60) == 0, g.log("replay")
         lis.wait_for(lambda: len(raw) >= len(stored), 10, "every replayed state")
@@ -134,19 +139,22 @@ def test_replay_sends_the_stored_bytes_volatile_in_simulated_time_without_graph_
     assert offered.durability == DurabilityPolicy.VOLATILE
     assert [d for _t, d in raw] == stored, "the replayed bytes are not the stored bytes"
     took = raw[-1][0] - raw[0][0]
-    assert took == pytest.approx(3.0, rel=0.05), f"3 s of simulated time replayed in {took:.2f} s at --rate 1"
+    assert took == pytest.approx(
+        3.0, rel=0.05), f"3 s of simulated time replayed in {took:.2f} s at --rate 1"
     assert "/smc3" not in events, "a recorded parameter event was replayed into the graph"
 
 
 def _bag_of_states(folder, stamps, data=None, type_name="drill_msgs/msg/DrillState"):
-    """A bag of /drill/state messages at the given simulated times (``data``: other bytes for each)."""
+    """A bag of /drill/state messages at the given simulated times (``data``: other bytes for
+    each)."""
     from drill_tools.synthetic_bag import write_state_bag
     write_state_bag(folder, stamps, data=data, bit_speed=lambda k: 0.0,
                     state_type=None if type_name == "drill_msgs/msg/DrillState" else type_name)
 
 
 @pytest.mark.parametrize("make,args,match", [
-    (lambda p: _bag_of_states(p, [0.0, 0.01]), ["--rate", "1e-300"], "--rate must be 0 (as fast as possible) or in"),
+    (lambda p: _bag_of_states(p, [0.0, 0.01]), ["--rate", "1e-300"],
+     "--rate must be 0 (as fast as possible) or in"),
     (lambda p: _bag_of_states(p, [0.0, 0.01]), ["--topics", "/foo"], "cannot replay ['/foo']"),
     (lambda p: _bag_of_states(p, [0.0, 0.01]), ["--topics", "/clock", "--wait-subscribers", "1"],
      "no messages of ['/clock']"),

@@ -1,4 +1,5 @@
-"""The workspace: built from the pinned wheels, messages cross processes, executables where ros2 run looks."""
+"""The workspace: built from the pinned wheels, messages cross processes, executables where ros2
+run looks."""
 import ast
 import os
 import re
@@ -72,21 +73,27 @@ def test_package_metadata_is_consistent(pkg):
     test_deps = deps | {e.text for e in xml if e.tag == "test_depend"}
     for folder, declared in ((SRC / pkg / pkg, deps), (SRC / pkg / "test", test_deps)):
         code = "\n".join(p.read_text() for p in folder.glob("*.py"))
-        for dep in ("rclpy", "drill_msgs", *PY_PACKAGES, "std_msgs", "std_srvs", "rosgraph_msgs", "rcl_interfaces"):
+        for dep in ("rclpy", "drill_msgs", *PY_PACKAGES, "std_msgs", "std_srvs", "rosgraph_msgs",
+                    "rcl_interfaces"):
             if re.search(rf"^\s*(from|import) {dep}\b", code, re.M) and dep != pkg:
-                assert dep in declared, f"{pkg} imports {dep} in {folder.name}/ but package.xml does not declare it"
+                assert dep in declared, (
+                    f"{pkg} imports {dep} in {folder.name}/ but package.xml does not declare it")
 
 
 @pytest.mark.parametrize("pkg", PY_PACKAGES)
 def test_dependencies_point_one_way(pkg):
-    """plant <- controller <- tools <- bringup <- studies: a package imports only those before it."""
+    """plant <- controller <- tools <- bringup <- studies: a package imports only those before
+    it."""
     xml = ET.parse(SRC / pkg / "package.xml").getroot()
-    declared = {e.text for e in xml if e.tag in ("depend", "exec_depend", "build_depend", "test_depend")}
+    declared = {e.text for e in xml
+                if e.tag in ("depend", "exec_depend", "build_depend", "test_depend")}
     later = PY_PACKAGES[PY_PACKAGES.index(pkg) + 1:]
-    assert not declared & set(later), f"{pkg} depends on {sorted(declared & set(later))}, which come after it"
+    assert not declared & set(
+        later), f"{pkg} depends on {sorted(declared & set(later))}, which come after it"
     for folder in (SRC / pkg / pkg, SRC / pkg / "test"):
         for f in folder.rglob("*.py"):
-            used = set(re.findall(r"^\s*(?:from|import) (drill_\w+)", f.read_text(), re.M)) & set(later)
+            used = set(re.findall(r"^\s*(?:from|import) (drill_\w+)", f.read_text(),
+                                  re.M)) & set(later)
             assert not used, f"{f.relative_to(SRC)} imports {sorted(used)}, which come after {pkg}"
 
 
@@ -127,11 +134,13 @@ def test_a_domain_another_test_session_holds_is_not_taken(tmp_path):
     import conftest
     domain = 9999  # no test session uses it (they take 1..231): only this test locks it
     held = subprocess.Popen([sys.executable, "-c", (
-        "import sys; sys.path.insert(0, %r); import conftest; lock = conftest._reserve_domain(%d); "
-        "print(lock is not None, flush=True); sys.stdin.read()") % (str(ROOT), domain)],
+        "import sys; sys.path.insert(0, %r); import conftest; lock = "
+        "conftest._reserve_domain(%d); print(lock is not None, flush=True); "
+        "sys.stdin.read()") % (str(ROOT), domain)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
-        assert held.stdout.readline().strip() == "True", "the other session could not take the domain"
+        assert held.stdout.readline().strip() == "True", (
+            "the other session could not take the domain")
         assert conftest._reserve_domain(domain) is None
     finally:
         held.stdin.close()  # the other session ends: the kernel drops its lock

@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer="drill-sim maintainers",
     maintainer_email="drill-sim@example.org",
-    description="A controller node written from docs/controller_contract.md alone, and broken variants of it.",
+    description="A controller node written from docs/controller_contract.md alone, and broken "
+                "variants of it.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={"console_scripts": ["my_pi = drill_example_controller.my_pi:main",

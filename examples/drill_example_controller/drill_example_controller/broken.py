@@ -36,6 +36,8 @@ class _Writer:
 
 
 class BrokenPI(TablePI):
+    """The example PI with one contract fault (``fault``), for the conformance check's tests."""
+
     def __init__(self, fault):
         super().__init__()
         self.fault = fault

@@ -1,3 +1,4 @@
+"""A table-speed PI controller node written from docs/controller_contract.md alone."""
 import math
 
 import rclpy
@@ -36,16 +37,19 @@ class TablePI(Node):
         if s.active_controller != self.get_name():
             self.active = False                        # not ours: no answer
             return
-        if not self.active:                            # activation: bumpless from the torque acting
-            self.active, self.integral, self.torque, self.since = True, s.applied_torque, s.applied_torque, t
+        # activation: bumpless from the torque acting
+        if not self.active:
+            self.active, self.integral, self.torque, self.since = (True, s.applied_torque,
+                                                                   s.applied_torque, t)
         dt, self.since = t - self.since, t
         rejected = not all(math.isfinite(v) for v in (s.table_speed, *s.velocities))
         if not rejected:
             e = 3.0 - s.table_speed
             self.integral += 2000.0 * e * dt
             self.torque = 5000.0 * e + self.integral
-        self.pub.publish(TorqueCommand(header=s.header, state_sequence=s.sequence, torque=self.torque,
-                                       controller=self.get_name(), input_rejected=rejected))
+        self.pub.publish(TorqueCommand(header=s.header, state_sequence=s.sequence,
+                                       torque=self.torque, controller=self.get_name(),
+                                       input_rejected=rejected))
 
 
 def main():

@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from drill_controller.base import Command, ConfigError, ControlLaw, Measurement, TorqueLimits, check_gain
+from drill_controller.base import (Command, ConfigError, ControlLaw, Measurement, TorqueLimits,
+                                   check_gain)
 
 
 @dataclass
@@ -32,7 +33,8 @@ class DampedSpeedPI(ControlLaw):
     proportional_gain: float = 2000.0
     integral_gain: float = 800.0
     damping_gain: float = 1500.0
-    limits: TorqueLimits = field(default_factory=lambda: TorqueLimits(min_torque=0.0, max_torque=50e3))
+    limits: TorqueLimits = field(default_factory=lambda: TorqueLimits(min_torque=0.0,
+                                                                      max_torque=50e3))
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -46,14 +48,16 @@ class DampedSpeedPI(ControlLaw):
     def _reset(self, m: Measurement) -> None:
         error = self.target_speed - m.table_speed
         damping = self.damping_gain * (m.pipe_speed - m.table_speed)
-        self._integral = (m.applied_torque - self.proportional_gain * error - damping) / self.integral_gain
+        self._integral = (
+            (m.applied_torque - self.proportional_gain * error - damping) / self.integral_gain)
         self._clamped = False
 
     def _compute(self, m: Measurement, dt: float) -> Command:
         error = self.target_speed - m.table_speed
         if not self._clamped:
             self._integral += dt * error
-        p_part = self.proportional_gain * error + self.damping_gain * (m.pipe_speed - m.table_speed)
+        p_part = self.proportional_gain * error + self.damping_gain * (
+            m.pipe_speed - m.table_speed)
         return Command(p_part + self.integral_gain * self._integral, equivalent=p_part,
                        switching=self.integral_gain * self._integral)
 

@@ -1,4 +1,5 @@
-"""The example plugin law, found by name in every harness with no edit to the simulator's packages."""
+"""The example plugin law, found by name in every harness with no edit to the simulator's
+packages."""
 import math
 
 import numpy as np
@@ -12,15 +13,18 @@ from drill_example_law.law import DampedSpeedPI
 def fig9_with_the_plugin(**params):
     data = load_scenario("fig9_smc3").to_dict()
     data["controllers"] = {"constant": data["controllers"]["constant"],
-                           "damped_pi": {"law": "damped_pi", "params": {"target_speed": 3.0, **params}}}
-    data["timeline"] = [{"time": 0.0, "activate": "constant"}, {"time": 33.0, "activate": "damped_pi"}]
+                           "damped_pi": {"law": "damped_pi",
+                                         "params": {"target_speed": 3.0, **params}}}
+    data["timeline"] = [{"time": 0.0, "activate": "constant"},
+                        {"time": 33.0, "activate": "damped_pi"}]
     return scenario_from_dict(data)
 
 
 def test_the_entry_point_makes_the_law_known_by_name():
     assert LAWS["damped_pi"] is DampedSpeedPI
     law = make_law("damped_pi", {"proportional_gain": 1000})
-    assert isinstance(law, DampedSpeedPI) and law.proportional_gain == 1000.0 and law.KERNEL is None
+    assert isinstance(law,
+                      DampedSpeedPI) and law.proportional_gain == 1000.0 and law.KERNEL is None
 
 
 def test_a_bad_gain_is_refused_by_name():

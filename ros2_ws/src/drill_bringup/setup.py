@@ -19,7 +19,8 @@ setup(
     zip_safe=True,
     maintainer="drill-sim maintainers",
     maintainer_email="drill-sim@example.org",
-    description="Bringup of the drill-string simulator: launch file, configuration, scenarios and the scenario runner.",
+    description="Bringup of the drill-string simulator: launch file, configuration, scenarios and "
+                "the scenario runner.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

@@ -20,11 +20,13 @@ setup(
     zip_safe=True,
     maintainer="drill-sim maintainers",
     maintainer_email="drill-sim@example.org",
-    description="Drill-string controllers (SMC I/II/III, baseline, industrial) as ROS 2 nodes over ROS-free laws.",
+    description="Drill-string controllers (SMC I/II/III, baseline, industrial) as ROS 2 nodes "
+                "over ROS-free laws.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [f"{law} = drill_controller.controller_node:main_{law}" for law in LAWS]
-        + ["law = drill_controller.controller_node:main_law", "observer = drill_controller.observer_node:main"],
+        + ["law = drill_controller.controller_node:main_law",
+           "observer = drill_controller.observer_node:main"],
     },
 )

@@ -23,7 +23,8 @@ setup(
     zip_safe=False,
     maintainer="drill-sim maintainers",
     maintainer_email="drill-sim@example.org",
-    description="Lumped-parameter drill-string plant with exact stick/slip friction (ROS 2 node + ROS-free core).",
+    description="Lumped-parameter drill-string plant with exact stick/slip friction (ROS 2 node + "
+                "ROS-free core).",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

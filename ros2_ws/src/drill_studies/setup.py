@@ -15,8 +15,8 @@ setup(
     zip_safe=True,
     maintainer="drill-sim maintainers",
     maintainer_email="drill-sim@example.org",
-    description=("Studies of the drill-string simulator: atlas, paper reproduction, robustness, strings, "
-                 "benchmarks, reliability."),
+    description=("Studies of the drill-string simulator: atlas, paper reproduction, robustness, "
+                 "strings, benchmarks, reliability."),
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="drill-sim maintainers",
     maintainer_email="drill-sim@example.org",
-    description="Run tools of the drill-string simulator: MCAP recorder, replay, reports, bag recovery, live view.",
+    description="Run tools of the drill-string simulator: MCAP recorder, replay, reports, bag "
+                "recovery, live view.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

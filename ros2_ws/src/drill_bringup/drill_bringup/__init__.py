@@ -1,1 +1,2 @@
-"""Bringup of the drill-string simulator: launch file, configuration, scenarios, the scenario runner."""
+"""Bringup of the drill-string simulator: launch file, configuration, scenarios, the scenario
+runner."""

@@ -1,4 +1,5 @@
-"""``ros2 run drill_bringup conformance NODE_NAME``: a running controller node against the contract.
+"""``ros2 run drill_bringup conformance NODE_NAME``: a running controller node against the
+contract.
 
 The check plays the plant (there must be no other in the domain): it publishes the states of
 :func:`drill_bringup.conformance_check.plan` on ``/drill/state`` and a latched
@@ -23,10 +24,10 @@ from drill_msgs.msg import DrillState, RunStatus, TorqueCommand
 from drill_plant.command_guard import CommandGuard
 from drill_plant.names import check_name
 from drill_plant.qos import LATCHED_QOS, STREAM_QOS, WATCH_QOS
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
-from .conformance_check import (DUPLICATE_WINDOW, INACTIVE_WINDOW, LOCKSTEP_TIMEOUT, PACED, RUNS, Answer, Clause,
-                                Record, Sent, StateSpec, judge, plan)
+from .conformance_check import (DUPLICATE_WINDOW, INACTIVE_WINDOW, LOCKSTEP_TIMEOUT, PACED, RUNS,
+                                Answer, Clause, Record, Sent, StateSpec, judge, plan)
 
 #: lockstep states in a row without an answer after which a run is given up
 GIVE_UP_AFTER = 5
@@ -54,11 +55,14 @@ class ConformanceDriver(Node):
 
     # -- what comes back ----------------------------------------------------
     def on_command(self, msg: TorqueCommand, info) -> None:
+        """A command heard: recorded with its wall arrival time and its sender (for the clauses).
+        """
         wall = time.monotonic()
         gid = info.get("publisher_gid") if info else None
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.record.answers.append(Answer(wall, self._newest, int(msg.state_sequence), stamp_ns, msg.controller,
-                                          float(msg.torque), bool(msg.input_rejected), None))
+        self.record.answers.append(Answer(wall, self._newest, int(msg.state_sequence), stamp_ns,
+                                          msg.controller, float(msg.torque),
+                                          bool(msg.input_rejected), None))
         self._gids.append(bytes(gid["data"]) if gid else None)
 
     def senders(self) -> None:
@@ -68,6 +72,7 @@ class ConformanceDriver(Node):
 
     # -- what goes out ------------------------------------------------------
     def send(self, i: int) -> None:
+        """Send state ``i`` of the plan (recorded with its wall send time)."""
         s: StateSpec = self.record.states[i]
         msg = DrillState()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(s.stamp_ns, 1_000_000_000)
@@ -82,6 +87,7 @@ class ConformanceDriver(Node):
         self.state_pub.publish(msg)
 
     def status(self, state: int) -> None:
+        """Publish a run status of this check's plant (latched), e.g. WAITING for a new run."""
         self.status_pub.publish(RunStatus(state=state, reason="conformance check"))
 
     def pump(self, seconds: float, until=lambda: False) -> bool:
@@ -126,10 +132,10 @@ class ConformanceDriver(Node):
             sends += 1
             if self.wait_answer(idx[0], 0.2):
                 self._lockstep(idx[1:])
-                return Clause("join", True, f"first state answered {time.monotonic() - start:.2f} s after the "
-                                            f"first send ({sends} send(s))")
-        return Clause("join", False, f"no answer to the first state in {timeout:g} s ({sends} sends): "
-                                     f"nothing else can be judged")
+                return Clause("join", True, f"first state answered {time.monotonic() - start:.2f} "
+                                            f"s after the first send ({sends} send(s))")
+        return Clause("join", False, f"no answer to the first state in {timeout:g} s ({sends} "
+                                     "sends): nothing else can be judged")
 
     def _lockstep(self, idx: list[int]) -> None:
         missed = 0
@@ -152,37 +158,45 @@ class ConformanceDriver(Node):
             self.pump(start + n * period - time.monotonic())
             self.send(i)
         last = self.record.states[idx[-1]].sequence
-        self.pump(1.0, lambda: any(a.sequence == last and a.after == idx[-1] for a in self.record.answers[-20:]))
+        self.pump(1.0, lambda: any(a.sequence == last and a.after == idx[-1]
+                                   for a in self.record.answers[-20:]))
         self.pump(0.2)  # late answers to earlier states
 
     # -- the graph's clauses ----------------------------------------------------
     def wait_for_target(self, timeout: float) -> None:
+        """Wait until the node under test is in the graph; CannotCheck after ``timeout`` [s]."""
         end = time.monotonic() + timeout
         while self.target not in self.get_node_names():
             if time.monotonic() > end:
                 raise CannotCheck(f"no node named {self.target!r} appeared in {timeout:g} s "
-                                  f"(ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE must be the controller's)")
+                                  "(ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE must be the "
+                                  "controller's)")
             self.pump(0.05)
-        plants = sorted({e.node_name for e in self.get_publishers_info_by_topic("/drill/state")} - {self.get_name()})
+        plants = sorted({e.node_name for e in self.get_publishers_info_by_topic(
+            "/drill/state")} - {self.get_name()})
         if plants:
-            raise CannotCheck(f"node(s) {plants} publish /drill/state: the check plays the plant, so it runs "
-                              f"in a domain without one (another ROS_DOMAIN_ID)")
+            raise CannotCheck(f"node(s) {plants} publish /drill/state: the check plays the plant, "
+                              "so it runs in a domain without one (another ROS_DOMAIN_ID)")
         while not self._endpoint("subscriptions", "/drill/state"):
             if time.monotonic() > end:
                 raise CannotCheck(f"{self.target!r} does not subscribe to /drill/state")
             self.pump(0.05)
 
     def _endpoint(self, kind: str, topic: str):
-        query = self.get_subscriptions_info_by_topic if kind == "subscriptions" else self.get_publishers_info_by_topic
+        query = (self.get_subscriptions_info_by_topic if kind == "subscriptions"
+                 else self.get_publishers_info_by_topic)
         return [e for e in query(topic) if e.node_name == self.target]
 
     def graph_clauses(self) -> list[Clause]:
+        """The clauses judged on the graph: the node's name and its topics with their QoS."""
         reason = check_name("the node name", self.target)
         count = self.get_node_names().count(self.target)
         name = Clause("name", reason is None and count == 1,
-                      reason or (f"{self.target!r} follows the name rule and is the only node of that name"
-                                 if count == 1 else f"{count} nodes are named {self.target!r}"))
-        subs, pubs = self._endpoint("subscriptions", "/drill/state"), self._endpoint("publishers", "/drill/torque_cmd")
+                      reason or (f"{self.target!r} follows the name rule and is the only node of "
+                                 "that name" if count == 1
+                                 else f"{count} nodes are named {self.target!r}"))
+        subs, pubs = self._endpoint(
+            "subscriptions", "/drill/state"), self._endpoint("publishers", "/drill/torque_cmd")
 
         def shown(e) -> str:
             q = e.qos_profile
@@ -193,14 +207,17 @@ class ConformanceDriver(Node):
         if not pubs or any(e.qos_profile.reliability != ReliabilityPolicy.RELIABLE for e in pubs):
             problems.append("its /drill/torque_cmd writer must be RELIABLE")
         if len(subs) > 1 or len(pubs) > 1:
-            problems.append(f"{len(subs)} state readers and {len(pubs)} command writers (one of each)")
+            problems.append(
+                f"{len(subs)} state readers and {len(pubs)} command writers (one of each)")
         saw = (f"state reader {', '.join(map(shown, subs)) or 'none'}; command writer "
                f"{', '.join(map(shown, pubs)) or 'none'}")
-        return [name, Clause("qos", not problems, "; ".join(problems + [saw]) if problems else saw)]
+        return [name,
+                Clause("qos", not problems, "; ".join(problems + [saw]) if problems else saw)]
 
 
 def check(target: str, wait: float) -> list[Clause]:
-    """Run the whole check against the node ``target``; raise :class:`CannotCheck` if it cannot run."""
+    """Run the whole check against the node ``target``; raise :class:`CannotCheck` if it cannot
+    run."""
     rclpy.init(args=None)
     node = ConformanceDriver(target)
     executor = node.executor = SingleThreadedExecutor()
@@ -222,12 +239,17 @@ def check(target: str, wait: float) -> list[Clause]:
 
 @interruptible("conformance")
 def main(argv: list[str] | None = None) -> int:
+    """``ros2 run drill_bringup conformance NODE_NAME``: exit 0 all pass, 1 a clause fails, 2
+    cannot check."""
     from rclpy.utilities import remove_ros_args
-    ap = argparse.ArgumentParser(prog="conformance", description=__doc__.splitlines()[0])
-    ap.add_argument("node_name", help="the controller node to check (it is running, in this ROS domain)")
-    ap.add_argument("--wait", type=float, default=30.0, help="how long to wait for NODE_NAME to appear [s]")
+    ap = argparse.ArgumentParser(prog="conformance", description=tool_description(__doc__))
+    ap.add_argument("node_name",
+                    help="the controller node to check (it is running, in this ROS domain)")
+    ap.add_argument("--wait", type=float, default=30.0,
+                    help="how long to wait for NODE_NAME to appear [s]")
     ap.add_argument("--json", default=None, help="also write the clauses to this JSON file")
-    args = ap.parse_args(remove_ros_args(list(sys.argv if argv is None else ["conformance", *argv]))[1:])
+    args = ap.parse_args(remove_ros_args(list(sys.argv if argv is None
+                                              else ["conformance", *argv]))[1:])
     try:
         clauses = check(args.node_name, args.wait)
     except CannotCheck as exc:
@@ -236,11 +258,12 @@ def main(argv: list[str] | None = None) -> int:
     for c in clauses:
         print(c.line(), flush=True)
     failed = [c.name for c in clauses if not c.passed]
-    print(f"conformance: {args.node_name!r} " + (f"fails {len(failed)} of {len(clauses)} clauses: {', '.join(failed)}"
-                                                 if failed else f"passes all {len(clauses)} clauses"))
+    print(f"conformance: {args.node_name!r} " + (f"fails {len(failed)} of {len(clauses)} clauses: "
+                                                 f"{', '.join(failed)}" if failed
+                                                 else f"passes all {len(clauses)} clauses"))
     if args.json:
-        Path(args.json).write_text(json.dumps({"node": args.node_name, "clauses": [c.__dict__ for c in clauses]},
-                                              indent=1))
+        Path(args.json).write_text(json.dumps(
+            {"node": args.node_name, "clauses": [c.__dict__ for c in clauses]}, indent=1))
     return 1 if failed else 0
 
 

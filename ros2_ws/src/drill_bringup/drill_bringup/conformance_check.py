@@ -59,7 +59,8 @@ class StateSpec:
     run : str
         One of ``RUNS``.
     segment : str
-        Part of the run: ``on``, ``away``, ``back`` (``switch``), ``bad`` (``non_finite``), or ``""``.
+        Part of the run: ``on``, ``away``, ``back`` (``switch``), ``bad`` (``non_finite``), or
+        ``""``.
     sequence : int
     stamp_ns : int
         Simulated time [ns].
@@ -86,6 +87,7 @@ class StateSpec:
 
     @property
     def finite(self) -> bool:
+        """Every angle and velocity of the state is finite."""
         return all(math.isfinite(v) for v in (*self.angles, *self.velocities))
 
 
@@ -136,6 +138,7 @@ class Clause:
     saw: str
 
     def line(self) -> str:
+        """The clause's report line: PASS or FAIL, its name, what the check saw."""
         return f"{'PASS' if self.passed else 'FAIL'} {self.name:<19} {self.saw}"
 
 
@@ -148,7 +151,9 @@ class Record:
     answers: list[Answer] = field(default_factory=list)
 
     def indices(self, run: str, segment: str | None = None) -> list[int]:
-        return [i for i, s in enumerate(self.states) if s.run == run and (segment is None or s.segment == segment)]
+        """Indices of the states of ``run`` (and of its ``segment``), in plan order."""
+        return [i for i, s in enumerate(self.states) if s.run == run
+                and (segment is None or s.segment == segment)]
 
     def window(self, i: int) -> list[Answer]:
         """The answers that arrived while state ``i`` was the newest sent."""
@@ -166,13 +171,14 @@ def trajectory(period: float):
 
 
 def plan(name: str) -> list[StateSpec]:
-    """Every state the check sends to the controller ``name``, in order (see the module docstring)."""
+    """Every state the check sends to the controller ``name``, in order (see the module
+    docstring)."""
     slow, s0 = trajectory(0.01)
     fast, f0 = trajectory(0.001)
     states: list[StateSpec] = []
 
-    def run(run_name: str, parts: list[tuple[str, str, list[int]]], source=slow, period_ns=LOCKSTEP_PERIOD_NS,
-            bad: set[int] | None = None) -> None:
+    def run(run_name: str, parts: list[tuple[str, str, list[int]]], source=slow,
+            period_ns=LOCKSTEP_PERIOD_NS, bad: set[int] | None = None) -> None:
         k = 0
         for segment, active, rows in parts:
             for r in rows:
@@ -180,8 +186,9 @@ def plan(name: str) -> list[StateSpec]:
                 if bad is not None and k in bad:
                     value = math.nan if k % 2 else math.inf
                     angles, velocities = (value,) * len(angles), (value,) * len(velocities)
-                states.append(StateSpec(run_name, segment, k, k * period_ns, active, angles, velocities,
-                                        float(source.bit_torque[r]), float(source.weight_on_bit[r]),
+                states.append(StateSpec(run_name, segment, k, k * period_ns, active, angles,
+                                        velocities, float(source.bit_torque[r]),
+                                        float(source.weight_on_bit[r]),
                                         float(source.applied_torque[r]), int(source.phase[r])))
                 k += 1
 
@@ -220,42 +227,48 @@ def _own(rec: Record, name: str, runs=LOCKSTEP_JUDGED) -> list[int]:
 
 
 def answers_once(rec: Record, name: str) -> Clause:
+    """Clause ``answers_once``: every state for this controller answered by exactly one command."""
     own = _own(rec, name)
     counts = {i: len(rec.window(i)) for i in own}
     none = [i for i, c in counts.items() if c == 0]
     many = [i for i, c in counts.items() if c > 1]
     seq = lambda idx: _ranges([rec.states[i].sequence for i in idx])  # noqa: E731
     if not none and not many:
-        return Clause("answers_once", True, f"each of {len(own)} states answered by exactly one command")
+        return Clause("answers_once", True,
+                      f"each of {len(own)} states answered by exactly one command")
     saw = []
     if many:
-        saw.append(f"{len(many)} states answered more than once (up to {max(counts.values())} commands; "
-                   f"{rec.states[many[0]].run} states {seq(many)})")
+        saw.append(f"{len(many)} states answered more than once (up to {max(counts.values())} "
+                   f"commands; {rec.states[many[0]].run} states {seq(many)})")
     if none:
         saw.append(f"{len(none)} states unanswered ({rec.states[none[0]].run} states {seq(none)})")
     return Clause("answers_once", False, "; ".join(saw))
 
 
 def sequence_and_stamp(rec: Record, name: str) -> Clause:
+    """Clause ``sequence_and_stamp``: each answer names its state's sequence and copies its stamp.
+    """
     own = _own(rec, name, LOCKSTEP_JUDGED + ("non_finite",))
     wrong = []
     for i in own:
         w = rec.window(i)
-        if w and (w[0].sequence, w[0].stamp_ns) != (rec.states[i].sequence, rec.states[i].stamp_ns):
+        if w and (w[0].sequence, w[0].stamp_ns) != (rec.states[i].sequence,
+                                                    rec.states[i].stamp_ns):
             wrong.append((i, w[0]))
     index = {(s.run, s.sequence, s.stamp_ns): i for i, s in enumerate(rec.states)}
     unknown = [a for a in rec.answers if a.after < 0
-               or index.get((rec.states[a.after].run, a.sequence, a.stamp_ns), a.after + 1) > a.after]
+               or index.get((rec.states[a.after].run, a.sequence, a.stamp_ns),
+                            a.after + 1) > a.after]
     named = [a for a in rec.answers if a.controller != name]
     if not wrong and not unknown and not named:
-        return Clause("sequence_and_stamp", True, f"{len(own)} first answers carry their state's sequence and "
-                                                  f"stamp and the name {name!r}")
+        return Clause("sequence_and_stamp", True, f"{len(own)} first answers carry their state's "
+                                                  f"sequence and stamp and the name {name!r}")
     saw = []
     if wrong:
         i, a = wrong[0]
         s = rec.states[i]
-        saw.append(f"{len(wrong)} answers name another state (state {s.sequence} at {s.stamp_ns} ns answered "
-                   f"as state {a.sequence} at {a.stamp_ns} ns)")
+        saw.append(f"{len(wrong)} answers name another state (state {s.sequence} at {s.stamp_ns} "
+                   f"ns answered as state {a.sequence} at {a.stamp_ns} ns)")
     if unknown:
         saw.append(f"{len(unknown)} commands answer no state sent")
     if named:
@@ -264,42 +277,51 @@ def sequence_and_stamp(rec: Record, name: str) -> Clause:
 
 
 def from_its_node(rec: Record, name: str) -> Clause:
+    """Clause ``publisher``: every command comes from the node of the name it carries."""
     senders = sorted({str(a.sender) for a in rec.answers})
     if senders == [name]:
         return Clause("publisher", True, f"all {len(rec.answers)} commands from the node {name!r}")
     if not rec.answers:
         return Clause("publisher", False, "no command received")
-    return Clause("publisher", False, f"commands from nodes {senders} (None: a publisher not in the graph)")
+    return Clause("publisher", False,
+                  f"commands from nodes {senders} (None: a publisher not in the graph)")
 
 
 def torque_finite(rec: Record, name: str) -> Clause:
+    """Clause ``torque_finite``: every answer is a finite torque, not flagged rejected."""
     bad = [(i, w[0]) for i in _own(rec, name) if (w := rec.window(i))
            and not (math.isfinite(w[0].torque) and not w[0].input_rejected)]
     if not bad:
-        return Clause("torque_finite", True, "finite torque, input_rejected false, for every finite state")
+        return Clause("torque_finite", True,
+                      "finite torque, input_rejected false, for every finite state")
     i, a = bad[0]
-    return Clause("torque_finite", False, f"{len(bad)} answers to finite states are non-finite or rejected "
-                                          f"(state {rec.states[i].sequence}: torque {a.torque}, "
-                                          f"input_rejected {a.input_rejected})")
+    return Clause("torque_finite", False, f"{len(bad)} answers to finite states are non-finite or "
+                                          f"rejected (state {rec.states[i].sequence}: torque "
+                                          f"{a.torque}, input_rejected {a.input_rejected})")
 
 
 def inactive(rec: Record, name: str) -> Clause:
+    """Clause ``inactive``: no answer to a state that names another controller."""
     away = rec.indices("switch", "away")
     heard = [i for i in away if rec.window(i)]
     if not heard:
         return Clause("inactive", True, f"no command while {len(away)} states named {OTHER!r}")
-    return Clause("inactive", False, f"{sum(len(rec.window(i)) for i in heard)} commands while states named "
-                                     f"{OTHER!r} (states {_ranges([rec.states[i].sequence for i in heard])})")
+    return Clause("inactive", False, f"{sum(len(rec.window(i)) for i in heard)} commands while "
+                                     f"states named {OTHER!r} (states "
+                                     f"{_ranges([rec.states[i].sequence for i in heard])})")
 
 
 def activation(rec: Record, name: str) -> Clause:
+    """Clause ``activation``: the first state after each activation is answered."""
     firsts = [rec.indices("switch", seg)[0] for seg in ("on", "back")]
     missed = [rec.states[i].sequence for i in firsts if not rec.window(i)]
     if not missed:
-        return Clause("activation", True, "the state that activates it is answered, at first and after a switch "
-                                          "back (states " + ", ".join(str(rec.states[i].sequence) for i in firsts)
-                      + ")")
-    return Clause("activation", False, f"activating state(s) {missed} of the switch run not answered")
+        return Clause("activation", True,
+                      "the state that activates it is answered, at first and after a switch "
+                                          "back (states " + ", ".join(str(rec.states[i].sequence)
+                                                                      for i in firsts) + ")")
+    return Clause("activation", False,
+                  f"activating state(s) {missed} of the switch run not answered")
 
 
 def _torques(rec: Record, idx: list[int]) -> list[float]:
@@ -313,22 +335,28 @@ def _repeat(name: str, rec: Record, ref: list[int], rep: list[int], what: str) -
         return Clause(name, False, "states unanswered or torques non-finite: nothing to compare")
     diff = np.abs(a - b)
     if (diff <= REPEAT_TOLERANCE * scale).all():
-        return Clause(name, True, f"{len(rep)} torques equal {what} (largest difference {diff.max():.3g} N m)")
+        return Clause(name, True,
+                      f"{len(rep)} torques equal {what} (largest difference {diff.max():.3g} N m)")
     j = int(np.argmax(diff > REPEAT_TOLERANCE * scale))
-    return Clause(name, False, f"torque {b[j]:.6g} N m at state {rec.states[rep[j]].sequence}, {a[j]:.6g} N m "
-                               f"{what} (largest difference {diff.max():.3g} N m): state carried over")
+    return Clause(name, False, f"torque {b[j]:.6g} N m at state {rec.states[rep[j]].sequence}, "
+                               f"{a[j]:.6g} N m {what} (largest difference {diff.max():.3g} N m): "
+                               "state carried over")
 
 
 def switch_back(rec: Record, name: str) -> Clause:
+    """Clause ``switch_back``: activated again on the same measurements, the same torques."""
     return _repeat("switch_back", rec, rec.indices("switch", "on"), rec.indices("switch", "back"),
                    "at its first activation on the same measurements")
 
 
 def new_run(rec: Record, name: str) -> Clause:
-    return _repeat("new_run", rec, rec.indices("first"), rec.indices("again"), "in the first run of the same states")
+    """Clause ``new_run``: a new run of the same states gives the first run's torques."""
+    return _repeat("new_run", rec, rec.indices("first"), rec.indices("again"),
+                   "in the first run of the same states")
 
 
 def non_finite(rec: Record, name: str) -> Clause:
+    """Clause ``non_finite``: a NaN or inf measurement is answered, flagged ``input_rejected``."""
     idx = rec.indices("non_finite")
     problems = []
     for i in idx:
@@ -341,13 +369,15 @@ def non_finite(rec: Record, name: str) -> Clause:
             problems.append(f"state {s.sequence}: input_rejected {w[0].input_rejected}")
     if not problems:
         bad = len(rec.indices("non_finite", "bad"))
-        return Clause("non_finite", True, f"{bad} NaN/inf states answered with a finite torque and input_rejected; "
-                                          f"the {len(idx) - bad} finite states around them with input_rejected "
-                                          f"false")
-    return Clause("non_finite", False, f"{len(problems)} of {len(idx)}: " + "; ".join(problems[:3]))
+        return Clause("non_finite", True, f"{bad} NaN/inf states answered with a finite torque "
+                                          f"and input_rejected; the {len(idx) - bad} finite "
+                                          "states around them with input_rejected false")
+    return Clause("non_finite", False,
+                  f"{len(problems)} of {len(idx)}: " + "; ".join(problems[:3]))
 
 
 def deadline(rec: Record, name: str, run: str) -> Clause:
+    """Clause ``deadline_100hz`` / ``deadline_1khz``: paced states answered within the watchdog."""
     period = PACED[run]
     limit = (COMMAND_TIMEOUT_PERIODS + 0.5) * period
     idx = [i for i in rec.indices(run) if i in rec.sent]
@@ -367,15 +397,17 @@ def deadline(rec: Record, name: str, run: str) -> Clause:
     lat = np.array(sorted(first.values())) * 1e3
     late = sum(1 for i in idx if first.get(i, math.inf) > limit)
     missing = sum(1 for i in idx if i not in first)
-    stats = (f"p50 {np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms"
-             if len(lat) else "no answer")
+    stats = (f"p50 {np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms, max "
+             f"{lat.max():.2f} ms" if len(lat) else "no answer")
     saw = (f"{len(idx)} states at {1 / period:.0f} Hz: {stats}; {late} over {limit * 1e3:g} ms"
            f"{f' ({missing} unanswered)' if missing else ''}")
     return Clause(clause, late <= LATE_SHARE * len(idx), saw)
 
 
 def judge(rec: Record, name: str) -> list[Clause]:
-    """Every clause judged on what the driver recorded (the graph's clauses come from the driver)."""
+    """Every clause judged on what the driver recorded (the graph's clauses come from the
+    driver)."""
     return [answers_once(rec, name), sequence_and_stamp(rec, name), from_its_node(rec, name),
-            torque_finite(rec, name), activation(rec, name), inactive(rec, name), switch_back(rec, name),
-            new_run(rec, name), non_finite(rec, name), deadline(rec, name, "rt100"), deadline(rec, name, "rt1k")]
+            torque_finite(rec, name), activation(rec, name), inactive(rec, name),
+            switch_back(rec, name), new_run(rec, name), non_finite(rec, name),
+            deadline(rec, name, "rt100"), deadline(rec, name, "rt1k")]

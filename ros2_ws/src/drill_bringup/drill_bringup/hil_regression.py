@@ -26,34 +26,40 @@ from rclpy.serialization import deserialize_message
 from drill_tools.bag import BagError, read_messages, read_raw, read_run_metadata, run_verdict
 from drill_plant.qos import WATCH_QOS
 from .scenario_runner import controller_command
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
 
 @interruptible("hil_regression", "its nodes are stopped")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_bringup hil_regression BAG --controller NAME`` (module docstring)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("bag")
     ap.add_argument("--controller", required=True, help="controller name in the bag's scenario")
-    ap.add_argument("--tolerance", type=float, default=1e-6, help="largest |torque difference| [N m]")
+    ap.add_argument("--tolerance", type=float, default=1e-6,
+                    help="largest |torque difference| [N m]")
     ap.add_argument("--param", nargs="*", default=[], metavar="KEY=VALUE",
                     help="override a gain of the recorded controller (a changed law must fail)")
     args = ap.parse_args(argv)
     try:
         meta = read_run_metadata(args.bag)
         if "scenario" not in meta:
-            raise BagError("its run metadata holds no scenario (recorded without the scenario runner?)")
+            raise BagError(
+                "its run metadata holds no scenario (recorded without the scenario runner?)")
         controllers = json.loads(meta["scenario"])["controllers"]
         if args.controller not in controllers:
-            raise BagError(f"the recorded scenario has no controller {args.controller!r} (has: {sorted(controllers)})")
+            raise BagError(f"the recorded scenario has no controller {args.controller!r} (has: "
+                           f"{sorted(controllers)})")
         spec = controllers[args.controller]
         if spec.get("external"):
-            raise BagError(f"controller {args.controller!r} was an external node of yours; hil_regression replays "
-                           f"the states to a controller of ours it starts")
+            raise BagError(f"controller {args.controller!r} was an external node of yours; "
+                           "hil_regression replays the states to a controller of ours it starts")
         # the recorded bytes as real ROS messages, to publish them unchanged
         states = [deserialize_message(data, DrillState)
-                  for _, _, data in read_raw(args.bag, ["/drill/state"], {"/drill/state": DrillState})]
-        recorded = {m.state_sequence: m.torque for _, m, _ in read_messages(args.bag, ["/drill/torque_cmd"])
-                    if m.controller == args.controller}
+                  for _, _,
+                  data in read_raw(args.bag, ["/drill/state"], {"/drill/state": DrillState})]
+        recorded = ({m.state_sequence: m.torque for _, m,
+                     _ in read_messages(args.bag, ["/drill/torque_cmd"])
+                     if m.controller == args.controller})
         run_status, run_reason = run_verdict(args.bag, [m.sequence for m in states])
     except (BagError, KeyError, ValueError, OSError) as exc:
         print(f"hil_regression: cannot use {args.bag}: {exc!s}"[:2000], file=sys.stderr)
@@ -80,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     worst, compared, late = 0.0, 0, []
     try:
         deadline = time.monotonic() + 20
-        while (pub.get_subscription_count() == 0 or node.count_publishers("/drill/torque_cmd") == 0) \
+        while (pub.get_subscription_count() == 0
+               or node.count_publishers("/drill/torque_cmd") == 0) \
                 and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         for st in states:
@@ -94,8 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             while st.sequence not in answers and time.monotonic() < t_end:
                 rclpy.spin_once(node, timeout_sec=0.01)
                 if time.monotonic() > resend and st.sequence not in answers:
-                    # matched on our side before the controller's side: the first state can be lost;
-                    # a repeated state is answered identically (no time passes in the law)
+                    # matched on our side before the controller's side: the first state can be
+                    # lost; a repeated state is answered identically (no time passes in the law)
                     pub.publish(st)
                     resend = time.monotonic() + 0.25
             if st.sequence in answers and st.sequence in recorded:

@@ -28,12 +28,14 @@ def find_executable(package: str, executable: str) -> Path:
     try:
         prefix = Path(get_package_prefix(package))
     except PackageNotFoundError:
-        raise ExecutableNotFound(f"package {package!r} not found in the ament index (AMENT_PREFIX_PATH)") from None
+        raise ExecutableNotFound(f"package {package!r} not found in the ament index "
+                                 "(AMENT_PREFIX_PATH)") from None
     exe = prefix / "lib" / package / executable
     if exe.is_file() and os.access(exe, os.X_OK):
         return exe
     available = sorted(p.name for p in (prefix / "lib" / package).glob("*") if p.is_file())
-    raise ExecutableNotFound(f"package {package!r} has no executable {executable!r} (has: {available})")
+    raise ExecutableNotFound(
+        f"package {package!r} has no executable {executable!r} (has: {available})")
 
 
 def node_env(extra: Mapping[str, str] | None = None) -> dict[str, str]:
@@ -137,6 +139,7 @@ class Group:
         return self.procs[tag]
 
     def log(self, tag: str) -> str:
+        """The log of process ``tag`` so far (stdout and stderr)."""
         for f in self._logs:
             f.flush()
         return (self.log_dir / f"{tag}.log").read_text()
@@ -146,10 +149,12 @@ class Group:
         deadline = time.monotonic() + timeout
         while text not in self.log(tag):
             if time.monotonic() > deadline or self.procs[tag].poll() is not None:
-                raise RuntimeError(f"{tag} did not log {text!r} within {timeout:g} s: {self.log(tag)[-500:]}")
+                raise RuntimeError(
+                    f"{tag} did not log {text!r} within {timeout:g} s: {self.log(tag)[-500:]}")
             time.sleep(0.02)
 
     def close(self) -> None:
+        """Stop every process (last started first, by PID) and close the logs."""
         stop_all(list(self.procs.values())[::-1])
         for log in self._logs:
             log.close()

@@ -16,9 +16,10 @@ A scenario file::
       - {time: 0.0, activate: constant}
       - {time: 33.0, activate: smc3}
       - {time: 150.0, weight_on_bit: 40000.0}
-    sensing: {mode: mud_pulse} # optional: what the laws are given (drill_controller.sensing.Sensing):
-                               # truth (default), surface, mud_pulse, wired_pipe; sensors, telemetry,
-                               # observer: settings of each part
+    sensing: {mode: mud_pulse} # optional: what the laws are given
+                               # (drill_controller.sensing.Sensing): truth (default), surface,
+                               # mud_pulse, wired_pipe; sensors, telemetry, observer: settings of
+                               # each part
 
 The offline run (:func:`run_offline`) and the ROS runner use the same object,
 so a figure made either way comes from the same definition.
@@ -40,7 +41,8 @@ from drill_controller.registry import make_law
 from drill_controller.sampled import needs_sampling, run_sampled_spec
 from drill_controller.sensing import Sensing, SensingChain
 from drill_controller.supervisor import Supervisor
-from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
+from drill_plant.closed_loop import LoopSpec, run_batch
+from drill_plant.run_result import RunResult
 from drill_plant.names import check_name
 from drill_plant.parameters import DrillStringParameters, ParameterError, load_parameters
 from drill_plant.requests import MAX_WEIGHT_ON_BIT, event_time_error, weight_on_bit_error
@@ -64,6 +66,9 @@ class TimelineEvent:
 
 @dataclass
 class Scenario:
+    """A run as a scenario file states it: the string, the controllers, the timeline of
+    activations and WOB steps, the sensing; times in s, torques in N m, WOB in N."""
+
     name: str
     description: str
     preset: str
@@ -75,29 +80,35 @@ class Scenario:
     timeline: list[TimelineEvent]
     source: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
-    #: parameters of the plant node itself (``plant.node``: e.g. ``lockstep_timeout``), not of the string
+    #: parameters of the plant node itself (``plant.node``: e.g. ``lockstep_timeout``), not of the
+    #: string
     plant_node: dict[str, Any] = field(default_factory=dict)
     #: what the laws are given (``sensing:``; empty: the true state)
     sensing: dict[str, Any] = field(default_factory=dict)
 
     def sensing_spec(self) -> Sensing:
-        """The scenario's :class:`~drill_controller.sensing.Sensing` (``truth`` when it names none)."""
+        """The scenario's :class:`~drill_controller.sensing.Sensing` (``truth`` when it names
+        none)."""
         return Sensing.from_dict(dict(self.sensing))
 
     def sensing_chain(self) -> SensingChain | None:
         """A fresh sensing chain of one run (None for the truth)."""
         spec = self.sensing_spec()
-        return None if spec.mode == "truth" else SensingChain(spec, self.parameters(), self.control_period)
+        return None if spec.mode == "truth" else SensingChain(spec, self.parameters(),
+                                                              self.control_period)
 
     def parameters(self) -> DrillStringParameters:
+        """The true string of the scenario: its preset with its overrides."""
         return load_parameters(self.preset, **self.plant_overrides)
 
     def is_external(self, name: str) -> bool:
-        """The controller is a node the user starts (``external: true``), in any language, on any host."""
+        """The controller is a node the user starts (``external: true``), in any language, on any
+        host."""
         return bool(self.controllers[name].get("external"))
 
     def with_controller_under_test(self, node_name: str) -> "Scenario":
-        """This scenario with the external node ``node_name`` in place of its controller under test.
+        """This scenario with the external node ``node_name`` in place of its controller under
+        test.
 
         The controller activated last (after the constant-torque start) is replaced; its target
         speed is kept for the metrics. Raises ScenarioError for a name a node cannot have or
@@ -111,8 +122,10 @@ class Scenario:
             raise ScenarioError(f"{node_name!r} already names another controller of {self.name}")
         target = self.target_speed()
         controllers = {(node_name if k == old else k): v for k, v in self.controllers.items()}
-        controllers[node_name] = {"external": True, **({"target_speed": target} if math.isfinite(target) else {})}
-        timeline = [dataclasses.replace(e, activate=node_name) if e.activate == old else e for e in self.timeline]
+        controllers[node_name] = {"external": True,
+                                  **({"target_speed": target} if math.isfinite(target) else {})}
+        timeline = [dataclasses.replace(e, activate=node_name) if e.activate == old else e
+                    for e in self.timeline]
         return dataclasses.replace(self, controllers=controllers, timeline=timeline)
 
     def controller_parameters(self, name: str) -> dict[str, Any]:
@@ -121,24 +134,29 @@ class Scenario:
         params = dict(spec.get("params") or {})
         if "model_inputs" in spec:
             from drill_controller.model_inputs import with_model_inputs
-            params = with_model_inputs(spec["law"], params, self.parameters(), self.estimate_error(name))
+            params = with_model_inputs(spec["law"], params, self.parameters(),
+                                       self.estimate_error(name))
         return params
 
     def estimate_error(self, name: str) -> float:
+        """The relative error of the model inputs of controller ``name`` (0: exact)."""
         return float((self.controllers[name].get("model_inputs") or {}).get("estimate_error", 0.0))
 
     def make_controller(self, name: str) -> ControlLaw:
+        """The control law of controller ``name`` (ScenarioError for an external one)."""
         if self.is_external(name):
-            raise ScenarioError(f"controller {name} is external (a node you start): this scenario runs only "
-                                f"through the graph (`scenario {self.name}`)")
+            raise ScenarioError(f"controller {name} is external (a node you start): this scenario "
+                                f"runs only through the graph (`scenario {self.name}`)")
         return make_law(self.controllers[name]["law"], self.controller_parameters(name), name=name)
 
     @property
     def activations(self) -> list[TimelineEvent]:
+        """The timeline's activations, in time order."""
         return [e for e in self.timeline if e.activate]
 
     @property
     def wob_steps(self) -> list[tuple[float, float]]:
+        """The timeline's WOB steps: (time [s], weight on bit [N])."""
         return [(e.time, e.weight_on_bit) for e in self.timeline if e.weight_on_bit is not None]
 
     @property
@@ -149,9 +167,11 @@ class Scenario:
 
     @property
     def controller_under_test(self) -> str:
+        """The controller activated last: the one the run's metrics judge."""
         return self.activations[-1].activate
 
     def target_speed(self) -> float:
+        """The controller under test's target speed [rad/s] (NaN without one)."""
         name = self.controller_under_test
         if self.is_external(name):
             return float(self.controllers[name].get("target_speed", math.nan))
@@ -159,17 +179,20 @@ class Scenario:
         return float(getattr(law, "target_speed", math.nan))
 
     def to_dict(self) -> dict[str, Any]:
+        """The scenario as a mapping in the file's form (as stored in a bag's metadata)."""
         return {"name": self.name, "description": self.description,
                 "plant": {"preset": self.preset, "overrides": self.plant_overrides,
                           **({"step": self.step} if self.step is not None else {}),
                           **({"node": self.plant_node} if self.plant_node else {})},
                 "duration": self.duration, "control_period": self.control_period,
                 "controllers": self.controllers,
-                "timeline": [{k: v for k, v in vars(e).items() if v is not None} for e in self.timeline],
-                **({"sensing": self.sensing} if self.sensing else {}), **self.extra}
+                "timeline": [{k: v for k, v in vars(e).items() if v is not None}
+                             for e in self.timeline],
+                             **({"sensing": self.sensing} if self.sensing else {}), **self.extra}
 
 
 def available_scenarios() -> list[str]:
+    """Names of the shipped scenarios."""
     return available(SCENARIO_DIR)
 
 
@@ -186,28 +209,34 @@ MIN_CONTROL_PERIOD = 1e-4
 MAX_STEPS = 100_000_000
 
 
-def _check_timeline(source: Any, timeline: list[TimelineEvent], duration: float, control_period: float) -> None:
-    """Refuse what a run could not do as written: events at or after its end, two events of one kind
-    at one control instant (the plant and the offline loop would each pick one), an absurd rate."""
+def _check_timeline(source: Any, timeline: list[TimelineEvent], duration: float,
+                    control_period: float) -> None:
+    """Refuse what a run could not do as written: events at or after its end, two events of one
+    kind at one control instant (the plant and the offline loop would each pick one), an absurd
+    rate."""
     from drill_plant.closed_loop import period_index
     if control_period < MIN_CONTROL_PERIOD:
-        raise ScenarioError(f"{source}: control_period {control_period:g} s is below {MIN_CONTROL_PERIOD:g} s")
+        raise ScenarioError(
+            f"{source}: control_period {control_period:g} s is below {MIN_CONTROL_PERIOD:g} s")
     if duration / control_period > MAX_STEPS:
-        raise ScenarioError(f"{source}: duration / control_period = {duration / control_period:.3g} steps; "
-                            f"at most {MAX_STEPS:g}")
+        raise ScenarioError(f"{source}: duration / control_period = "
+                            f"{duration / control_period:.3g} steps; at most {MAX_STEPS:g}")
     seen: dict[tuple[str, int], float] = {}
     for ev in timeline:
-        what = f"activate {ev.activate}" if ev.activate else f"weight_on_bit {ev.weight_on_bit:g} N"
+        what = (f"activate {ev.activate}" if ev.activate
+                else f"weight_on_bit {ev.weight_on_bit:g} N")
         if ev.time >= duration:
-            raise ScenarioError(f"{source}: timeline event at t = {ev.time:g} s ({what}) is not before the end "
-                                f"of the run (duration {duration:g} s): it would never happen")
-        for kind in (("activate",) if ev.activate else ()) + (("weight_on_bit",) if ev.weight_on_bit is not None
+            raise ScenarioError(f"{source}: timeline event at t = {ev.time:g} s ({what}) is not "
+                                f"before the end of the run (duration {duration:g} s): it would "
+                                "never happen")
+        for kind in (("activate",) if ev.activate else ()) + (("weight_on_bit",)
+                                                              if ev.weight_on_bit is not None
                                                                else ()):
             k = period_index(ev.time, control_period)
             if (kind, k) in seen:
-                raise ScenarioError(f"{source}: two {kind} events at one control instant (t = {seen[kind, k]:g} s "
-                                    f"and {ev.time:g} s, period {control_period:g} s): which one holds is "
-                                    f"ambiguous")
+                raise ScenarioError(f"{source}: two {kind} events at one control instant (t = "
+                                    f"{seen[kind, k]:g} s and {ev.time:g} s, period "
+                                    f"{control_period:g} s): which one holds is ambiguous")
             seen[kind, k] = ev.time
 
 
@@ -224,6 +253,8 @@ def load_scenario(source: str | Path) -> Scenario:
 
 
 def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
+    """A validated :class:`Scenario` from a scenario file's mapping; ScenarioError says what is
+    wrong."""
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{source}: expected a mapping")
     known = {"name", "description", "plant", "duration", "control_period", "controllers",
@@ -235,26 +266,32 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     if not isinstance(plant, Mapping) or set(plant) - {"preset", "overrides", "step", "node"}:
         raise ScenarioError(f"{source}: plant takes preset, overrides, step, node")
     plant_node = plant.get("node") or {}
-    # names are checked against the node's declared parameters where the node is started (the runner)
+    # names are checked against the node's declared parameters where the node is started (the
+    # runner)
     if not isinstance(plant_node, Mapping) or not all(isinstance(k, str) for k in plant_node):
-        raise ScenarioError(f"{source}: plant.node maps plant node parameter names to values, got {plant_node!r}")
+        raise ScenarioError(
+            f"{source}: plant.node maps plant node parameter names to values, got {plant_node!r}")
     controllers = data.get("controllers") or {}
     if not isinstance(controllers, Mapping) or not controllers:
         raise ScenarioError(f"{source}: controllers must name at least one controller")
     timeline = []
     for i, ev in enumerate(data.get("timeline") or []):
         where = f"{source}: timeline[{i}]"
-        if not isinstance(ev, Mapping) or "time" not in ev or set(ev) - {"time", "activate", "weight_on_bit"}:
-            raise ScenarioError(f"{where}: expected {{time, activate | weight_on_bit}}, got {ev!r}")
+        if not isinstance(ev, Mapping) or "time" not in ev or set(ev) - {
+            "time", "activate", "weight_on_bit"}:
+            raise ScenarioError(
+                f"{where}: expected {{time, activate | weight_on_bit}}, got {ev!r}")
         t = _number(f"{where}.time", ev["time"], 0.0)
         if event_time_error("time", t):
             raise ScenarioError(f"{where}: {event_time_error('time', t)}")
         act = ev.get("activate")
         if act is not None and act not in controllers:
-            raise ScenarioError(f"{where}: activates unknown controller {act!r}; defined: {sorted(controllers)}")
+            raise ScenarioError(
+                f"{where}: activates unknown controller {act!r}; defined: {sorted(controllers)}")
         wob = ev.get("weight_on_bit")
         if wob is not None:
-            reason = weight_on_bit_error(wob, plant_node.get("max_weight_on_bit", MAX_WEIGHT_ON_BIT))
+            reason = weight_on_bit_error(wob,
+                                         plant_node.get("max_weight_on_bit", MAX_WEIGHT_ON_BIT))
             if reason:
                 raise ScenarioError(f"{where}: {reason}")
             wob = float(wob)
@@ -265,15 +302,16 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     if not any(e.activate for e in timeline):
         raise ScenarioError(f"{source}: the timeline activates no controller")
     if not isinstance(data.get("sensing") or {}, Mapping):
-        raise ScenarioError(f"{source}: sensing must be a mapping (mode, sensors, telemetry, observer), "
-                            f"got {data['sensing']!r}")
-    control_period = _number(f"{source}: control_period", data.get("control_period", 0.01), 0.0, strict=True)
+        raise ScenarioError(f"{source}: sensing must be a mapping (mode, sensors, telemetry, "
+                            f"observer), got {data['sensing']!r}")
+    control_period = _number(f"{source}: control_period", data.get("control_period", 0.01), 0.0,
+                             strict=True)
     step = None
     if "step" in plant:
         step = _number(f"{source}: plant.step", plant["step"], 0.0, strict=True)
         if step > control_period * (1 + 1e-9):
-            raise ScenarioError(f"{source}: plant.step ({step:g} s) must not exceed control_period "
-                                f"({control_period:g} s)")
+            raise ScenarioError(f"{source}: plant.step ({step:g} s) must not exceed "
+                                f"control_period ({control_period:g} s)")
     duration = _number(f"{source}: duration", data.get("duration", 200.0), 0.0, strict=True)
     _check_timeline(source, timeline, duration, control_period)
     sc = Scenario(
@@ -305,24 +343,28 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         for name, spec in sc.controllers.items():
             if isinstance(spec, Mapping) and spec.get("external") is not None:
                 if spec["external"] is not True or set(spec) - {"external", "target_speed"}:
-                    raise ScenarioError(f"{source}: controllers.{name}: an external controller takes "
-                                        f"external: true and optionally target_speed (for the metrics)")
+                    raise ScenarioError(f"{source}: controllers.{name}: an external controller "
+                                        "takes external: true and optionally target_speed (for "
+                                        "the metrics)")
                 if "target_speed" in spec:
                     _number(f"{source}: controllers.{name}.target_speed", spec["target_speed"])
                 reason = check_name(f"{source}: controllers.{name}", name)
                 if reason:
                     raise ScenarioError(reason)
                 continue
-            if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params", "model_inputs"}:
-                raise ScenarioError(f"{source}: controllers.{name} takes law, params and model_inputs "
-                                    f"(or external: true)")
+            if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {
+                "law", "params", "model_inputs"}:
+                raise ScenarioError(f"{source}: controllers.{name} takes law, params and "
+                                    "model_inputs (or external: true)")
             if spec.get("params") is not None and not isinstance(spec["params"], Mapping):
-                raise ScenarioError(f"{source}: controllers.{name}.params must map parameter -> value "
-                                    f"(e.g. {{torque: 3300.0}}), got {type(spec['params']).__name__} "
+                raise ScenarioError(f"{source}: controllers.{name}.params must map parameter -> "
+                                    "value (e.g. {torque: 3300.0}), got "
+                                    f"{type(spec['params']).__name__} "
                                     f"{str(spec['params'])[:40]!r}")
             mi = spec.get("model_inputs", {})
             if not isinstance(mi, Mapping) or set(mi) - {"estimate_error"}:
-                raise ScenarioError(f"{source}: controllers.{name}.model_inputs takes estimate_error")
+                raise ScenarioError(
+                    f"{source}: controllers.{name}.model_inputs takes estimate_error")
             sc.make_controller(name)
     except (ParameterError, ConfigError) as exc:
         raise ScenarioError(f"{source}: {exc}") from exc
@@ -331,6 +373,8 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
 
 @dataclass
 class ScenarioRun:
+    """One offline run of a :class:`Scenario`: the scenario and its :class:`RunResult`."""
+
     scenario: Scenario
     result: RunResult
 
@@ -340,6 +384,8 @@ class ScenarioRun:
         return self.result.active
 
     def metrics(self) -> dict[str, Any]:
+        """The run's metrics (:func:`drill_controller.metrics.run_metrics`) for its controller
+        under test."""
         sc = self.scenario
         return run_metrics(self.result, sc.target_speed(), sc.switch_on)
 
@@ -362,7 +408,8 @@ def run_offline(sc: Scenario) -> ScenarioRun:
     spec = loop_spec(sc)
     chain = sc.sensing_chain()
     if needs_sampling(spec) or chain is not None:
-        return ScenarioRun(sc, run_sampled_spec(spec, sc.duration, sc.control_period, sc.step, sensing=chain))
+        return ScenarioRun(sc, run_sampled_spec(spec, sc.duration, sc.control_period, sc.step,
+                                                sensing=chain))
     result = run_batch([spec], sc.duration, sc.control_period, sc.step).run(0)
     return ScenarioRun(sc, result)
 
@@ -378,7 +425,8 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[RunResult, dict[str, 
     from drill_plant.runtime import PlantRuntime, Realism, Watchdog
     period = sc.control_period
     rt = PlantRuntime(sc.parameters(), period, sc.step, realism or Realism(),
-                      Watchdog(command_timeout=3 * period), active_controller=sc.activations[0].activate)
+                      Watchdog(command_timeout=3 * period),
+                      active_controller=sc.activations[0].activate)
     for ev in sc.timeline:
         if ev.activate and ev is not sc.activations[0]:
             rt.request_switch(ev.activate, ev.time)
@@ -387,8 +435,8 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[RunResult, dict[str, 
     supervisor = Supervisor({name: sc.make_controller(name) for name in sc.controllers})
     n = int(round(sc.duration / period))
     nb = rt.model.n_bodies
-    cols = {k: np.full(n + 1, np.nan) for k in ("time", "commanded", "applied", "bit_torque", "wob", "s",
-                                                "eq", "sw")}
+    cols = {k: np.full(n + 1, np.nan)
+            for k in ("time", "commanded", "applied", "bit_torque", "wob", "s", "eq", "sw")}
     x_log = np.full((n + 1, rt.model.state_size), np.nan)
     phase = np.zeros(n + 1, dtype=int)
     flags = np.zeros(n + 1, dtype=int)
@@ -403,7 +451,8 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[RunResult, dict[str, 
         rt.submit_command(cmd.torque, active, t)
         cols["time"][k], cols["commanded"][k] = t, cmd.torque
         cols["bit_torque"][k], cols["wob"][k] = rt.bit_torque(), rt.weight_on_bit
-        cols["s"][k], cols["eq"][k], cols["sw"][k] = cmd.sliding_surface, cmd.equivalent, cmd.switching
+        cols["s"][k], cols["eq"][k], cols["sw"][k] = (cmd.sliding_surface, cmd.equivalent,
+                                                      cmd.switching)
         x_log[k], phase[k], active_log[k] = rt.state.x[0], rt.phase, active
         try:
             if k < n:
@@ -420,8 +469,11 @@ def run_device(sc: Scenario, realism: Any = None) -> tuple[RunResult, dict[str, 
     result = RunResult(
         time=cols["time"][r], angles=x_log[r, :nb], velocities=x_log[r, nb:2 * nb],
         commanded_torque=cols["commanded"][r], applied_torque=cols["applied"][r],
-        bit_torque=cols["bit_torque"][r], phase=phase[r], weight_on_bit=cols["wob"][r], active=active_log[r],
-        diagnostics={"sliding_surface": cols["s"][r], "equivalent": cols["eq"][r], "switching": cols["sw"][r]},
-        flags=flags[r], energy=x_log[r, 2 * nb:], status=status, message=message, control_period=period,
+        bit_torque=cols["bit_torque"][r], phase=phase[r], weight_on_bit=cols["wob"][r],
+        active=active_log[r],
+        diagnostics={"sliding_surface": cols["s"][r], "equivalent": cols["eq"][r],
+                     "switching": cols["sw"][r]},
+        flags=flags[r], energy=x_log[r, 2 * nb:], status=status, message=message,
+        control_period=period,
         params=rt.params, event_overflows=rt.counters["event_overflows"])
     return result, run_metrics(result, sc.target_speed(), sc.switch_on)

@@ -1,4 +1,5 @@
-"""Scenario runner: ``ros2 run drill_bringup scenario <name|file.yaml> [--mode lockstep|realtime]``.
+"""Scenario runner: ``ros2 run drill_bringup scenario <name|file.yaml> [--mode
+lockstep|realtime]``.
 
 There is no ``ros2 launch`` here, so this starts the recorder, one controller
 node per scenario controller and the plant as processes, sends the timeline
@@ -35,11 +36,12 @@ from drill_tools.bag import read_integrity
 from drill_tools.recorder_node import RUN_TOPICS, SENSING_TOPICS
 from drill_tools.provenance import git_revision, machine
 from .scenario import Scenario, ScenarioError, load_scenario
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
 
 def _ros_value(v, keep_int: bool = False) -> str:
-    """A ``-p name:=value`` value; numbers become doubles unless ``keep_int`` (the node declares the type)."""
+    """A ``-p name:=value`` value; numbers become doubles unless ``keep_int`` (the node declares
+    the type)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int) and keep_int:
@@ -50,7 +52,8 @@ def _ros_value(v, keep_int: bool = False) -> str:
 
 
 def controller_args(name: str, spec: dict, model_from: str | Path | None = None) -> list[str]:
-    """The controller's ``--ros-args``; ``model_from`` (the plant's preset file) for ``model_inputs``."""
+    """The controller's ``--ros-args``; ``model_from`` (the plant's preset file) for
+    ``model_inputs``."""
     args = ["--ros-args", "-r", f"__node:={name}", "-p", f"controller_name:={name}"]
     if "model_inputs" in spec:
         if model_from is None:
@@ -67,35 +70,44 @@ def controller_args(name: str, spec: dict, model_from: str | Path | None = None)
 def controller_command(name: str, spec: dict, model_from: str | Path | None = None,
                        source: str = "state") -> tuple[str, list[str]]:
     """(drill_controller executable, its arguments) for a controller of a scenario: a built-in law
-    has an executable of its own, a plugin law runs as ``law NAME``; ``source`` is its ``input``."""
-    args = controller_args(name, spec, model_from) + ([] if source == "state" else ["-p", f"input:={source}"])
+    has an executable of its own, a plugin law runs as ``law NAME``; ``source`` is its
+    ``input``."""
+    args = controller_args(name, spec, model_from) + ([] if source == "state"
+                                                      else ["-p", f"input:={source}"])
     return (spec["law"], args) if spec["law"] in BUILTIN_LAWS else ("law", [spec["law"], *args])
 
 
-def plant_args(sc: Scenario, mode: str, extra: dict | None = None, preset_file: Path | None = None) -> list[str]:
-    """The plant's ``--ros-args``; with ``preset_file`` the scenario's full parameter set (every override)."""
+def plant_args(sc: Scenario, mode: str, extra: dict | None = None,
+               preset_file: Path | None = None) -> list[str]:
+    """The plant's ``--ros-args``; with ``preset_file`` the scenario's full parameter set (every
+    override)."""
     first = sc.activations[0]
     params = {"preset": str(preset_file) if preset_file else sc.preset, "step": sc.step or 0.0,
               "publish_rate": 1.0 / sc.control_period, "clock_mode": mode, "duration": sc.duration,
-              "initial_controller": first.activate, "wait_for_start": True, **sc.plant_node, **(extra or {})}
+              "initial_controller": first.activate, "wait_for_start": True, **sc.plant_node,
+              **(extra or {})}
     if preset_file is None:
         for key, value in sc.plant_overrides.items():
             name = {"weight_on_bit": "initial_weight_on_bit"}.get(key, key)
             if name not in PLANT_PARAMETERS:
-                raise ScenarioError(f"plant override {key!r} needs a preset file (run_scenario writes one)")
+                raise ScenarioError(
+                    f"plant override {key!r} needs a preset file (run_scenario writes one)")
             params[name] = value
     unknown = [k for k in params if k not in PLANT_PARAMETERS]
     if unknown:
-        raise ScenarioError(f"unknown plant parameter {unknown[0]!r}; known: {sorted(PLANT_PARAMETERS)}")
+        raise ScenarioError(
+            f"unknown plant parameter {unknown[0]!r}; known: {sorted(PLANT_PARAMETERS)}")
     return ["--ros-args", *_typed_args(params, PLANT_PARAMETERS)]
 
 
 def _typed_args(values: dict, declared: dict) -> list[str]:
-    """``-p name:=value`` for each of ``values``, typed as ``declared`` (name -> Param) declares it."""
+    """``-p name:=value`` for each of ``values``, typed as ``declared`` (name -> Param) declares
+    it."""
     args = []
     for k, v in values.items():
         d = declared[k].default
-        args += ["-p", f"{k}:={_ros_value(v, keep_int=isinstance(d, int) and not isinstance(d, bool))}"]
+        args += ["-p",
+                 f"{k}:={_ros_value(v, keep_int=isinstance(d, int) and not isinstance(d, bool))}"]
     return args
 
 
@@ -116,9 +128,11 @@ def sensing_nodes(sc: Scenario, preset_file: Path) -> list[tuple[str, str, list[
     nodes = []
     if link:
         nodes.append(("drill_plant", "telemetry", ["--ros-args", "-p", "wait_for_reader:=true",
-                                                   *_typed_args(tel, OBSERVER_PARAMETERS)], "telemetry"))
+                                                   *_typed_args(tel, OBSERVER_PARAMETERS)],
+                                                   "telemetry"))
     nodes.append(("drill_controller", "observer",
-                  ["--ros-args", "-p", f"model_from:={preset_file}", "-p", f"control_period:={sc.control_period!r}",
+                  ["--ros-args", "-p", f"model_from:={preset_file}", "-p",
+                   f"control_period:={sc.control_period!r}",
                    *_typed_args({**sensors, **tel, **observer}, OBSERVER_PARAMETERS)], "observer"))
     return nodes
 
@@ -137,12 +151,13 @@ class TimelineClient(Node):
         self.start = self.create_client(Trigger, "/drill/start")
         self.run_status: RunStatus | None = None
         self.recorder_status: RecorderStatus | None = None
-        self.create_subscription(RunStatus, "/drill/run_status", lambda m: setattr(self, "run_status", m),
-                                 LATCHED_QOS)
+        self.create_subscription(RunStatus, "/drill/run_status",
+                                 lambda m: setattr(self, "run_status", m), LATCHED_QOS)
         self.create_subscription(RecorderStatus, "/drill/recorder_status",
                                  lambda m: setattr(self, "recorder_status", m), LATCHED_QOS)
 
     def call(self, client, request, timeout: float = 10.0, attempts: int = 3):
+        """Call a service and wait for its answer, asking again if a response is lost."""
         if not client.wait_for_service(timeout_sec=timeout):
             raise RunFailed(f"service {client.srv_name} not available after {timeout:g} s")
         # a response can be lost while the server has not yet matched our response reader (slow
@@ -153,9 +168,11 @@ class TimelineClient(Node):
             if future.result() is not None:
                 break
             client.remove_pending_request(future)
-            self.get_logger().warning(f"service {client.srv_name}: no answer (attempt {attempt + 1} of {attempts})")
+            self.get_logger().warning(
+                f"service {client.srv_name}: no answer (attempt {attempt + 1} of {attempts})")
         if future.result() is None:
-            raise RunFailed(f"service {client.srv_name} did not answer ({attempts} attempts in {timeout:g} s)")
+            raise RunFailed(
+                f"service {client.srv_name} did not answer ({attempts} attempts in {timeout:g} s)")
         return future.result()
 
     def wait_until(self, predicate, timeout: float, what: str, procs=()) -> None:
@@ -170,26 +187,31 @@ class TimelineClient(Node):
             rclpy.spin_once(self, timeout_sec=0.05)
 
     def wait_for_nodes(self, names: list[str], timeout: float, procs=()) -> None:
+        """Spin until every node of ``names`` is in the graph (RunFailed otherwise)."""
         self.wait_until(lambda: all(n in self.get_node_names() for n in names), timeout,
                         f"nodes {names} in the graph", procs)
 
     def send_timeline(self, sc: Scenario, timeout: float = 20.0) -> None:
+        """Send the timeline's switches (strict, at their times) and WOB steps to the plant."""
         for ev in sc.timeline:
             if ev.activate and ev is not sc.activations[0]:
                 req = SwitchController.Request(activate_controller=ev.activate,
                                                strictness=SwitchController.Request.STRICT,
                                                activate_at=ev.time)
-                # the plant discovers a controller on its own schedule: a strict switch is refused until then
+                # the plant discovers a controller on its own schedule: a strict switch is refused
+                # until then
                 deadline = time.monotonic() + timeout
                 while not (res := self.call(self.switch, req)).ok:
                     if "not running" not in res.message or time.monotonic() > deadline:
-                        raise RunFailed(f"switch to {ev.activate} at {ev.time} s refused: {res.message}")
+                        raise RunFailed(
+                            f"switch to {ev.activate} at {ev.time} s refused: {res.message}")
                     rclpy.spin_once(self, timeout_sec=0.1)
             if ev.weight_on_bit is not None:
                 res = self.call(self.wob, SetWeightOnBit.Request(weight_on_bit=ev.weight_on_bit,
                                                                  at_time=ev.time))
                 if not res.ok:
-                    raise RunFailed(f"WOB {ev.weight_on_bit} at {ev.time} s refused: {res.message}")
+                    raise RunFailed(
+                        f"WOB {ev.weight_on_bit} at {ev.time} s refused: {res.message}")
 
 
 def log_tails(log_dir: Path, lines: int = 12) -> str:
@@ -208,7 +230,8 @@ def log_tails(log_dir: Path, lines: int = 12) -> str:
 def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                  log_dir: Path | None = None, plant_extra: dict | None = None,
                  timeout: float | None = None, record: bool = True,
-                 companions: Sequence[tuple[str, Sequence[str]]] = (), external_wait: float = 60.0) -> Path | None:
+                 companions: Sequence[tuple[str, Sequence[str]]] = (),
+                 external_wait: float = 60.0) -> Path | None:
     """Run a scenario through the ROS graph; return the bag folder (None if not recorded).
 
     ``companions`` are extra ``python -m module args`` processes (tag from the module name)
@@ -237,7 +260,8 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
     preset_file.write_text(yaml.safe_dump(params.to_dict(), sort_keys=False))
     meta = {"scenario": json.dumps(sc.to_dict()), "mode": mode, "git_revision": git_revision(),
             "machine": json.dumps(machine()), "plant_parameters": json.dumps(params.to_dict()),
-            "plant_extra": json.dumps(plant_extra or {}), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+            "plant_extra": json.dumps(plant_extra or {}),
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
     extra = {**(plant_extra or {}), **({"recorder": "drill_recorder"} if record else {})}
     rclpy.init()
     client = TimelineClient()
@@ -247,10 +271,12 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
         if record:
             meta_file = log_dir / "run_metadata.json"
             meta_file.write_text(json.dumps(meta))
-            topics = list(RUN_TOPICS) + (list(SENSING_TOPICS) if sc.sensing_spec().mode != "truth" else [])
+            topics = list(RUN_TOPICS) + (list(SENSING_TOPICS) if sc.sensing_spec().mode != "truth"
+                                         else [])
             recorder = start("drill_tools", "record",
-                             ["--ros-args", "-p", f"bag:={bag}", "-p", f"metadata_file:={meta_file}",
-                              "-p", f"every_state_answered:={'true' if mode == 'lockstep' else 'false'}",
+                             ["--ros-args", "-p", f"bag:={bag}", "-p",
+                              f"metadata_file:={meta_file}", "-p",
+                              f"every_state_answered:={'true' if mode == 'lockstep' else 'false'}",
                               "-p", f"topics:=[{','.join(repr(t) for t in topics)}]"],
                              "recorder")
             expected.append("drill_recorder")
@@ -263,7 +289,8 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
             extra["wait_for_readers"] = ",".join(f"drill_{tag}" for *_, tag in chain)
             extra["publish_surface"] = True
         for name, spec in sc.controllers.items():
-            if sc.is_external(name):  # the user's node: waited for by name below, never started here
+            # the user's node: waited for by name below, never started here
+            if sc.is_external(name):
                 continue
             start("drill_controller", *controller_command(name, spec, preset_file,
                                                           "estimate" if chain else "state"), name)
@@ -278,41 +305,49 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                 client.wait_for_nodes(external, timeout=external_wait, procs=procs)
             except RunFailed:
                 missing = [n for n in external if n not in client.get_node_names()]
-                raise RunFailed(f"external controller(s) {missing} did not appear in {external_wait:g} s: start "
-                                f"yours with -r __node:=NAME in ROS_DOMAIN_ID "
-                                f"{os.environ.get('ROS_DOMAIN_ID', '0')}") from None
+                raise RunFailed(f"external controller(s) {missing} did not appear in "
+                                f"{external_wait:g} s: start yours with -r __node:=NAME in "
+                                f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}") from None
         plant = start("drill_plant", "plant", plant_args(sc, mode, extra, preset_file), "plant")
         client.wait_for_nodes(expected + external + ["drill_plant"], timeout=30.0, procs=procs)
         client.send_timeline(sc)
         # the plant starts once its controller and the recorder are matched (it waits, not us)
         client.call(client.start, Trigger.Request())
         # lockstep: at least 100 steps per wall second, on any machine
-        limit = timeout or (60.0 + (sc.duration / sc.control_period / 100.0 if mode == "lockstep" else sc.duration * 3))
+        limit = timeout or (60.0 + (sc.duration / sc.control_period / 100.0 if mode == "lockstep"
+                                    else sc.duration * 3))
         final = (RunStatus.STATE_COMPLETED, RunStatus.STATE_FAILED, RunStatus.STATE_STOPPED)
         others = [p for p in procs if p is not plant]
-        client.wait_until(lambda: (client.run_status is not None and client.run_status.state in final)
-                          or plant.poll() is not None, limit, f"the end of the run (logs: {log_dir})", others)
+        client.wait_until(lambda: (client.run_status is not None
+                                   and client.run_status.state in final)
+                          or plant.poll() is not None, limit,
+                          f"the end of the run (logs: {log_dir})", others)
         try:
             plant.wait(30)
         except subprocess.TimeoutExpired:
             raise RunFailed(f"plant did not exit after its run (logs: {log_dir})")
         status = client.run_status
         if status is None or status.state not in final:
-            raise RunFailed(f"plant exited with {plant.returncode} without a final run status (logs: {log_dir})")
+            raise RunFailed(f"plant exited with {plant.returncode} without a final run status "
+                            f"(logs: {log_dir})")
         if status.state != RunStatus.STATE_COMPLETED or plant.returncode != 0:
-            raise RunFailed(f"run {'failed' if status.state == RunStatus.STATE_FAILED else 'stopped'} at state "
-                            f"{status.last_sequence} of {status.expected_states}: {status.reason} "
-                            f"(plant exit code {plant.returncode}; bag {bag}; logs {log_dir})")
+            raise RunFailed("run "
+                            f"{'failed' if status.state == RunStatus.STATE_FAILED else 'stopped'} "
+                            f"at state {status.last_sequence} of {status.expected_states}: "
+                            f"{status.reason} (plant exit code {plant.returncode}; bag {bag}; "
+                            f"logs {log_dir})")
         if record:
             # the recorder has the run once it reports the final status and the last state
-            client.wait_until(lambda: client.recorder_status is not None and client.recorder_status.run_finished
-                              and client.recorder_status.last_state_sequence >= status.last_sequence, 30.0,
+            client.wait_until(lambda: client.recorder_status is not None
+                              and client.recorder_status.run_finished
+                              and client.recorder_status.last_state_sequence
+                              >= status.last_sequence, 30.0,
                               "the recorder to confirm the end of the run", [recorder])
             code = processes.stop(recorder)
             if code != 0:
                 verdict = read_integrity(bag) if (bag / "metadata.yaml").exists() else {}
-                raise RunFailed(f"record incomplete (recorder exit code {code}): "
-                                f"{'; '.join(verdict.get('problems', [])) or 'see the recorder log'} "
+                problems = '; '.join(verdict.get('problems', [])) or 'see the recorder log'
+                raise RunFailed(f"record incomplete (recorder exit code {code}): {problems} "
                                 f"(bag {bag}; logs {log_dir})")
     except RunFailed as exc:
         # stopped first, so the logs are complete; quoted, since a CI keeps only what it prints
@@ -329,15 +364,17 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
 
 @interruptible("scenario", "its nodes are stopped and the bag so far is closed")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_bringup scenario NAME|FILE``: run a scenario through the graph, recorded.
+    """
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("scenario", help="scenario name (see --list) or YAML file")
     ap.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     ap.add_argument("--bag", default=None, help="bag folder (default bags/<name>_<time>)")
     ap.add_argument("--report", action="store_true", help="write the report of the bag afterwards")
     ap.add_argument("--list", action="store_true", help="list the shipped scenarios")
     ap.add_argument("--controller-under-test", metavar="NODE_NAME", default=None,
-                    help="run your own node NODE_NAME (started by you, any language, any host of the domain) "
-                         "in place of the scenario's controller under test")
+                    help="run your own node NODE_NAME (started by you, any language, any host of "
+                         "the domain) in place of the scenario's controller under test")
     ap.add_argument("--external-wait", type=float, default=60.0,
                     help="how long to wait for external controller nodes to appear [s]")
     args = ap.parse_args(argv)
@@ -353,7 +390,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"scenario: {exc}", file=sys.stderr)
         return 2
     try:
-        bag = run_scenario(sc, args.mode, Path(args.bag) if args.bag else None, external_wait=args.external_wait)
+        bag = run_scenario(sc, args.mode, Path(args.bag) if args.bag else None,
+                           external_wait=args.external_wait)
     except (RunFailed, ScenarioError) as exc:
         print(f"scenario: {exc}", file=sys.stderr)
         return 1

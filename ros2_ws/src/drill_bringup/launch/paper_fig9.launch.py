@@ -17,6 +17,7 @@ from launch_ros.actions import Node
 
 
 def generate_launch_description():
+    """The Fig. 9 run: plant, controllers, recorder; it ends when the plant's run ends."""
     plant = Node(package="drill_plant", executable="plant", parameters=[{
         "clock_mode": "lockstep", "duration": 200.0, "initial_controller": "constant",
         "wait_for_start": True, "recorder": "drill_recorder"}])

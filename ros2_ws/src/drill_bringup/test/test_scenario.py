@@ -6,7 +6,8 @@ from drill_bringup.scenario import (ScenarioError, available_scenarios, load_sce
 from drill_plant.runtime import Realism
 
 SHORT = {"name": "s", "duration": 10.0, "control_period": 0.01,
-         "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}}, "smc3": {"law": "smc3"}},
+         "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}},
+                         "smc3": {"law": "smc3"}},
          "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 4.0, "activate": "smc3"},
                       {"time": 6.0, "weight_on_bit": 35000.0}]}
 
@@ -46,7 +47,8 @@ def test_unknown_scenario():
 
 
 def test_a_diverging_device_run_ends_cleanly_with_its_reason():
-    # issue 10: run_device returned uninitialised memory after a divergence (applied torque 4.6e-310)
+    # issue 10: run_device returned uninitialised memory after a divergence (applied torque
+    # 4.6e-310)
     data = dict(SHORT, controllers={"boom": {"law": "constant", "params": {"torque": 1e305}}},
                 timeline=[{"time": 0.0, "activate": "boom"}])
     run, m = run_device(scenario_from_dict(data))
@@ -67,13 +69,14 @@ def test_offline_and_device_metrics_use_the_applied_torque():
     assert dev.applied_torque.max() == 3500.0 and (dev.commanded_torque == 5000.0).all()
 
 
-NODE_SCENARIO = {"name": "n", "duration": 1.0, "controllers": {"c": {"law": "constant", "params": {"torque": 1.0}}},
-                 "timeline": [{"time": 0.0, "activate": "c"}]}
+NODE_SCENARIO = {"name": "n", "duration": 1.0, "controllers": {"c": {
+    "law": "constant", "params": {"torque": 1.0}}}, "timeline": [{"time": 0.0, "activate": "c"}]}
 
 
 def test_plant_node_parameters_reach_the_plant_and_round_trip():
     from drill_bringup.scenario_runner import plant_args
-    sc = scenario_from_dict({**NODE_SCENARIO, "plant": {"preset": "liu", "node": {"lockstep_timeout": 10.0}}})
+    sc = scenario_from_dict({**NODE_SCENARIO,
+                             "plant": {"preset": "liu", "node": {"lockstep_timeout": 10.0}}})
     assert sc.plant_node == {"lockstep_timeout": 10.0}
     assert scenario_from_dict(sc.to_dict()).plant_node == {"lockstep_timeout": 10.0}
     args = plant_args(sc, "lockstep")
@@ -95,16 +98,20 @@ def test_an_unknown_plant_node_parameter_is_refused_by_name():
 
 @pytest.mark.parametrize("change, match", [
     ({"timeline": SHORT["timeline"] + [{"time": 50.0, "activate": "smc3"}]},
-     r"timeline event at t = 50 s \(activate smc3\) is not before the end of the run \(duration 10 s\)"),
-    ({"timeline": SHORT["timeline"] + [{"time": 10.0, "weight_on_bit": 40000.0}]}, r"is not before the end"),
+     r"timeline event at t = 50 s \(activate smc3\) is not before the end of the run \(duration "
+     r"10 s\)"),
+    ({"timeline": SHORT["timeline"] + [{"time": 10.0, "weight_on_bit": 40000.0}]},
+     r"is not before the end"),
     ({"timeline": SHORT["timeline"] + [{"time": 4.0, "activate": "constant"}]},
      r"two activate events at one control instant \(t = 4 s and 4 s"),
     ({"timeline": SHORT["timeline"] + [{"time": 5.996, "weight_on_bit": 36000.0}]},
      r"two weight_on_bit events at one control instant"),
     ({"control_period": 1e-9}, r"control_period 1e-09 s is below 0.0001 s"),
     ({"duration": 1e9, "control_period": 0.001}, r"steps; at most 1e\+08"),
-    ({"timeline": SHORT["timeline"] + [{"time": 1e300, "weight_on_bit": 1.0}]}, r"later than 1e\+09 s"),
-    ({"timeline": SHORT["timeline"] + [{"time": 5.0, "weight_on_bit": 1e300}]}, r"above the limit 500000 N"),
+    ({"timeline": SHORT["timeline"] + [{"time": 1e300, "weight_on_bit": 1.0}]},
+     r"later than 1e\+09 s"),
+    ({"timeline": SHORT["timeline"] + [{"time": 5.0, "weight_on_bit": 1e300}]},
+     r"above the limit 500000 N"),
 ])
 def test_a_timeline_that_could_not_run_as_written_is_refused(change, match):
     with pytest.raises(ScenarioError, match=match):
@@ -113,14 +120,17 @@ def test_a_timeline_that_could_not_run_as_written_is_refused(change, match):
 
 @pytest.mark.parametrize("params", [[3300.0], "torque: 3300", 3300.0])
 def test_controller_params_that_are_not_a_mapping_are_refused(params):
-    sc = {**SHORT, "controllers": {**SHORT["controllers"], "constant": {"law": "constant", "params": params}}}
-    with pytest.raises(ScenarioError, match=r"controllers.constant.params must map parameter -> value"):
+    sc = {**SHORT, "controllers": {**SHORT["controllers"],
+                                   "constant": {"law": "constant", "params": params}}}
+    with pytest.raises(ScenarioError,
+                       match=r"controllers.constant.params must map parameter -> value"):
         scenario_from_dict(sc)
 
 
 def test_a_controller_under_test_of_the_users_own_replaces_the_scenarios():
     sc = load_scenario("fig9_smc3").with_controller_under_test("mypi")
-    assert sc.controllers["mypi"] == {"external": True, "target_speed": 3.0} and "smc3" not in sc.controllers
+    assert sc.controllers["mypi"] == {"external": True,
+                                      "target_speed": 3.0} and "smc3" not in sc.controllers
     assert [(e.time, e.activate) for e in sc.activations] == [(0.0, "constant"), (33.0, "mypi")]
     assert sc.is_external("mypi") and sc.target_speed() == 3.0
     assert scenario_from_dict(sc.to_dict()).to_dict() == sc.to_dict()

@@ -40,11 +40,13 @@ class Measurement:
         # laws read these scalars many times per update: convert once, as Python floats
         # (numpy calls on arrays this small cost microseconds each)
         ang = self.angles.tolist() if isinstance(self.angles, np.ndarray) else list(self.angles)
-        vel = self.velocities.tolist() if isinstance(self.velocities, np.ndarray) else list(self.velocities)
+        vel = self.velocities.tolist() if isinstance(self.velocities,
+                                                     np.ndarray) else list(self.velocities)
         shape_ok = len(vel) >= 3 and len(ang) == len(vel)
         finite = shape_ok and math.isfinite(self.time) and all(map(math.isfinite, ang)) \
             and all(map(math.isfinite, vel))
-        scalars = (float(vel[0]), float(ang[0] - ang[1]), float(vel[1]), float(vel[-1])) if shape_ok \
+        scalars = (float(vel[0]), float(ang[0] - ang[1]), float(vel[1]),
+                   float(vel[-1])) if shape_ok \
             else (math.nan,) * 4
         object.__setattr__(self, "_scalars", scalars)
         object.__setattr__(self, "_finite", finite)
@@ -99,11 +101,14 @@ class Command:
     input_rejected: bool = False
 
     def diagnostics(self) -> dict[str, float]:
+        """The sliding-mode terms of the last command: s, the equivalent and the switching torque
+        [N m]."""
         return {"sliding_surface": self.sliding_surface, "equivalent": self.equivalent,
                 "switching": self.switching}
 
 
-#: what a measurement holds: x1, x2 = phi_t - phi_1, x3, the bit speed, the table angle, the drive torque
+#: what a measurement holds: x1, x2 = phi_t - phi_1, x3, the bit speed, the table angle, the drive
+#: torque
 MEASURED = ("table_speed", "table_twist", "pipe_speed", "bit_speed", "table_angle", "drive_torque")
 
 
@@ -115,7 +120,8 @@ def check_gain(name: str, v: float, allow_zero: bool = False) -> None:
     """Raise ConfigError unless ``v`` is a finite number > 0 (>= 0 with ``allow_zero``)."""
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
             or (v == 0 and not allow_zero):
-        raise ConfigError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}")
+        raise ConfigError(
+            f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}")
 
 
 @dataclass
@@ -147,6 +153,7 @@ class TorqueLimits:
             raise ConfigError(f"max_rate must be > 0, got {self.max_rate!r}")
 
     def apply(self, u: float, last: float | None, dt: float) -> float:
+        """``u`` [N m] limited in rate against ``last`` over ``dt`` [s], then to [min, max]."""
         if last is not None and math.isfinite(self.max_rate) and dt > 0:
             step = self.max_rate * dt
             u = min(max(u, last - step), last + step)
@@ -178,7 +185,8 @@ class ControlLaw:
     READS: ClassVar[tuple[str, ...]] = ("table_speed", "table_twist", "pipe_speed", "bit_speed")
 
     def reads(self) -> tuple[str, ...]:
-        """What this law, as configured, reads of its measurement (docs/controllers.md, "Inputs")."""
+        """What this law, as configured, reads of its measurement (docs/controllers.md,
+        "Inputs")."""
         return self.READS
 
     def __post_init__(self) -> None:
@@ -215,12 +223,12 @@ class ControlLaw:
         """Activate at ``measurement.time``: integrals restart from zero there."""
         if self.KERNEL is not None:
             kind, p = self.kernel()
-            require_core().law_reset(kind, p, self._state, float(measurement.time), *self._meas(measurement),
-                                     float(measurement.applied_torque))
+            require_core().law_reset(kind, p, self._state, float(measurement.time),
+                                     *self._meas(measurement), float(measurement.applied_torque))
             return
         self._last_time = float(measurement.time)
-        self._last_torque = measurement.applied_torque if math.isfinite(
-            measurement.applied_torque) else 0.0
+        self._last_torque = (measurement.applied_torque
+                             if math.isfinite(measurement.applied_torque) else 0.0)
         self._reset(measurement)
 
     def update(self, measurement: Measurement) -> Command:
@@ -230,7 +238,8 @@ class ControlLaw:
                 self.reset(measurement)
             kind, p = self.kernel()
             u, s, eq, sw, rejected = require_core().law_update(
-                kind, p, self._state, float(measurement.time), *self._meas(measurement), measurement.is_finite())
+                kind, p, self._state, float(measurement.time), *self._meas(measurement),
+                measurement.is_finite())
             return Command(u, s, eq, sw, rejected)
         if self._last_time is None:
             self.reset(measurement)

@@ -19,7 +19,8 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
 from drill_msgs.msg import DrillState, RunStatus, SurfaceMeasurement, TorqueCommand
-from drill_plant.node_main import ConfigurationError, LogThrottle, Param, check_name, declare_parameters, run_node
+from drill_plant.node_main import (ConfigurationError, LogThrottle, Param, check_name,
+                                   declare_parameters, run_node)
 from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
 from drill_plant.timebase import from_stamp
 from drill_plant.uniqueness import UniqueNameGuard
@@ -28,9 +29,11 @@ from .base import Command, ConfigError, Measurement
 from .registry import LAWS, law_parameters, load_gains, make_law
 from .supervisor import Supervisor
 
-#: wall time a controller listens to the graph before it answers: a second node of its name is refused
+#: wall time a controller listens to the graph before it answers: a second node of its name is
+#: refused
 DISCOVERY_TIME = 0.5
-#: ``input`` -> (topic, message type): the true state, the observer's estimate, the top drive's sensors
+#: ``input`` -> (topic, message type): the true state, the observer's estimate, the top drive's
+#: sensors
 INPUTS = {"state": ("/drill/state", DrillState), "estimate": ("/drill/state_estimate", DrillState),
           "surface": ("/drill/surface", SurfaceMeasurement)}
 #: what the surface sensors give (drill_controller.base.MEASURED)
@@ -43,18 +46,21 @@ def input_refusal(law_name: str, reads: tuple[str, ...], source: str) -> str | N
         return f"parameter input must be one of {sorted(INPUTS)}, got {source!r}"
     missing = [r for r in reads if r not in SURFACE_READS]
     if source == "surface" and missing:
-        return (f"parameter input: law {law_name} reads {', '.join(missing)}, which input surface (the top "
-                f"drive's sensors) cannot provide: use input estimate (ros2 run drill_controller observer) or state")
+        return (f"parameter input: law {law_name} reads {', '.join(missing)}, which input surface "
+                "(the top drive's sensors) cannot provide: use input estimate (ros2 run "
+                "drill_controller observer) or state")
     return None
 
 
 def surface_as_state(msg: SurfaceMeasurement) -> DrillState:
-    """A surface reading in the state's form for a law that reads only the table and the drive torque:
-    every body holds the table's values (a law reading any other is refused, :func:`input_refusal`)."""
+    """A surface reading in the state's form for a law that reads only the table and the drive
+    torque: every body holds the table's values (a law reading any other is refused,
+    :func:`input_refusal`)."""
     return DrillState(header=msg.header, sequence=msg.sequence, angles=[msg.table_angle] * 3,
-                      velocities=[msg.table_speed] * 3, table_speed=msg.table_speed, bit_speed=msg.table_speed,
-                      applied_torque=msg.drive_torque, commanded_torque=msg.commanded_torque,
-                      weight_on_bit=msg.weight_on_bit, active_controller=msg.active_controller, faults=msg.faults)
+                      velocities=[msg.table_speed] * 3, table_speed=msg.table_speed,
+                      bit_speed=msg.table_speed, applied_torque=msg.drive_torque,
+                      commanded_torque=msg.commanded_torque, weight_on_bit=msg.weight_on_bit,
+                      active_controller=msg.active_controller, faults=msg.faults)
 
 
 def _flatten(params: dict) -> dict:
@@ -99,30 +105,37 @@ class ControllerNode(Node):
     def __init__(self, law: str, node_name: str | None = None) -> None:
         super().__init__(node_name or law)
         fixed = declare_parameters(self, {
-            "controller_name": Param(self.get_name(), "name the plant activates this controller by "
-                                                      "(must be the node name)"),
-            "control_period": Param(0.0, "compute a new torque at most this often [s] (0: at every state); "
-                                         "held in between"),
-            "gains_file": Param("", "YAML file: law name -> parameters (overridden by individual parameters)"),
-            "discovery_time": Param(DISCOVERY_TIME, "wall time to listen to the graph before answering [s]"),
-            "model_from": Param("", "derive the law's model inputs (SMC estimates and bounds, impedance, "
-                                    "top-drive inertia, SoftTorque frequency) from this plant preset or string "
-                                    "('' : the law's defaults; see drill_controller.model_inputs)"),
-            "estimate_error": Param(0.0, "with model_from: relative error of every model input (-0.1: 10 % low)"),
-            "input": Param("state", "what the law is given: state (/drill/state, the truth, as the paper assumes), "
-                                    "estimate (/drill/state_estimate, the observer's) or surface (/drill/surface, "
-                                    "the top drive's sensors; laws that read downhole values are refused)"),
+            "controller_name": Param(self.get_name(), "name the plant activates this controller "
+                                                      "by (must be the node name)"),
+            "control_period": Param(0.0, "compute a new torque at most this often [s] (0: at "
+                                         "every state); held in between"),
+            "gains_file": Param(
+                "", "YAML file: law name -> parameters (overridden by individual parameters)"),
+            "discovery_time": Param(DISCOVERY_TIME,
+                                    "wall time to listen to the graph before answering [s]"),
+            "model_from": Param("", "derive the law's model inputs (SMC estimates and bounds, "
+                                    "impedance, top-drive inertia, SoftTorque frequency) from "
+                                    "this plant preset or string ('' : the law's defaults; see "
+                                    "drill_controller.model_inputs)"),
+            "estimate_error": Param(
+                0.0, "with model_from: relative error of every model input (-0.1: 10 % low)"),
+            "input": Param("state", "what the law is given: state (/drill/state, the truth, as "
+                                    "the paper assumes), estimate (/drill/state_estimate, the "
+                                    "observer's) or surface (/drill/surface, the top drive's "
+                                    "sensors; laws that read downhole values are refused)"),
         })
         self.name_ = fixed["controller_name"]
         reason = check_name("parameter controller_name", self.name_)
         if reason:
             raise ConfigurationError(reason)
         if self.name_ != self.get_name():
-            raise ConfigurationError(f"parameter controller_name ({self.name_!r}) must be the node name "
-                                     f"({self.get_name()!r}): run with -r __node:={self.name_}")
+            raise ConfigurationError(f"parameter controller_name ({self.name_!r}) must be the "
+                                     f"node name ({self.get_name()!r}): run with -r "
+                                     f"__node:={self.name_}")
         defaults = _flatten(law_parameters(law))
         if fixed["model_from"]:
-            defaults.update(_flatten(_model_inputs(law, fixed["model_from"], fixed["estimate_error"])))
+            defaults.update(_flatten(_model_inputs(law, fixed["model_from"],
+                                                   fixed["estimate_error"])))
         if fixed["gains_file"]:
             try:
                 defaults.update(_flatten(load_gains(fixed["gains_file"]).get(law, {})))
@@ -163,13 +176,14 @@ class ControllerNode(Node):
 
     def on_duplicate(self, why: str) -> None:
         """This node is the later of two of one name: it steps aside (exit 2)."""
-        self.get_logger().error(f"{why}: refusing to run (a second controller of one name would answer "
-                                f"every state twice)")
+        self.get_logger().error(f"{why}: refusing to run (a second controller of one name would "
+                                "answer every state twice)")
         self.exit_code, self.done = 2, True
 
     def on_startup(self) -> None:
-        """After the discovery window (an earlier namesake is usually heard by then), join the loop:
-        listen to the states, and offer commands once this node's state reader has matched a plant.
+        """After the discovery window (an earlier namesake is usually heard by then), join the
+        loop: listen to the states, and offer commands once this node's state reader has matched a
+        plant.
 
         The command writer is what makes a plant count this controller as running (a strict switch
         to it is accepted then). A match is two discoveries, one per side, and either can lag by a
@@ -180,11 +194,13 @@ class ControllerNode(Node):
             return
         if self._state_sub is None:
             topic, msg_type = INPUTS[self.input]
-            callback = self.on_state if msg_type is DrillState else (lambda m: self.on_state(surface_as_state(m)))
+            callback = self.on_state if msg_type is DrillState else (
+                lambda m: self.on_state(surface_as_state(m)))
             self._state_sub = self.create_subscription(msg_type, topic, callback, CONTROL_QOS)
-            self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS)
-            self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening for a plant "
-                                   f"on {topic} (input {self.input})")
+            self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status,
+                                     LATCHED_QOS)
+            self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening "
+                                   f"for a plant on {topic} (input {self.input})")
         if self._state_sub.get_publisher_count() >= 1:
             self._offer_commands()
         # else: no plant heard yet, checked again at the next tick
@@ -195,15 +211,19 @@ class ControllerNode(Node):
             return
         self._startup.cancel()
         self.pub = self.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
-        self.get_logger().info(f"{self.law_name} controller {self.name_!r} ready (hears a plant's states)")
+        self.get_logger().info(
+            f"{self.law_name} controller {self.name_!r} ready (hears a plant's states)")
 
     def on_set_parameters(self, params) -> SetParametersResult:
+        """Take new gains at run time if the law accepts them all (``ros2 param set``); else
+        refuse."""
         changes = {p.name: p.value for p in params if p.name in self.gain_names}
         if not changes:
             return SetParametersResult(successful=True)
         merged = {**self.gains, **changes}
         for name, value in changes.items():
-            if isinstance(self.gains[name], float) and isinstance(value, int) and not isinstance(value, bool):
+            if isinstance(self.gains[name],
+                          float) and isinstance(value, int) and not isinstance(value, bool):
                 merged[name] = float(value)
         try:
             new = make_law(self.law_name, _nest(merged), name=self.name_)
@@ -227,16 +247,19 @@ class ControllerNode(Node):
         self._last_compute = -math.inf
 
     def on_run_status(self, msg: RunStatus) -> None:
+        """A plant waiting to start is a new run: forget everything of the last one."""
         if msg.state == RunStatus.STATE_WAITING:
             self.new_run("the plant is waiting to start")
 
     def on_state(self, msg: DrillState) -> None:
+        """Answer a state: one command per state, its sequence and stamp copied (the contract)."""
         if self.done:
             return
         self._offer_commands()  # a state heard is a match, whatever the tick has seen
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self._newest is not None and (msg.sequence, stamp_ns) < self._newest:
-            self.new_run(f"state {msg.sequence} at t = {stamp_ns * 1e-9:.3f} s after state {self._newest[0]}")
+            self.new_run(f"state {msg.sequence} at t = {stamp_ns * 1e-9:.3f} s after state "
+                         f"{self._newest[0]}")
         self._newest = max(self._newest or (msg.sequence, stamp_ns), (msg.sequence, stamp_ns))
         if self._pending is not None:
             new, changes = self._pending
@@ -252,11 +275,13 @@ class ControllerNode(Node):
                 self._answer = None
             return
         if self._answer is not None and self._answer.state_sequence == msg.sequence:
-            self.pub.publish(self._answer)  # a repeated state (lockstep resend): the same answer again
+            # a repeated state (lockstep resend): the same answer again
+            self.pub.publish(self._answer)
             return
         t = from_stamp(msg.header.stamp)
         m = Measurement(t, np.asarray(msg.angles), np.asarray(msg.velocities), msg.applied_torque)
-        if self.supervisor.active is None or self._held is None or t - self._last_compute >= self.period - 1e-9:
+        if (self.supervisor.active is None or self._held is None
+            or t - self._last_compute >= self.period - 1e-9):
             cmd, activated = self.supervisor.step(self.name_, m)
             if activated:
                 self.get_logger().info(f"activated at t = {t:.3f} s (state {msg.sequence})")
@@ -277,15 +302,18 @@ class ControllerNode(Node):
 
 
 def main(law: str | None = None, argv: list[str] | None = None) -> int:
+    """``ros2 run drill_controller <law>``: the controller node of ``law`` (exit 2: unknown law).
+    """
     if law not in LAWS:
         print(f"controller: unknown control law {law!r}; known: {sorted(LAWS)}", file=sys.stderr)
         return 2
-    return run_node(lambda: ControllerNode(law), law, (ConfigError, ValueError), done=lambda node: node.done,
-                    argv=argv)
+    return run_node(lambda: ControllerNode(law), law, (ConfigError, ValueError),
+                    done=lambda node: node.done, argv=argv)
 
 
 def main_law(argv: list[str] | None = None) -> int:
-    """``ros2 run drill_controller law NAME [--ros-args ...]``: any law by name, plugin laws included."""
+    """``ros2 run drill_controller law NAME [--ros-args ...]``: any law by name, plugin laws
+    included."""
     from rclpy.utilities import remove_ros_args
     args = remove_ros_args(list(sys.argv if argv is None else argv))[1:]
     if len(args) != 1:

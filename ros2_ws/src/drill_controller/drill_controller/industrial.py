@@ -41,7 +41,8 @@ class SpeedPI(ControlLaw):
     target_speed: float = 3.0
     proportional_gain: float = 50.0 * LIU_PIPE_IMPEDANCE
     integral_gain: float = 5.0 * 800.0
-    limits: TorqueLimits = field(default_factory=lambda: TorqueLimits(min_torque=0.0, max_torque=50e3))
+    limits: TorqueLimits = field(default_factory=lambda: TorqueLimits(min_torque=0.0,
+                                                                      max_torque=50e3))
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -143,7 +144,10 @@ class ZTorque(SpeedPI):
     KERNEL = 7
 
     def reads(self) -> tuple[str, ...]:
-        return ("table_speed", "table_twist") if self.pipe_torque == "torque_sub" else ("table_speed", "drive_torque")
+        """What Z-Torque reads: the table speed and the pipe torque (twist with a torque sub, else
+        the drive torque)."""
+        return ("table_speed", "table_twist") if self.pipe_torque == "torque_sub" else (
+            "table_speed", "drive_torque")
     DESIGN_PERIOD = 0.001  # its 1 ms encoder and torque filters must be resolved
     impedance: float = LIU_PIPE_IMPEDANCE
     top_drive_inertia: float = 800.0
@@ -160,10 +164,12 @@ class ZTorque(SpeedPI):
     def __post_init__(self) -> None:
         for name in ("impedance", "top_drive_inertia", "torque_sub_stiffness"):
             check_gain(name, getattr(self, name))
-        for name in ("wave_gain", "encoder_filter", "drive_filter", "torque_lowpass", "torque_highpass"):
+        for name in ("wave_gain", "encoder_filter", "drive_filter", "torque_lowpass",
+                     "torque_highpass"):
             check_gain(name, getattr(self, name), allow_zero=True)
         if self.pipe_torque not in PIPE_TORQUE_SOURCES:
-            raise ConfigError(f"pipe_torque must be one of {PIPE_TORQUE_SOURCES}, got {self.pipe_torque!r}")
+            raise ConfigError(
+                f"pipe_torque must be one of {PIPE_TORQUE_SOURCES}, got {self.pipe_torque!r}")
         if math.isnan(self.proportional_gain):
             self.proportional_gain = 100.0 * self.impedance
         if math.isnan(self.integral_gain):
@@ -171,6 +177,7 @@ class ZTorque(SpeedPI):
         super().__post_init__()
 
     def _kernel_parameters(self) -> list[float]:
-        return [*super()._kernel_parameters(), self.impedance, self.top_drive_inertia, self.wave_gain,
-                self.encoder_filter, self.drive_filter, float(self.pipe_torque == "torque_sub"),
-                self.torque_lowpass, self.torque_highpass, self.torque_sub_stiffness]
+        return [*super()._kernel_parameters(), self.impedance, self.top_drive_inertia,
+                self.wave_gain, self.encoder_filter, self.drive_filter,
+                float(self.pipe_torque == "torque_sub"), self.torque_lowpass, self.torque_highpass,
+                self.torque_sub_stiffness]

@@ -12,7 +12,10 @@ Definitions (SI units; ``window`` = 20 s unless stated):
   (inf when the mean is 0);
 * final |s|: |s| at the last sample that has one, and its max over the last window;
 * chattering: total variation of the torque per second and the torque
-  peak-to-peak over the last window.
+  peak-to-peak over the last window;
+* settled (:func:`settled`): table and bit speed inside their bands over the whole last
+  window; UTR (:func:`undershoot_ratio`): (Omega_d - min omega_b) / Omega_d over the last window
+  (Aarsnes & van de Wouw 2019).
 """
 from __future__ import annotations
 
@@ -36,6 +39,27 @@ def _last_violation(time: np.ndarray, error: np.ndarray, band: float, t_on: floa
     return float(time[bad[-1] + 1] - t_on)
 
 
+def settled(time: np.ndarray, table_speed: np.ndarray, bit_speed: np.ndarray,
+            target_speed: float, window: float = 20.0) -> bool:
+    """Table and bit speed inside their bands (0.05, 0.01 rad/s) over the whole last ``window``
+    [s]; False for a law without a target speed (NaN)."""
+    if not math.isfinite(target_speed):
+        return False
+    last = np.asarray(time) >= time[-1] - window
+    return (bool(np.all(np.abs(np.asarray(bit_speed)[last] - target_speed) < BIT_BAND))
+            and bool(np.all(np.abs(np.asarray(table_speed)[last] - target_speed) < TABLE_BAND)))
+
+
+def undershoot_ratio(time: np.ndarray, bit_speed: np.ndarray, target_speed: float,
+                     window: float = 20.0) -> float:
+    """UTR: (target - min bit speed over the last ``window``) / target [-]; NaN without a
+    target."""
+    if not (math.isfinite(target_speed) and target_speed):
+        return math.nan
+    last = np.asarray(time) >= time[-1] - window
+    return (target_speed - float(np.min(np.asarray(bit_speed)[last]))) / target_speed
+
+
 def stick_slip_index(bit_speed: np.ndarray) -> float:
     """(max - min) / (2 mean) of the bit speed [-]."""
     mean = float(np.mean(bit_speed))
@@ -43,8 +67,9 @@ def stick_slip_index(bit_speed: np.ndarray) -> float:
     return spread / (2 * mean) if mean > 0 else math.inf
 
 
-def run_metrics(run: Any, target_speed: float, switch_on: float = 0.0, window: float = 20.0) -> dict[str, Any]:
-    """:func:`compute_metrics` of a :class:`drill_plant.closed_loop.RunResult`.
+def run_metrics(run: Any, target_speed: float, switch_on: float = 0.0,
+                window: float = 20.0) -> dict[str, Any]:
+    """:func:`compute_metrics` of a :class:`drill_plant.run_result.RunResult`.
 
     The torque metrics use the applied torque (what acted on the string), the same
     for offline, device and bag runs; the run's status is reported with them.
@@ -100,5 +125,6 @@ def compute_metrics(time: np.ndarray, table_speed: np.ndarray, bit_speed: np.nda
         s = np.abs(np.asarray(sliding_surface, dtype=float))
         finite = np.flatnonzero(np.isfinite(s))  # a bag may lack the answer to its last state
         out["final_abs_s"] = float(s[finite[-1]]) if finite.size else float("nan")
-        out["max_abs_s_last_window"] = float(np.nanmax(s[last])) if np.isfinite(s[last]).any() else float("nan")
+        out["max_abs_s_last_window"] = float(np.nanmax(s[last])) if np.isfinite(
+            s[last]).any() else float("nan")
     return out

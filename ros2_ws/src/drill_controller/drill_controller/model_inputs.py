@@ -1,4 +1,5 @@
-"""Each law's model inputs derived from the string it drives (any string: the paper's or a field one).
+"""Each law's model inputs derived from the string it drives (any string: the paper's or a field
+one).
 
 The rule, one per kind of input (docs/strings.md, "Controllers on any string"):
 
@@ -41,11 +42,13 @@ def string_quantities(params: DrillStringParameters) -> dict[str, float]:
     if params.string:
         from drill_plant.string_presets import lumped_of
         chain = lumped_of(params.string, params.element_length)
-        first_element = 2 * (chain.inertia[0] - chain.spec.top_drive_inertia)  # node 0 holds half of it
+        # node 0 holds half of it
+        first_element = 2 * (chain.inertia[0] - chain.spec.top_drive_inertia)
     else:
         first_element = m.inertia[1]
     return {"table_inertia": float(m.inertia[0]), "pipe_stiffness": float(m.link_stiffness[0]),
-            "pipe_damping": float(m.link_damping[0]), "table_viscous_damping": float(m.ground_damping[0]),
+            "pipe_damping": float(m.link_damping[0]),
+            "table_viscous_damping": float(m.ground_damping[0]),
             "impedance": math.sqrt(m.link_stiffness[0] * first_element),
             "first_frequency": float(natural_frequencies(m, "fixed", 1)[0])}
 
@@ -77,15 +80,18 @@ def model_inputs(law: str, params: DrillStringParameters, estimate_error: float 
     if law == "stiff_pi":
         return {"proportional_gain": 50.0 * z, "integral_gain": 5.0 * jt}
     if law == "soft_torque":
-        return {"impedance": z, "top_drive_inertia": jt, "tuning_frequency": q["first_frequency"] * f}
+        return {"impedance": z, "top_drive_inertia": jt,
+                "tuning_frequency": q["first_frequency"] * f}
     if law == "z_torque":
-        return {"impedance": z, "top_drive_inertia": jt, "torque_sub_stiffness": q["pipe_stiffness"] * f}
+        return {"impedance": z, "top_drive_inertia": jt,
+                "torque_sub_stiffness": q["pipe_stiffness"] * f}
     return {}
 
 
 def with_model_inputs(law: str, params: dict[str, Any], plant: DrillStringParameters,
                       estimate_error: float = 0.0) -> dict[str, Any]:
-    """``params`` over the model inputs derived for ``plant`` (explicit values, nested ones too, win)."""
+    """``params`` over the model inputs derived for ``plant`` (explicit values, nested ones too,
+    win)."""
     derived = model_inputs(law, plant, estimate_error)
     params = dict(params)
     if "estimates" in derived and isinstance(params.get("estimates"), dict):

@@ -121,10 +121,11 @@ def discretise(model: DrillStringModel, period: float, settings: ObserverSetting
     return ad, bd, 0.5 * (qd + qd.T)
 
 
-def usable_frame(frame: Frame, counters: dict[str, int], newest_sample: float) -> tuple[bool, float]:
+def usable_frame(frame: Frame, counters: dict[str, int],
+                 newest_sample: float) -> tuple[bool, float]:
     """Whether a frame can be filtered (not lost, every value finite), counted in ``counters``
-    (``frames_rejected``, ``frames_out_of_order``: sampled before ``newest_sample``); and the newest
-    sample time [s] after it."""
+    (``frames_rejected``, ``frames_out_of_order``: sampled before ``newest_sample``); and the
+    newest sample time [s] after it."""
     if frame.lost or not frame.values or not all(isinstance(v, float) and math.isfinite(v)
                                                  for v in frame.values.values()):
         counters["frames_rejected"] += 1
@@ -165,7 +166,8 @@ class StringObserver:
     """
 
     def __init__(self, model: DrillStringModel, period: float, sensors: SurfaceSensors,
-                 frame_variance: dict[str, float] | None = None, settings: ObserverSettings = ObserverSettings()):
+                 frame_variance: dict[str, float] | None = None,
+                 settings: ObserverSettings = ObserverSettings()):
         self.n = model.n_bodies
         self.period = period
         self.ad, self.bd, self.qd = discretise(model, period, settings)
@@ -174,8 +176,8 @@ class StringObserver:
         self.frame_variance = {k: max(v, 1e-8) for k, v in (frame_variance or {}).items()}
         self.keep = max(1, int(round(settings.history / period)))
         self.settings = settings
-        self.counters = dict.fromkeys(("frames_used", "frames_rejected", "frames_out_of_order", "frames_too_old",
-                                       "restarts"), 0)
+        self.counters = dict.fromkeys(("frames_used", "frames_rejected", "frames_out_of_order",
+                                       "frames_too_old", "restarts"), 0)
         self._window = max(1, int(round(settings.divergence_window / period)))
         size = 2 * self.n + 1
         self._identity = np.eye(size)
@@ -187,6 +189,7 @@ class StringObserver:
 
     @property
     def frames_too_old(self) -> int:
+        """Frames dropped: their sample instant is older than the history the filter keeps."""
         return self.counters["frames_too_old"]
 
     def restart(self) -> None:
@@ -213,7 +216,8 @@ class StringObserver:
             if name != "bit_speed" or frame.lost or not math.isfinite(value):
                 continue
             h = self._h_bit
-            x, p = self._update(x, p, h, np.array([value]), np.array([[self.frame_variance.get(name, 1e-4)]]))
+            x, p = self._update(x, p, h, np.array([value]),
+                                np.array([[self.frame_variance.get(name, 1e-4)]]))
         return x, p
 
     def _update(self, x, p, h, y, r):
@@ -242,9 +246,10 @@ class StringObserver:
         """Control instant ``k``: its surface reading (its drive torque acted over the last period)
         and the frames that arrived since the last instant.
 
-        A lost, malformed or non-finite frame is counted and not filtered (``FAULT_TELEMETRY_REJECTED``);
-        when the innovations say the filter diverged (or its state is not finite) it restarts from
-        this reading (``FAULT_ESTIMATE_DIVERGED``). The estimate is always finite."""
+        A lost, malformed or non-finite frame is counted and not filtered
+        (``FAULT_TELEMETRY_REJECTED``); when the innovations say the filter diverged (or its state
+        is not finite) it restarts from this reading (``FAULT_ESTIMATE_DIVERGED``). The estimate is
+        always finite."""
         faults, self._speed_nis = 0, 0.0
         usable = [f for f in frames if self._usable(f)]
         if len(usable) < len(frames):
@@ -283,4 +288,5 @@ class StringObserver:
         self.x, self.p, self._last = x, p, k
         n = self.n
         std = np.sqrt(np.maximum(np.diag(p), 0.0))
-        return Estimate(x[:n].copy(), x[n:2 * n].copy(), float(x[2 * n]), float(std[2 * n - 1]), std, ratio, faults)
+        return Estimate(x[:n].copy(), x[n:2 * n].copy(), float(x[2 * n]), float(std[2 * n - 1]),
+                        std, ratio, faults)

@@ -47,13 +47,15 @@ class BatchObserver:
     batch : int
         Number of runs B.
     plan : dict, optional
-        The gains of an earlier batch of the same filter and schedule (its ``record``), for every step
-        this batch will take: the covariance is then not computed again (bit for bit the same gains).
+        The gains of an earlier batch of the same filter and schedule (its ``record``), for every
+        step this batch will take: the covariance is then not computed again (bit for bit the same
+        gains).
     record : dict, optional
         Filled with this batch's gains, step by step, for a later ``plan``.
     """
 
-    def __init__(self, one: StringObserver, batch: int, plan: dict | None = None, record: dict | None = None) -> None:
+    def __init__(self, one: StringObserver, batch: int, plan: dict | None = None,
+                 record: dict | None = None) -> None:
         self.n, self.period, self.batch = one.n, one.period, int(batch)
         self.size = size = 2 * self.n + 1
         self._plan, self._record = plan, (None if plan is not None else record)
@@ -63,17 +65,20 @@ class BatchObserver:
         self.keep, self.settings, self._window = one.keep, one.settings, one._window
         self._identity = one._identity
         self._core = require_core()
-        # the compiled covariance step is O(size^3) in plain loops: for the lumped strings of a study
+        # the compiled covariance step is O(size^3) in plain loops: for the lumped strings of a
+        # study
         self._compiled = size <= 64
         self._surface_index = np.array([0, self.n], dtype=np.int8)
         self._bit_index = np.array([2 * self.n - 1], dtype=np.int8)
         self._no_offsets, self._no_frame_gains = np.zeros(0), np.zeros((0, size))
-        self._flagged = np.zeros(self.batch, dtype=bool)  # runs with a frame value that was not finite
-        self.counters = dict.fromkeys(("frames_used", "frames_rejected", "frames_out_of_order", "frames_too_old"), 0)
+        # runs with a frame value that was not finite
+        self._flagged = np.zeros(self.batch, dtype=bool)
+        self.counters = dict.fromkeys(("frames_used", "frames_rejected", "frames_out_of_order",
+                                       "frames_too_old"), 0)
         self.x = np.zeros((self.batch, size))
         self.p = initial_covariance(self.n)
-        # the last ``keep`` steps: each run's prior and reading in rings (slot k % keep), and by step
-        # the prior covariance and the frames filed there (frame, each run's value)
+        # the last ``keep`` steps: each run's prior and reading in rings (slot k % keep), and by
+        # step the prior covariance and the frames filed there (frame, each run's value)
         self.priors = np.zeros((self.keep, self.batch, size))
         self.readings = np.zeros((self.keep, self.batch, 3))
         self.steps: dict[int, list] = {}
@@ -84,9 +89,9 @@ class BatchObserver:
         self._open: tuple = ()
 
     def _update(self, p, index: np.ndarray, r: np.ndarray, prior_out=None, predict: bool = False):
-        """(gain, posterior, innovation variance) of observing the states ``index`` with noise ``r``,
-        after predicting ``p`` one period when ``predict`` (the prior then goes to ``prior_out``): the
-        numpy step, for filters too large for the compiled one."""
+        """(gain, posterior, innovation variance) of observing the states ``index`` with noise
+        ``r``, after predicting ``p`` one period when ``predict`` (the prior then goes to
+        ``prior_out``): the numpy step, for filters too large for the compiled one."""
         m = len(index)
         if predict:
             p = self.ad @ p @ self.ad.T + self.qd
@@ -102,14 +107,17 @@ class BatchObserver:
 
     def _covariance_pass(self, k: int, first: int, predict_first: bool):
         """The covariance from step ``first`` to ``k``, each step's prior stored: the plan entry
-        (first, surface gains (T, size, 2), frame offsets (F,), frame gains (F, size), the table-speed
-        innovation variance at k) and the posterior."""
+        (first, surface gains (T, size, 2), frame offsets (F,), frame gains (F, size), the
+        table-speed innovation variance at k) and the posterior."""
         size = self.size
-        if first == k and not self.steps[k][1] and self._compiled:  # the common step, without a frame
+        # the common step, without a frame
+        if first == k and not self.steps[k][1] and self._compiled:
             st = self.steps[k]
-            st[0], post, gains = np.empty((size, size)), np.empty((size, size)), np.empty((1, size, 2))
-            innovation = self._core.covariance_step(size, int(predict_first), self.p, self.ad, self.qd,
-                                                    self._surface_index, self.r_surface, st[0], post, gains[0])
+            st[0], post, gains = np.empty((size, size)), np.empty((size,
+                                                                   size)), np.empty((1, size, 2))
+            innovation = self._core.covariance_step(size, int(predict_first), self.p, self.ad,
+                                                    self.qd, self._surface_index, self.r_surface,
+                                                    st[0], post, gains[0])
             return (first, gains, self._no_offsets, self._no_frame_gains, innovation), post
         if self._compiled:  # a pass over delayed frames: one compiled call
             counts = np.array([len(self.steps[i][1]) for i in range(first, k + 1)], dtype=float)
@@ -117,9 +125,10 @@ class BatchObserver:
             priors, gains = np.empty((steps, size, size)), np.empty((steps, size, 2))
             frame_gains, post = np.empty((n_frames, size)), np.empty((size, size))
             start = self.p if first == k else self.steps[first][0]
-            innovation = self._core.covariance_pass(size, steps, int(predict_first), n_frames, start, self.ad,
-                                                    self.qd, self._surface_index, self.r_surface, counts,
-                                                    self._bit_index, self.r_frame, priors, gains, frame_gains, post)
+            innovation = self._core.covariance_pass(size, steps, int(predict_first), n_frames,
+                                                    start, self.ad, self.qd, self._surface_index,
+                                                    self.r_surface, counts, self._bit_index,
+                                                    self.r_frame, priors, gains, frame_gains, post)
             for j, i in enumerate(range(first, k + 1)):
                 if j > 0 or first == k:
                     self.steps[i][0] = priors[j]
@@ -136,21 +145,23 @@ class BatchObserver:
                 st[0] = np.empty((size, size))
                 if not predict:
                     st[0][:] = p
-            gain, p, innovation = self._update(p, self._surface_index, self.r_surface, st[0] if predict else None,
-                                               predict)
+            gain, p, innovation = self._update(p, self._surface_index, self.r_surface, st[0]
+                                               if predict else None, predict)
             gains[j] = gain
             for _frame in st[1]:
                 g, p, _ = self._update(p, self._bit_index, self.r_frame)
                 offsets.append(float(j))
                 frame_gains.append(g[:, 0])
-        entry = (first, gains, np.array(offsets), np.array(frame_gains).reshape(-1, size), innovation)
+        entry = (first, gains, np.array(offsets), np.array(frame_gains).reshape(-1, size),
+                 innovation)
         return entry, p
 
     def _usable(self, frame: Frame) -> bool:
         usable, self._newest_sample = usable_frame(frame, self.counters, self._newest_sample)
         return usable
 
-    def step(self, k: int, reading: np.ndarray, frames: list[tuple[Frame, np.ndarray]] = ()) -> np.ndarray:
+    def step(self, k: int, reading: np.ndarray,
+             frames: list[tuple[Frame, np.ndarray]] = ()) -> np.ndarray:
         """Control instant ``k`` of every run, as :meth:`StringObserver.step` (:meth:`open` then
         :meth:`filter`).
 
@@ -172,19 +183,20 @@ class BatchObserver:
         return self.filter(k, reading, self.open(k, frames))
 
     def open(self, k: int, frames: list[tuple[Frame, np.ndarray]] = ()) -> tuple:
-        """The part of step ``k`` that needs no reading: frames filed at their sample steps, and the
-        covariance (computed, or taken from the plan).
+        """The part of step ``k`` that needs no reading: frames filed at their sample steps, and
+        the covariance (computed, or taken from the plan).
 
         Returns
         -------
         tuple
             The pass's arguments of ``drill_plant._hybrid_core.state_pass`` and ``sensed_step``
-            (keep ... innovation, then the estimate and innovation buffers): a caller doing the step
-            itself writes the reading into the rings' slot ``k % keep`` (``sensed_step`` does) and
-            hands the estimate to :meth:`close`; or :meth:`filter` does it from the readings.
+            (keep ... innovation, then the estimate and innovation buffers): a caller doing the
+            step itself writes the reading into the rings' slot ``k % keep`` (``sensed_step`` does)
+            and hands the estimate to :meth:`close`; or :meth:`filter` does it from the readings.
         """
         usable = [(f, v) for f, v in frames if self._usable(f)]
-        for _f, v in usable:  # usable by the schedule, but a run's value is not finite: its own filter
+        # usable by the schedule, but a run's value is not finite: its own filter
+        for _f, v in usable:
             if not np.isfinite(v).all():
                 self._flagged |= ~np.isfinite(v)
         predict = self._last >= 0
@@ -204,7 +216,8 @@ class BatchObserver:
                 raise RuntimeError(f"observer plan has no step {k}")
             entry, p = self._plan[k], None
             if entry[0] != first:
-                raise RuntimeError(f"observer plan of step {k} starts at {entry[0]}, the frames at {first}")
+                raise RuntimeError(
+                    f"observer plan of step {k} starts at {entry[0]}, the frames at {first}")
         else:
             entry, p = self._covariance_pass(k, first, predict and first == k)
             if self._record is not None:
@@ -213,13 +226,13 @@ class BatchObserver:
         values = _NO_VALUES if not n_frames else np.ascontiguousarray(
             [v for i in range(first, k + 1) for _f, v in self.steps[i][1]])
         self._open = (k, p)
-        return (self.keep, first, k, int(predict and first == k), n_frames, self.x, self.priors, self.readings,
-                self.ad, self.bd, entry[1], entry[2], entry[3], values, entry[4], np.empty_like(self.x),
-                self.nis_row())
+        return (self.keep, first, k, int(predict and first == k), n_frames, self.x, self.priors,
+                self.readings, self.ad, self.bd, entry[1], entry[2], entry[3], values, entry[4],
+                np.empty_like(self.x), self.nis_row())
 
     def filter(self, k: int, reading: np.ndarray, arguments: tuple) -> np.ndarray:
-        """Step ``k`` from the runs' readings (B, 3) and :meth:`open`'s ``arguments``: the estimates
-        (B, 2N + 1)."""
+        """Step ``k`` from the runs' readings (B, 3) and :meth:`open`'s ``arguments``: the
+        estimates (B, 2N + 1)."""
         self.readings[k % self.keep] = reading
         self._core.state_pass(self.batch, self.size, *arguments)
         return self._close(k, arguments[-2], self._open[1])
@@ -237,7 +250,8 @@ class BatchObserver:
         return x
 
     def nis_row(self) -> np.ndarray:
-        """Where this step's normalised table-speed innovations (B,) go (a view into the history)."""
+        """Where this step's normalised table-speed innovations (B,) go (a view into the
+        history)."""
         block, row = divmod(self._nis_count, NIS_BLOCK)
         if block == len(self._nis_blocks):
             self._nis_blocks.append(np.zeros((NIS_BLOCK, self.batch)))
@@ -245,11 +259,11 @@ class BatchObserver:
 
     @property
     def alone(self) -> np.ndarray:
-        """Runs the shared covariance could not follow (module docstring): a frame value that was not
-        finite; an estimate that is not finite now (a reading that was not, which the one-run filter
-        skips, or a state that was not, which it restarts: either stays in the estimate); or a window
-        of ``divergence_window`` whose mean normalised innovation exceeded ``divergence_ratio`` (the
-        one-run filter restarts there)."""
+        """Runs the shared covariance could not follow (module docstring): a frame value that was
+        not finite; an estimate that is not finite now (a reading that was not, which the one-run
+        filter skips, or a state that was not, which it restarts: either stays in the estimate); or
+        a window of ``divergence_window`` whose mean normalised innovation exceeded
+        ``divergence_ratio`` (the one-run filter restarts there)."""
         flags = self._flagged | ~np.isfinite(self.x).all(axis=1)
         if self.p is not None and not np.isfinite(self.p).all():
             flags[:] = True

@@ -24,10 +24,13 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from drill_msgs.msg import DrillState, EstimateUncertainty, SurfaceMeasurement, TelemetryFrame
-from drill_plant.node_main import ConfigurationError, LogThrottle, Param, declare_parameters, run_node
+from drill_plant.node_main import (ConfigurationError, LogThrottle, Param, declare_parameters,
+                                   run_node)
 from drill_plant.parameters import ParameterError, load_parameters
-from drill_plant.qos import CONTROL_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS, WATCH_QOS, quiet_publisher
-from drill_plant.sensing_parameters import SENSOR_PARAMETERS, TELEMETRY_PARAMETERS, sensors_from, telemetry_from
+from drill_plant.qos import (CONTROL_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS, WATCH_QOS,
+                             quiet_publisher)
+from drill_plant.sensing_parameters import (SENSOR_PARAMETERS, TELEMETRY_PARAMETERS, sensors_from,
+                                            telemetry_from)
 from drill_plant.sensors import SurfaceReading
 from drill_plant.telemetry import Frame, TelemetryLink
 from drill_plant.timebase import from_stamp, stamp_nanoseconds
@@ -37,18 +40,22 @@ from .sensing import Sensing, SensingChain
 
 PARAMETERS = {
     **SENSOR_PARAMETERS, **TELEMETRY_PARAMETERS,
-    "model_from": Param("liu", "the nominal string (preset or file) the observer's model starts from; J_t, k_p, "
-                               "c_p, c_rt are replaced by the Table-2 estimates"),
-    "control_period": Param(0.01, "period of the surface readings [s] (the plant's 1/publish_rate)", minimum=1e-5),
+    "model_from": Param("liu", "the nominal string (preset or file) the observer's model starts "
+                               "from; J_t, k_p, c_p, c_rt are replaced by the Table-2 estimates"),
+    "control_period": Param(
+        0.01, "period of the surface readings [s] (the plant's 1/publish_rate)", minimum=1e-5),
     "observer.bit_torque_rate": Param(ObserverSettings.bit_torque_rate,
-                                      "random-walk intensity of the bit torque [N*m/sqrt(s)]", minimum=0.0),
-    "observer.speed_process": Param(ObserverSettings.speed_process, "model error on each body's speed "
-                                                                    "[rad/s/sqrt(s)]", minimum=0.0),
+                                      "random-walk intensity of the bit torque [N*m/sqrt(s)]",
+                                      minimum=0.0),
+    "observer.speed_process": Param(ObserverSettings.speed_process,
+                                    "model error on each body's speed "
+                                                                    "[rad/s/sqrt(s)]",
+                                                                    minimum=0.0),
     "observer.divergence_ratio": Param(ObserverSettings.divergence_ratio,
-                                       "restart when the mean normalised innovation squared exceeds this",
-                                       minimum=1.0),
-    "telemetry_timeout": Param(2.0, "wall time an estimate waits for a frame that is due [s] (0: never waits)",
-                               minimum=0.0),
+                                       "restart when the mean normalised innovation squared "
+                                       "exceeds this", minimum=1.0),
+    "telemetry_timeout": Param(2.0, "wall time an estimate waits for a frame that is due [s] (0: "
+                                    "never waits)", minimum=0.0),
 }
 
 
@@ -75,32 +82,37 @@ class ObserverNode(Node):
         settings = ObserverSettings(p["observer.bit_torque_rate"], p["observer.speed_process"],
                                     divergence_ratio=p["observer.divergence_ratio"])
         self.period = float(p["control_period"])
-        self.sensing = Sensing(mode, sensors_from(p), None if mode == "surface" else telemetry, settings)
+        self.sensing = Sensing(mode, sensors_from(p), None if mode == "surface" else telemetry,
+                               settings)
         self.timeout = float(p["telemetry_timeout"])
         self._nominal = nominal
         self._throttle = LogThrottle(1.0)
         self._start_run()
         self.estimate_pub = self.create_publisher(DrillState, "/drill/state_estimate", STREAM_QOS)
-        self.uncertainty_pub = self.create_publisher(EstimateUncertainty, "/drill/state_estimate/uncertainty",
+        self.uncertainty_pub = self.create_publisher(EstimateUncertainty,
+                                                     "/drill/state_estimate/uncertainty",
                                                      STREAM_QOS, event_callbacks=quiet_publisher())
         self.record = {topic: self.create_publisher(typ, RECORD_TOPICS[topic], RECORD_STREAM_QOS,
                                                     event_callbacks=quiet_publisher())
                        for topic, typ in (("/drill/state_estimate", DrillState),
-                                          ("/drill/state_estimate/uncertainty", EstimateUncertainty))}
+                                          ("/drill/state_estimate/uncertainty",
+                                           EstimateUncertainty))}
         self._frame_sub = None if mode == "surface" else self.create_subscription(
             TelemetryFrame, "/drill/telemetry", self.on_frame, WATCH_QOS)
         self._surface_sub = None
         self.create_timer(0.05, self.on_timer)
-        self.get_logger().info(f"observer on {mode} (model {p['model_from']!r} with the Table-2 estimates, "
-                               f"period {self.period:g} s)")
+        self.get_logger().info(f"observer on {mode} (model {p['model_from']!r} with the Table-2 "
+                               f"estimates, period {self.period:g} s)")
 
     def on_timer(self) -> None:
         """Read the surface once the telemetry is heard (a plant waiting for this node's surface
         reader then knows no frame can be missed), and give up frames overdue."""
-        if self._surface_sub is None and (self._frame_sub is None or self._frame_sub.get_publisher_count() >= 1):
-            self._surface_sub = self.create_subscription(SurfaceMeasurement, "/drill/surface", self.on_surface,
-                                                         CONTROL_QOS)
-            self.get_logger().info("reading /drill/surface" + (" (telemetry heard)" if self._frame_sub else ""))
+        if self._surface_sub is None and (self._frame_sub is None
+                                          or self._frame_sub.get_publisher_count() >= 1):
+            self._surface_sub = self.create_subscription(SurfaceMeasurement, "/drill/surface",
+                                                         self.on_surface, CONTROL_QOS)
+            self.get_logger().info("reading /drill/surface" + (" (telemetry heard)"
+                                                               if self._frame_sub else ""))
         self._process()
 
     def _start_run(self) -> None:
@@ -115,25 +127,30 @@ class ObserverNode(Node):
         self._faults = 0
 
     def on_frame(self, msg: TelemetryFrame) -> None:
+        """A telemetry frame: filed at its sample instant, or rejected and counted."""
         frame = frame_of(msg)
         if frame is None:
             self._faults |= FAULT_TELEMETRY_REJECTED
             self.chain.observer.counters["frames_rejected"] += 1
-            self.get_logger().warning(f"telemetry frame {msg.frame_index} malformed ({len(msg.names)} names, "
-                                      f"{len(msg.values)} values): not filtered")
+            self.get_logger().warning(f"telemetry frame {msg.frame_index} malformed "
+                                      f"({len(msg.names)} names, {len(msg.values)} values): not "
+                                      "filtered")
         elif frame.index not in self._received:
             self._received.add(frame.index)
             self._frames.append(frame)
         self._process()
 
     def on_surface(self, msg: SurfaceMeasurement) -> None:
+        """A surface reading: the estimate of its instant, published (a resend gets the same one).
+        """
         key = (msg.sequence, stamp_nanoseconds(msg.header.stamp))
         if self._newest is not None and key <= self._newest:
             if key == self._newest and self._last_out is not None and not self._queue:
                 self._publish(*self._last_out)  # a lockstep resend: the same estimate again
                 return
             if key < self._newest:
-                self.get_logger().info(f"new run (reading {msg.sequence} after {self._newest[0]}): filter restarted")
+                self.get_logger().info(
+                    f"new run (reading {msg.sequence} after {self._newest[0]}): filter restarted")
                 self._start_run()
             else:
                 return
@@ -152,8 +169,9 @@ class ObserverNode(Node):
             if missing > 0:
                 self._given_up += missing
                 self._faults |= FAULT_TELEMETRY_LATE
-                self.get_logger().warning(f"reading {msg.sequence}: {missing} frame(s) due not received in "
-                                          f"{self.timeout:g} s: estimating without them")
+                self.get_logger().warning(f"reading {msg.sequence}: {missing} frame(s) due not "
+                                          f"received in {self.timeout:g} s: estimating without "
+                                          "them")
             self._estimate(msg)
 
     def _estimate(self, msg: SurfaceMeasurement) -> None:
@@ -173,11 +191,14 @@ class ObserverNode(Node):
             else DrillState.PHASE_SLIP
         n = len(out.angles)
         c = self.chain.observer.counters
-        unc = EstimateUncertainty(header=msg.header, sequence=msg.sequence, angle_std=e.std[:n].tolist(),
-                                  velocity_std=e.std[n:2 * n].tolist(), bit_torque_std=float(e.std[2 * n]),
-                                  innovation_ratio=e.innovation_ratio, frames_used=c["frames_used"],
-                                  frames_rejected=c["frames_rejected"], frames_out_of_order=c["frames_out_of_order"],
-                                  faults=faults)
+        unc = EstimateUncertainty(header=msg.header, sequence=msg.sequence,
+                                  angle_std=e.std[:n].tolist(),
+                                  velocity_std=e.std[n:2 * n].tolist(),
+                                  bit_torque_std=float(e.std[2 * n]),
+                                  innovation_ratio=e.innovation_ratio,
+                                  frames_used=c["frames_used"],
+                                  frames_rejected=c["frames_rejected"],
+                                  frames_out_of_order=c["frames_out_of_order"], faults=faults)
         if faults & ~FAULT_TELEMETRY_LATE and self._throttle():
             self.get_logger().warning(f"estimate {msg.sequence}: faults {faults} (counters {c})")
         self._last_out = (serialize_message(out), serialize_message(unc))
@@ -192,6 +213,7 @@ class ObserverNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``ros2 run drill_controller observer``."""
     return run_node(ObserverNode, "observer", (ConfigurationError, ValueError), argv=argv)
 
 

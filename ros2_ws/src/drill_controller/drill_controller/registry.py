@@ -51,8 +51,10 @@ def discover_plugins() -> tuple[dict[str, type[ControlLaw]], dict[str, str]]:
         except Exception as exc:  # noqa: BLE001 - a broken plugin must not stop the built-in laws
             refused[ep.name] = f"plugin {ep.value!r} failed to load: {type(exc).__name__}: {exc}"
             continue
-        if not (isinstance(cls, type) and issubclass(cls, ControlLaw) and dataclasses.is_dataclass(cls)):
-            refused[ep.name] = f"plugin {ep.value!r} is not a dataclass subclass of drill_controller.base.ControlLaw"
+        if not (isinstance(cls, type) and issubclass(cls, ControlLaw)
+                and dataclasses.is_dataclass(cls)):
+            refused[ep.name] = (f"plugin {ep.value!r} is not a dataclass subclass of "
+                                "drill_controller.base.ControlLaw")
             continue
         found[ep.name] = cls
     return found, refused
@@ -92,7 +94,8 @@ def _law_class(law: str) -> type[ControlLaw]:
         raise ConfigError(f"unknown controller {law!r}{why}; known: {sorted(LAWS)}") from None
 
 
-def make_law(law: str, params: Mapping[str, Any] | None = None, name: str | None = None) -> ControlLaw:
+def make_law(law: str, params: Mapping[str, Any] | None = None,
+             name: str | None = None) -> ControlLaw:
     """Build law ``law`` with ``params`` (defaults for what is missing).
 
     Raises
@@ -113,7 +116,8 @@ def make_law(law: str, params: Mapping[str, Any] | None = None, name: str | None
             sub_known = {f.name for f in dataclasses.fields(sub)}
             bad = sorted(set(value) - sub_known)
             if bad:
-                raise ConfigError(f"{law}: unknown {key} parameter(s) {bad}; known: {sorted(sub_known)}")
+                raise ConfigError(
+                    f"{law}: unknown {key} parameter(s) {bad}; known: {sorted(sub_known)}")
             value = sub(**{k: (float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
                            for k, v in value.items()})
         elif isinstance(value, int) and not isinstance(value, bool):

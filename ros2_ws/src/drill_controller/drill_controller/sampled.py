@@ -1,4 +1,5 @@
-"""Runs whose laws have no compiled kernel (plugin laws): sampled from Python through the same cycle.
+"""Runs whose laws have no compiled kernel (plugin laws): sampled from Python through the same
+cycle.
 
 The batched closed loop (:mod:`drill_plant.closed_loop`) runs laws with a kernel inside its
 compiled cycle. A law written in Python only (a plugin law, ``KERNEL = None``) is run here
@@ -17,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from drill_plant.closed_loop import ClosedLoop, LoopSpec, RunResult, period_index
+from drill_plant.closed_loop import ClosedLoop, LoopSpec, period_index
+from drill_plant.run_result import RunResult
 from drill_plant.timebase import wire_time
 
 from .base import Measurement
@@ -30,8 +32,9 @@ def needs_sampling(spec: LoopSpec) -> bool:
     return any(getattr(law, "KERNEL", None) is None for law in spec.laws)
 
 
-def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, step: float | None = None,
-                     record_every: int = 1, sensing: Any = None) -> RunResult:
+def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float,
+                     step: float | None = None, record_every: int = 1,
+                     sensing: Any = None) -> RunResult:
     """One run of ``spec`` with its laws sampled from Python (any law, kernel or not).
 
     Parameters
@@ -59,8 +62,8 @@ def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, ste
     if step is not None:
         step = min(step, control_period)  # as run_batch and simulate take it
     # the cycle's own law slot holds nothing: the torque comes from Python every period
-    loop = ClosedLoop([dataclasses.replace(spec, laws=[ConstantTorque(torque=0.0)], activations=())],
-                      control_period, step)
+    loop = ClosedLoop([dataclasses.replace(spec, laws=[ConstantTorque(torque=0.0)],
+                                           activations=())], control_period, step)
     n_periods = int(round(duration / control_period))
     nb = loop.n_bodies
     active = np.full(n_periods + 1, "", dtype=object)
@@ -71,8 +74,10 @@ def run_sampled_spec(spec: LoopSpec, duration: float, control_period: float, ste
         slot = next((s for i, s in reversed(starts) if i <= k), None)
         if slot is None:
             return np.array([held[0]])
-        # the time a node reads from the state's stamp, so a law's integrals match the graph's bit for bit
-        m = Measurement(wire_time(k * control_period), x[0, :nb].copy(), x[0, nb:2 * nb].copy(), float(loop.applied[0]))
+        # the time a node reads from the state's stamp, so a law's integrals match the graph's bit
+        # for bit
+        m = Measurement(wire_time(k * control_period), x[0, :nb].copy(), x[0, nb:2 * nb].copy(),
+                        float(loop.applied[0]))
         if sensing is not None:
             m = sensing.measurement(k, m)
         cmd, _ = supervisor.step(names[slot], m)

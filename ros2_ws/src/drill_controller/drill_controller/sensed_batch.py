@@ -1,4 +1,5 @@
-"""Runs whose laws read a rig's sensing (surface sensors, telemetry, an observer), batched (no ROS).
+"""Runs whose laws read a rig's sensing (surface sensors, telemetry, an observer), batched (no
+ROS).
 
 :func:`drill_controller.sampled.run_sampled_spec` with a
 :class:`~drill_controller.sensing.SensingChain` runs one such run: at every control instant the
@@ -6,11 +7,11 @@ sensors read the true state, the link releases the frames due, the observer esti
 is given the table as read and the rest as estimated. :func:`run_sensed_batch` runs many at
 once with the same semantics: runs whose chains are the same (sensing settings, the nominal string
 the observer knows, the first activation instant) share the sensors' noise draws, the link's
-frame schedule and the observer's covariance (:class:`~drill_controller.observer_batch.BatchObserver`),
-and each instant is one compiled call for every run: the sensors' readings, the downhole tool's
-sample, the observer's pass and the laws (``drill_plant._hybrid_core.sensed_step``, with the law
-kernels a controller node runs). What stays per run is its true string, its state estimate and its
-law's state.
+frame schedule and the observer's covariance
+(:class:`~drill_controller.observer_batch.BatchObserver`), and each instant is one compiled call
+for every run: the sensors' readings, the downhole tool's sample, the observer's pass and the laws
+(``drill_plant._hybrid_core.sensed_step``, with the law kernels a controller node runs). What stays
+per run is its true string, its state estimate and its law's state.
 
 The results are those of :func:`run_sampled_spec` for each run to rounding (the filter's products
 are summed in another order; tested). A run the shared covariance cannot follow (its filter
@@ -25,8 +26,8 @@ from typing import Sequence
 
 import numpy as np
 
-from drill_plant.closed_loop import LAW_PARAM_SIZE, LAW_STATE_SIZE, ClosedLoop, LoopSpec, RunResult, \
-    period_index, require_core
+from drill_plant.closed_loop import (LAW_PARAM_SIZE, LAW_STATE_SIZE, ClosedLoop, LoopSpec,
+                                     RunResult, period_index, require_core)
 from drill_plant.telemetry import TelemetryLink
 from drill_plant.timebase import wire_time
 
@@ -57,9 +58,11 @@ def share_key(spec: LoopSpec, chain: SensingChain | None, control_period: float)
             _starts(spec, control_period)[0][0])
 
 
-def run_sensed_batch(specs: Sequence[LoopSpec], chains: Sequence[SensingChain | None], duration: float,
-                     control_period: float, step: float | None = None, record_every: int = 1) -> list[RunResult]:
-    """Each run of ``specs`` on what its chain gives its laws, as :func:`run_sampled_spec` gives it.
+def run_sensed_batch(specs: Sequence[LoopSpec], chains: Sequence[SensingChain | None],
+                     duration: float, control_period: float, step: float | None = None,
+                     record_every: int = 1) -> list[RunResult]:
+    """Each run of ``specs`` on what its chain gives its laws, as :func:`run_sampled_spec` gives
+    it.
 
     Parameters
     ----------
@@ -85,12 +88,13 @@ def run_sensed_batch(specs: Sequence[LoopSpec], chains: Sequence[SensingChain | 
     for i, (spec, chain) in enumerate(zip(specs, chains)):
         key = share_key(spec, chain, control_period)
         if key is None:
-            results[i] = run_sampled_spec(spec, duration, control_period, step, record_every, sensing=chain)
+            results[i] = run_sampled_spec(spec, duration, control_period, step, record_every,
+                                          sensing=chain)
         else:
             groups.setdefault(key, []).append(i)
     for idx in groups.values():
-        runs, alone = _run_group([specs[i] for i in idx], chains[idx[0]], duration, control_period, step,
-                                 record_every)
+        runs, alone = _run_group([specs[i] for i in idx], chains[idx[0]], duration, control_period,
+                                 step, record_every)
         for j, i in enumerate(idx):
             results[i] = run_sampled_spec(specs[i], duration, control_period, step, record_every,
                                           sensing=chains[i]) if alone[j] else runs[j]
@@ -104,8 +108,8 @@ def _run_group(specs: list[LoopSpec], chain: SensingChain, duration: float, cont
     if step is not None:
         step = min(step, control_period)  # as run_sampled_spec takes it
     b = len(specs)
-    loop = ClosedLoop([dataclasses.replace(s, laws=[ConstantTorque(torque=0.0)], activations=()) for s in specs],
-                      control_period, step)
+    loop = ClosedLoop([dataclasses.replace(s, laws=[ConstantTorque(torque=0.0)], activations=())
+                       for s in specs], control_period, step)
     n_periods = int(round(duration / control_period))
     nb = loop.n_bodies
     n_law = max(len(s.laws) for s in specs)
@@ -118,10 +122,12 @@ def _run_group(specs: list[LoopSpec], chain: SensingChain, duration: float, cont
         for j, law in enumerate(s.laws):
             kinds[i, j], params[i, j] = law.kernel()
             names[i, j + 1] = law.name
-        for ki, slot in _starts(s, control_period):  # the last activation at or before k is in charge
+        # the last activation at or before k is in charge
+        for ki, slot in _starts(s, control_period):
             slot_at[ki:, i] = slot
     first = _starts(specs[0], control_period)[0][0]
-    # a law is reset when it takes charge: at its slot's first instant (the one-run Supervisor's rule)
+    # a law is reset when it takes charge: at its slot's first instant (the one-run Supervisor's
+    # rule)
     reset_at = np.zeros_like(slot_at)
     reset_at[0] = slot_at[0] >= 0
     reset_at[1:] = (slot_at[1:] != slot_at[:-1]) & (slot_at[1:] >= 0)
@@ -131,9 +137,11 @@ def _run_group(specs: list[LoopSpec], chain: SensingChain, duration: float, cont
     observer = BatchObserver(chain.observer, b, plan=plan, record=record)
     sensors = chain.sensing.sensors
     sensor_parameters = sensors.parameters()
-    link = TelemetryLink(chain.sensing.link())  # the frame schedule; each run's values are kept here
+    # the frame schedule; each run's values are kept here
+    link = TelemetryLink(chain.sensing.link())
     field = next((f for f in link.telemetry.fields if f.name == "bit_speed"), None)
-    field_values = np.zeros(3 + b)  # the bit speed's range and quantum, then each run's sampled value
+    # the bit speed's range and quantum, then each run's sampled value
+    field_values = np.zeros(3 + b)
     if field is not None:
         field_values[:3] = field.low, field.high, field.quantum()
     sampled: dict[int, np.ndarray] = {}
@@ -150,8 +158,9 @@ def _run_group(specs: list[LoopSpec], chain: SensingChain, duration: float, cont
         sample = int(link.sent > sent and field is not None)
         arguments = observer.open(k, [(f, sampled.pop(f.index)) for f in arrived])
         # sensors, the frame's sample, the observer's pass and the laws: one compiled step
-        core.sensed_step(b, nb, n_law, t, x, loop.applied, sensors.noise(k), sensor_parameters, field_values, sample,
-                         *arguments, kinds, params, state, slot_at[k], reset_at[k], out, held)
+        core.sensed_step(b, nb, n_law, t, x, loop.applied, sensors.noise(k), sensor_parameters,
+                         field_values, sample, *arguments, kinds, params, state, slot_at[k],
+                         reset_at[k], out, held)
         if sample:
             sampled[sent] = field_values[3:].copy()
         observer.close(k, arguments[-2])

@@ -1,4 +1,5 @@
-"""What a controller is given: the truth, or what a rig's sensors, telemetry and an observer make of it.
+"""What a controller is given: the truth, or what a rig's sensors, telemetry and an observer make
+of it.
 
 A :class:`Sensing` names the source of a law's measurement:
 
@@ -10,8 +11,8 @@ A :class:`Sensing` names the source of a law's measurement:
 :class:`SensingChain` is one run of it: each control instant, the true state goes through the
 sensors and the link, the observer estimates, and the law gets a
 :class:`~drill_controller.base.Measurement` of the table as read and the rest as estimated (the
-industrial laws, which use the table speed and the drive torque, so run on surface values). It keeps
-the estimates beside the truth for the study's error figures.
+industrial laws, which use the table speed and the drive torque, so run on surface values). It
+keeps the estimates beside the truth for the study's error figures.
 """
 from __future__ import annotations
 
@@ -49,13 +50,15 @@ class Sensing:
         if mode in ("mud_pulse", "wired_pipe"):
             return cls(mode, telemetry=Telemetry.of(mode, **telemetry))
         if telemetry:
-            raise ValueError(f"sensing mode {mode!r} has no telemetry to set ({sorted(telemetry)})")
+            raise ValueError(
+                f"sensing mode {mode!r} has no telemetry to set ({sorted(telemetry)})")
         return cls(mode)
 
     @classmethod
     def from_dict(cls, data: dict) -> "Sensing":
-        """A scenario's ``sensing:`` mapping: ``{mode, sensors: {...}, telemetry: {...}, observer: {...}}``
-        (each part's names as in :class:`SurfaceSensors`, :meth:`Telemetry.of`, :class:`ObserverSettings`).
+        """A scenario's ``sensing:`` mapping: ``{mode, sensors: {...}, telemetry: {...}, observer:
+        {...}}`` (each part's names as in :class:`SurfaceSensors`, :meth:`Telemetry.of`,
+        :class:`ObserverSettings`).
 
         Raises
         ------
@@ -77,6 +80,7 @@ class Sensing:
             raise ValueError(f"sensing: {exc}") from None
 
     def link(self) -> Telemetry:
+        """The telemetry link of these settings (``none`` when there is no downhole tool)."""
         return self.telemetry if self.telemetry is not None else Telemetry(mode="none")
 
 
@@ -88,7 +92,8 @@ def known_model(nominal: DrillStringParameters):
     from .smc import Estimates
     est = Estimates()
     known = nominal.replace(table_inertia=est.table_inertia, pipe_stiffness=est.pipe_stiffness,
-                            pipe_damping=est.pipe_damping, table_viscous_damping=est.table_viscous_damping)
+                            pipe_damping=est.pipe_damping,
+                            table_viscous_damping=est.table_viscous_damping)
     return DrillStringModel.from_parameters(known)
 
 
@@ -99,7 +104,8 @@ class SensingChain:
     sensing: Sensing
     known: DrillStringParameters
     control_period: float
-    log: dict = field(default_factory=lambda: {k: [] for k in ("time", "bit_speed", "bit_speed_estimate",
+    log: dict = field(default_factory=lambda: {k: []
+                                               for k in ("time", "bit_speed", "bit_speed_estimate",
                                                                     "bit_speed_std", "frames")})
 
     def __post_init__(self) -> None:
@@ -107,20 +113,25 @@ class SensingChain:
         self._link = TelemetryLink(link)
         settings = self.sensing.observer
         if link.mode != "none":
-            settings = dataclasses.replace(settings, history=max(settings.history, link.latency + 5.0))
-        variance = {f.name: f.quantum() ** 2 / 12.0 for f in link.fields} if link.mode != "none" else {}
+            settings = dataclasses.replace(settings,
+                                           history=max(settings.history, link.latency + 5.0))
+        variance = {f.name: f.quantum() ** 2 / 12.0
+                    for f in link.fields} if link.mode != "none" else {}
         self._observer = None if self.sensing.mode == "truth" else StringObserver(
             known_model(self.known), self.control_period, self.sensing.sensors, variance, settings)
 
     @property
     def observer(self) -> StringObserver | None:
+        """The chain's observer (None when the law reads the truth or the surface alone)."""
         return self._observer
 
-    def estimate(self, k: int, t: float, reading: SurfaceReading, frames: list[Frame]) -> tuple[Measurement, Estimate]:
-        """What the law is given at control instant ``k`` (time ``t``) from the surface ``reading`` and
-        the telemetry ``frames`` that arrived since the last instant, and the observer's estimate:
-        what is measured is given as measured (the table), the rest as estimated. The observer node
-        calls this with what it receives; :meth:`measurement` with what the chain itself reads."""
+    def estimate(self, k: int, t: float, reading: SurfaceReading,
+                 frames: list[Frame]) -> tuple[Measurement, Estimate]:
+        """What the law is given at control instant ``k`` (time ``t``) from the surface ``reading``
+        and the telemetry ``frames`` that arrived since the last instant, and the observer's
+        estimate: what is measured is given as measured (the table), the rest as estimated. The
+        observer node calls this with what it receives; :meth:`measurement` with what the chain
+        itself reads."""
         e = self._observer.step(k, reading, frames)
         angles, velocities = e.angles.copy(), e.velocities.copy()
         angles[0], velocities[0] = reading.table_angle, reading.table_speed
@@ -131,8 +142,8 @@ class SensingChain:
         if self._observer is None:
             est = true
         else:
-            reading = self.sensing.sensors.read(k, float(true.angles[0]), float(true.velocities[0]),
-                                                float(true.applied_torque))
+            reading = self.sensing.sensors.read(
+                k, float(true.angles[0]), float(true.velocities[0]), float(true.applied_torque))
             frames = self._link.step(true.time, {"bit_speed": float(true.velocities[-1])})
             est, e = self.estimate(k, true.time, reading, frames)
             self.log["bit_speed_std"].append(e.bit_speed_std)
@@ -143,4 +154,5 @@ class SensingChain:
         return est
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """The chain's log (estimates, errors, frames per step) as arrays."""
         return {k: np.asarray(v) for k, v in self.log.items()}

@@ -39,7 +39,8 @@ class Estimates:
         c_p-hat [N m s/rad].
     table_viscous_damping : float
         c_rt-hat [N m s/rad].
-    bound_table_inertia, bound_pipe_stiffness, bound_pipe_damping, bound_table_viscous_damping : float
+    bound_table_inertia, bound_pipe_stiffness, bound_pipe_damping, bound_table_viscous_damping :
+    float
         M_jt, M_kp, M_cp, M_crt: bounds on |estimate - true value|.
     """
 
@@ -54,7 +55,8 @@ class Estimates:
 
     def __post_init__(self) -> None:
         for name, v in vars(self).items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            if isinstance(v, bool) or not isinstance(v, (int,
+                                                         float)) or not math.isfinite(v) or v < 0:
                 raise ConfigError(f"estimates.{name} must be a finite number >= 0, got {v!r}")
         if self.table_inertia <= 0:
             raise ConfigError(f"estimates.table_inertia must be > 0, got {self.table_inertia!r}")
@@ -85,9 +87,10 @@ class SlidingModeBase(ControlLaw):
 
     def _kernel_parameters(self) -> list[float]:
         e = self.estimates
-        return [self.target_speed, self.surface_gain, e.table_inertia, e.pipe_stiffness, e.pipe_damping,
-                e.table_viscous_damping, e.bound_table_inertia, e.bound_pipe_stiffness, e.bound_pipe_damping,
-                e.bound_table_viscous_damping, *self._switching_parameters()]
+        return [self.target_speed, self.surface_gain, e.table_inertia, e.pipe_stiffness,
+                e.pipe_damping, e.table_viscous_damping, e.bound_table_inertia,
+                e.bound_pipe_stiffness, e.bound_pipe_damping, e.bound_table_viscous_damping,
+                *self._switching_parameters()]
 
     def _switching_parameters(self) -> list[float]:
         raise NotImplementedError

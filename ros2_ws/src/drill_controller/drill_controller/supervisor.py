@@ -1,4 +1,5 @@
-"""Controller supervision: laws by name, activation at a cycle boundary, reset from the measurement.
+"""Controller supervision: laws by name, activation at a cycle boundary, reset from the
+measurement.
 
 What a rig's drive controller does when the operator switches laws: the incoming law
 starts at the boundary from the measurement and the torque acting (bumpless), then

@@ -32,5 +32,6 @@ def test_bumpless_start_and_clamp(law):
 def test_integral_action_removes_the_speed_error():
     c = make_law("stiff_pi", {"target_speed": 3.0})
     c.reset(Measurement(0.0, np.zeros(4), np.full(4, 2.9)))
-    u = [c.update(Measurement(0.01 * k, np.zeros(4), np.full(4, 2.9))).torque for k in range(1, 100)]
+    u = [c.update(Measurement(0.01 * k, np.zeros(4), np.full(4, 2.9))).torque
+         for k in range(1, 100)]
     assert np.all(np.diff(u) > 0)

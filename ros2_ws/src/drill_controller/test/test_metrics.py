@@ -36,7 +36,8 @@ def test_settling_and_chattering(t_settle):
 
 def test_unsettled_run_and_stick_events():
     phase = np.where((T % 10) < 3, 0, 2)
-    m = compute_metrics(T, np.full_like(T, 2.0), np.full_like(T, 2.0), np.ones_like(T), phase, 3.0, 0.0)
+    m = compute_metrics(T, np.full_like(T, 2.0), np.full_like(T, 2.0), np.ones_like(T), phase, 3.0,
+                        0.0)
     assert m["settling_time"] is None
     assert m["stick_events_after_switch_on"] == 10  # t = 10, 20, ..., 100
 
@@ -44,8 +45,8 @@ def test_unsettled_run_and_stick_events():
 def test_final_s_skips_a_missing_last_answer():
     s = np.linspace(1.0, 0.1, len(T))
     s[-1] = np.nan
-    m = compute_metrics(T, np.full_like(T, 3.0), np.full_like(T, 3.0), np.ones_like(T), np.full(len(T), 2),
-                        3.0, 0.0, sliding_surface=s)
+    m = compute_metrics(T, np.full_like(T, 3.0), np.full_like(T, 3.0), np.ones_like(T),
+                        np.full(len(T), 2), 3.0, 0.0, sliding_surface=s)
     assert m["final_abs_s"] == pytest.approx(s[-2])
 
 
@@ -54,4 +55,5 @@ def test_a_law_without_a_target_speed_never_reads_as_settled():
     t = np.arange(0, 50, 0.01)
     bit = 2.0 + np.sin(t)  # never settles anywhere
     m = compute_metrics(t, bit, bit, np.full_like(t, 3000.0), np.full(t.shape, 2), math.nan, 10.0)
-    assert m["settling_time"] is None and m["settling_time_table"] is None and m["settling_time_bit"] is None
+    assert (m["settling_time"] is None and m["settling_time_table"] is None
+            and m["settling_time_bit"] is None)

@@ -1,4 +1,5 @@
-"""The observer on bad telemetry and a diverged filter; what each law reads; the sensing settings (no ROS)."""
+"""The observer on bad telemetry and a diverged filter; what each law reads; the sensing settings
+(no ROS)."""
 import math
 
 import numpy as np
@@ -6,8 +7,8 @@ import pytest
 
 from drill_controller.base import Measurement
 from drill_controller.controller_node import input_refusal
-from drill_controller.observer import (FAULT_ESTIMATE_DIVERGED, FAULT_TELEMETRY_REJECTED, ObserverSettings,
-                                       StringObserver)
+from drill_controller.observer import (FAULT_ESTIMATE_DIVERGED, FAULT_TELEMETRY_REJECTED,
+                                       ObserverSettings, StringObserver)
 from drill_controller.registry import make_law
 from drill_controller.sensing import Sensing, SensingChain, known_model
 from drill_plant.parameters import load_parameters
@@ -40,13 +41,15 @@ def test_lost_nan_and_malformed_frames_are_flagged_counted_and_never_reach_the_e
            Frame(2, 0.7, 0.99, {})]
     e = obs.step(100, SurfaceReading(3.0, 3.0, 3300.0), bad)
     assert e.faults & FAULT_TELEMETRY_REJECTED and obs.counters["frames_rejected"] == 3
-    assert obs.counters["frames_used"] == 0 and np.all(np.isfinite(e.velocities)) and math.isfinite(e.bit_torque)
+    assert (obs.counters["frames_used"] == 0 and np.all(np.isfinite(e.velocities))
+            and math.isfinite(e.bit_torque))
     ok = obs.step(101, SurfaceReading(3.03, 3.0, 3300.0), [Frame(3, 0.8, 1.0, {"bit_speed": 2.9})])
     assert ok.faults == 0 and obs.counters["frames_used"] == 1
 
 
 def test_a_frame_out_of_order_is_filtered_from_its_sample_like_one_in_order():
-    """Two frames, given in and out of order: the same estimate (the filter re-runs from each sample)."""
+    """Two frames, given in and out of order: the same estimate (the filter re-runs from each
+    sample)."""
     frames = [Frame(0, 0.2, 1.0, {"bit_speed": 2.8}), Frame(1, 0.5, 1.0, {"bit_speed": 2.9})]
     a, b = _observer(), _observer()
     _steady(a, 0, 100)
@@ -60,10 +63,12 @@ def test_a_frame_out_of_order_is_filtered_from_its_sample_like_one_in_order():
 
 
 def test_a_filter_the_readings_contradict_restarts_and_says_so():
-    """A table speed reading that jumps by 50 rad/s and stays: far outside the filter's innovations."""
+    """A table speed reading that jumps by 50 rad/s and stays: far outside the filter's
+    innovations."""
     obs = _observer(divergence_window=0.1)
     _steady(obs, 0, 200)
-    faults = [obs.step(k, SurfaceReading(0.0, 50.0 + 3.0 * (k % 2), 3300.0)).faults for k in range(200, 260)]
+    faults = [obs.step(k, SurfaceReading(0.0, 50.0 + 3.0 * (k % 2), 3300.0)).faults
+              for k in range(200, 260)]
     assert any(f & FAULT_ESTIMATE_DIVERGED for f in faults) and obs.counters["restarts"] >= 1
     assert np.all(np.isfinite(obs.x))
 
@@ -72,7 +77,8 @@ def test_each_law_says_what_it_reads_and_the_surface_input_refuses_the_downhole_
     assert make_law("constant", {}).reads() == ()
     assert make_law("soft_torque", {}).reads() == ("table_speed",)
     assert make_law("z_torque", {}).reads() == ("table_speed", "drive_torque")
-    assert make_law("z_torque", {"pipe_torque": "torque_sub"}).reads() == ("table_speed", "table_twist")
+    assert make_law("z_torque",
+                    {"pipe_torque": "torque_sub"}).reads() == ("table_speed", "table_twist")
     for law in ("smc1", "smc2", "smc3", "baseline"):
         reason = input_refusal(law, make_law(law, {}).reads(), "surface")
         assert reason and f"law {law} reads" in reason and "bit_speed" in reason
@@ -82,12 +88,14 @@ def test_each_law_says_what_it_reads_and_the_surface_input_refuses_the_downhole_
 
 
 def test_sensing_settings_from_a_scenario_and_from_node_parameters():
-    s = Sensing.from_dict({"mode": "mud_pulse", "telemetry": {"bit_rate": 12.0, "bit_speed_bits": 12},
-                           "sensors": {"speed_noise": 0.01}, "observer": {"bit_torque_rate": 500.0}})
-    assert s.telemetry.bit_rate == 12.0 and s.telemetry.fields[0].bits == 12 and s.sensors.speed_noise == 0.01
+    s = Sensing.from_dict({"mode": "mud_pulse",
+                           "telemetry": {"bit_rate": 12.0, "bit_speed_bits": 12}, "sensors": {
+                               "speed_noise": 0.01}, "observer": {"bit_torque_rate": 500.0}})
+    assert (s.telemetry.bit_rate == 12.0 and s.telemetry.fields[0].bits == 12
+            and s.sensors.speed_noise == 0.01)
     assert s.observer.bit_torque_rate == 500.0
-    for bad, says in (({"mode": "psychic"}, "sensing mode"), ({"mode": "surface", "telemetry": {"bit_rate": 3.0}},
-                                                              "no telemetry"),
+    for bad, says in (({"mode": "psychic"}, "sensing mode"),
+                      ({"mode": "surface", "telemetry": {"bit_rate": 3.0}}, "no telemetry"),
                       ({"mode": "mud_pulse", "telemetry": {"baud": 3}}, "unknown setting"),
                       ({"mode": "truth", "sensors": {"speed_noise": -1.0}}, "speed_noise"),
                       ({"mode": "truth", "colour": 1}, "sensing takes")):
@@ -95,7 +103,8 @@ def test_sensing_settings_from_a_scenario_and_from_node_parameters():
             Sensing.from_dict(bad)
     params = {k: p.default for k, p in {**SENSOR_PARAMETERS, **TELEMETRY_PARAMETERS}.items()}
     assert telemetry_from({**params, "telemetry.mode": "wired_pipe"}) == Telemetry.wired_pipe()
-    assert telemetry_from({**params, "telemetry.mode": "mud_pulse", "telemetry.bit_rate": 12.0}) == \
+    assert telemetry_from({**params, "telemetry.mode": "mud_pulse",
+                           "telemetry.bit_rate": 12.0}) == \
         Telemetry(bit_rate=12.0)
 
 
@@ -118,6 +127,7 @@ def test_the_chain_gives_the_law_the_table_as_read_and_the_rest_as_estimated():
     true = Measurement(0.0, np.zeros(n), np.full(n, 3.0), 3300.0)
     m = chain.measurement(0, true)
     r = SurfaceSensors().read(0, 0.0, 3.0, 3300.0)
-    assert m.velocities[0] == r.table_speed and m.angles[0] == r.table_angle and m.applied_torque == r.drive_torque
+    assert (m.velocities[0] == r.table_speed and m.angles[0] == r.table_angle
+            and m.applied_torque == r.drive_torque)
     # what from_stamp gives back: seconds plus nanoseconds * 1e-9
     assert wire_time(0.3) == 0 + 300000000 * 1e-9 and wire_time(37.82) == 37 + 820000000 * 1e-9

@@ -7,9 +7,11 @@ from drill_controller.smc import SMC3
 
 def test_paper_defaults():
     c = make_law("smc3")
-    assert (c.target_speed, c.surface_gain, c.delta1, c.delta2, c.kappa) == (3.0, 0.3, 1e-2, 1e-5, 1.0)
+    assert (c.target_speed, c.surface_gain, c.delta1, c.delta2,
+            c.kappa) == (3.0, 0.3, 1e-2, 1e-5, 1.0)
     e = c.estimates
-    assert (e.table_inertia, e.pipe_stiffness, e.pipe_damping, e.table_viscous_damping) == (800, 630, 120, 350)
+    assert (e.table_inertia, e.pipe_stiffness, e.pipe_damping,
+            e.table_viscous_damping) == (800, 630, 120, 350)
     assert (e.bound_table_inertia, e.bound_pipe_stiffness, e.bound_pipe_damping,
             e.bound_table_viscous_damping) == (150, 100, 40, 70)
     s2 = make_law("smc2")
@@ -57,8 +59,8 @@ def test_literal_table_term_option():
 
 
 def test_plugins_that_cannot_be_taken_are_refused_with_their_reason(monkeypatch):
-    """A plugin that takes a built-in law's name, fails to import, or is not a ControlLaw dataclass is
-    not taken; asking for it by name gives the reason."""
+    """A plugin that takes a built-in law's name, fails to import, or is not a ControlLaw dataclass
+    is not taken; asking for it by name gives the reason."""
     from importlib.metadata import EntryPoint
 
     from drill_controller import registry
@@ -66,12 +68,14 @@ def test_plugins_that_cannot_be_taken_are_refused_with_their_reason(monkeypatch)
            EntryPoint("broken", "no_such_module_anywhere:Law", registry.PLUGIN_GROUP),
            EntryPoint("not_a_law", "math:sqrt", registry.PLUGIN_GROUP),
            EntryPoint("fine", "drill_controller.constant:ConstantTorque", registry.PLUGIN_GROUP)]
-    monkeypatch.setattr(registry, "entry_points", lambda group: [e for e in eps if e.group == group])
+    monkeypatch.setattr(registry, "entry_points",
+                        lambda group: [e for e in eps if e.group == group])
     found, refused = registry.discover_plugins()
     assert list(found) == ["fine"]
     assert "built-in" in refused["smc3"]
     assert "failed to load: ModuleNotFoundError" in refused["broken"]
     assert "not a dataclass subclass" in refused["not_a_law"]
     monkeypatch.setattr(registry, "PLUGIN_ERRORS", refused)
-    with pytest.raises(ConfigError, match=r"unknown controller 'broken' \(plugin .*failed to load"):
+    with pytest.raises(ConfigError,
+                       match=r"unknown controller 'broken' \(plugin .*failed to load"):
         make_law("broken")

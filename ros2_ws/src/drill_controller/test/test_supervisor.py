@@ -1,4 +1,5 @@
-"""The supervisor: activation at a boundary resets from the measurement; inactive laws stay still."""
+"""The supervisor: activation at a boundary resets from the measurement; inactive laws stay
+still."""
 import numpy as np
 import pytest
 

@@ -3,7 +3,8 @@
 Usage::
 
     ros2 run drill_plant bifurcation [--preset liu_n4] [--wob 20e3 30e3 40e3 50e3]
-        [--duration 300] [--discard 200] [--resolution 25] [--out docs/figures/fig4_bifurcation.png]
+        [--duration 300] [--discard 200] [--resolution 25] [--out
+        docs/figures/fig4_bifurcation.png]
 
 For every WOB, a batch of constant-torque runs from rest (vectorised), the
 local extrema of the bit speed over the kept window plotted against u, and
@@ -26,24 +27,27 @@ from .plotting import plt, save
 from .progress import Progress
 from .regimes import classify_regimes
 from .simulate import simulate_batch
-from .tool_main import interruptible
+from .tool_main import interruptible, tool_description
 
 
-def torque_grid(tau_s: float, resolution: float, low: float = 0.4, high: float = 2.6) -> np.ndarray:
+def torque_grid(tau_s: float, resolution: float, low: float = 0.4,
+                high: float = 2.6) -> np.ndarray:
     """Torques from low*tau_s to high*tau_s every ``resolution`` N m."""
     return np.arange(low * tau_s, high * tau_s + resolution / 2, resolution)
 
 
 def sweep_one(preset: str, wob: float, torques: np.ndarray, duration: float, discard: float,
               step: float, show_progress: bool, steady_tolerance: float = 0.01) -> dict:
+    """The regime and the bit-speed extrema [rad/s] of each constant table torque of ``torques``
+    [N m] at one WOB [N], after ``discard`` [s]."""
     params = load_parameters(preset, weight_on_bit=wob)
     prog = Progress(f"WOB {wob / 1e3:g} kN") if show_progress else None
     res = simulate_batch(params, torques, duration, record_period=0.05, record_from=discard,
                          step=step, progress=prog)
     w = res.bit_speed
     interior = (w[1:-1] > w[:-2]) & (w[1:-1] >= w[2:]) | (w[1:-1] < w[:-2]) & (w[1:-1] <= w[2:])
-    extrema = [np.unique(np.round(np.concatenate([w[1:-1, j][interior[:, j]], [w[:, j].min(), w[:, j].max()]]), 4))
-               for j in range(len(torques))]
+    extrema = [np.unique(np.round(np.concatenate([w[1:-1, j][interior[:, j]], [
+        w[:, j].min(), w[:, j].max()]]), 4)) for j in range(len(torques))]
     return {"wob": wob, "torques": torques.tolist(),
             "regimes": classify_regimes(w, res.phase, steady_tolerance).tolist(),
             "extrema": [e.tolist() for e in extrema]}
@@ -62,7 +66,8 @@ def bands(torques: list[float], regimes: list[str]) -> list[dict]:
 
 @interruptible("bifurcation")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_plant bifurcation``: the open-loop bifurcation sweep (module docstring)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("--preset", default="liu_n4")
     ap.add_argument("--wob", type=float, nargs="+", default=[20e3, 30e3, 40e3, 50e3], help="[N]")
     ap.add_argument("--duration", type=float, default=300.0)

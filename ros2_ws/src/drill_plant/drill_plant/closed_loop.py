@@ -5,7 +5,8 @@ One control cycle at period index k (t_k = k * control_period), for every run::
     WOB events due at k        -> weight on bit of [t_k, t_k+1)
     activation due at k        -> the law is reset from the measurement and the torque acting
     measurement                -> the law's command (its limits applied by the law)
-    actuator delay, saturation -> the applied torque (dead time in whole periods; a top drive's rating)
+    actuator delay, saturation -> the applied torque (dead time in whole periods; a top
+                                  drive's rating)
     record row (every record_every periods)
     integrate [t_k, t_k+1)     -> the applied torque held (zero-order hold), exact stick/slip
 
@@ -14,8 +15,9 @@ gains, target speeds, activation times, drive limits. A run whose state stops be
 finite is rolled back to its last state, marked ``diverged`` and stopped; the others go
 on. The cycle runs in ``_hybrid_core.c`` (the same integrator and the same law kernels
 a controller node uses); :func:`run_batch` builds and checks its arguments and returns
-a :class:`BatchResult` whose :meth:`BatchResult.run` is the one run-result type,
-:class:`RunResult`.
+a :class:`~drill_plant.run_result.BatchResult`, whose
+:meth:`~drill_plant.run_result.BatchResult.run`
+is the one run-result type, :class:`~drill_plant.run_result.RunResult`.
 
 Event times (WOB steps, activations) are keyed by period index: an event at time t
 acts at the first control instant at or after t (:func:`period_index`).
@@ -23,7 +25,7 @@ acts at the first control instant at or after t (:func:`period_index`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
@@ -32,6 +34,7 @@ from .friction import PHASE_SLIP, PHASE_STICK
 from .integrator import HybridIntegrator, integration_step
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
+from .run_result import BatchResult
 
 try:
     from . import _hybrid_core as _core
@@ -40,11 +43,6 @@ except ImportError:  # pragma: no cover - the build always compiles it; say so w
 
 LAW_PARAM_SIZE = 24
 LAW_STATE_SIZE = 16
-#: bits of :attr:`RunResult.flags`
-FLAG_LAW_REJECTED = 1
-FLAG_DRIVE_SATURATED = 2
-FLAG_EVENTS_OVERFLOW = 4
-STATUS_NAMES = {0: "completed", 1: "diverged"}
 #: event time tolerance: an event at t acts at the first instant k*period >= t - TIME_TOL
 TIME_TOL = 1e-9
 
@@ -86,76 +84,6 @@ def check_number(name: str, value: Any, minimum: float | None = None, strict: bo
 
 
 @dataclass
-class RunResult:
-    """One run: what offline runs, device runs and bag readers return (SI units).
-
-    Row k holds the state at ``time[k]``, the command computed from it, the torque
-    applied from ``time[k]`` on, and the friction phase reached at ``time[k]``.
-
-    Attributes
-    ----------
-    time : ndarray (K,) [s]
-    angles, velocities : ndarray (K, N) [rad], [rad/s]; table first, bit last
-    commanded_torque : ndarray (K,) [N m]
-        The active law's output.
-    applied_torque : ndarray (K,) [N m]
-        What acted on the table (after the drive's limits, fallbacks, delays).
-    bit_torque : ndarray (K,) [N m]
-        T_b of Eq. (2) at the sample (:func:`drill_plant.friction.bit_torque`).
-    phase : ndarray (K,) of int
-    weight_on_bit : ndarray (K,) [N]
-    active : ndarray (K,) of str
-        Controller in charge at each sample ("" before the first activation).
-    diagnostics : dict of name -> ndarray (K,)
-        ``sliding_surface`` [rad/s], ``equivalent``, ``switching`` [N m].
-    flags : ndarray (K,) of int
-        FLAG_* bits (or drill_msgs/DrillState faults for device and bag runs).
-    energy : ndarray (K, 3) or None [J]
-        Table-torque work, viscous dissipation, friction work.
-    status : str
-        ``completed``, ``diverged`` or ``incomplete`` (a bag that lacks states).
-    message : str
-    control_period : float [s]
-    params : DrillStringParameters or None
-    """
-
-    time: np.ndarray
-    angles: np.ndarray
-    velocities: np.ndarray
-    commanded_torque: np.ndarray
-    applied_torque: np.ndarray
-    bit_torque: np.ndarray
-    phase: np.ndarray
-    weight_on_bit: np.ndarray
-    active: np.ndarray
-    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
-    flags: np.ndarray | None = None
-    energy: np.ndarray | None = None
-    status: str = "completed"
-    message: str = ""
-    control_period: float = math.nan
-    params: DrillStringParameters | None = None
-    event_overflows: int = 0
-
-    @property
-    def table_speed(self) -> np.ndarray:
-        return self.velocities[:, 0]
-
-    @property
-    def bit_speed(self) -> np.ndarray:
-        return self.velocities[:, -1]
-
-    @property
-    def torque(self) -> np.ndarray:
-        """The commanded torque (the name the figures and tables use)."""
-        return self.commanded_torque
-
-    @property
-    def completed(self) -> bool:
-        return self.status == "completed"
-
-
-@dataclass
 class LoopSpec:
     """One run of a batch.
 
@@ -188,73 +116,6 @@ class LoopSpec:
     initial_velocities: np.ndarray | None = None
 
 
-@dataclass
-class BatchResult:
-    """Records of B runs (arrays with a leading batch axis); :meth:`run` gives one run.
-
-    ``status[i]`` is 0 (completed) or 1 (diverged at ``stop_time[i]``, rows after it NaN).
-    """
-
-    time: np.ndarray
-    states: np.ndarray          # (B, K, 2N + 3)
-    commanded_torque: np.ndarray
-    applied_torque: np.ndarray
-    bit_torque: np.ndarray
-    weight_on_bit: np.ndarray
-    diagnostics: np.ndarray     # (B, K, 3): sliding_surface, equivalent, switching
-    phase: np.ndarray
-    active: np.ndarray          # (B, K) slot index, -1 before the first activation
-    flags: np.ndarray
-    status: np.ndarray
-    stop_time: np.ndarray
-    event_overflows: np.ndarray
-    law_names: list[list[str]]
-    control_period: float
-    params: list[DrillStringParameters]
-
-    @property
-    def batch(self) -> int:
-        return self.states.shape[0]
-
-    @property
-    def n_bodies(self) -> int:
-        return (self.states.shape[2] - 3) // 2
-
-    @property
-    def table_speed(self) -> np.ndarray:
-        return self.states[:, :, self.n_bodies]
-
-    @property
-    def bit_speed(self) -> np.ndarray:
-        return self.states[:, :, 2 * self.n_bodies - 1]
-
-    def run(self, i: int) -> RunResult:
-        """Run ``i`` as a :class:`RunResult` (rows up to where it stopped)."""
-        nb = self.n_bodies
-        rows = np.isfinite(self.states[i, :, 0])
-        last = int(np.flatnonzero(rows)[-1]) + 1 if rows.any() else 0
-        names = np.array([""] + list(self.law_names[i]), dtype=object)
-        status = STATUS_NAMES[int(self.status[i])]
-        message = "" if status == "completed" else \
-            f"integration diverged at t = {self.stop_time[i]:.6g} s (state rolled back, run stopped)"
-        if self.event_overflows[i]:
-            message = (message + "; " if message else "") + \
-                f"{int(self.event_overflows[i])} integration step(s) held more switches than located"
-        s = slice(0, last)
-        return RunResult(
-            time=self.time[s].copy(), angles=self.states[i, s, :nb].copy(),
-            velocities=self.states[i, s, nb:2 * nb].copy(),
-            commanded_torque=self.commanded_torque[i, s].copy(), applied_torque=self.applied_torque[i, s].copy(),
-            bit_torque=self.bit_torque[i, s].copy(), phase=self.phase[i, s].astype(int),
-            weight_on_bit=self.weight_on_bit[i, s].copy(), active=names[self.active[i, s].astype(int) + 1],
-            diagnostics={"sliding_surface": self.diagnostics[i, s, 0].copy(),
-                         "equivalent": self.diagnostics[i, s, 1].copy(),
-                         "switching": self.diagnostics[i, s, 2].copy()},
-            flags=self.flags[i, s].astype(int), energy=self.states[i, s, 2 * nb:].copy(),
-            status=status, message=message, control_period=self.control_period, params=self.params[i],
-            event_overflows=int(self.event_overflows[i]))
-
-
 class ClosedLoop:
     """B closed loops held between calls: advance them by any number of control periods.
 
@@ -266,7 +127,8 @@ class ClosedLoop:
         Largest integration step [s] (<= control_period).
     """
 
-    def __init__(self, specs: Sequence[LoopSpec], control_period: float, step: float | None = None) -> None:
+    def __init__(self, specs: Sequence[LoopSpec], control_period: float,
+                 step: float | None = None) -> None:
         core = require_core()
         self._core = core
         if not specs:
@@ -275,7 +137,8 @@ class ClosedLoop:
         if step is not None:
             step = check_number("step", step, 0.0, strict=True)
             if step > self.control_period * (1 + 1e-9):
-                raise ValueError(f"step ({step:g} s) must not exceed control_period ({self.control_period:g} s)")
+                raise ValueError(f"step ({step:g} s) must not exceed control_period "
+                                 f"({self.control_period:g} s)")
         models = [DrillStringModel.from_parameters(s.params) for s in specs]
         self.step = min(integration_step(m, step, self.control_period) for m in models)
         n = models[0].n_bodies
@@ -302,9 +165,12 @@ class ClosedLoop:
             raise ValueError("drive_limits must be (min, max) with min <= max")
         self.drive_min, self.drive_max = lims[:, 0].copy(), lims[:, 1].copy()
         self.k = 0
-        self.wob = np.array([check_number("weight_on_bit", s.params.weight_on_bit, 0.0) for s in specs])
-        wob_events = [sorted((period_index(check_number("wob step time", t, 0.0), self.control_period),
-                              check_number("weight on bit", v, 0.0)) for t, v in s.wob_steps) for s in specs]
+        self.wob = np.array([check_number("weight_on_bit", s.params.weight_on_bit, 0.0)
+                             for s in specs])
+        wob_events = [sorted((period_index(check_number("wob step time", t, 0.0),
+                                           self.control_period),
+                              check_number("weight on bit", v, 0.0)) for t, v in s.wob_steps)
+                              for s in specs]
         e = max(1, max(len(w) for w in wob_events))
         self.n_wob = max(len(w) for w in wob_events)
         self.wob_index = np.full((b, e), np.inf)
@@ -330,8 +196,10 @@ class ClosedLoop:
             a = []
             for t, slot in s.activations:
                 if not (isinstance(slot, (int, np.integer)) and 0 <= slot < len(s.laws)):
-                    raise ValueError(f"run {i}: activation of slot {slot!r}, the run has {len(s.laws)} law(s)")
-                a.append((period_index(check_number("activation time", t, 0.0), self.control_period), int(slot)))
+                    raise ValueError(
+                        f"run {i}: activation of slot {slot!r}, the run has {len(s.laws)} law(s)")
+                a.append((period_index(check_number("activation time", t, 0.0),
+                                       self.control_period), int(slot)))
             acts.append(sorted(a, key=lambda e: e[0]))
         na = max(1, max(len(a) for a in acts))
         self.n_act = max(len(a) for a in acts)
@@ -346,15 +214,16 @@ class ClosedLoop:
         self.stop_index = np.zeros(b)
         self.overflows = np.zeros(b)
         self.last_out = np.zeros((b, 5))
-        self.delay_periods = np.array([float(period_index(check_number("actuator_delay", s.actuator_delay, 0.0),
-                                                          self.control_period)) for s in specs])
+        self.delay_periods = np.array([float(period_index(check_number(
+            "actuator_delay", s.actuator_delay, 0.0), self.control_period)) for s in specs])
         self.delay_cap = int(self.delay_periods.max()) + 1
         self.delay_first = np.full(b, np.nan)
         self.delay_buf = np.zeros((b, self.delay_cap))
         self._resume = False
 
     def hold_torque(self, torque: float | np.ndarray) -> None:
-        """Set the torque acting from t_k on (runs with no active law hold it); cycle k is evaluated anew."""
+        """Set the torque acting from t_k on (runs with no active law hold it); cycle k is
+        evaluated anew."""
         self.applied[:] = torque
         self._resume = False
 
@@ -370,8 +239,8 @@ class ClosedLoop:
         return {"states": np.empty((b, rows, m)), "command": np.empty((b, rows)),
                 "applied": np.empty((b, rows)), "bit_torque": np.empty((b, rows)),
                 "wob": np.empty((b, rows)), "diag": np.empty((b, rows, 3)),
-                "phase": np.empty((b, rows), dtype=np.int8), "active": np.empty((b, rows), dtype=np.int8),
-                "flags": np.zeros((b, rows), dtype=np.int8)}
+                "phase": np.empty((b, rows), dtype=np.int8), "active": np.empty(
+                    (b, rows), dtype=np.int8), "flags": np.zeros((b, rows), dtype=np.int8)}
 
     def _blank_stopped(self, rec: dict[str, np.ndarray], k0: int, record_every: int) -> None:
         """NaN (phase and active -1) in the rows after the period where a run stopped."""
@@ -384,23 +253,30 @@ class ClosedLoop:
             rec["phase"][b, after] = -1
             rec["active"][b, after] = -1
 
-    def _cycle(self, n_periods: int, record_every: int, rec: dict[str, np.ndarray], offset: int) -> None:
+    def _cycle(self, n_periods: int, record_every: int, rec: dict[str, np.ndarray],
+               offset: int) -> None:
         """Cycles k .. k + n_periods into rows offset, offset + 1, ... of ``rec``; k advances."""
         self._core.closed_loop(
-            n_bodies=self.n_bodies, batch=self.batch, n_periods=int(n_periods), k_start=int(self.k),
+            n_bodies=self.n_bodies, batch=self.batch, n_periods=int(n_periods),
+            k_start=int(self.k),
             period=self.control_period, max_step=self.step, record_every=int(record_every),
             wob_slots=self.n_wob, law_slots=self.law_kind.shape[1], activation_slots=self.n_act,
             inv_inertia=self.inv_inertia, chain=self.chain, scalars=self.scalars, x=self.x,
             stuck=self.stuck, direction=self.direction, applied=self.applied, phase=self.phase,
-            drive_min=self.drive_min, drive_max=self.drive_max, wob=self.wob, wob_index=self.wob_index,
+            drive_min=self.drive_min, drive_max=self.drive_max, wob=self.wob,
+            wob_index=self.wob_index,
             wob_value=self.wob_value, wob_next=self.wob_next, law_kind=self.law_kind,
             law_params=self.law_params, law_state=self.law_state, active=self.active,
-            act_index=self.act_index, act_slot=self.act_slot, act_next=self.act_next, status=self.status,
+            act_index=self.act_index, act_slot=self.act_slot, act_next=self.act_next,
+            status=self.status,
             stop_index=self.stop_index, overflows=self.overflows, rec_states=rec["states"],
-            rec_command=rec["command"], rec_applied=rec["applied"], rec_bit_torque=rec["bit_torque"],
-            rec_wob=rec["wob"], rec_diag=rec["diag"], rec_phase=rec["phase"], rec_active=rec["active"],
+            rec_command=rec["command"], rec_applied=rec["applied"],
+            rec_bit_torque=rec["bit_torque"],
+            rec_wob=rec["wob"], rec_diag=rec["diag"], rec_phase=rec["phase"],
+            rec_active=rec["active"],
             rec_flags=rec["flags"], last_out=self.last_out, resume=self._resume,
-            rec_rows=rec["command"].shape[1], rec_offset=int(offset), delay_periods=self.delay_periods,
+            rec_rows=rec["command"].shape[1], rec_offset=int(offset),
+            delay_periods=self.delay_periods,
             delay_first=self.delay_first, delay_buf=self.delay_buf, delay_cap=self.delay_cap)
         self._resume = True
         self.k += int(n_periods)
@@ -408,10 +284,10 @@ class ClosedLoop:
     def _result(self, rec: dict[str, np.ndarray], k0: int, record_every: int) -> BatchResult:
         rows = rec["command"].shape[1]
         time = (k0 + np.arange(rows) * record_every) * self.control_period
-        return BatchResult(time, rec["states"], rec["command"], rec["applied"], rec["bit_torque"], rec["wob"],
-                           rec["diag"], rec["phase"], rec["active"], rec["flags"], self.status.copy(),
-                           self.stop_index * self.control_period, self.overflows.copy(), self.law_names,
-                           self.control_period, self.params)
+        return BatchResult(time, rec["states"], rec["command"], rec["applied"], rec["bit_torque"],
+                           rec["wob"], rec["diag"], rec["phase"], rec["active"], rec["flags"],
+                           self.status.copy(), self.stop_index * self.control_period,
+                           self.overflows.copy(), self.law_names, self.control_period, self.params)
 
     def run(self, n_periods: int, record_every: int = 1) -> BatchResult:
         """Run ``n_periods`` cycles from period k; record rows k, k+R, ..., k+n_periods.
@@ -429,7 +305,8 @@ class ClosedLoop:
         self._blank_stopped(rec, k0, record_every)
         return self._result(rec, k0, record_every)
 
-    def run_sampled(self, torque: Callable[[int, np.ndarray], np.ndarray], n_periods: int) -> BatchResult:
+    def run_sampled(self, torque: Callable[[int, np.ndarray], np.ndarray],
+                    n_periods: int) -> BatchResult:
         """``n_periods`` cycles with the torque of every run set from Python at each cycle.
 
         ``torque(k, x)`` gets the period index and the states (B, 2N + 3) at t_k and

@@ -33,14 +33,15 @@ class CommandGuard:
             return None
         key = bytes(gid)[:16]
         if key not in self._senders:
-            # merge, never replace: a graph query taken mid-update must not forget a known publisher;
-            # an endpoint seen before its node's name is looked up again later
+            # merge, never replace: a graph query taken mid-update must not forget a known
+            # publisher; an endpoint seen before its node's name is looked up again later
             self._senders.update({bytes(g)[:16]: name for g, name in self._publishers()
                                   if name and name != UNKNOWN_NODE_NAME})
         return self._senders.get(key)
 
     def first_impostor(self, claimed: str, sender: str | None) -> bool:
-        """Note a command in the name of ``claimed`` from ``sender``; True the first time the pair is seen."""
+        """Note a command in the name of ``claimed`` from ``sender``; True the first time the pair
+        is seen."""
         first = (claimed, sender) not in self._spoofers
         self._spoofers.add((claimed, sender))
         return first
@@ -54,11 +55,13 @@ def premature(answers: int, newest: int, stamp_ns: int, state_ns: int, received_
     state's stamp, or was received (this host's clock) before the state was published. A
     sender's source timestamp is another host's clock and is never compared with ours.
     """
-    return answers == newest and (stamp_ns != state_ns or bool(received_ns and received_ns < published_ns))
+    return answers == newest and (stamp_ns != state_ns
+                                  or bool(received_ns and received_ns < published_ns))
 
 
 def filter_expression(names: list[str]) -> tuple[str, list[str]]:
-    """DDS content filter (expression, parameters) passing the commands of ``names`` only (at most 100)."""
+    """DDS content filter (expression, parameters) passing the commands of ``names`` only (at most
+    100)."""
     names = list(dict.fromkeys(names))[:100]
     return " OR ".join(f"controller = %{i}" for i in range(len(names))), [f"'{n}'" for n in names]
 

@@ -43,7 +43,8 @@ def slip_friction_torque(p: DrillStringParameters, bit_speed: ArrayLike,
 
 
 def static_friction_torque(p: DrillStringParameters, weight_on_bit: ArrayLike) -> np.ndarray:
-    """tau_s = mu_sb R_b W_ob [N m] (:meth:`DrillStringParameters.static_friction_torque` on arrays)."""
+    """tau_s = mu_sb R_b W_ob [N m] (:meth:`DrillStringParameters.static_friction_torque` on
+    arrays)."""
     return np.asarray(p.static_friction_torque(np.asarray(weight_on_bit, dtype=float)))
 
 
@@ -80,5 +81,5 @@ def bit_friction_torque(p: DrillStringParameters, bit_speed: float, reaction_tor
     t_b = float(bit_torque(p, reaction_torque, bit_speed, weight_on_bit, at_rest, d))
     if not at_rest:
         return t_b, PHASE_SLIP
-    return t_b, PHASE_STICK if abs(reaction_torque) <= float(static_friction_torque(p, weight_on_bit)) \
-        else PHASE_STICK_TO_SLIP
+    held = abs(reaction_torque) <= float(static_friction_torque(p, weight_on_bit))
+    return t_b, PHASE_STICK if held else PHASE_STICK_TO_SLIP

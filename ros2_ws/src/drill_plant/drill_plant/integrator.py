@@ -13,9 +13,9 @@ step, the mode is switched there and the rest of the step is integrated. A
 stuck bit has omega_b = 0 exactly and T_b = tau_r, so it stays exactly at rest.
 
 Everything is vectorised over a leading batch axis; a single simulation is a
-batch of one. Regular steps use :class:`~drill_plant.stage_rk4.StageRK4`, the same RK4 step written as
-a few matrix products (the modes fixed, the system is linear but for the
-scalar bit friction); sub-steps at switches use the right-hand side directly.
+batch of one. Regular steps use :class:`~drill_plant.stage_rk4.StageRK4`, the same RK4 step written
+as a few matrix products (the modes fixed, the system is linear but for the scalar bit friction);
+sub-steps at switches use the right-hand side directly.
 
 A batch of one spends its time in numpy's per-call overhead, so
 :meth:`HybridIntegrator.advance_single` runs the same algorithm compiled
@@ -70,8 +70,9 @@ def integration_step(model: DrillStringModel, step: float | None = None,
         raise ValueError(f"integration step must be > 0, got {step!r}")
     step = min(float(step), period)
     if step > limit * (1 + 1e-9):
-        raise ValueError(f"integration step {step:g} s exceeds the RK4 stability limit {limit:.3g} s of this "
-                         f"string ({model.n_bodies} bodies); use a step <= {limit:.3g} s or leave it unset")
+        raise ValueError(f"integration step {step:g} s exceeds the RK4 stability limit "
+                         f"{limit:.3g} s of this string ({model.n_bodies} bodies); use a step <= "
+                         f"{limit:.3g} s or leave it unset")
     return step
 
 
@@ -120,6 +121,7 @@ class HybridState:
 
     @property
     def batch(self) -> int:
+        """Number of runs integrated together."""
         return self.x.shape[0]
 
 
@@ -147,7 +149,8 @@ class HybridIntegrator:
                  compiled: bool | None = None) -> None:
         step = integration_step(model, step)
         if compiled and _CompiledCore is None:
-            raise RuntimeError("drill_plant._hybrid_core was not built (no C compiler at build time)")
+            raise RuntimeError(
+                "drill_plant._hybrid_core was not built (no C compiler at build time)")
         self.event_overflows = 0
         self.model = model
         self.step = float(step)
@@ -170,9 +173,10 @@ class HybridIntegrator:
     def core_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(1/J, chain, scalars): the model as the compiled core takes it."""
         m = self.model
-        scalars = np.array([self._bit_radius, self._mu_c, self._dmu, self._decay, self._tau_s_per_newton,
-                            m.link_damping[-1], m.link_stiffness[-1], m.ground_damping[-1],
-                            m.side_regularisation_speed, m.side_stribeck_speed])
+        scalars = np.array([self._bit_radius, self._mu_c, self._dmu, self._decay,
+                            self._tau_s_per_newton, m.link_damping[-1], m.link_stiffness[-1],
+                            m.ground_damping[-1], m.side_regularisation_speed,
+                            m.side_stribeck_speed])
         return self._inv_inertia.copy(), np.ascontiguousarray(m.chain.reshape(-1)), scalars
 
     # -- dynamics -----------------------------------------------------------
@@ -315,7 +319,8 @@ class HybridIntegrator:
             return self._stage_step(slip_st, x, torque, wob, direction, True)
         if stuck.all():
             return self._stage_step(stick_st, x, torque, wob, direction, False)
-        return np.where(stuck[:, None], self._stage_step(stick_st, x, torque, wob, direction, False),
+        return np.where(stuck[:, None],
+                        self._stage_step(stick_st, x, torque, wob, direction, False),
                         self._stage_step(slip_st, x, torque, wob, direction, True))
 
     def reaction_torque(self, x: np.ndarray) -> np.ndarray:
@@ -324,7 +329,8 @@ class HybridIntegrator:
         return self.model.reaction_torque(x[:, :n], x[:, n:2 * n])
 
     def bit_torque(self, state: HybridState, wob: np.ndarray) -> np.ndarray:
-        """Friction torque T_b of Eq. (2) in the current modes [N m] (:func:`friction.bit_torque`)."""
+        """Friction torque T_b of Eq. (2) in the current modes [N m]
+        (:func:`friction.bit_torque`)."""
         n = self._n
         return _bit_torque(self.model.params, self.reaction_torque(state.x), state.x[:, 2 * n - 1],
                            wob, state.stuck, state.direction)
@@ -349,8 +355,10 @@ class HybridIntegrator:
         stuck[:] = sticks
         direction[:] = np.where(sticks, direction, np.where(tau_r < 0, -1.0, 1.0))
         if events is not None:
-            for i, t, ws, st, d0, d1 in zip(index, times, was_stuck, sticks, old_direction, direction):
-                kind = "slip_onset" if ws else ("stick" if st else ("reverse" if d1 != d0 else "slip"))
+            for i, t, ws, st, d0, d1 in zip(index, times, was_stuck, sticks, old_direction,
+                                            direction):
+                kind = "slip_onset" if ws else ("stick" if st
+                                                else ("reverse" if d1 != d0 else "slip"))
                 events.append((int(i), float(t), kind))
         return was_stuck
 
@@ -475,8 +483,9 @@ class HybridIntegrator:
             phase = int(self.advance(state, duration, torque, wob)[0])
             return phase, float(self.bit_torque(state, np.array([float(wob)]))[0])
         events = None if state.events is None else []
-        phase, t_b, overflows = self.compiled.advance(state.x, state.stuck, state.direction, state.time,
-                                                      duration, self.step, torque, wob, events)
+        phase, t_b, overflows = self.compiled.advance(state.x, state.stuck, state.direction,
+                                                      state.time, duration, self.step, torque, wob,
+                                                      events)
         self.event_overflows += overflows
         if events:
             state.events.extend((0, te, kind) for te, kind in events)

@@ -61,16 +61,20 @@ class DrillStringModel:
     side_stribeck_speed: float = 0.1
 
     def __post_init__(self) -> None:
-        if self.has_side_friction and not (self.side_regularisation_speed > 0 and self.side_stribeck_speed > 0):
-            raise ValueError("side friction needs side_regularisation_speed > 0 and side_stribeck_speed > 0")
+        if self.has_side_friction and not (self.side_regularisation_speed > 0
+                                           and self.side_stribeck_speed > 0):
+            raise ValueError(
+                "side friction needs side_regularisation_speed > 0 and side_stribeck_speed > 0")
 
     @classmethod
     def from_chain(cls, params: DrillStringParameters, inertia, link_stiffness, link_damping,
                    ground_damping, side_kinetic=None, side_excess=None,
-                   side_regularisation_speed: float = 0.05, side_stribeck_speed: float = 0.1) -> "DrillStringModel":
-        """A model from the arrays of a chain (a field string); ``params`` gives the bit-rock friction."""
-        inertia, k, c, g = (np.asarray(a, dtype=float) for a in (inertia, link_stiffness, link_damping,
-                                                                 ground_damping))
+                   side_regularisation_speed: float = 0.05,
+                   side_stribeck_speed: float = 0.1) -> "DrillStringModel":
+        """A model from the arrays of a chain (a field string); ``params`` gives the bit-rock
+        friction."""
+        inertia, k, c, g = (np.asarray(a, dtype=float)
+                            for a in (inertia, link_stiffness, link_damping, ground_damping))
         n = len(inertia)
         if n < 3 or k.shape != (n - 1,) or c.shape != (n - 1,) or g.shape != (n,):
             raise ValueError(f"a chain of {n} bodies needs {n - 1} links and {n} ground dampers")
@@ -85,7 +89,8 @@ class DrillStringModel:
 
     @classmethod
     def from_parameters(cls, p: DrillStringParameters) -> "DrillStringModel":
-        """The paper's chain from Table-1 style parameters, or a field string's from its geometry."""
+        """The paper's chain from Table-1 style parameters, or a field string's from its
+        geometry."""
         if p.string:
             from .string_presets import model_of_parameters
             return model_of_parameters(p)
@@ -103,7 +108,8 @@ class DrillStringModel:
 
     @cached_property
     def damping(self) -> np.ndarray:
-        """C of Eq. (1) [N m s/rad], (N, N): the links' tridiagonal part plus the ground dampers."""
+        """C of Eq. (1) [N m s/rad], (N, N): the links' tridiagonal part plus the ground
+        dampers."""
         return _chain(self.link_damping) + np.diag(self.ground_damping)
 
     @cached_property
@@ -113,11 +119,13 @@ class DrillStringModel:
 
     @property
     def has_side_friction(self) -> bool:
+        """The string has wall friction along it (a deviated well)."""
         return bool(np.any(self.side_kinetic) or np.any(self.side_excess))
 
     @property
     def chain(self) -> np.ndarray:
-        """The chain as the compiled core takes it: rows link_k, link_c (padded to N), ground, side."""
+        """The chain as the compiled core takes it: rows link_k, link_c (padded to N), ground,
+        side."""
         n = self.n_bodies
         out = np.zeros((5, n))
         out[0, :-1], out[1, :-1] = self.link_stiffness, self.link_damping
@@ -152,6 +160,7 @@ class DrillStringModel:
         return 0.8 * min(2.78 / w_max, 2.78 / rate if rate > 0 else math.inf)
     @property
     def n_bodies(self) -> int:
+        """Bodies of the chain N (table, pipe nodes, collar, bit)."""
         return len(self.inertia)
 
     @property

@@ -1,4 +1,5 @@
-"""Torsional modes of a string: ``ros2 run drill_plant modes SPEC [--top fixed|free] [--count K] [--plot FILE]``.
+"""Torsional modes of a string: ``ros2 run drill_plant modes SPEC [--top fixed|free] [--count K]
+[--plot FILE]``.
 
 ``SPEC`` is a shipped string (``vertical_3km``, ``well_a``) or a YAML file
 (:mod:`drill_plant.strings`). Prints JSON: ``frequencies_hz`` (ascending; with a
@@ -14,7 +15,7 @@ import sys
 
 from .strings import StringSpecError, load_string, lump
 from .torsional_modes import natural_frequencies
-from .tool_main import interruptible
+from .tool_main import interruptible, tool_description
 
 
 def describe(spec, top: str = "fixed", count: int = 6) -> dict:
@@ -30,6 +31,7 @@ def describe(spec, top: str = "fixed", count: int = 6) -> dict:
 
 
 def plot_shapes(spec, top: str, count: int, path: str) -> None:
+    """Plot the first ``count`` mode shapes of ``spec`` (``top`` fixed or free) to ``path``."""
     from .plotting import plt, save
     chain = lump(spec)
     freqs, shapes = natural_frequencies(chain, top, count, vectors=True)
@@ -46,12 +48,15 @@ def plot_shapes(spec, top: str, count: int, path: str) -> None:
 
 @interruptible("modes")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_plant modes SPEC``: the string's modes as JSON (module docstring)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("spec", help="shipped string name or YAML file")
     ap.add_argument("--top", choices=["fixed", "free"], default="fixed",
-                    help="fixed: a stiff speed-controlled drive; free: the top-drive inertia moves")
+                    help="fixed: a stiff speed-controlled drive; "
+                         "free: the top-drive inertia moves")
     ap.add_argument("--count", type=int, default=6, help="number of modes")
-    ap.add_argument("--element-length", type=float, default=None, help="override the spec's element length [m]")
+    ap.add_argument("--element-length", type=float, default=None,
+                    help="override the spec's element length [m]")
     ap.add_argument("--plot", default=None, metavar="FILE", help="PNG of the mode shapes")
     args = ap.parse_args(argv)
     if args.count < 1:

@@ -28,7 +28,8 @@ from rclpy.parameter import Parameter
 
 from .names import NAME_PATTERN, check_name  # noqa: F401 - the nodes' name rule, re-exported
 
-#: a controller (node) name: what ROS accepts as a node name, and short enough to copy into every state
+#: a controller (node) name: what ROS accepts as a node name, and short enough to copy into every
+#: state
 
 
 class ConfigurationError(ValueError):
@@ -47,6 +48,7 @@ class LogThrottle:
         self._last = -math.inf
 
     def __call__(self) -> bool:
+        """True at most once a period: log now."""
         now = time.monotonic()
         if now - self._last < self.period:
             return False
@@ -77,19 +79,22 @@ class Param:
     maximum: float | None = None
 
     def descriptor(self) -> ParameterDescriptor:
+        """The ROS parameter descriptor: description, read-only, range (floating or integer)."""
         d = ParameterDescriptor(description=self.description, read_only=self.read_only)
         if self.minimum is not None or self.maximum is not None:
             lo = -math.inf if self.minimum is None else self.minimum
             hi = math.inf if self.maximum is None else self.maximum
             if isinstance(self.default, float):
-                d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                             to_value=float(hi))]
             elif isinstance(self.default, int) and not isinstance(self.default, bool):
-                d.integer_range = [IntegerRange(from_value=int(max(lo, -2**63)), to_value=int(min(hi, 2**63 - 1)))]
+                d.integer_range = [IntegerRange(from_value=int(max(lo, -2**63)),
+                                                to_value=int(min(hi, 2**63 - 1)))]
         return d
 
 
-_TYPE_NAMES = {bool: "a boolean (true/false)", int: "an integer", float: "a number", str: "a string",
-               list: "a list"}
+_TYPE_NAMES = {bool: "a boolean (true/false)", int: "an integer", float: "a number",
+               str: "a string", list: "a list"}
 
 
 def declare_parameters(node: Node, spec: Mapping[str, Param]) -> dict[str, Any]:
@@ -105,19 +110,22 @@ def declare_parameters(node: Node, spec: Mapping[str, Param]) -> dict[str, Any]:
     values = {}
     for name, p in spec.items():
         given = overrides.get(name)
-        if isinstance(p.default, float) and given is not None and given.type_ == Parameter.Type.INTEGER:
+        if isinstance(p.default,
+                      float) and given is not None and given.type_ == Parameter.Type.INTEGER:
             # users type -p publish_rate:=100; rclpy would refuse the integer
             overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(given.value))
         try:
             node.declare_parameter(name, p.default, p.descriptor())
         except InvalidParameterTypeException:
             raise ConfigurationError(
-                f"parameter {name} must be {_TYPE_NAMES.get(type(p.default), type(p.default).__name__)}, "
-                f"got {overrides[name].value!r}") from None
+                f"parameter {name} must be "
+                f"{_TYPE_NAMES.get(type(p.default), type(p.default).__name__)}, got "
+                f"{overrides[name].value!r}") from None
         except InvalidParameterValueException:
             raise ConfigurationError(
                 f"parameter {name} must be in [{'-inf' if p.minimum is None else p.minimum}, "
-                f"{'inf' if p.maximum is None else p.maximum}], got {overrides[name].value!r}") from None
+                f"{'inf' if p.maximum is None else p.maximum}], got "
+                f"{overrides[name].value!r}") from None
         values[name] = node.get_parameter(name).value
         if isinstance(p.default, float):
             floats.add(name)
@@ -125,14 +133,15 @@ def declare_parameters(node: Node, spec: Mapping[str, Param]) -> dict[str, Any]:
 
 
 def _float_parameters(node: Node) -> set[str]:
-    """Names of the node's float parameters; ``ros2 param set`` with an integer is converted for them."""
+    """Names of the node's float parameters; ``ros2 param set`` with an integer is converted for
+    them."""
     if not hasattr(node, "_drill_float_parameters"):
         node._drill_float_parameters = set()
 
         def coerce(params: list) -> list:
             return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-                    if p.name in node._drill_float_parameters and p.type_ == Parameter.Type.INTEGER else p
-                    for p in params]
+                    if p.name in node._drill_float_parameters and p.type_ == Parameter.Type.INTEGER
+                    else p for p in params]
         node.add_pre_set_parameters_callback(coerce)
     return node._drill_float_parameters
 
@@ -174,7 +183,8 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
     except Exception:
         if rclpy.ok():
             raise
-        # a callback that ran while a signal shut the context down: that is the shutdown, not an error
+        # a callback that ran while a signal shut the context down: that is the shutdown, not an
+        # error
     finally:
         # shutting down is not interrupted: a second Ctrl-C (launch forwards one) or a SIGTERM
         # while a recorder finishes its bag would cost the bag

@@ -2,7 +2,8 @@
 
 Usage::
 
-    ros2 run drill_plant open_loop [--preset liu] [--torque 3300] [--duration 100] [--out out/fig2.png]
+    ros2 run drill_plant open_loop [--preset liu] [--torque 3300] [--duration 100] [--out
+    out/fig2.png]
 """
 from __future__ import annotations
 
@@ -16,12 +17,13 @@ from .parameters import ParameterError, load_parameters
 from .plotting import plt, save, speeds_axes
 from .regimes import classify_regime
 from .simulate import simulate
-from .tool_main import interruptible
+from .tool_main import interruptible, tool_description
 
 
 @interruptible("open_loop")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_plant open_loop``: a constant-torque run, plotted (module docstring)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("--preset", default="liu", help="preset name or YAML file")
     ap.add_argument("--torque", type=float, default=3300.0, help="constant table torque [N m]")
     ap.add_argument("--wob", type=float, default=None, help="weight on bit [N] (default: preset)")
@@ -39,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     regime = classify_regime(res.bit_speed[tail], res.phase[tail])
     fig, ax = plt.subplots(figsize=(7, 3.5))
     speeds_axes(ax, res.time, res.table_speed, res.bit_speed,
-                f"{args.preset}: u = {args.torque:g} N m, WOB = {params.weight_on_bit / 1e3:g} kN ({regime})")
+                f"{args.preset}: u = {args.torque:g} N m, WOB = {params.weight_on_bit / 1e3:g} kN "
+                f"({regime})")
     path = save(fig, args.out)
     summary = {"figure": str(path), "regime": regime, "torque": args.torque,
                "weight_on_bit": params.weight_on_bit,

@@ -9,10 +9,10 @@ per grid slot, and never writes a state less than a quarter wall period after th
 When the plant falls behind (a GC pause, a busy machine, SIGSTOP) so far that a whole slot
 passes without its step (a step three quarters of a period late belongs to the next slot), it
 does not catch up: simulated time falls behind the wall clock by the missed periods, and the
-step is an *overrun*, as a real-time target's scheduler reports a task that missed its deadline. The
-pacer counts overruns, the periods they lost and the longest lag; the plant node flags the
-state after an overrun (``FAULT_OVERRUN``), logs a warning and, with the ``fail`` policy,
-ends the run once more than ``max_overruns`` have happened.
+step is an *overrun*, as a real-time target's scheduler reports a task that missed its deadline.
+The pacer counts overruns, the periods they lost and the longest lag; the plant node flags the
+state after an overrun (``FAULT_OVERRUN``), logs a warning and, with the ``fail`` policy, ends the
+run once more than ``max_overruns`` have happened.
 
 Nothing here reads a clock: the caller passes ``now`` (monotonic wall seconds), so the
 pacing is tested on a fake clock.
@@ -41,7 +41,8 @@ class Tick:
     lag : float
         How late the step is against the slot it should have been taken in [s] (0 on time).
     missed : int
-        Grid slots without a step before this one (simulated time fell behind by this many periods).
+        Grid slots without a step before this one (simulated time fell behind by this many
+        periods).
     """
 
     step: bool
@@ -75,12 +76,14 @@ class RealtimePacer:
         self.max_lag = 0.0
 
     def start(self, now: float) -> None:
-        """Put slot 0 at ``now`` (the state just published); the next step is due one period later."""
+        """Put slot 0 at ``now`` (the state just published); the next step is due one period
+        later."""
         self.anchor = float(now)
         self._slot, self._last_write = 0, float(now)
 
     @property
     def started(self) -> bool:
+        """The first step has been taken (the pacer has its anchor)."""
         return self.anchor is not None
 
     def due(self) -> float:
@@ -116,12 +119,14 @@ class RealtimePacer:
 
     def describe(self, tick: Tick, sim_time: float, control_period: float) -> str:
         """The log line of an overrun at simulated time ``sim_time`` [s]."""
-        return (f"overrun at t = {sim_time:.3f} s: step {tick.lag * 1e3:.1f} ms late, {tick.missed} period(s) "
-                f"missed (simulated time is {self.missed_periods * control_period:.3f} s behind the wall clock; "
+        return (f"overrun at t = {sim_time:.3f} s: step {tick.lag * 1e3:.1f} ms late, "
+                f"{tick.missed} period(s) missed (simulated time is "
+                f"{self.missed_periods * control_period:.3f} s behind the wall clock; "
                 f"{self.overruns} overrun(s))")
 
     def counters(self) -> dict[str, float]:
-        """The run-status counters of the pacing: ``overruns``, ``overrun_periods``, ``overrun_max_lag`` [s]."""
+        """The run-status counters of the pacing: ``overruns``, ``overrun_periods``,
+        ``overrun_max_lag`` [s]."""
         return {"overruns": self.overruns, "overrun_periods": self.missed_periods,
                 "overrun_max_lag": round(self.max_lag, 6)}
 
@@ -141,7 +146,8 @@ class AnswerDeadline:
     they were sent, so a plant that overruns step after step still finds a dead controller.
     """
 
-    def __init__(self, deadline: float, most: int = 4096, forgive_at_most: float = FORGIVE_AT_MOST) -> None:
+    def __init__(self, deadline: float, most: int = 4096,
+                 forgive_at_most: float = FORGIVE_AT_MOST) -> None:
         self.deadline = float(deadline)
         self.forgive_at_most = float(forgive_at_most)
         #: (sequence, written at [s], judged from [s])
@@ -159,11 +165,12 @@ class AnswerDeadline:
         """The plant itself stalled until ``now`` [s] (an overrun): it could not receive meanwhile
         (nor, just after, read what arrived), so every state still out is judged from ``now`` on,
         at most ``forgive_at_most`` after it was sent."""
-        self._out = deque(((k, t, min(max(judged, now), t + self.forgive_at_most)) for k, t, judged in self._out),
-                          maxlen=self._out.maxlen)
+        self._out = deque(((k, t, min(max(judged, now), t + self.forgive_at_most)) for k, t,
+                           judged in self._out), maxlen=self._out.maxlen)
 
     def late(self, answered: int, now: float) -> bool:
-        """Every state up to ``answered`` is answered; is the oldest other one overdue at ``now``?"""
+        """Every state up to ``answered`` is answered; is the oldest other one overdue at
+        ``now``?"""
         while self._out and self._out[0][0] <= answered:
             self._out.popleft()
         return bool(self._out) and now - self._out[0][2] > self.deadline + 1e-9
@@ -181,7 +188,8 @@ class AnswerWait:
     """
 
     def __init__(self, timeout: float, resend: float, max_timeouts: int) -> None:
-        self.timeout, self.resend, self.max_timeouts = float(timeout), float(resend), int(max_timeouts)
+        self.timeout, self.resend, self.max_timeouts = float(
+            timeout), float(resend), int(max_timeouts)
         self.awaiting = False
         self.since = 0.0
         self.resends = 0
@@ -198,8 +206,8 @@ class AnswerWait:
             self.consecutive_timeouts = 0
 
     def decide(self, now: float, lockstep: bool, first_answer: bool) -> str | None:
-        """``"fail"``, ``"timeout"``, ``"resend"`` or None at ``now`` [s] (``first_answer``: a realtime
-        plant waiting for the answer to state 0)."""
+        """``"fail"``, ``"timeout"``, ``"resend"`` or None at ``now`` [s] (``first_answer``: a
+        realtime plant waiting for the answer to state 0)."""
         if not (self.awaiting and (lockstep or first_answer)):
             return None
         waited = now - self.since

@@ -110,7 +110,8 @@ class DrillStringParameters:
         string = changes.get("string", self.string)
         if string and {"element_length", "string"} & set(changes):
             from .string_presets import parameters_of_string
-            keep = {k: v for k, v in self.to_dict().items() if k not in CHAIN_FIELDS and k != "string"}
+            keep = {k: v for k, v in self.to_dict().items() if k not in CHAIN_FIELDS
+                    and k != "string"}
             keep.update({k: v for k, v in changes.items() if k != "string"})
             return parameters_of_string(string, **keep)
         return dataclasses.replace(self, **changes)
@@ -120,14 +121,17 @@ class DrillStringParameters:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "parameters") -> "DrillStringParameters":
+    def from_dict(cls, data: Mapping[str, Any],
+                  source: str = "parameters") -> "DrillStringParameters":
         """Build from a mapping; unknown or missing keys raise ParameterError."""
         if not isinstance(data, Mapping):
-            raise ParameterError(f"{source}: expected a mapping of parameters, got {type(data).__name__}")
+            raise ParameterError(
+                f"{source}: expected a mapping of parameters, got {type(data).__name__}")
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
-            raise ParameterError(f"{source}: unknown parameter(s) {unknown}; known: {sorted(names)}")
+            raise ParameterError(
+                f"{source}: unknown parameter(s) {unknown}; known: {sorted(names)}")
         required = {f.name for f in fields(cls) if f.default is dataclasses.MISSING}
         missing = sorted(required - set(data))
         if missing:
@@ -170,10 +174,11 @@ def _validate(p: DrillStringParameters) -> None:
         check_chain_fields(p)
 
 
-#: fields a field string derives from its geometry (the rest: bit-rock friction, WOB, top and bit damping)
-CHAIN_FIELDS = ("n_pipes", "pipe_values", "table_inertia", "pipe_inertia", "collar_inertia", "bit_inertia",
-                "pipe_damping", "pipe_collar_damping", "collar_bit_damping", "pipe_stiffness",
-                "pipe_collar_stiffness", "collar_bit_stiffness")
+#: fields a field string derives from its geometry (the rest: bit-rock friction, WOB, top and bit
+#: damping)
+CHAIN_FIELDS = ("n_pipes", "pipe_values", "table_inertia", "pipe_inertia", "collar_inertia",
+                "bit_inertia", "pipe_damping", "pipe_collar_damping", "collar_bit_damping",
+                "pipe_stiffness", "pipe_collar_stiffness", "collar_bit_stiffness")
 
 
 def available_presets() -> list[str]:

@@ -21,49 +21,59 @@ from .sensing_parameters import SENSOR_PARAMETERS
 DEFAULT_TORQUE_LIMIT = 60e3
 PARAMETERS = {
     **SENSOR_PARAMETERS,
-    "publish_surface": Param(False, "publish what the surface sensors read (sensors.*) on /drill/surface "
-                                    "(a scenario with sensing: sets it; off by default: about 0.1 ms per state)"),
+    "publish_surface": Param(False, "publish what the surface sensors read (sensors.*) on "
+                                    "/drill/surface (a scenario with sensing: sets it; off by "
+                                    "default: about 0.1 ms per state)"),
     "preset": Param("liu", "drill-string preset (a paper parameter set or a field string such as "
                            "vertical_3km, well_a) or a YAML file of either"),
     "n_pipes": Param(0, "number of drill pipes (0: the preset's)", minimum=0, maximum=10000),
     "pipe_values": Param("", "per_pipe or split ('' : the preset's)"),
     "initial_weight_on_bit": Param(-1.0, "weight on bit at start [N] (<0: the preset's)"),
     "max_weight_on_bit": Param(MAX_WEIGHT_ON_BIT, "largest accepted weight on bit [N]"),
-    "step": Param(0.0, "largest integration step [s], at most the control period and the string's RK4 "
-                       "stability limit (0: the period, at most 0.01 s and the limit)"),
+    "step": Param(0.0, "largest integration step [s], at most the control period and the string's "
+                       "RK4 stability limit (0: the period, at most 0.01 s and the limit)"),
     "publish_rate": Param(100.0, "control rate: states per simulated second [Hz]"),
-    "clock_mode": Param("realtime", "realtime (paced by the wall clock) or lockstep (waits for each command)"),
+    "clock_mode": Param("realtime",
+                        "realtime (paced by the wall clock) or lockstep (waits for each command)"),
     "real_time_factor": Param(1.0, "realtime mode: simulated seconds per wall second"),
-    "lockstep_timeout": Param(1.0, "lockstep mode: wall time to wait for a command before the fallback [s]"),
-    "max_lockstep_timeouts": Param(10, "lockstep mode: consecutive unanswered states after which the run fails "
-                                       "(0: never)", minimum=0),
-    "overrun_policy": Param("warn", "realtime mode: a missed wall-clock deadline is counted, flagged "
-                                    "(FAULT_OVERRUN) and logged (warn), or also fails the run once there "
-                                    "are more than max_overruns (fail)"),
-    "max_overruns": Param(0, "realtime mode, overrun_policy fail: overruns tolerated before the run fails",
-                          minimum=0),
-    "lockstep_resend": Param(0.2, "lockstep mode: wall time after which an unanswered state is sent again, "
-                                  "identical (a lost exchange need not become a timeout) [s]; 0: never"),
+    "lockstep_timeout": Param(
+        1.0, "lockstep mode: wall time to wait for a command before the fallback [s]"),
+    "max_lockstep_timeouts": Param(10, "lockstep mode: consecutive unanswered states after which "
+                                       "the run fails (0: never)", minimum=0),
+    "overrun_policy": Param("warn", "realtime mode: a missed wall-clock deadline is counted, "
+                                    "flagged (FAULT_OVERRUN) and logged (warn), or also fails the "
+                                    "run once there are more than max_overruns (fail)"),
+    "max_overruns": Param(0, "realtime mode, overrun_policy fail: overruns tolerated before the "
+                             "run fails", minimum=0),
+    "lockstep_resend": Param(0.2, "lockstep mode: wall time after which an unanswered state is "
+                                  "sent again, identical (a lost exchange need not become a "
+                                  "timeout) [s]; 0: never"),
     "duration": Param(0.0, "stop after this simulated time [s] (0: run until stopped)"),
     "initial_controller": Param("constant", "name of the controller active at start"),
     "initial_torque": Param(0.0, "torque before the first command [N m]"),
-    "start_timeout": Param(10.0, "wall time to wait for the active controller (and recorder) to match, and in "
-                                 "realtime for the answer to state 0 that starts the clock [s]"),
-    "discovery_time": Param(0.5, "wall time the plant listens to the graph before its first state [s] "
-                                 "(an earlier plant in the domain makes this one exit 2)"),
+    "start_timeout": Param(10.0, "wall time to wait for the active controller (and recorder) to "
+                                 "match, and in realtime for the answer to state 0 that starts "
+                                 "the clock [s]"),
+    "discovery_time": Param(0.5, "wall time the plant listens to the graph before its first state "
+                                 "[s] (an earlier plant in the domain makes this one exit 2)"),
     "wait_for_start": Param(False, "hold state 0 until /drill/start (std_srvs/Trigger) is called"),
     "recorder": Param("", "node name of a recorder the run must not outrun ('' : none)"),
-    "wait_for_readers": Param("", "comma-separated node names (telemetry, observer) whose /drill/state or "
-                                  "/drill/surface readers must be matched before state 0"),
-    "recorder_window": Param(64, "lockstep: most states the plant runs ahead of the recorder", minimum=1,
-                             maximum=STREAM_DEPTH // 2),
-    "recorder_timeout": Param(10.0, "wall time without recorder progress before the run fails [s]"),
-    "final_timeout": Param(5.0, "wall time to wait, after the last state, for its answer and its record [s]"),
-    "command_timeout": Param(0.0, "watchdog: simulated time without a valid command [s] (0: 3 periods)"),
+    "wait_for_readers": Param("", "comma-separated node names (telemetry, observer) whose "
+                                  "/drill/state or /drill/surface readers must be matched before "
+                                  "state 0"),
+    "recorder_window": Param(64, "lockstep: most states the plant runs ahead of the recorder",
+                             minimum=1, maximum=STREAM_DEPTH // 2),
+    "recorder_timeout": Param(10.0,
+                              "wall time without recorder progress before the run fails [s]"),
+    "final_timeout": Param(
+        5.0, "wall time to wait, after the last state, for its answer and its record [s]"),
+    "command_timeout": Param(
+        0.0, "watchdog: simulated time without a valid command [s] (0: 3 periods)"),
     "fallback": Param("hold", "watchdog fallback: hold, zero or constant"),
     "fallback_torque": Param(0.0, "torque of the constant fallback [N m]"),
     "actuator_delay": Param(0.0, "drive dead time [s]"),
-    "max_torque": Param(DEFAULT_TORQUE_LIMIT, "drive saturation, upper [N m] (a top drive's rating)"),
+    "max_torque": Param(DEFAULT_TORQUE_LIMIT,
+                        "drive saturation, upper [N m] (a top drive's rating)"),
     "min_torque": Param(-DEFAULT_TORQUE_LIMIT, "drive saturation, lower [N m]"),
     "torque_rate_limit": Param(math.inf, "drive rate limit [N m/s]"),
     "speed_noise": Param(0.0, "sensor noise std of the speeds [rad/s]"),
@@ -77,7 +87,8 @@ PARAMETERS = {
 def _positive(p: dict, *names: str) -> None:
     for name in names:
         if not (math.isfinite(p[name]) and p[name] > 0):
-            raise ConfigurationError(f"parameter {name} must be a finite number > 0, got {p[name]!r}")
+            raise ConfigurationError(
+                f"parameter {name} must be a finite number > 0, got {p[name]!r}")
 
 
 def validate(p: dict) -> None:
@@ -89,23 +100,27 @@ def validate(p: dict) -> None:
         One line naming the parameter.
     """
     if p["clock_mode"] not in ("realtime", "lockstep"):
-        raise ConfigurationError(f"parameter clock_mode must be realtime or lockstep, got {p['clock_mode']!r}")
+        raise ConfigurationError(
+            f"parameter clock_mode must be realtime or lockstep, got {p['clock_mode']!r}")
     if p["overrun_policy"] not in OVERRUN_POLICIES:
-        raise ConfigurationError(f"parameter overrun_policy must be one of {', '.join(OVERRUN_POLICIES)}, "
-                                 f"got {p['overrun_policy']!r}")
+        raise ConfigurationError("parameter overrun_policy must be one of "
+                                 f"{', '.join(OVERRUN_POLICIES)}, got {p['overrun_policy']!r}")
     _positive(p, "publish_rate", "real_time_factor", "lockstep_timeout", "start_timeout",
               "recorder_timeout", "final_timeout")
     if not (math.isfinite(p["step"]) and p["step"] >= 0):
         raise ConfigurationError(f"parameter step must be a finite number >= 0, got {p['step']!r}")
     if not (math.isfinite(p["duration"]) and p["duration"] >= 0):
-        raise ConfigurationError(f"parameter duration must be a finite number >= 0, got {p['duration']!r}")
+        raise ConfigurationError(
+            f"parameter duration must be a finite number >= 0, got {p['duration']!r}")
     if not (math.isfinite(p["discovery_time"]) and p["discovery_time"] >= 0):
-        raise ConfigurationError(f"parameter discovery_time must be >= 0, got {p['discovery_time']!r}")
+        raise ConfigurationError(
+            f"parameter discovery_time must be >= 0, got {p['discovery_time']!r}")
     if not (p["max_weight_on_bit"] > 0 and math.isfinite(p["max_weight_on_bit"])):
         raise ConfigurationError(f"parameter max_weight_on_bit must be a finite number > 0, "
                                  f"got {p['max_weight_on_bit']!r}")
     if not math.isfinite(p["initial_torque"]):
-        raise ConfigurationError(f"parameter initial_torque must be finite, got {p['initial_torque']!r}")
+        raise ConfigurationError(
+            f"parameter initial_torque must be finite, got {p['initial_torque']!r}")
     for name in ("initial_controller",) + (("recorder",) if p["recorder"] else ()):
         reason = check_name(f"parameter {name}", p[name])
         if reason:
@@ -131,30 +146,33 @@ def build_runtime(p: dict) -> PlantRuntime:
     if p["initial_weight_on_bit"] >= 0:
         overrides["weight_on_bit"] = float(p["initial_weight_on_bit"])
     if p["step"] > period * (1 + 1e-9):
-        raise ConfigurationError(f"parameter step ({p['step']:g} s) must not exceed the control period "
-                                 f"1/publish_rate ({period:g} s)")
+        raise ConfigurationError(f"parameter step ({p['step']:g} s) must not exceed the control "
+                                 f"period 1/publish_rate ({period:g} s)")
     params = load_parameters(p["preset"], **overrides)
     if params.weight_on_bit > p["max_weight_on_bit"]:
         raise ConfigurationError(f"initial weight on bit {params.weight_on_bit:g} N is above "
                                  f"max_weight_on_bit {p['max_weight_on_bit']:g} N")
     realism = Realism(**{k: (float(p[k]) if k != "noise_seed" else int(p[k]))
-                         for k in ("actuator_delay", "max_torque", "min_torque", "torque_rate_limit",
-                                   "speed_noise", "angle_noise", "noise_seed", "speed_quantum",
-                                   "angle_quantum")})
-    watchdog = Watchdog(p["command_timeout"] or 3 * period, p["fallback"], float(p["fallback_torque"]))
+                         for k in ("actuator_delay", "max_torque", "min_torque",
+                                   "torque_rate_limit", "speed_noise", "angle_noise", "noise_seed",
+                                   "speed_quantum", "angle_quantum")})
+    watchdog = Watchdog(p["command_timeout"] or 3 * period, p["fallback"],
+                        float(p["fallback_torque"]))
     try:
         PlantRuntime.check_step(params, p["step"] or None, period)
     except ValueError as exc:
         raise ConfigurationError(f"parameter step: {exc}") from None
-    return PlantRuntime(params, period, p["step"] or None, realism, watchdog, p["max_weight_on_bit"],
-                        p["initial_controller"], float(p["initial_torque"]))
+    return PlantRuntime(params, period, p["step"] or None, realism, watchdog,
+                        p["max_weight_on_bit"], p["initial_controller"],
+                        float(p["initial_torque"]))
 
 
 def describe(p: dict, runtime: PlantRuntime) -> str:
     """The plant's start-up log line: string, step, WOB, clock, controller, drive, integrator."""
     integrator = runtime.integrator
-    return (f"plant {p['preset']} n={runtime.params.n_pipes} ({runtime.model.n_bodies} bodies, step "
-            f"{integrator.step:.3g} s) WOB={runtime.weight_on_bit:g} N, {p['clock_mode']} at "
-            f"{p['publish_rate']:g} Hz, active controller {runtime.active_controller!r}, drive limits "
-            f"[{p['min_torque']:g}, {p['max_torque']:g}] N m, "
-            f"{'compiled' if integrator.compiled is not None else 'numpy (no compiled extension)'} integrator")
+    return (f"plant {p['preset']} n={runtime.params.n_pipes} ({runtime.model.n_bodies} bodies, "
+            f"step {integrator.step:.3g} s) WOB={runtime.weight_on_bit:g} N, {p['clock_mode']} at "
+            f"{p['publish_rate']:g} Hz, active controller {runtime.active_controller!r}, drive "
+            f"limits [{p['min_torque']:g}, {p['max_torque']:g}] N m, "
+            + ("compiled" if integrator.compiled is not None else "numpy (no compiled extension)")
+            + " integrator")

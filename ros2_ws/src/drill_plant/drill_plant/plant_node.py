@@ -1,23 +1,23 @@
 """Plant node: ``ros2 run drill_plant plant``, ROS wiring over ROS-free parts.
 
-Publishes ``/drill/state`` (drill_msgs/DrillState, the truth), ``/drill/surface`` (what the surface
-sensors read, :mod:`.surface_stream`) and ``/clock`` every control period, applies
-the active controller's commands from ``/drill/torque_cmd``, takes WOB steps on ``/drill/wob``
+Publishes ``/drill/state`` (drill_msgs/DrillState, the truth), ``/drill/surface`` (what the
+surface sensors read, :mod:`.surface_stream`) and ``/clock`` every control period, applies the
+active controller's commands from ``/drill/torque_cmd``, takes WOB steps on ``/drill/wob``
 (std_msgs/Float64, N) and ``/drill/set_weight_on_bit``, switches on ``/drill/switch_controller``,
 and reports how the run stands on ``/drill/run_status`` (latched); docs/ros_graph.md. The parts:
-:mod:`.plant_config`, :mod:`.runtime`, :mod:`.pacing`, :mod:`.recorder_gate`, :mod:`.command_guard`
-(which commands count), :mod:`.requests`. A run that cannot finish as asked exits 1, saying why.
+:mod:`.plant_config`, :mod:`.runtime`, :mod:`.pacing`, :mod:`.recorder_gate`,
+:mod:`.command_guard` (which commands count), :mod:`.requests`; the callbacks of what it
+receives: :mod:`.plant_inputs`. A run that cannot finish as asked exits 1, saying why.
 """
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -25,27 +25,28 @@ from std_srvs.srv import Trigger
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
-from .command_guard import CommandGuard, command_filter, filter_expression, premature
-from .graph_view import controller_running, other_clock_writers, other_plants, readers_pending, unmatched
+from .command_guard import CommandGuard, command_filter, filter_expression
+from .graph_view import (controller_running, other_clock_writers, other_plants, readers_pending)
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
 from .plant_config import PARAMETERS, build_runtime, describe, validate
 from .recorder_gate import RecorderGate
-from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS,
-                  quiet_publisher, quiet_subscription)
+from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD_TOPICS,
+                  STREAM_QOS, quiet_publisher, quiet_subscription)
+from .plant_inputs import PlantInputs
 from .pacing import AnswerDeadline, AnswerWait, RealtimePacer
-from .requests import switch_refusal
 from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
 from .sensing_parameters import sensors_from
 from .surface_stream import SurfaceStream
-from .timebase import from_stamp, stamp_nanoseconds, to_nanoseconds, to_stamp
+from .timebase import to_stamp
 from .uniqueness import UniqueNameGuard
 
-#: wall period of the plant's watch timer [s]: start-up, lockstep timeouts and resends, the end of a run
+#: wall period of the plant's watch timer [s]: start-up, lockstep timeouts and resends, the end of
+#: a run
 WATCH_PERIOD = 0.02
 
 
-class PlantNode(Node):
+class PlantNode(PlantInputs, Node):
     """Thin ROS adapter around :class:`drill_plant.runtime.PlantRuntime`."""
 
     def __init__(self) -> None:
@@ -57,8 +58,10 @@ class PlantNode(Node):
         period = self.rt.control_period
         self.lockstep = p["clock_mode"] == "lockstep"
         self.pacer = RealtimePacer(period / p["real_time_factor"])
-        self.deadline = AnswerDeadline((self.rt.watchdog.command_timeout + 0.5 * period) / p["real_time_factor"])
-        self.wait = AnswerWait(p["lockstep_timeout"], p["lockstep_resend"], p["max_lockstep_timeouts"])
+        self.deadline = AnswerDeadline(
+            (self.rt.watchdog.command_timeout + 0.5 * period) / p["real_time_factor"])
+        self.wait = AnswerWait(p["lockstep_timeout"], p["lockstep_resend"],
+                               p["max_lockstep_timeouts"])
         self._throttle = {k: LogThrottle(5.0 if k == "plants" else 1.0)
                           for k in ("plants", "spoofed", "premature", "rejected", "overrun")}
         self.duration = float(p["duration"])
@@ -68,10 +71,11 @@ class PlantNode(Node):
         self.exit_code = 0
 
         self.state_pub = self.create_publisher(DrillState, "/drill/state", STREAM_QOS)
-        self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS, event_callbacks=quiet_publisher())
+        self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS,
+                                               event_callbacks=quiet_publisher())
         # the record path: the same bytes, durable, for the recorder alone (drill_plant.qos)
-        self.record_pubs = {topic: self.create_publisher(typ, RECORD_TOPICS[topic], RECORD_STREAM_QOS,
-                                                         event_callbacks=quiet_publisher())
+        self.record_pubs = {topic: self.create_publisher(
+            typ, RECORD_TOPICS[topic], RECORD_STREAM_QOS, event_callbacks=quiet_publisher())
                             for topic, typ in (("/drill/state", DrillState), ("/clock", Clock),
                                                ("/drill/torque_cmd", TorqueCommand))}
         self.surface = SurfaceStream(self, sensors_from(p)) if p["publish_surface"] else None
@@ -79,12 +83,15 @@ class PlantNode(Node):
                                                 event_callbacks=quiet_publisher())
         self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS,
                                                 event_callbacks=quiet_publisher())
-        self.cmd_sub = self.create_subscription(TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS,
-                                                content_filter_options=command_filter([self.rt.active_controller]),
-                                                raw=True)
-        self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS, event_callbacks=quiet_subscription())
+        self.cmd_sub = self.create_subscription(TorqueCommand, "/drill/torque_cmd",
+                                                self.on_command, CONTROL_QOS,
+                                                content_filter_options=command_filter(
+                                                    [self.rt.active_controller]), raw=True)
+        self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS,
+                                 event_callbacks=quiet_subscription())
         if self.recorder:
-            self.create_subscription(RecorderStatus, "/drill/recorder_status", self.on_recorder_status, LATCHED_QOS,
+            self.create_subscription(RecorderStatus, "/drill/recorder_status",
+                                     self.on_recorder_status, LATCHED_QOS,
                                      event_callbacks=quiet_subscription())
         self.create_service(SwitchController, "/drill/switch_controller", self.on_switch)
         self.create_service(SetWeightOnBit, "/drill/set_weight_on_bit", self.on_set_wob)
@@ -100,7 +107,8 @@ class PlantNode(Node):
         self._final_answered = False
         self._switch_pending: tuple[str, float, int] | None = None
         self._fallback_logged = False
-        self.gate = RecorderGate(self.recorder, p["recorder_window"], self.lockstep, time.monotonic())
+        self.gate = RecorderGate(self.recorder, p["recorder_window"], self.lockstep,
+                                 time.monotonic())
         self.guard = CommandGuard(lambda: ((e.endpoint_gid, e.node_name) for e in
                                            self.get_publishers_info_by_topic("/drill/torque_cmd")))
         self._last_graph_check = 0.0
@@ -121,8 +129,10 @@ class PlantNode(Node):
         self.get_logger().info(describe(p, self.rt))
 
     def publish_status(self, phase: int, reason: str = "") -> None:
+        """Publish the run's phase with its reason, last sequence and counters (latched)."""
         self._phase = phase
-        msg = RunStatus(state=phase, reason=reason, last_sequence=self.rt.k, expected_states=self.expected_states,
+        msg = RunStatus(state=phase, reason=reason, last_sequence=self.rt.k,
+                        expected_states=self.expected_states,
                         counters=json.dumps(self.rt.counters))
         msg.header.stamp = to_stamp(self.rt.time)
         self.status_pub.publish(msg)
@@ -153,7 +163,8 @@ class PlantNode(Node):
                 self.deadline.clear()
                 self._update_filter()
                 self._switch_pending = (value, time.monotonic(), self.rt.k)
-                self.get_logger().info(f"controller {value!r} active from t = {self.rt.time:.3f} s")
+                self.get_logger().info(
+                    f"controller {value!r} active from t = {self.rt.time:.3f} s")
                 self.active_pub.publish(String(data=value))
             else:
                 self.get_logger().info(f"weight on bit {value:g} N from t = {self.rt.time:.3f} s")
@@ -164,7 +175,8 @@ class PlantNode(Node):
         self.wait.sent(time.monotonic())
 
     def end_cycle(self, timed_out: bool = False, silent: bool | None = None) -> None:
-        """Integrate [t_k, t_k+1) and start the next cycle (``silent``: the realtime watchdog's verdict)."""
+        """Integrate [t_k, t_k+1) and start the next cycle (``silent``: the realtime watchdog's
+        verdict)."""
         self.wait.done(timed_out)
         try:
             self.rt.advance(timed_out, silent)
@@ -172,20 +184,23 @@ class PlantNode(Node):
             self.finish(RunStatus.STATE_FAILED, f"{exc}; state held", 1)
             return
         if self.rt.in_fallback and not self._fallback_logged:
-            # when the last answer was taken, not its stamp: a starved controller's answers arrive late
+            # when the last answer was taken, not its stamp: a starved controller's answers arrive
+            # late
             self.get_logger().warning(
-                f"no valid command from {self.rt.active_controller!r} since t = {self.rt.last_command_time:.3f} s "
-                f"(it answered state {self.rt.last_answered} last): fallback {self.rt.watchdog.fallback!r} "
-                f"({self.rt.applied_torque:g} N m) from t = {self.rt.time:.3f} s")
+                f"no valid command from {self.rt.active_controller!r} since t = "
+                f"{self.rt.last_command_time:.3f} s (it answered state {self.rt.last_answered} "
+                f"last): fallback {self.rt.watchdog.fallback!r} ({self.rt.applied_torque:g} N m) "
+                f"from t = {self.rt.time:.3f} s")
             self._fallback_logged = True
         elif not self.rt.in_fallback and self._fallback_logged:
-            self.get_logger().info(f"commands from {self.rt.active_controller!r} again: normal operation")
+            self.get_logger().info(
+                f"commands from {self.rt.active_controller!r} again: normal operation")
             self._fallback_logged = False
         if self.duration and self.rt.time >= self.duration - 1e-9:
             self.publish_state()
             wall = time.monotonic() - self._first_state_wall
-            self.get_logger().info(f"duration {self.duration:g} s reached: {self.rt.k} steps in {wall:.3f} s wall "
-                                   f"({self.rt.k / wall:.1f} steps/s)")
+            self.get_logger().info(f"duration {self.duration:g} s reached: {self.rt.k} steps in "
+                                   f"{wall:.3f} s wall ({self.rt.k / wall:.1f} steps/s)")
             # the record must end with the last state and its answer: wait for both (bounded)
             self._final_deadline = time.monotonic() + self.cfg["final_timeout"]
             self._final_answered = False
@@ -193,6 +208,7 @@ class PlantNode(Node):
         self.begin_cycle()
 
     def publish_state(self) -> None:
+        """Publish the state of this step (and the clock, the record path, the surface reading)."""
         rt = self.rt
         angles, velocities = rt.measurement()
         msg = DrillState()
@@ -213,8 +229,9 @@ class PlantNode(Node):
         self.clock_pub.publish(clock)
         self.record_pubs["/clock"].publish(clock)
         data = serialize_message(msg)
-        # this host's clock only: an answer this host received before the state was out is premature
-        # (a sender's source timestamp is another host's clock and is never compared with ours)
+        # this host's clock only: an answer this host received before the state was out is
+        # premature (a sender's source timestamp is another host's clock and is never compared with
+        # ours)
         self._published_ns = time.time_ns()
         self.state_pub.publish(data)
         self.record_pubs["/drill/state"].publish(data)
@@ -232,6 +249,8 @@ class PlantNode(Node):
 
     # -- recorder -----------------------------------------------------------
     def on_recorder_status(self, msg: RecorderStatus) -> None:
+        """The recorder's progress: a lockstep plant held by its recorder goes on once it caught
+        up."""
         if self.gate.update(msg, time.monotonic()) and self._blocked_since is not None \
                 and not self.gate.behind(self.rt.k):
             self.begin_cycle()
@@ -244,7 +263,8 @@ class PlantNode(Node):
         name = self.rt.active_controller
         if not controller_running(self, name):
             return f"controller {name!r} not matched"
-        if why := readers_pending(self, self.cfg["wait_for_readers"], self.state_pub, self.surface):
+        if why := readers_pending(self, self.cfg["wait_for_readers"], self.state_pub,
+                                  self.surface):
             return why
         if self.recorder:
             st = self.gate.status
@@ -257,38 +277,45 @@ class PlantNode(Node):
 
     # -- timers -------------------------------------------------------------
     def on_watch(self) -> None:
+        """The watch timer: start-up, the lockstep wait and its resends, the end of a run."""
         now = time.monotonic()
         if self._phase in (RunStatus.STATE_COMPLETED, RunStatus.STATE_FAILED):
             self.done = self.done or self._closed()
             return
         if self._phase == RunStatus.STATE_WAITING:
-            self._check_clock_publishers()  # a fast lockstep run may end before the next graph check
+            # a fast lockstep run may end before the next graph check
+            self._check_clock_publishers()
             self._try_start(now)
             return
         if self._final_deadline is not None:
             self._check_final(now)
             return
-        if self._blocked_since is not None and not self._warned_blocked and now - self._blocked_since > 2.0:
+        if (self._blocked_since is not None and not self._warned_blocked
+            and now - self._blocked_since > 2.0):
             self._warned_blocked = True  # once per run: what the recorder has, for a failure's log
-            self.get_logger().warning(f"state {self.rt.k} waits for {self.gate.describe()}; this plant matches "
-                                      f"{self.cmd_sub.get_publisher_count()} command publisher(s) and knows "
+            self.get_logger().warning(f"state {self.rt.k} waits for {self.gate.describe()}; this "
+                                      f"plant matches {self.cmd_sub.get_publisher_count()} "
+                                      "command publisher(s) and knows "
                                       f"{self.count_publishers('/drill/torque_cmd')}")
-        if self._blocked_since is not None and now - self.gate.progress_wall > self.cfg["recorder_timeout"]:
+        if (self._blocked_since is not None
+            and now - self.gate.progress_wall > self.cfg["recorder_timeout"]):
             self.finish(RunStatus.STATE_FAILED,
-                        f"recorder {self.recorder!r} stopped at state "
-                        f"{self.gate.last_state} (no progress for {self.cfg['recorder_timeout']:g} s)",
+                        f"recorder {self.recorder!r} stopped at state {self.gate.last_state} (no "
+                        f"progress for {self.cfg['recorder_timeout']:g} s)",
                         1)
             return
         if self._first_answer_pending and now - self.wait.since > self.cfg["start_timeout"]:
-            self.get_logger().warning(f"no answer to state 0 from {self.rt.active_controller!r} within "
-                                      f"{self.cfg['start_timeout']:g} s: the realtime clock starts anyway")
+            self.get_logger().warning(f"no answer to state 0 from {self.rt.active_controller!r} "
+                                      f"within {self.cfg['start_timeout']:g} s: the realtime "
+                                      "clock starts anyway")
             self._first_answer_pending, self._start_wall = False, now
         verdict = self.wait.decide(now, self.lockstep, self._first_answer_pending)
         if verdict == "fail":
             limit = self.cfg["max_lockstep_timeouts"]
             self.finish(RunStatus.STATE_FAILED,
-                        f"no answer from {self.rt.active_controller!r} to {limit} consecutive states (to state "
-                        f"{self.rt.k}, {self.cfg['lockstep_timeout']:g} s each; max_lockstep_timeouts)", 1)
+                        f"no answer from {self.rt.active_controller!r} to {limit} consecutive "
+                        f"states (to state {self.rt.k}, {self.cfg['lockstep_timeout']:g} s each; "
+                        "max_lockstep_timeouts)", 1)
             return
         if verdict == "timeout":
             self.end_cycle(timed_out=True)
@@ -306,7 +333,8 @@ class PlantNode(Node):
             self._check_clock_publishers()
 
     def _check_clock_publishers(self) -> None:
-        """Flag every state while another node publishes /clock: this plant is the run's only clock."""
+        """Flag every state while another node publishes /clock: this plant is the run's only
+        clock."""
         foreign = other_clock_writers(self)
         if foreign and foreign != self._foreign_clock:
             self.rt.counters["foreign_clock_publishers"] = len(foreign)
@@ -333,9 +361,11 @@ class PlantNode(Node):
             if now - self._start_wall <= self.cfg["start_timeout"]:
                 return
             if self.recorder and why.startswith("recorder"):
-                self.finish(RunStatus.STATE_FAILED, f"{why} after {self.cfg['start_timeout']:g} s", 1)
+                self.finish(RunStatus.STATE_FAILED, f"{why} after {self.cfg['start_timeout']:g} s",
+                            1)
                 return
-            self.get_logger().warning(f"starting without a match: {why} after {self.cfg['start_timeout']:g} s")
+            self.get_logger().warning(
+                f"starting without a match: {why} after {self.cfg['start_timeout']:g} s")
         self._phase = RunStatus.STATE_RUNNING
         self.publish_status(RunStatus.STATE_RUNNING)
         self._start_wall = time.monotonic()
@@ -348,7 +378,8 @@ class PlantNode(Node):
         k = self.rt.k
         recorded = not self.recorder or self.gate.has(k, self._final_answered)
         if self._final_answered and recorded:
-            self.finish(RunStatus.STATE_COMPLETED, f"duration {self.duration:g} s reached, {k + 1} states", 0)
+            self.finish(RunStatus.STATE_COMPLETED,
+                        f"duration {self.duration:g} s reached, {k + 1} states", 0)
         elif now > self._final_deadline:
             if not recorded:
                 self.finish(RunStatus.STATE_FAILED,
@@ -357,18 +388,24 @@ class PlantNode(Node):
                             f"{self.gate.answered()} of {k} within "
                             f"{self.cfg['final_timeout']:g} s", 1)
             else:
-                self.get_logger().warning(f"no answer to the last state {k} within {self.cfg['final_timeout']:g} s")
+                self.get_logger().warning(
+                    f"no answer to the last state {k} within {self.cfg['final_timeout']:g} s")
                 self.finish(RunStatus.STATE_COMPLETED,
-                            f"duration {self.duration:g} s reached, {k + 1} states (last state unanswered)", 0)
+                            f"duration {self.duration:g} s reached, {k + 1} states (last state "
+                            "unanswered)", 0)
 
     def on_realtime_tick(self) -> None:
-        if self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None or self._first_answer_pending:
+        """The realtime timer: at most one step per wall period; an overrun is counted, not caught
+        up."""
+        if (self._phase != RunStatus.STATE_RUNNING or self._final_deadline is not None
+            or self._first_answer_pending):
             return
         now = time.monotonic()
         if not self.pacer.started:
             self.pacer.start(now)
             return
-        # one step per wall period: a late plant never catches up in a burst; it reports the overrun
+        # one step per wall period: a late plant never catches up in a burst; it reports the
+        # overrun
         tick = self.pacer.tick(now)
         if not tick.step:
             return
@@ -387,113 +424,21 @@ class PlantNode(Node):
         """Count, flag and log an overrun; with the fail policy, end the run past max_overruns."""
         self.rt.counters.update(self.pacer.counters())
         self.rt.faults |= FAULT_OVERRUN
-        if self._throttle["overrun"]():  # at most once a second: a log line costs a period at 1 kHz
-            self.get_logger().warning(self.pacer.describe(tick, self.rt.time, self.rt.control_period))
+        # at most once a second: a log line costs a period at 1 kHz
+        if self._throttle["overrun"]():
+            self.get_logger().warning(self.pacer.describe(tick, self.rt.time,
+                                                          self.rt.control_period))
         if self.cfg["overrun_policy"] == "fail" and self.pacer.overruns > self.cfg["max_overruns"]:
             self.finish(RunStatus.STATE_FAILED,
                         f"overrun at t = {self.rt.time:.3f} s ({tick.lag * 1e3:.1f} ms late; "
-                        f"{self.pacer.overruns} overrun(s), max_overruns {self.cfg['max_overruns']}; "
-                        f"overrun_policy fail)", 1)
-
-    def _take_received_commands(self, most: int = 64) -> None:
-        """Read the commands that arrived before this step, as a real-time target samples its inputs
-        at the start of a period: an answer waiting behind the plant's own timer is not late."""
-        for _ in range(most):
-            with self.cmd_sub.handle:
-                taken = self.cmd_sub.handle.take_message(self.cmd_sub.msg_type, self.cmd_sub.raw)
-            if taken is None:
-                return
-            self.on_command(*taken)
-
-    # -- inputs -------------------------------------------------------------
-    def on_command(self, data: bytes, info) -> None:
-        # the record has every command the plant received, as received
-        self.record_pubs["/drill/torque_cmd"].publish(data)
-        msg = deserialize_message(data, TorqueCommand)
-        rt = self.rt
-        if msg.controller != rt.active_controller or self._phase != RunStatus.STATE_RUNNING:
-            return  # the content filter's update is not instantaneous
-        gid = info.get("publisher_gid") if info else None
-        sender = self.guard.sender(bytes(gid["data"]) if gid else None)
-        if gid and sender != msg.controller:
-            reason = rt.reject_spoofed(msg.controller, sender or "<not in the graph>")
-            if self.guard.first_impostor(msg.controller, sender):  # each once, then once a second at most
-                self.get_logger().warning(f"command rejected: {reason} (first from this sender)")
-            elif self._throttle["spoofed"]():
-                self.get_logger().warning(f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)")
-            return
-        if premature(msg.state_sequence, rt.k, stamp_nanoseconds(msg.header.stamp),
-                     to_nanoseconds(rt.time), info.get("received_timestamp") if info else None, self._published_ns):
-            reason = rt.reject_premature(msg.state_sequence)
-            if self._throttle["premature"]():
-                self.get_logger().warning(f"command rejected: {reason}")
-            return
-        if self._final_deadline is not None:
-            self._final_answered = self._final_answered or msg.state_sequence == rt.k
-            return
-        if msg.state_sequence == rt.last_answered == self._resent_state:
-            return  # the answer to our own resend of a state already answered: expected, not an attack
-        reason = rt.submit_command(msg.torque, msg.controller, from_stamp(msg.header.stamp),
-                                   msg.state_sequence, exact=self.lockstep)
-        if reason is not None:
-            if (not reason.startswith("answer to state") or "not yet" in reason or "second" in reason) \
-                    and self._throttle["rejected"]():
-                self.get_logger().warning(f"command rejected: {reason}")
-            return
-        if self._switch_pending and self._switch_pending[0] == msg.controller:
-            name, t0, k0 = self._switch_pending
-            self._switch_pending = None
-            self.get_logger().info(
-                f"switch to {name!r} completed: first command {(time.monotonic() - t0) * 1e3:.2f} ms "
-                f"after the boundary, answering state {msg.state_sequence} (switch state {k0})")
-        if self._first_answer_pending and msg.state_sequence == 0:
-            self._first_answer_pending, self._start_wall = False, time.monotonic()
-            self.get_logger().info(f"state 0 answered by {msg.controller!r}: realtime clock started")
-        if self.lockstep and self.wait.awaiting:
-            self.end_cycle()
-
-    def on_wob(self, msg: Float64) -> None:
-        if (reason := self.rt.request_wob(msg.data)) is not None:
-            self.get_logger().warning(f"/drill/wob rejected: {reason} ({self.rt.counters['wob_rejected']} so far)")
-
-    def on_set_wob(self, req: SetWeightOnBit.Request, res: SetWeightOnBit.Response):
-        # a time not after the present means the next step; a non-finite or absurd one is refused
-        at = None if math.isfinite(req.at_time) and req.at_time <= self.rt.time else req.at_time
-        reason = self.rt.request_wob(req.weight_on_bit, at)
-        res.ok, res.message = reason is None, reason or f"WOB {req.weight_on_bit:g} N at t = {at or self.rt.time:g} s"
-        if reason:
-            self.get_logger().warning(f"set_weight_on_bit rejected: {reason}")
-        return res
-
-    def on_start(self, req: Trigger.Request, res: Trigger.Response):
-        if self._start_allowed:  # else the start-up wait (and its timeout) counts from now
-            res.success, res.message = False, "already started" if self._phase != RunStatus.STATE_WAITING \
-                else "already starting (waiting for the controller to match)"
-        else:
-            self._start_allowed, self._start_wall = True, time.monotonic()
-            res.success, res.message = True, "starting once the active controller is matched"
-        return res
-
-    def on_switch(self, req: SwitchController.Request, res: SwitchController.Response):
-        rt = self.rt
-        reason = switch_refusal(req.activate_controller, req.deactivate_controller, rt.active_controller,
-                                req.strictness == SwitchController.Request.STRICT, req.activate_at,
-                                lambda name: controller_running(self, name), self.get_node_names().count,
-                                lambda _name: unmatched(self, self.state_pub, self.cmd_sub))
-        if reason is None:
-            t = rt.request_switch(req.activate_controller, req.activate_at)
-            self._update_filter()  # the incoming controller's commands pass before its boundary
-            res.ok, res.switch_time = True, t
-            res.message = f"{req.activate_controller!r} active from t = {t:.3f} s"
-        else:
-            res.ok, res.message = False, reason
-            self.get_logger().warning(f"switch refused: {reason}")
-        res.active_controller = rt.active_controller
-        return res
+                        f"{self.pacer.overruns} overrun(s), max_overruns "
+                        f"{self.cfg['max_overruns']}; overrun_policy fail)", 1)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(PlantNode, "plant", (ParameterError, ValueError), done=lambda node: node.done, argv=argv)
+    """``ros2 run drill_plant plant``."""
+    return run_node(PlantNode, "plant", (ParameterError, ValueError), done=lambda node: node.done,
+                    argv=argv)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ def speeds_axes(ax, time, table_speed, bit_speed, title=None):
 
 
 def save(fig, path: str | Path) -> Path:
+    """Save ``fig`` to ``path`` (its folder made), then close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

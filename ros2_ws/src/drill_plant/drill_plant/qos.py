@@ -34,30 +34,39 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 STREAM_DEPTH = 512
 
 #: subscriptions of the control loop: reliable, shallow (a controller answers the newest state)
-CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE)
 #: writers of the live state and command streams: reliable, volatile (no history for late joiners)
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE)
 #: the writer of the live /clock: the newest time only
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE)
 #: a tool or test that watches the live streams and wants every sample from its match on
 WATCH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * STREAM_DEPTH,
                        reliability=ReliabilityPolicy.RELIABLE)
 #: the plant's writers of the record path: durable, deep enough for a lagging recorder
 RECORD_STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-                               reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: the recorder's readers of the record path: deeper than any writer's history, durable
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * STREAM_DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: the recorder's subscription to requests anyone may publish (``ros2 topic pub /drill/wob``): volatile
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: the recorder's subscription to requests anyone may publish (``ros2 topic pub /drill/wob``):
+#: volatile
 REQUEST_RECORD_QOS = WATCH_QOS
 #: latched: a late joiner gets the last value (active controller, run status, recorder status)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: live topic -> the record-path topic the plant republishes it on
-RECORD_TOPICS = {"/drill/state": "/drill/record/state", "/drill/torque_cmd": "/drill/record/torque_cmd",
+RECORD_TOPICS = {"/drill/state": "/drill/record/state",
+                 "/drill/torque_cmd": "/drill/record/torque_cmd",
                  "/clock": "/drill/record/clock", "/drill/surface": "/drill/record/surface",
-                 "/drill/telemetry": "/drill/record/telemetry", "/drill/state_estimate": "/drill/record/state_estimate",
+                 "/drill/telemetry": "/drill/record/telemetry",
+                 "/drill/state_estimate": "/drill/record/state_estimate",
                  "/drill/state_estimate/uncertainty": "/drill/record/state_estimate/uncertainty"}
 
 
@@ -65,8 +74,8 @@ def quiet_publisher() -> PublisherEventCallbacks:
     """Event callbacks for an auxiliary publisher: none.
 
     rclpy gives every endpoint two QoS-event handlers (incompatible QoS, incompatible type) that
-    each executor wait visits; on a node of a dozen endpoints that is ~100 us per wait, a fifth of a
-    lockstep step. The control streams keep rclpy's warnings; status, clock and announcement
+    each executor wait visits; on a node of a dozen endpoints that is ~100 us per wait, a fifth of
+    a lockstep step. The control streams keep rclpy's warnings; status, clock and announcement
     endpoints go without.
     """
     return PublisherEventCallbacks(use_default_callbacks=False)

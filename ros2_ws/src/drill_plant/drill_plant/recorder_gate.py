@@ -1,4 +1,5 @@
-"""The recorder gate, without ROS: how far a plant may run ahead of the recorder it must not outrun.
+"""The recorder gate, without ROS: how far a plant may run ahead of the recorder it must not
+outrun.
 
 A lockstep plant started with ``recorder:=NAME`` publishes state k only while the recorder's
 last :class:`drill_msgs.msg.RecorderStatus` shows at most ``window`` states (and answers) still
@@ -60,18 +61,22 @@ class RecorderGate:
         st = self.status
         if st is None:
             return True
-        return k - st.last_state_sequence > self.window or (k - 1) - self.answered(st) > self.window
+        return (k - st.last_state_sequence > self.window
+                or (k - 1) - self.answered(st) > self.window)
 
     def has(self, k: int, answered: bool) -> bool:
         """The recorder has written state ``k`` (and, if ``answered``, every answer up to it)."""
         st = self.status
-        return st is not None and st.last_state_sequence >= k and (not answered or self.answered(st) >= k)
+        return st is not None and st.last_state_sequence >= k and (not answered
+                                                                   or self.answered(st) >= k)
 
     @property
     def last_state(self) -> int:
+        """The last state sequence the recorder has written (-1: none yet)."""
         return self.status.last_state_sequence if self.status is not None else -1
 
     def describe(self) -> str:
         """What the recorder has, for a log line: states, answers, matched command publishers."""
         return (f"recorder {self.recorder!r}: it has states to {self.last_state}, every answer to "
-                f"{self.answered()}, matches {getattr(self.status, 'command_publishers', 0)} command publisher(s)")
+                f"{self.answered()}, matches {getattr(self.status, 'command_publishers', 0)} "
+                "command publisher(s)")

@@ -1,4 +1,5 @@
-"""Independent reference solution of the hybrid drill-string with scipy (tests and benchmarks only).
+"""Independent reference solution of the hybrid drill-string with scipy (tests and benchmarks
+only).
 
 Each mode (stick, slip+, slip-) is integrated by ``scipy.integrate.solve_ivp`` (DOP853)
 with a terminal event function at its switch; nothing is shared with
@@ -19,7 +20,8 @@ from .parameters import DrillStringParameters
 class EventDrivenReference:
     """Event-driven solution under a torque held constant over each call of :meth:`advance`."""
 
-    def __init__(self, params: DrillStringParameters, rtol: float = 1e-12, atol: float = 1e-12) -> None:
+    def __init__(self, params: DrillStringParameters, rtol: float = 1e-12,
+                 atol: float = 1e-12) -> None:
         from scipy.integrate import solve_ivp  # scipy is a test/benchmark dependency
         self._solve_ivp = solve_ivp
         self.params = params
@@ -34,6 +36,7 @@ class EventDrivenReference:
         self.sticks: list[float] = []
 
     def reaction(self, y: np.ndarray) -> float:
+        """The bit's reaction torque in the stuck phase for the state ``y`` [N m]."""
         n = self.n
         return float(-(self.C[-1] @ y[n:] + self.K[-1] @ y[:n]))
 
@@ -52,6 +55,7 @@ class EventDrivenReference:
         return np.concatenate([y[n:], acc])
 
     def advance(self, duration: float, torque: float) -> None:
+        """Integrate ``duration`` [s] with the table torque ``torque`` [N m] held."""
         t_end = self.t + duration
         n = self.n
         tau_s = float(static_friction_torque(self.params, self.params.weight_on_bit))
@@ -66,8 +70,8 @@ class EventDrivenReference:
                     return y[2 * n - 1]
                 ev.direction = -mode
             ev.terminal = True
-            sol = self._solve_ivp(self._rhs, (self.t, t_end), self.y, method="DOP853", rtol=self.rtol,
-                                  atol=self.atol, events=ev, args=(mode, torque))
+            sol = self._solve_ivp(self._rhs, (self.t, t_end), self.y, method="DOP853",
+                                  rtol=self.rtol, atol=self.atol, events=ev, args=(mode, torque))
             self.t, self.y = float(sol.t[-1]), sol.y[:, -1].copy()
             if sol.status != 1:
                 self.t = t_end

@@ -42,6 +42,7 @@ def classify_regimes(bit_speed: np.ndarray, phase: np.ndarray,
     return out.astype(object)
 
 
-def classify_regime(bit_speed: np.ndarray, phase: np.ndarray, steady_tolerance: float = 1e-3) -> str:
+def classify_regime(bit_speed: np.ndarray, phase: np.ndarray,
+                    steady_tolerance: float = 1e-3) -> str:
     """Regime of one history (see module docstring)."""
     return str(classify_regimes(bit_speed, phase, steady_tolerance)[0])

@@ -1,4 +1,5 @@
-"""Regularised Coulomb friction against the exact stick-slip treatment, measured on the paper's string.
+"""Regularised Coulomb friction against the exact stick-slip treatment, measured on the paper's
+string.
 
 Side friction along a field string (:mod:`drill_plant.model`) is a regularised law, because
 exact event location for hundreds of bodies would stop the fixed-step integrator at every
@@ -16,8 +17,10 @@ from .model import DrillStringModel
 from .parameters import DrillStringParameters, load_parameters
 
 
-def regularised_twin(eps: float) -> tuple[DrillStringParameters, DrillStringModel, DrillStringModel]:
-    """The Liu string with its bit-rock law of Eq. (2) moved to a regularised side friction on the bit.
+def regularised_twin(eps: float) -> tuple[DrillStringParameters, DrillStringModel,
+                                          DrillStringModel]:
+    """The Liu string with its bit-rock law of Eq. (2) moved to a regularised side friction on the
+    bit.
 
     Both have the same friction law (kinetic mu_c R W, static excess (mu_s - mu_c) R W decaying
     over v_f / gamma): the original is integrated with exactly located stick/slip events, the twin
@@ -29,13 +32,14 @@ def regularised_twin(eps: float) -> tuple[DrillStringParameters, DrillStringMode
     side_k, side_e = np.zeros(m.n_bodies), np.zeros(m.n_bodies)
     side_k[-1] = p0.coulomb_friction_coefficient * rw
     side_e[-1] = (p0.static_friction_coefficient - p0.coulomb_friction_coefficient) * rw
-    twin = DrillStringModel.from_chain(p0.replace(weight_on_bit=0.0), m.inertia, m.link_stiffness, m.link_damping,
-                                       m.ground_damping, side_k, side_e, eps,
+    twin = DrillStringModel.from_chain(p0.replace(weight_on_bit=0.0), m.inertia, m.link_stiffness,
+                                       m.link_damping, m.ground_damping, side_k, side_e, eps,
                                        p0.friction_velocity / p0.friction_decay_rate)
     return p0, m, twin
 
 
-def regularisation_error(eps: float, duration: float = 60.0, torque: float = 3300.0) -> tuple[float, float, float]:
+def regularisation_error(eps: float, duration: float = 60.0,
+                         torque: float = 3300.0) -> tuple[float, float, float]:
     """Regularised vs exact stick-slip at the bit of the Liu string, constant table torque [N m].
 
     Returns (RMS, max) of the bit-speed difference [rad/s] and the regularised run's largest
@@ -43,7 +47,8 @@ def regularisation_error(eps: float, duration: float = 60.0, torque: float = 330
     """
     p0, exact, twin = regularised_twin(eps)
     ie, ir = HybridIntegrator(exact), HybridIntegrator(twin)
-    se, sr = HybridState.from_state(exact.initial_state()), HybridState.from_state(twin.initial_state())
+    se, sr = HybridState.from_state(
+        exact.initial_state()), HybridState.from_state(twin.initial_state())
     b = 2 * exact.n_bodies - 1
     err, creep = [], []
     for _ in range(int(round(duration / 0.01))):

@@ -61,18 +61,19 @@ def switch_refusal(activate: str, deactivate: str, active: str, strict: bool, ac
     if deactivate and deactivate != active and strict:
         return f"{deactivate!r} is not active ({active!r} is)"
     if not activate:
-        return "nothing to activate (a plant always has one active controller: activate the fallback " \
-               "controller instead)"
-    reason = check_name("activate_controller", activate) or event_time_error("activate_at", activate_at)
+        return ("nothing to activate (a plant always has one active controller: activate the "
+                "fallback controller instead)")
+    reason = check_name("activate_controller",
+                        activate) or event_time_error("activate_at", activate_at)
     if reason:
         return reason
     if strict and not running(activate):
-        return f"controller {activate!r} is not running (strict switch: its command publisher and state " \
-               f"subscription are not in the graph)"
+        return (f"controller {activate!r} is not running (strict switch: its command publisher "
+                "and state subscription are not in the graph)")
     if strict and namesakes(activate) > 1:
         return f"{namesakes(activate)} nodes are named {activate!r}"
     pending = matching(activate) if strict and matching is not None else None
     if pending:
-        return f"controller {activate!r} is not running with the plant yet (in the graph, not yet matched: " \
-               f"{pending}); retry"
+        return (f"controller {activate!r} is not running with the plant yet (in the graph, not "
+                f"yet matched: {pending}); retry")
     return None

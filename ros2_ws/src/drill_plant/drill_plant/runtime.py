@@ -67,14 +67,17 @@ class Realism:
     angle_quantum: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("actuator_delay", "speed_noise", "angle_noise", "speed_quantum", "angle_quantum"):
+        for name in ("actuator_delay", "speed_noise", "angle_noise", "speed_quantum",
+                     "angle_quantum"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
         if not self.torque_rate_limit > 0:
             raise ValueError(f"torque_rate_limit must be > 0, got {self.torque_rate_limit!r}")
-        if math.isnan(self.max_torque) or math.isnan(self.min_torque) or self.min_torque > self.max_torque:
-            raise ValueError(f"need min_torque <= max_torque, got {self.min_torque!r}, {self.max_torque!r}")
+        if (math.isnan(self.max_torque) or math.isnan(self.min_torque)
+            or self.min_torque > self.max_torque):
+            raise ValueError(
+                f"need min_torque <= max_torque, got {self.min_torque!r}, {self.max_torque!r}")
 
 
 @dataclass
@@ -128,8 +131,10 @@ class PlantRuntime:
     """
 
     @staticmethod
-    def check_step(params: DrillStringParameters, step: float | None, control_period: float) -> float:
-        """The step a runtime would integrate with; ValueError beyond the string's stability limit."""
+    def check_step(params: DrillStringParameters, step: float | None,
+                   control_period: float) -> float:
+        """The step a runtime would integrate with; ValueError beyond the string's stability
+        limit."""
         return integration_step(DrillStringModel.from_parameters(params), step, control_period)
 
     def __init__(self, params: DrillStringParameters, control_period: float, step: float | None,
@@ -140,7 +145,8 @@ class PlantRuntime:
             raise ValueError(f"control_period must be > 0, got {control_period!r}")
         self.params = params
         self.model = DrillStringModel.from_parameters(params)
-        self.integrator = HybridIntegrator(self.model, integration_step(self.model, step, control_period))
+        self.integrator = HybridIntegrator(self.model,
+                                           integration_step(self.model, step, control_period))
         self.control_period = float(control_period)
         self.realism = realism or Realism()
         self.watchdog = watchdog or Watchdog(command_timeout=3 * control_period)
@@ -161,8 +167,9 @@ class PlantRuntime:
         self.counters = {"commands": 0, "commands_rejected": 0, "commands_ignored": 0,
                          "commands_spoofed": 0, "commands_duplicate": 0, "commands_future": 0,
                          "commands_late": 0, "wob_rejected": 0, "timeouts": 0, "fallback_steps": 0,
-                         "saturated_steps": 0, "switches": 0, "states_resent": 0, "event_overflows": 0,
-                         "overruns": 0, "overrun_periods": 0, "overrun_max_lag": 0.0}
+                         "saturated_steps": 0, "switches": 0, "states_resent": 0,
+                         "event_overflows": 0, "overruns": 0, "overrun_periods": 0,
+                         "overrun_max_lag": 0.0}
         #: sequence number of the state the last accepted command answered (-1: none)
         self.last_answered = -1
         self._events: list[_Event] = []
@@ -177,7 +184,8 @@ class PlantRuntime:
 
     # -- requests -----------------------------------------------------------
     def validate_wob(self, value: float) -> str | None:
-        """Reason to reject a weight on bit, or None (:func:`drill_plant.requests.weight_on_bit_error`)."""
+        """Reason to reject a weight on bit, or None
+        (:func:`drill_plant.requests.weight_on_bit_error`)."""
         return weight_on_bit_error(value, self.max_weight_on_bit)
 
     def request_wob(self, value: float, at_time: float | None = None) -> str | None:
@@ -216,11 +224,12 @@ class PlantRuntime:
 
     def _schedule(self, t: float, kind: str, value: object) -> None:
         self._order += 1
-        bisect.insort(self._events, _Event(max(period_index(t, self.control_period), self.k), self._order,
-                                           kind, value))
+        bisect.insort(self._events, _Event(max(period_index(t, self.control_period), self.k),
+                                           self._order, kind, value))
 
     def reject_spoofed(self, controller: str, sender: str) -> str:
-        """Count a command whose publisher's node is not the controller it names; return the reason."""
+        """Count a command whose publisher's node is not the controller it names; return the
+        reason."""
         self.counters["commands_spoofed"] += 1
         self.faults |= FAULT_COMMAND_SPOOFED
         return f"command naming {controller!r} published by node {sender!r}"
@@ -253,14 +262,16 @@ class PlantRuntime:
             if state_sequence > self.k:
                 self.counters["commands_future"] += 1
                 self.faults |= FAULT_COMMAND_SEQUENCE
-                return f"answer to state {state_sequence}, not yet published (state {self.k} is out)"
+                return (
+                    f"answer to state {state_sequence}, not yet published (state {self.k} is out)")
             if state_sequence <= self.last_answered:
                 if state_sequence == self.last_answered:
                     self.counters["commands_duplicate"] += 1
                     self.faults |= FAULT_COMMAND_SEQUENCE
                     return f"second answer to state {state_sequence} from {controller!r}"
                 self.counters["commands_late"] += 1
-                return f"answer to state {state_sequence} after state {self.last_answered} was answered"
+                return (f"answer to state {state_sequence} after state {self.last_answered} was "
+                        "answered")
             if exact and state_sequence != self.k:
                 self.counters["commands_late"] += 1
                 return f"answer to state {state_sequence} arrived after the step to {self.k}"
@@ -356,7 +367,8 @@ class PlantRuntime:
         if not math.isfinite(float(st.x.sum())):
             # never publish a non-finite state: keep the last good one, at its time
             st.x, st.stuck, st.direction, st.time = before
-            raise FloatingPointError(f"integration diverged at t = {self.time:.3f} s with u = {u:g} N m")
+            raise FloatingPointError(
+                f"integration diverged at t = {self.time:.3f} s with u = {u:g} N m")
         self.counters["event_overflows"] += self.integrator.event_overflows - overflows
         self.applied_torque = u
         self.phase = phase
@@ -364,6 +376,7 @@ class PlantRuntime:
         self.k += 1
 
     def true_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The true angles [rad] and velocities [rad/s] of the chain, copies."""
         nb = self.model.n_bodies
         x = self.state.x[0]
         return x[:nb].copy(), x[nb:2 * nb].copy()
@@ -372,7 +385,8 @@ class PlantRuntime:
         return float(self.integrator.bit_torque(self.state, np.array([self.weight_on_bit]))[0])
 
     def bit_torque(self) -> float:
-        """T_b of Eq. (2) at t_k [N m]: what the integrator reported (the one friction definition)."""
+        """T_b of Eq. (2) at t_k [N m]: what the integrator reported (the one friction
+        definition)."""
         return self._bit_torque
 
     def measurement(self) -> tuple[np.ndarray, np.ndarray]:

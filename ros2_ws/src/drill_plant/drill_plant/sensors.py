@@ -40,8 +40,8 @@ NOISE_BLOCK = 1024
 
 @functools.lru_cache(maxsize=256)
 def _noise_block(seed: int, block: int) -> np.ndarray:
-    """The noise draws of samples ``block * NOISE_BLOCK`` onwards, as :meth:`SurfaceSensors.read` draws
-    them (an atlas's batches of one seed read each block once per process)."""
+    """The noise draws of samples ``block * NOISE_BLOCK`` onwards, as :meth:`SurfaceSensors.read`
+    draws them (an atlas's batches of one seed read each block once per process)."""
     ks = range(block * NOISE_BLOCK, (block + 1) * NOISE_BLOCK)
     return np.array([np.random.default_rng([seed, k]).standard_normal(3) for k in ks])
 
@@ -78,8 +78,8 @@ class SurfaceSensors:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("speed_noise", "angle_noise", "torque_noise", "speed_quantum", "angle_quantum",
-                     "torque_quantum"):
+        for name in ("speed_noise", "angle_noise", "torque_noise", "speed_quantum",
+                     "angle_quantum", "torque_quantum"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"sensors.{name} must be a finite number >= 0, got {v!r}")
@@ -87,28 +87,32 @@ class SurfaceSensors:
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"sensors.{name} must be finite")
 
-    def read(self, k: int, table_angle: float, table_speed: float, drive_torque: float) -> SurfaceReading:
+    def read(self, k: int, table_angle: float, table_speed: float,
+             drive_torque: float) -> SurfaceReading:
         """The readings of control instant ``k`` from the true values."""
         n = np.random.default_rng([self.seed, k]).standard_normal(3)
         return SurfaceReading(
             _quantise(table_angle + self.angle_noise * n[0], self.angle_quantum),
             _quantise(table_speed + self.speed_bias + self.speed_noise * n[1], self.speed_quantum),
-            _quantise(drive_torque + self.torque_bias + self.torque_noise * n[2], self.torque_quantum))
+            _quantise(drive_torque + self.torque_bias + self.torque_noise * n[2],
+                      self.torque_quantum))
 
     def noise(self, k: int) -> np.ndarray:
-        """The standard normal draws (angle, speed, torque) of sample ``k``, as :meth:`read` draws them
-        (from blocks kept per process: a batch reads each block once)."""
+        """The standard normal draws (angle, speed, torque) of sample ``k``, as :meth:`read` draws
+        them (from blocks kept per process: a batch reads each block once)."""
         return _noise_block(self.seed, k // NOISE_BLOCK)[k % NOISE_BLOCK]
 
     def parameters(self) -> np.ndarray:
-        """angle, speed, torque noise; speed, torque bias; angle, speed, torque quantum (the compiled
-        batch's order, ``drill_plant._hybrid_core.sensed_step``)."""
-        return np.array([self.angle_noise, self.speed_noise, self.torque_noise, self.speed_bias, self.torque_bias,
-                         self.angle_quantum, self.speed_quantum, self.torque_quantum], dtype=float)
+        """angle, speed, torque noise; speed, torque bias; angle, speed, torque quantum (the
+        compiled batch's order, ``drill_plant._hybrid_core.sensed_step``)."""
+        return np.array([self.angle_noise, self.speed_noise, self.torque_noise, self.speed_bias,
+                         self.torque_bias, self.angle_quantum, self.speed_quantum,
+                         self.torque_quantum], dtype=float)
 
     def variances(self) -> tuple[float, float, float]:
-        """Variance of each reading's error (noise plus uniform quantisation) [SI^2]: the observer's R."""
+        """Variance of each reading's error (noise plus uniform quantisation) [SI^2]: the
+        observer's R."""
         def var(noise: float, quantum: float) -> float:
             return noise * noise + quantum * quantum / 12.0
-        return (var(self.angle_noise, self.angle_quantum), var(self.speed_noise, self.speed_quantum),
-                var(self.torque_noise, self.torque_quantum))
+        return (var(self.angle_noise, self.angle_quantum), var(
+            self.speed_noise, self.speed_quantum), var(self.torque_noise, self.torque_quantum))

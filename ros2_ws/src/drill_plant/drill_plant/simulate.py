@@ -15,7 +15,8 @@ from typing import Any, Callable, Sequence, Union
 
 import numpy as np
 
-from .closed_loop import LAW_PARAM_SIZE, ClosedLoop, LoopSpec, RunResult, check_number, run_batch
+from .closed_loop import LAW_PARAM_SIZE, ClosedLoop, LoopSpec, check_number, run_batch
+from .run_result import RunResult
 from .friction import PHASE_SLIP, PHASE_STICK
 from .integrator import HybridIntegrator, HybridState, integration_step
 from .model import DrillStringModel
@@ -26,7 +27,7 @@ from .parameters import DrillStringParameters
 TorqueSource = Callable[[float, np.ndarray, np.ndarray], Union[float, tuple]]
 
 
-#: the one run-result type (:class:`drill_plant.closed_loop.RunResult`); the old name stays
+#: the one run-result type (:class:`drill_plant.run_result.RunResult`); the old name stays
 SimulationResult = RunResult
 
 
@@ -105,7 +106,8 @@ def simulate(params: DrillStringParameters, torque_source: TorqueSource | float 
 
 def _simulate_python_source(params, source, n_ticks, control_period, step, wob_steps,
                             initial_angles, initial_velocities) -> RunResult:
-    loop = ClosedLoop([LoopSpec(params, [_Constant(0.0)], (), wob_steps, initial_angles=initial_angles,
+    loop = ClosedLoop([LoopSpec(params, [_Constant(0.0)], (), wob_steps,
+                                initial_angles=initial_angles,
                                 initial_velocities=initial_velocities)], control_period, step)
     nb = loop.n_bodies
     diagnostics: dict[str, np.ndarray] = {}
@@ -145,7 +147,7 @@ class OpenLoopBatch:
     """Recorded speeds of a batch of constant-torque simulations (the open-loop sweep of Fig. 4).
 
     Speeds and phases only, from ``record_from`` on: a diagram of thousands of long runs
-    keeps what it plots. A closed-loop batch is :class:`drill_plant.closed_loop.BatchResult`.
+    keeps what it plots. A closed-loop batch is :class:`drill_plant.run_result.BatchResult`.
 
     Attributes
     ----------

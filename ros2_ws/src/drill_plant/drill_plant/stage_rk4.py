@@ -1,4 +1,5 @@
-"""RK4 for one fixed friction mode and one step size, as matrix products (the batch path's regular steps).
+"""RK4 for one fixed friction mode and one step size, as matrix products (the batch path's regular
+steps).
 
 :class:`drill_plant.integrator.HybridIntegrator` builds one per step size and mode; the
 compiled core does the same step in C.

@@ -94,7 +94,8 @@ class Section:
     @property
     def impedance(self) -> float:
         """Z = I_p sqrt(G rho factor) [N m s]."""
-        return self.polar_moment * math.sqrt(self.shear_modulus * self.density * self.tool_joint_factor)
+        return self.polar_moment * math.sqrt(
+            self.shear_modulus * self.density * self.tool_joint_factor)
 
 
 @dataclass(frozen=True)
@@ -166,7 +167,9 @@ class StringSpec:
         return float(sum(s.length for s in self.sections))
 
     def with_element_length(self, element_length: float) -> "StringSpec":
-        return dataclasses.replace(self, element_length=_element_length(element_length, self.sections))
+        """This string with another element length [m] (checked against its sections)."""
+        return dataclasses.replace(self,
+                                   element_length=_element_length(element_length, self.sections))
 
 
 @dataclass(frozen=True)
@@ -202,6 +205,7 @@ class LumpedString:
 
     @property
     def elements(self) -> int:
+        """Number of elements of the lumped chain."""
         return len(self.link_stiffness)
 
 
@@ -242,30 +246,34 @@ MAX_ELEMENTS = 2000
 
 
 def _positive(key: str, value: Any, allow_zero: bool = False, limits: str | None = None) -> float:
-    """``value`` as a float: a finite number > 0 (>= 0 with ``allow_zero``) inside ``PLAUSIBLE[limits]``."""
+    """``value`` as a float: a finite number > 0 (>= 0 with ``allow_zero``) inside
+    ``PLAUSIBLE[limits]``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value < 0 or (value == 0 and not allow_zero):
-        raise StringSpecError(f"{key} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
+        raise StringSpecError(
+            f"{key} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
     if limits is not None:
         _plausible(key, float(value), limits)
     return float(value)
 
 
 def _element_length(value: Any, sections: Sequence["Section"]) -> float:
-    """A plausible element length [m] that lumps ``sections`` into at most ``MAX_ELEMENTS`` elements."""
+    """A plausible element length [m] that lumps ``sections`` into at most ``MAX_ELEMENTS``
+    elements."""
     element_length = _positive("element_length", value, limits="element_length")
     elements = sum(math.ceil(sec.length / element_length - 1e-9) for sec in sections)
     if elements > MAX_ELEMENTS:
-        raise StringSpecError(f"element_length {element_length:g} m makes {elements} elements of a "
-                              f"{sum(sec.length for sec in sections):g} m string; at most {MAX_ELEMENTS} "
-                              f"(a body each)")
+        raise StringSpecError(f"element_length {element_length:g} m makes {elements} elements of "
+                              f"a {sum(sec.length for sec in sections):g} m string; at most "
+                              f"{MAX_ELEMENTS} (a body each)")
     return element_length
 
 
 def _plausible(key: str, value: float, limits: str) -> None:
     lo, hi, unit = PLAUSIBLE[limits]
     if not lo <= value <= hi:
-        raise StringSpecError(f"{key} = {value:g} {unit} is outside the plausible range [{lo:g}, {hi:g}] {unit}")
+        raise StringSpecError(
+            f"{key} = {value:g} {unit} is outside the plausible range [{lo:g}, {hi:g}] {unit}")
 
 
 def _mapping(key: str, value: Any, known: Sequence[str]) -> Mapping:
@@ -285,8 +293,9 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
     StringSpecError
         Naming the bad key, e.g. ``sections[1].inner_diameter``.
     """
-    top = _mapping(source, data, ("name", "description", "top_drive", "sections", "bit", "element_length",
-                                  "damping", "bit_rock", "survey", "side_friction"))
+    top = (_mapping(source, data,
+                    ("name", "description", "top_drive", "sections", "bit", "element_length",
+                     "damping", "bit_rock", "survey", "side_friction")))
     for key in ("name", "top_drive", "sections", "bit", "element_length"):
         if key not in top:
             raise StringSpecError(f"{source}: missing key {key!r}")
@@ -298,8 +307,8 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
     sections = []
     for i, raw in enumerate(top["sections"]):
         key = f"sections[{i}]"
-        s = _mapping(key, raw, ("kind", "length", "outer_diameter", "inner_diameter", "shear_modulus",
-                                "density", "tool_joint_factor"))
+        s = _mapping(key, raw, ("kind", "length", "outer_diameter", "inner_diameter",
+                                "shear_modulus", "density", "tool_joint_factor"))
         for k in ("kind", "length", "outer_diameter", "inner_diameter"):
             if k not in s:
                 raise StringSpecError(f"{key}: missing key {k!r}")
@@ -308,9 +317,10 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
         vals = {k: _positive(f"{key}.{k}", s[k], allow_zero=(k == "inner_diameter"), limits=k)
                 for k in s if k != "kind"}
         if vals["inner_diameter"] >= vals["outer_diameter"]:
-            raise StringSpecError(f"{key}.inner_diameter ({vals['inner_diameter']} m) must be below "
-                                  f"outer_diameter ({vals['outer_diameter']} m)")
-        _plausible(f"{key} wall thickness", (vals["outer_diameter"] - vals["inner_diameter"]) / 2, "wall_thickness")
+            raise StringSpecError(f"{key}.inner_diameter ({vals['inner_diameter']} m) must be "
+                                  f"below outer_diameter ({vals['outer_diameter']} m)")
+        _plausible(f"{key} wall thickness", (vals["outer_diameter"] - vals["inner_diameter"]) / 2,
+                   "wall_thickness")
         sections.append(Section(kind=s["kind"], **vals))
     bit = _mapping("bit", top["bit"], ("radius", "inertia"))
     if "radius" not in bit:
@@ -318,11 +328,14 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
     damping = _mapping("damping", top.get("damping", {}), ("ratio", "rate"))
     if len(damping) > 1:
         raise StringSpecError("damping: give ratio or rate, not both")
-    ratio = _positive("damping.ratio", damping.get("ratio", 0.0), allow_zero=True, limits="damping.ratio")
-    rate = _positive("damping.rate", damping.get("rate", 0.0), allow_zero=True, limits="damping.rate")
-    rock = _mapping("bit_rock", top.get("bit_rock", {}), [f.name for f in BitRock.__dataclass_fields__.values()])
-    rock_vals = {k: _positive(f"bit_rock.{k}", v, allow_zero=k in ("weight_on_bit", "bit_viscous_damping",
-                                                                   "coulomb_friction_coefficient"),
+    ratio = _positive("damping.ratio", damping.get("ratio", 0.0), allow_zero=True,
+                      limits="damping.ratio")
+    rate = _positive("damping.rate", damping.get("rate", 0.0), allow_zero=True,
+                     limits="damping.rate")
+    rock = _mapping("bit_rock", top.get("bit_rock", {}),
+                    [f.name for f in BitRock.__dataclass_fields__.values()])
+    rock_vals = {k: _positive(f"bit_rock.{k}", v, allow_zero=k in (
+        "weight_on_bit", "bit_viscous_damping", "coulomb_friction_coefficient"),
                               limits=f"bit_rock.{k}")
                  for k, v in rock.items()}
     name = top["name"]
@@ -331,28 +344,34 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
     survey = _survey(top.get("survey", []))
     length = sum(sec.length for sec in sections)
     if survey and survey[-1][0] < length - 1e-6:
-        raise StringSpecError(f"survey ends at {survey[-1][0]:g} m measured depth, above the bit at {length:g} m: "
-                              f"it must reach the bit")
+        raise StringSpecError(f"survey ends at {survey[-1][0]:g} m measured depth, above the bit "
+                              f"at {length:g} m: it must reach the bit")
     side = None
     if "side_friction" in top:
         raw = _mapping("side_friction", top["side_friction"],
                        [f.name for f in SideFriction.__dataclass_fields__.values()])
-        side = SideFriction(**{k: _positive(f"side_friction.{k}", v, allow_zero=k != "regularisation_speed"
+        side = SideFriction(**{k: _positive(f"side_friction.{k}", v,
+                                            allow_zero=k != "regularisation_speed"
                                             and k != "stribeck_speed", limits=f"side_friction.{k}")
                                for k, v in raw.items()})
         if side.kinetic_coefficient > side.static_coefficient:
-            raise StringSpecError("side_friction.kinetic_coefficient must not exceed static_coefficient")
+            raise StringSpecError(
+                "side_friction.kinetic_coefficient must not exceed static_coefficient")
         denser = [i for i, sec in enumerate(sections) if sec.density <= side.mud_density]
         if denser:
-            raise StringSpecError(f"side_friction.mud_density {side.mud_density:g} kg/m^3 is not below the density of "
-                                  f"sections{denser} ({sections[denser[0]].density:g} kg/m^3): the string would float")
+            raise StringSpecError(f"side_friction.mud_density {side.mud_density:g} kg/m^3 is not "
+                                  f"below the density of sections{denser} "
+                                  f"({sections[denser[0]].density:g} kg/m^3): the string would "
+                                  "float")
     element_length = _element_length(top["element_length"], sections)
     return StringSpec(
         survey=survey, side_friction=side,
-        name=name, top_drive_inertia=_positive("top_drive.inertia", td["inertia"], limits="top_drive.inertia"),
-        top_drive_damping=_positive("top_drive.viscous_damping", td.get("viscous_damping", 0.0), True,
-                                    limits="top_drive.viscous_damping"),
-        sections=tuple(sections), bit_radius=_positive("bit.radius", bit["radius"], limits="bit.radius"),
+        name=name, top_drive_inertia=_positive("top_drive.inertia", td["inertia"],
+                                               limits="top_drive.inertia"),
+        top_drive_damping=_positive("top_drive.viscous_damping", td.get("viscous_damping", 0.0),
+                                    True, limits="top_drive.viscous_damping"),
+        sections=tuple(sections),
+        bit_radius=_positive("bit.radius", bit["radius"], limits="bit.radius"),
         bit_inertia=_positive("bit.inertia", bit.get("inertia", 0.0), True, limits="bit.inertia"),
         element_length=element_length, damping_ratio=ratio, damping_rate=rate,
         bit_rock=BitRock(**rock_vals))
@@ -360,15 +379,18 @@ def spec_from_dict(data: Any, source: str = "string") -> StringSpec:
 
 def _survey(raw: Any) -> tuple[tuple[float, float], ...]:
     if not isinstance(raw, list):
-        raise StringSpecError(f"survey must be a list of [measured_depth, inclination_deg], got {raw!r}")
+        raise StringSpecError(
+            f"survey must be a list of [measured_depth, inclination_deg], got {raw!r}")
     out = []
     for i, st in enumerate(raw):
         if not isinstance(st, (list, tuple)) or len(st) != 2:
-            raise StringSpecError(f"survey[{i}] must be [measured_depth, inclination_deg], got {st!r}")
+            raise StringSpecError(
+                f"survey[{i}] must be [measured_depth, inclination_deg], got {st!r}")
         md = _positive(f"survey[{i}][0]", st[0], allow_zero=True, limits="survey.measured_depth")
         inc = _positive(f"survey[{i}][1]", st[1], allow_zero=True, limits="survey.inclination")
         if out and md <= out[-1][0]:
-            raise StringSpecError(f"survey[{i}][0]: measured depths must increase, got {md} after {out[-1][0]}")
+            raise StringSpecError(
+                f"survey[{i}][0]: measured depths must increase, got {md} after {out[-1][0]}")
         out.append((md, inc))
     return tuple(out)
 
@@ -380,6 +402,7 @@ def load_string(source: str | Path) -> StringSpec:
 
 
 def available_strings() -> list[str]:
+    """Names of the shipped strings (``drill_plant/strings/*.yaml``)."""
     from .yaml_files import available
     return available(STRING_DIR)
 
@@ -405,7 +428,8 @@ def lump(spec: StringSpec) -> LumpedString:
     own = np.zeros(len(inertia))
     own[0], own[-1] = spec.top_drive_damping, spec.bit_rock.bit_viscous_damping
     zero = np.zeros(len(inertia))
-    undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own, depth_arr, zero, zero, zero)
+    undamped = LumpedString(spec, inertia, k_arr, np.zeros_like(k_arr), own, depth_arr, zero, zero,
+                            zero)
     fluid = spec.damping_rate * pipe_inertia
     if spec.damping_ratio > 0:
         from .torsional_modes import natural_frequencies  # it builds on LumpedString
@@ -428,7 +452,8 @@ def _side_friction(spec: StringSpec, depth: np.ndarray,
                        * (s.density - sf.mud_density) * s.tool_joint_factor for s in section_of])
     loads = soft_string_loads(depth, spec.inclination, weight, spec.bit_rock.weight_on_bit)
     for e, s in enumerate(section_of):
-        rub = loads.normal_force[e] * (depth[e + 1] - depth[e]) * s.outer_diameter / 2  # [N m] per unit mu
+        # [N m] per unit mu
+        rub = loads.normal_force[e] * (depth[e + 1] - depth[e]) * s.outer_diameter / 2
         for node in (e, e + 1):
             kinetic[node] += 0.5 * sf.kinetic_coefficient * rub
             static[node] += 0.5 * sf.static_coefficient * rub

@@ -13,10 +13,12 @@ from .sensors import SurfaceSensors
 
 def surface_message(sensors: SurfaceSensors, state: DrillState) -> SurfaceMeasurement:
     """The surface sensors' reading of ``state`` (the drive torque is the torque acting)."""
-    reading = sensors.read(state.sequence, state.angles[0], state.velocities[0], state.applied_torque)
-    return SurfaceMeasurement(header=state.header, sequence=state.sequence, table_angle=reading.table_angle,
-                              table_speed=reading.table_speed, drive_torque=reading.drive_torque,
-                              weight_on_bit=state.weight_on_bit, commanded_torque=state.commanded_torque,
+    reading = sensors.read(state.sequence, state.angles[0], state.velocities[0],
+                           state.applied_torque)
+    return SurfaceMeasurement(header=state.header, sequence=state.sequence,
+                              table_angle=reading.table_angle, table_speed=reading.table_speed,
+                              drive_torque=reading.drive_torque, weight_on_bit=state.weight_on_bit,
+                              commanded_torque=state.commanded_torque,
                               active_controller=state.active_controller, faults=state.faults)
 
 
@@ -27,8 +29,8 @@ class SurfaceStream:
         from .qos import RECORD_STREAM_QOS, RECORD_TOPICS, STREAM_QOS, quiet_publisher
         self.sensors = sensors
         self.live = node.create_publisher(SurfaceMeasurement, "/drill/surface", STREAM_QOS)
-        self.record = node.create_publisher(SurfaceMeasurement, RECORD_TOPICS["/drill/surface"], RECORD_STREAM_QOS,
-                                            event_callbacks=quiet_publisher())
+        self.record = node.create_publisher(SurfaceMeasurement, RECORD_TOPICS["/drill/surface"],
+                                            RECORD_STREAM_QOS, event_callbacks=quiet_publisher())
         self._last: bytes | None = None
 
     def publish(self, state: DrillState) -> None:

@@ -1,4 +1,5 @@
-"""Downhole telemetry: mud-pulse and wired drill pipe, as frames that reach the surface late (no ROS).
+"""Downhole telemetry: mud-pulse and wired drill pipe, as frames that reach the surface late (no
+ROS).
 
 A downhole tool samples its quantities at the start of a frame, sends the frame bit by bit at the
 link's bit rate, and the surface has it once the last bit has travelled up the string and been
@@ -39,6 +40,7 @@ class FrameField:
     high: float
 
     def quantum(self) -> float:
+        """The field's resolution over its range with its bits [field unit]."""
         return (self.high - self.low) / (2 ** self.bits - 1)
 
     def encode(self, value: float) -> float:
@@ -66,7 +68,8 @@ class Telemetry:
     depth : float
         Measured depth of the downhole tool [m].
     signal_speed : float
-        [m/s]: the pressure pulse in mud, or the wired pipe's signal (latency then = depth / speed).
+        [m/s]: the pressure pulse in mud, or the wired pipe's signal (latency then = depth /
+        speed).
     decode_delay : float
         Surface decoding [s].
     bit_error_rate : float
@@ -94,30 +97,36 @@ class Telemetry:
         if not (math.isfinite(self.decode_delay) and self.decode_delay >= 0):
             raise ValueError(f"telemetry.decode_delay must be >= 0, got {self.decode_delay!r}")
         if not (0 <= self.bit_error_rate < 1):
-            raise ValueError(f"telemetry.bit_error_rate must be in [0, 1), got {self.bit_error_rate!r}")
+            raise ValueError(
+                f"telemetry.bit_error_rate must be in [0, 1), got {self.bit_error_rate!r}")
         if not any(f.name == "bit_speed" for f in self.fields):
             raise ValueError("telemetry.fields must carry bit_speed")
 
     @classmethod
     def wired_pipe(cls, **changes) -> "Telemetry":
         """Wired drill pipe: 57,600 bit/s, 16-bit bit speed, 10 ms over 3,000 m."""
-        base = dict(mode="wired_pipe", bit_rate=57600.0, fields=(FrameField("bit_speed", 16, 0.0, 25.0),),
-                    overhead_bits=48, signal_speed=3000.0 / 0.01, decode_delay=0.0)
+        base = dict(mode="wired_pipe", bit_rate=57600.0,
+                    fields=(FrameField("bit_speed", 16, 0.0, 25.0),), overhead_bits=48,
+                    signal_speed=3000.0 / 0.01, decode_delay=0.0)
         return cls(**{**base, **changes})
 
     @classmethod
     def of(cls, mode: str, bit_speed_bits: int | None = None, bit_speed_max: float | None = None,
            **changes) -> "Telemetry":
-        """The link ``mode`` (``none``, ``mud_pulse``, ``wired_pipe``) at its defaults with ``changes``;
-        ``bit_speed_bits`` and ``bit_speed_max`` [rad/s] change the bit speed's place in the frame."""
+        """The link ``mode`` (``none``, ``mud_pulse``, ``wired_pipe``) at its defaults with
+        ``changes``; ``bit_speed_bits`` and ``bit_speed_max`` [rad/s] change the bit speed's place
+        in the frame."""
         base = cls.wired_pipe() if mode == "wired_pipe" else cls(mode=mode)
         if bit_speed_bits is not None or bit_speed_max is not None:
             old = next(f for f in base.fields if f.name == "bit_speed")
-            new = FrameField("bit_speed", int(bit_speed_bits if bit_speed_bits is not None else old.bits),
-                             old.low, float(bit_speed_max if bit_speed_max is not None else old.high))
-            if new.bits < 1 or new.bits > 32 or not (math.isfinite(new.high) and new.high > new.low):
-                raise ValueError(f"telemetry: bit_speed_bits must be 1-32 and bit_speed_max > {new.low:g}, "
-                                 f"got {new.bits} and {new.high!r}")
+            new = FrameField("bit_speed",
+                             int(bit_speed_bits if bit_speed_bits is not None else old.bits),
+                             old.low,
+                             float(bit_speed_max if bit_speed_max is not None else old.high))
+            if new.bits < 1 or new.bits > 32 or not (math.isfinite(new.high)
+                                                     and new.high > new.low):
+                raise ValueError("telemetry: bit_speed_bits must be 1-32 and bit_speed_max > "
+                                 f"{new.low:g}, got {new.bits} and {new.high!r}")
             changes["fields"] = tuple(new if f.name == "bit_speed" else f for f in base.fields)
         unknown = sorted(set(changes) - {f for f in cls.__dataclass_fields__ if f != "mode"})
         if unknown:
@@ -126,6 +135,7 @@ class Telemetry:
 
     @property
     def frame_bits(self) -> int:
+        """Bits of one frame: the overhead and every field."""
         return self.overhead_bits + sum(f.bits for f in self.fields)
 
     @property
@@ -167,7 +177,8 @@ LINK_CODES = {"mud_pulse": 1, "wired_pipe": 2}
 
 @dataclass
 class TelemetryLink:
-    """The link of one run: frames sampled from the true downhole values, released when they arrive."""
+    """The link of one run: frames sampled from the true downhole values, released when they
+    arrive."""
 
     telemetry: Telemetry
     _next: int = 0  # the next frame slot (slot i starts at i * frame_time)
@@ -176,7 +187,8 @@ class TelemetryLink:
     _arrived_total: int = 0
 
     def step(self, t: float, downhole: dict) -> list[Frame]:
-        """At control instant ``t`` with the true ``downhole`` values: the frames that arrive by ``t``."""
+        """At control instant ``t`` with the true ``downhole`` values: the frames that arrive by
+        ``t``."""
         tel = self.telemetry
         if tel.mode == "none":
             return []
@@ -202,8 +214,8 @@ class TelemetryLink:
         return self._sent
 
     def expected(self, t: float) -> int:
-        """Frames that have arrived by control instant ``t`` on a link stepped at every instant up to
-        ``t`` (the surface decoder knows the frame schedule: the observer waits for these)."""
+        """Frames that have arrived by control instant ``t`` on a link stepped at every instant up
+        to ``t`` (the surface decoder knows the frame schedule: the observer waits for these)."""
         self.step(t, {})
         return self._arrived_total
 

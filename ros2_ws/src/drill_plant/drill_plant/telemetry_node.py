@@ -1,4 +1,5 @@
-"""Telemetry node: ``ros2 run drill_plant telemetry``, the downhole tool and its link to the surface.
+"""Telemetry node: ``ros2 run drill_plant telemetry``, the downhole tool and its link to the
+surface.
 
 The downhole tool samples the true bit speed (it sits at the bit: it reads ``/drill/state``);
 each frame is sent bit by bit and decoded at the surface :class:`drill_plant.telemetry.Telemetry`
@@ -40,8 +41,8 @@ class TelemetryNode(Node):
     def __init__(self) -> None:
         super().__init__("drill_telemetry")
         p = declare_parameters(self, {**TELEMETRY_PARAMETERS, "wait_for_reader": Param(
-            False, "sample the downhole only once /drill/telemetry has a reader (an observer): a plant waiting "
-                   "for this node's state reader then starts with the link heard")})
+            False, "sample the downhole only once /drill/telemetry has a reader (an observer): a "
+                   "plant waiting for this node's state reader then starts with the link heard")})
         self.telemetry = telemetry_from(p)
         if self.telemetry.mode == "none":
             raise ConfigurationError("parameter telemetry.mode is none: there is no link to run "
@@ -51,7 +52,8 @@ class TelemetryNode(Node):
         self.states_missed = 0
         self._newest: tuple[int, int] | None = None
         self.pub = self.create_publisher(TelemetryFrame, "/drill/telemetry", STREAM_QOS)
-        self.record_pub = self.create_publisher(TelemetryFrame, RECORD_TOPICS["/drill/telemetry"], RECORD_STREAM_QOS,
+        self.record_pub = self.create_publisher(TelemetryFrame, RECORD_TOPICS["/drill/telemetry"],
+                                                RECORD_STREAM_QOS,
                                                 event_callbacks=quiet_publisher())
         self._state_sub = None
         self._wait_for_reader = p["wait_for_reader"]
@@ -64,24 +66,33 @@ class TelemetryNode(Node):
             f"bit error rate {tel.bit_error_rate:g}")
 
     def on_startup(self) -> None:
-        if self._state_sub is None and (not self._wait_for_reader or self.pub.get_subscription_count() >= 1):
+        """Subscribe to the states once this node's frame reader is there (when asked to wait for
+        it)."""
+        if self._state_sub is None and (not self._wait_for_reader
+                                        or self.pub.get_subscription_count() >= 1):
             self._startup.cancel()
-            # every state, deep: the plant does not wait for this node, and a state it missed could be the
-            # instant a frame is sampled or arrives (the observer waits for that frame at that instant)
-            self._state_sub = self.create_subscription(DrillState, "/drill/state", self.on_state, WATCH_QOS)
+            # every state, deep: the plant does not wait for this node, and a state it missed could
+            # be the instant a frame is sampled or arrives (the observer waits for that frame at
+            # that instant)
+            self._state_sub = self.create_subscription(DrillState, "/drill/state", self.on_state,
+                                                       WATCH_QOS)
 
     def on_state(self, msg: DrillState) -> None:
+        """A state: sampled by the downhole tool at its instants, frames sent after their latency.
+        """
         key = (msg.sequence, stamp_nanoseconds(msg.header.stamp))
         if self._newest is not None:
             if key == self._newest:
                 return  # a lockstep resend: this instant was sampled already
             if key < self._newest:
-                self.get_logger().info(f"new run (state {msg.sequence} after {self._newest[0]}): link emptied")
+                self.get_logger().info(
+                    f"new run (state {msg.sequence} after {self._newest[0]}): link emptied")
                 self.link.reset()
             elif msg.sequence > self._newest[0] + 1:
                 self.states_missed += msg.sequence - self._newest[0] - 1
-                self.get_logger().error(f"states {self._newest[0] + 1}-{msg.sequence - 1} never reached the "
-                                        f"downhole tool ({self.states_missed} so far): frames due then come late")
+                self.get_logger().error(f"states {self._newest[0] + 1}-{msg.sequence - 1} never "
+                                        f"reached the downhole tool ({self.states_missed} so "
+                                        "far): frames due then come late")
         self._newest = key
         downhole = {"bit_speed": msg.bit_speed if math.isfinite(msg.bit_speed) else math.nan}
         for frame in self.link.step(from_stamp(msg.header.stamp), downhole):
@@ -92,6 +103,7 @@ class TelemetryNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``ros2 run drill_plant telemetry``."""
     return run_node(TelemetryNode, "telemetry", (ConfigurationError, ValueError), argv=argv)
 
 

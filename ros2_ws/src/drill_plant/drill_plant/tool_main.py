@@ -29,7 +29,8 @@ def _is_shutdown(exc: BaseException) -> bool:
 
 
 def interruptible(prog: str, kept: str = "") -> Callable[[Callable[..., int]], Callable[..., int]]:
-    """Wrap a tool's ``main(argv) -> int``: a signal ends it in one line (``prog: stopped by a signal; kept``)."""
+    """Wrap a tool's ``main(argv) -> int``: a signal ends it in one line (``prog: stopped by a
+    signal; kept``)."""
     def wrap(main: Callable[..., int]) -> Callable[..., int]:
         @functools.wraps(main)
         def run(argv: Sequence[str] | None = None) -> int:
@@ -54,3 +55,8 @@ def interruptible(prog: str, kept: str = "") -> Callable[[Callable[..., int]], C
             return EXIT_INTERRUPTED
         return run
     return wrap
+
+
+def tool_description(doc: str | None) -> str:
+    """The first paragraph of a module docstring on one line: a tool's ``--help`` description."""
+    return " ".join((doc or "").strip().split("\n\n")[0].split())

@@ -59,7 +59,8 @@ def two_section_frequencies(upper: Section, lower: Section, count: int = 2) -> n
     def g(omega):
         a1, a2 = omega * upper.length / upper.wave_speed, omega * lower.length / lower.wave_speed
         # the form without poles: Z_l sin a1 sin a2 - Z_u cos a1 cos a2
-        return lower.impedance * np.sin(a1) * np.sin(a2) - upper.impedance * np.cos(a1) * np.cos(a2)
+        return lower.impedance * np.sin(a1) * np.sin(a2) - upper.impedance * np.cos(a1) * np.cos(
+            a2)
 
     grid = np.linspace(1e-6, 2 * math.pi * 10.0, 200001)
     vals = g(grid)

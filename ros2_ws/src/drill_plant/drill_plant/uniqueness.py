@@ -23,7 +23,8 @@ from .qos import LATCHED_QOS, quiet_publisher, quiet_subscription
 
 ANNOUNCE_TOPIC = "/drill/announce"
 #: a newcomer receives every node's latched announcement at once: keep them all
-ANNOUNCE_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+ANNOUNCE_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                 reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -45,7 +46,8 @@ class UniqueNameGuard:
         self._on_duplicate = on_duplicate
         self._fired = False
         self.token = uuid.uuid4().hex  # tells our own announcement from another's
-        self._pub = node.create_publisher(String, ANNOUNCE_TOPIC, LATCHED_QOS, event_callbacks=quiet_publisher())
+        self._pub = node.create_publisher(String, ANNOUNCE_TOPIC, LATCHED_QOS,
+                                          event_callbacks=quiet_publisher())
         self._pub.publish(String(data=json.dumps({"name": name, "created_ns": self.created_ns,
                                                   "token": self.token})))
         node.create_subscription(String, ANNOUNCE_TOPIC, self._on_announce, ANNOUNCE_READER_QOS,

@@ -1,4 +1,5 @@
-"""Reading the project's YAML files (presets, strings, scenarios, gains, atlas specs) with clear errors.
+"""Reading the project's YAML files (presets, strings, scenarios, gains, atlas specs) with clear
+errors.
 
 Every file is read by one loader, so a number means the same in every file: ``1e6`` and
 ``79.3e9`` are floats (YAML 1.2 reads them so, PyYAML's YAML 1.1 would read strings), and a
@@ -28,8 +29,9 @@ class _Loader(yaml.SafeLoader):
         node = super().compose_document()
         size = _expanded_size(node, {})
         if size > MAX_YAML_NODES:
-            raise yaml.composer.ComposerError(None, None, f"the document expands to {size} values through its "
-                                              f"aliases; at most {MAX_YAML_NODES}", node.start_mark)
+            raise yaml.composer.ComposerError(None, None, f"the document expands to {size} values "
+                                              "through its aliases; at most "
+                                              f"{MAX_YAML_NODES}", node.start_mark)
         return node
 
 
@@ -83,7 +85,8 @@ def read_yaml(source: str | Path, kind: str, error: type[Exception],
     except OSError as exc:
         raise error(f"cannot read {kind} file {path}: {exc}") from exc
     except UnicodeDecodeError as exc:
-        raise error(f"{kind} file {path} is not UTF-8 text: {exc.reason} at byte {exc.start}") from exc
+        raise error(
+            f"{kind} file {path} is not UTF-8 text: {exc.reason} at byte {exc.start}") from exc
     except yaml.YAMLError as exc:
         raise error(f"broken YAML in {path}{_where(exc)}: {_problem(exc)}") from exc
 

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from drill_plant.equilibria import constant_speed_equilibria, desired_equilibrium, stuck_equilibrium
+from drill_plant.equilibria import (constant_speed_equilibria, desired_equilibrium,
+                                    stuck_equilibrium)
 from drill_plant.friction import friction_coefficient
 from drill_plant.model import DrillStringModel
 from drill_plant.parameters import load_parameters
@@ -24,7 +25,8 @@ def test_desired_equilibrium_is_proposition_1(speed):
     t_b = friction_coefficient(P, speed) * P.bit_radius * P.weight_on_bit
     h = P.bit_viscous_damping * speed + t_b
     assert eq.link_torque == pytest.approx(h)
-    np.testing.assert_allclose(eq.paper_state(), [speed, h / 700, speed, h / 1080, speed, h / 910, speed])
+    np.testing.assert_allclose(eq.paper_state(),
+                               [speed, h / 700, speed, h / 1080, speed, h / 910, speed])
     assert eq.torque == pytest.approx(P.table_viscous_damping * speed + h)
 
 
@@ -39,7 +41,8 @@ def test_constant_speed_equilibrium_solves_the_balance_and_is_reached(u):
     # the paper's h = (c_rt T_b + c_rb u) / (c_rt + c_rb)
     top = roots[-1]
     t_b = friction_coefficient(P, top.speed) * P.bit_radius * P.weight_on_bit
-    assert top.link_torque == pytest.approx((P.table_viscous_damping * t_b + P.bit_viscous_damping * u) / c)
+    assert top.link_torque == pytest.approx(
+        (P.table_viscous_damping * t_b + P.bit_viscous_damping * u) / c)
     res = simulate(P, u, 300.0)
     assert res.bit_speed[-1] == pytest.approx(top.speed, rel=1e-4)
     twists = -np.diff(res.angles[-1])

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from drill_plant.friction import (PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP, bit_friction_torque,
-                                  friction_coefficient, slip_friction_torque)
+from drill_plant.friction import (PHASE_SLIP, PHASE_STICK, PHASE_STICK_TO_SLIP,
+                                  bit_friction_torque, friction_coefficient, slip_friction_torque)
 from drill_plant.parameters import load_parameters
 
 P = load_parameters("liu")
@@ -16,8 +16,8 @@ def test_coefficient_limits():
 
 
 @pytest.mark.parametrize("wob", [10e3, 30e3, 50e3])
-@pytest.mark.parametrize("tau_r,phase", [(0.0, PHASE_STICK), (0.5, PHASE_STICK), (-0.99, PHASE_STICK),
-                                         (1.01, PHASE_STICK_TO_SLIP), (-2.0, PHASE_STICK_TO_SLIP)])
+@pytest.mark.parametrize("tau_r,phase", [(0.0, PHASE_STICK), (0.5, PHASE_STICK), (
+    -0.99, PHASE_STICK), (1.01, PHASE_STICK_TO_SLIP), (-2.0, PHASE_STICK_TO_SLIP)])
 def test_eq2_at_rest(wob, tau_r, phase):
     tau_s = P.static_friction_torque(wob)
     t_b, ph = bit_friction_torque(P, 0.0, tau_r * tau_s, wob)
@@ -30,8 +30,9 @@ def test_eq2_at_rest(wob, tau_r, phase):
 def test_eq2_slip(speed):
     t_b, ph = bit_friction_torque(P, speed, 1e9, 30e3)
     assert ph == PHASE_SLIP
-    mu = P.coulomb_friction_coefficient + (P.static_friction_coefficient - P.coulomb_friction_coefficient) \
-        * np.exp(-P.friction_decay_rate * abs(speed) / P.friction_velocity)
+    mu = P.coulomb_friction_coefficient + (
+        P.static_friction_coefficient - P.coulomb_friction_coefficient
+    ) * np.exp(-P.friction_decay_rate * abs(speed) / P.friction_velocity)
     assert t_b == pytest.approx(np.sign(speed) * mu * P.bit_radius * 30e3)
 
 

@@ -52,7 +52,8 @@ def test_compiled_path_matches_numpy_path(preset, profile, period):
         assert phase_fast == phase_ref, f"phase differs at k={k}"
         assert bool(fast.stuck[0]) == bool(ref.stuck[0]) and fast.direction[0] == ref.direction[0]
         np.testing.assert_allclose(fast.x, ref.x, rtol=1e-9, atol=1e-9)
-        assert t_b == pytest.approx(float(integ.bit_torque(ref, np.array([wob]))[0]), rel=1e-9, abs=1e-6)
+        assert t_b == pytest.approx(float(integ.bit_torque(ref, np.array([wob]))[0]), rel=1e-9,
+                                    abs=1e-6)
     assert fast.time[0] == pytest.approx(ref.time[0], abs=1e-12)
     assert [e[2] for e in fast.events] == [e[2] for e in ref.events]
     np.testing.assert_allclose([e[1] for e in fast.events], [e[1] for e in ref.events], atol=1e-9)
@@ -82,7 +83,8 @@ def test_stuck_bit_stays_exactly_at_rest():
 ])
 def test_bad_arguments_raise(bad):
     p, integ, (_, st) = _pair("liu")
-    args = dict(duration=0.01, step=0.01, torque=1000.0, weight_on_bit=p.weight_on_bit, events=None)
+    args = dict(duration=0.01, step=0.01, torque=1000.0, weight_on_bit=p.weight_on_bit,
+                events=None)
     args.update(bad)
     before = st.x.copy()
     with pytest.raises((ValueError, TypeError)):

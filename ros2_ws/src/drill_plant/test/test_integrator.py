@@ -1,4 +1,5 @@
-"""Hybrid integrator: convergence, agreement with an event-driven scipy solution, energy, sticking."""
+"""Hybrid integrator: convergence, agreement with an event-driven scipy solution, energy,
+sticking."""
 import numpy as np
 import pytest
 
@@ -67,7 +68,8 @@ def test_fourth_order_convergence_through_events(compiled):
 
 
 @PATHS
-@pytest.mark.parametrize("torque,preset", [(3300.0, "liu"), (3500.0, "liu_n4"), (9000.0, "navarro_lopez_4dof")])
+@pytest.mark.parametrize("torque,preset",
+                         [(3300.0, "liu"), (3500.0, "liu_n4"), (9000.0, "navarro_lopez_4dof")])
 def test_energy_balance(torque, preset, compiled):
     m, s = run(0.01, 80.0, torque, load_parameters(preset), compiled=compiled)
     nb = m.n_bodies
@@ -154,16 +156,20 @@ def test_the_default_step_is_stable_and_a_larger_one_is_refused():
 
 
 def test_the_chain_stencil_equals_the_dense_product():
-    """Both ways of forming the link torques give one right-hand side (the stencil above DENSE_BODIES)."""
+    """Both ways of forming the link torques give one right-hand side (the stencil above
+    DENSE_BODIES)."""
     rng = np.random.default_rng(3)
-    for m in (M, DrillStringModel.from_parameters(load_parameters("vertical_3km", element_length=100.0))):
+    for m in (M, DrillStringModel.from_parameters(load_parameters("vertical_3km",
+                                                                  element_length=100.0))):
         integ = HybridIntegrator(m, compiled=False)
         x = rng.normal(size=(3, m.state_size))
-        args = (np.full(3, 2000.0), np.full(3, 5e4), np.array([False, True, False]), np.ones(3, dtype=np.int8))
+        args = (np.full(3, 2000.0), np.full(3, 5e4), np.array([False, True, False]),
+                np.ones(3, dtype=np.int8))
         integ._dense = True
         dense = integ.rhs(x, *args)
         integ._dense = False
-        np.testing.assert_allclose(integ.rhs(x, *args), dense, rtol=1e-12, atol=1e-9 * np.abs(dense).max())
+        np.testing.assert_allclose(integ.rhs(x, *args), dense, rtol=1e-12,
+                                   atol=1e-9 * np.abs(dense).max())
 
 
 def test_a_long_string_never_builds_a_dense_matrix():

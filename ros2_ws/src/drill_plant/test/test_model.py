@@ -12,7 +12,8 @@ def test_n1_matrices_are_eq_28():
     kp, kr, kb = 700, 1080, 910
     C = np.array([[cp + crt, -cp, 0, 0], [-cp, cp + cr, -cr, 0],
                   [0, -cr, cr + cb, -cb], [0, 0, -cb, cb + crb]])
-    K = np.array([[kp, -kp, 0, 0], [-kp, kp + kr, -kr, 0], [0, -kr, kr + kb, -kb], [0, 0, -kb, kb]])
+    K = np.array([[kp, -kp, 0, 0], [-kp, kp + kr, -kr, 0], [0, -kr, kr + kb, -kb],
+                  [0, 0, -kb, kb]])
     np.testing.assert_array_equal(m.damping, C)
     np.testing.assert_array_equal(m.stiffness, K)
     np.testing.assert_array_equal(m.inertia, [910, 2800, 750, 450])
@@ -56,7 +57,8 @@ def test_the_chain_of_the_paper_string_is_its_matrices():
     np.testing.assert_array_equal(chain[2], [410, 0, 0, 80])
     assert not m.has_side_friction and np.all(chain[3:] == 0)
     # the chain rebuilds the same matrices
-    again = DrillStringModel.from_chain(m.params, m.inertia, m.link_stiffness, m.link_damping, m.ground_damping)
+    again = DrillStringModel.from_chain(m.params, m.inertia, m.link_stiffness, m.link_damping,
+                                        m.ground_damping)
     np.testing.assert_array_equal(again.damping, m.damping)
     np.testing.assert_array_equal(again.stiffness, m.stiffness)
 
@@ -77,7 +79,8 @@ def test_side_friction_is_a_regularised_coulomb_law_with_a_static_peak(w):
     (dict(link_stiffness=[1.0]), "needs 2 links"),
     (dict(inertia=[1.0, 0.0, 1.0]), "must be > 0"),
     (dict(side_kinetic=[0.0, -1.0, 0.0]), ">= 0"),
-    (dict(side_kinetic=[0.0, 1.0, 0.0], side_regularisation_speed=0.0), "side_regularisation_speed"),
+    (dict(side_kinetic=[0.0, 1.0, 0.0], side_regularisation_speed=0.0),
+     "side_regularisation_speed"),
 ])
 def test_bad_chains_are_refused(bad, message):
     args = dict(inertia=[1.0, 1.0, 1.0], link_stiffness=[1.0, 1.0], link_damping=[0.0, 0.0],
@@ -90,7 +93,8 @@ def test_bad_chains_are_refused(bad, message):
 def test_max_stable_step_is_the_rk4_limit_of_the_fastest_mode():
     # two equal bodies on one spring, free-free: omega = sqrt(2 k / J); RK4 limit 2.78 / omega
     p = load_parameters("liu")
-    m = DrillStringModel.from_chain(p, [1.0, 1.0, 1.0], [100.0, 100.0], [0.0, 0.0], [0.0, 0.0, 0.0])
+    m = DrillStringModel.from_chain(p, [1.0, 1.0, 1.0], [100.0, 100.0], [0.0, 0.0],
+                                    [0.0, 0.0, 0.0])
     omega_max = np.sqrt(3 * 100.0)  # eigenvalues of the 3-body chain: 0, k/J, 3k/J
     assert m.max_stable_step() <= 2.78 / omega_max
     assert m.max_stable_step() >= 0.5 * 2.78 / omega_max

@@ -6,8 +6,8 @@ from rclpy.parameter import Parameter
 
 from drill_plant.node_main import ConfigurationError, Param, check_name, declare_parameters
 
-SPEC = {"rate": Param(100.0, "[Hz]", minimum=0.0), "count": Param(3, "[-]"), "mode": Param("a", "mode"),
-        "gain": Param(1.0, "gain", read_only=False)}
+SPEC = {"rate": Param(100.0, "[Hz]", minimum=0.0), "count": Param(3, "[-]"),
+        "mode": Param("a", "mode"), "gain": Param(1.0, "gain", read_only=False)}
 
 
 @pytest.fixture
@@ -62,8 +62,8 @@ def test_param_set_with_an_integer_on_a_float_is_converted(make_node):
     assert not node.set_parameters([Parameter("rate", value=5.0)])[0].successful  # read-only
 
 
-@pytest.mark.parametrize("name,ok", [("smc3", True), ("smc3_fast", True), ("x" * 64, True), ("x" * 65, False),
-                                     ("3smc", False), ("a b", False), ("", False), ("a'b", False)])
+@pytest.mark.parametrize("name,ok", [("smc3", True), ("smc3_fast", True), ("x" * 64, True), (
+    "x" * 65, False), ("3smc", False), ("a b", False), ("", False), ("a'b", False)])
 def test_controller_names(name, ok):
     assert (check_name("name", name) is None) == ok
 

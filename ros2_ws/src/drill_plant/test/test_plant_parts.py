@@ -1,4 +1,5 @@
-"""The plant node's ROS-free parts: configuration, recorder gate, command guard, answer deadline, switching."""
+"""The plant node's ROS-free parts: configuration, recorder gate, command guard, answer deadline,
+switching."""
 from types import SimpleNamespace as NS
 
 import pytest
@@ -20,7 +21,8 @@ def test_the_default_configuration_builds_the_papers_plant():
     validate(p)
     rt = build_runtime(p)
     assert rt.control_period == 0.01 and rt.active_controller == "constant"
-    assert rt.model.n_bodies == rt.params.n_pipes + 3 and rt.weight_on_bit == rt.params.weight_on_bit == 30e3
+    assert (rt.model.n_bodies == rt.params.n_pipes + 3
+            and rt.weight_on_bit == rt.params.weight_on_bit == 30e3)
 
 
 @pytest.mark.parametrize("change, match", [
@@ -44,13 +46,15 @@ def test_build_runtime_refuses_contradictions(change, match):
 
 
 def _status(last_state, answered_through, last_command=None, name="rec"):
-    return NS(recorder=name, last_state_sequence=last_state, answered_through_sequence=answered_through,
-              last_command_sequence=answered_through if last_command is None else last_command)
+    return NS(recorder=name, last_state_sequence=last_state,
+              answered_through_sequence=answered_through, last_command_sequence=answered_through
+              if last_command is None else last_command)
 
 
 def test_recorder_gate_holds_a_lockstep_plant_within_its_window():
     gate = RecorderGate("rec", window=4, lockstep=True, now=0.0)
-    assert not gate.behind(0) and gate.behind(1), "state 0 goes out; then the recorder must be heard"
+    assert (not gate.behind(0)
+            and gate.behind(1)), "state 0 goes out; then the recorder must be heard"
     assert not gate.update(_status(10, 10, name="other"), 1.0) and gate.status is None
     assert gate.update(_status(3, 2), 2.0) and gate.progress_wall == 2.0
     assert not gate.behind(7) and gate.behind(8)  # 8 - 3 > 4
@@ -75,7 +79,8 @@ def test_command_guard_looks_a_sender_up_once_and_notes_each_impostor_once():
     guard = CommandGuard(publishers)
     assert guard.sender(b"A" * 16 + b"xxxx") == "smc3" and guard.sender(b"A" * 16) == "smc3"
     assert len(calls) == 1
-    assert guard.sender(b"B" * 16) is None and len(calls) == 2, "an unnamed endpoint is looked up again"
+    assert (guard.sender(b"B" * 16) is None
+            and len(calls) == 2), "an unnamed endpoint is looked up again"
     assert guard.sender(None) is None
     assert guard.first_impostor("smc3", "spoofer") and not guard.first_impostor("smc3", "spoofer")
     assert guard.first_impostor("smc3", None)
@@ -100,14 +105,16 @@ def test_answer_deadline_judges_the_oldest_unanswered_state():
     assert not d.late(0, 0.031) and d.late(0, 0.041), "answered through 0: state 1 is the oldest"
     d.forgive(0.3)  # the plant stalled until t = 0.3 s: what is out is judged from then
     assert not d.late(0, 0.33) and d.late(0, 0.331)
-    d.forgive(2.0)  # a stall past forgive_at_most (0.5 s): state 1 is judged from 0.51 at the latest
+    # a stall past forgive_at_most (0.5 s): state 1 is judged from 0.51 at the latest
+    d.forgive(2.0)
     assert d.late(0, 2.0) and not d.late(1, 2.0)
     d.clear()
     assert not d.late(-1, 10.0)
 
 
 def test_a_dead_controller_is_found_under_overrun_after_overrun():
-    """Every step 25 ms apart at 10 ms periods (each an overrun): forgiven at most 0.5 s, then found."""
+    """Every step 25 ms apart at 10 ms periods (each an overrun): forgiven at most 0.5 s, then
+    found."""
     d = AnswerDeadline(0.035)
     now, found = 0.0, None
     d.sent(0, now)  # the controller never answers
@@ -134,8 +141,8 @@ def test_a_dead_controller_is_found_under_overrun_after_overrun():
     ({}, None),
 ])
 def test_switch_refusal_follows_switch_controller(kw, match):
-    args = {"activate": "smc1", "deactivate": "", "active": "smc3", "strict": True, "activate_at": 0.0,
-            "running": lambda n: True, "namesakes": lambda n: 1, **kw}
+    args = {"activate": "smc1", "deactivate": "", "active": "smc3", "strict": True,
+            "activate_at": 0.0, "running": lambda n: True, "namesakes": lambda n: 1, **kw}
     reason = switch_refusal(**args)
     assert (reason is None) if match is None else (match in reason), reason
 
@@ -167,10 +174,13 @@ def test_log_lines_of_the_parts():
     from drill_plant.pacing import RealtimePacer
     from drill_plant.plant_config import describe
     p = _defaults()
-    assert describe(p, build_runtime(p)).startswith("plant liu n=1 (4 bodies, step 0.01 s) WOB=30000 N")
+    assert describe(
+        p, build_runtime(p)).startswith("plant liu n=1 (4 bodies, step 0.01 s) WOB=30000 N")
     pacer = RealtimePacer(0.01)
     pacer.start(0.0)
     tick = pacer.tick(0.35)
-    assert tick.overrun and pacer.describe(tick, 1.0, 0.01).startswith("overrun at t = 1.000 s: step 340.0 ms late")
+    assert tick.overrun and pacer.describe(
+        tick, 1.0, 0.01).startswith("overrun at t = 1.000 s: step 340.0 ms late")
     gate = RecorderGate("rec", 4, True, 0.0)
-    assert gate.describe() == "recorder 'rec': it has states to -1, every answer to -1, matches 0 command publisher(s)"
+    assert (gate.describe() == "recorder 'rec': it has states to -1, every answer to -1, matches "
+                               "0 command publisher(s)")

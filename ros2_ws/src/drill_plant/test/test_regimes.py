@@ -14,12 +14,14 @@ def test_rule_on_synthetic_histories():
     stuck = np.full(k, PHASE_STICK)
     slip = np.full(k, PHASE_SLIP)
     mixed = np.where(np.arange(k) % 20 < 5, PHASE_STICK, PHASE_SLIP)
-    w = np.stack([np.zeros(k), np.sin(np.arange(k)) + 1, np.full(k, 2.0), 2 + 0.1 * np.sin(np.arange(k))], 1)
+    w = np.stack([np.zeros(k), np.sin(np.arange(k)) + 1, np.full(k, 2.0),
+                  2 + 0.1 * np.sin(np.arange(k))], 1)
     ph = np.stack([stuck, mixed, slip, slip], 1)
     assert list(classify_regimes(w, ph)) == ["stuck", "stick_slip", "steady", "other"]
 
 
-@pytest.mark.parametrize("u,regime", [(1500.0, "stuck"), (3300.0, "stick_slip"), (9000.0, "steady")])
+@pytest.mark.parametrize("u,regime",
+                         [(1500.0, "stuck"), (3300.0, "stick_slip"), (9000.0, "steady")])
 def test_simulated_regimes(u, regime):
     r = simulate(P, u, 200.0)
     tail = r.time >= 100

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from drill_plant.parameters import load_parameters
-from drill_plant.runtime import (FAULT_COMMAND_REJECTED, FAULT_COMMAND_TIMEOUT, FAULT_TORQUE_SATURATED,
-                                 FAULT_WOB_REJECTED, PlantRuntime, Realism, Watchdog)
+from drill_plant.runtime import (FAULT_COMMAND_REJECTED, FAULT_COMMAND_TIMEOUT,
+                                 FAULT_TORQUE_SATURATED, FAULT_WOB_REJECTED, PlantRuntime, Realism,
+                                 Watchdog)
 
 P = load_parameters("liu")
 DT = 0.01
@@ -45,9 +46,11 @@ def test_saturation_and_rate_limit():
     assert rt.applied_torque == 5000.0
 
 
-@pytest.mark.parametrize("fallback,expected", [("hold", 3000.0), ("zero", 0.0), ("constant", 1234.0)])
+@pytest.mark.parametrize("fallback,expected",
+                         [("hold", 3000.0), ("zero", 0.0), ("constant", 1234.0)])
 def test_watchdog_fallback_and_recovery(fallback, expected):
-    rt = PlantRuntime(P, DT, DT, watchdog=Watchdog(3 * DT, fallback, 1234.0), active_controller="c")
+    rt = PlantRuntime(P, DT, DT, watchdog=Watchdog(3 * DT, fallback, 1234.0),
+                      active_controller="c")
     cycle(rt, 3000.0)
     for _ in range(5):  # the controller is silent
         rt.apply_due_events()
@@ -110,7 +113,8 @@ def test_bad_realism_values():
         Watchdog(0.03, "panic")
 
 
-# -- one answer per state, none to a state not yet published ------------------------------------------
+# -- one answer per state, none to a state not yet published
+# ------------------------------------------
 from drill_plant.runtime import FAULT_COMMAND_SEQUENCE, FAULT_COMMAND_SPOOFED  # noqa: E402
 
 
@@ -142,7 +146,8 @@ def test_lockstep_takes_only_the_answer_to_the_current_state():
         rt2.advance()
     reason = rt2.submit_command(500.0, "c", 0.01, 1, exact=True)
     assert "after the step" in reason and rt2.counters["commands_late"] == 1
-    assert not rt2.take_faults() & FAULT_COMMAND_SEQUENCE  # late is a timeout's business, not an attack
+    # late is a timeout's business, not an attack
+    assert not rt2.take_faults() & FAULT_COMMAND_SEQUENCE
 
 
 def test_spoofed_and_premature_commands_are_counted_and_flagged():
@@ -171,7 +176,8 @@ def test_a_diverged_step_rolls_back_state_modes_and_time():
     rt.submit_command(1e305, "constant", rt.time)
     with pytest.raises(FloatingPointError, match="diverged"):
         rt.advance()
-    assert np.array_equal(rt.state.x, before[0]) and rt.state.time[0] == before[1][0] == pytest.approx(rt.time)
+    assert np.array_equal(rt.state.x,
+                          before[0]) and rt.state.time[0] == before[1][0] == pytest.approx(rt.time)
     assert rt.k == before[2] and rt.torque_attempted == 1e305
 
 

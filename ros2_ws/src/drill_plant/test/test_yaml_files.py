@@ -20,10 +20,12 @@ def test_exponent_floats_are_numbers_as_in_yaml_1_2(tmp_path):
 
 
 def test_a_few_aliases_are_fine_and_an_alias_bomb_is_refused(tmp_path):
-    assert _read(tmp_path, "t: &t {x: 1.0}\nu: {e: *t}\n") == {"t": {"x": 1.0}, "u": {"e": {"x": 1.0}}}
+    assert _read(tmp_path, "t: &t {x: 1.0}\nu: {e: *t}\n") == {"t": {"x": 1.0},
+                                                               "u": {"e": {"x": 1.0}}}
     levels = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
     levels += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 9)]
-    with pytest.raises(Bad, match=f"expands to .* values through its aliases; at most {MAX_YAML_NODES}"):
+    with pytest.raises(
+        Bad, match=f"expands to .* values through its aliases; at most {MAX_YAML_NODES}"):
         _read(tmp_path, "\n".join(levels) + "\n")
 
 

@@ -1,1 +1,2 @@
-"""Studies of the drill-string simulator: each writes a document in docs/ from runs of the graph or the core."""
+"""Studies of the drill-string simulator: each writes a document in docs/ from runs of the graph or
+the core."""

@@ -1,4 +1,5 @@
-"""Robustness atlas: ``ros2 run drill_studies atlas SPEC.yaml --out DIR [--workers N] [--scheduler ADDR] [--resume]``.
+"""Robustness atlas: ``ros2 run drill_studies atlas SPEC.yaml --out DIR [--workers N] [--scheduler
+ADDR] [--resume]``.
 
 Every controller of the spec across its grid (and Monte Carlo over the true plant), through
 the batched closed loop (:mod:`drill_plant.closed_loop`), on Dask ``distributed``: an
@@ -19,9 +20,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import csv
-import hashlib
-import io
 import json
 import math
 import os
@@ -29,23 +27,25 @@ import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
-import numpy as np
 
-from drill_controller.metrics import BIT_BAND, TABLE_BAND, run_metrics
+from drill_controller.metrics import run_metrics, settled, undershoot_ratio
 from drill_controller.registry import make_law
 from drill_controller.sampled import needs_sampling, run_sampled_spec
-from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
+from drill_plant.closed_loop import LoopSpec, run_batch
+from drill_plant.run_result import RunResult
 from drill_plant.progress import Progress
 
 from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec
+from .atlas_table import chunk_is_sound, read_rows, summary, write_rows
 from drill_tools.provenance import git_revision, machine
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
 WINDOW = 20.0
 METRICS = ["settled", "settling_time", "stick_events_after_switch_on", "ssi_last_window", "utr",
-           "bit_speed_mean_last_window", "torque_peak_to_peak", "torque_total_variation_per_s", "diverged"]
+           "bit_speed_mean_last_window", "torque_peak_to_peak", "torque_total_variation_per_s",
+           "diverged"]
 DEFAULT_CHUNK = 50
 
 
@@ -84,31 +84,32 @@ def loop_spec_of(spec: AtlasSpec, run: dict[str, Any]) -> tuple[LoopSpec, float,
     switch_on = acts[-1].time if len(acts) > 1 else 0.0
     activations.append((switch_on, len(laws) - 1))
     max_torque = cell.get("max_torque", math.inf)
-    ls = LoopSpec(params, laws, activations, base.wob_steps, drive_limits=(-max_torque, max_torque),
-                  actuator_delay=cell.get("actuator_delay", 0.0))
+    ls = LoopSpec(params, laws, activations, base.wob_steps, drive_limits=(
+        -max_torque, max_torque), actuator_delay=cell.get("actuator_delay", 0.0))
     return ls, float(getattr(tested, "target_speed", math.nan)), switch_on
 
 
-def run_row(spec: AtlasSpec, run: dict[str, Any], result: RunResult, target: float, switch_on: float) -> dict:
+def run_row(spec: AtlasSpec, run: dict[str, Any], result: RunResult, target: float,
+            switch_on: float) -> dict:
     """The CSV row of one run: its identity, grid cell, sample, drawn parameters and metrics."""
     m = run_metrics(result, target, switch_on, WINDOW)
-    last = result.time >= result.time[-1] - WINDOW
     diverged = result.status != "completed"
-    settled = (not diverged and math.isfinite(target)
-               and bool(np.all(np.abs(result.bit_speed[last] - target) < BIT_BAND))
-               and bool(np.all(np.abs(result.table_speed[last] - target) < TABLE_BAND)))
-    utr = (target - float(np.min(result.bit_speed[last]))) / target if math.isfinite(target) and target else math.nan
     row = {k: v for k, v in run.items() if k != "cell"}
-    row.update({"settled": settled, "settling_time": m["settling_time"] if not diverged else None,
+    row.update({"settled": not diverged and settled(result.time, result.table_speed,
+                                                    result.bit_speed, target, WINDOW),
+                "settling_time": m["settling_time"] if not diverged else None,
                 "stick_events_after_switch_on": m["stick_events_after_switch_on"],
-                "ssi_last_window": m["ssi_last_window"], "utr": utr,
+                "ssi_last_window": m["ssi_last_window"],
+                "utr": undershoot_ratio(result.time, result.bit_speed, target, WINDOW),
                 "bit_speed_mean_last_window": m["bit_speed_mean_last_window"],
                 "torque_peak_to_peak": m["torque_peak_to_peak"],
-                "torque_total_variation_per_s": m["torque_total_variation_per_s"], "diverged": diverged})
+                "torque_total_variation_per_s": m["torque_total_variation_per_s"],
+                "diverged": diverged})
     return row
 
 
-def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[RunResult, float, float]]:
+def _simulate(spec: AtlasSpec,
+              runs: Sequence[dict[str, Any]]) -> list[tuple[RunResult, float, float]]:
     """(result, target speed, switch-on) of runs of one string size, through one batch."""
     built = [loop_spec_of(spec, r) for r in runs]
     base = spec.base
@@ -119,23 +120,25 @@ def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[Run
     sensed = [i for i, c in enumerate(chains) if c is not None]
     if sensed:  # the laws on estimates: runs of one cell share their filter (run_sensed_batch)
         from drill_controller.sensed_batch import run_sensed_batch
-        for i, res in zip(sensed, run_sensed_batch([built[i][0] for i in sensed], [chains[i] for i in sensed],
-                                                   base.duration, period, base.step, every)):
+        for i, res in zip(sensed, run_sensed_batch([built[i][0] for i in sensed], [
+            chains[i] for i in sensed], base.duration, period, base.step, every)):
             results[i] = res
     truth = [i for i, c in enumerate(chains) if c is None]
-    if any(needs_sampling(built[i][0]) for i in truth):  # a plugin law: sampled from Python, run by run
+    # a plugin law: sampled from Python, run by run
+    if any(needs_sampling(built[i][0]) for i in truth):
         for i in truth:
             results[i] = run_sampled_spec(built[i][0], base.duration, period, base.step, every)
     elif truth:
-        batch = run_batch([built[i][0] for i in truth], base.duration, period, base.step, record_every=every)
+        batch = run_batch([built[i][0] for i in truth], base.duration, period, base.step,
+                          record_every=every)
         for j, i in enumerate(truth):
             results[i] = batch.run(j)
     return [(res, b[1], b[2]) for res, b in zip(results, built)]
 
 
 def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):
-    """The sensing chain of a run with a ``sensing`` cell (None for the truth): on the cell's nominal
-    string, the one the controller may know, not the run's drawn true string."""
+    """The sensing chain of a run with a ``sensing`` cell (None for the truth): on the cell's
+    nominal string, the one the controller may know, not the run's drawn true string."""
     mode = run.get("sensing", "truth")
     if mode == "truth":
         return None
@@ -145,11 +148,13 @@ def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):
         part, _, setting = key.partition(".")
         if part in parts and setting:
             value = run[key]
-            parts[part][setting] = int(value) if setting in ("bit_speed_bits", "overhead_bits", "seed") else value
+            parts[part][setting] = int(value) if setting in ("bit_speed_bits", "overhead_bits",
+                                                             "seed") else value
     if mode in ("truth", "surface"):
         parts["telemetry"] = {}  # no link to set
     sensing = Sensing.from_dict({"mode": mode, **parts})
-    return SensingChain(sensing, spec.plant_parameters({k: run[k] for k in spec.grid_keys}), period)
+    return SensingChain(sensing, spec.plant_parameters({k: run[k] for k in spec.grid_keys}),
+                        period)
 
 
 def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunResult]:
@@ -157,8 +162,10 @@ def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunRe
     return [res for res, _t, _s in _simulate(spec, runs)]
 
 
-def rows_and_records(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[tuple[dict[str, Any], RunResult]]:
-    """(CSV row, full record) of runs of one string size and period (one batch): the scorecard's."""
+def rows_and_records(spec: AtlasSpec,
+                     runs: Sequence[dict[str, Any]]) -> list[tuple[dict[str, Any], RunResult]]:
+    """(CSV row, full record) of runs of one string size and period (one batch): the
+    scorecard's."""
     return [(run_row(spec, r, *out), out[0]) for r, out in zip(runs, _simulate(spec, runs))]
 
 
@@ -171,7 +178,8 @@ def run_chunk(spec: AtlasSpec, runs: list[dict[str, Any]]) -> list[dict[str, Any
 
 
 # -- chunks and files ------------------------------------------------------------
-def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]], size: int) -> list[list[dict[str, Any]]]:
+def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]],
+              size: int) -> list[list[dict[str, Any]]]:
     """Runs grouped by string size and control period (a batch needs one of each), then cut into
     chunks of ``size``: fixed by the spec."""
     by_size: dict[tuple[int, float], list[dict[str, Any]]] = {}
@@ -186,35 +194,9 @@ def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]], size: int) -> list[li
 
 
 def columns_of(spec: AtlasSpec) -> list[str]:
-    return ["run_id", "controller", "control_period", *spec.grid_keys, "sample", *spec.sampled_parameters(),
-            *METRICS]
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, (bool, np.bool_)):
-        return "true" if v else "false"
-    if isinstance(v, (float, np.floating)):
-        return repr(float(v))
-    return str(v)
-
-
-def write_rows(path: Path, columns: list[str], rows: Iterable[dict[str, Any]]) -> str:
-    """CSV written whole to a temporary file, then renamed: a chunk file is complete or absent.
-
-    Returns the SHA-256 of what was written.
-    """
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([_fmt(r.get(c)) for c in columns])
-    data = buf.getvalue().encode()
-    tmp = path.with_suffix(".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-    return hashlib.sha256(data).hexdigest()
+    """The CSV columns of a spec's rows: identity, grid keys, sample, drawn parameters, metrics."""
+    return ["run_id", "controller", "control_period", *spec.grid_keys, "sample",
+            *spec.sampled_parameters(), *METRICS]
 
 
 def write_chunk(cdir: Path, index: int, columns: list[str], runs: list[dict[str, Any]],
@@ -222,67 +204,14 @@ def write_chunk(cdir: Path, index: int, columns: list[str], runs: list[dict[str,
     """A chunk's rows, then its seal (row count, run ids, SHA-256): a resume trusts a chunk only
     when the file matches its seal and the seal the runs the spec gives the chunk."""
     if [int(r["run_id"]) for r in rows] != [r["run_id"] for r in runs]:
-        raise AtlasRunError(f"chunk {index}: a task returned runs {[r['run_id'] for r in rows][:5]}..., "
-                            f"expected {[r['run_id'] for r in runs][:5]}...")
+        raise AtlasRunError(f"chunk {index}: a task returned runs "
+                            f"{[r['run_id'] for r in rows][:5]}..., expected "
+                            f"{[r['run_id'] for r in runs][:5]}...")
     digest = write_rows(cdir / f"chunk_{index:05d}.csv", columns, rows)
     seal = {"rows": len(rows), "run_ids": [r["run_id"] for r in runs], "sha256": digest}
     tmp = cdir / f"chunk_{index:05d}.seal.tmp"
     tmp.write_text(json.dumps(seal))
     os.replace(tmp, cdir / f"chunk_{index:05d}.seal")
-
-
-def chunk_is_sound(cdir: Path, index: int, runs: list[dict[str, Any]], columns: list[str]) -> bool:
-    """The chunk file is there, equals its seal, and holds exactly ``runs`` with ``columns``."""
-    path, seal_path = cdir / f"chunk_{index:05d}.csv", cdir / f"chunk_{index:05d}.seal"
-    try:
-        seal = json.loads(seal_path.read_text())
-        data = path.read_bytes()
-        if hashlib.sha256(data).hexdigest() != seal["sha256"] or seal["run_ids"] != [r["run_id"] for r in runs]:
-            return False
-        rows = list(csv.DictReader(io.StringIO(data.decode())))
-        return len(rows) == seal["rows"] == len(runs) and [int(r["run_id"]) for r in rows] == seal["run_ids"] \
-            and bool(rows) and list(rows[0]) == columns
-    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
-        return False
-
-
-def read_rows(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
-def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """95 % Wilson score interval of a rate."""
-    if n == 0:
-        return (math.nan, math.nan)
-    p = successes / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (max(0.0, c - h), min(1.0, c + h))
-
-
-def settled_count(rows: list[dict[str, str]], **where: Any) -> tuple[int, int]:
-    """(settled, runs) among the CSV rows whose columns equal ``where`` (values as written in the CSV)."""
-    sel = [r for r in rows if all(r[k] == _fmt(v) for k, v in where.items())]
-    return sum(r["settled"] == "true" for r in sel), len(sel)
-
-
-def summary(spec: AtlasSpec, rows: list[dict[str, str]]) -> dict[str, Any]:
-    """Success rates (settled) with Wilson intervals, per controller and per controller and cell."""
-    out: dict[str, Any] = {}
-    for name in spec.controllers:
-        mine = [r for r in rows if r["controller"] == name]
-        ok, n = settled_count(mine)
-        cells = {}
-        for cell in spec.cells():
-            k, nc = settled_count(mine, **cell)
-            cells[json.dumps(cell, sort_keys=True)] = {
-                "runs": nc, "settled": k, "rate": k / nc if nc else math.nan, "wilson95": list(wilson(k, nc)),
-                "diverged": settled_count([r for r in mine if r["diverged"] == "true"], **cell)[1]}
-        out[name] = {"runs": n, "settled": ok, "rate": ok / n if n else math.nan, "wilson95": list(wilson(ok, n)),
-                     "diverged": sum(r["diverged"] == "true" for r in mine), "cells": cells}
-    return out
 
 
 # -- running -----------------------------------------------------------------------
@@ -299,8 +228,8 @@ def _client(workers: int | None, scheduler: str | None, timeout: float = SCHEDUL
     # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
     try:
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
-                               silence_logs=40)
+                               dashboard_address="127.0.0.1:0",
+                               worker_dashboard_address="127.0.0.1:0", silence_logs=40)
     except KeyboardInterrupt:
         # a signal during start-up leaves a half-built cluster that Dask's exit hook cannot close
         # (its workers end with this process): the hook would only print a traceback
@@ -322,9 +251,11 @@ def _completed(client, futures: dict, scheduler: str | None):
             done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
         except TimeoutError:  # nothing finished within the second: look at the workers, wait again
             done = set()
-        except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001 - the client gave up on its scheduler
-            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} ({type(exc).__name__}: "
-                                f"{' '.join(str(exc).split())[:200]}); --resume finishes the atlas") from None
+        # any error here means the client gave up on its scheduler
+        except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001
+            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} "
+                                f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); "
+                                "--resume finishes the atlas") from None
         yield from done
         try:
             workers = len(client.scheduler_info().get("workers", {}))
@@ -336,14 +267,15 @@ def _completed(client, futures: dict, scheduler: str | None):
         elif alone_since is None:
             alone_since = time.monotonic()
         elif time.monotonic() - alone_since > WORKER_TIMEOUT:
-            raise AtlasRunError(f"no Dask worker connected to {scheduler or 'the local cluster'} for "
-                                f"{WORKER_TIMEOUT:g} s with {len(pending)} chunk(s) to go; --resume finishes "
-                                f"the atlas")
+            raise AtlasRunError(f"no Dask worker connected to {scheduler or 'the local cluster'} "
+                                f"for {WORKER_TIMEOUT:g} s with {len(pending)} chunk(s) to go; "
+                                "--resume finishes the atlas")
 
 
 def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler: str | None = None,
               resume: bool = False, chunk_size: int = DEFAULT_CHUNK, progress: bool = True,
-              stop_after: int | None = None, scheduler_timeout: float = SCHEDULER_TIMEOUT) -> dict[str, Any]:
+              stop_after: int | None = None,
+              scheduler_timeout: float = SCHEDULER_TIMEOUT) -> dict[str, Any]:
     """Run (or finish) an atlas into ``out``; return the summary written to atlas.json.
 
     ``stop_after`` ends after that many chunks have been written (an interrupted atlas, for tests).
@@ -360,21 +292,25 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
         try:
             prev = json.loads(marker.read_text())
         except (OSError, ValueError) as exc:
-            raise AtlasSpecError(f"--resume: {marker} is not an atlas marker ({exc}); start afresh without --resume")
-        if not isinstance(prev, dict) or prev.get("digest") != spec.digest() or prev.get("chunk_size") != chunk_size:
-            raise AtlasSpecError(f"--resume: {out} holds an atlas of another spec, base scenario, preset, code "
-                                 f"version or chunk size (digest "
-                                 f"{prev.get('digest') if isinstance(prev, dict) else None}"
-                                 f", now {spec.digest()}); start afresh without --resume")
+            raise AtlasSpecError(f"--resume: {marker} is not an atlas marker ({exc}); start "
+                                 "afresh without --resume")
+        if (not isinstance(prev, dict) or prev.get("digest") != spec.digest()
+            or prev.get("chunk_size") != chunk_size):
+            raise AtlasSpecError(f"--resume: {out} holds an atlas of another spec, base scenario, "
+                                 "preset, code version or chunk size (digest "
+                                 f"{prev.get('digest') if isinstance(prev, dict) else None}, now "
+                                 f"{spec.digest()}); start afresh without --resume")
     # a chunk is trusted only when it matches its seal; anything else is computed again
-    todo = [i for i in range(len(chunks)) if not (resume and chunk_is_sound(cdir, i, chunks[i], columns))]
-    # the scheduler is reached before anything is written: an unreachable one leaves no folder behind
+    todo = [i for i in range(len(chunks))
+            if not (resume and chunk_is_sound(cdir, i, chunks[i], columns))]
+    # the scheduler is reached before anything is written: an unreachable one leaves no folder
+    # behind
     client, cluster = _client(workers, scheduler, scheduler_timeout) if todo else (None, None)
     if not resume and cdir.exists():
         shutil.rmtree(cdir)
     cdir.mkdir(parents=True, exist_ok=True)
-    marker.write_text(json.dumps({"digest": spec.digest(), "chunk_size": chunk_size, "spec": spec.source},
-                                 indent=1, default=str))
+    marker.write_text(json.dumps({"digest": spec.digest(), "chunk_size": chunk_size,
+                                  "spec": spec.source}, indent=1, default=str))
     for i in todo:
         for suffix in (".csv", ".seal"):
             (cdir / f"chunk_{i:05d}{suffix}").unlink(missing_ok=True)
@@ -386,23 +322,28 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
             try:
                 client.wait_for_workers(1, timeout=120)
             except (TimeoutError, OSError) as exc:
-                raise AtlasRunError(f"no Dask worker joined {scheduler or 'the local cluster'} within 120 s") from exc
-            # the spec is sent once (scattered), each task names its chunk; a lost worker's task runs again
+                raise AtlasRunError(f"no Dask worker joined {scheduler or 'the local cluster'} "
+                                    "within 120 s") from exc
+            # the spec is sent once (scattered), each task names its chunk; a lost worker's task
+            # runs again
             spec_future = client.scatter(spec, broadcast=True)
-            futures = {client.submit(run_chunk, spec_future, chunks[i], pure=False, retries=TASK_RETRIES): i
-                       for i in todo}
+            futures = {client.submit(run_chunk, spec_future, chunks[i], pure=False,
+                                     retries=TASK_RETRIES): i for i in todo}
             for fut in _completed(client, futures, scheduler):
                 i = futures[fut]
                 try:
                     rows = fut.result()
-                except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001 - reported in one line
+                # any error of a task is reported in one line
+                except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001
                     why = f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}"
-                    if isinstance(exc, (OSError, asyncio.CancelledError)) or "Cancelled" in type(exc).__name__:
+                    if isinstance(exc, (OSError, asyncio.CancelledError)) or "Cancelled" in type(
+                        exc).__name__:
                         # the connection, not the task: the scheduler went away while the chunk ran
-                        raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} ({why}); "
-                                            f"--resume finishes the atlas") from None
-                    raise AtlasRunError(f"chunk {i} failed after {TASK_RETRIES} retries ({why}); the chunks "
-                                        f"written so far stay, --resume finishes the atlas") from None
+                        raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} "
+                                            f"({why}); --resume finishes the atlas") from None
+                    raise AtlasRunError(f"chunk {i} failed after {TASK_RETRIES} retries ({why}); "
+                                        "the chunks written so far stay, --resume finishes the "
+                                        "atlas") from None
                 write_chunk(cdir, i, columns, chunks[i], rows)
                 written += 1
                 if bar:
@@ -420,21 +361,26 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
     write_rows(out / "atlas.csv", columns, rows)
     result = {"name": spec.name, "spec": spec.source, "runs": len(rows), "chunks": len(chunks),
               "chunk_size": chunk_size, "wall_s": time.perf_counter() - t0,
-              "workers": workers or (None if scheduler else os.cpu_count()), "scheduler": scheduler,
-              "git_revision": git_revision(), "machine": machine(), "controllers": summary(spec, rows)}
+              "workers": workers or (None if scheduler else os.cpu_count()),
+              "scheduler": scheduler, "git_revision": git_revision(), "machine": machine(),
+              "controllers": summary(spec, rows)}
     (out / "atlas.json").write_text(json.dumps(result, indent=1, default=str))
     return result
 
 
 @interruptible("atlas", "the chunks written so far stay; --resume finishes the atlas")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("spec", help="atlas spec (YAML file, or the name of a shipped one: nominal, uncertainty, "
-                                 "strings, drive)")
+    """``ros2 run drill_studies atlas SPEC --out DIR``: exit 0 done, 1 a run error, 2 a bad spec or
+    option."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
+    ap.add_argument("spec", help="atlas spec (YAML file, or the name of a shipped one: nominal, "
+                                 "uncertainty, strings, drive)")
     ap.add_argument("--samples", type=int, default=None, help="override uncertainty.samples")
     ap.add_argument("--out", required=True, help="output folder")
-    ap.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
-    ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="LocalCluster worker processes (default: cores)")
+    ap.add_argument("--scheduler", default=None,
+                    help="address of a running Dask scheduler (tcp://host:8786)")
     ap.add_argument("--scheduler-timeout", type=float, default=SCHEDULER_TIMEOUT, metavar="S",
                     help=f"longest wait to reach --scheduler [s] (default {SCHEDULER_TIMEOUT:g})")
     ap.add_argument("--resume", action="store_true", help="finish an interrupted atlas in --out")
@@ -446,18 +392,19 @@ def main(argv: list[str] | None = None) -> int:
     import logging
 
     import distributed  # noqa: F401 - configures its loggers on import: quietened after it
-    for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core", "asyncio",
-                 "tornado.application"):
+    for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core",
+                 "asyncio", "tornado.application"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     if args.workers is not None and args.workers < 1 or args.chunk_size < 1:
         print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)
         return 2
     if args.workers is not None and args.scheduler:
-        print("atlas: --workers sizes the local cluster; with --scheduler the scheduler's workers run the tasks",
-              file=sys.stderr)
+        print("atlas: --workers sizes the local cluster; with --scheduler the scheduler's workers "
+              "run the tasks", file=sys.stderr)
         return 2
     if not 0 < args.scheduler_timeout <= 3600:
-        print(f"atlas: --scheduler-timeout must be in (0, 3600] s, got {args.scheduler_timeout}", file=sys.stderr)
+        print(f"atlas: --scheduler-timeout must be in (0, 3600] s, got {args.scheduler_timeout}",
+              file=sys.stderr)
         return 2
     if args.samples is not None and args.samples < 0:
         print(f"atlas: --samples must be >= 0, got {args.samples}", file=sys.stderr)
@@ -477,8 +424,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"atlas: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:  # a full disk, a folder that cannot be written
-        print(f"atlas: cannot write {exc.filename or args.out}: {exc.strerror or exc}; the chunks written so far "
-              f"stay, --resume finishes the atlas", file=sys.stderr)
+        print(f"atlas: cannot write {exc.filename or args.out}: {exc.strerror or exc}; the chunks "
+              "written so far stay, --resume finishes the atlas", file=sys.stderr)
         return 1
     if not args.no_figures:
         from .atlas_figures import make_figures

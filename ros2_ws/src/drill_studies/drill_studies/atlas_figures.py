@@ -9,7 +9,8 @@ import numpy as np
 
 from drill_plant.plotting import TORQUE_STYLE, plt, save
 
-from .atlas import read_rows, simulate_runs
+from .atlas import simulate_runs
+from .atlas_table import read_rows
 from .atlas_spec import AtlasSpec
 
 
@@ -62,16 +63,17 @@ def success_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[Path]:
         if yk:
             ax.set_ylabel(yk)
         ax.set_title(name, fontsize=9)
-    fig.suptitle(f"{spec.name}: runs settled [%] (red 0 - green 100; pooled over the other axes and samples)",
-                 fontsize=9)
+    fig.suptitle(f"{spec.name}: runs settled [%] (red 0 - green 100; pooled over the other axes "
+                 "and samples)", fontsize=9)
     return [save(fig, out / f"{spec.name}_success.png")]
 
 
 def settling_distributions(spec: AtlasSpec, rows: list[dict], out: Path) -> list[Path]:
+    """Settling-time histograms per controller (settled runs only); the figure's paths."""
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for name in spec.controllers:
-        t = [float(r["settling_time"]) for r in rows if r["controller"] == name and r["settled"] == "true"
-             and r["settling_time"] != ""]
+        t = [float(r["settling_time"]) for r in rows if r["controller"] == name
+             and r["settled"] == "true" and r["settling_time"] != ""]
         if t:
             ax.hist(t, bins=30, histtype="step", label=f"{name} ({len(t)} settled)")
     ax.set_xlabel("settling time after switch-on [s]")
@@ -81,7 +83,8 @@ def settling_distributions(spec: AtlasSpec, rows: list[dict], out: Path) -> list
     return [save(fig, out / f"{spec.name}_settling.png")]
 
 
-def example_failures(spec: AtlasSpec, rows: list[dict], out: Path, per_controller: int = 1) -> list[Path]:
+def example_failures(spec: AtlasSpec, rows: list[dict], out: Path,
+                     per_controller: int = 1) -> list[Path]:
     """Time series of the first failing runs of each controller (simulated again, full record)."""
     runs = {r["run_id"]: r for r in spec.runs()}
     picks = []
@@ -100,7 +103,9 @@ def example_failures(spec: AtlasSpec, rows: list[dict], out: Path, per_controlle
         a0.plot(res.time, res.table_speed, label="table", lw=0.8)
         a0.plot(res.time, res.bit_speed, label="bit", lw=0.8)
         a0.set_ylabel("speed [rad/s]")
-        a0.set_title(f"{run['controller']} {json.dumps(cell)} sample {run['sample']}: {res.status}", fontsize=7)
+        a0.set_title(
+            f"{run['controller']} {json.dumps(cell)} sample {run['sample']}: {res.status}",
+            fontsize=7)
         a0.legend(fontsize=6)
         a1.plot(res.time, res.applied_torque / 1e3, **TORQUE_STYLE)
         a1.set_ylabel("applied torque [kN m]")
@@ -110,6 +115,7 @@ def example_failures(spec: AtlasSpec, rows: list[dict], out: Path, per_controlle
 
 
 def make_figures(spec: AtlasSpec, out: Path) -> list[Path]:
+    """Every figure of an atlas folder (success maps, settling times, example failures)."""
     rows = read_rows(out / "atlas.csv")
     return success_maps(spec, rows, out) + settling_distributions(spec, rows, out) + \
         example_failures(spec, rows, out)

@@ -3,8 +3,10 @@
 A spec (YAML)::
 
     name: strings_vs_speed
-    base: fig9_smc3              # scenario: timeline, duration, control period, step, pre-switch torque
-    controllers: [smc1, smc3, soft_torque]   # registry laws (default gains) or {name: {law, params}}
+    base: fig9_smc3              # scenario: timeline, duration, control period, step,
+                                 # pre-switch torque
+    controllers: [smc1, smc3, soft_torque]   # registry laws (default gains) or
+                                 # {name: {law, params}}
                                  # ({..., control_period: 0.001} runs one at its own period; a law
                                  # with a design period, Z-Torque's 1 ms, runs there by default)
     grid:                        # crossed
@@ -12,15 +14,19 @@ A spec (YAML)::
       weight_on_bit: [20000.0, 40000.0]
       target_speed: [2.0, 4.0]   # every controller's target
       actuator_delay: [0.0, 0.2] # also max_torque, any plant parameter, any controller parameter
-      estimate_error: [-0.3, 0.0, 0.3]  # model inputs derived from each cell's string, this much off
-      sensing: [truth, surface]  # what the law is given (drill_controller.sensing; docs/sensing.md):
-                                 # the runs of a cell share one filter (drill_controller.sensed_batch)
+      estimate_error: [-0.3, 0.0, 0.3]  # model inputs derived from each cell's string, this
+                                 # much off
+      sensing: [truth, surface]  # what the law is given (drill_controller.sensing;
+                                 # docs/sensing.md): the runs of a cell share one filter
+                                 # (drill_controller.sensed_batch)
       telemetry.bit_rate: [3.0, 12.0]  # a setting of the sensing cell's link (Telemetry.of), or
-      sensors.speed_noise: [0.005]     # of its surface sensors (SurfaceSensors); CSV column = the key
+      sensors.speed_noise: [0.005]     # of its surface sensors (SurfaceSensors); CSV column =
+                                 # the key
     uncertainty:                 # optional Monte Carlo over the true plant, crossed with the grid
       samples: 100
       seed: 1
-      bounds_scale: 1.0          # J_t, k_p, c_p, c_rt uniform within scale x the Table-2 bounds around the estimates
+      bounds_scale: 1.0          # J_t, k_p, c_p, c_rt uniform within scale x the Table-2
+                                 # bounds around the estimates
       relative: {static_friction_coefficient: 0.1}
 
 Each run is a plain dict (picklable, small): the controller under test, its grid cell, its
@@ -46,13 +52,15 @@ from drill_controller.base import ConfigError
 from drill_controller.model_inputs import with_model_inputs
 from drill_controller.registry import LAWS, law_parameters, make_law, run_period
 from drill_controller.smc import Estimates
-from drill_plant.parameters import DrillStringParameters, ParameterError, available_presets, load_parameters
+from drill_plant.parameters import (DrillStringParameters, ParameterError, available_presets,
+                                    load_parameters)
 from drill_plant.requests import weight_on_bit_error
 from drill_plant.yaml_files import read_yaml
 
 from drill_bringup.scenario import Scenario, ScenarioError, load_scenario
 
-PLANT_FIELDS = {f.name for f in dataclasses.fields(DrillStringParameters)} - {"n_pipes", "pipe_values"}
+PLANT_FIELDS = {f.name
+                for f in dataclasses.fields(DrillStringParameters)} - {"n_pipes", "pipe_values"}
 DRIVE_KEYS = {"actuator_delay", "max_torque"}
 #: Table-2 estimate and bound of each uncertain plant parameter: (plant field, estimate, bound)
 UNCERTAIN = {
@@ -88,12 +96,14 @@ class AtlasSpec:
 
     @property
     def grid_keys(self) -> list[str]:
+        """The grid's keys, in the spec's order (CSV columns)."""
         return list(self.grid)
 
     def cells(self) -> list[dict[str, Any]]:
         """Every grid cell (crossed), in a fixed order."""
         keys = self.grid_keys
-        return [dict(zip(keys, values)) for values in itertools.product(*(self.grid[k] for k in keys))]
+        return [dict(zip(keys, values))
+                for values in itertools.product(*(self.grid[k] for k in keys))]
 
     def digest(self) -> str:
         """Hash of everything a run's result depends on: the spec as given, the base scenario and
@@ -101,9 +111,11 @@ class AtlasSpec:
         content = {"spec": self.source, "base": dataclasses.asdict(self.base),
                    "presets": {k: dataclasses.asdict(v) for k, v in sorted(self.presets.items())},
                    "code": code_digest()}
-        return hashlib.sha256(json.dumps(content, sort_keys=True, default=repr).encode()).hexdigest()[:16]
+        return hashlib.sha256(json.dumps(content, sort_keys=True,
+                                         default=repr).encode()).hexdigest()[:16]
 
     def sampled_parameters(self) -> list[str]:
+        """Names of the parameters the Monte Carlo draws (empty without ``uncertainty:``)."""
         if not self.samples:
             return []
         return sorted(set(UNCERTAIN if self.bounds_scale > 0 else []) | set(self.relative))
@@ -122,7 +134,8 @@ class AtlasSpec:
         return out
 
     def draw(self, cell_index: int, sample: int, cell: Mapping[str, Any]) -> dict[str, float]:
-        """The true parameters of (cell, sample) that differ from the preset (none for sample -1)."""
+        """The true parameters of (cell, sample) that differ from the preset (none for sample
+        -1)."""
         if sample < 0:
             return {}
         rng = np.random.default_rng([self.seed, cell_index, sample])
@@ -135,12 +148,13 @@ class AtlasSpec:
                 out[name] = float(getattr(nominal, name)) * (1.0 + self.relative[name] * u)
             else:
                 estimate, bound = (getattr(est, k) for k in UNCERTAIN[name])
-                out[name] = max(estimate + self.bounds_scale * bound * u, 1e-9 if name in (
-                    "table_inertia", "pipe_stiffness") else 0.0)
+                out[name] = max(estimate + self.bounds_scale * bound * u, 1e-9
+                                if name in ("table_inertia", "pipe_stiffness") else 0.0)
         return out
 
     def plant_parameters(self, cell: Mapping[str, Any], drawn: Mapping[str, float] | None = None
                          ) -> DrillStringParameters:
+        """The true string of a run: the base scenario's, the cell's values, the drawn ones."""
         overrides = dict(self.base.plant_overrides)
         overrides.update({k: v for k, v in cell.items() if k in PLANT_FIELDS})
         overrides.update(drawn or {})
@@ -165,7 +179,8 @@ class AtlasSpec:
         spec = self.controllers[controller]
         params = dict(spec.get("params") or {})
         if "estimate_error" in cell:
-            params = with_model_inputs(spec["law"], params, self.plant_parameters(cell), cell["estimate_error"])
+            params = with_model_inputs(spec["law"], params, self.plant_parameters(cell),
+                                       cell["estimate_error"])
         known = set(law_parameters(spec["law"]))
         for key, value in cell.items():
             if key in known and key not in PLANT_FIELDS | DRIVE_KEYS | {"preset"}:
@@ -180,9 +195,11 @@ def code_digest() -> str:
     import drill_plant
     h = hashlib.sha256()
     folders = [Path(drill_plant.__file__).parent, Path(drill_controller.__file__).parent]
-    files = [f for d in folders for f in sorted(d.rglob("*")) if f.suffix in (".py", ".c", ".h", ".yaml")]
+    files = [f for d in folders for f in sorted(d.rglob("*"))
+             if f.suffix in (".py", ".c", ".h", ".yaml")]
     import drill_bringup.scenario as scenario
-    files += [Path(__file__).parent / n for n in ("atlas.py", "atlas_spec.py")] + [Path(scenario.__file__)]
+    files += [Path(__file__).parent / n
+              for n in ("atlas.py", "atlas_spec.py")] + [Path(scenario.__file__)]
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())
@@ -195,7 +212,8 @@ def _preset(name: str) -> DrillStringParameters:
     return load_parameters(name)
 
 
-#: most runs in one atlas (controllers x cells x samples): checked before anything is built or written
+#: most runs in one atlas (controllers x cells x samples): checked before anything is built or
+#: written
 MAX_RUNS = 200_000
 #: most uncertainty samples per cell
 MAX_SAMPLES = 10_000
@@ -227,7 +245,8 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
     data = dict(data)
     base_name = data.get("base", "fig9_smc3")
     if isinstance(base_name, str) and Path(base_name).suffix:
-        data["base"] = str(Path(base_name).resolve())  # workers may run elsewhere: an absolute path
+        # workers may run elsewhere: an absolute path
+        data["base"] = str(Path(base_name).resolve())
     try:
         base = load_scenario(data.get("base", "fig9_smc3"))
     except ScenarioError as exc:
@@ -237,23 +256,26 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
     if isinstance(raw, list) and raw:
         for law in raw:
             if not isinstance(law, str) or law not in LAWS:
-                raise AtlasSpecError(f"{source}: controllers: unknown controller {law!r}; known: {sorted(LAWS)}")
+                raise AtlasSpecError(
+                    f"{source}: controllers: unknown controller {law!r}; known: {sorted(LAWS)}")
             controllers[law] = {"law": law, "params": {}}
     elif isinstance(raw, Mapping) and raw:
         for name, spec in raw.items():
             if not isinstance(spec, Mapping) or "law" not in spec or set(spec) - {"law", "params",
                                                                                 "control_period"}:
-                raise AtlasSpecError(f"{source}: controllers.{name} takes law, params and control_period")
+                raise AtlasSpecError(
+                    f"{source}: controllers.{name} takes law, params and control_period")
             if spec.get("params") is not None and not isinstance(spec["params"], Mapping):
-                raise AtlasSpecError(f"{source}: controllers.{name}.params must map parameter -> value, got "
-                                     f"{type(spec['params']).__name__}")
+                raise AtlasSpecError(f"{source}: controllers.{name}.params must map parameter -> "
+                                     f"value, got {type(spec['params']).__name__}")
             controllers[str(name)] = {"law": spec["law"], "params": dict(spec.get("params") or {})}
             if spec.get("control_period") is not None:
-                period = _number_list(f"{source}: controllers.{name}.control_period", [spec["control_period"]],
-                                      minimum=1e-4)[0]
+                period = _number_list(f"{source}: controllers.{name}.control_period",
+                                      [spec["control_period"]], minimum=1e-4)[0]
                 controllers[str(name)]["control_period"] = period
     else:
-        raise AtlasSpecError(f"{source}: controllers must be a non-empty list of laws or mapping of name -> law")
+        raise AtlasSpecError(
+            f"{source}: controllers must be a non-empty list of laws or mapping of name -> law")
     for name, spec in controllers.items():
         try:
             make_law(spec["law"], spec["params"], name=name)
@@ -267,8 +289,10 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
     for key, values in grid_raw.items():
         where = f"{source}: grid.{key}"
         if key == "preset":
-            if not isinstance(values, list) or not values or any(v not in available_presets() for v in values):
-                raise AtlasSpecError(f"{where} must list presets of {available_presets()}, got {values!r}")
+            if not isinstance(values, list) or not values or any(v not in available_presets()
+                                                                 for v in values):
+                raise AtlasSpecError(
+                    f"{where} must list presets of {available_presets()}, got {values!r}")
             grid[key] = list(values)
         elif key == "weight_on_bit":
             grid[key] = _number_list(where, values, 0.0)
@@ -279,8 +303,9 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
             grid[key] = _number_list(where, values)
             far = [v for v in grid[key] if abs(v) > MAX_TARGET_SPEED]
             if far:
-                raise AtlasSpecError(f"{where}: values must be within +-{MAX_TARGET_SPEED:g} rad/s "
-                                     f"(+-{MAX_TARGET_SPEED * 30 / math.pi:.0f} rpm), got {far[0]:g} rad/s")
+                raise AtlasSpecError(f"{where}: values must be within +-{MAX_TARGET_SPEED:g} "
+                                     f"rad/s (+-{MAX_TARGET_SPEED * 30 / math.pi:.0f} rpm), got "
+                                     f"{far[0]:g} rad/s")
         elif key == "actuator_delay" or key in PLANT_FIELDS:
             grid[key] = _number_list(where, values, 0.0)
         elif key == "max_torque":
@@ -288,16 +313,20 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
         elif key == "sensing":
             from drill_controller.sensing import MODES
             if not isinstance(values, list) or not values or any(v not in MODES for v in values):
-                raise AtlasSpecError(f"{where} must list sensing modes of {list(MODES)}, got {values!r}")
+                raise AtlasSpecError(
+                    f"{where} must list sensing modes of {list(MODES)}, got {values!r}")
             grid[key] = list(values)
         elif key.startswith(("telemetry.", "sensors.")):
             grid[key] = _number_list(where, values)
             from drill_controller.sensing import Sensing
             part, setting = key.split(".", 1)
-            for v in grid[key]:  # each value as the part takes it (a mud-pulse link for telemetry.*)
+            # each value as the part takes it (a mud-pulse link for telemetry.*)
+            for v in grid[key]:
                 try:
-                    Sensing.from_dict({"mode": "mud_pulse", part: {setting: int(v) if setting in (
-                        "bit_speed_bits", "overhead_bits", "seed") else v}})
+                    Sensing.from_dict({"mode": "mud_pulse",
+                                       part: {setting: int(v)
+                                              if setting in ("bit_speed_bits", "overhead_bits",
+                                                             "seed") else v}})
                 except ValueError as exc:
                     raise AtlasSpecError(f"{where}: {exc}") from None
         elif key == "estimate_error":
@@ -305,46 +334,57 @@ def parse_spec(data: Any, source: str = "spec") -> AtlasSpec:
         elif key == "target_speed" or key in law_keys:
             grid[key] = _number_list(where, values)
         else:
-            raise AtlasSpecError(f"{where}: unknown key; grid takes preset, weight_on_bit, target_speed, "
-                                 f"actuator_delay, max_torque, estimate_error, sensing, telemetry.<setting>, "
-                                 f"sensors.<setting>, a plant parameter or a controller parameter")
+            raise AtlasSpecError(f"{where}: unknown key; grid takes preset, weight_on_bit, "
+                                 "target_speed, actuator_delay, max_torque, estimate_error, "
+                                 "sensing, telemetry.<setting>, sensors.<setting>, a plant "
+                                 "parameter or a controller parameter")
     unc = data.get("uncertainty") or {}
     if not isinstance(unc, Mapping) or set(unc) - {"samples", "seed", "bounds_scale", "relative"}:
         raise AtlasSpecError(f"{source}: uncertainty takes samples, seed, bounds_scale, relative")
     samples = unc.get("samples", 0)
-    if isinstance(samples, bool) or not isinstance(samples, int) or not 0 <= samples <= MAX_SAMPLES:
-        raise AtlasSpecError(f"{source}: uncertainty.samples must be an integer in [0, {MAX_SAMPLES}], "
-                             f"got {samples!r}")
+    if isinstance(samples, bool) or not isinstance(samples,
+                                                   int) or not 0 <= samples <= MAX_SAMPLES:
+        raise AtlasSpecError(f"{source}: uncertainty.samples must be an integer in [0, "
+                             f"{MAX_SAMPLES}], got {samples!r}")
     runs = len(controllers) * math.prod(len(v) for v in grid.values()) * max(1, samples)
     if runs > MAX_RUNS:
         raise AtlasSpecError(f"{source}: {runs:.3g} runs ({len(controllers)} controllers x "
-                             f"{math.prod(len(v) for v in grid.values())} cells x {max(1, samples)} samples); "
-                             f"an atlas has at most {MAX_RUNS} (split it into several specs)")
+                             f"{math.prod(len(v) for v in grid.values())} cells x "
+                             f"{max(1, samples)} samples); an atlas has at most {MAX_RUNS} (split "
+                             "it into several specs)")
     seed = unc.get("seed", 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise AtlasSpecError(f"{source}: uncertainty.seed must be an integer >= 0, got {seed!r}")
     scale = unc.get("bounds_scale", 1.0 if samples else 0.0)
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale < 0:
-        raise AtlasSpecError(f"{source}: uncertainty.bounds_scale must be a finite number >= 0, got {scale!r}")
+    if isinstance(scale, bool) or not isinstance(scale,
+                                                 (int,
+                                                  float)) or not math.isfinite(scale) or scale < 0:
+        raise AtlasSpecError(
+            f"{source}: uncertainty.bounds_scale must be a finite number >= 0, got {scale!r}")
     relative = unc.get("relative") or {}
     if not isinstance(relative, Mapping):
-        raise AtlasSpecError(f"{source}: uncertainty.relative must map plant parameter -> fraction")
+        raise AtlasSpecError(
+            f"{source}: uncertainty.relative must map plant parameter -> fraction")
     for k, v in relative.items():
         if k not in PLANT_FIELDS:
             raise AtlasSpecError(f"{source}: uncertainty.relative.{k}: not a plant parameter")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0 <= v < 1):
-            raise AtlasSpecError(f"{source}: uncertainty.relative.{k} must be in [0, 1), got {v!r}")
+            raise AtlasSpecError(
+                f"{source}: uncertainty.relative.{k} must be in [0, 1), got {v!r}")
     try:
         presets = {name: _preset(name) for name in {base.preset, *grid.get("preset", [])}}
     except ParameterError as exc:
         raise AtlasSpecError(f"{source}: {exc}") from exc
-    spec = AtlasSpec(str(data.get("name") or Path(source).stem), base, controllers, grid, samples, seed,
-                     float(scale), {k: float(v) for k, v in relative.items()}, dict(data), presets)
-    # every cell must make a valid plant and valid laws (a bad combination fails here, not in a worker)
+    spec = AtlasSpec(str(data.get("name") or Path(source).stem), base, controllers, grid, samples,
+                     seed, float(scale), {k: float(v) for k, v in relative.items()}, dict(data),
+                     presets)
+    # every cell must make a valid plant and valid laws (a bad combination fails here, not in a
+    # worker)
     for cell in spec.cells():
         try:
             nominal = spec.plant_parameters(cell)
-            spec.plant_parameters(cell, {k: getattr(nominal, k) for k in spec.sampled_parameters()})
+            spec.plant_parameters(cell,
+                                  {k: getattr(nominal, k) for k in spec.sampled_parameters()})
             for name in controllers:
                 make_law(*spec.law_spec(name, cell), name=name)
         except (ParameterError, ConfigError) as exc:

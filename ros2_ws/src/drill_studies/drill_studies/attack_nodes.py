@@ -1,12 +1,15 @@
 """Hostile and broken participants for the reliability study and its tests.
 
 ``python -m drill_studies.attack_nodes spoof --as smc3 --torque 1e300``
-    a node named ``spoofer`` answers every state in the name of ``smc3`` (``@active``: of whoever is active);
+    a node named ``spoofer`` answers every state in the name of ``smc3`` (``@active``: of whoever
+    is active);
 ``python -m drill_studies.attack_nodes flood --as idle --count 20000``
-    a node named ``flooder`` publishes commands as fast as it can (an inactive controller gone mad);
+    a node named ``flooder`` publishes commands as fast as it can (an inactive controller gone
+    mad);
 ``python -m drill_studies.attack_nodes misbehave --as constant --torque 3300``
     a node of the active controller's name that answers each state three times: once correctly,
-    once again (a second answer) and once for the next state (an answer to a state not yet published).
+    once again (a second answer) and once for the next state (an answer to a state not yet
+    published).
 ``python -m drill_studies.attack_nodes fake_clock --time 1e9``
     a node named ``fake_clock`` publishes ``/clock`` at the given simulated time every 10 ms.
 
@@ -23,9 +26,11 @@ import rclpy
 from drill_msgs.msg import DrillState, TorqueCommand
 from drill_plant.node_main import run_node
 from drill_plant.qos import CONTROL_QOS, STREAM_QOS
+from drill_plant.tool_main import tool_description
 
 
-def _command(name: str, torque: float, state: DrillState | None, sequence: int | None = None) -> TorqueCommand:
+def _command(name: str, torque: float, state: DrillState | None,
+             sequence: int | None = None) -> TorqueCommand:
     m = TorqueCommand(controller=name, torque=torque)
     if state is not None:
         m.header = state.header
@@ -34,10 +39,13 @@ def _command(name: str, torque: float, state: DrillState | None, sequence: int |
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``python -m drill_studies.attack_nodes KIND``: a misbehaving node (spoof, flood, misbehave,
+    fake_clock)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("kind", choices=["spoof", "flood", "misbehave", "fake_clock"])
     ap.add_argument("--as", dest="name", default="", help="controller name the commands carry")
-    ap.add_argument("--time", type=float, default=1e9, help="fake_clock: the simulated time it claims [s]")
+    ap.add_argument("--time", type=float, default=1e9,
+                    help="fake_clock: the simulated time it claims [s]")
     ap.add_argument("--torque", type=float, default=1e300)
     ap.add_argument("--count", type=int, default=20000)
     args = ap.parse_args(argv)
@@ -47,7 +55,8 @@ def main(argv: list[str] | None = None) -> int:
 def _build(args):
     if args.kind == "fake_clock":
         return _fake_clock(args.time)
-    node = rclpy.create_node({"spoof": "spoofer", "flood": "flooder", "misbehave": args.name}[args.kind])
+    node = rclpy.create_node({"spoof": "spoofer", "flood": "flooder",
+                              "misbehave": args.name}[args.kind])
     pub = node.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
     sent = [0]
     seen = [False]
@@ -57,7 +66,8 @@ def _build(args):
         if args.kind == "flood":
             return
         if args.kind == "spoof":
-            pub.publish(_command(st.active_controller if args.name == "@active" else args.name, args.torque, st))
+            pub.publish(_command(st.active_controller if args.name == "@active" else args.name,
+                                 args.torque, st))
         elif st.active_controller == args.name:
             pub.publish(_command(args.name, args.torque, st))
             pub.publish(_command(args.name, args.torque + 1000.0, st))

@@ -1,5 +1,6 @@
 """Benchmark stages through the ROS graph: lockstep rate, the live view, realtime jitter, strings,
-the recorder, the report, memory. Each returns its measurements and the baseline of the same run."""
+the recorder, the report, memory. Each returns its measurements and the baseline of the same
+run."""
 from __future__ import annotations
 
 import subprocess
@@ -53,14 +54,17 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
                 client = FoxgloveClient(url)
                 client.wait_for(lambda: len(client.channels) >= 8, 30, "the advertised channels")
                 client.subscribe(sorted(client.topics()))
-                # the view reads the states once it has handled the subscription: only then the plant
+                # the view reads the states once it has handled the subscription: only then the
+                # plant
                 pr.wait_log(f"live{tag}", "reading /drill/state", 30)
-        # the plant waits for its controller, not for a spectator: a 0.5 s run once ended, with one core
-        # busy, before the view had matched the new plant's state writer (it sent on commands and no
-        # state). With a client the run starts once the view says it reads the plant's states.
+        # the plant waits for its controller, not for a spectator: a 0.5 s run once ended, with one
+        # core busy, before the view had matched the new plant's state writer (it sent on commands
+        # and no state). With a client the run starts once the view says it reads the plant's
+        # states.
         waiting = ["-p", "wait_for_start:=true"] if client is not None else []
-        plant = pr.start(f"plant{tag}", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                         "-p", f"duration:={steps * 0.01}", "-p", "initial_torque:=3300.0", *waiting)
+        plant = (pr.start(f"plant{tag}", "drill_plant", "plant", "--ros-args", "-p",
+                          "clock_mode:=lockstep", "-p", f"duration:={steps * 0.01}", "-p",
+                          "initial_torque:=3300.0", *waiting))
         if client is not None:
             pr.wait_log(f"live{tag}", "/drill/state: 1 publisher(s) matched", 60)
             starter = Listener({}, name="bench_starter")
@@ -73,12 +77,13 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
         if client is not None:
             # what a viewer sees of the run: the states the view sent on, as they arrive
             try:
-                client.wait_for(lambda: len(client.messages["/drill/state"]) >= min(steps // 10, 100), 30,
-                                "the live client's states")
+                client.wait_for(lambda: len(client.messages["/drill/state"]) >= min(
+                    steps // 10, 100), 30, "the live client's states")
             except TimeoutError:
                 raise ViewHeardNoStates(
                     f"the view sent on {len(client.messages['/drill/state'])} states and "
-                    f"{len(client.messages['/drill/torque_cmd'])} commands of {steps + 1}") from None
+                    f"{len(client.messages['/drill/torque_cmd'])} commands of "
+                    f"{steps + 1}") from None
     finally:
         if client is not None:
             client.close()
@@ -103,39 +108,48 @@ def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
 
 
 def bench_live(smoke: bool, log_dir: Path) -> dict:
-    """The lockstep loop without ``live``, with it and no client, with one client; interleaved repetitions."""
+    """The lockstep loop without ``live``, with it and no client, with one client; interleaved
+    repetitions."""
     steps, reps = (300, 1) if smoke else (3000, 5)
     rates: dict[str, list[float]] = {"without": [], "idle": [], "client": []}
     for rep in range(reps):
         for mode in rates:
-            rates[mode].append(_lockstep_rate(log_dir, steps, f"_{mode}{rep}", "" if mode == "without" else mode))
+            rates[mode].append(_lockstep_rate(log_dir, steps, f"_{mode}{rep}", ""
+                                              if mode == "without" else mode))
     med = {k: float(np.median(v)) for k, v in rates.items()}
     return {"steps": steps, "reps": reps, "steps_per_s": {k: spread(v) for k, v in rates.items()},
-            "cost_idle": 1.0 - med["idle"] / med["without"], "cost_client": 1.0 - med["client"] / med["without"]}
+            "cost_idle": 1.0 - med["idle"] / med["without"],
+            "cost_client": 1.0 - med["client"] / med["without"]}
 
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "liu",
                    torque: float = 3300.0) -> dict:
+    """A realtime plant at ``rate`` [Hz] with a constant controller: achieved rate, jitter,
+    latency, CPU."""
     from drill_msgs.msg import DrillState, TorqueCommand
     from drill_plant.qos import WATCH_QOS
     from drill_tools.listener import Listener
     pr = processes.Group(log_dir)
-    lis = Listener({"/drill/state": (DrillState, WATCH_QOS), "/drill/torque_cmd": (TorqueCommand, WATCH_QOS)},
-                   name="bench_listener")
+    lis = Listener({"/drill/state": (DrillState, WATCH_QOS),
+                    "/drill/torque_cmd": (TorqueCommand, WATCH_QOS)}, name="bench_listener")
     tag = f"{preset}_{rate:g}"
     try:
-        c = pr.start(f"constant_{tag}", "drill_controller", "constant", "--ros-args", "-p", f"torque:={torque!r}")
-        p = pr.start(f"plant_{tag}", "drill_plant", "plant", "--ros-args", "-p", f"publish_rate:={rate}",
-                     "-p", f"initial_torque:={torque!r}", "-p", f"preset:={preset}")
+        c = pr.start(f"constant_{tag}", "drill_controller", "constant", "--ros-args", "-p",
+                     f"torque:={torque!r}")
+        p = (pr.start(f"plant_{tag}", "drill_plant", "plant", "--ros-args", "-p",
+                      f"publish_rate:={rate}", "-p", f"initial_torque:={torque!r}", "-p",
+                      f"preset:={preset}"))
         # measured once the loop runs: a second of states answered after the first answer
-        lis.wait_for(lambda: len(lis.get("/drill/torque_cmd")) > rate, 60, "a second of answered states")
+        lis.wait_for(lambda: len(lis.get("/drill/torque_cmd")) > rate, 60,
+                     "a second of answered states")
         cpu0 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
         w0 = time.perf_counter()
         time.sleep(seconds)  # the measurement window itself
         cpu1 = {"plant": _cpu(p.pid), "controller": _cpu(c.pid)}
         w1 = time.perf_counter()
         states, sent, cmds = {}, {}, {}
-        for m, t, w in zip(lis.get("/drill/state"), lis.receive_times("/drill/state"), lis.write_times("/drill/state")):
+        for m, t, w in zip(lis.get("/drill/state"), lis.receive_times("/drill/state"),
+                           lis.write_times("/drill/state")):
             states.setdefault(m.sequence, t)
             sent.setdefault(m.sequence, w)
         for m, t in zip(lis.get("/drill/torque_cmd"), lis.receive_times("/drill/torque_cmd")):
@@ -146,7 +160,8 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
         achieved = (seqs[-1] - seqs[0]) / (times[-1] - times[0])
         received = len(seqs) / (seqs[-1] - seqs[0] + 1)
         jitter = np.abs(np.diff(times) - 1.0 / rate) * 1e3
-        # the plant's own publication instants (source timestamps): its period, free of the listener's scheduling
+        # the plant's own publication instants (source timestamps): its period, free of the
+        # listener's scheduling
         written = np.array([sent[s] for s in seqs])
         pub_jitter = np.abs(np.diff(written) - 1.0 / rate) * 1e3
         lat = np.array([cmds[s] - states[s] for s in seqs if s in cmds]) * 1e3
@@ -154,13 +169,16 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
         lis.close()
         pr.close()
     wall = w1 - w0
-    return {"preset": preset, "rate_hz": rate, "achieved_hz": achieved, "listener_received_fraction": received,
-            "period_jitter_ms": {"p50": float(np.percentile(jitter, 50)), "p99": float(np.percentile(jitter, 99)),
-                                 "max": float(jitter.max())},
+    return {"preset": preset, "rate_hz": rate, "achieved_hz": achieved,
+            "listener_received_fraction": received,
+            "period_jitter_ms": {"p50": float(np.percentile(jitter, 50)), "p99": float(
+                np.percentile(jitter, 99)), "max": float(jitter.max())},
             "publication_jitter_ms": {"p50": float(np.percentile(pub_jitter, 50)),
-                                      "p99": float(np.percentile(pub_jitter, 99)), "max": float(pub_jitter.max())},
-            "state_to_command_ms": {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99))},
-            "cpu_percent": {k: 100 * (cpu1[k] - cpu0[k]) / wall for k in cpu0}}
+                                      "p99": float(np.percentile(pub_jitter, 99)),
+                                      "max": float(pub_jitter.max())},
+            "state_to_command_ms": {"p50": float(np.percentile(lat, 50)),
+                                    "p99": float(np.percentile(lat, 99))}, "cpu_percent": {
+                                        k: 100 * (cpu1[k] - cpu0[k]) / wall for k in cpu0}}
 
 
 #: field strings, closed loop offline at 100 Hz: SMC-III with model inputs from the string
@@ -183,7 +201,8 @@ def _string_run(preset: str, element_length: float | None, duration: float) -> f
 
 
 def bench_strings(smoke: bool, log_dir: Path) -> dict:
-    """Field strings: offline speed vs real time and vs element length; the plant node at 100 Hz."""
+    """Field strings: offline speed vs real time and vs element length; the plant node at 100
+    Hz."""
     duration = 5.0 if smoke else 60.0
     reps = 1 if smoke else 3
     out: dict = {"duration_s": duration, "elements": {}}
@@ -192,16 +211,19 @@ def bench_strings(smoke: bool, log_dir: Path) -> dict:
     for el in STRING_LENGTHS[:2] if smoke else STRING_LENGTHS:
         w = spread(timed(lambda: _string_run("well_a", el, duration), reps))
         bodies = load_parameters("well_a", element_length=el).n_pipes + 3
-        out["elements"][f"{el:g}"] = {"bodies": bodies, "wall_s": w, "real_time_factor": duration / w["median"],
+        out["elements"][f"{el:g}"] = {"bodies": bodies, "wall_s": w,
+                                      "real_time_factor": duration / w["median"],
                                       "wall_s_per_sim_s": w["median"] / duration,
                                       "ratio_vs_liu": w["median"] / liu["median"]}
     ten = out["elements"].get("10", out["elements"][next(iter(out["elements"]))])
     out["well_a_10m_real_time_factor"] = ten["real_time_factor"]
-    out["realtime_well_a"] = bench_realtime(100.0, 2.0 if smoke else 10.0, log_dir, "well_a", 15000.0)
+    out["realtime_well_a"] = bench_realtime(100.0, 2.0 if smoke else 10.0, log_dir, "well_a",
+                                            15000.0)
     return out
 
 
 def bench_recorder(smoke: bool, out: Path) -> dict:
+    """A 1 kHz lockstep run recorded: states and commands lost, bag size, the loop's rate."""
     from drill_bringup.scenario import scenario_from_dict
     from drill_bringup.scenario_runner import run_scenario
     from drill_tools.bag import bag_summary
@@ -222,7 +244,8 @@ def bench_recorder(smoke: bool, out: Path) -> dict:
     return {"duration_s": duration, "states_recorded": summ["topics"]["/drill/state"],
             "states_published": expected, "commands_recorded": summ["topics"]["/drill/torque_cmd"],
             "lost": expected - summ["topics"]["/drill/state"],
-            "messages_per_wall_s": summ["messages"] / wall, "lockstep_steps_per_s_while_recording": recording_rate,
+            "messages_per_wall_s": summ["messages"] / wall,
+            "lockstep_steps_per_s_while_recording": recording_rate,
             "bag_bytes_per_sim_minute_1khz": size / duration * 60}
 
 
@@ -239,9 +262,10 @@ def bench_report(smoke: bool, out: Path) -> dict:
     w.add_topic("/drill/state", "drill_msgs/msg/DrillState")
     w.add_topic("/drill/torque_cmd", "drill_msgs/msg/TorqueCommand")
     for k, t in enumerate(r.time):
-        s = DrillState(sequence=k, angles=r.angles[k].tolist(), velocities=r.velocities[k].tolist(),
-                       table_speed=float(r.table_speed[k]), bit_speed=float(r.bit_speed[k]),
-                       friction_phase=int(r.phase[k]), active_controller="smc3")
+        s = DrillState(sequence=k, angles=r.angles[k].tolist(),
+                       velocities=r.velocities[k].tolist(), table_speed=float(r.table_speed[k]),
+                       bit_speed=float(r.bit_speed[k]), friction_phase=int(r.phase[k]),
+                       active_controller="smc3")
         s.header.stamp.sec, s.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9)) % 10**9
         c = TorqueCommand(state_sequence=k, torque=float(r.torque[k]), controller="smc3")
         ns = int(t * 1e9)
@@ -249,11 +273,13 @@ def bench_report(smoke: bool, out: Path) -> dict:
         w.write("/drill/torque_cmd", serialize_message(c), ns)
     w.close()
     read = timed(lambda: sum(1 for _ in read_messages(bag)), 1, 0)[0]
-    rep = timed(lambda: report_main([str(bag), "--out", str(out / "bench_report_out"), "--target-speed", "3"]), 1, 0)[0]
+    rep = timed(lambda: report_main([str(bag), "--out", str(out / "bench_report_out"),
+                                     "--target-speed", "3"]), 1, 0)[0]
     return {"duration_s": duration, "report_s": rep, "read_only_s": read, "ratio": rep / read}
 
 
 def bench_memory(smoke: bool, log_dir: Path) -> dict:
+    """RSS of plant, controller and recorder over a long lockstep run: peak and growth."""
     import psutil
     sim_minutes = 0.2 if smoke else 10.0
     pr = processes.Group(log_dir)
@@ -263,13 +289,15 @@ def bench_memory(smoke: bool, log_dir: Path) -> dict:
                        f"bag:={log_dir / 'bench_memory_bag'}")
         c = pr.start("constant_mem", "drill_controller", "constant")
         # the lockstep plant waits for its controller in the graph
-        p = pr.start("plant_mem", "drill_plant", "plant", "--ros-args", "-p", "clock_mode:=lockstep",
-                     "-p", f"duration:={sim_minutes * 60}", "-p", "initial_torque:=3300.0")
+        p = (pr.start("plant_mem", "drill_plant", "plant", "--ros-args", "-p",
+                      "clock_mode:=lockstep", "-p", f"duration:={sim_minutes * 60}", "-p",
+                      "initial_torque:=3300.0"))
         t0 = time.perf_counter()
         while p.poll() is None:
             for tag, proc in (("plant", p), ("controller", c), ("recorder", rec)):
                 try:
-                    samples[tag].append((time.perf_counter() - t0, psutil.Process(proc.pid).memory_info().rss))
+                    samples[tag].append((time.perf_counter() - t0,
+                                         psutil.Process(proc.pid).memory_info().rss))
                 except psutil.NoSuchProcess:
                     pass
             time.sleep(0.5)

@@ -1,4 +1,5 @@
-"""Benchmark stages of the offline engine: the closed loop against its references, the atlas, Fig. 4."""
+"""Benchmark stages of the offline engine: the closed loop against its references, the atlas, Fig.
+4."""
 from __future__ import annotations
 
 import subprocess
@@ -21,11 +22,14 @@ from drill_bringup import processes
 
 
 def spread(samples: list[float]) -> dict:
+    """Median, min and max of ``samples``."""
     a = np.asarray(samples, dtype=float)
-    return {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()), "n": len(a)}
+    return {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()),
+            "n": len(a)}
 
 
 def timed(fn, reps: int, warmup: int = 1) -> list[float]:
+    """Wall times [s] of ``reps`` calls of ``fn`` after ``warmup`` calls."""
     for _ in range(warmup):
         fn()
     out = []
@@ -56,7 +60,8 @@ def _numpy_run(p, law, duration: float, period: float) -> None:
 
 
 def _uncertain_specs(p, b: int, seed: int = 1) -> list:
-    """B SMC-III runs on strings drawn within the paper's bounds (Table 2), WOB and target varied."""
+    """B SMC-III runs on strings drawn within the paper's bounds (Table 2), WOB and target
+    varied."""
     rng = np.random.default_rng(seed)
     specs = []
     for _ in range(b):
@@ -64,12 +69,14 @@ def _uncertain_specs(p, b: int, seed: int = 1) -> list:
                          pipe_stiffness=float(rng.uniform(600.0, 800.0)),
                          weight_on_bit=float(rng.uniform(20e3, 50e3)))
         law = make_law("smc3", {"target_speed": float(rng.uniform(2.0, 5.0))})
-        specs.append(LoopSpec(true, [make_law("constant", {"torque": 3300.0}), law], [(0.0, 0), (33.0, 1)]))
+        specs.append(LoopSpec(true, [make_law("constant", {"torque": 3300.0}), law],
+                              [(0.0, 0), (33.0, 1)]))
     return specs
 
 
 def bench_offline(smoke: bool) -> dict:
-    """Liu n = 1: one SMC-III run at 1 kHz and 100 Hz, and a batch, each against baselines of the same run.
+    """Liu n = 1: one SMC-III run at 1 kHz and 100 Hz, and a batch, each against baselines of the
+    same run.
 
     Baselines: the law sampled from Python each period through the same cycle (the
     single-run path as it was), the numpy integrator in a Python loop, and scipy's
@@ -82,17 +89,19 @@ def bench_offline(smoke: bool) -> dict:
     for period in (0.001, 0.01):
         hz = f"{1 / period:.0f} Hz"
         ours = timed(lambda: simulate(p, torque_source(make_law("smc3")), duration, period), reps)
-        python = timed(lambda: simulate(p, _python_sampled(make_law("smc3")), duration, period), 1, 0)[0]
+        python = timed(lambda: simulate(p, _python_sampled(make_law("smc3")), duration, period), 1,
+                       0)[0]
         numpy_wall = timed(lambda: _numpy_run(p, make_law("smc3"), duration, period), 1, 0)[0]
         scipy_dur = duration if period == 0.01 else duration / 10
         t0 = time.perf_counter()
         closed_loop_reference(p, torque_source(make_law("smc3")), scipy_dur, period)
         scipy_wall = (time.perf_counter() - t0) * duration / scipy_dur
         med = float(np.median(ours))
-        res[f"{hz} smc3"] = {"duration_s": duration, "ours_s": spread(ours), "python_sampled_s": python,
-                             "numpy_path_s": numpy_wall, "scipy_solve_ivp_s": scipy_wall,
-                             "scipy_measured_over_s": scipy_dur,
-                             "speedup_vs_python_sampled": python / med, "speedup_vs_numpy": numpy_wall / med,
+        res[f"{hz} smc3"] = {"duration_s": duration, "ours_s": spread(ours),
+                             "python_sampled_s": python, "numpy_path_s": numpy_wall,
+                             "scipy_solve_ivp_s": scipy_wall, "scipy_measured_over_s": scipy_dur,
+                             "speedup_vs_python_sampled": python / med,
+                             "speedup_vs_numpy": numpy_wall / med,
                              "speedup_vs_scipy": scipy_wall / med}
     b = 20 if smoke else 1000
     dur = 10.0 if smoke else 200.0
@@ -103,22 +112,25 @@ def bench_offline(smoke: bool) -> dict:
     single = res["100 Hz smc3"]
     single_rate = single["duration_s"] / single["python_sampled_s"]
     rate = b * dur / wall
-    res["batch"] = {"batch": b, "duration_s": dur, "control_period_s": 0.01, "step_s": 0.01, "wall_s": wall,
-                    "sim_s_per_wall_s": rate, "completed": int(np.sum(batch.status == 0)),
-                    "single_python_sampled_sim_s_per_wall_s": single_rate,
-                    "scipy_sim_s_per_wall_s": single["duration_s"] / single["scipy_solve_ivp_s"],
-                    "ratio_vs_single_path": rate / single_rate,
-                    "ratio_vs_scipy": rate / (single["duration_s"] / single["scipy_solve_ivp_s"])}
+    res["batch"] = ({"batch": b, "duration_s": dur, "control_period_s": 0.01, "step_s": 0.01,
+                     "wall_s": wall, "sim_s_per_wall_s": rate,
+                     "completed": int(np.sum(batch.status == 0)),
+                     "single_python_sampled_sim_s_per_wall_s": single_rate,
+                     "scipy_sim_s_per_wall_s": single["duration_s"] / single["scipy_solve_ivp_s"],
+                     "ratio_vs_single_path": rate / single_rate, "ratio_vs_scipy": rate / (
+                         single["duration_s"] / single["scipy_solve_ivp_s"])})
     bo = 8 if smoke else 256
     dur_o = 5.0 if smoke else 60.0
     torques = np.linspace(2500.0, 9000.0, bo)
     wall_o = timed(lambda: simulate_batch(p, torques, dur_o, record_period=0.05), 1, 0)[0]
-    res["open_loop_batch"] = {"batch": bo, "duration_s": dur_o, "sim_s_per_wall_s": bo * dur_o / wall_o}
+    res["open_loop_batch"] = {"batch": bo, "duration_s": dur_o,
+                              "sim_s_per_wall_s": bo * dur_o / wall_o}
     return res
 
 
 def bench_atlas(smoke: bool, out: Path) -> dict:
-    """An SMC-III atlas of 10,000 Monte Carlo runs (Liu, 200 s, 10 ms) on a 2-worker LocalCluster, start-up included.
+    """An SMC-III atlas of 10,000 Monte Carlo runs (Liu, 200 s, 10 ms) on a 2-worker LocalCluster,
+    start-up included.
 
     Baselines in the same run: the same runs one at a time through the compiled single-run path
     (a batch of one each) and through the Python-sampled path, each timed on a subset and scaled.
@@ -148,10 +160,12 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
     return {"runs": n, "workers": 2, "wall_s": wall, "runs_per_s": n / wall,
             "settled": summary["controllers"]["smc3"]["settled"],
             "single_compiled_s_per_run": single, "single_python_sampled_s_per_run": python_single,
-            "ratio_vs_single_compiled": single * n / wall, "ratio_vs_single_python_sampled": python_single * n / wall}
+            "ratio_vs_single_compiled": single * n / wall,
+            "ratio_vs_single_python_sampled": python_single * n / wall}
 
 
 def bench_fig4(smoke: bool, out: Path) -> dict:
+    """Wall time of the default Fig. 4 bifurcation sweep (``ros2 run drill_plant bifurcation``)."""
     exe = processes.find_executable("drill_plant", "bifurcation")
     args = ["--out", str(out / "fig4_bench.png")]
     if smoke:
@@ -166,11 +180,12 @@ SENSING_MODES = ("surface", "mud_pulse", "wired_pipe")
 
 
 def bench_sensing_atlas(smoke: bool) -> dict:
-    """SMC-III on Fig. 9 through the atlas's chunk function, one core, one chunk of Monte Carlo strings
-    (the atlas's default chunk size): on the full state (the compiled batch, the baseline) and on each
-    sensing mode's estimate (:mod:`drill_controller.sensed_batch`), a cell's first chunk (its filter's
-    covariance computed) and its next one (the gains replayed); and one run through the run-by-run
-    sampled path with the observer, the path every sensing run took before."""
+    """SMC-III on Fig. 9 through the atlas's chunk function, one core, one chunk of Monte Carlo
+    strings (the atlas's default chunk size): on the full state (the compiled batch, the baseline)
+    and on each sensing mode's estimate (:mod:`drill_controller.sensed_batch`), a cell's first
+    chunk (its filter's covariance computed) and its next one (the gains replayed); and one run
+    through the run-by-run sampled path with the observer, the path every sensing run took
+    before."""
     from drill_controller.sampled import run_sampled_spec
     from drill_controller.sensed_batch import _PLANS
 
@@ -193,7 +208,8 @@ def bench_sensing_atlas(smoke: bool) -> dict:
     full = spec_of(None)
     runs = full.runs()
     run_chunk(full, runs[:1])  # warm-up: imports, the preset, the compiled core
-    # the sensors' noise draws of a seed are made once per process (a worker's first chunk pays them)
+    # the sensors' noise draws of a seed are made once per process (a worker's first chunk pays
+    # them)
     from drill_plant.sensors import SurfaceSensors
     t0 = time.perf_counter()
     noise = SurfaceSensors()
@@ -218,8 +234,9 @@ def bench_sensing_atlas(smoke: bool) -> dict:
             settled[mode] = sum(r["settled"] for r in rows)
     med = {k: spread(v) for k, v in samples_of.items()}
     full_speed = med["full_state"]["median"]
-    out = {"runs": len(runs), "duration_s": full.base.duration, "full_state": full_speed, "noise_draws_s": noise_s,
-           "full_state_settled": settled["full_state"], "repetitions": reps, "spread": med}
+    out = ({"runs": len(runs), "duration_s": full.base.duration, "full_state": full_speed,
+            "noise_draws_s": noise_s, "full_state_settled": settled["full_state"],
+            "repetitions": reps, "spread": med})
     for mode in SENSING_MODES:
         first, then = med[f"{mode} first"]["median"], med[f"{mode} next"]["median"]
         out[mode] = {"first_chunk": first, "next_chunk": then, "settled": settled[mode],
@@ -229,7 +246,9 @@ def bench_sensing_atlas(smoke: bool) -> dict:
     ls = loop_spec_of(spec, run)[0]
     period = float(run["control_period"])
     t0 = time.perf_counter()
-    run_sampled_spec(ls, spec.base.duration, period, spec.base.step, 1, sensing=_sensing_chain(spec, run, period))
+    run_sampled_spec(ls, spec.base.duration, period, spec.base.step, 1,
+                     sensing=_sensing_chain(spec, run, period))
     out["run_by_run_surface"] = spec.base.duration / (time.perf_counter() - t0)
-    out["surface"]["ratio_vs_run_by_run"] = out["surface"]["first_chunk"] / out["run_by_run_surface"]
+    out["surface"]["ratio_vs_run_by_run"] = (
+        out["surface"]["first_chunk"] / out["run_by_run_surface"])
     return out

@@ -22,10 +22,10 @@ from drill_plant.simulate import simulate
 
 from drill_tools.figures import RunTrace, plot_comparison
 from drill_bringup.scenario import load_scenario, run_device, run_offline
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
-KEYS = ("settling_time", "stick_events_after_switch_on", "ssi_last_window", "bit_speed_mean_last_window",
-        "torque_peak_to_peak", "torque_total_variation_per_s")
+KEYS = ("settling_time", "stick_events_after_switch_on", "ssi_last_window",
+        "bit_speed_mean_last_window", "torque_peak_to_peak", "torque_total_variation_per_s")
 
 
 def stick_slip_frequency(torque: float = 3300.0) -> float:
@@ -37,24 +37,28 @@ def stick_slip_frequency(torque: float = 3300.0) -> float:
 
 def _row(name: str, m: dict, extra: str = "") -> str:
     st = "not settled" if m["settling_time"] is None else f"{m['settling_time']:.1f}"
-    return (f"| {name} | {extra} | {st} | {m['stick_events_after_switch_on']} | {m['ssi_last_window']:.3f} | "
-            f"{m['bit_speed_mean_last_window']:.3f} | {m['torque_peak_to_peak']:.1f} | "
-            f"{m['torque_total_variation_per_s']:.3g} |")
+    return (f"| {name} | {extra} | {st} | {m['stick_events_after_switch_on']} | "
+            f"{m['ssi_last_window']:.3f} | {m['bit_speed_mean_last_window']:.3f} | "
+            f"{m['torque_peak_to_peak']:.1f} | {m['torque_total_variation_per_s']:.3g} |")
 
 
-HEADER = ["| run | setting | settling [s after 33] | stick events | SSI last 20 s | bit mean [rad/s] | "
-          "torque p-p [N m] | torque TV [N m/s] |", "|---|---|---|---|---|---|---|---|"]
+HEADER = ["| run | setting | settling [s after 33] | stick events | SSI last 20 s | bit mean "
+          "[rad/s] | torque p-p [N m] | torque TV [N m/s] |", "|---|---|---|---|---|---|---|---|"]
 
 
 def industrial(figdir: Path) -> tuple[list[str], dict]:
+    """The industrial controllers on the paper's string: rows and figure of the beyond-the-paper
+    page."""
     f_ss = stick_slip_frequency()
     runs = [("SMC-III", "fig9_smc3", {}, "paper Table 2"),
             ("stiff PI", "ind_stiff_pi", {}, "Kp = 50 Z, Ki = 5 J_TD"),
             ("SoftTorque, f = 0.2 Hz", "ind_soft_torque", {}, "NOTES default"),
             (f"SoftTorque, f = {f_ss:.3f} Hz", "ind_soft_torque", {"tuning_frequency": f_ss},
              "tuned to the open-loop stick-slip frequency"),
-            ("Z-Torque, 1 ms", "ind_z_torque", {}, "published tuning, control period 1 ms (its design period)"),
-            ("Z-Torque, 10 ms", "ind_z_torque", {"__period": 0.01}, "published tuning, control period 10 ms"),
+            ("Z-Torque, 1 ms", "ind_z_torque", {},
+             "published tuning, control period 1 ms (its design period)"),
+            ("Z-Torque, 10 ms", "ind_z_torque", {"__period": 0.01},
+             "published tuning, control period 10 ms"),
             ("Z-Torque, torque sub, 1 ms", "ind_z_torque", {"pipe_torque": "torque_sub"},
              "published tuning, the top-pipe torque measured (no J_TD in the loop)")]
     lines, metrics, traces = list(HEADER), {}, []
@@ -70,16 +74,21 @@ def industrial(figdir: Path) -> tuple[list[str], dict]:
         lines.append(_row(label, m, setting))
         r = run.result
         traces.append(RunTrace(label, r.time, r.table_speed, r.bit_speed, r.torque))
-    plot_comparison(traces, figdir / "industrial.png", "Fig. 9 sequence: SMC-III vs rig controllers")
+    plot_comparison(traces, figdir / "industrial.png",
+                    "Fig. 9 sequence: SMC-III vs rig controllers")
     return lines, {"stick_slip_frequency_hz": f_ss, "runs": metrics}
 
 
 def realism(figdir: Path) -> tuple[list[str], dict]:
+    """SMC-III under rig realism (delay, noise, quantisation, rate limit): rows and figure."""
     cases = [("none", {})]
-    cases += [(f"actuator delay {d * 1e3:g} ms", {"actuator_delay": d}) for d in (0.02, 0.05, 0.1, 0.2, 0.5, 1.0)]
-    cases += [(f"saturation {u:g} N m", {"max_torque": u, "min_torque": 0.0}) for u in (5000.0, 4000.0)]
+    cases += [(f"actuator delay {d * 1e3:g} ms", {"actuator_delay": d})
+              for d in (0.02, 0.05, 0.1, 0.2, 0.5, 1.0)]
+    cases += [(f"saturation {u:g} N m", {"max_torque": u, "min_torque": 0.0})
+              for u in (5000.0, 4000.0)]
     cases += [("rate limit 2,000 N m/s", {"torque_rate_limit": 2000.0})]
-    cases += [(f"speed noise {s:g} rad/s (seed 1)", {"speed_noise": s, "noise_seed": 1}) for s in (0.01, 0.05)]
+    cases += [(f"speed noise {s:g} rad/s (seed 1)", {"speed_noise": s, "noise_seed": 1})
+              for s in (0.01, 0.05)]
     lines, out = list(HEADER), {}
     for law_scenario in ("fig9_smc3", "fig6_smc1", "ind_soft_torque"):
         sc = load_scenario(law_scenario)
@@ -89,8 +98,8 @@ def realism(figdir: Path) -> tuple[list[str], dict]:
             out[f"{law_scenario}: {label}"] = m
             lines.append(_row(sc.controller_under_test, m, label))
             if label == "none" or "delay" in label:
-                traces.append(RunTrace(f"{sc.controller_under_test}, {label}", run.time, run.table_speed,
-                                       run.bit_speed, run.applied_torque))
+                traces.append(RunTrace(f"{sc.controller_under_test}, {label}", run.time,
+                                       run.table_speed, run.bit_speed, run.applied_torque))
         plot_comparison(traces, figdir / f"delay_{sc.controller_under_test}.png",
                         f"{sc.controller_under_test}: actuator delay")
     return lines, out
@@ -107,16 +116,18 @@ def findings(real: dict) -> list[str]:
         chat = max(cases, key=lambda c: cases[c]["torque_peak_to_peak"])
         sticks = sum(m["stick_events_after_switch_on"] for m in cases.values())
         ws = "never settles" if settled[worst] is None else f"settles at {settled[worst]:.1f} s"
-        out.append(f"- **{prefix}**: {sticks} stick events after switch-on over all {len(cases)} cases; slowest "
-                   f"case {worst!r} ({ws} after switch-on, vs {base['settling_time']:.1f} s without realism); "
-                   f"largest torque peak-to-peak {cases[chat]['torque_peak_to_peak']:.0f} N m with {chat!r} "
-                   f"(vs {base['torque_peak_to_peak']:.1f} N m).")
+        out.append(f"- **{prefix}**: {sticks} stick events after switch-on over all {len(cases)} "
+                   f"cases; slowest case {worst!r} ({ws} after switch-on, vs "
+                   f"{base['settling_time']:.1f} s without realism); largest torque peak-to-peak "
+                   f"{cases[chat]['torque_peak_to_peak']:.0f} N m with {chat!r} (vs "
+                   f"{base['torque_peak_to_peak']:.1f} N m).")
     return out
 
 
 @interruptible("beyond")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_studies beyond [--out docs]``: writes beyond_paper.md."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("--out", default="docs")
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -126,21 +137,24 @@ def main(argv: list[str] | None = None) -> int:
     ind_lines, ind = industrial(figdir)
     real_lines, real = realism(figdir)
     wall = time.perf_counter() - t0
-    (figdir / "metrics.json").write_text(json.dumps({"industrial": ind, "realism": real}, indent=1, default=str))
+    (figdir / "metrics.json").write_text(json.dumps({"industrial": ind, "realism": real}, indent=1,
+                                                    default=str))
     doc = ["# Beyond the paper", "",
            f"Generated by `ros2 run drill_studies beyond` ({wall:.0f} s). Every run: Liu plant, "
-           "constant 3,300 N m until the controller is switched on at 33 s, Omega_d = 3 rad/s, 200 s, "
-           "metrics as in docs/paper_reproduction.md (on the true states). Control period 10 ms unless stated.", "",
+           "constant 3,300 N m until the controller is switched on at 33 s, Omega_d = 3 rad/s, "
+           "200 s, metrics as in docs/paper_reproduction.md (on the true states). Control period "
+           "10 ms unless stated.", "",
            "## The controllers rigs run, against SMC-III", "",
-           f"The open-loop stick-slip frequency of the Liu string at 3,300 N m is "
-           f"{ind['stick_slip_frequency_hz']:.3f} Hz "
-           "(from the slip-onset instants); SoftTorque is shown at the NOTES default 0.2 Hz and tuned to it. "
-           "Gains from NOTES.md with Z = sqrt(k_p J_1) = 1,400 N m s/rad and J_TD = 800 kg m^2; "
-           "torque clamped to [0, 50 kN m].", "", *ind_lines, "",
+           "The open-loop stick-slip frequency of the Liu string at 3,300 N m is "
+           f"{ind['stick_slip_frequency_hz']:.3f} Hz (from the slip-onset instants); SoftTorque "
+           "is shown at the NOTES default 0.2 Hz and tuned to it. Gains from NOTES.md with Z = "
+           "sqrt(k_p J_1) = 1,400 N m s/rad and J_TD = 800 kg m^2; torque clamped to [0, 50 kN "
+           "m].", "", *ind_lines, "",
            "![](figures/beyond/industrial.png)", "",
            "## Realism: delay, saturation, rate limit, sensor noise", "",
-           "Through the plant node's cycle (`PlantRuntime`): the delay is whole control periods of dead time, "
-           "saturation clamps the applied torque, noise is Gaussian on every measured speed (seeded).", "",
+           "Through the plant node's cycle (`PlantRuntime`): the delay is whole control periods "
+           "of dead time, saturation clamps the applied torque, noise is Gaussian on every "
+           "measured speed (seeded).", "",
            *real_lines, "", "Computed from the table:", "", *findings(real), "",
            "![](figures/beyond/delay_smc3.png)", "", "![](figures/beyond/delay_smc1.png)", "",
            "![](figures/beyond/delay_soft_torque.png)", ""]

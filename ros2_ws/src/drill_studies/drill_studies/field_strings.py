@@ -1,4 +1,5 @@
-"""Studies on field strings (no ROS): stick-slip period vs top-drive speed, every controller on a string.
+"""Studies on field strings (no ROS): stick-slip period vs top-drive speed, every controller on a
+string.
 
 Both run the compiled closed loop (:mod:`drill_plant.closed_loop`) with each law's model inputs
 derived from the string (:mod:`drill_controller.model_inputs`); ``strings_doc`` puts them in
@@ -14,7 +15,8 @@ import numpy as np
 from drill_controller.metrics import run_metrics
 from drill_controller.model_inputs import string_quantities, with_model_inputs
 from drill_controller.registry import make_law, run_period
-from drill_plant.closed_loop import LoopSpec, RunResult, run_batch
+from drill_plant.closed_loop import LoopSpec, run_batch
+from drill_plant.run_result import RunResult
 from drill_plant.friction import PHASE_SLIP, PHASE_STICK
 from drill_plant.parameters import DrillStringParameters, load_parameters
 from drill_plant.string_presets import lumped_of
@@ -31,7 +33,8 @@ def string_stiffness(params: DrillStringParameters) -> float:
     return float(1.0 / np.sum(1.0 / chain.link_stiffness))
 
 
-def stick_slip_period(time: np.ndarray, bit_speed: np.ndarray, phase: np.ndarray) -> tuple[float, float]:
+def stick_slip_period(time: np.ndarray, bit_speed: np.ndarray,
+                      phase: np.ndarray) -> tuple[float, float]:
     """(period [s], stuck fraction) of sustained stick-slip in a settled window (nan: none).
 
     The period is that of the cycle's fundamental in the bit speed's spectrum (0.02-2 Hz): on
@@ -48,7 +51,8 @@ def stick_slip_period(time: np.ndarray, bit_speed: np.ndarray, phase: np.ndarray
     band = (freq >= 0.02) & (freq <= 2.0)
     f, a = freq[band], spec[band]
     # the fundamental of the cycle: the lowest local peak at least half as strong as the strongest
-    peaks = [i for i in range(1, len(a) - 1) if a[i] >= a[i - 1] and a[i] >= a[i + 1] and a[i] >= 0.5 * a.max()]
+    peaks = [i for i in range(1, len(a) - 1) if a[i] >= a[i - 1] and a[i] >= a[i + 1]
+             and a[i] >= 0.5 * a.max()]
     return float(1.0 / f[peaks[0] if peaks else int(np.argmax(a))]), stuck
 
 
@@ -80,8 +84,8 @@ def stick_slip_period_rows(preset: str = "vertical_3km", speeds=(1.0, 2.0, 3.0, 
     tau_s = p.static_friction_coefficient * p.bit_radius * p.weight_on_bit
     tau_k = p.coulomb_friction_coefficient * p.bit_radius * p.weight_on_bit
     t1 = 1.0 / q["first_frequency"]
-    specs = [LoopSpec(p, [make_law("stiff_pi", with_model_inputs("stiff_pi", {"target_speed": w}, p))],
-                      ((0.0, 0),), ()) for w in speeds]
+    specs = [LoopSpec(p, [make_law("stiff_pi", with_model_inputs(
+        "stiff_pi", {"target_speed": w}, p))], ((0.0, 0),), ()) for w in speeds]
     batch = run_batch(specs, duration, 0.01)
     rows = []
     for i, w in enumerate(speeds):
@@ -95,7 +99,8 @@ def stick_slip_period_rows(preset: str = "vertical_3km", speeds=(1.0, 2.0, 3.0, 
 
 
 def controller_runs(preset: str = "well_a", target_speed: float = 8.0, duration: float = 120.0,
-                    estimate_error: float = 0.0, laws=CONTROLLERS) -> dict[str, tuple[RunResult, dict]]:
+                    estimate_error: float = 0.0,
+                    laws=CONTROLLERS) -> dict[str, tuple[RunResult, dict]]:
     """Every law of ``laws`` from rest on ``preset`` at ``target_speed`` [rad/s].
 
     Returns law -> (run, metrics of the last 20 s: stick-slip index, stuck fraction, torque).
@@ -106,7 +111,8 @@ def controller_runs(preset: str = "well_a", target_speed: float = 8.0, duration:
         period = run_period(law, CONTROL_PERIOD)
         params = with_model_inputs(law, {"target_speed": target_speed}, p, estimate_error)
         spec = LoopSpec(p, [make_law(law, params)], ((0.0, 0),), ())
-        run = run_batch([spec], duration, period, record_every=max(1, int(round(0.01 / period)))).run(0)
+        run = run_batch([spec], duration, period,
+                        record_every=max(1, int(round(0.01 / period)))).run(0)
         out[law] = (run, run_metrics(run, target_speed))
     return out
 
@@ -117,7 +123,8 @@ def speed_step_arrival(params: DrillStringParameters, top_speed: float = 1.0, li
 
     The top body starts at ``top_speed`` [rad/s] with the rest at rest; a free end doubles the
     incident wave, so the front's middle reaches the bit when its speed first equals the top
-    speed. Give the top drive a large inertia to hold its speed. Returns (arrival [s], time, bit speed).
+    speed. Give the top drive a large inertia to hold its speed. Returns (arrival [s], time, bit
+    speed).
     """
     from drill_plant.integrator import HybridIntegrator, HybridState
     from drill_plant.model import DrillStringModel
@@ -139,7 +146,8 @@ def speed_step_arrival(params: DrillStringParameters, top_speed: float = 1.0, li
 
 
 def energy_residual(preset: str = "well_a", torque: float = 15e3, duration: float = 30.0,
-                    compiled: bool = True, element_length: float | None = None) -> tuple[float, dict]:
+                    compiled: bool = True,
+                    element_length: float | None = None) -> tuple[float, dict]:
     """|work in - stored - dissipated| / work in after a constant-torque run, and the terms [J]."""
     from drill_plant.integrator import HybridIntegrator, HybridState
     from drill_plant.model import DrillStringModel
@@ -156,7 +164,8 @@ def energy_residual(preset: str = "well_a", torque: float = 15e3, duration: floa
     x = st.x[0]
     w_in, visc, fric = (float(v) for v in x[2 * nb:])
     stored = float(model.kinetic_energy(x[nb:2 * nb]) + model.elastic_energy(x[:nb]))
-    return abs(w_in - stored - visc - fric) / w_in, {"work_in": w_in, "stored": stored, "viscous": visc,
+    return abs(w_in - stored - visc - fric) / w_in, {"work_in": w_in, "stored": stored,
+                                                     "viscous": visc,
                                                       "friction": fric}
 
 
@@ -166,13 +175,15 @@ RPM = 2 * math.pi / 60
 PEER_CASE = "drillpyze_well_a"
 
 
-def reference_wall_torque(spec, weight_on_bit: float, step: float = 0.5, curvature: bool = True) -> float:
-    """Surface torque of a string rotating against its wall friction at kinetic mu [N m], independently.
+def reference_wall_torque(spec, weight_on_bit: float, step: float = 0.5,
+                          curvature: bool = True) -> float:
+    """Surface torque of a string rotating against its wall friction at kinetic mu [N m],
+    independently.
 
-    The vector soft-string form ``|T dt/ds + w z_perp|`` (Johancsik et al. 1984, as DrillPyze writes
-    it) on a fine grid from the survey's unit tangents, the tension stepped from the bit up; the
-    reference the lumped chain's wall friction (:mod:`drill_plant.torque_drag`) is checked against.
-    ``curvature=False`` leaves the tension term out (the weight-only normal force).
+    The vector soft-string form ``|T dt/ds + w z_perp|`` (Johancsik et al. 1984, as DrillPyze
+    writes it) on a fine grid from the survey's unit tangents, the tension stepped from the bit up;
+    the reference the lumped chain's wall friction (:mod:`drill_plant.torque_drag`) is checked
+    against. ``curvature=False`` leaves the tension term out (the weight-only normal force).
     """
     sf = spec.side_friction
     bottoms = np.cumsum([s.length for s in spec.sections])
@@ -186,7 +197,8 @@ def reference_wall_torque(spec, weight_on_bit: float, step: float = 0.5, curvatu
         section = spec.sections[int(np.searchsorted(bottoms, 0.5 * (top + depth)))]
         area = math.pi * (section.outer_diameter ** 2 - section.inner_diameter ** 2) / 4
         w = 9.81 * area * (section.density - sf.mud_density) * section.tool_joint_factor
-        inc_top, inc_mid, inc_bottom = spec.inclination(np.array([top, 0.5 * (top + depth), depth]))
+        inc_top, inc_mid, inc_bottom = spec.inclination(np.array([top, 0.5 * (top + depth),
+                                                                  depth]))
         kappa = (tangent(inc_bottom) - tangent(inc_top)) / (depth - top)
         t_mid = tangent(inc_mid)
         z_perp = np.array([0.0, 0.0, 1.0]) - t_mid[2] * t_mid
@@ -212,7 +224,8 @@ class OffBottomRun:
 
 def off_bottom_runs(cases, preset: str = PEER_CASE, period: float = 0.001,
                     duration: float = 60.0, target_rpm: float = 60.0) -> list[OffBottomRun]:
-    """DrillPyze's off-bottom test on ``preset``: each (label, law, params) from rest at ``target_rpm``.
+    """DrillPyze's off-bottom test on ``preset``: each (label, law, params) from rest at
+    ``target_rpm``.
 
     Laws get the string's model inputs; ``stiff_pi`` gets DrillPyze's stiff gains (Kp = 100 Z,
     Ki = 5 J_TD) unless ``params`` says otherwise.
@@ -221,7 +234,8 @@ def off_bottom_runs(cases, preset: str = PEER_CASE, period: float = 0.001,
     q = string_quantities(p)
     specs = []
     for _label, law, params in cases:
-        gains = {"proportional_gain": 100 * q["impedance"], "integral_gain": 5 * q["table_inertia"]} \
+        gains = {"proportional_gain": 100 * q["impedance"],
+                 "integral_gain": 5 * q["table_inertia"]} \
             if law == "stiff_pi" else {}
         specs.append(LoopSpec(p, [make_law(law, with_model_inputs(
             law, {"target_speed": target_rpm * RPM, **gains, **params}, p))]))
@@ -234,8 +248,8 @@ def off_bottom_runs(cases, preset: str = PEER_CASE, period: float = 0.001,
         half = run.time > duration / 2  # the period over the last half: finer in frequency
         per, _ = stick_slip_period(run.time[half], run.bit_speed[half],
                                    np.where(run.bit_speed[half] < 0.1, PHASE_STICK, PHASE_SLIP))
-        out.append(OffBottomRun(label, float(rpm.max() - rpm.min()), float(rpm.min()), float(rpm.mean()),
-                                per, run))
+        out.append(OffBottomRun(label, float(rpm.max() - rpm.min()), float(rpm.min()),
+                                float(rpm.mean()), per, run))
     return out
 
 
@@ -248,7 +262,8 @@ def steady_rotation_torque(preset: str = PEER_CASE, target_rpm: float = 80.0,
     soft-string torque and drag gives from the survey (:func:`reference_wall_torque`).
     """
     p = load_parameters(preset)
-    law = make_law("soft_torque", with_model_inputs("soft_torque", {"target_speed": target_rpm * RPM}, p))
+    law = make_law("soft_torque",
+                   with_model_inputs("soft_torque", {"target_speed": target_rpm * RPM}, p))
     run = run_batch([LoopSpec(p, [law])], duration, 0.01).run(0)
     chain = lumped_of(p.string, p.element_length)
     late = run.time > duration - 10.0

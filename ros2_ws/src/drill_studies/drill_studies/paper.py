@@ -27,7 +27,7 @@ from drill_plant.progress import Progress
 from drill_tools import figures
 from drill_tools.figures import RunTrace, plot_comparison, plot_run
 from drill_bringup.scenario import ScenarioRun, load_scenario, run_offline
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
 #: paper figure -> scenarios, layout
 FIGURES: dict[str, tuple[list[str], str]] = {
@@ -42,14 +42,17 @@ BASELINE_GAINS = [0.0, 50.0, 150.0, 200.0, 250.0, 300.0, 500.0, 1000.0]
 
 
 def trace_of(run: ScenarioRun) -> RunTrace:
+    """The figure trace of a scenario run."""
     return figures.trace_of(run.result, run.scenario.name)
 
 
 def window_stats(trace: RunTrace, phase: np.ndarray, t0: float, t1: float) -> dict[str, float]:
+    """Bit speed between ``t0`` and ``t1`` [s]: mean, min and max [rad/s], stick events."""
     m = (trace.time >= t0) & (trace.time <= t1)
     stuck = phase[m] == 0
     return {"bit_mean": float(np.mean(trace.bit_speed[m])),
-            "bit_min": float(np.min(trace.bit_speed[m])), "bit_max": float(np.max(trace.bit_speed[m])),
+            "bit_min": float(np.min(trace.bit_speed[m])),
+            "bit_max": float(np.max(trace.bit_speed[m])),
             "stick_events": int(np.sum(stuck[1:] & ~stuck[:-1]))}
 
 
@@ -57,48 +60,55 @@ def _abs(t: float | None, on: float) -> str:
     return "never (not settled at the end)" if t is None else f"{t + on:.1f} s"
 
 
-def verdicts(metrics: dict[str, dict[str, Any]], windows: dict[str, dict[str, dict]]) -> dict[str, tuple[str, str]]:
-    """Our result and a verdict per figure, computed from the metrics (rules stated in the text)."""
+def verdicts(metrics: dict[str, dict[str, Any]],
+             windows: dict[str, dict[str, dict]]) -> dict[str, tuple[str, str]]:
+    """Our result and a verdict per figure, computed from the metrics (rules stated in the
+    text)."""
     out: dict[str, tuple[str, str]] = {}
     m6, m7 = metrics["fig6_smc1"], metrics["fig7_smc2"]
     chat6 = m6["torque_peak_to_peak"] > 100.0
     out["fig6"] = (f"settles at {_abs(m6['settling_time'], 33)}; torque p-p over the last 20 s "
-                   f"{m6['torque_peak_to_peak']:.0f} N m, TV {m6['torque_total_variation_per_s']:.3g} N m/s",
+                   f"{m6['torque_peak_to_peak']:.0f} N m, TV "
+                   f"{m6['torque_total_variation_per_s']:.3g} N m/s",
                    "reproduced" if m6["settling_time"] is not None and chat6 else "not reproduced")
     smooth7 = m7["torque_peak_to_peak"] < 10.0 and m7["stick_events_after_switch_on"] <= 1
-    out["fig7"] = (f"stick events after switch-on {m7['stick_events_after_switch_on']}; torque p-p "
-                   f"{m7['torque_peak_to_peak']:.2f} N m; settles at {_abs(m7['settling_time'], 33)}",
+    out["fig7"] = (f"stick events after switch-on {m7['stick_events_after_switch_on']}; torque "
+                   f"p-p {m7['torque_peak_to_peak']:.2f} N m; settles at "
+                   f"{_abs(m7['settling_time'], 33)}",
                    "reproduced" if smooth7 else "not reproduced")
     d4, d2, d1 = (metrics[k] for k in FIGURES["fig8"][0])
     chat = d4["torque_peak_to_peak"] > 100.0
     s_order = d1["final_abs_s"] > d2["final_abs_s"] > d4["final_abs_s"]
-    out["fig8"] = (f"torque p-p: delta=1e-4 {d4['torque_peak_to_peak']:.1f}, 1e-2 {d2['torque_peak_to_peak']:.2f}, "
-                   f"0.1 {d1['torque_peak_to_peak']:.2f} N m; final |s|: {d4['final_abs_s']:.2e}, "
-                   f"{d2['final_abs_s']:.2e}, {d1['final_abs_s']:.2e}",
+    out["fig8"] = (f"torque p-p: delta=1e-4 {d4['torque_peak_to_peak']:.1f}, 1e-2 "
+                   f"{d2['torque_peak_to_peak']:.2f}, 0.1 {d1['torque_peak_to_peak']:.2f} N m; "
+                   f"final |s|: {d4['final_abs_s']:.2e}, {d2['final_abs_s']:.2e}, "
+                   f"{d1['final_abs_s']:.2e}",
                    ("reproduced" if chat and s_order else
-                    "partly: |s| shrinks with delta, but delta = 1e-4 does not chatter at this control period"
-                    if s_order else "not reproduced"))
+                    "partly: |s| shrinks with delta, but delta = 1e-4 does not chatter at this "
+                    "control period" if s_order else "not reproduced"))
     m9 = metrics["fig9_smc3"]
-    out["fig9"] = (f"stick events after switch-on {m9['stick_events_after_switch_on']}; settles at "
-                   f"{_abs(m9['settling_time'], 33)} (paper: about 120 s)",
-                   "reproduced" if m9["settling_time"] is not None and m9["stick_events_after_switch_on"] <= 1
-                   else "not reproduced")
+    out["fig9"] = (f"stick events after switch-on {m9['stick_events_after_switch_on']}; settles "
+                   f"at {_abs(m9['settling_time'], 33)} (paper: about 120 s)",
+                   "reproduced" if m9["settling_time"] is not None
+                   and m9["stick_events_after_switch_on"] <= 1 else "not reproduced")
     b10 = metrics["fig10_baseline"]
     ss = b10["stick_events_after_switch_on"] > 3 and b10["ssi_last_window"] > 0.5
     off = abs(b10["bit_speed_mean_last_window"] - 3.0) > 0.1
-    out["fig10"] = (f"SMC-III settles at {_abs(metrics['fig10_smc3']['settling_time'], 33)}; baseline: "
-                    f"SSI {b10['ssi_last_window']:.2f}, {b10['stick_events_after_switch_on']} stick events, "
-                    f"bit mean {b10['bit_speed_mean_last_window']:.2f} rad/s over the last 20 s",
-                    "reproduced" if ss else ("partly: the baseline fails to reach 3 rad/s but ends "
-                                             "stick-slip" if off else "not reproduced"))
+    out["fig10"] = (f"SMC-III settles at {_abs(metrics['fig10_smc3']['settling_time'], 33)}; "
+                    f"baseline: SSI {b10['ssi_last_window']:.2f}, "
+                    f"{b10['stick_events_after_switch_on']} stick events, bit mean "
+                    f"{b10['bit_speed_mean_last_window']:.2f} rad/s over the last 20 s",
+                    "reproduced" if ss else ("partly: the baseline fails to reach 3 rad/s but "
+                                             "ends stick-slip" if off else "not reproduced"))
     w = windows["fig11_baseline"]
     before_ok = w["before"]["stick_events"] == 0 and abs(w["before"]["bit_mean"] - 3.0) < 0.5
     after_ss = w["after"]["stick_events"] > 0
     s3 = windows["fig11_smc3"]["after"]
-    out["fig11"] = (f"baseline before the step (130-150 s): bit mean {w['before']['bit_mean']:.2f} rad/s, "
-                    f"{w['before']['stick_events']} stick events; after (200-250 s): "
-                    f"{w['after']['stick_events']} stick events; SMC-III after the step: bit "
-                    f"[{s3['bit_min']:.2f}, {s3['bit_max']:.2f}] rad/s, {s3['stick_events']} stick events",
+    out["fig11"] = ("baseline before the step (130-150 s): bit mean "
+                    f"{w['before']['bit_mean']:.2f} rad/s, {w['before']['stick_events']} stick "
+                    f"events; after (200-250 s): {w['after']['stick_events']} stick events; "
+                    f"SMC-III after the step: bit [{s3['bit_min']:.2f}, {s3['bit_max']:.2f}] "
+                    f"rad/s, {s3['stick_events']} stick events",
                     "reproduced" if before_ok and after_ss and s3["stick_events"] == 0 else
                     "partly" if after_ss or before_ok else "not reproduced")
     return out
@@ -113,7 +123,8 @@ def run_all(mode: str, runner: Callable[[str], tuple[RunTrace, np.ndarray, dict]
         t0 = time.perf_counter()
         if runner is None:
             run = run_offline(load_scenario(name))
-            traces[name], phases[name], metrics[name] = trace_of(run), run.result.phase, run.metrics()
+            traces[name], phases[name], metrics[name] = trace_of(
+                run), run.result.phase, run.metrics()
         else:
             traces[name], phases[name], metrics[name] = runner(name)
         walls[name] = time.perf_counter() - t0
@@ -124,17 +135,20 @@ def run_all(mode: str, runner: Callable[[str], tuple[RunTrace, np.ndarray, dict]
 
 
 def make_figures(traces: dict[str, RunTrace], figdir: Path) -> dict[str, Path]:
+    """Every paper figure from the runs' traces; their paths by figure."""
     paths = {}
     for fig, (names, layout) in FIGURES.items():
         path = figdir / f"{fig}.png"
         if layout == "run":
             # the paper's layout: speeds and torque (s appears only in Fig. 8)
-            paths[fig] = plot_run(traces[names[0]], path, traces[names[0]].label, with_surface=False)
+            paths[fig] = plot_run(traces[names[0]], path, traces[names[0]].label,
+                                  with_surface=False)
         elif layout == "torque":
-            labelled = [RunTrace(f"delta = {n.split('delta')[-1] if 'delta' in n else '0.1'}", t.time,
-                                 t.table_speed, t.bit_speed, t.torque, t.sliding_surface)
+            labelled = [RunTrace(f"delta = {n.split('delta')[-1] if 'delta' in n else '0.1'}",
+                                 t.time, t.table_speed, t.bit_speed, t.torque, t.sliding_surface)
                         for n, t in ((n, traces[n]) for n in names)]
-            paths[fig] = plot_comparison(labelled, path, "Fig. 8: SMC-II, different delta", "torque")
+            paths[fig] = plot_comparison(labelled, path, "Fig. 8: SMC-II, different delta",
+                                         "torque")
         else:
             paths[fig] = plot_comparison([traces[n] for n in names], path, fig)
     return paths
@@ -171,66 +185,78 @@ def _git_rev() -> str:
 
 
 def windows_of(traces, phases) -> dict[str, dict[str, dict]]:
+    """Window statistics before (130-150 s) and after (200-250 s) the switch, per run."""
     return {n: {"before": window_stats(traces[n], phases[n], 130, 150),
                 "after": window_stats(traces[n], phases[n], 200, 250)}
             for n in ("fig11_smc3", "fig11_baseline")}
 
 
 def write_doc(out: Path, sections: dict[str, dict], sweep: list[dict] | None) -> Path:
+    """Write paper_reproduction.md from the sections (offline, ROS) and the Fig. 4 sweep."""
     lines = ["# Paper reproduction (Liu, Section 4)", "",
-             f"Generated by `ros2 run drill_studies paper --mode {'+'.join(sections)}` "
-             f"(make figures) at git {_git_rev()} on {platform.node() or 'this machine'} "
-             f"({platform.processor() or platform.machine()}, Python {platform.python_version()}). "
-             "Do not edit by hand: regenerate.", "",
+             f"Generated by `ros2 run drill_studies paper --mode {'+'.join(sections)}` (make "
+             f"figures) at git {_git_rev()} on {platform.node() or 'this machine'} "
+             f"({platform.processor() or platform.machine()}, Python "
+             f"{platform.python_version()}). Do not edit by hand: regenerate.", "",
              "Every run: Liu Table 1 plant (n = 1, WOB 30 kN = 30,000 N), hybrid RK4 with located "
              "stick/slip switches (step 0.01 s), **control period 0.01 s** (zero-order hold), "
-             "**constant pre-switch torque 3,300 N m** (inside the stick-slip band; the paper does not "
-             "give it), controller switched on at **t = 33 s** with its integrals starting there "
-             "(the paper writes them from 0; NOTES.md), Table 2 estimates and bounds, SMC-III with "
-             "M_crt |x1| (Eq. (24); the literal |phi_t| of Eq. (33) is option `table_term: angle`). "
-             "Baseline = labelled reconstruction of ref. [5]: the same surface and equivalent "
-             "control, fixed switching gain W = 300 (see the sweep below).", "",
-             "Metric definitions: `drill_controller/metrics.py` (settling: last time "
-             "|w_t - W_d| >= 0.05 or |w_b - W_d| >= 0.01 rad/s; chattering: torque peak-to-peak and "
-             "total variation per second over the last 20 s).", ""]
+             "**constant pre-switch torque 3,300 N m** (inside the stick-slip band; the paper "
+             "does not give it), controller switched on at **t = 33 s** with its integrals "
+             "starting there (the paper writes them from 0; NOTES.md), Table 2 estimates and "
+             "bounds, SMC-III with M_crt |x1| (Eq. (24); the literal |phi_t| of Eq. (33) is "
+             "option `table_term: angle`). Baseline = labelled reconstruction of ref. [5]: the "
+             "same surface and equivalent control, fixed switching gain W = 300 (see the sweep "
+             "below).", "",
+             "Metric definitions: `drill_controller/metrics.py` (settling: last time |w_t - W_d| "
+             ">= 0.05 or |w_b - W_d| >= 0.01 rad/s; chattering: torque peak-to-peak and total "
+             "variation per second over the last 20 s).", ""]
     for mode, sec in sections.items():
-        where = "the ROS graph (lockstep, recorded bags)" if mode == "ros" else "the offline engine"
+        where = ("the ROS graph (lockstep, recorded bags)" if mode == "ros"
+                 else "the offline engine")
         lines += [f"## Through {where}", "",
                   "| Figure | Paper's claim | Our result | Verdict |", "|---|---|---|---|"]
         for fig, (result, verdict) in sec["verdicts"].items():
             claims = " / ".join(load_scenario(n).extra.get("paper", "") for n in FIGURES[fig][0]
                                 if not n.startswith("fig7") or fig == "fig7").replace("|", "\\|")
             result = result.replace("|", "\\|")
-            lines.append(f"| {fig} ![]({sec['figs'][fig].relative_to(out)}) | {claims} | {result} | **{verdict}** |")
-        lines += ["", "Metrics of every run:", "", "| run | settling [s after 33] | stick events | "
-                  "SSI last 20 s | final abs(s) | torque p-p [N m] | torque TV [N m/s] | wall [s] |",
+            lines.append(f"| {fig} ![]({sec['figs'][fig].relative_to(out)}) | {claims} | {result} "
+                         f"| **{verdict}** |")
+        lines += ["", "Metrics of every run:", "", "| run | settling [s after 33] | stick events "
+                  "| SSI last 20 s | final abs(s) | torque p-p [N m] | torque TV [N m/s] | wall "
+                  "[s] |",
                   "|---|---|---|---|---|---|---|---|"]
         for name, m in sec["metrics"].items():
             st = "-" if m["settling_time"] is None else f"{m['settling_time']:.1f}"
-            lines.append(f"| {name} | {st} | {m['stick_events_after_switch_on']} | {m['ssi_last_window']:.3f} "
-                         f"| {m.get('final_abs_s', float('nan')):.2e} | {m['torque_peak_to_peak']:.2f} | "
+            lines.append(f"| {name} | {st} | {m['stick_events_after_switch_on']} | "
+                         f"{m['ssi_last_window']:.3f} | {m.get('final_abs_s', float('nan')):.2e} "
+                         f"| {m['torque_peak_to_peak']:.2f} | "
                          f"{m['torque_total_variation_per_s']:.3g} | {sec['walls'][name]:.1f} |")
         lines.append("")
     if sweep:
         lines += ["## Baseline switching gain W (offline)", "",
-                  "Fig. 10 scenario (Omega_d = 3), last 20 s; Fig. 11 scenario (Omega_d = 4, lambda = 0.1) "
-                  "before (130-150 s) and after (200-250 s) the WOB step to 40 kN.", "",
+                  "Fig. 10 scenario (Omega_d = 3), last 20 s; Fig. 11 scenario (Omega_d = 4, "
+                  "lambda = 0.1) before (130-150 s) and after (200-250 s) the WOB step to 40 "
+                  "kN.", "",
                   "| W | Fig. 10 bit mean / stick events | Fig. 11 before: bit mean / sticks | "
                   "Fig. 11 after: bit mean / sticks |", "|---|---|---|---|"]
         for r in sweep:
             f10, b, a = r["fig10"], r["fig11_before"], r["fig11_after"]
             lines.append(f"| {r['W']:g} | {f10['bit_mean']:.2f} / {f10['stick_events']} | "
-                         f"{b['bit_mean']:.2f} / {b['stick_events']} | {a['bit_mean']:.2f} / {a['stick_events']} |")
+                         f"{b['bit_mean']:.2f} / {b['stick_events']} | {a['bit_mean']:.2f} / "
+                         f"{a['stick_events']} |")
         f10_fail = [r["W"] for r in sweep if r["fig10"]["stick_events"] > 0]
         f11_fail = [r["W"] for r in sweep if r["fig11_before"]["stick_events"] == 0
-                    and abs(r["fig11_before"]["bit_mean"] - 3.0) < 0.5 and r["fig11_after"]["stick_events"] > 0]
+                    and abs(r["fig11_before"]["bit_mean"] - 3.0) < 0.5
+                    and r["fig11_after"]["stick_events"] > 0]
         tracks = [r["W"] for r in sweep if abs(r["fig10"]["bit_mean"] - 3.0) < 0.05
-                  and abs(r["fig11_after"]["bit_mean"] - 4.0) < 0.1 and r["fig11_after"]["stick_events"] == 0]
+                  and abs(r["fig11_after"]["bit_mean"] - 4.0) < 0.1
+                  and r["fig11_after"]["stick_events"] == 0]
         default_w = make_law("baseline").switching_gain
-        lines += ["", f"Fig. 10's failure (stick-slip persists) appears for W in {f10_fail}; Fig. 11's "
-                  f"(about 3 rad/s before the WOB step, stick-slip after) for W in {f11_fail}; both targets "
-                  f"are tracked through the WOB step for W in {tracks}. The default W = {default_w:g} "
-                  "was chosen to show the Fig. 11 failure the paper describes.", ""]
+        lines += ["", f"Fig. 10's failure (stick-slip persists) appears for W in {f10_fail}; Fig. "
+                  "11's (about 3 rad/s before the WOB step, stick-slip after) for W in "
+                  f"{f11_fail}; both targets are tracked through the WOB step for W in {tracks}. "
+                  f"The default W = {default_w:g} was chosen to show the Fig. 11 failure the "
+                  "paper describes.", ""]
     path = out / "paper_reproduction.md"
     path.write_text("\n".join(lines))
     return path
@@ -238,7 +264,8 @@ def write_doc(out: Path, sections: dict[str, dict], sweep: list[dict] | None) ->
 
 @interruptible("paper", "its runs are stopped; the bags and figures written so far stay")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_studies paper --mode offline|ros|both`` (``make figures``)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("--mode", choices=["offline", "ros", "both"], default="offline")
     ap.add_argument("--out", default="docs", help="folder for paper_reproduction.md and figures/")
     ap.add_argument("--no-sweep", action="store_true", help="skip the baseline W sweep")

@@ -18,6 +18,7 @@ from drill_plant.qos import RECORD_QOS
 
 
 def pong() -> None:
+    """The pong side: answer every state with a command, until stopped."""
     rclpy.init()
     node = rclpy.create_node("bench_pong")
     pub = node.create_publisher(TorqueCommand, "/bench/cmd", RECORD_QOS)
@@ -39,11 +40,13 @@ def pong() -> None:
 
 
 def ping(n: int, bodies: int = 4) -> float:
+    """The ping side: ``n`` state-command round trips; round trips per second."""
     rclpy.init()
     node = rclpy.create_node("bench_ping")
     pub = node.create_publisher(DrillState, "/bench/state", RECORD_QOS)
     got = []
-    node.create_subscription(TorqueCommand, "/bench/cmd", lambda m: got.append(m.state_sequence), RECORD_QOS)
+    node.create_subscription(TorqueCommand, "/bench/cmd", lambda m: got.append(m.state_sequence),
+                             RECORD_QOS)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + 20

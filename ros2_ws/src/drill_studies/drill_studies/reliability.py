@@ -1,4 +1,5 @@
-"""Reliability study: ``ros2 run drill_studies reliability [--out docs] [--load] [--only NAME ...]``.
+"""Reliability study: ``ros2 run drill_studies reliability [--out docs] [--load] [--only NAME
+...]``.
 
 Runs every attack and fault of docs/reliability.md against the real nodes (as
 processes, on this ROS domain, loopback only), each judged by what a user
@@ -22,18 +23,20 @@ from typing import Callable
 
 from drill_bringup import processes
 from drill_tools.provenance import machine
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
-from .attacks_graph import (duplicate_controller_refused, flood_from_inactive, misbehaving_controller,
-                            parameter_changes, parameter_errors, realtime_start_waits, second_plant_refused,
-                            tools_on_bad_input)
-from .attacks_recording import (absurd_torque_saturates, divergence_fails_loudly, lockstep_1khz_complete,
-                                recorder_killed, recorder_paused, spoofed_commands, standalone_recorder_doctor)
+from .attacks_graph import (duplicate_controller_refused, flood_from_inactive,
+                            misbehaving_controller, parameter_changes, parameter_errors,
+                            realtime_start_waits, second_plant_refused, tools_on_bad_input)
+from .attacks_recording import (absurd_torque_saturates, divergence_fails_loudly,
+                                lockstep_1khz_complete, recorder_killed, recorder_paused,
+                                spoofed_commands, standalone_recorder_doctor)
 from .lossy_link import LOSS_PROBABILITIES, lossy_link, lossy_link_profile, netns_unavailable  # noqa: F401
 from .reliability_rig import LOCKSTEP_SHORT, Outcome  # noqa: F401 - LOCKSTEP_SHORT: the study's scenario
 
 #: the prose of the study's design section (a template beside the generator)
-GUARANTEES = (Path(__file__).resolve().parent / "templates" / "reliability_guarantees.md").read_text()
+GUARANTEES = (
+    Path(__file__).resolve().parent / "templates" / "reliability_guarantees.md").read_text()
 
 
 ATTACKS: dict[str, Callable[[Path], Outcome]] = {
@@ -74,6 +77,7 @@ def _load_hog() -> subprocess.Popen:
 
 
 def write_figure(results: dict[str, list[Outcome]], path: Path) -> None:
+    """The attacks' outcome figure (one bar per attack, by area)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -81,21 +85,22 @@ def write_figure(results: dict[str, list[Outcome]], path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(12, 6), sharey=True)
     for j, (label, outs) in enumerate(results.items()):
         ys = [i + 0.4 * (j - 0.5 * (len(results) - 1)) for i in range(len(outs))]
-        frac = [o.states_recorded / o.states_expected if o.states_recorded is not None and o.states_expected
-                else float("nan") for o in outs]
+        frac = [o.states_recorded / o.states_expected if o.states_recorded is not None
+                and o.states_expected else float("nan") for o in outs]
         colors = ["tab:green" if o.ok else "tab:red" for o in outs]
         kw = dict(height=0.38, color=colors, alpha=0.45 + 0.45 * j, edgecolor="black", label=label)
         axes[0].barh(ys, frac, **kw)
         axes[1].barh(ys, [o.exit_code or 0 for o in outs], **kw)
         for y, o in zip(ys, outs):
             if o.fallback_steps is not None:
-                axes[1].text((o.exit_code or 0) + 0.05, y, f"fallback steps: {o.fallback_steps}", va="center",
-                             fontsize=7)
+                axes[1].text((o.exit_code or 0) + 0.05, y, f"fallback steps: {o.fallback_steps}",
+                             va="center", fontsize=7)
     axes[0].set_yticks(range(len(names)), names)
     axes[0].invert_yaxis()
     axes[0].set_xlabel("states recorded / expected (attacks that record)")
     axes[0].set_xlim(0, 1.05)
-    axes[1].set_xlabel("exit code of the process that must say so (0: success); green: as required, red: not")
+    axes[1].set_xlabel(
+        "exit code of the process that must say so (0: success); green: as required, red: not")
     axes[1].set_xlim(0, 4)
     axes[0].legend(loc="lower left", fontsize=8)
     fig.suptitle("Reliability study: every attack (lighter: quiet machine, darker: one core busy)")
@@ -106,6 +111,7 @@ def write_figure(results: dict[str, list[Outcome]], path: Path) -> None:
 
 
 def write_loss_figure(o: Outcome, path: Path) -> None:
+    """The lossy-link figure: what the recorder kept against the loss."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -116,13 +122,15 @@ def write_loss_figure(o: Outcome, path: Path) -> None:
         rs = [r for r in rows if r["mode"] == mode]
         base = mode.removesuffix(", Fast DDS defaults")
         # the Fast DDS defaults (3 s heartbeats) dashed, beside the profile's solid lines
-        kw = dict(marker=markers.get(base, "x"), label=mode, linestyle="--" if base != mode else "-")
+        kw = dict(marker=markers.get(base, "x"), label=mode, linestyle="--" if base != mode
+                  else "-")
         x = [100 * r["loss"] for r in rs]
         axes[0].plot(x, [(r.get("states") or 0) / r["states_expected"] for r in rs], **kw)
         axes[1].plot(x, [r.get("fallback_steps") or 0 for r in rs], **kw)
         axes[2].plot(x, [r.get("latency_p99_ms") for r in rs], **kw)
     axes[2].set_yscale("log")
-    for ax, title in zip(axes, ("states recorded / expected", "steps in fallback", "state -> answer p99 [ms]")):
+    for ax, title in zip(axes, ("states recorded / expected", "steps in fallback",
+                                "state -> answer p99 [ms]")):
         ax.set_xlabel("UDP packets dropped [%]")
         ax.set_title(title)
         ax.legend(fontsize=8)
@@ -138,74 +146,81 @@ def _hostile_section(hostile: list[dict] | None) -> list[str]:
         return []
     total, held = sum(r["cases"] for r in hostile), sum(r["held"] for r in hostile)
     lines = [f"## Hostile input: {held} of {total} refused as required", "",
-             "Files, flags, requests and bags a careless or malicious user hands the tools (`ros2 run "
-             "drill_studies hostile`, every case in docs/hostile_input.md and in `tests/test_hostile.py`): "
-             "each must give the documented exit code and a one-line reason, no traceback, within 60 s.", "",
+             "Files, flags, requests and bags a careless or malicious user hands the tools (`ros2 "
+             "run drill_studies hostile`, every case in docs/hostile_input.md and in "
+             "`tests/test_hostile.py`): each must give the documented exit code and a one-line "
+             "reason, no traceback, within 60 s.", "",
              "| area | cases | refused as required | not |", "|---|---:|---:|---|"]
-    lines += [f"| {r['area']} | {r['cases']} | {r['held']} | {', '.join(r['failed']) or '-'} |" for r in hostile]
+    lines += [f"| {r['area']} | {r['cases']} | {r['held']} | {', '.join(r['failed']) or '-'} |"
+              for r in hostile]
     return lines + [""]
 
 
 def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: dict,
               hostile: list[dict] | None = None) -> Path:
+    """Write reliability.md from the outcomes (and the hostile-input table)."""
     lines = ["# Reliability: attacks and faults, and what the system does", "",
              f"Generated by `{command}` on {mach['cpu']} ({mach['cores']} cores), {mach['date']}; "
-             f"rclpy {mach['versions'].get('ros-rclpy')}. Every row is a real run of the nodes as processes "
-             "(loopback only, own ROS domain), judged by what a user sees: exit codes, the bag and its "
-             "integrity verdict, the plant's counters and logs. The same functions are asserted by "
-             "`tests/test_reliability.py`.", "",
+             f"rclpy {mach['versions'].get('ros-rclpy')}. Every row is a real run of the nodes as "
+             "processes (loopback only, own ROS domain), judged by what a user sees: exit codes, "
+             "the bag and its integrity verdict, the plant's counters and logs. The same "
+             "functions are asserted by `tests/test_reliability.py`.", "",
              "![states recorded of expected, exit codes and fallback steps per attack]"
              "(figures/reliability/reliability.png)", ""]
     lines += _hostile_section(hostile)
     for label, outs in results.items():
         n_ok = sum(o.ok for o in outs)
         lines += [f"## {label}: {n_ok} of {len(outs)} as required", "",
-                  "| item | attack | required | as required | states recorded / expected | fallback steps "
-                  "| exit code | observed | wall [s] | run at |",
+                  "| item | attack | required | as required | states recorded / expected | "
+                  "fallback steps | exit code | observed | wall [s] | run at |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
         for o in outs:
             rec = f"{'-' if o.states_recorded is None else o.states_recorded}" + \
                 (f" / {o.states_expected}" if o.states_expected else "")
-            lines.append(f"| {o.item} | {o.attack} | {o.expected} | {'yes' if o.ok else '**NO**'} | {rec} | "
-                         f"{'-' if o.fallback_steps is None else o.fallback_steps} | "
-                         f"{'-' if o.exit_code is None else o.exit_code} | {o.observed.replace('|', '/')} | "
-                         f"{o.wall_s:.1f} | {o.details.get('ran', '')} |")
+            lines.append(f"| {o.item} | {o.attack} | {o.expected} | {'yes' if o.ok else '**NO**'} "
+                         f"| {rec} | {'-' if o.fallback_steps is None else o.fallback_steps} | "
+                         f"{'-' if o.exit_code is None else o.exit_code} | "
+                         f"{o.observed.replace('|', '/')} | {o.wall_s:.1f} | "
+                         f"{o.details.get('ran', '')} |")
         lines.append("")
         for o in outs:
             if o.details.get("rows"):
                 lines += [f"### Lossy link ({label})", "",
-                          "Plant, controllers, recorder and runner in a network namespace of the study's own "
-                          "(loopback only), iptables dropping UDP packets on that loopback at random, and no "
-                          "shared memory: every process sees an empty read-only /dev/shm (a mount namespace of "
-                          "its own), so Fast DDS cannot register its shared-memory transport, which rmw_fastrtps "
-                          "adds with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` whatever `FASTDDS_BUILTIN_TRANSPORTS` "
-                          "or an XML profile say, and every sample crosses the lossy loopback as UDP (column "
-                          "\"UDP datagrams\": at least five per step). Rows marked *Fast DDS defaults* run "
-                          "without a profile: a reliable stream repairs a lost sample at the writer's next "
-                          "heartbeat, every 3 s by default, and in-order delivery holds back every sample after "
-                          "it, so one lost packet stalls the loop for up to 3 s: lockstep crawls (the runner "
-                          "gives up, exit 1, the record says how far it got) and realtime spends most of the run "
-                          "in fallback. The other rows run with `config/fastdds_lossy_link.xml` (20 ms "
-                          "heartbeats, immediate answers to them). Not judged: the defaults rows. The "
-                          "Fig. 9-like scenario "
-                          "(constant, switch to SMC-III at 4 s, WOB step at 7 s, 10 s).", "",
+                          "Plant, controllers, recorder and runner in a network namespace of the "
+                          "study's own (loopback only), iptables dropping UDP packets on that "
+                          "loopback at random, and no shared memory: every process sees an empty "
+                          "read-only /dev/shm (a mount namespace of its own), so Fast DDS cannot "
+                          "register its shared-memory transport, which rmw_fastrtps adds with "
+                          "`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` whatever "
+                          "`FASTDDS_BUILTIN_TRANSPORTS` or an XML profile say, and every sample "
+                          "crosses the lossy loopback as UDP (column \"UDP datagrams\": at least "
+                          "five per step). Rows marked *Fast DDS defaults* run without a profile: "
+                          "a reliable stream repairs a lost sample at the writer's next "
+                          "heartbeat, every 3 s by default, and in-order delivery holds back "
+                          "every sample after it, so one lost packet stalls the loop for up to 3 "
+                          "s: lockstep crawls (the runner gives up, exit 1, the record says how "
+                          "far it got) and realtime spends most of the run in fallback. The other "
+                          "rows run with `config/fastdds_lossy_link.xml` (20 ms heartbeats, "
+                          "immediate answers to them). Not judged: the defaults rows. The Fig. "
+                          "9-like scenario (constant, switch to SMC-III at 4 s, WOB step at 7 s, "
+                          "10 s).", "",
                           "![lossy link](figures/reliability/lossy_link_"
                           f"{'loaded' if 'busy' in label else 'quiet'}.png)",
                           "",
-                          "| mode | loss | UDP datagrams delivered / dropped | states recorded / expected "
-                          "| record complete "
-                          "| identical to clean | watchdog episodes | fallback steps | state->answer p99 / max [ms] "
-                          "| exit | wall [s] |",
+                          "| mode | loss | UDP datagrams delivered / dropped | states recorded / "
+                          "expected | record complete | identical to clean | watchdog episodes | "
+                          "fallback steps | state->answer p99 / max [ms] | exit | wall [s] |",
                           "|---|---|---|---|---|---|---|---|---|---|---|"]
                 for r in o.details["rows"]:
                     mode = r["mode"] if r.get("judged", True) else f"*{r['mode']}*"
                     lines.append(f"| {mode} | {r['loss']:.1%} | {r.get('udp_datagrams', '-')} / "
                                  f"{r['dropped_packets']} | {r.get('states')} / "
-                                 f"{r.get('states_expected')} | "
-                                 f"{r.get('complete')} | {r.get('identical_to_clean', '-')} | {r.get('timeouts')} | "
-                                 f"{r.get('fallback_steps')} | {r.get('latency_p99_ms', float('nan')):.1f} / "
-                                 f"{r.get('latency_max_ms', float('nan')):.1f} | "
-                                 f"{r['exit_code']} | {r['wall_s']:.0f} |")
+                                 f"{r.get('states_expected')} | {r.get('complete')} | "
+                                 f"{r.get('identical_to_clean', '-')} | {r.get('timeouts')} | "
+                                 f"{r.get('fallback_steps')} | "
+                                 f"{r.get('latency_p99_ms', float('nan')):.1f} / "
+                                 f"{r.get('latency_max_ms', float('nan')):.1f} | {r['exit_code']} "
+                                 f"| {r['wall_s']:.0f} |")
                 lines.append("")
     lines += [GUARANTEES, ""]
     path = out / "reliability.md"
@@ -217,15 +232,21 @@ def write_doc(results: dict[str, list[Outcome]], out: Path, command: str, mach: 
 
 @interruptible("reliability", "its nodes are stopped")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_studies reliability [--render]``: run the attacks, write the page."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("--out", default="docs", help="folder for reliability.md/.json and figures/")
-    ap.add_argument("--work", default=None, help="folder for the runs' bags and logs (default: a temp folder)")
-    ap.add_argument("--load", action="store_true", help="run every attack again with one core kept busy")
-    ap.add_argument("--only", nargs="*", default=None, choices=sorted(ATTACKS), help="run only these attacks")
+    ap.add_argument("--work", default=None,
+                    help="folder for the runs' bags and logs (default: a temp folder)")
+    ap.add_argument("--load", action="store_true",
+                    help="run every attack again with one core kept busy")
+    ap.add_argument("--only", nargs="*", default=None, choices=sorted(ATTACKS),
+                    help="run only these attacks")
     ap.add_argument("--render", action="store_true",
-                    help="only write the doc and figures again from OUT/reliability.json (no runs)")
+                    help="only write the doc and figures again from OUT/reliability.json "
+                         "(no runs)")
     ap.add_argument("--hostile-only", action="store_true",
-                    help="run only the hostile-input study; the attacks keep their results in OUT/reliability.json")
+                    help="run only the hostile-input study; the attacks keep their results in "
+                         "OUT/reliability.json")
     args = ap.parse_args(argv)
     import tempfile
     if args.render or args.hostile_only:
@@ -242,7 +263,8 @@ def main(argv: list[str] | None = None) -> int:
     work = Path(args.work or tempfile.mkdtemp(prefix="drill_reliability_"))
     names = args.only or list(ATTACKS)
     results: dict[str, list[Outcome]] = {}
-    for label, loaded in [("quiet machine", False)] + ([("one core busy", True)] if args.load else []):
+    for label, loaded in [("quiet machine", False)] + ([("one core busy", True)] if args.load
+                                                       else []):
         hog = _load_hog() if loaded else None
         outs = []
         try:
@@ -251,8 +273,8 @@ def main(argv: list[str] | None = None) -> int:
                 o.details["name"] = name
                 o.details["ran"] = time.strftime("%Y-%m-%d %H:%M")
                 outs.append(o)
-                print(f"[{label}] {name}: {'ok' if o.ok else 'NOT AS REQUIRED'} ({o.wall_s:.1f} s) {o.observed}",
-                      flush=True)
+                print(f"[{label}] {name}: {'ok' if o.ok else 'NOT AS REQUIRED'} ({o.wall_s:.1f} "
+                      f"s) {o.observed}", flush=True)
         finally:
             if hog is not None:
                 processes.stop(hog)
@@ -270,8 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     command = "ros2 run drill_studies reliability" + (" --load" if args.load else "")
     hostile = _run_hostile()
     (out / "reliability.json").write_text(json.dumps(
-        {"machine": mach, "command": command, "results": {k: [asdict(o) for o in v] for k, v in results.items()},
-         "hostile": hostile}, indent=1))
+        {"machine": mach, "command": command, "results": {
+            k: [asdict(o) for o in v] for k, v in results.items()}, "hostile": hostile}, indent=1))
     _write_outputs(results, out, mach, command, hostile)
     return 0 if all(o.ok for outs in results.values() for o in outs) else 1
 

@@ -1,4 +1,5 @@
-"""The rig every attack of the reliability study shares: the short scenario, the outcome, bag readers, tool runs."""
+"""The rig every attack of the reliability study shares: the short scenario, the outcome, bag
+readers, tool runs."""
 
 import json
 import subprocess
@@ -9,9 +10,11 @@ from drill_bringup import processes
 from drill_tools.bag import read_messages
 
 LOCKSTEP_SHORT = {
-    "name": "reliability_short", "description": "reliability study", "duration": 10.0, "control_period": 0.01,
+    "name": "reliability_short", "description": "reliability study", "duration": 10.0,
+    "control_period": 0.01,
     "plant": {"preset": "liu", "step": 0.01},
-    "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}}, "smc3": {"law": "smc3"}},
+    "controllers": {"constant": {"law": "constant", "params": {"torque": 3300.0}},
+                    "smc3": {"law": "smc3"}},
     "timeline": [{"time": 0.0, "activate": "constant"}, {"time": 4.0, "activate": "smc3"},
                  {"time": 7.0, "weight_on_bit": 40000.0}],
 }
@@ -69,7 +72,8 @@ def executable(pkg: str, exe: str) -> str:
 
 def run_tool(args: list[str], timeout: float = 120.0) -> subprocess.CompletedProcess:
     """Run a tool with the project's environment; its output captured."""
-    return subprocess.run(args, capture_output=True, text=True, env=processes.node_env(), timeout=timeout)
+    return subprocess.run(args, capture_output=True, text=True, env=processes.node_env(),
+                          timeout=timeout)
 
 
 def start_when_watched(lis) -> None:
@@ -77,3 +81,15 @@ def start_when_watched(lis) -> None:
     lis.wait_matched("/drill/state")
     if not lis.start_plant():
         raise RuntimeError("the plant refused /drill/start")
+
+
+def wait_in_graph(node_name: str, timeout: float = 30.0, subscribes: str | None = None,
+                  publishes: str | None = None) -> None:
+    """Wait until ``node_name`` is in the graph with the given endpoints
+    (:meth:`drill_tools.listener.Listener.wait_node`, from a listener of its own)."""
+    from drill_tools.listener import Listener
+    lis = Listener({}, name="reliability_graph_watch")
+    try:
+        lis.wait_node(node_name, timeout, subscribes=subscribes, publishes=publishes)
+    finally:
+        lis.close()

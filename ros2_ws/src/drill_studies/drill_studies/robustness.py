@@ -1,4 +1,5 @@
-"""The robustness study: ``ros2 run drill_studies robustness [--out docs] [--samples N]`` (``make robustness``).
+"""The robustness study: ``ros2 run drill_studies robustness [--out docs] [--samples N]`` (``make
+robustness``).
 
 Runs the shipped atlases (``atlases/``: nominal, uncertainty at 1x / 2x / 3x the Table-2
 bounds, strings, drive) and writes ``robustness.md`` with every number computed from their
@@ -16,76 +17,27 @@ from typing import Any
 
 import numpy as np
 
-from drill_plant.model import DrillStringModel
+from drill_plant.linear_stability import critical_speed, first_mode_hz, series_stiffness
 from drill_plant.parameters import load_parameters
 from drill_plant.yaml_files import read_yaml
 
-from .atlas import read_rows, run_atlas, settled_count, wilson
+from .atlas import run_atlas
+from .atlas_table import read_rows, settled_count, wilson
 from .atlas_figures import make_figures
 from .atlas_spec import ATLAS_DIR, parse_spec
 from drill_controller.registry import run_period
 from drill_tools.provenance import git_revision, machine
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
-LAW_LABELS = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "baseline": "baseline (ref. [5], reconstr.)",
+LAW_LABELS = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III",
+              "baseline": "baseline (ref. [5], reconstr.)",
               "stiff_pi": "stiff PI", "soft_torque": "SoftTorque", "z_torque": "Z-Torque",
               "z_torque_sub": "Z-Torque (torque sub)"}
 
 
-def friction_slope(p, speed: float, wob: float) -> float:
-    """d T_b / d omega_b of the slip law at steady rotation [N m s/rad] (negative: velocity weakening)."""
-    return -(p.static_friction_coefficient - p.coulomb_friction_coefficient) * p.bit_radius * wob * \
-        p.friction_decay_rate / p.friction_velocity * math.exp(-p.friction_decay_rate * speed / p.friction_velocity)
-
-
-def open_loop_growth(p, speed: float, wob: float) -> float:
-    """Largest real part of the string linearised about steady rotation at ``speed`` under constant torque [1/s].
-
-    The slip law's slope acts as a (negative) damper at the bit; the rigid-body rotation mode
-    (eigenvalue 0) is left out.
-    """
-    m = DrillStringModel.from_parameters(p)
-    n = m.n_bodies
-    c = m.damping.copy()
-    c[-1, -1] += friction_slope(p, speed, wob)
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -m.stiffness / m.inertia[:, None]
-    a[n:, n:] = -c / m.inertia[:, None]
-    ev = np.linalg.eigvals(a)
-    ev = ev[np.abs(ev) > 1e-9]
-    return float(np.max(ev.real))
-
-
-def critical_speed(p, wob: float, hi: float = 20.0) -> float:
-    """Bit speed below which steady drilling under constant torque is unstable (bisection) [rad/s]."""
-    if open_loop_growth(p, hi, wob) > 0:
-        return math.inf
-    if open_loop_growth(p, 1e-3, wob) <= 0:
-        return 0.0
-    lo = 1e-3
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if open_loop_growth(p, mid, wob) > 0 else (lo, mid)
-    return hi
-
-
-def first_mode_hz(p) -> float:
-    """Lowest torsional frequency with the table held (a stiff drive) and a free bit [Hz]."""
-    m = DrillStringModel.from_parameters(p)
-    k, j = m.stiffness[1:, 1:], m.inertia[1:]
-    w2 = np.linalg.eigvals(k / j[:, None])
-    return float(np.sqrt(np.min(w2.real)) / (2 * math.pi))
-
-
-def series_stiffness(p) -> float:
-    """Table-to-bit torsional stiffness of the links in series [N m/rad]."""
-    m = DrillStringModel.from_parameters(p)
-    return float(1.0 / np.sum(1.0 / m.link_stiffness))
-
-
 def nominal_z_torque(params: dict, duration: float | None = None) -> Any:
-    """The nominal Z-Torque scenario (ind_z_torque, at its design period) with ``params`` over its own."""
+    """The nominal Z-Torque scenario (ind_z_torque, at its design period) with ``params`` over its
+    own."""
     from drill_bringup.scenario import load_scenario, run_offline
     sc = load_scenario("ind_z_torque")
     law = sc.controller_under_test
@@ -106,8 +58,9 @@ def z_torque_forms(speed_window: float = 20.0) -> dict[str, tuple[float, float, 
     liu = load_parameters("liu")
     out = {}
     for form, params in (("estimate, J_TD = 800 (Table 2)", {}),
-                         (f"estimate, J_TD = {liu.table_inertia:.0f} (true)", {"top_drive_inertia": liu.table_inertia}),
-                         ("torque sub", {"pipe_torque": "torque_sub"})):
+                         (f"estimate, J_TD = {liu.table_inertia:.0f} (true)",
+                          {"top_drive_inertia": liu.table_inertia}),
+                          ("torque sub", {"pipe_torque": "torque_sub"})):
         r = nominal_z_torque(params).result
         late = r.time >= r.time[-1] - speed_window
         out[form] = (float(np.mean(r.table_speed[late])), float(np.mean(r.bit_speed[late])),
@@ -124,93 +77,116 @@ def z_torque_settling(duration: float = 600.0) -> float:
 
 
 def z_torque_reading(u1: list[dict], share: str, share_sub: str, liu) -> str:
-    """The Z-Torque bullet: its shares (drive estimate, torque sub), and why, from the nominal run's forms."""
+    """The Z-Torque bullet: its shares (drive estimate, torque sub), and why, from the nominal
+    run's forms."""
     forms = z_torque_forms()
     sub = [r for r in u1 if r["controller"] == "z_torque_sub"]
     calm = 100.0 * sum(float(r["ssi_last_window"]) < 0.05 for r in sub) / max(1, len(sub))
     smc3 = [r for r in u1 if r["controller"] == "smc3"]
     calm3 = 100.0 * sum(float(r["ssi_last_window"]) < 0.05 for r in smc3) / max(1, len(smc3))
     settle = z_torque_settling()
-    listed = "; ".join(f"{k}: table / bit {v[0]:.3f} / {v[1]:.3f} rad/s, torque peak-to-peak {v[2]:.0f} N m"
-                       for k, v in forms.items())
+    listed = "; ".join(f"{k}: table / bit {v[0]:.3f} / {v[1]:.3f} rad/s, torque peak-to-peak "
+                       f"{v[2]:.0f} N m" for k, v in forms.items())
     gain = 100.0 * abs(liu.table_inertia - 800.0) / liu.table_inertia
-    return (f"- **Z-Torque** ({share} of the 1x runs, at its 1 ms design period with the published tuning and "
-            "the drive estimate). The estimate is drive torque minus J_TD times the acceleration; with J_TD "
-            f"off the true table inertia by dJ it feeds back dJ / J of the law's own command, through Kp / Z = 100: "
-            f"a loop gain of {gain:.0f} with the Table-2 estimate on the nominal string (800 against "
-            f"{liu.table_inertia:.0f} kg m^2; the Monte Carlo draws the true inertia within 800 +/- 150), "
-            "and the drive chatters between its limits. The same nominal run (last 20 s): " + listed + ". The "
-            f"torque sub needs no inertia. **Z-Torque on a torque sub** removes the stick-slip (stick-slip index "
-            f"below 0.05 over the last 20 s in {calm:.0f} % of the 1x runs; SMC-III: {calm3:.0f} %) but is settled "
-            f"in only {share_sub}: it returns to the set point slowly, and the nominal "
-            f"run's bit enters the 0.01 rad/s band for good only at {settle:.0f} s, too late for the criterion "
-            "(inside the band over the whole last 20 s of the 200 s run). "
-            "The drive-estimate form fails here by its estimate's inertia, not by its principle; on a rig that "
-            "means a torque sub, or J_TD identified to about 1 %.")
+    return (f"- **Z-Torque** ({share} of the 1x runs, at its 1 ms design period with the "
+            "published tuning and the drive estimate). The estimate is drive torque minus J_TD "
+            "times the acceleration; with J_TD off the true table inertia by dJ it feeds back dJ "
+            f"/ J of the law's own command, through Kp / Z = 100: a loop gain of {gain:.0f} with "
+            f"the Table-2 estimate on the nominal string (800 against {liu.table_inertia:.0f} kg "
+            "m^2; the Monte Carlo draws the true inertia within 800 +/- 150), and the drive "
+            "chatters between its limits. The same nominal run (last 20 s): " + listed
+            + ". The torque sub needs no inertia. **Z-Torque on a torque sub** removes the "
+            f"stick-slip (stick-slip index below 0.05 over the last 20 s in {calm:.0f} % of the "
+            f"1x runs; SMC-III: {calm3:.0f} %) but is settled in only {share_sub}: it returns to "
+            "the set point slowly, and the nominal run's bit enters the 0.01 rad/s band for good "
+            f"only at {settle:.0f} s, too late for the criterion (inside the band over the whole "
+            "last 20 s of the 200 s run). The drive-estimate form fails here by its estimate's "
+            "inertia, not by its principle; on a rig that means a torque sub, or J_TD identified "
+            "to about 1 %.")
 
 
 def why(rows: dict[str, list[dict]], crit: dict[float, float]) -> list[str]:
     """The physics behind the failures, with the numbers computed here (model facts, not fits)."""
     presets = ["liu", "liu_n4", "liu_n4_split", "navarro_lopez_4dof"]
     L = ["## Why they fail", "",
-         "| string | first mode (table held) [Hz] | table-to-bit stiffness [N m/rad] | critical speed at 30 kN [rad/s] |",
-         "|---|---|---|---|"]
+         "| string | first mode (table held) [Hz] | table-to-bit stiffness [N m/rad] | critical "
+         "speed at 30 kN [rad/s] |", "|---|---|---|---|"]
     for name in presets:
         p = load_parameters(name)
-        L.append(f"| {name} | {first_mode_hz(p):.3f} | {series_stiffness(p):.0f} | {critical_speed(p, 30e3):.2f} |")
+        L.append(f"| {name} | {first_mode_hz(p):.3f} | {series_stiffness(p):.0f} | "
+                 f"{critical_speed(p, 30e3):.2f} |")
     liu, n4 = load_parameters("liu"), load_parameters("liu_n4")
-    u1, sr, dr, nom = rows["uncertainty_1x"], rows["strings"], rows["drive"], rows.get("nominal", [])
+    u1, sr, dr, nom = rows["uncertainty_1x"], rows["strings"], rows["drive"], rows.get(
+        "nominal", [])
 
     def pct(rs, **w):
         k, n = _rate(rs, **w)
         return f"{100 * k / n:.0f} %" if n else "-"
-    hi_speed = [pct(u1, controller=c, target_speed=repr(v)) for c in ("smc1", "smc2", "smc3") for v in (4.0, 6.0, 8.0)]
+    hi_speed = [pct(u1, controller=c, target_speed=repr(v)) for c in ("smc1", "smc2", "smc3")
+                for v in (4.0, 6.0, 8.0)]
     base_nom = next((r for r in nom if r["controller"] == "baseline"), None)
     delays = [0.05, 0.1, 0.2, 0.5]
 
     def by_delay(c):
-        return ", ".join(f"{d * 1e3:g} ms {pct(dr, controller=c, actuator_delay=repr(d))}" for d in delays)
+        return ", ".join(f"{d * 1e3:g} ms {pct(dr, controller=c, actuator_delay=repr(d))}"
+                         for d in delays)
     L += ["",
-          "Readings of the results above; the numbers are computed, the mechanisms are the physics reading of them.", "",
+          "Readings of the results above; the numbers are computed, the mechanisms are the "
+          "physics reading of them.", "",
           "- **Low target speeds (2-3 rad/s).** The SMCs settle in "
           f"{min(hi_speed)}-{max(hi_speed)} of the 1x runs at 4, 6 and 8 rad/s, and in "
-          f"{pct(u1, controller='smc3', target_speed=repr(2.0))} (SMC-III) at 2 rad/s, where the rate falls with WOB as "
-          f"the critical speed of steady drilling rises towards the target ({crit[20e3]:.2f} rad/s at 20 kN, "
-          f"{crit[50e3]:.2f} at 50 kN). Reaching the sliding surface does not make the bit stable: on s = 0 the "
-          "string's own dynamics, with the velocity-weakening friction at the bit, remain, and near the critical "
-          "speed they fall back into the coexisting stick-slip cycle. The paper's robustness argument (reaching "
+          f"{pct(u1, controller='smc3', target_speed=repr(2.0))} (SMC-III) at 2 rad/s, where the "
+          "rate falls with WOB as the critical speed of steady drilling rises towards the target "
+          f"({crit[20e3]:.2f} rad/s at 20 kN, {crit[50e3]:.2f} at 50 kN). Reaching the sliding "
+          "surface does not make the bit stable: on s = 0 the string's own dynamics, with the "
+          "velocity-weakening friction at the bit, remain, and near the critical speed they fall "
+          "back into the coexisting stick-slip cycle. The paper's robustness argument (reaching "
           "s = 0 within the Table-2 bounds) says nothing about that.",
-          "- **Outside the bounds (2x, 3x).** The SMCs' reaching gain sigma is built from the Table-2 bounds; with "
-          "the true J_t, k_p, c_p, c_rt beyond them the reaching condition is no longer guaranteed: SMC-III "
-          f"{pct(rows['uncertainty_1x'], controller='smc3')} -> {pct(rows.get('uncertainty_2x', []), controller='smc3')} -> "
-          f"{pct(rows.get('uncertainty_3x', []), controller='smc3')} at 1x / 2x / 3x, while SoftTorque, which uses no "
-          f"plant model, goes {pct(rows['uncertainty_1x'], controller='soft_torque')} -> "
+          "- **Outside the bounds (2x, 3x).** The SMCs' reaching gain sigma is built from the "
+          "Table-2 bounds; with the true J_t, k_p, c_p, c_rt beyond them the reaching condition "
+          f"is no longer guaranteed: SMC-III {pct(rows['uncertainty_1x'], controller='smc3')} -> "
+          f"{pct(rows.get('uncertainty_2x', []), controller='smc3')} -> "
+          f"{pct(rows.get('uncertainty_3x', []), controller='smc3')} at 1x / 2x / 3x, while "
+          "SoftTorque, which uses no plant model, goes "
+          f"{pct(rows['uncertainty_1x'], controller='soft_torque')} -> "
           f"{pct(rows.get('uncertainty_2x', []), controller='soft_torque')} -> "
           f"{pct(rows.get('uncertainty_3x', []), controller='soft_torque')}.",
-          f"- **liu_n4 (four Liu pipes in series).** The SMCs' model (table and first link: J_t, k_p, c_p, c_rt) is "
-          f"the same as liu's, but three more pipes hang below it: {4 * n4.pipe_inertia:.0f} kg m^2 of pipe, a "
-          f"table-to-bit stiffness of {series_stiffness(n4):.0f} N m/rad (liu: {series_stiffness(liu):.0f}) and a "
-          f"first mode of {first_mode_hz(n4):.3f} Hz (liu: {first_mode_hz(liu):.3f}). Those dynamics are outside the "
-          "surface, and SoftTorque's 0.2 Hz tuning is not this string's mode: settled "
-          + ", ".join(f"{LAW_LABELS[c]} {pct(sr, controller=c, preset='liu_n4')}" for c in ("smc3", "soft_torque", "stiff_pi"))
+          "- **liu_n4 (four Liu pipes in series).** The SMCs' model (table and first link: J_t, "
+          "k_p, c_p, c_rt) is the same as liu's, but three more pipes hang below it: "
+          f"{4 * n4.pipe_inertia:.0f} kg m^2 of pipe, a table-to-bit stiffness of "
+          f"{series_stiffness(n4):.0f} N m/rad (liu: {series_stiffness(liu):.0f}) and a first "
+          f"mode of {first_mode_hz(n4):.3f} Hz (liu: {first_mode_hz(liu):.3f}). Those dynamics "
+          "are outside the surface, and SoftTorque's 0.2 Hz tuning is not this string's mode: "
+          "settled "
+          + ", ".join(f"{LAW_LABELS[c]} {pct(sr, controller=c, preset='liu_n4')}"
+                      for c in ("smc3", "soft_torque", "stiff_pi"))
           + ".",
           "- **liu_n4_split (the Liu pipe cut in four).** The same total pipe as liu: SoftTorque "
-          f"{pct(sr, controller='soft_torque', preset='liu_n4_split')} (liu: {pct(sr, controller='soft_torque', preset='liu')}), "
-          f"SMC-III {pct(sr, controller='smc3', preset='liu_n4_split')} (liu: {pct(sr, controller='smc3', preset='liu')}). "
-          "A likely reason, not tested here: the SMCs' equivalent control uses x3, the first-pipe speed, which on "
-          "the split string is the speed a quarter of the way down, and k_p-hat is the whole pipe's stiffness "
-          f"while the first segment's is {4 * liu.pipe_stiffness:.0f} N m/rad.",
-          z_torque_reading(u1, pct(u1, controller='z_torque'), pct(u1, controller='z_torque_sub'), liu),
-          f"- **Stiff PI** ({pct(u1, controller='stiff_pi')}). A stiff speed loop holds the table speed, which makes the "
-          "table a fixed end: the string's first mode gets no damping from the drive and the bit keeps oscillating "
-          "about the target (nominal figure). SoftTorque is the same PI tuned to absorb that mode.",
-          "- **Baseline** (" + pct(u1, controller="baseline") + "). A fixed switching gain, not derived from the "
-          "bounds" + (f": at the nominal point it ends at {float(base_nom['bit_speed_mean_last_window']):.2f} rad/s "
-                      "instead of 3" if base_nom else "") + ".",
-          "- **Dead time** (share settled by delay): " + "; ".join(f"{LAW_LABELS[c]}: {by_delay(c)}"
-                                                                  for c in ("smc1", "smc2", "smc3", "soft_torque"))
-          + ". SMC-I's discontinuous sgn(s) suffers first, the smooth laws later, as Vaziri et al. (2020) found for "
-          "an SMC (robust without delay, not with it).",
+          f"{pct(sr, controller='soft_torque', preset='liu_n4_split')} (liu: "
+          f"{pct(sr, controller='soft_torque', preset='liu')}), SMC-III "
+          f"{pct(sr, controller='smc3', preset='liu_n4_split')} (liu: "
+          f"{pct(sr, controller='smc3', preset='liu')}). A likely reason, not tested here: the "
+          "SMCs' equivalent control uses x3, the first-pipe speed, which on the split string is "
+          "the speed a quarter of the way down, and k_p-hat is the whole pipe's stiffness while "
+          f"the first segment's is {4 * liu.pipe_stiffness:.0f} N m/rad.",
+          z_torque_reading(u1, pct(u1, controller='z_torque'), pct(u1, controller='z_torque_sub'),
+                           liu),
+          f"- **Stiff PI** ({pct(u1, controller='stiff_pi')}). A stiff speed loop holds the table "
+          "speed, which makes the table a fixed end: the string's first mode gets no damping "
+          "from the drive and the bit keeps oscillating about the target (nominal figure). "
+          "SoftTorque is the same PI tuned to absorb that mode.",
+          "- **Baseline** (" + pct(u1, controller="baseline") + "). A fixed switching gain, not "
+                                                                "derived from the "
+          "bounds" + (": at the nominal point it ends at "
+                      f"{float(base_nom['bit_speed_mean_last_window']):.2f} rad/s instead of "
+                      "3" if base_nom else "") + ".",
+          "- **Dead time** (share settled by delay): " + "; ".join(f"{LAW_LABELS[c]}: "
+                                                                   f"{by_delay(c)}"
+                                                                  for c in (
+                                                                      "smc1", "smc2", "smc3",
+                                                                      "soft_torque"))
+          + ". SMC-I's discontinuous sgn(s) suffers first, the smooth laws later, as Vaziri et "
+          "al. (2020) found for an SMC (robust without delay, not with it).",
           ""]
     return L
 
@@ -229,8 +205,8 @@ def _spec(file: str, samples: int | None, **changes) -> Any:
 
 
 def _rate(rows, **where) -> tuple[int, int]:
-    return settled_count(rows, **{k: float(v) if isinstance(v, str) and k != "controller" and k != "preset"
-                                  else v for k, v in where.items()})
+    return settled_count(rows, **{k: float(v) if isinstance(v, str) and k != "controller"
+                                  and k != "preset" else v for k, v in where.items()})
 
 
 def _cell(k: int, n: int) -> str:
@@ -244,99 +220,120 @@ def _f(v: str, fmt: str = ".3g") -> str:
     return "-" if v in ("", None) else format(float(v), fmt)
 
 
-def write_doc(out: Path, results: dict[str, dict], rows: dict[str, list[dict]], wall: float, command: str) -> Path:
+def write_doc(out: Path, results: dict[str, dict], rows: dict[str, list[dict]], wall: float,
+              command: str) -> Path:
+    """Write robustness.md from the atlases' results and rows."""
     m = machine()
     liu = load_parameters("liu")
     L = ["# Robustness atlas: where each controller works and where it fails", "",
-         f"Generated by `{command}` on {m['date']} ({m['cpu']}, {m['cores']} cores; git {git_revision()}; "
-         f"{wall / 60:.1f} min wall for {sum(r['runs'] for r in results.values()):,} closed-loop runs of 200 s). "
-         "Every run: the Fig. 9 timeline (constant 3,300 N m, the controller under test from 33 s, 200 s, control "
-         "period and step 10 ms, Z-Torque at its 1 ms design period: the CSV column `control_period`) through the "
-         "batched closed loop (`drill_plant.closed_loop`) on Dask; specs in "
-         "`ros2_ws/src/drill_studies/drill_studies/atlases/`, outputs in `docs/robustness/<atlas>/` "
-         "(`atlas.json`: every rate with its 95 % Wilson interval, per controller and per cell; figures).", "",
-         "**Settled** = bit and table inside the settling bands (|w_b - W_d| < 0.01, |w_t - W_d| < 0.05 rad/s) "
-         "over the whole last 20 s. Rates are in % with the 95 % Wilson interval in brackets. Controllers run "
-         "their default gains (docs/controllers.md), the SMCs with the Table-2 estimates.", ""]
+         f"Generated by `{command}` on {m['date']} ({m['cpu']}, {m['cores']} cores; git "
+         f"{git_revision()}; {wall / 60:.1f} min wall for "
+         f"{sum(r['runs'] for r in results.values()):,} closed-loop runs of 200 s). Every run: "
+         "the Fig. 9 timeline (constant 3,300 N m, the controller under test from 33 s, 200 s, "
+         "control period and step 10 ms, Z-Torque at its 1 ms design period: the CSV column "
+         "`control_period`) through the batched closed loop (`drill_plant.closed_loop`) on Dask; "
+         "specs in `ros2_ws/src/drill_studies/drill_studies/atlases/`, outputs in "
+         "`docs/robustness/<atlas>/` (`atlas.json`: every rate with its 95 % Wilson interval, "
+         "per controller and per cell; figures).", "",
+         "**Settled** = bit and table inside the settling bands (|w_b - W_d| < 0.01, |w_t - W_d| "
+         "< 0.05 rad/s) over the whole last 20 s. Rates are in % with the 95 % Wilson interval in "
+         "brackets. Controllers run their default gains (docs/controllers.md), the SMCs with the "
+         "Table-2 estimates.", ""]
     # physics first: where steady drilling is unstable without control
     wobs = [20e3, 30e3, 40e3, 50e3]
     crit = {w: critical_speed(liu, w) for w in wobs}
     L += ["## The physics that decides most of the map", "",
-          "The slip law mu_b(w_b) R_b W_ob falls with speed, so at steady rotation the bit sees a negative "
-          "damper d T_b / d w_b = -(mu_sb - mu_cb) R_b W_ob (gamma_b / v_f) exp(-gamma_b w_b / v_f). Linearising the "
-          "Liu string about steady rotation under a constant torque (`robustness.critical_speed`), steady drilling "
-          "is unstable (a growing torsional mode, then stick-slip) below:", "",
-          "| WOB [kN] | " + " | ".join(f"{w / 1e3:g}" for w in wobs) + " |", "|---" * (len(wobs) + 1) + "|",
-          "| critical bit speed [rad/s] | " + " | ".join(f"{crit[w]:.2f}" for w in wobs) + " |", "",
-          "Below that speed a controller must add, through the string from the surface, the damping the friction "
-          "takes away at the bit. Above it steady rotation is locally stable, but the stick-slip limit cycle "
-          "coexists with it (the open loop from rest at 3,300 N m and 30 kN is in that cycle: Fig. 4 of the "
-          "paper reproduction), so a controller must also bring the string out of the cycle and keep it out.", ""]
+          "The slip law mu_b(w_b) R_b W_ob falls with speed, so at steady rotation the bit sees a "
+          "negative damper d T_b / d w_b = -(mu_sb - mu_cb) R_b W_ob (gamma_b / v_f) exp(-gamma_b "
+          "w_b / v_f). Linearising the Liu string about steady rotation under a constant torque "
+          "(`robustness.critical_speed`), steady drilling is unstable (a growing torsional mode, "
+          "then stick-slip) below:", "",
+          "| WOB [kN] | " + " | ".join(f"{w / 1e3:g}" for w in wobs) + " |",
+          "|---" * (len(wobs) + 1) + "|",
+          "| critical bit speed [rad/s] | " + " | ".join(f"{crit[w]:.2f}" for w in wobs) + " |",
+          "",
+          "Below that speed a controller must add, through the string from the surface, the "
+          "damping the friction takes away at the bit. Above it steady rotation is locally "
+          "stable, but the stick-slip limit cycle coexists with it (the open loop from rest at "
+          "3,300 N m and 30 kN is in that cycle: Fig. 4 of the paper reproduction), so a "
+          "controller must also bring the string out of the cycle and keep it out.", ""]
     # 1. nominal
     nom = rows["nominal"]
-    L += ["## 1. The paper's operating point", "", "Liu string, Table-1 values, W_d = 3 rad/s, WOB 30 kN: "
-          "![nominal failures](robustness/nominal/nominal_failures.png)", "",
-          "| controller | settled | settling time [s] | bit speed, last 20 s [rad/s] | UTR | torque p-p [N m] |",
-          "|---|---|---|---|---|---|"]
+    L += ["## 1. The paper's operating point", "", "Liu string, Table-1 values, W_d = 3 rad/s, "
+          "WOB 30 kN: ![nominal failures](robustness/nominal/nominal_failures.png)", "",
+          "| controller | settled | settling time [s] | bit speed, last 20 s [rad/s] | UTR | "
+          "torque p-p [N m] |", "|---|---|---|---|---|---|"]
     for r in nom:
-        L.append(f"| {LAW_LABELS.get(r['controller'], r['controller'])} | {r['settled']} | {_f(r['settling_time'], '.1f')} | "
-                 f"{_f(r['bit_speed_mean_last_window'], '.3f')} | {_f(r['utr'], '.3f')} | {_f(r['torque_peak_to_peak'], '.0f')} |")
+        L.append(f"| {LAW_LABELS.get(r['controller'], r['controller'])} | {r['settled']} | "
+                 f"{_f(r['settling_time'], '.1f')} | {_f(r['bit_speed_mean_last_window'], '.3f')} "
+                 f"| {_f(r['utr'], '.3f')} | {_f(r['torque_peak_to_peak'], '.0f')} |")
     # 2. uncertainty
     scales = [k for k in ("uncertainty_1x", "uncertainty_2x", "uncertainty_3x") if k in rows]
     spec_u = parse_spec(results[scales[0]]["spec"]) if scales else None
     if spec_u:
         n_cell = spec_u.samples
         L += ["", "## 2. Parametric uncertainty (Monte Carlo)", "",
-              f"J_t, k_p, c_p, c_rt drawn uniformly within 1x, 2x, 3x the Table-2 bounds around the controller's "
-              f"estimates, mu_sb and mu_cb within +-10 %, {n_cell} true strings per cell (the same strings for every "
-              "controller), crossed with W_d in {2, 3, 4, 6, 8} rad/s and WOB in {20, 30, 40, 50} kN. Pooled over "
-              "the 20 cells:", "",
+              "J_t, k_p, c_p, c_rt drawn uniformly within 1x, 2x, 3x the Table-2 bounds around "
+              f"the controller's estimates, mu_sb and mu_cb within +-10 %, {n_cell} true strings "
+              "per cell (the same strings for every controller), crossed with W_d in {2, 3, 4, "
+              "6, 8} rad/s and WOB in {20, 30, 40, 50} kN. Pooled over the 20 cells:", "",
               "| controller | " + " | ".join(s.split("_")[1] + " bounds" for s in scales) + " |",
               "|---" * (len(scales) + 1) + "|"]
         for name in spec_u.controllers:
             L.append(f"| {LAW_LABELS.get(name, name)} | " +
                      " | ".join(_cell(*_rate(rows[s], controller=name)) for s in scales) + " |")
-        L += ["", f"By target speed (1x bounds, pooled over WOB; {4 * n_cell} runs per entry):", "",
-              "| controller | " + " | ".join(f"{v:g} rad/s" for v in spec_u.grid["target_speed"]) + " |",
-              "|---" * (len(spec_u.grid["target_speed"]) + 1) + "|"]
+        L += ["", f"By target speed (1x bounds, pooled over WOB; {4 * n_cell} runs per entry):",
+              "",
+              "| controller | " + " | ".join(f"{v:g} rad/s"
+                                             for v in spec_u.grid["target_speed"]) + " |",
+                                             "|---" * (len(spec_u.grid["target_speed"]) + 1) + "|"]
         for name in spec_u.controllers:
             L.append(f"| {LAW_LABELS.get(name, name)} | " + " | ".join(
                 _cell(*_rate(rows[scales[0]], controller=name, target_speed=repr(float(v))))
                 for v in spec_u.grid["target_speed"]) + " |")
-        L += ["", f"![success over target speed x WOB, 1x bounds](robustness/{scales[0]}/{scales[0]}_success.png)", "",
+        L += ["", "![success over target speed x WOB, 1x "
+                  f"bounds](robustness/{scales[0]}/{scales[0]}_success.png)", "",
               f"![settling times, 1x bounds](robustness/{scales[0]}/{scales[0]}_settling.png)", "",
-              f"Per-cell rates ({n_cell} runs each; half-width up to {50 * (wilson(n_cell // 2, n_cell)[1] - wilson(n_cell // 2, n_cell)[0]):.0f} "
-              "points at a 50 % rate) are in each `atlas.json`; `--samples 400` gives +-5 points per cell "
-              "(20x the runs).", ""]
+              f"Per-cell rates ({n_cell} runs each; half-width up to "
+              f"{50 * (wilson(n_cell // 2, n_cell)[1] - wilson(n_cell // 2, n_cell)[0]):.0f} "
+              "points at a 50 % rate) are in each `atlas.json`; `--samples 400` gives +-5 points "
+              "per cell (20x the runs).", ""]
     # 3. strings
     if "strings" in rows:
         sr = rows["strings"]
         spec_s = parse_spec(results["strings"]["spec"])
-        L += ["## 3. Strings", "", "The four shipped strings at their nominal values, over W_d x WOB (20 cells each):", "",
-              "| controller | " + " | ".join(spec_s.grid["preset"]) + " |", "|---" * (len(spec_s.grid["preset"]) + 1) + "|"]
+        L += ["## 3. Strings", "", "The four shipped strings at their nominal values, over W_d x "
+                                   "WOB (20 cells each):", "",
+              "| controller | " + " | ".join(spec_s.grid["preset"]) + " |",
+              "|---" * (len(spec_s.grid["preset"]) + 1) + "|"]
         for name in spec_s.controllers:
             L.append(f"| {LAW_LABELS.get(name, name)} | " +
-                     " | ".join(_cell(*_rate(sr, controller=name, preset=p)) for p in spec_s.grid["preset"]) + " |")
-        L += ["", "![success over preset x target speed](robustness/strings/strings_success.png)", "",
-              "![example failures](robustness/strings/strings_failures.png)", ""]
+                     " | ".join(_cell(*_rate(sr, controller=name, preset=p))
+                                for p in spec_s.grid["preset"]) + " |")
+        L += ["", "![success over preset x target speed](robustness/strings/strings_success.png)",
+              "", "![example failures](robustness/strings/strings_failures.png)", ""]
     # 4. drive
     if "drive" in rows:
         dr = rows["drive"]
         spec_d = parse_spec(results["drive"]["spec"])
         L += ["## 4. Actuator delay and torque rating", "",
-              f"W_d = 3 rad/s, WOB 30 kN, {spec_d.samples} true strings per cell (1x bounds). Rate by dead time "
-              "(pooled over the ratings):", "",
-              "| controller | " + " | ".join(f"{d * 1e3:g} ms" for d in spec_d.grid["actuator_delay"]) + " |",
+              f"W_d = 3 rad/s, WOB 30 kN, {spec_d.samples} true strings per cell (1x bounds). "
+              "Rate by dead time (pooled over the ratings):", "",
+              "| controller | " + " | ".join(f"{d * 1e3:g} ms"
+                                             for d in spec_d.grid["actuator_delay"]) + " |",
               "|---" * (len(spec_d.grid["actuator_delay"]) + 1) + "|"]
         for name in spec_d.controllers:
             L.append(f"| {LAW_LABELS.get(name, name)} | " + " | ".join(
-                _cell(*_rate(dr, controller=name, actuator_delay=repr(float(d)))) for d in spec_d.grid["actuator_delay"]) + " |")
+                _cell(*_rate(dr, controller=name, actuator_delay=repr(float(d))))
+                for d in spec_d.grid["actuator_delay"]) + " |")
         L += ["", "Rate by drive rating (pooled over the dead times):", "",
-              "| controller | " + " | ".join(f"{u / 1e3:g} kN m" for u in spec_d.grid["max_torque"]) + " |",
-              "|---" * (len(spec_d.grid["max_torque"]) + 1) + "|"]
+              "| controller | " + " | ".join(f"{u / 1e3:g} kN m"
+                                             for u in spec_d.grid["max_torque"]) + " |",
+                                             "|---" * (len(spec_d.grid["max_torque"]) + 1) + "|"]
         for name in spec_d.controllers:
             L.append(f"| {LAW_LABELS.get(name, name)} | " + " | ".join(
-                _cell(*_rate(dr, controller=name, max_torque=repr(float(u)))) for u in spec_d.grid["max_torque"]) + " |")
+                _cell(*_rate(dr, controller=name, max_torque=repr(float(u))))
+                for u in spec_d.grid["max_torque"]) + " |")
         L += ["", "![success over delay x rating](robustness/drive/drive_success.png)", ""]
     L += ["## Findings", ""] + findings(results, rows, crit) + [""]
     if {"uncertainty_1x", "strings", "drive"} <= set(rows):
@@ -353,43 +350,52 @@ def findings(results: dict, rows: dict[str, list[dict]], crit: dict[float, float
     ok = [LAW_LABELS.get(k, k) for k, r in nom.items() if r["settled"] == "true"]
     bad = [LAW_LABELS.get(k, k) for k, r in nom.items() if r["settled"] != "true"]
     if nom:
-        out.append(f"- **Nominal point:** {', '.join(ok) or 'none'} settle; {', '.join(bad) or 'none'} do not "
-                   "(figure above: what each failing one does).")
+        out.append(f"- **Nominal point:** {', '.join(ok) or 'none'} settle; "
+                   f"{', '.join(bad) or 'none'} do not (figure above: what each failing one "
+                   "does).")
     u1 = rows.get("uncertainty_1x")
     if u1:
         spec = parse_spec(results["uncertainty_1x"]["spec"])
         for name in spec.controllers:
-            per_speed = {v: _rate(u1, controller=name, target_speed=repr(float(v))) for v in spec.grid["target_speed"]}
+            per_speed = {v: _rate(u1, controller=name, target_speed=repr(float(v)))
+                         for v in spec.grid["target_speed"]}
             low = [v for v, (k, n) in per_speed.items() if n and k / n < 0.5]
             total = _rate(u1, controller=name)
             label = LAW_LABELS.get(name, name)
-            scales = {s: _rate(rows[s], controller=name) for s in ("uncertainty_1x", "uncertainty_2x", "uncertainty_3x")
-                      if s in rows}
-            trend = ", ".join(f"{s.split('_')[1]}: {100 * k / n:.0f} %" for s, (k, n) in scales.items() if n)
-            out.append(f"- **{label}:** settled in {_cell(*total)} % of the 1x Monte Carlo ({trend}); "
+            scales = {s: _rate(rows[s], controller=name)
+                      for s in ("uncertainty_1x", "uncertainty_2x", "uncertainty_3x") if s in rows}
+            trend = ", ".join(f"{s.split('_')[1]}: {100 * k / n:.0f} %" for s,
+                              (k, n) in scales.items() if n)
+            out.append(f"- **{label}:** settled in {_cell(*total)} % of the 1x Monte Carlo "
+                       f"({trend}); "
                        + (f"fails (below 50 %) at W_d = {', '.join(f'{v:g}' for v in low)} rad/s"
                           if low else "no target speed below 50 %") + ".")
-        # the lowest target against each WOB's critical speed (the cells where the friction wins most)
+        # the lowest target against each WOB's critical speed (the cells where the friction wins
+        # most)
         lowest = min(spec.grid["target_speed"])
         for name in spec.controllers:
-            per_wob = {w: _rate(u1, controller=name, target_speed=repr(float(lowest)), weight_on_bit=repr(float(w)))
-                       for w in spec.grid["weight_on_bit"]}
-            text = ", ".join(f"{w / 1e3:g} kN (critical {crit.get(w, math.nan):.2f} rad/s): {100 * k / n:.0f} %"
-                             for w, (k, n) in per_wob.items() if n)
-            out.append(f"  - {LAW_LABELS.get(name, name)} at W_d = {lowest:g} rad/s by WOB: {text}.")
+            per_wob = {w: _rate(u1, controller=name, target_speed=repr(float(lowest)),
+                                weight_on_bit=repr(float(w))) for w in spec.grid["weight_on_bit"]}
+            text = ", ".join(f"{w / 1e3:g} kN (critical {crit.get(w, math.nan):.2f} rad/s): "
+                             f"{100 * k / n:.0f} %" for w, (k, n) in per_wob.items() if n)
+            out.append(
+                f"  - {LAW_LABELS.get(name, name)} at W_d = {lowest:g} rad/s by WOB: {text}.")
     if "strings" in rows:
         sr = rows["strings"]
         spec = parse_spec(results["strings"]["spec"])
         for p in spec.grid["preset"]:
-            rates = {LAW_LABELS.get(n, n): _rate(sr, controller=n, preset=p) for n in spec.controllers}
+            rates = {LAW_LABELS.get(n, n): _rate(sr, controller=n, preset=p)
+                     for n in spec.controllers}
             best = max(rates.items(), key=lambda kv: kv[1][0])
             out.append(f"- **{p}:** best {best[0]} ({_cell(*best[1])} %); "
-                       + ", ".join(f"{k} {100 * a / b:.0f} %" for k, (a, b) in rates.items() if b) + ".")
+                       + ", ".join(f"{k} {100 * a / b:.0f} %" for k, (a, b) in rates.items()
+                                   if b) + ".")
     if "drive" in rows:
         dr = rows["drive"]
         spec = parse_spec(results["drive"]["spec"])
         for name in spec.controllers:
-            by_d = [(d, _rate(dr, controller=name, actuator_delay=repr(float(d)))) for d in spec.grid["actuator_delay"]]
+            by_d = [(d, _rate(dr, controller=name, actuator_delay=repr(float(d))))
+                    for d in spec.grid["actuator_delay"]]
             first_bad = next((d for d, (k, n) in by_d if n and k / n < 0.5), None)
             if first_bad is not None:
                 out.append(f"- **{LAW_LABELS.get(name, name)}** with dead time: below 50 % from "
@@ -399,13 +405,15 @@ def findings(results: dict, rows: dict[str, list[dict]], crit: dict[float, float
 
 @interruptible("robustness")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_studies robustness [--out docs]`` (``make robustness``)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("--out", default="docs")
-    ap.add_argument("--samples", type=int, default=None, help="true strings per cell of the Monte Carlo atlases")
+    ap.add_argument("--samples", type=int, default=None,
+                    help="true strings per cell of the Monte Carlo atlases")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--only", nargs="*", default=None,
-                    help="atlases to run (default: all); the others' figures and the doc are made from their "
-                         "stored results (--only alone: no runs)")
+                    help="atlases to run (default: all); the others' figures and the doc are made "
+                         "from their stored results (--only alone: no runs)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     base = out / "robustness"
@@ -426,7 +434,8 @@ def main(argv: list[str] | None = None) -> int:
         if (folder / "atlas.json").exists():
             results[name] = json.loads((folder / "atlas.json").read_text())
             rows[name] = read_rows(folder / "atlas.csv")
-    cmd = "ros2 run drill_studies robustness" + (f" --samples {args.samples}" if args.samples else "")
+    cmd = "ros2 run drill_studies robustness" + (f" --samples {args.samples}" if args.samples
+                                                 else "")
     # the wall time of the atlases themselves (a doc rewritten from stored results keeps theirs)
     wall = sum(float(r.get("wall_s", 0.0)) for r in results.values())
     print(write_doc(out, results, rows, wall, cmd))

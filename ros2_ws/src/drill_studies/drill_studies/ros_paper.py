@@ -14,7 +14,8 @@ from drill_bringup.scenario_runner import run_scenario
 
 
 def ros_runner(bags: Path) -> Callable[[str], tuple[RunTrace, np.ndarray, dict]]:
-    """A runner for :func:`drill_studies.paper.run_all`: scenario name -> (trace, phase, metrics)."""
+    """A runner for :func:`drill_studies.paper.run_all`: scenario name -> (trace, phase,
+    metrics)."""
     def run(name: str):
         bag = bags / "paper" / name
         if bag.exists():

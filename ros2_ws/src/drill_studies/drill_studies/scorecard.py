@@ -1,4 +1,5 @@
-"""``ros2 run drill_studies scorecard NAME [--external]``: a controller under test against the references.
+"""``ros2 run drill_studies scorecard NAME [--external]``: a controller under test against the
+references.
 
 The set (``scorecard_set/set.yaml``, versioned) is a list of items, each an atlas spec without
 its controllers: the paper's Figs. 9 and 11, a WOB step series, actuator dead time, torque
@@ -11,8 +12,8 @@ period, stiff PI) on the same strings, and scored with the atlas's row metrics
   run offline, through the atlas's batches (a plugin law through the Python-sampled path).
 * ``NAME --external``: a running node of that name (any language, any host of the domain), through
   the graph: each run a lockstep scenario with the node as its controller under test, recorded to
-  a bag (``bags/scorecard_NAME_<time>/``); the references run offline on the same strings (their graph
-  runs equal their offline runs: docs/paper_reproduction.md). The contract has no set-point
+  a bag (``bags/scorecard_NAME_<time>/``); the references run offline on the same strings (their
+  graph runs equal their offline runs: docs/paper_reproduction.md). The contract has no set-point
   channel: only the cells at the node's ``--target-speed`` are run, and the Monte Carlo takes
   ``external_samples`` per cell.
 
@@ -32,12 +33,13 @@ from typing import Any
 
 import numpy as np
 
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 from drill_plant.yaml_files import read_yaml
 
 SET_FILE = Path(__file__).resolve().parent / "scorecard_set" / "set.yaml"
 #: the scores of a run, from the atlas's row: (key, heading, scale, format)
-SCORES = [("settling_time", "settling time [s]", 1.0, ".1f"), ("ssi_last_window", "stick-slip index", 1.0, ".2f"),
+SCORES = [("settling_time", "settling time [s]", 1.0, ".1f"),
+          ("ssi_last_window", "stick-slip index", 1.0, ".2f"),
           ("torque_total_variation_per_s", "torque variation [kN m/s]", 1e-3, ".2f"),
           ("torque_peak_to_peak", "torque p-p [kN m]", 1e-3, ".2f")]
 
@@ -58,6 +60,7 @@ class ScoreSet:
 
 
 def load_set(path: Path = SET_FILE) -> ScoreSet:
+    """The versioned scorecard set (``scorecard_set/set.yaml``), validated."""
     data, _ = read_yaml(path, "scorecard set", ScorecardError)
     try:
         return ScoreSet(int(data["version"]), str(data["description"]), dict(data["references"]),
@@ -66,8 +69,10 @@ def load_set(path: Path = SET_FILE) -> ScoreSet:
         raise ScorecardError(f"{path}: {exc}") from None
 
 
-def item_spec(name: str, item: dict[str, Any], controllers: dict[str, dict[str, Any]], samples: int | None = None):
-    """The atlas spec of one item for these controllers (``samples`` overrides the Monte Carlo's)."""
+def item_spec(name: str, item: dict[str, Any], controllers: dict[str, dict[str, Any]],
+              samples: int | None = None):
+    """The atlas spec of one item for these controllers (``samples`` overrides the Monte
+    Carlo's)."""
     from .atlas_spec import AtlasSpecError, parse_spec
     base = item["base"]
     if str(base).endswith(".yaml"):
@@ -75,8 +80,8 @@ def item_spec(name: str, item: dict[str, Any], controllers: dict[str, dict[str, 
     unc = dict(item.get("uncertainty") or {})
     if unc and samples is not None:
         unc["samples"] = samples
-    data = {"name": f"scorecard_{name}", "base": base, "controllers": controllers, "grid": dict(item["grid"]),
-            **({"uncertainty": unc} if unc else {})}
+    data = {"name": f"scorecard_{name}", "base": base, "controllers": controllers,
+            "grid": dict(item["grid"]), **({"uncertainty": unc} if unc else {})}
     try:
         return parse_spec(data, f"scorecard item {name}")
     except AtlasSpecError as exc:
@@ -96,30 +101,37 @@ def run_offline(spec) -> list[tuple[dict[str, Any], Any]]:
 def external_runs(spec, node: str, target: float) -> list[dict[str, Any]]:
     """The runs of the node ``node`` in an item: the cells at its target, the spec's samples."""
     samples = range(spec.samples) if spec.samples else [-1]
-    return [{"run_id": k, "controller": node, "control_period": float(spec.base.control_period), **cell,
-             "sample": s, **spec.draw(ci, s, cell)}
-            for k, (ci, cell, s) in enumerate((ci, c, s) for ci, c in enumerate(spec.cells()) for s in samples)
-            if cell.get("target_speed", target) == target]
+    return [{"run_id": k, "controller": node, "control_period": float(spec.base.control_period),
+             **cell, "sample": s, **spec.draw(ci, s, cell)}
+            for k,
+            (ci, cell, s) in enumerate((ci, c, s) for ci, c in enumerate(spec.cells())
+                                       for s in samples)
+                                       if cell.get("target_speed", target) == target]
 
 
 def scenario_of(spec, run: dict[str, Any], node: str):
-    """The lockstep scenario of one external run: the item's base, its cell and draw, the node under test."""
+    """The lockstep scenario of one external run: the item's base, its cell and draw, the node
+    under test."""
     from .atlas_spec import PLANT_FIELDS
     base = spec.base
-    overrides = {**base.plant_overrides, **{k: run[k] for k in spec.grid_keys if k in PLANT_FIELDS},
+    overrides = {**base.plant_overrides,
+                 **{k: run[k] for k in spec.grid_keys if k in PLANT_FIELDS},
                  **{k: run[k] for k in spec.sampled_parameters() if run["sample"] >= 0}}
     node_params = dict(base.plant_node)
     if "actuator_delay" in run:
         node_params["actuator_delay"] = float(run["actuator_delay"])
     if "max_torque" in run:
-        node_params.update(max_torque=float(run["max_torque"]), min_torque=-float(run["max_torque"]))
+        node_params.update(max_torque=float(run["max_torque"]),
+                           min_torque=-float(run["max_torque"]))
     sc = dataclasses.replace(base, name=f"{spec.name}_{run['run_id']}", plant_overrides=overrides,
                              plant_node=node_params)
     return sc.with_controller_under_test(node)
 
 
-def run_external(spec, node: str, target: float, bags: Path, wait: float) -> list[tuple[dict[str, Any], Any]]:
-    """(row, record) of the node's runs of an item, each a recorded lockstep run through the graph."""
+def run_external(spec, node: str, target: float, bags: Path,
+                 wait: float) -> list[tuple[dict[str, Any], Any]]:
+    """(row, record) of the node's runs of an item, each a recorded lockstep run through the
+    graph."""
     from drill_bringup.scenario_runner import run_scenario
     from drill_tools.report import read_run
 
@@ -135,19 +147,19 @@ def run_external(spec, node: str, target: float, bags: Path, wait: float) -> lis
 
 def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The scores of one controller on one item: runs, settled, and the median of each score."""
-    from .atlas import wilson
+    from .atlas_table import wilson
     n, k = len(rows), sum(bool(r["settled"]) for r in rows)
     out: dict[str, Any] = {"runs": n, "settled": k, "settled_interval": list(wilson(k, n))}
     for key, *_ in SCORES:
-        values = [float(r[key]) for r in rows if r.get(key) is not None and math.isfinite(float(r[key]))
-                  and (key != "settling_time" or r["settled"])]
+        values = [float(r[key]) for r in rows if r.get(key) is not None
+                  and math.isfinite(float(r[key])) and (key != "settling_time" or r["settled"])]
         out[key] = float(np.median(values)) if values else None
     return out
 
 
-def score(name: str, external: bool = False, out: Path | None = None, items: list[str] | None = None,
-          target: float = 3.0, wait: float = 60.0, score_set: ScoreSet | None = None,
-          bags: Path | None = None) -> dict[str, Any]:
+def score(name: str, external: bool = False, out: Path | None = None,
+          items: list[str] | None = None, target: float = 3.0, wait: float = 60.0,
+          score_set: ScoreSet | None = None, bags: Path | None = None) -> dict[str, Any]:
     """Run the set for the controller under test ``name`` and the references; write the page."""
     from drill_controller.registry import LAWS, PLUGIN_ERRORS
     from drill_plant.names import check_name
@@ -167,7 +179,8 @@ def score(name: str, external: bool = False, out: Path | None = None, items: lis
         if bags is None:  # a fresh folder per scorecard, as the scenario runner makes one per run
             bags = Path("bags") / f"scorecard_{name}_{time.strftime('%Y%m%d_%H%M%S')}"
         elif bags.exists() and any(bags.iterdir()):
-            raise ScorecardError(f"--bags {bags} exists and is not empty: the runs' bags would collide")
+            raise ScorecardError(
+                f"--bags {bags} exists and is not empty: the runs' bags would collide")
     out.mkdir(parents=True, exist_ok=True)
     refs = {k: v for k, v in ss.references.items() if k != name}
     controllers = refs if external else {name: {"law": name}, **refs}
@@ -179,15 +192,16 @@ def score(name: str, external: bool = False, out: Path | None = None, items: lis
         item = ss.items[item_name]
         spec = item_spec(item_name, item, controllers, ss.external_samples if external else None)
         if external and "sensing" in item["grid"]:
-            skipped[item_name] = ("not run: a node of its own senses for itself (the sensing chain is offline "
-                                  "only so far)")
+            skipped[item_name] = ("not run: a node of its own senses for itself (the sensing "
+                                  "chain is offline only so far)")
             continue
         done = run_offline(spec)
         if external:
             cells = [c for c in spec.cells() if c.get("target_speed", target) == target]
             if not cells:
-                skipped[item_name] = (f"not run: its target is {spec.grid['target_speed']} rad/s, the node's "
-                                      f"{target:g} rad/s (the contract has no set-point channel)")
+                skipped[item_name] = (f"not run: its target is {spec.grid['target_speed']} rad/s, "
+                                      f"the node's {target:g} rad/s (the contract has no "
+                                      "set-point channel)")
                 continue
             done = [(r, res) for r, res in done if {k: r[k] for k in spec.grid_keys} in cells]
             done += run_external(spec, name, target, bags, wait)
@@ -195,12 +209,14 @@ def score(name: str, external: bool = False, out: Path | None = None, items: lis
         for row, res in done:
             by.setdefault(row["controller"], []).append((row, res))
         order = [name, *refs]
-        results[item_name] = {c: summarize([r for r, _ in by.get(c, [])]) for c in order if c in by}
+        results[item_name] = {c: summarize([r for r, _ in by.get(c, [])]) for c in order
+                              if c in by}
         records[item_name] = {c: by[c][0][1] for c in order if c in by}
-        print(f"scorecard: {item_name} done ({time.monotonic() - start:.0f} s)", file=sys.stderr, flush=True)
-    page = {"set_version": ss.version, "controller_under_test": name, "mode": "external" if external else "law",
-            "target_speed": target if external else None, "items": results, "skipped": skipped,
-            "external_samples": ss.external_samples if external else None,
+        print(f"scorecard: {item_name} done ({time.monotonic() - start:.0f} s)", file=sys.stderr,
+              flush=True)
+    page = {"set_version": ss.version, "controller_under_test": name, "mode": "external"
+            if external else "law", "target_speed": target if external else None, "items": results,
+            "skipped": skipped, "external_samples": ss.external_samples if external else None,
             "wall_time_s": round(time.monotonic() - start, 1)}
     from .scorecard_doc import write_page
     write_page(out, page, records, ss)
@@ -209,28 +225,37 @@ def score(name: str, external: bool = False, out: Path | None = None, items: lis
 
 @interruptible("scorecard", "what was written so far is kept")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="scorecard", description=__doc__.splitlines()[0])
-    ap.add_argument("name", help="a control law's name (built-in or plugin), or with --external a running node's")
-    ap.add_argument("--external", action="store_true", help="NAME is a running node: run it through the graph")
-    ap.add_argument("--out", type=Path, default=None, help="folder of the page (default scorecards/NAME)")
-    ap.add_argument("--items", default=None, help="comma-separated items of the set (default: all)")
+    """``ros2 run drill_studies scorecard NAME [--external]``: score a law or a node."""
+    ap = argparse.ArgumentParser(prog="scorecard", description=tool_description(__doc__))
+    ap.add_argument("name", help="a control law's name (built-in or plugin), or with --external a "
+                                 "running node's")
+    ap.add_argument("--external", action="store_true",
+                    help="NAME is a running node: run it through the graph")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="folder of the page (default scorecards/NAME)")
+    ap.add_argument("--items", default=None,
+                    help="comma-separated items of the set (default: all)")
     ap.add_argument("--target-speed", type=float, default=3.0,
-                    help="--external: the node's target speed [rad/s]; only the set's cells at it are run")
-    ap.add_argument("--external-wait", type=float, default=60.0, help="--external: wait for the node [s]")
-    ap.add_argument("--bags", type=Path, default=None, help="--external: folder of the bags, new or empty "
-                                                             "(default bags/scorecard_NAME_<time>)")
+                    help="--external: the node's target speed [rad/s]; only the set's cells at it "
+                         "are run")
+    ap.add_argument("--external-wait", type=float, default=60.0,
+                    help="--external: wait for the node [s]")
+    ap.add_argument("--bags", type=Path, default=None, help="--external: folder of the bags, new "
+                                                             "or empty (default "
+                                                             "bags/scorecard_NAME_<time>)")
     args = ap.parse_args(argv)
     from drill_bringup.scenario_runner import RunFailed
     try:
-        page = score(args.name, args.external, args.out, args.items.split(",") if args.items else None,
-                     args.target_speed, args.external_wait, bags=args.bags)
+        page = score(args.name, args.external, args.out, args.items.split(",") if args.items
+                     else None, args.target_speed, args.external_wait, bags=args.bags)
     except ScorecardError as exc:
         print(f"scorecard: {exc}", file=sys.stderr)
         return 2
     except RunFailed as exc:
         print(f"scorecard: a run of {args.name!r} failed: {exc}", file=sys.stderr)
         return 1
-    print(json.dumps({k: page[k] for k in ("set_version", "controller_under_test", "mode", "wall_time_s")}))
+    print(json.dumps({k: page[k]
+                      for k in ("set_version", "controller_under_test", "mode", "wall_time_s")}))
     return 0
 
 

@@ -9,7 +9,8 @@ from typing import Any
 from drill_plant.plotting import plt, save
 from drill_tools.provenance import git_revision, machine
 
-LABELS = {"smc3": "SMC-III", "soft_torque": "SoftTorque", "z_torque": "Z-Torque", "stiff_pi": "stiff PI"}
+LABELS = {"smc3": "SMC-III", "soft_torque": "SoftTorque", "z_torque": "Z-Torque",
+          "stiff_pi": "stiff PI"}
 
 
 def _label(name: str, under_test: str) -> str:
@@ -24,7 +25,8 @@ def _settled(s: dict[str, Any]) -> str:
     if s["runs"] == 1:
         return "yes" if s["settled"] else "**no**"
     lo, hi = s["settled_interval"]
-    return f"{s['settled']}/{s['runs']} ({100 * s['settled'] / s['runs']:.0f} % [{100 * lo:.0f}-{100 * hi:.0f}])"
+    return (f"{s['settled']}/{s['runs']} ({100 * s['settled'] / s['runs']:.0f} % "
+            f"[{100 * lo:.0f}-{100 * hi:.0f}])")
 
 
 def figures(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any]]) -> list[str]:
@@ -34,8 +36,8 @@ def figures(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any]])
     if first:
         fig, ax = plt.subplots(figsize=(8, 3.5))
         for name, rec in records[first].items():
-            ax.plot(rec.time, rec.bit_speed, lw=1.6 if name == page["controller_under_test"] else 0.8,
-                    label=LABELS.get(name, name))
+            ax.plot(rec.time, rec.bit_speed, lw=1.6 if name == page["controller_under_test"]
+                    else 0.8, label=LABELS.get(name, name))
         ax.set(xlabel="time [s]", ylabel="bit speed [rad/s]", title=f"{first}: bit speed")
         ax.legend(fontsize=8, ncol=3)
         save(fig, out / "scorecard_bit_speed.png")
@@ -46,9 +48,10 @@ def figures(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any]])
         fig, ax = plt.subplots(figsize=(8, 3.5))
         width = 0.8 / max(1, len(names))
         for j, name in enumerate(names):
-            shares = [100 * s["settled"] / s["runs"] if (s := page["items"][i].get(name)) and s["runs"] else 0.0
-                      for i in items]
-            ax.bar([k + j * width for k in range(len(items))], shares, width, label=LABELS.get(name, name))
+            shares = [100 * s["settled"] / s["runs"] if (s := page["items"][i].get(name))
+                      and s["runs"] else 0.0 for i in items]
+            ax.bar([k + j * width for k in range(len(items))], shares, width,
+                   label=LABELS.get(name, name))
         ax.set_xticks([k + 0.4 - width / 2 for k in range(len(items))], items)
         ax.set(ylabel="settled [%]", ylim=(0, 105), title="settled share per item")
         ax.legend(fontsize=8, ncol=3)
@@ -57,40 +60,45 @@ def figures(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any]])
     return written
 
 
-def write_page(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any]], score_set) -> Path:
+def write_page(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any]],
+               score_set) -> Path:
     """Write the page of one scorecard; return the markdown file."""
     from .scorecard import SCORES
     cut = page["controller_under_test"]
     files = figures(out, page, records)
-    mode = (f"a running node, through the graph (lockstep runs, recorded to `bags/scorecard_{cut}_<time>/`), at its "
-            f"target {page['target_speed']:g} rad/s: only the cells at that speed are run, the Monte Carlo "
-            f"with {page['external_samples']} samples per cell; the references offline on the same strings"
+    mode = ("a running node, through the graph (lockstep runs, recorded to "
+            f"`bags/scorecard_{cut}_<time>/`), at its target {page['target_speed']:g} rad/s: only "
+            f"the cells at that speed are run, the Monte Carlo with {page['external_samples']} "
+            "samples per cell; the references offline on the same strings"
             if page["mode"] == "external" else "a control law, offline (the atlas's batches)")
     lines = [f"# Scorecard: {cut}", "",
              f"Set version **{page['set_version']}** (`drill_studies/scorecard_set/set.yaml`): "
              f"{score_set.description}", "",
-             f"Controller under test: `{cut}`, {mode}. Scores as the atlas computes them: settled (bit "
-             f"and table speed within the bands of the target over the last 20 s), settling time (of the "
-             f"settled runs), and over the last 20 s the stick-slip index and the drive's effort (the "
-             f"applied torque's total variation per second and its peak-to-peak); a Monte Carlo item "
-             f"gives the settled count with its 95 % Wilson interval "
-             f"and the medians. Definitions: docs/scorecard.md.", ""]
+             f"Controller under test: `{cut}`, {mode}. Scores as the atlas computes them: settled "
+             "(bit and table speed within the bands of the target over the last 20 s), settling "
+             "time (of the settled runs), and over the last 20 s the stick-slip index and the "
+             "drive's effort (the applied torque's total variation per second and its "
+             "peak-to-peak); a Monte Carlo item gives the settled count with its 95 % Wilson "
+             "interval and the medians. Definitions: docs/scorecard.md.", ""]
     for item, scores in page["items"].items():
         lines += [f"## {item}", "", score_set.items[item]["what"], "",
                   "| controller | settled | " + " | ".join(h for _, h, _, _ in SCORES) + " |",
                   "|---|---|" + "---|" * len(SCORES)]
         for name, s in scores.items():
             lines.append(f"| {_label(name, cut)} | {_settled(s)} | "
-                         + " | ".join(_value(s[k], scale, fmt) for k, _, scale, fmt in SCORES) + " |")
+                         + " | ".join(_value(s[k], scale, fmt) for k, _, scale,
+                                      fmt in SCORES) + " |")
         lines.append("")
     for item, why in page.get("skipped", {}).items():
         lines += [f"## {item}", "", score_set.items[item]["what"], "", f"{why}.", ""]
     lines += [f"![{f}]({f})" for f in files] + [""]
     m = machine()
-    lines += [f"Made by `ros2 run drill_studies scorecard {cut}{' --external' if page['mode'] == 'external' else ''}`"
-              f" in {page['wall_time_s']:.0f} s on {m.get('cpu', '?')} ({m.get('cores', '?')} cores), "
+    lines += ["Made by `ros2 run drill_studies scorecard "
+              f"{cut}{' --external' if page['mode'] == 'external' else ''}` in "
+              f"{page['wall_time_s']:.0f} s on {m.get('cpu', '?')} ({m.get('cores', '?')} cores), "
               f"revision {git_revision()[:12]}.", ""]
     md = out / "scorecard.md"
     md.write_text("\n".join(lines))
-    (out / "scorecard.json").write_text(json.dumps(page, indent=1, sort_keys=False, default=float) + "\n")
+    (out / "scorecard.json").write_text(json.dumps(page, indent=1, sort_keys=False,
+                                                   default=float) + "\n")
     return md

@@ -11,8 +11,8 @@ from drill_tools.provenance import git_revision, machine
 
 from .sensing_study import CASES, LAWS
 
-NAMES = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "soft_torque": "SoftTorque", "stiff_pi": "stiff PI",
-         "z_torque": "Z-Torque"}
+NAMES = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "soft_torque": "SoftTorque",
+         "stiff_pi": "stiff PI", "z_torque": "Z-Torque"}
 
 
 def _nominal(rows, law, case):
@@ -23,10 +23,12 @@ def _nominal(rows, law, case):
 def _cell(r) -> str:
     if r is None:
         return "-"
-    return f"yes, {r['settling_time']:.0f} s" if r["settled"] else f"**no**, SSI {r['ssi_last_window']:.2f}"
+    return (f"yes, {r['settling_time']:.0f} s" if r["settled"]
+            else f"**no**, SSI {r['ssi_last_window']:.2f}")
 
 
 def figure(out: Path, rows) -> str:
+    """The figure of the bit-speed estimate per sensing mode; its path relative to the page."""
     shown = [c for c in ("surface", "mud-pulse 3 bit/s", "wired pipe")]
     fig, axes = plt.subplots(len(shown), 1, figsize=(8, 7), sharex=True)
     for ax, case in zip(axes, shown):
@@ -41,75 +43,88 @@ def figure(out: Path, rows) -> str:
     return "sensing/sensing_estimates.png"
 
 
-def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, Any], wall: float, command: str,
-              graph: list[dict[str, Any]] | None = None) -> Path:
+def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, Any], wall: float,
+              command: str, graph: list[dict[str, Any]] | None = None) -> Path:
+    """Write sensing.md from the study's rows, the atlas speed and the graph runs."""
     labels = [c[0] for c in CASES]
     fig = figure(out, rows)
     lines = ["# Sensing: the controllers on what a rig can measure", "",
-             "The paper assumes every state it needs is measured and names an observer as the practical need "
-             "(Section 3, after Eq. 12). This page runs the controllers on what a rig knows: the surface sensors "
-             "(top-drive angle, speed, drive torque at the control rate; `drill_plant/sensors.py`), downhole "
-             "telemetry (`drill_plant/telemetry.py`) and an observer (`drill_controller/observer.py`: a Kalman "
-             "filter on the string the controller may know, the nominal string with the Table-2 estimates, the "
-             "bit torque as a random-walk unknown input, delayed frames applied at their sample by filtering "
-             "again from there). The table is given to the law as read, every other body as estimated "
-             "(`drill_controller/sensing.py`). Fig. 9's timeline throughout: constant 3,300 N m (stick-slip), "
-             "the law switched on at 33 s, 3 rad/s, 30 kN, 200 s, offline through the Python-sampled loop.", "",
-             "Defaults (FIELD.md ranges): surface speed noise 0.005 rad/s, a 4,096-count encoder, drive torque "
-             "noise 50 N m in 10 N m steps; mud-pulse frames of 100 bits, 10 of them the bit speed over 0-25 rad/s "
-             "(0.024 rad/s), sampled when the frame starts, 3,000 m at 1,300 m/s and 0.2 s decoding: the value "
-             "is 2.5 s plus one frame time old when it arrives, and refreshed every frame time (100, 33 and 8 s "
-             "at 1, 3, 12 bit/s); wired pipe 57,600 bit/s, 64-bit frames, 10 ms, one frame per control period.", "",
+             "The paper assumes every state it needs is measured and names an observer as the "
+             "practical need (Section 3, after Eq. 12). This page runs the controllers on what a "
+             "rig knows: the surface sensors (top-drive angle, speed, drive torque at the control "
+             "rate; `drill_plant/sensors.py`), downhole telemetry (`drill_plant/telemetry.py`) "
+             "and an observer (`drill_controller/observer.py`: a Kalman filter on the string the "
+             "controller may know, the nominal string with the Table-2 estimates, the bit torque "
+             "as a random-walk unknown input, delayed frames applied at their sample by filtering "
+             "again from there). The table is given to the law as read, every other body as "
+             "estimated (`drill_controller/sensing.py`). Fig. 9's timeline throughout: constant "
+             "3,300 N m (stick-slip), the law switched on at 33 s, 3 rad/s, 30 kN, 200 s, offline "
+             "through the Python-sampled loop.", "",
+             "Defaults (FIELD.md ranges): surface speed noise 0.005 rad/s, a 4,096-count encoder, "
+             "drive torque noise 50 N m in 10 N m steps; mud-pulse frames of 100 bits, 10 of them "
+             "the bit speed over 0-25 rad/s (0.024 rad/s), sampled when the frame starts, 3,000 m "
+             "at 1,300 m/s and 0.2 s decoding: the value is 2.5 s plus one frame time old when it "
+             "arrives, and refreshed every frame time (100, 33 and 8 s at 1, 3, 12 bit/s); wired "
+             "pipe 57,600 bit/s, 64-bit frames, 10 ms, one frame per control period.", "",
              "## 1. The estimate against the truth (SMC-III runs)", "",
-             "| sensing | bit-speed RMS error in stick-slip (10-33 s) [rad/s] | in steady drilling (last 20 s) | "
-             "converged (end of the last 2 s with RMS error > 0.1 rad/s) [s] | frames |", "|---|---|---|---|---|"]
+             "| sensing | bit-speed RMS error in stick-slip (10-33 s) [rad/s] | in steady "
+             "drilling (last 20 s) | converged (end of the last 2 s with RMS error > 0.1 rad/s) "
+             "[s] | frames |", "|---|---|---|---|---|"]
     for label in labels[1:]:
         r = _nominal(rows, "smc3", label)
-        lines.append(f"| {label} | {r['rms_stick_slip']:.3f} | {r['rms_steady']:.4f} | {r['converged_at']:.1f} | "
-                     f"{r['frames']} |")
+        lines.append(f"| {label} | {r['rms_stick_slip']:.3f} | {r['rms_steady']:.4f} | "
+                     f"{r['converged_at']:.1f} | {r['frames']} |")
     lines += ["", f"![estimate against truth]({fig})", "",
               "## 2. Who settles on what (nominal string)", "",
               "| law | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
     for law in LAWS:
-        lines.append(f"| {NAMES[law]} | " + " | ".join(_cell(_nominal(rows, law, c)) for c in labels) + " |")
-    lines += ["", "Settled: bit and table within 0.01 and 0.05 rad/s of the target over the last 20 s (settling "
-              "time from switch-on); otherwise the stick-slip index of the last 20 s. SoftTorque, the stiff PI and "
-              "Z-Torque read the table speed and the drive torque only: on every observer case they run on the "
-              "surface readings as read; Z-Torque (1 ms) is run on the truth and the surface only.", "",
-              "## 3. Sensor noise (SMC-III, surface)", "", "| surface sensors | settled |", "|---|---|",
-              f"| defaults | {_cell(_nominal(rows, 'smc3', 'surface'))} |"]
+        lines.append(f"| {NAMES[law]} | " + " | ".join(_cell(_nominal(rows, law, c))
+                                                       for c in labels) + " |")
+    lines += ["", "Settled: bit and table within 0.01 and 0.05 rad/s of the target over the last "
+              "20 s (settling time from switch-on); otherwise the stick-slip index of the last 20 "
+              "s. SoftTorque, the stiff PI and Z-Torque read the table speed and the drive torque "
+              "only: on every observer case they run on the surface readings as read; Z-Torque (1 "
+              "ms) is run on the truth and the surface only.", "",
+              "## 3. Sensor noise (SMC-III, surface)", "", "| surface sensors | settled |",
+              "|---|---|", f"| defaults | {_cell(_nominal(rows, 'smc3', 'surface'))} |"]
     for r in rows:
         if r["law"] == "smc3" and r["sensors"]:
-            lines.append(f"| {', '.join(f'{k} {v:g}' for k, v in r['sensors'].items())} | {_cell(r)} |")
+            lines.append(
+                f"| {', '.join(f'{k} {v:g}' for k, v in r['sensors'].items())} | {_cell(r)} |")
     lines += ["", "## 4. Monte Carlo (1x and 2x the Table-2 bounds, bit friction +-10 %)", "",
               "| law | sensing | 1x settled | 2x settled |", "|---|---|---|---|"]
     for law in ("smc3", "soft_torque"):
         for label in ("truth", "surface", "wired pipe"):
             cells = []
             for b in (1.0, 2.0):
-                rs = [r for r in rows if r["law"] == law and r["case"] == label and r["bounds"] == b]
+                rs = [r for r in rows if r["law"] == law and r["case"] == label
+                      and r["bounds"] == b]
                 cells.append(f"{sum(r['settled'] for r in rs)}/{len(rs)}")
             lines.append(f"| {NAMES[law]} | {label} | {cells[0]} | {cells[1]} |")
     lines += ["", "## 5. In the atlas", "",
-              "An atlas grid takes `sensing: [truth, surface, mud_pulse, wired_pipe]` (CSV column `sensing`) "
-              "and any setting of the link or the sensors as an axis of its own (`telemetry.bit_rate: [1.0, 3.0, "
-              "12.0]`, `telemetry.depth`, `telemetry.signal_speed`, `sensors.speed_noise`, ...; CSV column = the "
-              "key); the chain is on the cell's nominal string, and the runs of a cell share one filter "
-              "covariance, each keeping its own estimate (`drill_controller/sensed_batch.py`; the same filter "
-              "as the observer node's). Speed, SMC-III on Fig. 9 through the atlas's chunk function, one core, "
-              f"a chunk of {speed['runs']} Monte Carlo strings, measured in this run (the `bench` stage "
-              "`sensing_atlas`; a cell's first chunk computes the covariance, the next one replays its gains):", "",
+              "An atlas grid takes `sensing: [truth, surface, mud_pulse, wired_pipe]` (CSV "
+              "column `sensing`) and any setting of the link or the sensors as an axis of its "
+              "own (`telemetry.bit_rate: [1.0, 3.0, 12.0]`, `telemetry.depth`, "
+              "`telemetry.signal_speed`, `sensors.speed_noise`, ...; CSV column = the key); the "
+              "chain is on the cell's nominal string, and the runs of a cell share one filter "
+              "covariance, each keeping its own estimate (`drill_controller/sensed_batch.py`; "
+              "the same filter as the observer node's). Speed, SMC-III on Fig. 9 through the "
+              f"atlas's chunk function, one core, a chunk of {speed['runs']} Monte Carlo strings, "
+              "measured in this run (the `bench` stage `sensing_atlas`; a cell's first chunk "
+              "computes the covariance, the next one replays its gains):", "",
               "| loop | simulated s per wall s | vs full state |", "|---|---|---|",
               f"| full state, compiled batch | {speed['full_state']:,.0f} | 1 |"]
     for mode in ("surface", "mud_pulse", "wired_pipe"):
         lines += [f"| {mode}, first chunk / next chunk | {speed[mode]['first_chunk']:,.0f} / "
-                  f"{speed[mode]['next_chunk']:,.0f} | {speed[mode]['first_chunk'] / speed['full_state']:.2f} |"]
-    lines += [f"| surface, run by run through the sampled loop (the observer node's path) | "
-              f"{speed['run_by_run_surface']:,.0f} | {speed['run_by_run_surface'] / speed['full_state']:.4f} |", "",
-              "A frame filters again from its sample step (wired pipe: a frame every control period, two "
-              "periods old when it arrives; mud pulse: one per 33 s, about 36 s old), compiled like every "
-              "other step; wired pipe pays that pass at every step. Against the 5,000 simulated s per wall s "
-              "of issue 25: " + _against_target(speed) + ".",
+                  f"{speed[mode]['next_chunk']:,.0f} | "
+                  f"{speed[mode]['first_chunk'] / speed['full_state']:.2f} |"]
+    lines += ["| surface, run by run through the sampled loop (the observer node's path) | "
+              f"{speed['run_by_run_surface']:,.0f} | "
+              f"{speed['run_by_run_surface'] / speed['full_state']:.4f} |", "",
+              "A frame filters again from its sample step (wired pipe: a frame every control "
+              "period, two periods old when it arrives; mud pulse: one per 33 s, about 36 s old), "
+              "compiled like every other step; wired pipe pays that pass at every step. Against "
+              "the 5,000 simulated s per wall s of issue 25: " + _against_target(speed) + ".",
               "", "## Findings", ""]
     lines += findings(rows) + [""] + graph_section(out, graph)
     m = machine()
@@ -121,45 +136,55 @@ def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, Any], wall
 
 
 def graph_figure(out: Path, row: dict[str, Any]) -> str:
+    """The figure of a graph run's estimate against the truth; its path relative to the page."""
     from drill_tools.figures import EstimateTrace, plot_estimate
     tr = row["trace"]
-    plot_estimate(EstimateTrace(np.asarray(tr["time"]), np.asarray(tr["bit_speed"]), np.asarray(tr["estimate"]),
-                                frames=list(zip(tr["frame_sample"], tr["frame_time"], tr["frame_value"]))),
-                  out / "sensing" / "sensing_graph.png", f"{row['scenario']} through the graph (from its bag)")
+    plot_estimate(EstimateTrace(np.asarray(tr["time"]), np.asarray(tr["bit_speed"]),
+                                np.asarray(tr["estimate"]), frames=list(
+                                    zip(tr["frame_sample"], tr["frame_time"], tr["frame_value"]))),
+                  out / "sensing" / "sensing_graph.png",
+                  f"{row['scenario']} through the graph (from its bag)")
     return "sensing/sensing_graph.png"
 
 
 def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
+    """Section 6 of sensing.md: the sensing chain through the graph."""
     lines = ["## 6. Through the graph", "",
-             "The same chain as nodes (docs/ros_graph.md, \"Sensing\"): the plant publishes the surface sensors on "
-             "`/drill/surface` beside the true `/drill/state`; `ros2 run drill_plant telemetry` samples the bit "
-             "downhole and publishes each decoded frame on `/drill/telemetry` when it reaches the surface; "
-             "`ros2 run drill_controller observer` reads those two only and publishes `/drill/state_estimate` "
-             "(a DrillState, same sequence and stamp) and `/drill/state_estimate/uncertainty`; a controller started "
-             "with `-p input:=estimate` runs on it. A scenario's `sensing:` key starts all of it "
-             "(`ros2 run drill_bringup scenario fig9_smc3_mud_pulse`). The observer waits for the frames the "
-             "link's schedule says are due by each instant, so a lockstep run is its offline run bit for bit.", ""]
+             "The same chain as nodes (docs/ros_graph.md, \"Sensing\"): the plant publishes the "
+             "surface sensors on `/drill/surface` beside the true `/drill/state`; `ros2 run "
+             "drill_plant telemetry` samples the bit downhole and publishes each decoded frame on "
+             "`/drill/telemetry` when it reaches the surface; `ros2 run drill_controller "
+             "observer` reads those two only and publishes `/drill/state_estimate` (a DrillState, "
+             "same sequence and stamp) and `/drill/state_estimate/uncertainty`; a controller "
+             "started with `-p input:=estimate` runs on it. A scenario's `sensing:` key starts "
+             "all of it (`ros2 run drill_bringup scenario fig9_smc3_mud_pulse`). The observer "
+             "waits for the frames the link's schedule says are due by each instant, so a "
+             "lockstep run is its offline run bit for bit.", ""]
     if not graph:
         return lines + ["(Not run by this invocation: `--no-graph`.)", ""]
-    lines += ["| scenario | wall [s] | max abs bit speed, graph - offline [rad/s] | max abs estimate, graph - "
-              "offline | frames | least delay / transit / latency [s] | least sample spacing / frame time [s] | "
-              "estimates with a fault | settled (offline) |", "|---|---|---|---|---|---|---|---|---|"]
+    lines += ["| scenario | wall [s] | max abs bit speed, graph - offline [rad/s] | max abs "
+              "estimate, graph - offline | frames | least delay / transit / latency [s] | least "
+              "sample spacing / frame time [s] | estimates with a fault | settled (offline) "
+              "|", "|---|---|---|---|---|---|---|---|---|"]
     for r in graph:
         m = r["metrics"]
         settled = f"yes, {m['settling_time']:.0f} s" if m.get("settling_time") is not None else \
             f"**no**, SSI {m['ssi_last_window']:.2f}"
-        lines.append(f"| `{r['scenario']}` | {r['wall']:.0f} | {r['bit_speed_diff']:.1e} | {r['estimate_diff']:.1e} "
-                     f"| {r['frames']} | {r['min_delay']:.3f} / {r['transit']:.3f} / {r['latency']:.3f} | "
-                     f"{r['min_spacing']:.3f} / {r['frame_time']:.4f} | {r['faults']} | {settled} |")
+        lines.append(f"| `{r['scenario']}` | {r['wall']:.0f} | {r['bit_speed_diff']:.1e} | "
+                     f"{r['estimate_diff']:.1e} | {r['frames']} | {r['min_delay']:.3f} / "
+                     f"{r['transit']:.3f} / {r['latency']:.3f} | {r['min_spacing']:.3f} / "
+                     f"{r['frame_time']:.4f} | {r['faults']} | {settled} |")
     counts = graph[0]["counts"]
     lines += ["", f"Each bag holds every stream: `{graph[0]['scenario']}` has "
-              + ", ".join(f"{n:,} on `{t}`" for t, n in counts.items()) + ". Every frame arrived at least its "
-              "transit time (depth / signal speed) after its sample, and frames were sampled no closer than "
-              "one frame time less one control period (a frame is sampled at the first control instant of its "
-              "slot; a wired-pipe frame takes 1.1 ms: one per 10 ms control period).", "",
+              + ", ".join(f"{n:,} on `{t}`" for t, n in counts.items()) + ". Every frame arrived "
+              "at least its transit time (depth / signal speed) after its sample, and frames were "
+              "sampled no closer than one frame time less one control period (a frame is sampled "
+              "at the first control instant of its slot; a wired-pipe frame takes 1.1 ms: one per "
+              "10 ms control period).", "",
               f"![through the graph]({graph_figure(out, graph[0])})", "",
               "## Not built yet", "",
-              "A friction-aware observer (the bit torque is a random walk here, not the stick/slip law).", ""]
+              "A friction-aware observer (the bit torque is a random walk here, not the "
+              "stick/slip law).", ""]
     return lines
 
 
@@ -178,45 +203,54 @@ def _against_target(speed: dict[str, Any], target: float = 5000.0) -> str:
 
 
 def findings(rows) -> list[str]:
+    """The study's findings, one bullet each, from its rows."""
     out = []
     s = {c[0]: _nominal(rows, "smc3", c[0]) for c in CASES}
     surf, mud, wired = s["surface"], s["mud-pulse 3 bit/s"], s["wired pipe"]
     if surf["rms_steady"] < 0.1 and surf["rms_stick_slip"] > 0.3:
-        out.append(f"- **From the surface alone the bit is found in steady drilling, not in stick-slip.** The "
-                   f"observer's bit-speed error is {surf['rms_steady']:.3f} rad/s RMS once drilling is steady, "
-                   f"{surf['rms_stick_slip']:.2f} rad/s in the stick-slip before switch-on: the bit's torque jumps "
-                   f"at every stick and slip, and what reaches the table of them has passed the string's low-pass "
-                   f"chain; a random-walk bit torque cannot follow them.")
+        out.append("- **From the surface alone the bit is found in steady drilling, not in "
+                   f"stick-slip.** The observer's bit-speed error is {surf['rms_steady']:.3f} "
+                   f"rad/s RMS once drilling is steady, {surf['rms_stick_slip']:.2f} rad/s in the "
+                   "stick-slip before switch-on: the bit's torque jumps at every stick and slip, "
+                   "and what reaches the table of them has passed the string's low-pass chain; a "
+                   "random-walk bit torque cannot follow them.")
     else:
-        out.append(f"- From the surface alone: bit-speed RMS error {surf['rms_steady']:.3f} rad/s in steady "
-                   f"drilling, {surf['rms_stick_slip']:.2f} rad/s in stick-slip.")
+        out.append(f"- From the surface alone: bit-speed RMS error {surf['rms_steady']:.3f} rad/s "
+                   f"in steady drilling, {surf['rms_stick_slip']:.2f} rad/s in stick-slip.")
     if abs(mud["rms_stick_slip"] - surf["rms_stick_slip"]) < 0.05 * surf["rms_stick_slip"]:
-        out.append(f"- **Mud pulse adds next to nothing to control.** A bit-speed value arrives "
-                   f"{2.5 + 100 / 3:.0f} s after its sample at 3 bit/s, longer than a stick-slip period (about "
-                   f"4-5 s) and than the switch-on transient; the estimate with mud pulse is the surface estimate "
-                   f"(RMS in stick-slip {mud['rms_stick_slip']:.2f} against {surf['rms_stick_slip']:.2f} rad/s).")
+        out.append("- **Mud pulse adds next to nothing to control.** A bit-speed value arrives "
+                   f"{2.5 + 100 / 3:.0f} s after its sample at 3 bit/s, longer than a stick-slip "
+                   "period (about 4-5 s) and than the switch-on transient; the estimate with mud "
+                   f"pulse is the surface estimate (RMS in stick-slip {mud['rms_stick_slip']:.2f} "
+                   f"against {surf['rms_stick_slip']:.2f} rad/s).")
     else:
-        out.append(f"- Mud pulse at 3 bit/s: RMS in stick-slip {mud['rms_stick_slip']:.2f} rad/s against "
-                   f"{surf['rms_stick_slip']:.2f} from the surface alone.")
-    out.append(f"- Wired pipe, a frame every control period 10 ms late: RMS error {wired['rms_stick_slip']:.3f} "
-               f"rad/s in stick-slip, {wired['rms_steady']:.4f} steady.")
-    lat = [(label, s[label]) for label in ("wired pipe", "wired pipe, 0.1 s latency", "wired pipe, 1 s latency",
+        out.append(f"- Mud pulse at 3 bit/s: RMS in stick-slip {mud['rms_stick_slip']:.2f} rad/s "
+                   f"against {surf['rms_stick_slip']:.2f} from the surface alone.")
+    out.append("- Wired pipe, a frame every control period 10 ms late: RMS error "
+               f"{wired['rms_stick_slip']:.3f} rad/s in stick-slip, {wired['rms_steady']:.4f} "
+               "steady.")
+    lat = [(label, s[label])
+           for label in ("wired pipe", "wired pipe, 0.1 s latency", "wired pipe, 1 s latency",
                                            "mud-pulse 12 bit/s", "mud-pulse 12 bit/s, 6,000 m")]
     out.append("- **Latency** (SMC-III): " + "; ".join(
-        f"{label}: bit-speed RMS error {r['rms_stick_slip']:.3f} rad/s in stick-slip, {_cell(r)}" for label, r in lat)
-        + ". A frame older than the stick-slip's own time scale (a period of about 4-5 s, the slip phase about "
-          "1 s) tells the filter where the bit was, not where it is: the estimate is as good as the surface's.")
-    from .atlas import wilson
+        f"{label}: bit-speed RMS error {r['rms_stick_slip']:.3f} rad/s in stick-slip, {_cell(r)}"
+        for label, r in lat)
+        + ". A frame older than the stick-slip's own time scale (a period of about 4-5 s, the "
+          "slip phase about 1 s) tells the filter where the bit was, not where it is: the "
+          "estimate is as good as the surface's.")
+    from .atlas_table import wilson
     for b in (1.0, 2.0):
         parts = []
         for label in ("truth", "surface"):
-            rs = [r for r in rows if r["law"] == "smc3" and r["case"] == label and r["bounds"] == b]
+            rs = [r for r in rows if r["law"] == "smc3" and r["case"] == label
+                  and r["bounds"] == b]
             k = sum(r["settled"] for r in rs)
             lo, hi = wilson(k, len(rs))
             parts.append(f"{k}/{len(rs)} on the {label} ({100 * lo:.0f}-{100 * hi:.0f} %)")
-        out.append(f"- Monte Carlo {b:g}x, SMC-III: settled " + ", ".join(parts) + "; with this few strings "
-                   "the intervals say how much a difference means.")
+        out.append(f"- Monte Carlo {b:g}x, SMC-III: settled " + ", ".join(parts) + "; with this "
+                   "few strings the intervals say how much a difference means.")
     for law in ("smc1", "smc2", "smc3"):
         t, f = _nominal(rows, law, "truth"), _nominal(rows, law, "surface")
-        out.append(f"- **{NAMES[law]}**: on the truth {_cell(t)}; on the surface estimate {_cell(f)}.")
+        out.append(
+            f"- **{NAMES[law]}**: on the truth {_cell(t)}; on the surface estimate {_cell(f)}.")
     return out

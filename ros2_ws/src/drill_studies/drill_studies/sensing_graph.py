@@ -20,7 +20,8 @@ STREAMS = ("/drill/state", "/drill/surface", "/drill/telemetry", "/drill/state_e
 
 
 def first_answers(commands):
-    """One answer per state: a state sent again (lockstep resend) is answered again, the bag keeps both."""
+    """One answer per state: a state sent again (lockstep resend) is answered again, the bag keeps
+    both."""
     first = {}
     for m in commands:
         first.setdefault(m.state_sequence, m)
@@ -32,7 +33,8 @@ def _seconds(t) -> float:
 
 
 def graph_row(name: str, folder: Path) -> dict[str, Any]:
-    """One scenario through the graph and offline: differences, bag streams, frame timing, metrics."""
+    """One scenario through the graph and offline: differences, bag streams, frame timing,
+    metrics."""
     from drill_bringup.scenario import load_scenario, loop_spec
     from drill_bringup.scenario_runner import run_scenario
     from drill_controller.metrics import run_metrics
@@ -54,11 +56,14 @@ def graph_row(name: str, folder: Path) -> dict[str, Any]:
     return {
         "scenario": name, "wall": wall, "simulated": sc.duration,
         "counts": {t: len(v) for t, v in msgs.items()},
-        "bit_speed_diff": float(np.max(np.abs(np.array([m.bit_speed for m in msgs["/drill/state"]]) - off.bit_speed))),
-        "estimate_diff": float(np.max(np.abs(np.array([m.bit_speed for m in msgs["/drill/state_estimate"]])
-                                             - log["bit_speed_estimate"]))),
+        "bit_speed_diff": float(
+            np.max(np.abs(np.array([m.bit_speed for m in msgs["/drill/state"]]) - off.bit_speed))),
+        "estimate_diff": float(np.max(np.abs(
+            np.array([m.bit_speed for m in msgs["/drill/state_estimate"]])
+            - log["bit_speed_estimate"]))),
         "frames": len(frames), "min_delay": min(delays, default=float("nan")),
-        "transit": tel.depth / tel.signal_speed, "latency": tel.latency, "frame_time": tel.frame_time,
+        "transit": tel.depth / tel.signal_speed, "latency": tel.latency,
+        "frame_time": tel.frame_time,
         "min_spacing": float(np.diff(samples).min()) if len(samples) > 1 else float("nan"),
         "faults": sum(1 for m in msgs["/drill/state_estimate"] if m.faults),
         "metrics": run_metrics(off, sc.target_speed(), sc.switch_on),

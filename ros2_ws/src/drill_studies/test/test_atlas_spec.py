@@ -1,20 +1,23 @@
 """Atlas specs: validation names the key; expansion is fixed by the spec alone."""
 import pytest
 
-from drill_studies.atlas import chunks_of, wilson
+from drill_studies.atlas import chunks_of
+from drill_studies.atlas_table import wilson
 from drill_studies.atlas_spec import AtlasSpecError, parse_spec
 
 GOOD = {"name": "t", "base": "fig9_smc3", "controllers": ["smc1", "smc3"],
         "grid": {"preset": ["liu", "liu_n4"], "target_speed": [2.0, 4.0]},
-        "uncertainty": {"samples": 3, "seed": 7, "bounds_scale": 2.0, "relative": {"static_friction_coefficient": 0.1}}}
+        "uncertainty": {"samples": 3, "seed": 7, "bounds_scale": 2.0,
+                        "relative": {"static_friction_coefficient": 0.1}}}
 
 
 def test_expansion_crosses_controllers_cells_and_samples():
     spec = parse_spec(GOOD)
     runs = spec.runs()
     assert len(runs) == 2 * 4 * 3 and [r["run_id"] for r in runs] == list(range(24))
-    assert spec.sampled_parameters() == ["pipe_damping", "pipe_stiffness", "static_friction_coefficient",
-                                         "table_inertia", "table_viscous_damping"]
+    assert (spec.sampled_parameters() == ["pipe_damping", "pipe_stiffness",
+                                          "static_friction_coefficient", "table_inertia",
+                                          "table_viscous_damping"])
     # the true plants depend on (seed, cell, sample), not on the controller
     smc1 = [r for r in runs if r["controller"] == "smc1"]
     smc3 = [r for r in runs if r["controller"] == "smc3"]
@@ -37,8 +40,8 @@ def test_chunks_hold_one_string_size_and_do_not_depend_on_workers():
 def test_a_law_runs_at_its_design_period_in_chunks_of_its_own():
     """Z-Torque's 1 ms filters need its 1 ms loop: the atlas runs it there (the others at the base
     scenario's 10 ms) unless the spec says otherwise, and a chunk holds one period."""
-    spec = parse_spec({**GOOD, "controllers": {"smc3": {"law": "smc3"}, "z_torque": {"law": "z_torque"},
-                                               "z_slow": {"law": "z_torque", "control_period": 0.01}}})
+    spec = parse_spec({**GOOD, "controllers": {"smc3": {"law": "smc3"}, "z_torque": {
+        "law": "z_torque"}, "z_slow": {"law": "z_torque", "control_period": 0.01}}})
     periods = {r["controller"]: r["control_period"] for r in spec.runs()}
     assert periods == {"smc3": 0.01, "z_torque": 0.001, "z_slow": 0.01}
     for c in chunks_of(spec, spec.runs(), 7):
@@ -56,13 +59,17 @@ def test_a_law_runs_at_its_design_period_in_chunks_of_its_own():
     ({"grid": {"target_speed": "fast"}}, "grid.target_speed must be a non-empty list"),
     ({"grid": {"surface_gain": [-0.3]}}, "surface_gain must be a finite number > 0"),
     ({"uncertainty": {"samples": -2}}, r"uncertainty.samples must be an integer in \[0, 10000\]"),
-    ({"uncertainty": {"samples": 10**9}}, r"uncertainty.samples must be an integer in \[0, 10000\], got 1000000000"),
-    ({"grid": {"weight_on_bit": [1e300]}}, "grid.weight_on_bit: weight on bit 1e\\+300 N above the limit 500000 N"),
-    ({"grid": {"target_speed": [-1e300]}}, r"grid.target_speed: values must be within \+-50 rad/s"),
+    ({"uncertainty": {"samples": 10**9}},
+     r"uncertainty.samples must be an integer in \[0, 10000\], got 1000000000"),
+    ({"grid": {"weight_on_bit": [1e300]}},
+     "grid.weight_on_bit: weight on bit 1e\\+300 N above the limit 500000 N"),
+    ({"grid": {"target_speed": [-1e300]}},
+     r"grid.target_speed: values must be within \+-50 rad/s"),
     ({"grid": {"weight_on_bit": [float(w) for w in range(0, 400000, 40)],
                "target_speed": [0.01 * k for k in range(1000)]}},
      "6e\\+07 runs .* an atlas has at most 200000"),
-    ({"uncertainty": {"relative": {"warp": 0.1}}}, "uncertainty.relative.warp: not a plant parameter"),
+    ({"uncertainty": {"relative": {"warp": 0.1}}},
+     "uncertainty.relative.warp: not a plant parameter"),
     ({"base": "nope"}, "base: unknown scenario 'nope'"),
     ({"colour": "red"}, "unknown key"),
 ])
@@ -71,7 +78,8 @@ def test_a_bad_spec_names_the_key(change, match):
         parse_spec({**GOOD, **change})
 
 
-@pytest.mark.parametrize("k, n, lo, hi", [(0, 10, 0.0, 0.2775), (10, 10, 0.7225, 1.0), (50, 100, 0.4038, 0.5962)])
+@pytest.mark.parametrize("k, n, lo, hi",
+                         [(0, 10, 0.0, 0.2775), (10, 10, 0.7225, 1.0), (50, 100, 0.4038, 0.5962)])
 def test_wilson_interval(k, n, lo, hi):
     a, b = wilson(k, n)
     assert a == pytest.approx(lo, abs=1e-4) and b == pytest.approx(hi, abs=1e-4)
@@ -86,8 +94,10 @@ def test_an_estimate_error_axis_derives_every_law_from_the_cell_string(error):
     cell = spec.cells()[0]
     truth = model_inputs("smc3", load_parameters("well_a"))["estimates"]
     law, params = spec.law_spec("smc3", cell)
-    assert params["estimates"]["table_inertia"] == pytest.approx(truth["table_inertia"] * (1 + error))
-    assert params["estimates"]["bound_pipe_stiffness"] == pytest.approx(0.2 * truth["pipe_stiffness"] * (1 + error))
+    assert params["estimates"]["table_inertia"] == pytest.approx(
+        truth["table_inertia"] * (1 + error))
+    assert params["estimates"]["bound_pipe_stiffness"] == pytest.approx(
+        0.2 * truth["pipe_stiffness"] * (1 + error))
     _law, soft = spec.law_spec("soft_torque", cell)
     assert soft["tuning_frequency"] == pytest.approx(
         model_inputs("soft_torque", load_parameters("well_a"))["tuning_frequency"] * (1 + error))
@@ -95,4 +105,5 @@ def test_an_estimate_error_axis_derives_every_law_from_the_cell_string(error):
 
 def test_an_estimate_error_of_minus_one_is_refused():
     with pytest.raises(AtlasSpecError, match="estimate_error"):
-        parse_spec({"name": "e", "base": "fig9_smc3", "controllers": ["smc3"], "grid": {"estimate_error": [-1.0]}})
+        parse_spec({"name": "e", "base": "fig9_smc3", "controllers": ["smc3"],
+                    "grid": {"estimate_error": [-1.0]}})

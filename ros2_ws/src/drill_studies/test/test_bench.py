@@ -18,12 +18,14 @@ def test_a_live_run_whose_view_heard_no_state_fails_the_benchmark(monkeypatch, t
     monkeypatch.setattr(bench, "_lockstep_rate", fake_rate)
     with pytest.raises(bench.ViewHeardNoStates):
         bench.bench_live(True, tmp_path)
-    assert calls == ["_without0", "_idle0", "_client0"]  # not run again: a lost stream is a failure
+    # not run again: a lost stream is a failure
+    assert calls == ["_without0", "_idle0", "_client0"]
 
 
 def test_live_costs_are_relative_to_the_loop_without_the_view(monkeypatch, tmp_path):
     rates = {"": 1000.0, "idle": 990.0, "client": 800.0}
-    monkeypatch.setattr(bench, "_lockstep_rate", lambda log_dir, steps, tag="", live="": rates[live])
+    monkeypatch.setattr(bench, "_lockstep_rate", lambda log_dir, steps, tag="",
+                        live="": rates[live])
     r = bench.bench_live(True, tmp_path)
     assert r["cost_idle"] == pytest.approx(0.01)
     assert r["cost_client"] == pytest.approx(0.2)

@@ -1,4 +1,5 @@
-"""Field-string studies: wave arrival, energy balance, stick-slip period, controllers (drill_studies.field_strings)."""
+"""Field-string studies: wave arrival, energy balance, stick-slip period, controllers
+(drill_studies.field_strings)."""
 import math
 
 import numpy as np

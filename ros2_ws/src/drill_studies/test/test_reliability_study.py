@@ -7,7 +7,8 @@ NS = {"f": "http://www.eprosima.com"}
 
 
 def _seconds(duration: ET.Element) -> float:
-    return float(duration.findtext("f:sec", "0", NS)) + 1e-9 * float(duration.findtext("f:nanosec", "0", NS))
+    return float(duration.findtext("f:sec", "0",
+                                   NS)) + 1e-9 * float(duration.findtext("f:nanosec", "0", NS))
 
 
 def test_the_lossy_link_profile_is_installed_and_a_default_profile():

@@ -12,7 +12,8 @@ P = load_parameters("liu")
 def test_the_friction_slope_is_the_derivative_of_the_slip_law():
     from drill_plant.friction import slip_friction_torque
     w, h = 2.5, 1e-6
-    numeric = (slip_friction_torque(P, w + h, 30e3, 1.0) - slip_friction_torque(P, w - h, 30e3, 1.0)) / (2 * h)
+    numeric = (slip_friction_torque(P, w + h, 30e3,
+                                    1.0) - slip_friction_torque(P, w - h, 30e3, 1.0)) / (2 * h)
     assert friction_slope(P, w, 30e3) == pytest.approx(float(numeric), rel=1e-6)
 
 

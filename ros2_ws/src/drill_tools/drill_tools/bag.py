@@ -28,13 +28,15 @@ class BagError(RuntimeError):
 
 
 def _interface_file(type_name: str, suffix: str) -> Path:
-    """``share/<pkg>/msg/<Type><suffix>`` through the ament index (``pkg/Type`` or ``pkg/msg/Type``)."""
+    """``share/<pkg>/msg/<Type><suffix>`` through the ament index (``pkg/Type`` or
+    ``pkg/msg/Type``)."""
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
     pkg, _, name = type_name.replace("/msg/", "/").partition("/")
     try:
         return Path(get_package_share_directory(pkg)) / "msg" / f"{name}{suffix}"
     except PackageNotFoundError:
-        raise BagError(f"message package {pkg!r} of {type_name} not found in the ament index") from None
+        raise BagError(
+            f"message package {pkg!r} of {type_name} not found in the ament index") from None
 
 
 def msg_definition_text(type_name: str) -> str:
@@ -91,6 +93,8 @@ def _dependencies(text: str, pkg: str) -> list[str]:
 
 @dataclass
 class TopicInfo:
+    """One topic of a bag: name, type, offered QoS (rosbag2's YAML), message count, channel."""
+
     name: str
     type: str  # pkg/msg/Type
     qos: str = "[]"
@@ -126,14 +130,21 @@ class BagWriter:
         self._w.add_metadata(name, {k: str(v) for k, v in values.items()})
 
     def add_topic(self, name: str, type_name: str, qos_yaml: str = "[]") -> None:
+        """Register a topic (its ros2msg schema and channel, rosbag2's QoS YAML) before writing to
+        it."""
         type_name = type_name if "/msg/" in type_name else type_name.replace("/", "/msg/", 1)
-        schema_id = self._w.register_schema(type_name, "ros2msg", ros2msg_schema(type_name).encode())
+        schema_id = self._w.register_schema(type_name, "ros2msg",
+                                            ros2msg_schema(type_name).encode())
         cid = self._w.register_channel(name, "cdr", schema_id, {"offered_qos_profiles": qos_yaml})
         self.topics[name] = TopicInfo(name, type_name, qos_yaml, 0, cid, type_hash(type_name))
 
-    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Write one serialized message of ``topic`` at ``log_time_ns`` (publish time: the same by
+        default)."""
         t = self.topics[topic]
-        self._w.add_message(t.channel_id, log_time_ns, data, publish_time_ns or log_time_ns, t.count)
+        self._w.add_message(t.channel_id, log_time_ns, data, publish_time_ns or log_time_ns,
+                            t.count)
         t.count += 1
         self.first_ns = log_time_ns if self.first_ns is None else min(self.first_ns, log_time_ns)
         self.last_ns = max(self.last_ns, log_time_ns)
@@ -155,13 +166,15 @@ class BagWriter:
                 try:
                     self._f.close()
                 finally:
-                    write_metadata(self.folder, list(self.topics.values()), self.first_ns or 0, self.last_ns,
-                                   custom_data)
+                    write_metadata(self.folder, list(self.topics.values()), self.first_ns or 0,
+                                   self.last_ns, custom_data)
         return self.folder
 
 
 def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns: int,
                    custom_data: dict[str, str] | None = None) -> Path:
+    """Write rosbag2's ``metadata.yaml`` (version 9, MCAP storage) of a bag folder; return its
+    path."""
     name = folder.name
     total = sum(t.count for t in topics)
     info = {
@@ -172,13 +185,15 @@ def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns
         "message_count": total,
         "topics_with_message_count": [
             {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.qos, "type_description_hash": t.type_hash},
-             "message_count": t.count} for t in topics],
+                                "offered_qos_profiles": t.qos,
+                                "type_description_hash": t.type_hash}, "message_count": t.count}
+                                for t in topics],
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [f"{name}_0.mcap"],
-        "files": [{"path": f"{name}_0.mcap", "starting_time": {"nanoseconds_since_epoch": first_ns},
-                   "duration": {"nanoseconds": max(0, last_ns - first_ns)}, "message_count": total}],
+        "files": [{"path": f"{name}_0.mcap",
+                   "starting_time": {"nanoseconds_since_epoch": first_ns}, "duration": {
+                       "nanoseconds": max(0, last_ns - first_ns)}, "message_count": total}],
         "custom_data": dict(custom_data or {}),
         "ros_distro": "kilted",
     }
@@ -188,6 +203,7 @@ def write_metadata(folder: Path, topics: list[TopicInfo], first_ns: int, last_ns
 
 
 def mcap_file(bag: str | Path) -> Path:
+    """The MCAP file of a bag (a folder, or the file itself)."""
     bag = Path(bag)
     if bag.is_file():
         return bag
@@ -198,14 +214,17 @@ def mcap_file(bag: str | Path) -> Path:
 
 
 #: the message type each drill topic must have in a bag (what the tools decode it as)
-SCHEMAS = {"/drill/state": "drill_msgs/msg/DrillState", "/drill/torque_cmd": "drill_msgs/msg/TorqueCommand",
+SCHEMAS = {"/drill/state": "drill_msgs/msg/DrillState",
+           "/drill/torque_cmd": "drill_msgs/msg/TorqueCommand",
            "/drill/run_status": "drill_msgs/msg/RunStatus", "/clock": "rosgraph_msgs/msg/Clock",
-           "/drill/surface": "drill_msgs/msg/SurfaceMeasurement", "/drill/telemetry": "drill_msgs/msg/TelemetryFrame",
+           "/drill/surface": "drill_msgs/msg/SurfaceMeasurement",
+           "/drill/telemetry": "drill_msgs/msg/TelemetryFrame",
            "/drill/state_estimate": "drill_msgs/msg/DrillState",
            "/drill/state_estimate/uncertainty": "drill_msgs/msg/EstimateUncertainty"}
 
 
-def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, Any, int]]:
+def read_messages(bag: str | Path,
+                  topics: list[str] | None = None) -> Iterator[tuple[str, Any, int]]:
     """(topic, decoded message, log time ns) in log-time order, via mcap-ros2-support."""
     from mcap_ros2.decoder import DecoderFactory
     path = mcap_file(bag)
@@ -217,8 +236,9 @@ def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[
             def check(schema: Schema | None, channel: Channel) -> None:
                 expected = SCHEMAS.get(channel.topic)
                 if expected is not None and (schema is None or schema.name != expected):
-                    raise BagError(f"{path}: {channel.topic} holds {schema.name if schema else 'no schema'}, "
-                                   f"not {expected}: not a drill-string run's record")
+                    raise BagError(f"{path}: {channel.topic} holds "
+                                   f"{schema.name if schema else 'no schema'}, not {expected}: "
+                                   "not a drill-string run's record")
                 checked.add(channel.id)
             summary = reader.get_summary()  # None for a file without a summary (truncated)
             for channel in (summary.channels.values() if summary else ()):
@@ -236,7 +256,8 @@ def read_messages(bag: str | Path, topics: list[str] | None = None) -> Iterator[
 
 def read_raw(bag: str | Path, topics: list[str] | None = None,
              types: dict[str, Any] | None = None) -> list[tuple[int, str, bytes]]:
-    """(log time ns, topic, stored CDR bytes) in log-time order, checked before anything is sent on.
+    """(log time ns, topic, stored CDR bytes) in log-time order, checked before anything is sent
+    on.
 
     Parameters
     ----------
@@ -259,24 +280,26 @@ def read_raw(bag: str | Path, topics: list[str] | None = None,
     path = mcap_file(bag)
     try:
         with open(path, "rb") as f:
-            for schema, ch, msg in make_reader(f).iter_messages(topics=topics, log_time_order=True):
+            for schema, ch, msg in make_reader(f).iter_messages(topics=topics,
+                                                                log_time_order=True):
                 typ = types.get(ch.topic)
                 if typ is not None:
                     name = f"{typ.__module__.split('.')[0]}/msg/{typ.__name__}"
                     if schema is None or schema.name != name or ch.message_encoding != "cdr":
-                        raise BagError(f"{path}: {ch.topic} holds {schema.name if schema else 'no schema'} "
+                        raise BagError(f"{path}: {ch.topic} holds "
+                                       f"{schema.name if schema else 'no schema'} "
                                        f"({ch.message_encoding}), not {name} (cdr)")
                     try:
                         deserialize_message(msg.data, typ)
                     except Exception as exc:
-                        raise BagError(f"{path}: a {ch.topic} message at log time {msg.log_time} ns does "
-                                       f"not decode as {name}: {exc}") from None
+                        raise BagError(f"{path}: a {ch.topic} message at log time {msg.log_time} "
+                                       f"ns does not decode as {name}: {exc}") from None
                 out.append((msg.log_time, ch.topic, msg.data))
     except BagError:
         raise
     except Exception as exc:
-        raise BagError(f"cannot read {path}: {exc} (truncated? try: ros2 run drill_tools bag_recover "
-                       f"{Path(bag)})") from exc
+        raise BagError(f"cannot read {path}: {exc} (truncated? try: ros2 run drill_tools "
+                       f"bag_recover {Path(bag)})") from exc
     return out
 
 
@@ -300,7 +323,8 @@ def read_integrity(bag: str | Path) -> dict[str, Any]:
 
 
 def run_verdict(bag: str | Path, state_sequences: "list[int] | None" = None) -> tuple[str, str]:
-    """A recorded run's status and why: from its last RunStatus and the recorder's verdict, never a default.
+    """A recorded run's status and why: from its last RunStatus and the recorder's verdict, never a
+    default.
 
     Parameters
     ----------
@@ -329,18 +353,22 @@ def run_verdict(bag: str | Path, state_sequences: "list[int] | None" = None) -> 
     if final is not None and final.state in (3, 4):  # FAILED, STOPPED
         return RUN_STATES[final.state], final.reason or RUN_STATES[final.state]
     if integrity.get("foreign_clock_states"):
-        return "faulted", (f"{integrity['foreign_clock_states']} states flagged FAULT_FOREIGN_CLOCK: a node "
-                           f"other than the plant published /clock during the run")
-    problems = list(integrity.get("problems", [])) if integrity.get("complete", True) is False else []
+        return "faulted", (f"{integrity['foreign_clock_states']} states flagged "
+                           "FAULT_FOREIGN_CLOCK: a node other than the plant published /clock "
+                           "during the run")
+    problems = list(integrity.get("problems", [])) if integrity.get("complete",
+                                                                    True) is False else []
     if gaps and not problems:
         problems.append(f"{gaps} state(s) missing in the record")
     if final is None:
         problems.append("no run status recorded: whether the plant completed the run is unknown")
     elif final.state != 2:
-        problems.append(f"the record ends while the run was {RUN_STATES.get(final.state, final.state)} "
-                        f"(the plant's final status is not in it: a recovered bag?)")
+        problems.append("the record ends while the run was "
+                        f"{RUN_STATES.get(final.state, final.state)} (the plant's final status is "
+                        "not in it: a recovered bag?)")
     elif seqs and final.last_sequence > seqs[-1]:
-        problems.append(f"the plant published up to state {final.last_sequence}, the record ends at {seqs[-1]}")
+        problems.append(f"the plant published up to state {final.last_sequence}, the record ends "
+                        f"at {seqs[-1]}")
     if problems:
         return "incomplete", "; ".join(problems)
     return "completed", ""
@@ -373,7 +401,8 @@ def recover(bag: str | Path, out: str | Path | None = None) -> tuple[Path, int]:
                     if ch is None:
                         continue
                     if writer is None:
-                        writer = BagWriter(folder, metadata={**run_meta, "recovered_from": str(src)})
+                        writer = BagWriter(folder,
+                                           metadata={**run_meta, "recovered_from": str(src)})
                     if rec.channel_id not in id_map:
                         writer.add_topic(ch.topic, schemas[ch.schema_id].name,
                                          ch.metadata.get("offered_qos_profiles", "[]"))
@@ -389,7 +418,9 @@ def recover(bag: str | Path, out: str | Path | None = None) -> tuple[Path, int]:
 
 
 def bag_summary(bag: str | Path) -> dict[str, Any]:
+    """Message counts of a bag from its ``metadata.yaml``: in all and per topic."""
     meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     return {"messages": meta["message_count"],
-            "topics": {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]},
-            "duration_s": meta["duration"]["nanoseconds"] * 1e-9}
+            "topics": {t["topic_metadata"]["name"]: t["message_count"]
+                       for t in meta["topics_with_message_count"]},
+                       "duration_s": meta["duration"]["nanoseconds"] * 1e-9}

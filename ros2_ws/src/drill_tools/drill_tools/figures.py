@@ -25,14 +25,15 @@ class RunTrace:
 
 
 def trace_of(run, label: str) -> RunTrace:
-    """The figure view of a :class:`drill_plant.closed_loop.RunResult` (commanded torque, s, switches, WOB steps)."""
+    """The figure view of a :class:`drill_plant.run_result.RunResult` (commanded torque, s,
+    switches, WOB steps)."""
     t, active, wob = run.time, list(run.active), run.weight_on_bit
     switches = [(float(t[i]), active[i]) for i in range(1, len(t)) if active[i] != active[i - 1]]
     steps = [(float(t[i]), float(wob[i])) for i in range(1, len(t)) if wob[i] != wob[i - 1]]
     s = run.diagnostics.get("sliding_surface")
     has_s = s is not None and bool(np.any(np.isfinite(s) & (s != 0)))
-    return RunTrace(label, t, run.table_speed, run.bit_speed, run.commanded_torque, s if has_s else None,
-                    switches, steps)
+    return RunTrace(label, t, run.table_speed, run.bit_speed, run.commanded_torque, s if has_s
+                    else None, switches, steps)
 
 
 def _marks(ax, trace: RunTrace) -> None:
@@ -46,8 +47,10 @@ def _marks(ax, trace: RunTrace) -> None:
                     fontsize=7, rotation=90, va="bottom", ha="right", color="purple")
 
 
-def plot_run(trace: RunTrace, path: str | Path, title: str = "", with_surface: bool = True) -> Path:
-    """(a) table and bit speed, (b) torque - the paper's Figs. 6, 7, 9 - and (c) s if present and wanted."""
+def plot_run(trace: RunTrace, path: str | Path, title: str = "",
+             with_surface: bool = True) -> Path:
+    """(a) table and bit speed, (b) torque - the paper's Figs. 6, 7, 9 - and (c) s if present and
+    wanted."""
     panels = 3 if with_surface and trace.sliding_surface is not None else 2
     fig, axes = plt.subplots(panels, 1, figsize=(7, 2.3 * panels + 0.4), sharex=True)
     speeds_axes(axes[0], trace.time, trace.table_speed, trace.bit_speed, title or trace.label)
@@ -94,7 +97,8 @@ def plot_comparison(traces: Sequence[RunTrace], path: str | Path, title: str = "
 
 @dataclass
 class EstimateTrace:
-    """The observer against the truth in one run (a bag with ``/drill/state_estimate``), SI units."""
+    """The observer against the truth in one run (a bag with ``/drill/state_estimate``), SI
+    units."""
 
     time: np.ndarray
     bit_speed: np.ndarray
@@ -105,14 +109,17 @@ class EstimateTrace:
 
 
 def plot_estimate(trace: EstimateTrace, path: str | Path, title: str = "") -> Path:
-    """Bit speed: the truth, the observer's estimate (with its 2-sigma band) and each telemetry frame
-    as a bar from its sample to its arrival at the value it carried."""
+    """Bit speed: the truth, the observer's estimate (with its 2-sigma band) and each telemetry
+    frame as a bar from its sample to its arrival at the value it carried."""
     fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.plot(trace.time, trace.bit_speed, color="black", lw=0.8, label="bit speed (truth, /drill/state)")
-    ax.plot(trace.time, trace.estimate, color="tab:red", lw=0.8, label="estimate (/drill/state_estimate)")
+    ax.plot(trace.time, trace.bit_speed, color="black", lw=0.8,
+            label="bit speed (truth, /drill/state)")
+    ax.plot(trace.time, trace.estimate, color="tab:red", lw=0.8,
+            label="estimate (/drill/state_estimate)")
     if trace.estimate_std is not None:
-        ax.fill_between(trace.time, trace.estimate - 2 * trace.estimate_std, trace.estimate + 2 * trace.estimate_std,
-                        color="tab:red", alpha=0.15, lw=0, label="estimate +- 2 sigma")
+        ax.fill_between(trace.time, trace.estimate - 2 * trace.estimate_std,
+                        trace.estimate + 2 * trace.estimate_std, color="tab:red", alpha=0.15, lw=0,
+                        label="estimate +- 2 sigma")
     for i, (sample, arrival, value) in enumerate(trace.frames):
         ax.plot([sample, arrival], [value, value], color="tab:blue", lw=1.5,
                 label="telemetry frame: sample to arrival" if i == 0 else None)

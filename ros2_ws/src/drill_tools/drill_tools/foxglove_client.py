@@ -109,6 +109,7 @@ class FoxgloveClient:
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
     def received(self, topic: str) -> list[tuple[int, Any]]:
+        """(log time [ns], decoded message) of every message received on ``topic`` so far."""
         with self._lock:
             return list(self.messages[topic])
 
@@ -126,6 +127,7 @@ class FoxgloveClient:
         self.ws.send(struct.pack("<BI", CLIENT_OP_MESSAGE_DATA, channel_id) + data)
 
     def close(self) -> None:
+        """Close the WebSocket (once)."""
         if not self._closed:
             self._closed = True
             self.ws.close()

@@ -71,9 +71,11 @@ class RecordIntegrity:
 
     @property
     def messages_lost(self) -> int:
+        """Messages skipped by their writers' sequence numbers, all topics."""
         return sum(self.lost_by_topic.values())
 
     def state(self, sequence: int, active_controller: str, faults: int) -> None:
+        """Note a recorded state: its sequence (gaps, head), the controller that must answer it."""
         self.states += 1
         if self.first_state is None:
             self.first_state = sequence
@@ -96,6 +98,8 @@ class RecordIntegrity:
         self._advance()
 
     def command(self, state_sequence: int, controller: str) -> None:
+        """Note a recorded command: the state it answers, whether the active controller answered
+        it."""
         self.commands += 1
         self.last_command = max(self.last_command, state_sequence)
         if self._unanswered.get(state_sequence) == controller:
@@ -111,12 +115,15 @@ class RecordIntegrity:
             k += 1
         self.answered_through = k - 1
 
-    def run_status(self, state: int, last_sequence: int, expected_states: int, reason: str) -> None:
+    def run_status(self, state: int, last_sequence: int, expected_states: int,
+                   reason: str) -> None:
+        """Note the plant's run status: its phase, last sequence, expected states and reason."""
         self.run_state, self.run_reason = state, reason
         self.run_last_sequence, self.run_expected_states = last_sequence, expected_states
 
     @property
     def run_finished(self) -> bool:
+        """The plant reported the run completed or failed."""
         return self.run_state in FINAL_RUN_STATES
 
     def verdict(self, every_state_answered: bool = False) -> dict[str, Any]:
@@ -134,27 +141,33 @@ class RecordIntegrity:
             problems.append(f"{self.messages_lost} messages lost in transit to the recorder "
                             f"(publication sequence gaps: {self.lost_by_topic})")
         if self.state_gaps:
-            problems.append(f"{self.state_gaps} states missing between {self.first_state} and {self.last_state}")
+            problems.append(f"{self.state_gaps} states missing between {self.first_state} and "
+                            f"{self.last_state}")
         if self.first_state:
-            problems.append(f"states 0..{self.first_state - 1} not recorded (the recorder joined late)")
+            problems.append(
+                f"states 0..{self.first_state - 1} not recorded (the recorder joined late)")
         tail = 0
         if self.run_last_sequence is not None and self.run_state in FINAL_RUN_STATES:
             tail = max(0, self.run_last_sequence - self.last_state)
             if tail:
-                problems.append(f"last {tail} states not recorded (recorded up to {self.last_state}, "
-                                f"the plant published up to {self.run_last_sequence})")
-        # an answer may be missing after a plant timeout; the newest state's answer may still be on its way
+                problems.append(f"last {tail} states not recorded (recorded up to "
+                                f"{self.last_state}, the plant published up to "
+                                f"{self.run_last_sequence})")
+        # an answer may be missing after a plant timeout; the newest state's answer may still be on
+        # its way
         unanswered = sorted(k for k in self._unanswered if k not in self._timeouts
                             and (self.run_finished or k < self.last_state))
-        if unanswered and unanswered[-1] == self.run_last_sequence and "unanswered" in self.run_reason:
+        if (unanswered and unanswered[-1] == self.run_last_sequence
+            and "unanswered" in self.run_reason):
             unanswered.pop()  # the plant says it ended without that answer
         if unanswered and every_state_answered:
-            problems.append(f"{len(unanswered)} states without their controller's answer in the record "
-                            f"(first: {unanswered[:5]})")
+            problems.append(f"{len(unanswered)} states without their controller's answer in the "
+                            f"record (first: {unanswered[:5]})")
         if self.foreign_clock_states:
-            problems.append(f"{self.foreign_clock_states} states flagged FAULT_FOREIGN_CLOCK: a node other "
-                            f"than the plant published /clock during the run")
-        expected = self.run_last_sequence + 1 if self.run_finished and self.run_last_sequence is not None else None
+            problems.append(f"{self.foreign_clock_states} states flagged FAULT_FOREIGN_CLOCK: a "
+                            "node other than the plant published /clock during the run")
+        expected = (self.run_last_sequence + 1 if self.run_finished
+                    and self.run_last_sequence is not None else None)
         return {
             "complete": not problems,
             "problems": problems,

@@ -24,12 +24,14 @@ class Listener:
     and :meth:`receive_times` when this listener's callback ran (``time.perf_counter``) [s].
     """
 
-    def __init__(self, topics: dict, name: str = "test_listener", use_sim_time: bool = False) -> None:
+    def __init__(self, topics: dict, name: str = "test_listener",
+                 use_sim_time: bool = False) -> None:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
         self.node = rclpy.create_node(name, context=self.ctx,
                                       parameter_overrides=[rclpy.parameter.Parameter(
-                                          "use_sim_time", rclpy.Parameter.Type.BOOL, use_sim_time)])
+                                          "use_sim_time", rclpy.Parameter.Type.BOOL,
+                                          use_sim_time)])
         self.msgs = defaultdict(list)
         self.written = defaultdict(list)
         self.received = defaultdict(list)
@@ -66,17 +68,40 @@ class Listener:
             self.ex.spin_once(timeout_sec=0.05)
 
     def wait_matched(self, topic: str, timeout: float = 30.0, publishers: int = 1) -> None:
-        """Wait until the subscription of ``topic`` is matched to ``publishers`` publishers (the live
-        streams are volatile: what a publisher sends before the match never reaches this listener)."""
+        """Wait until the subscription of ``topic`` is matched to ``publishers`` publishers (the
+        live streams are volatile: what a publisher sends before the match never reaches this
+        listener)."""
         sub = next(s for s in self.node.subscriptions if s.topic_name == topic)
         self.wait_for(lambda: sub.get_publisher_count() >= publishers, timeout,
                       f"{publishers} publisher(s) of {topic} matched")
 
+    def wait_node(self, node_name: str, timeout: float = 30.0, subscribes: str | None = None,
+                  publishes: str | None = None) -> None:
+        """Wait until the node ``node_name`` is in the graph with a subscription to
+        ``subscribes`` and a publisher of ``publishes``: a node is there for a run once its
+        endpoints are (the graph says so; its log does not need to be read)."""
+        def present() -> bool:
+            node = self.node
+            return (node_name in node.get_node_names()
+                    and (subscribes is None
+                         or any(e.node_name == node_name
+                                for e in node.get_subscriptions_info_by_topic(subscribes)))
+                    and (publishes is None
+                         or any(e.node_name == node_name
+                                for e in node.get_publishers_info_by_topic(publishes))))
+        what = f"node {node_name!r} in the graph" + (f", subscribed to {subscribes}" if subscribes
+                                                     else "") + (
+            f", publishing {publishes}" if publishes else "")
+        self.wait_for(present, timeout, what)
+
     def get(self, topic):
+        """What arrived on ``topic`` so far, in arrival order."""
         with self.lock:
             return list(self.msgs[topic])
 
     def wait_for(self, predicate, timeout: float, what: str = "condition"):
+        """Wait until ``predicate()`` is true (checked every 20 ms), else AssertionError naming
+        ``what``."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if predicate():
@@ -85,6 +110,8 @@ class Listener:
         raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
 
     def call(self, srv_type, name: str, request, timeout: float = 10.0):
+        """Call the service ``name`` and wait for its answer (TimeoutError if none within
+        ``timeout``)."""
         client = self.node.create_client(srv_type, name)
         if not client.wait_for_service(timeout_sec=timeout):
             raise TimeoutError(f"service {name} not available after {timeout:g} s")
@@ -108,15 +135,19 @@ class Listener:
         from drill_msgs.msg import RunStatus
         from drill_plant.qos import LATCHED_QOS
         if not any(s.topic_name == "/drill/run_status" for s in self.node.subscriptions):
-            self.node.create_subscription(RunStatus, "/drill/run_status", self._cb("/drill/run_status"), LATCHED_QOS)
+            self.node.create_subscription(RunStatus, "/drill/run_status",
+                                          self._cb("/drill/run_status"), LATCHED_QOS)
         try:
             return self.call(Trigger, "/drill/start", Trigger.Request(), timeout).success
         except TimeoutError:
-            self.wait_for(lambda: any(m.state != RunStatus.STATE_WAITING for m in self.get("/drill/run_status")),
-                          timeout, "the plant's run status after a /drill/start whose answer was lost")
+            self.wait_for(lambda: any(m.state != RunStatus.STATE_WAITING
+                                      for m in self.get("/drill/run_status")),
+                          timeout,
+                          "the plant's run status after a /drill/start whose answer was lost")
             return True
 
     def publisher(self, typ, topic, qos=WATCH_QOS):
+        """A publisher of this listener's node (WATCH_QOS unless given)."""
         return self.node.create_publisher(typ, topic, qos)
 
     def close(self):

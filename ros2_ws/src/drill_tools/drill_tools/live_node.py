@@ -37,6 +37,7 @@ from drill_msgs.srv import SetWeightOnBit, SwitchController
 from drill_plant.node_main import ConfigurationError, run_node
 from drill_plant.qos import LATCHED_QOS, quiet_subscription
 from foxglove.websocket import ServerListener
+from drill_plant.tool_main import tool_description
 
 from . import live_view as view
 
@@ -45,13 +46,15 @@ POLL_PERIOD = 0.01
 #: how often a change of the streams' matched publishers is looked for and logged [s, wall]
 MATCH_REPORT_PERIOD = 0.1
 #: their depth: what arrives between two polls, with margin (2.5 s of a 100 Hz plant)
-STREAM_READ_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256, reliability=ReliabilityPolicy.BEST_EFFORT)
+STREAM_READ_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
+                             reliability=ReliabilityPolicy.BEST_EFFORT)
 #: shortest simulated interval between two server-time broadcasts [s]
 TIME_BROADCAST_PERIOD = 0.02
 
 
 class LiveNode(Node):
-    """Thin ROS adapter: subscriptions -> :mod:`live_view` JSON -> Foxglove channels, client publishes -> services."""
+    """Thin ROS adapter: subscriptions -> :mod:`live_view` JSON -> Foxglove channels, client
+    publishes -> services."""
 
     def __init__(self, host: str, port: int, max_rate: float = 120.0) -> None:
         # every entity is visited at each executor wait; a viewer has no parameters to serve
@@ -60,18 +63,23 @@ class LiveNode(Node):
         from foxglove.websocket import Capability
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._wake = self.create_guard_condition(self._serve_inbox)
-        self.channels = {topic: foxglove.Channel(topic, message_encoding="json", schema=foxglove.Schema(
+        self.channels = {topic: foxglove.Channel(topic, message_encoding="json",
+                                                 schema=foxglove.Schema(
             name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()))
             for topic, schema in view.CHANNELS.items()}
         self._stream_node = None
         try:
             self.server = foxglove.start_server(
-                name="drill_live", host=host, port=port, capabilities=[Capability.ClientPublish, Capability.Time],
-                supported_encodings=["json"], server_listener=_ClientEvents(self._inbox, self._wake))
+                name="drill_live", host=host, port=port,
+                capabilities=[Capability.ClientPublish, Capability.Time],
+                supported_encodings=["json"],
+                server_listener=_ClientEvents(self._inbox, self._wake))
         except RuntimeError as exc:  # FoxgloveError: address in use, host not local, ...
-            raise ConfigurationError(f"cannot serve on {host}:{port}: {str(exc).split(': ', 1)[-1]}") from None
+            raise ConfigurationError(f"cannot serve on {host}:{port}: "
+                                     f"{str(exc).split(': ', 1)[-1]}") from None
         self.url = f"ws://{host}:{self.server.port}"
-        self.get_logger().info(f"Foxglove WebSocket server on {self.url} (subprotocol foxglove.sdk.v1)")
+        self.get_logger().info(
+            f"Foxglove WebSocket server on {self.url} (subprotocol foxglove.sdk.v1)")
 
         self.sim_ns = 0  # simulated time of the newest state: the log time of what has no stamp
         self._limiters = {stream: view.RateLimiter(max_rate) for stream in view.STREAM_CHANNELS}
@@ -86,17 +94,19 @@ class LiveNode(Node):
         self._target_pending = False
         self._client_channels: dict[tuple[int, int], tuple[str, str]] = {}
         self._service_clients = {name: self.create_client(typ, name) for typ, name in (
-            (SetWeightOnBit, "/drill/set_weight_on_bit"), (SwitchController, "/drill/switch_controller"))}
+            (SetWeightOnBit, "/drill/set_weight_on_bit"),
+            (SwitchController, "/drill/switch_controller"))}
         self._param_clients: dict[str, object] = {}
-        #: requests waiting for the plant, oldest first, and the one in flight (future, request, sent at)
+        #: requests waiting for the plant, oldest first, and the one in flight (future, request,
+        #: sent at)
         self._pending: deque = deque()
         self._in_flight: tuple | None = None
         self.create_timer(0.1, self._expire_request)
 
         # the control streams are subscribed only while a client watches a channel made from them:
-        # an unwatched live view adds no reader to the loop's writers
-        # They are read by a poll timer from a node that is never spun: a fast lockstep run costs the
-        # view a raw take per message, not an executor round per message.
+        # an unwatched live view adds no reader to the loop's writers They are read by a poll timer
+        # from a node that is never spun: a fast lockstep run costs the view a raw take per
+        # message, not an executor round per message.
         self._watchers: Counter[str] = Counter()
         self._streams: dict[str, object] = {}
         self._stream_node = rclpy.create_node("drill_live_streams", context=self.context,
@@ -108,7 +118,8 @@ class LiveNode(Node):
         self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status, LATCHED_QOS,
                                  event_callbacks=quiet_subscription())
         self.create_subscription(ParameterEvent, "/parameter_events", self.on_parameter_event,
-                                 qos_profile_parameter_events, event_callbacks=quiet_subscription())
+                                 qos_profile_parameter_events,
+                                 event_callbacks=quiet_subscription())
         self.create_timer(1.0, self._ask_target)
         self.create_timer(MATCH_REPORT_PERIOD, self._report_matches)
 
@@ -119,14 +130,16 @@ class LiveNode(Node):
             watched = any(self._watchers[ch] > 0 for ch in view.STREAM_CHANNELS[stream])
             if watched and stream not in self._streams:
                 self._streams[stream] = self._stream_node.create_subscription(
-                    typ, stream, lambda _msg: None, STREAM_READ_QOS, raw=True, event_callbacks=quiet_subscription())
+                    typ, stream, lambda _msg: None, STREAM_READ_QOS, raw=True,
+                    event_callbacks=quiet_subscription())
                 self.get_logger().info(f"reading {stream}: a client watches it")
             elif not watched and stream in self._streams:
                 self._stream_node.destroy_subscription(self._streams.pop(stream))
                 self._matched.pop(stream, None)
                 self.get_logger().info(f"stopped reading {stream}: no client watches it")
                 if stream == "/drill/state":
-                    self.window = view.StickSlipWindow()  # a gap in the stream: the window starts anew
+                    # a gap in the stream: the window starts anew
+                    self.window = view.StickSlipWindow()
         if self._streams and self._poll_timer is None:
             self._poll_timer = self.create_timer(POLL_PERIOD, self._poll)
         elif not self._streams and self._poll_timer is not None:
@@ -145,7 +158,8 @@ class LiveNode(Node):
         self.channels[topic].log(message, log_time=self.sim_ns if log_time is None else log_time)
 
     def _poll(self) -> None:
-        """Take what the streams queued since the last poll; decode and send on what the rate allows."""
+        """Take what the streams queued since the last poll; decode and send on what the rate
+        allows."""
         for stream, typ, handle in (("/drill/state", DrillState, self.on_state),
                                     ("/drill/torque_cmd", TorqueCommand, self.on_command),
                                     ("/drill/state_estimate", DrillState, self.on_estimate)):
@@ -157,12 +171,14 @@ class LiveNode(Node):
                 if taken is None:
                     break
                 self.received[stream] += 1
-                # a lockstep plant runs many times faster than a screen refreshes: the messages past the
-                # rate are dropped undecoded, so a fast run costs the view a raw take per message
+                # a lockstep plant runs many times faster than a screen refreshes: the messages
+                # past the rate are dropped undecoded, so a fast run costs the view a raw take per
+                # message
                 if limiter.allow(time.monotonic()):
                     handle(deserialize_message(taken[0], typ))
 
     def on_state(self, msg: DrillState) -> None:
+        """A state: sent to the view's state, stick-slip and WOB channels that have clients."""
         ns = Time.from_msg(msg.header.stamp).nanoseconds
         t = ns * 1e-9
         self.sim_ns = ns
@@ -178,24 +194,27 @@ class LiveNode(Node):
             if self.channels["/drill/stick_slip_index"].has_sinks():
                 self._log("/drill/stick_slip_index", self.window.message(), ns)
         wob = msg.weight_on_bit
-        if self._last_wob is None or wob != self._last_wob[1] or t - self._last_wob[0] >= view.WOB_REPEAT \
-                or t < self._last_wob[0]:
+        if (self._last_wob is None or wob != self._last_wob[1]
+                or t - self._last_wob[0] >= view.WOB_REPEAT or t < self._last_wob[0]):
             self._last_wob = (t, wob)
             self._log("/drill/weight_on_bit", {"data": view.finite_or_none(wob)}, ns)
 
     def on_command(self, msg: TorqueCommand) -> None:
+        """A command: sent to the command channel when it has a client."""
         self.forwarded["/drill/torque_cmd"] += 1
         if self.channels["/drill/torque_cmd"].has_sinks():
             ns = Time.from_msg(msg.header.stamp).nanoseconds
             self._log("/drill/torque_cmd", view.command_json(msg, ns * 1e-9), ns)
 
     def on_estimate(self, msg: DrillState) -> None:
+        """An observer estimate: sent to the estimate channel when it has a client."""
         self.forwarded["/drill/state_estimate"] += 1
         if self.channels["/drill/state_estimate"].has_sinks():
             ns = Time.from_msg(msg.header.stamp).nanoseconds
             self._log("/drill/state_estimate", view.estimate_json(msg, ns * 1e-9), ns)
 
     def on_active(self, msg: String) -> None:
+        """The active controller changed: its target speed is asked for again."""
         self.active = msg.data
         self.target_speed = math.nan
         self._target_pending = False
@@ -203,9 +222,13 @@ class LiveNode(Node):
         self._ask_target()
 
     def on_run_status(self, msg: RunStatus) -> None:
-        self._log("/drill/run_status", view.run_status_json(msg), Time.from_msg(msg.header.stamp).nanoseconds)
+        """The plant's run status: sent to the view (and logged there)."""
+        self._log("/drill/run_status", view.run_status_json(msg),
+                  Time.from_msg(msg.header.stamp).nanoseconds)
 
     def on_parameter_event(self, msg: ParameterEvent) -> None:
+        """A parameter event: the active controller's new ``target_speed``, for the view's
+        reference."""
         if msg.node.lstrip("/") != self.active:
             return
         for p in (*msg.new_parameters, *msg.changed_parameters):
@@ -213,13 +236,15 @@ class LiveNode(Node):
                 self._set_target(self.active, p.value.double_value)
 
     def _ask_target(self) -> None:
-        """Ask the active controller for its ``target_speed`` (again each second until it answers)."""
+        """Ask the active controller for its ``target_speed`` (again each second until it
+        answers)."""
         name = self.active
         if not name or self._target_pending or math.isfinite(self.target_speed):
             return
         client = self._param_clients.get(name)
         if client is None:
-            client = self._param_clients[name] = self.create_client(GetParameters, f"/{name}/get_parameters")
+            client = self._param_clients[name] = self.create_client(GetParameters,
+                                                                    f"/{name}/get_parameters")
         if not client.service_is_ready():
             return
         self._target_pending = True
@@ -236,7 +261,8 @@ class LiveNode(Node):
         if controller != self.active:
             return
         self.target_speed = value
-        self._log("/drill/target_speed", {"controller": controller, "data": view.finite_or_none(value)})
+        self._log("/drill/target_speed",
+                  {"controller": controller, "data": view.finite_or_none(value)})
 
     # -- clients -> graph ---------------------------------------------------------------------
     def _serve_inbox(self) -> None:
@@ -253,8 +279,9 @@ class LiveNode(Node):
                 topic, encoding = event[2], event[3]
                 self._client_channels[key] = (topic, encoding)
                 if topic not in view.CLIENT_TOPICS or encoding != "json":
-                    self._report(topic, "", "refused", f"publishing on {topic} ({encoding}) is not accepted; accepted "
-                                 f"(JSON): {', '.join(sorted(view.CLIENT_TOPICS))}")
+                    self._report(topic, "", "refused", f"publishing on {topic} ({encoding}) is "
+                                 "not accepted; accepted (JSON): "
+                                 f"{', '.join(sorted(view.CLIENT_TOPICS))}")
             elif kind == "unadvertise":
                 self._client_channels.pop(key, None)
             else:
@@ -271,14 +298,16 @@ class LiveNode(Node):
             self._report(topic, shown, "refused", str(exc))
             return
         if len(self._pending) >= view.MAX_PENDING_REQUESTS:
-            self._report(topic, shown, "dropped", f"{len(self._pending)} requests already wait for the plant "
-                         f"(limit {view.MAX_PENDING_REQUESTS}): send fewer, or wait for the answers")
+            self._report(topic, shown, "dropped", f"{len(self._pending)} requests already wait "
+                         f"for the plant (limit {view.MAX_PENDING_REQUESTS}): send fewer, or wait "
+                         "for the answers")
             return
         self._pending.append((topic, shown, req))
         self._send_next()
 
     def _send_next(self) -> None:
-        """Send the oldest waiting request, once the previous one is answered (the plant's order is ours)."""
+        """Send the oldest waiting request, once the previous one is answered (the plant's order is
+        ours)."""
         while self._in_flight is None and self._pending:
             topic, shown, req = self._pending.popleft()
             if isinstance(req, view.WobRequest):
@@ -288,9 +317,11 @@ class LiveNode(Node):
                 client = self._service_clients["/drill/switch_controller"]
                 msg = SwitchController.Request(
                     activate_controller=req.activate_controller, activate_at=req.activate_at,
-                    strictness=SwitchController.Request.STRICT if req.strict else SwitchController.Request.BEST_EFFORT)
+                    strictness=SwitchController.Request.STRICT if req.strict
+                    else SwitchController.Request.BEST_EFFORT)
             if not client.service_is_ready():
-                self._report(topic, shown, "refused", f"no plant: {client.srv_name} is not available")
+                self._report(topic, shown, "refused",
+                             f"no plant: {client.srv_name} is not available")
                 continue
             future = client.call_async(msg)
             self._in_flight = (future, client, topic, shown, time.monotonic())
@@ -315,7 +346,8 @@ class LiveNode(Node):
         future, client, topic, shown, _sent = self._in_flight
         self._in_flight = None
         client.remove_pending_request(future)
-        self._report(topic, shown, "refused", f"no answer from {client.srv_name} within {view.REQUEST_TIMEOUT:g} s")
+        self._report(topic, shown, "refused",
+                     f"no answer from {client.srv_name} within {view.REQUEST_TIMEOUT:g} s")
         self._send_next()
 
     def _report(self, topic: str, request: str, outcome: str, message: str) -> None:
@@ -327,17 +359,20 @@ class LiveNode(Node):
         else:
             self.get_logger().warning(text)
         self.server.publish_status(text, StatusLevel.Info if ok else StatusLevel.Error)
-        self._log("/drill/live/requests", {"topic": topic, "request": request, "ok": ok, "outcome": outcome,
-                                           "message": message})
+        self._log("/drill/live/requests", {"topic": topic, "request": request, "ok": ok,
+                                           "outcome": outcome, "message": message})
 
     def destroy_node(self) -> None:
+        """Destroy the stream node with this one."""
         if self._stream_node is not None:
             self._stream_node.destroy_node()
         super().destroy_node()
 
     def close(self) -> None:
+        """Log what was forwarded of each stream and stop the WebSocket server."""
         self.get_logger().info("stopping: " + ", ".join(
-            f"{stream}: {self.forwarded[stream]} of {self.received[stream]} sent on" for stream in self.received))
+            f"{stream}: {self.forwarded[stream]} of {self.received[stream]} sent on"
+            for stream in self.received))
         self.server.stop()
 
 
@@ -369,19 +404,22 @@ class _ClientEvents(ServerListener):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--port", type=int, default=8765, help="WebSocket port (0: any free port; the log names it)")
+    """``ros2 run drill_tools live``: the Foxglove live view (module docstring)."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
+    ap.add_argument("--port", type=int, default=8765,
+                    help="WebSocket port (0: any free port; the log names it)")
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only)")
     ap.add_argument("--max-rate", type=float, default=120.0, metavar="HZ",
-                    help="most states (each with its command) sent to clients per wall second; 0: every state "
-                         "(default 120: every state of a 100 Hz realtime plant, more than a screen shows, "
-                         "an even sample of a fast lockstep run)")
+                    help="most states (each with its command) sent to clients per wall second; 0: "
+                         "every state (default 120: every state of a 100 Hz realtime plant, more "
+                         "than a screen shows, an even sample of a fast lockstep run)")
     args, ros_args = ap.parse_known_args(sys.argv[1:] if argv is None else argv)
     if not 0 <= args.port <= 65535:
         print(f"live: --port must be in [0, 65535], got {args.port}", file=sys.stderr)
         return 2
     if not (math.isfinite(args.max_rate) and args.max_rate >= 0):
-        print(f"live: --max-rate must be a finite number >= 0, got {args.max_rate}", file=sys.stderr)
+        print(f"live: --max-rate must be a finite number >= 0, got {args.max_rate}",
+              file=sys.stderr)
         return 2
     return run_node(lambda: LiveNode(args.host, args.port, args.max_rate), "live",
                     config_errors=(ValueError, RuntimeError),

@@ -3,8 +3,8 @@
 The ``live`` node (:mod:`drill_tools.live_node`) is a thin adapter around this module.
 Each Foxglove channel carries JSON whose field names are those of the ROS message it
 mirrors (``/drill/state.bit_speed`` is the same path live and in a recorded bag), so one
-layout (``layouts/drill_foxglove_layout.json`` (share/drill_tools)) serves both. Non-finite numbers become
-``null`` (JSON has no NaN). Times are simulated seconds; log times are simulated
+layout (``layouts/drill_foxglove_layout.json`` (share/drill_tools)) serves both. Non-finite numbers
+become ``null`` (JSON has no NaN). Times are simulated seconds; log times are simulated
 nanoseconds, as in the bags.
 """
 from __future__ import annotations
@@ -19,16 +19,18 @@ from typing import Any, Mapping
 STICK_SLIP_WINDOW = 20.0
 #: the index is published this often [s of simulated time]
 STICK_SLIP_PERIOD = 0.1
-#: the WOB channel repeats its value at least this often [s of simulated time], for late subscribers
+#: the WOB channel repeats its value at least this often [s of simulated time], for late
+#: subscribers
 WOB_REPEAT = 1.0
 
 PHASE_NAMES = {0: "stick", 1: "stick_to_slip", 2: "slip"}
-FAULT_NAMES = {1: "command_timeout", 2: "command_rejected", 4: "torque_saturated", 8: "wob_rejected",
-               16: "command_spoofed", 32: "command_sequence", 64: "overrun"}
+FAULT_NAMES = {1: "command_timeout", 2: "command_rejected", 4: "torque_saturated",
+               8: "wob_rejected", 16: "command_spoofed", 32: "command_sequence", 64: "overrun"}
 RUN_STATE_NAMES = {0: "waiting", 1: "running", 2: "completed", 3: "failed", 4: "stopped"}
 
-STATE_FIELDS = ("sequence", "table_speed", "bit_speed", "bit_torque", "weight_on_bit", "commanded_torque",
-                "applied_torque", "friction_phase", "active_controller", "faults")
+STATE_FIELDS = ("sequence", "table_speed", "bit_speed", "bit_torque", "weight_on_bit",
+                "commanded_torque", "applied_torque", "friction_phase", "active_controller",
+                "faults")
 COMMAND_FIELDS = ("state_sequence", "torque", "controller", "sliding_surface", "equivalent_torque",
                   "switching_torque", "input_rejected")
 
@@ -49,23 +51,29 @@ CHANNELS: dict[str, dict] = {
     "/drill/state": _schema("drill.DrillState", {
         "time": _number("number", "s, simulated"),
         "sequence": _number("integer"),
-        "table_speed": _number("number", "rad/s", True), "bit_speed": _number("number", "rad/s", True),
-        "bit_torque": _number("number", "N m", True), "weight_on_bit": _number("number", "N", True),
-        "commanded_torque": _number("number", "N m", True), "applied_torque": _number("number", "N m", True),
+        "table_speed": _number("number", "rad/s", True),
+        "bit_speed": _number("number", "rad/s", True),
+        "bit_torque": _number("number", "N m", True),
+        "weight_on_bit": _number("number", "N", True),
+        "commanded_torque": _number("number", "N m", True),
+        "applied_torque": _number("number", "N m", True),
         "friction_phase": _number("integer"), "phase_name": {"type": "string"},
         "active_controller": {"type": "string"}, "faults": _number("integer"),
         "fault_names": {"type": "array", "items": {"type": "string"}},
-        "target_speed": _number("number", "rad/s; the active controller's target, null if it has none", True)}),
+        "target_speed": _number(
+            "number", "rad/s; the active controller's target, null if it has none", True)}),
     "/drill/torque_cmd": _schema("drill.TorqueCommand", {
         "time": _number("number", "s, simulated: stamp of the answered state"),
         "state_sequence": _number("integer"), "torque": _number("number", "N m", True),
         "controller": {"type": "string"}, "sliding_surface": _number("number", "rad/s", True),
-        "equivalent_torque": _number("number", "N m", True), "switching_torque": _number("number", "N m", True),
+        "equivalent_torque": _number("number", "N m", True),
+        "switching_torque": _number("number", "N m", True),
         "input_rejected": {"type": "boolean"}}),
     "/drill/state_estimate": _schema("drill.StateEstimate", {
         "time": _number("number", "s, simulated: stamp of the estimated state"),
         "sequence": _number("integer"),
-        "table_speed": _number("number", "rad/s, as read", True), "bit_speed": _number("number", "rad/s", True),
+        "table_speed": _number("number", "rad/s, as read", True),
+        "bit_speed": _number("number", "rad/s", True),
         "bit_torque": _number("number", "N m", True), "faults": _number("integer"),
         "fault_names": {"type": "array", "items": {"type": "string"}}}),
     "/drill/active_controller": _schema("drill.ActiveController", {"data": {"type": "string"}}),
@@ -73,11 +81,13 @@ CHANNELS: dict[str, dict] = {
     "/drill/target_speed": _schema("drill.TargetSpeed", {
         "controller": {"type": "string"}, "data": _number("number", "rad/s", True)}),
     "/drill/stick_slip_index": _schema("drill.StickSlipIndex", {
-        "data": _number("number", "-; (max - min) / (2 mean) of the bit speed, null while the bit is stopped", True),
+        "data": _number("number", "-; (max - min) / (2 mean) of the bit speed, null while the bit "
+                                  "is stopped", True),
         "window": _number("number", "s, simulated"), "samples": _number("integer"),
         "bit_stopped": {"type": "boolean"}}),
     "/drill/run_status": _schema("drill.RunStatus", {
-        "state": _number("integer"), "state_name": {"type": "string"}, "reason": {"type": "string"},
+        "state": _number("integer"), "state_name": {"type": "string"},
+        "reason": {"type": "string"},
         "last_sequence": _number("integer"), "expected_states": _number("integer")}),
     "/drill/live/requests": _schema("drill.LiveRequest", {
         "topic": {"type": "string"}, "request": {"type": "string"}, "ok": {"type": "boolean"},
@@ -85,10 +95,12 @@ CHANNELS: dict[str, dict] = {
         "message": {"type": "string"}}),
 }
 
-#: the control stream each channel is made from (the live view subscribes to a stream while a client watches)
-STREAM_CHANNELS = {"/drill/state": ("/drill/state", "/drill/stick_slip_index", "/drill/weight_on_bit"),
-                   "/drill/torque_cmd": ("/drill/torque_cmd",),
-                   "/drill/state_estimate": ("/drill/state_estimate",)}
+#: the control stream each channel is made from (the live view subscribes to a stream while a
+#: client watches)
+STREAM_CHANNELS = ({"/drill/state": ("/drill/state", "/drill/stick_slip_index",
+                                     "/drill/weight_on_bit"),
+                                     "/drill/torque_cmd": ("/drill/torque_cmd",),
+                                     "/drill/state_estimate": ("/drill/state_estimate",)})
 
 #: requests waiting for the plant beyond the one in flight; one more is dropped, and told so
 MAX_PENDING_REQUESTS = 64
@@ -97,7 +109,8 @@ REQUEST_TIMEOUT = 5.0
 
 #: topics a Foxglove client may publish on (JSON), and what each one asks of the plant
 CLIENT_TOPICS = {
-    "/drill/wob": 'a WOB step: {"data": N} (std_msgs/Float64 as JSON) or {"weight_on_bit": N, "at_time": s}',
+    "/drill/wob": 'a WOB step: {"data": N} (std_msgs/Float64 as JSON) or {"weight_on_bit": N, '
+                  '"at_time": s}',
     "/drill/switch_controller": 'a controller switch: {"activate_controller": "smc3", '
                                 '"strictness": "strict" | "best_effort", "activate_at": s}',
 }
@@ -109,7 +122,8 @@ class RequestError(ValueError):
 
 @dataclass(frozen=True)
 class WobRequest:
-    """``/drill/set_weight_on_bit``: weight [N] at simulated time ``at_time`` [s] (<= now: next step)."""
+    """``/drill/set_weight_on_bit``: weight [N] at simulated time ``at_time`` [s] (<= now: next
+    step)."""
 
     weight_on_bit: float
     at_time: float = 0.0
@@ -117,7 +131,8 @@ class WobRequest:
 
 @dataclass(frozen=True)
 class SwitchRequest:
-    """``/drill/switch_controller``: activate a controller at ``activate_at`` [s] (<= now: next boundary)."""
+    """``/drill/switch_controller``: activate a controller at ``activate_at`` [s] (<= now: next
+    boundary)."""
 
     activate_controller: str
     strict: bool = True
@@ -136,9 +151,11 @@ def names_of(mask: int, names: Mapping[int, str]) -> list[str]:
 
 
 def state_json(msg: Any, time: float, target_speed: float = math.nan) -> dict:
-    """The ``/drill/state`` channel's message of a ``drill_msgs/DrillState`` (at simulated ``time`` [s])."""
+    """The ``/drill/state`` channel's message of a ``drill_msgs/DrillState`` (at simulated ``time``
+    [s])."""
     out = {f: getattr(msg, f) for f in STATE_FIELDS}
-    for f in ("table_speed", "bit_speed", "bit_torque", "weight_on_bit", "commanded_torque", "applied_torque"):
+    for f in ("table_speed", "bit_speed", "bit_torque", "weight_on_bit", "commanded_torque",
+              "applied_torque"):
         out[f] = finite_or_none(out[f])
     out["time"] = time
     out["phase_name"] = PHASE_NAMES.get(msg.friction_phase, "unknown")
@@ -148,10 +165,12 @@ def state_json(msg: Any, time: float, target_speed: float = math.nan) -> dict:
 
 
 def estimate_json(msg: Any, time: float) -> dict:
-    """The ``/drill/state_estimate`` channel's message of the observer's ``drill_msgs/DrillState``."""
+    """The ``/drill/state_estimate`` channel's message of the observer's
+    ``drill_msgs/DrillState``."""
     return {"time": time, "sequence": msg.sequence, "table_speed": finite_or_none(msg.table_speed),
-            "bit_speed": finite_or_none(msg.bit_speed), "bit_torque": finite_or_none(msg.bit_torque),
-            "faults": msg.faults, "fault_names": names_of(msg.faults, FAULT_NAMES)}
+            "bit_speed": finite_or_none(msg.bit_speed),
+            "bit_torque": finite_or_none(msg.bit_torque), "faults": msg.faults,
+            "fault_names": names_of(msg.faults, FAULT_NAMES)}
 
 
 def command_json(msg: Any, time: float) -> dict:
@@ -165,8 +184,9 @@ def command_json(msg: Any, time: float) -> dict:
 
 def run_status_json(msg: Any) -> dict:
     """The ``/drill/run_status`` channel's message of a ``drill_msgs/RunStatus``."""
-    return {"state": msg.state, "state_name": RUN_STATE_NAMES.get(msg.state, "unknown"), "reason": msg.reason,
-            "last_sequence": msg.last_sequence, "expected_states": msg.expected_states}
+    return {"state": msg.state, "state_name": RUN_STATE_NAMES.get(msg.state, "unknown"),
+            "reason": msg.reason, "last_sequence": msg.last_sequence,
+            "expected_states": msg.expected_states}
 
 
 class StickSlipWindow:
@@ -202,12 +222,13 @@ class StickSlipWindow:
         if not self._samples:
             return {"data": None, "window": self.window, "samples": 0, "bit_stopped": False}
         index = stick_slip_index([w for _, w in self._samples])
-        return {"data": finite_or_none(index), "window": self.window, "samples": len(self._samples),
-                "bit_stopped": not math.isfinite(index)}
+        return {"data": finite_or_none(index), "window": self.window,
+                "samples": len(self._samples), "bit_stopped": not math.isfinite(index)}
 
 
 class RateLimiter:
-    """A token bucket: at most ``max_rate`` events per second on average, bursts of ``max_rate / 2``.
+    """A token bucket: at most ``max_rate`` events per second on average, bursts of ``max_rate /
+    2``.
 
     A steady stream below the rate passes whole (every state of a 100 Hz plant under 120/s);
     a faster one is sampled evenly. The burst is half a second of the rate: a view that was held
@@ -257,7 +278,8 @@ def parse_request(topic: str, data: bytes) -> WobRequest | SwitchRequest:
         The topic is not one of :data:`CLIENT_TOPICS` or the message is malformed.
     """
     if topic not in CLIENT_TOPICS:
-        raise RequestError(f"{topic} is not a topic the live view accepts (accepts: {sorted(CLIENT_TOPICS)})")
+        raise RequestError(
+            f"{topic} is not a topic the live view accepts (accepts: {sorted(CLIENT_TOPICS)})")
     try:
         body = json.loads(bytes(data).decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
@@ -266,7 +288,8 @@ def parse_request(topic: str, data: bytes) -> WobRequest | SwitchRequest:
         raise RequestError(f"expected a JSON object, got {type(body).__name__}")
     if topic == "/drill/wob":
         key = "weight_on_bit" if "weight_on_bit" in body else "data"
-        # the number is passed on as given (NaN, negative, too large): the plant's service refuses it
+        # the number is passed on as given (NaN, negative, too large): the plant's service refuses
+        # it
         return WobRequest(_number_field(body, key), _number_field(body, "at_time", 0.0))
     name = body.get("activate_controller")
     if not isinstance(name, str) or not name:
@@ -278,7 +301,8 @@ def parse_request(topic: str, data: bytes) -> WobRequest | SwitchRequest:
 
 
 def layout_topics(layout: Mapping) -> set[str]:
-    """Topics a Foxglove layout reads: every ``/topic.field`` path and ``topicPath`` of its panels."""
+    """Topics a Foxglove layout reads: every ``/topic.field`` path and ``topicPath`` of its
+    panels."""
     found: set[str] = set()
 
     def topic_of(path: str) -> str:
@@ -287,7 +311,8 @@ def layout_topics(layout: Mapping) -> set[str]:
     def walk(node: Any) -> None:
         if isinstance(node, dict):
             for key, value in node.items():
-                if key in ("value", "topicPath", "path") and isinstance(value, str) and value.startswith("/"):
+                if key in ("value", "topicPath",
+                           "path") and isinstance(value, str) and value.startswith("/"):
                     found.add(topic_of(value))
                 else:
                     walk(value)

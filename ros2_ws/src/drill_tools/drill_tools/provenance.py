@@ -12,8 +12,8 @@ from pathlib import Path
 def machine() -> dict:
     """CPU, cores, Python, kernel, versions of the packages that matter, date, host."""
     try:
-        cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")),
-                   platform.processor())
+        cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo")
+                    if ln.startswith("model name")), platform.processor())
     except OSError:
         cpu = platform.processor()
     versions = {}

@@ -29,10 +29,11 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
-from drill_msgs.msg import (DrillState, EstimateUncertainty, RecorderStatus, RunStatus, SurfaceMeasurement,
-                            TelemetryFrame, TorqueCommand)
+from drill_msgs.msg import (DrillState, EstimateUncertainty, RecorderStatus, RunStatus,
+                            SurfaceMeasurement, TelemetryFrame, TorqueCommand)
 from drill_plant.node_main import Param, declare_parameters, run_node
-from drill_plant.qos import CLOCK_QOS, LATCHED_QOS, RECORD_QOS, RECORD_TOPICS, REQUEST_RECORD_QOS, STREAM_QOS
+from drill_plant.qos import (CLOCK_QOS, LATCHED_QOS, RECORD_QOS, RECORD_TOPICS, REQUEST_RECORD_QOS,
+                             STREAM_QOS)
 from drill_plant.timebase import stamp_nanoseconds
 
 from .bag import BagError, BagWriter
@@ -48,18 +49,23 @@ TOPICS = {
     "/drill/surface": (SurfaceMeasurement, "drill_msgs/msg/SurfaceMeasurement", RECORD_QOS),
     "/drill/telemetry": (TelemetryFrame, "drill_msgs/msg/TelemetryFrame", RECORD_QOS),
     "/drill/state_estimate": (DrillState, "drill_msgs/msg/DrillState", RECORD_QOS),
-    "/drill/state_estimate/uncertainty": (EstimateUncertainty, "drill_msgs/msg/EstimateUncertainty", RECORD_QOS),
+    "/drill/state_estimate/uncertainty": (EstimateUncertainty,
+                                          "drill_msgs/msg/EstimateUncertainty", RECORD_QOS),
     "/drill/wob": (Float64, "std_msgs/msg/Float64", REQUEST_RECORD_QOS),
     "/drill/active_controller": (String, "std_msgs/msg/String", LATCHED_QOS),
     "/drill/run_status": (RunStatus, "drill_msgs/msg/RunStatus", LATCHED_QOS),
-    "/parameter_events": (ParameterEvent, "rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),
+    "/parameter_events": (ParameterEvent, "rcl_interfaces/msg/ParameterEvent",
+                          qos_profile_parameter_events),
 }
-#: what a run records by default; a run with a sensing chain adds SENSING_TOPICS (each reader costs the
+#: what a run records by default; a run with a sensing chain adds SENSING_TOPICS (each reader costs
+#: the
 #: recorder's executor a wait-set entry per state, so streams nobody publishes are not read)
-SENSING_TOPICS = ("/drill/surface", "/drill/telemetry", "/drill/state_estimate", "/drill/state_estimate/uncertainty")
+SENSING_TOPICS = ("/drill/surface", "/drill/telemetry", "/drill/state_estimate",
+                  "/drill/state_estimate/uncertainty")
 RUN_TOPICS = tuple(t for t in TOPICS if t not in SENSING_TOPICS)
 #: the types whose log time is their own stamp (SimulatedLogClock)
-STAMPED = (DrillState, TorqueCommand, Clock, SurfaceMeasurement, TelemetryFrame, EstimateUncertainty)
+STAMPED = (DrillState, TorqueCommand, Clock, SurfaceMeasurement, TelemetryFrame,
+           EstimateUncertainty)
 #: what a replay publishes a recorded topic with: as the live graph offers it (streams volatile)
 REPLAY_QOS = {topic: (CLOCK_QOS if topic == "/clock" else STREAM_QOS if qos is RECORD_QOS else qos)
               for topic, (_t, _n, qos) in TOPICS.items()}
@@ -71,11 +77,12 @@ EXIT_WRITE_FAILED = 4
 
 
 def qos_yaml(q: QoSProfile) -> str:
-    """The offered-QoS description rosbag2 stores for a topic (``ros2 bag play`` offers it again)."""
-    return ("- history: 1\n  depth: %d\n  reliability: %d\n  durability: %d\n"
-            "  deadline: {sec: 2147483647, nsec: 4294967295}\n  lifespan: {sec: 2147483647, nsec: 4294967295}\n"
-            "  liveliness: 1\n  liveliness_lease_duration: {sec: 2147483647, nsec: 4294967295}\n"
-            "  avoid_ros_namespace_conventions: false\n"
+    """The offered-QoS description rosbag2 stores for a topic (``ros2 bag play`` offers it
+    again)."""
+    return ("- history: 1\n  depth: %d\n  reliability: %d\n  durability: %d\n  deadline: {sec: "
+            "2147483647, nsec: 4294967295}\n  lifespan: {sec: 2147483647, nsec: 4294967295}\n  "
+            "liveliness: 1\n  liveliness_lease_duration: {sec: 2147483647, nsec: 4294967295}\n  "
+            "avoid_ros_namespace_conventions: false\n"
             % (q.depth, 1 if q.reliability == ReliabilityPolicy.RELIABLE else 2,
                1 if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 2))
 
@@ -86,7 +93,8 @@ class SimulatedLogClock:
     The same for the same run whatever the load or the order topics are taken in: a state,
     ``/clock`` and a command at their own header stamps (a command copies the stamp of the state
     it answers), anything else with a header (surface readings, estimates, telemetry frames: their
-    arrival) at its stamp, anything else at the newest simulated time seen. Publish time = log time.
+    arrival) at its stamp, anything else at the newest simulated time seen. Publish time = log
+    time.
     """
 
     def __init__(self) -> None:
@@ -105,43 +113,54 @@ class SimulatedLogClock:
 
 
 class RecorderNode(Node):
+    """The recorder (module docstring): raw subscriptions into one MCAP bag, checked."""
+
     def __init__(self) -> None:
         super().__init__("drill_recorder")
         p = declare_parameters(self, {
             "bag": Param("bags/run", "bag folder to create"),
-            "topics": Param(list(RUN_TOPICS), "topics to record (the sensing streams too: SENSING_TOPICS)"),
-            "metadata_file": Param("", "JSON file of run metadata (scenario, gains, ...) stored in the bag"),
-            "every_state_answered": Param(False, "lockstep runs: a state without its controller's answer "
-                                                 "(and no plant timeout) counts as a record loss"),
+            "topics": Param(list(RUN_TOPICS),
+                            "topics to record (the sensing streams too: SENSING_TOPICS)"),
+            "metadata_file": Param(
+                "", "JSON file of run metadata (scenario, gains, ...) stored in the bag"),
+            "every_state_answered": Param(False, "lockstep runs: a state without its controller's "
+                                                 "answer (and no plant timeout) counts as a "
+                                                 "record loss"),
         })
         topics = list(p["topics"])
         unknown = sorted(set(topics) - set(TOPICS))
         if unknown:
             raise ValueError(f"cannot record unknown topic(s) {unknown}; known: {sorted(TOPICS)}")
-        meta = {"recorder_parameters": json.dumps(p), "git_revision": git_revision(), "log_time": "simulated",
-                "machine": json.dumps(machine()), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+        meta = ({"recorder_parameters": json.dumps(p), "git_revision": git_revision(),
+                 "log_time": "simulated", "machine": json.dumps(machine()),
+                 "started": time.strftime("%Y-%m-%dT%H:%M:%S")})
         if p["metadata_file"]:
             try:
                 meta.update(json.loads(open(p["metadata_file"]).read()))
             except (OSError, ValueError) as exc:
-                raise ValueError(f"parameter metadata_file: cannot read {p['metadata_file']}: {exc}") from None
+                raise ValueError(f"parameter metadata_file: cannot read {p['metadata_file']}: "
+                                 f"{exc}") from None
         self.strict = p["every_state_answered"]
         self.writer = BagWriter(p["bag"], metadata=meta)
         self.integrity = RecordIntegrity()
         self.log_clock = SimulatedLogClock()
-        #: wall receive time of each state, and state-to-answer latencies [s] (the bag is on simulated time)
+        #: wall receive time of each state, and state-to-answer latencies [s] (the bag is on
+        #: simulated time)
         self._state_wall: dict[int, float] = {}
         self._latencies: list[float] = []
         self.exit_code = 0
-        #: the first error writing the bag; the recorder stops on it (what was written is recoverable)
+        #: the first error writing the bag; the recorder stops on it (what was written is
+        #: recoverable)
         self.write_error: OSError | None = None
         self._subs = {}
         for topic in topics:
             msg_type, type_name, qos = TOPICS[topic]
             self.writer.add_topic(topic, type_name, qos_yaml(REPLAY_QOS[topic]))
             self._subs[topic] = self.create_subscription(msg_type, RECORD_TOPICS.get(topic, topic),
-                                                         self._callback(topic, msg_type), qos, raw=True)
-        self.status_pub = self.create_publisher(RecorderStatus, "/drill/recorder_status", LATCHED_QOS)
+                                                         self._callback(topic, msg_type), qos,
+                                                         raw=True)
+        self.status_pub = self.create_publisher(RecorderStatus, "/drill/recorder_status",
+                                                LATCHED_QOS)
         self._reported = None
         self.create_timer(0.05, self.report)
         self.report()
@@ -161,9 +180,9 @@ class RecorderNode(Node):
                 write(topic, data, log_ns)
             except OSError as exc:
                 self.write_error, self.exit_code = exc, EXIT_WRITE_FAILED
-                self.get_logger().error(f"cannot write {self.writer.path}: {exc.strerror or exc}: recording "
-                                        f"stops (what was written is recoverable: ros2 run drill_tools "
-                                        f"bag_recover {self.writer.folder})")
+                self.get_logger().error(f"cannot write {self.writer.path}: {exc.strerror or exc}: "
+                                        "recording stops (what was written is recoverable: ros2 "
+                                        f"run drill_tools bag_recover {self.writer.folder})")
                 return
             gid = info.get("publisher_gid")
             lost = integrity.publication(topic, bytes(gid["data"]) if gid else None,
@@ -196,13 +215,15 @@ class RecorderNode(Node):
             return
         if self._reported is None or key[5:] != self._reported[5:]:
             # matches change rarely; logged, a stalled run's log says who the recorder heard
-            self.get_logger().info(f"matched {key[5]} /drill/state and {key[6]} /drill/torque_cmd publisher(s)")
+            self.get_logger().info(
+                f"matched {key[5]} /drill/state and {key[6]} /drill/torque_cmd publisher(s)")
         self._reported = key
         msg = RecorderStatus(recorder=self.get_name(), last_state_sequence=i.last_state,
-                             last_command_sequence=i.last_command, answered_through_sequence=i.answered_through,
-                             states_written=i.states, commands_written=i.commands,
-                             messages_lost=i.messages_lost, state_publishers=key[5],
-                             command_publishers=key[6], run_finished=i.run_finished)
+                             last_command_sequence=i.last_command,
+                             answered_through_sequence=i.answered_through, states_written=i.states,
+                             commands_written=i.commands, messages_lost=i.messages_lost,
+                             state_publishers=key[5], command_publishers=key[6],
+                             run_finished=i.run_finished)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)
 
@@ -211,6 +232,8 @@ class RecorderNode(Node):
         return sub.get_publisher_count() if sub is not None else 0
 
     def close(self) -> None:
+        """Finish the bag: the verdict (completeness, state-to-command latency) into its metadata.
+        """
         verdict = self.integrity.verdict(self.strict)
         lat = sorted(self._latencies)
         verdict["state_to_command_ms"] = {
@@ -222,25 +245,28 @@ class RecorderNode(Node):
             verdict["problems"].append(f"the bag could not be written: {self.write_error}")
         try:
             try:
-                self.writer.add_metadata("drill_integrity", {k: json.dumps(v) for k, v in verdict.items()})
+                self.writer.add_metadata("drill_integrity",
+                                         {k: json.dumps(v) for k, v in verdict.items()})
             finally:  # metadata.yaml is written even when the MCAP file cannot be finished
                 folder = self.writer.close(custom_data={"drill_integrity": json.dumps(verdict)})
         except OSError as exc:
             self.exit_code = EXIT_WRITE_FAILED
             if self.write_error is None:
-                self.get_logger().error(f"cannot finish {self.writer.path}: {exc.strerror or exc} (what was "
-                                        f"written is recoverable: ros2 run drill_tools bag_recover "
-                                        f"{self.writer.folder})")
+                self.get_logger().error(f"cannot finish {self.writer.path}: {exc.strerror or exc} "
+                                        "(what was written is recoverable: ros2 run drill_tools "
+                                        f"bag_recover {self.writer.folder})")
             return
         counts = {t.name: t.count for t in self.writer.topics.values()}
         if self.write_error is not None:
-            self.get_logger().error(f"bag {folder} closed after a write error: {'; '.join(verdict['problems'])}")
+            self.get_logger().error(
+                f"bag {folder} closed after a write error: {'; '.join(verdict['problems'])}")
         elif verdict["complete"]:
-            self.get_logger().info(f"bag {folder} closed, complete: {counts}; run {verdict['run_state']}")
+            self.get_logger().info(
+                f"bag {folder} closed, complete: {counts}; run {verdict['run_state']}")
         else:
             self.exit_code = self.exit_code or EXIT_INCOMPLETE
-            self.get_logger().error(f"bag {folder} closed, INCOMPLETE: {'; '.join(verdict['problems'])}; "
-                                    f"counts {counts}")
+            self.get_logger().error(f"bag {folder} closed, INCOMPLETE: "
+                                    f"{'; '.join(verdict['problems'])}; counts {counts}")
 
 
 def _finish(node: RecorderNode, executor) -> None:
@@ -254,12 +280,13 @@ def _finish(node: RecorderNode, executor) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``ros2 run drill_tools record``: exit 0 for a complete record, 3 for one with losses."""
     # rclpy's own handlers end the spin on SIGINT/SIGTERM (the context shuts down); no Python-level
     # KeyboardInterrupt, which could land inside a write and leave a corrupt chunk in the bag
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: None)
-    return run_node(RecorderNode, "record", (BagError, ValueError, OSError), on_exit=_finish, argv=argv,
-                    done=lambda node: node.write_error is not None)
+    return run_node(RecorderNode, "record", (BagError, ValueError, OSError), on_exit=_finish,
+                    argv=argv, done=lambda node: node.write_error is not None)
 
 
 if __name__ == "__main__":

@@ -21,12 +21,12 @@ from typing import Any
 import numpy as np
 
 from drill_controller.metrics import run_metrics
-from drill_plant.closed_loop import RunResult
+from drill_plant.run_result import RunResult
 from drill_plant.timebase import from_stamp
 
 from .bag import BagError, read_messages, read_run_metadata, run_verdict
 from .figures import EstimateTrace, RunTrace, plot_comparison, plot_estimate, plot_run, trace_of
-from drill_plant.tool_main import interruptible
+from drill_plant.tool_main import interruptible, tool_description
 
 
 def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
@@ -36,8 +36,9 @@ def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
     command that answered it (``commanded_torque``, law diagnostics), the torque that
     acted from t_k on (``applied_torque``: what state k+1 reports) and the plant's
     faults. A lockstep plant may send an unanswered state again (identical): one row
-    per state. ``status`` and ``message`` are the run's verdict (:func:`drill_tools.bag.run_verdict`):
-    the plant's last recorded RunStatus and the recorder's integrity record.
+    per state. ``status`` and ``message`` are the run's verdict
+    (:func:`drill_tools.bag.run_verdict`): the plant's last recorded RunStatus and the recorder's
+    integrity record.
     """
     states, cmds = [], {}
     for topic, msg, _t in read_messages(bag, ["/drill/state", "/drill/torque_cmd"]):
@@ -64,27 +65,32 @@ def read_run(bag: str | Path) -> tuple[RunResult, dict[str, Any]]:
     meta = read_run_metadata(bag)
     status, message = run_verdict(bag, [m.sequence for m in states])
     angles = np.array([list(m.angles) for m in states]) if len(states[0].angles) else None
-    velocities = np.array([list(m.velocities) for m in states]) if len(states[0].velocities) else None
+    velocities = np.array([list(m.velocities)
+                           for m in states]) if len(states[0].velocities) else None
     if angles is None or velocities is None:  # a bag of an older recorder: speeds only
-        velocities = np.column_stack([[m.table_speed for m in states], [m.bit_speed for m in states]])
+        velocities = np.column_stack([[m.table_speed for m in states],
+                                      [m.bit_speed for m in states]])
         angles = np.full_like(velocities, np.nan)
     time = np.array([from_stamp(m.header.stamp) for m in states])
     run = RunResult(
         time=time, angles=angles, velocities=velocities,
         commanded_torque=cols["commanded"], applied_torque=cols["applied"],
-        bit_torque=np.array([m.bit_torque for m in states]), phase=np.array([m.friction_phase for m in states]),
+        bit_torque=np.array([m.bit_torque for m in states]),
+        phase=np.array([m.friction_phase for m in states]),
         weight_on_bit=np.array([m.weight_on_bit for m in states]),
         active=np.array([m.active_controller for m in states], dtype=object),
-        diagnostics={"sliding_surface": cols["s"], "equivalent": cols["eq"], "switching": cols["sw"]},
+        diagnostics={"sliding_surface": cols["s"], "equivalent": cols["eq"],
+                     "switching": cols["sw"]},
         flags=np.array([m.faults for m in states]), status=status, message=message,
         control_period=float(np.median(np.diff(time))) if n > 1 else float("nan"))
     return run, meta
 
 
 def read_estimate(bag: str | Path) -> EstimateTrace | None:
-    """The observer's estimates of a recorded run against its true states, with the telemetry frames
-    (None when the run had no observer: no ``/drill/state_estimate`` in the bag)."""
-    topics = ["/drill/state", "/drill/state_estimate", "/drill/state_estimate/uncertainty", "/drill/telemetry"]
+    """The observer's estimates of a recorded run against its true states, with the telemetry
+    frames (None when the run had no observer: no ``/drill/state_estimate`` in the bag)."""
+    topics = ["/drill/state", "/drill/state_estimate", "/drill/state_estimate/uncertainty",
+              "/drill/telemetry"]
     got: dict[str, dict] = {t: {} for t in topics}
     frames = []
     for topic, msg, _t in read_messages(bag, topics):
@@ -97,7 +103,8 @@ def read_estimate(bag: str | Path) -> EstimateTrace | None:
     if not both:
         return None
     unc = got["/drill/state_estimate/uncertainty"]
-    std = np.array([unc[k].velocity_std[-1] if k in unc and len(unc[k].velocity_std) else np.nan for k in both])
+    std = np.array([unc[k].velocity_std[-1] if k in unc and len(unc[k].velocity_std) else np.nan
+                    for k in both])
     return EstimateTrace(np.array([from_stamp(got["/drill/state"][k].header.stamp) for k in both]),
                          np.array([got["/drill/state"][k].bit_speed for k in both]),
                          np.array([got["/drill/state_estimate"][k].bit_speed for k in both]), std,
@@ -105,6 +112,7 @@ def read_estimate(bag: str | Path) -> EstimateTrace | None:
 
 
 def run_label(bag: str | Path, meta: dict[str, Any]) -> str:
+    """The name of a bag's run: its scenario's name, else the bag folder's."""
     return json.loads(meta["scenario"])["name"] if "scenario" in meta else Path(bag).name
 
 
@@ -115,7 +123,8 @@ def load_run(bag: str | Path) -> tuple[RunTrace, np.ndarray, dict[str, Any]]:
 
 
 def bag_metrics(run: RunResult, meta: dict, target_speed: float | None = None) -> dict:
-    """Metrics of a recorded run (:func:`drill_controller.metrics.run_metrics`), target from the scenario."""
+    """Metrics of a recorded run (:func:`drill_controller.metrics.run_metrics`), target from the
+    scenario."""
     switches = [i for i in range(1, len(run.time)) if run.active[i] != run.active[i - 1]]
     switch_on = float(run.time[switches[-1]]) if switches else 0.0
     if target_speed is None and "scenario" in meta:
@@ -126,7 +135,8 @@ def bag_metrics(run: RunResult, meta: dict, target_speed: float | None = None) -
             target_speed = spec.get("target_speed", np.nan)
         else:
             from drill_controller.registry import make_law
-            target_speed = getattr(make_law(spec["law"], spec.get("params") or {}), "target_speed", np.nan)
+            target_speed = getattr(make_law(spec["law"], spec.get("params") or {}), "target_speed",
+                                   np.nan)
     return run_metrics(run, float(target_speed if target_speed is not None else np.nan), switch_on)
 
 
@@ -137,7 +147,8 @@ def _text(name: str, m: dict) -> str:
 
 @interruptible("report")
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """``ros2 run drill_tools report BAG ...``: metrics and figures of recorded runs."""
+    ap = argparse.ArgumentParser(description=tool_description(__doc__))
     ap.add_argument("bags", nargs="+", help="bag folders")
     ap.add_argument("--out", default=None, help="output folder (default: <bag>/report)")
     ap.add_argument("--target-speed", type=float, default=None,
@@ -163,9 +174,10 @@ def main(argv: list[str] | None = None) -> int:
             err = est.estimate - est.bit_speed
             m["estimate_rms_error"] = float(np.sqrt(np.nanmean(err ** 2)))
             (out / f"{trace.label}_metrics.json").write_text(json.dumps(m, indent=1))
-            print(f"  observer: bit-speed estimate RMS error {m['estimate_rms_error']:.4f} rad/s over "
-                  f"{len(err)} states, {len(est.frames)} telemetry frames; figure: "
-                  f"{plot_estimate(est, out / f'{trace.label}_estimate.png', f'{trace.label}: estimate vs truth')}")
+            print(f"  observer: bit-speed estimate RMS error {m['estimate_rms_error']:.4f} rad/s "
+                  f"over {len(err)} states, {len(est.frames)} telemetry frames; figure: "
+                  + plot_estimate(est, out / f"{trace.label}_estimate.png",
+                                  f"{trace.label}: estimate vs truth"))
         if run.status != "completed":
             # the metrics are of what was recorded; the run itself did not complete
             print(f"report: {bag}: run {run.status}: {run.message}", file=sys.stderr)
@@ -178,7 +190,8 @@ def main(argv: list[str] | None = None) -> int:
         keys = ["settling_time", "stick_events_after_switch_on", "ssi_last_window",
                 "bit_speed_mean_last_window", "torque_peak_to_peak"]
         table = ["| run | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
-        table += [f"| {name} | " + " | ".join(str(r[k] if not isinstance(r[k], float) else f"{r[k]:.4g}")
+        table += [f"| {name} | " + " | ".join(str(r[k] if not isinstance(r[k], float)
+                                                  else f"{r[k]:.4g}")
                                              for k in keys) + " |" for name, r in rows.items()]
         (out / "comparison.md").write_text("\n".join(table) + "\n")
         print("\n".join(table))

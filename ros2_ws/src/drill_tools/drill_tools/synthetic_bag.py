@@ -1,4 +1,5 @@
-"""Synthetic bags laid out as the recorder writes them: the one builder of the tests and the hostile-input study.
+"""Synthetic bags laid out as the recorder writes them: the one builder of the tests and the
+hostile-input study.
 
 A run of ``/drill/state`` at given simulated times (log time = simulated time, as a lockstep
 recording), optionally with ``/clock``, a parameter event and ``RunStatus`` records.
@@ -23,7 +24,8 @@ def write_state_bag(folder: str | Path, stamps: Sequence[float], *, state_type: 
     stamps : sequence of float
         Simulated time of each state [s]; state ``k`` has ``sequence = k``.
     state_type : str, optional
-        Another type name stored for ``/drill/state`` (the bytes stay DrillState's unless ``data``).
+        Another type name stored for ``/drill/state`` (the bytes stay DrillState's unless
+        ``data``).
     data : bytes, optional
         Bytes stored for every state instead of the serialised message.
     bit_speed : callable
@@ -33,7 +35,8 @@ def write_state_bag(folder: str | Path, stamps: Sequence[float], *, state_type: 
     parameter_event_at : int, optional
         Write a ``/parameter_events`` record of node ``/smc3`` with state ``k``.
     run_status : mapping of int to (state, reason), optional
-        ``RunStatus`` records written with the given states (an empty mapping: the topic, no record).
+        ``RunStatus`` records written with the given states (an empty mapping: the topic, no
+        record).
     expected_states : int, optional
         ``RunStatus.expected_states`` (default: the number of stamps).
     """
@@ -42,14 +45,15 @@ def write_state_bag(folder: str | Path, stamps: Sequence[float], *, state_type: 
     from drill_plant.timebase import to_stamp
     from .bag import BagWriter
     from .recorder_node import REPLAY_QOS, TOPICS, qos_yaml
-    topics = ["/drill/state"] + (["/clock"] if clock else []) + (
-        ["/parameter_events"] if parameter_event_at is not None else []) + (
+    topics = ["/drill/state"] + (["/clock"] if clock else []) + (["/parameter_events"]
+                                                                 if parameter_event_at is not None
+                                                                 else []) + (
         ["/drill/run_status"] if run_status is not None else [])
     run_status = dict(run_status or {})
     w = BagWriter(folder, metadata={"log_time": "simulated"})
     for topic in topics:
-        w.add_topic(topic, state_type if topic == "/drill/state" and state_type else TOPICS[topic][1],
-                    qos_yaml(REPLAY_QOS[topic]))
+        w.add_topic(topic, state_type if topic == "/drill/state" and state_type
+                    else TOPICS[topic][1], qos_yaml(REPLAY_QOS[topic]))
     stored = []
     for k, t in enumerate(stamps):
         m = DrillState(sequence=k, bit_speed=bit_speed(k))
@@ -67,7 +71,8 @@ def write_state_bag(folder: str | Path, stamps: Sequence[float], *, state_type: 
         if k in run_status:
             state, reason = run_status[k]
             status = RunStatus(state=state, reason=reason, last_sequence=k,
-                               expected_states=len(stamps) if expected_states is None else expected_states)
+                               expected_states=len(stamps) if expected_states is None
+                               else expected_states)
             status.header.stamp = m.header.stamp
             w.write("/drill/run_status", serialize_message(status), log_time)
     w.close()

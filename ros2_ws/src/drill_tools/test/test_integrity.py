@@ -20,7 +20,8 @@ def complete_run(n=10, answer=True):
 
 def test_a_complete_run_is_complete():
     v = complete_run().verdict(every_state_answered=True)
-    assert v["complete"] and v["problems"] == [] and v["states_expected"] == 10 and v["states_recorded"] == 10
+    assert (v["complete"] and v["problems"] == [] and v["states_expected"] == 10
+            and v["states_recorded"] == 10)
 
 
 @pytest.mark.parametrize("gap_at", [1, 5, 9])
@@ -28,7 +29,8 @@ def test_a_publication_gap_is_counted_per_writer(gap_at):
     r = RecordIntegrity()
     seqs = [s for s in range(1, 11) if s != gap_at + 1]
     lost = [r.publication("/clock", GID_A, s) for s in seqs]
-    assert sum(lost) == (1 if gap_at < 9 else 0)  # a lost last message shows only in the tail check
+    # a lost last message shows only in the tail check
+    assert sum(lost) == (1 if gap_at < 9 else 0)
     assert r.publication("/clock", GID_B, 1) == 0  # another writer starts its own count
 
 
@@ -40,7 +42,8 @@ def test_missing_tail_and_head_are_problems():
     r.run_status(2, 9, 10, "done")
     v = r.verdict()
     assert not v["complete"] and v["tail_missing"] == 2
-    assert any("joined late" in p for p in v["problems"]) and any("last 2 states" in p for p in v["problems"])
+    assert any("joined late" in p for p in v["problems"]) and any("last 2 states" in p
+                                                                  for p in v["problems"])
 
 
 def test_state_gap_is_a_problem():

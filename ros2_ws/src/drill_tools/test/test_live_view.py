@@ -13,7 +13,8 @@ LAYOUT = Path(__file__).resolve().parents[1] / "layouts" / "drill_foxglove_layou
 
 def _state(**kw):
     base = dict(sequence=7, table_speed=3.0, bit_speed=math.nan, bit_torque=1.0, weight_on_bit=3e4,
-                commanded_torque=2.0, applied_torque=2.0, friction_phase=2, active_controller="smc3", faults=5)
+                commanded_torque=2.0, applied_torque=2.0, friction_phase=2,
+                active_controller="smc3", faults=5)
     base.update(kw)
     return SimpleNamespace(**base)
 
@@ -22,16 +23,19 @@ def test_state_json_keeps_the_message_field_names_and_nulls_non_finite_numbers()
     out = view.state_json(_state(), 0.07, target_speed=3.0)
     assert set(view.STATE_FIELDS) <= set(out)
     assert out["bit_speed"] is None and out["table_speed"] == 3.0 and out["target_speed"] == 3.0
-    assert out["phase_name"] == "slip" and out["fault_names"] == ["command_timeout", "torque_saturated"]
+    assert out["phase_name"] == "slip" and out["fault_names"] == ["command_timeout",
+                                                                  "torque_saturated"]
     json.dumps(out, allow_nan=False)  # valid JSON: no NaN literal
     assert view.state_json(_state(), 0.0)["target_speed"] is None
 
 
 def test_command_json():
-    msg = SimpleNamespace(state_sequence=3, torque=math.inf, controller="smc1", sliding_surface=-0.5,
-                          equivalent_torque=1.0, switching_torque=2.0, input_rejected=True)
+    msg = SimpleNamespace(state_sequence=3, torque=math.inf, controller="smc1",
+                          sliding_surface=-0.5, equivalent_torque=1.0, switching_torque=2.0,
+                          input_rejected=True)
     out = view.command_json(msg, 0.03)
-    assert out["torque"] is None and out["sliding_surface"] == -0.5 and out["input_rejected"] is True
+    assert (out["torque"] is None and out["sliding_surface"] == -0.5
+            and out["input_rejected"] is True)
 
 
 @pytest.mark.parametrize("mean,amplitude", [(3.0, 1.0), (5.0, 4.0), (2.0, 0.0)])
@@ -63,10 +67,12 @@ def test_stick_slip_window_forgets_old_samples_and_restarts():
 @pytest.mark.parametrize("topic,data,expected", [
     ("/drill/wob", b'{"data": 40000}', view.WobRequest(40000.0, 0.0)),
     ("/drill/wob", b'{"weight_on_bit": 1.5e4, "at_time": 12}', view.WobRequest(15000.0, 12.0)),
-    ("/drill/wob", b'{"data": -5}', view.WobRequest(-5.0, 0.0)),  # the plant refuses it, not the view
-    ("/drill/switch_controller", b'{"activate_controller": "smc3"}', view.SwitchRequest("smc3", True, 0.0)),
-    ("/drill/switch_controller", b'{"activate_controller": "pi", "strictness": "best_effort", "activate_at": 5}',
-     view.SwitchRequest("pi", False, 5.0)),
+    # the plant refuses it, not the view
+    ("/drill/wob", b'{"data": -5}', view.WobRequest(-5.0, 0.0)),
+    ("/drill/switch_controller", b'{"activate_controller": "smc3"}',
+     view.SwitchRequest("smc3", True, 0.0)),
+    ("/drill/switch_controller", b'{"activate_controller": "pi", "strictness": "best_effort", '
+                                 b'"activate_at": 5}', view.SwitchRequest("pi", False, 5.0)),
 ])
 def test_parse_request(topic, data, expected):
     assert view.parse_request(topic, data) == expected
@@ -82,7 +88,8 @@ def test_parse_request(topic, data, expected):
     ("/drill/wob", b'{"data": true}', "must be a number"),
     ("/drill/wob", b'{"data": 1, "at_time": "later"}', "at_time must be a number"),
     ("/drill/switch_controller", b'{"activate_controller": 3}', "controller name"),
-    ("/drill/switch_controller", b'{"activate_controller": "a", "strictness": "maybe"}', "strictness"),
+    ("/drill/switch_controller", b'{"activate_controller": "a", "strictness": "maybe"}',
+     "strictness"),
 ])
 def test_parse_request_refuses_malformed_messages(topic, data, match):
     with pytest.raises(view.RequestError, match=match):
@@ -93,9 +100,12 @@ def test_the_layout_reads_only_advertised_channels_and_publishes_only_accepted_t
     layout = json.loads(LAYOUT.read_text())
     read = view.layout_topics(layout)
     assert read <= set(view.CHANNELS), read - set(view.CHANNELS)
-    # every plot of the layout is there: speeds, torque with its parts, surface, WOB, state, controller
-    assert {"/drill/state", "/drill/torque_cmd", "/drill/active_controller", "/drill/stick_slip_index"} <= read
-    published = {c["topicName"] for k, c in layout["configById"].items() if k.startswith("Publish!")}
+    # every plot of the layout is there: speeds, torque with its parts, surface, WOB, state,
+    # controller
+    assert {"/drill/state", "/drill/torque_cmd", "/drill/active_controller",
+            "/drill/stick_slip_index"} <= read
+    published = {c["topicName"] for k, c in layout["configById"].items()
+                 if k.startswith("Publish!")}
     assert published == set(view.CLIENT_TOPICS)
 
     def panels(node):
@@ -113,7 +123,8 @@ def test_layout_paths_name_fields_of_the_channel_schemas():
 
 def test_channel_schemas_are_json_schemas_with_a_title():
     for topic, schema in view.CHANNELS.items():
-        assert schema["type"] == "object" and schema["title"].startswith("drill.") and schema["properties"]
+        assert (schema["type"] == "object" and schema["title"].startswith("drill.")
+                and schema["properties"])
         json.dumps(schema)
 
 

@@ -1,4 +1,5 @@
-"""Log times of the recorder's bags: on the simulated clock, the same whatever order topics are taken in."""
+"""Log times of the recorder's bags: on the simulated clock, the same whatever order topics are
+taken in."""
 import itertools
 
 import pytest
@@ -53,4 +54,5 @@ def test_a_command_is_logged_at_its_own_header_stamp_not_its_states():
     # an answer to a state the recorder has not seen (yet), or long forgotten: still its own stamp
     assert clock.log_time(_command(50_000)) == 50_000 * STEP_NS
     assert clock.log_time(_command(0)) == 0
-    assert clock.log_time(None) == 50_000 * STEP_NS, "a message without simulated time: the newest seen"
+    assert clock.log_time(None) == 50_000 * STEP_NS, (
+        "a message without simulated time: the newest seen")
