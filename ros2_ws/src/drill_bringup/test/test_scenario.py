@@ -47,8 +47,8 @@ def test_unknown_scenario():
 
 
 def test_a_diverging_device_run_ends_cleanly_with_its_reason():
-    # issue 10: run_device returned uninitialised memory after a divergence (applied torque
-    # 4.6e-310)
+    # after a divergence a device run ends with its reason, and every row it returns is written
+    # (no uninitialised memory such as an applied torque of 4.6e-310)
     data = dict(SHORT, controllers={"boom": {"law": "constant", "params": {"torque": 1e305}}},
                 timeline=[{"time": 0.0, "activate": "boom"}])
     run, m = run_device(scenario_from_dict(data))
@@ -60,7 +60,7 @@ def test_a_diverging_device_run_ends_cleanly_with_its_reason():
 
 
 def test_offline_and_device_metrics_use_the_applied_torque():
-    # issue 10: metrics used the applied torque in run_device but the commanded one offline
+    # metrics use the applied torque, offline and on the device alike
     data = dict(SHORT, controllers={"c": {"law": "constant", "params": {"torque": 5000.0}}},
                 timeline=[{"time": 0.0, "activate": "c"}])
     sc = scenario_from_dict(data)

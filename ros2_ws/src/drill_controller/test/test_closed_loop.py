@@ -100,7 +100,7 @@ def test_the_python_source_path_is_the_same_cycle():
 
 
 def test_a_stuck_bit_never_reports_more_than_static_friction_after_a_wob_step():
-    # issue 10: the offline engine reported 1,620 N m at sample 3000 with tau_s = 1,200 N m
+    # a stuck bit's torque never exceeds the static friction of the WOB acting (1,200 N m here)
     r = simulate(P, 1500.0, 31.0, wob_steps=[(30.0, 1e4)])
     tau_s = P.static_friction_torque(1e4)
     assert r.weight_on_bit[3000] == 1e4 and abs(r.bit_torque[3000]) <= tau_s + 1e-9

@@ -51,7 +51,7 @@ def test_final_s_skips_a_missing_last_answer():
 
 
 def test_a_law_without_a_target_speed_never_reads_as_settled():
-    # issue 10: a NaN target made every error comparison false, so the run "settled" at once
+    # a NaN target makes every comparison false: such a run must never read as settled
     t = np.arange(0, 50, 0.01)
     bit = 2.0 + np.sin(t)  # never settles anywhere
     m = compute_metrics(t, bit, bit, np.full_like(t, 3000.0), np.full(t.shape, 2), math.nan, 10.0)

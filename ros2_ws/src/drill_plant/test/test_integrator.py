@@ -113,7 +113,7 @@ def test_step_must_be_positive():
 
 
 def test_running_out_of_events_in_a_step_is_counted(monkeypatch):
-    # issue 10: after MAX_EVENTS_PER_STEP switches the rest of the step was dropped silently
+    # a step holding more than MAX_EVENTS_PER_STEP switches is counted, never dropped silently
     import drill_plant.integrator as integrator_module
     model = DrillStringModel.from_parameters(P)
     integ = HybridIntegrator(model, 0.01, compiled=False)

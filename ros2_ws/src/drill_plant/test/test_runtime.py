@@ -168,7 +168,7 @@ def test_saturated_and_fallback_steps_are_counted():
 
 
 def test_a_diverged_step_rolls_back_state_modes_and_time():
-    # issue 10: the rollback restored the state but not its time
+    # a rollback restores the state, the friction modes and the time together
     rt = PlantRuntime(P, 0.01, 0.01)
     for _ in range(5):
         rt.advance()
@@ -182,7 +182,7 @@ def test_a_diverged_step_rolls_back_state_modes_and_time():
 
 
 def test_the_reported_bit_torque_is_the_integrators():
-    # issue 10: the runtime recomputed T_b with another function than the integrator used
+    # the T_b a state reports is the one the integrator used (one friction function)
     rt = PlantRuntime(P, 0.01, 0.01, active_controller="c")
     for k in range(3001):
         rt.apply_due_events()
