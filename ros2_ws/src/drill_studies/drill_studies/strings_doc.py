@@ -22,6 +22,9 @@ COLLAR = {"kind": "collar", "length": 200.0, "outer_diameter": 0.1715, "inner_di
 ELEMENTS = (40.0, 20.0, 10.0, 5.0)
 #: the prose of the model and validation sections, with this run's numbers as placeholders
 MODEL_TEMPLATE = (Path(__file__).resolve().parent / "templates" / "strings_model.md").read_text()
+#: the prose of the studies on field strings (wave arrival to the controllers on well_a)
+STUDIES_TEMPLATE = (Path(__file__).resolve().parent / "templates"
+                    / "strings_studies.md").read_text()
 
 
 def _spec(sections, element_length=10.0):
@@ -127,7 +130,6 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
     from drill_plant.regularisation import regularisation_error
 
     from . import field_strings as fs
-    L: list[str] = []
     # a speed step travelling down a uniform string
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "uniform.yaml"
@@ -151,32 +153,10 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
     peers = peers_section(figdir, plt, save, convergence_rows(2000.0, (5.0,))[0][1],
                           arrival / l_over_c - 1)
     residual, terms = fs.energy_residual("well_a")
-    L += ["", "A top-drive speed step (1 rad/s, top drive held by a large inertia, no bit "
-          f"friction) reaches the bit of the uniform 3,000 m string after **{arrival:.3f} s** "
-          f"against L/c = {l_over_c:.3f} s ({arrival / l_over_c - 1:+.2%}; target 2 %, tested at "
-          "1 and 3 km); the free end doubles it.", "",
-          "![speed step](figures/strings/speed_step.png)", "",
-          "Energy balance on `well_a` (fluid damping and side friction, 15 kN m for 30 s, "
-          f"compiled path; the numpy path is tested too): work in {terms['work_in'] / 1e3:.1f} kJ "
-          f"= stored {terms['stored'] / 1e3:.1f} + viscous {terms['viscous'] / 1e3:.1f} + "
-          f"friction (bit and wall) {terms['friction'] / 1e3:.1f} kJ, residual **{residual:.1e}** "
-          "of the work in.", "",
-          "### Regularised wall friction against the exact treatment", "",
-          "The exact answer exists where the integrator locates stick/slip events: the paper's "
-          "string with its bit-rock law. The same law as a regularised side friction on the bit "
-          "(WOB 0 at the bit, kinetic mu_c R W, static excess (mu_s - mu_c) R W over v_f / "
-          "gamma), 3,300 N m for 60 s (`drill_plant/regularisation.py`):", "",
-          "| eps [rad/s] | bit speed error RMS / max [rad/s] | creep while the exact bit is "
-          "stuck, max [rad/s] |", "|---|---|---|"]
+    regularisation = []
     for eps in (0.2, 0.1, 0.05, 0.02, 0.01):
         rms, mx, creep = regularisation_error(eps)
-        L.append(f"| {eps:g} | {rms:.3f} / {mx:.3f} | {creep:.3f} |")
-    L += ["", "The creep falls in proportion to eps, the RMS error roughly as eps^0.6 (it is "
-          "mostly a drift of the stick-slip phase: a regularised bit breaks loose a little "
-          "earlier each cycle). The wall friction uses eps = 0.05 rad/s: a node creeps at up to "
-          "about 0.05 rad/s where it should stick, and the step limit it sets (its slope over the "
-          "node inertia) is about 1.5 ms at 10 m elements. A smaller eps is one key in the string "
-          "file (`side_friction.regularisation_speed`) and costs step in proportion.", ""]
+        regularisation.append(f"| {eps:g} | {rms:.3f} / {mx:.3f} | {creep:.3f} |")
     # stick-slip period vs top-drive speed (Aarsnes & Shor)
     speeds = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0)
     rows = fs.stick_slip_period_rows("vertical_3km", speeds, duration=160.0)
@@ -193,45 +173,18 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
     ax.set_title("vertical_3km under a stiff speed PI", fontsize=9)
     ax.legend(fontsize=8)
     save(fig, figdir / "stick_slip_period.png")
-    L += ["## Stick-slip period against top-drive speed (`vertical_3km`)", "",
-          "A stiff speed PI (Kp = 50 Z, Ki = 5 J_t from the string) holds the top drive at each "
-          "speed for 160 s; the period is the fundamental of the bit speed's spectrum after 40 s "
-          "(a light bit node re-sticks many times inside one stick phase, so counting stick "
-          "onsets would measure that chatter). Aarsnes & Shor's relation: twist build-up time + "
-          "fundamental period, with the twist the top must add taken as (tau_s - tau_k) / K "
-          "(from the kinetic torque the string carries when the bit stops to the static one; K = "
-          f"{fs.string_stiffness(load_parameters('vertical_3km')):.0f} N m/rad for the whole "
-          f"string, T1 = 1 / f1 = {1 / q['first_frequency']:.2f} s with the top clamped).", "",
-          "| top speed [rad/s] | measured period [s] | relation [s] | measured / relation | stuck "
-          "fraction |", "|---|---|---|---|---|"]
+    period_rows = []
     for r in rows:
         m = "none" if math.isnan(r.measured) else f"{r.measured:.2f}"
         ratio = "" if math.isnan(r.measured) else f"{r.measured / r.predicted:.2f}"
-        L.append(
+        period_rows.append(
             f"| {r.top_speed:g} | {m} | {r.predicted:.2f} | {ratio} | {r.stuck_fraction:.2f} |")
-    L += ["", "The period is never shorter than T1 and shortens towards it as the top speed "
-          "rises, as the relation says; the relation overestimates it at mid speeds (the bit "
-          "sticks with more than tau_k in the string, so less twist is to be added), and the "
-          "stick-slip is gone at the highest speed (velocity-weakening friction no longer "
-          "outweighs the fluid damping).", "",
-          "![stick-slip period](figures/strings/stick_slip_period.png)", ""]
     # every controller on well_a
     runs = fs.controller_runs("well_a", target_speed=8.0, duration=120.0)
-    L += ["## Controllers on `well_a`", "",
-          "Each law with its model inputs derived from the string by the rule of "
-          "`drill_controller.model_inputs` (controller node: `-p model_from:=well_a`; scenario: "
-          "`model_inputs: {}`; atlas: an `estimate_error` axis): SMC estimates from the top "
-          "drive's own equation (J_t = top drive + half the first element, k_1 and c_1 of the "
-          "first element, c_rt), bounds 20 % of each; stiff PI Kp = 50 Z, Ki = 5 J_t with Z = "
-          "sqrt(k_1 J_1) = I_p sqrt(G rho) of the top pipe; SoftTorque tuned to f1 (top clamped); "
-          "Z-Torque from Z and J_t (published gains and filters) at its 1 ms design period. From "
-          "rest, target 8 rad/s (76 rpm), 120 s, WOB 100 kN, metrics over the last 20 s:", "",
-          "| controller | stick-slip index | stuck fraction | mean bit / table speed [rad/s] | "
-          "mean torque [kN m] | bit-speed period, last 60 s [s] | nearest mode (top clamped) |",
-          "|---|---|---|---|---|---|---|"]
     from drill_plant.torsional_modes import natural_frequencies as nf
     modes = nf(lump(load_string("well_a")), "fixed", 4)
     periods = {}
+    controller_rows = []
     k1_ratio = string_quantities(load_parameters("well_a"))["pipe_stiffness"] / load_parameters(
         "liu").pipe_stiffness
     for law, (run, m) in runs.items():
@@ -245,11 +198,11 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
         else:
             k = int(np.argmin(np.abs(1.0 / modes - period)))
             near = f"f{k + 1} (1/f{k + 1} = {1.0 / modes[k]:.2f} s)"
-        L.append(f"| {law} | {m['ssi_last_window']:.2f} | {stuck:.2f} | "
-                 f"{m['bit_speed_mean_last_window']:.2f} / "
-                 f"{m['table_speed_mean_last_window']:.2f} | "
-                 f"{m['torque_mean_last_window'] / 1e3:.2f} | "
-                 f"{'none' if math.isnan(period) else f'{period:.2f}'} | {near} |")
+        controller_rows.append(f"| {law} | {m['ssi_last_window']:.2f} | {stuck:.2f} | "
+                               f"{m['bit_speed_mean_last_window']:.2f} / "
+                               f"{m['table_speed_mean_last_window']:.2f} | "
+                               f"{m['torque_mean_last_window'] / 1e3:.2f} | "
+                               f"{'none' if math.isnan(period) else f'{period:.2f}'} | {near} |")
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(6, 4.2), sharex=True)
         speeds_axes(a1, run.time, run.table_speed, run.bit_speed,
                     f"{law} on well_a, target 8 rad/s")
@@ -259,35 +212,28 @@ def study_sections(figdir: Path, plt, save) -> list[str]:
         a2.grid(True, alpha=0.3)
         save(fig, figdir / f"well_a_{law}.png")
     calm = [law for law, (_r, m) in runs.items() if m["ssi_last_window"] < 0.5]
-    L += ["", f"Stick-slip index below 0.5 at the end: {', '.join(calm) if calm else 'none'}; the "
-          "others keep it. What the runs show (results, reported as found):", "",
-          soft_bullet(runs, periods, modes),
-          "- **Stiff PI** holds the top at 8 rad/s and the bit goes through the classic "
-          f"first-mode stick-slip (period {periods['stiff_pi']:.2f} s against 1/f1 = "
-          f"{1 / modes[0]:.2f} s: build-up plus the fundamental, as on `vertical_3km`). A stiff "
-          "top drive is a fixed end for the wave.",
-          "- **SMC I, II, III and the baseline** (one surface and one equivalent control, four "
-          "switching laws) hold the top at 8 rad/s too, but the bit-speed oscillation they leave "
-          f"is the **second** mode (period {periods['smc3']:.2f} s against 1/f2 = "
-          f"{1 / modes[1]:.2f} s): it grows from about 20 s until the bit sticks in every cycle. "
-          "Their model is the top drive's own equation (J_t, k_1, c_1, c_rt); on the paper's "
-          "4-body string k_p is one soft spring between two heavy bodies, on `well_a` k_1 is a "
-          f"10 m element ({k1_ratio:.0f}x the paper's k_p), and the surface's bit-speed term acts "
-          "through 2.5 km of wave guide. Which of these feeds the second mode is not isolated "
-          "here (the estimate-error atlas axis and the control period are the next things to "
-          "vary); the paper's claim of stick-slip suppression does not carry over to this string "
-          "with the derived inputs.",
-          "- **Z-Torque** (published tuning: Kp = 100 Z, Ki = 5 J_t, wave gain 1, 1 ms filters, "
-          "10 s high-pass, the drive estimate; Z and J_t from `well_a`, 1 ms period): stick-slip "
-          f"index {runs['z_torque'][1]['ssi_last_window']:.2f}"
-          + (f", bit-speed period {periods['z_torque']:.2f} s."
-             if not math.isnan(periods['z_torque']) else ", no sustained stick-slip.")
-          + (" On bottom at 100 kN the stick-slip is driven at the bit by the bit-rock law's "
-             "velocity weakening (Eq. (2)), not by the wall; the off-bottom case of \"Against the "
-             "peers\", where only the wall sticks, is the one it is published for."
-             if runs['z_torque'][1]['ssi_last_window'] >= 0.5 else ""), ""]
-    for law in runs:
-        L += [f"![{law} on well_a](figures/strings/well_a_{law}.png)", ""]
+    z = runs["z_torque"][1]["ssi_last_window"]
+    z_reading = (f"{z:.2f}" + (f", bit-speed period {periods['z_torque']:.2f} s."
+                               if not math.isnan(periods["z_torque"])
+                               else ", no sustained stick-slip.")
+                 + (" On bottom at 100 kN the stick-slip is driven at the bit by the bit-rock "
+                    "law's velocity weakening (Eq. (2)), not by the wall; the off-bottom case of "
+                    "\"Against the peers\", where only the wall sticks, is the one it is "
+                    "published for." if z >= 0.5 else ""))
+    text = STUDIES_TEMPLATE.format(
+        arrival=arrival, l_over_c=l_over_c, arrival_error=arrival / l_over_c - 1,
+        work_in_kj=terms["work_in"] / 1e3, stored_kj=terms["stored"] / 1e3,
+        viscous_kj=terms["viscous"] / 1e3, friction_kj=terms["friction"] / 1e3,
+        residual=residual, regularisation_rows="\n".join(regularisation),
+        stiffness=fs.string_stiffness(load_parameters("vertical_3km")),
+        fundamental=1 / q["first_frequency"], period_rows="\n".join(period_rows),
+        controller_rows="\n".join(controller_rows), calm=", ".join(calm) if calm else "none",
+        soft_torque=soft_bullet(runs, periods, modes), stiff_period=periods["stiff_pi"],
+        t1=1 / modes[0], smc3_period=periods["smc3"], t2=1 / modes[1], k1_ratio=k1_ratio,
+        z_torque=z_reading,
+        controller_figures="\n\n".join(f"![{law} on well_a](figures/strings/well_a_{law}.png)"
+                                        for law in runs))
+    L = text.split("\n")
     L += peers
     L += field_atlas_section(figdir, plt, save)
     return L
