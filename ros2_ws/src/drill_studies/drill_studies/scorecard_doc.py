@@ -9,6 +9,8 @@ from typing import Any
 from drill_plant.plotting import plt, save
 from drill_tools.provenance import git_revision, machine
 
+#: the page's prose; the tables and numbers are format fields
+TEMPLATE = (Path(__file__).resolve().parent / "templates" / "scorecard.md").read_text()
 LABELS = {"smc3": "SMC-III", "soft_torque": "SoftTorque", "z_torque": "Z-Torque",
           "stiff_pi": "stiff PI"}
 
@@ -71,15 +73,7 @@ def write_page(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any
             f"the cells at that speed are run, the Monte Carlo with {page['external_samples']} "
             "samples per cell; the references offline on the same strings"
             if page["mode"] == "external" else "a control law, offline (the atlas's batches)")
-    lines = [f"# Scorecard: {cut}", "",
-             f"Set version **{page['set_version']}** (`drill_studies/scorecard_set/set.yaml`): "
-             f"{score_set.description}", "",
-             f"Controller under test: `{cut}`, {mode}. Scores as the atlas computes them: settled "
-             "(bit and table speed within the bands of the target over the last 20 s), settling "
-             "time (of the settled runs), and over the last 20 s the stick-slip index and the "
-             "drive's effort (the applied torque's total variation per second and its "
-             "peak-to-peak); a Monte Carlo item gives the settled count with its 95 % Wilson "
-             "interval and the medians. Definitions: docs/scorecard.md.", ""]
+    lines = []
     for item, scores in page["items"].items():
         lines += [f"## {item}", "", score_set.items[item]["what"], "",
                   "| controller | settled | " + " | ".join(h for _, h, _, _ in SCORES) + " |",
@@ -91,14 +85,14 @@ def write_page(out: Path, page: dict[str, Any], records: dict[str, dict[str, Any
         lines.append("")
     for item, why in page.get("skipped", {}).items():
         lines += [f"## {item}", "", score_set.items[item]["what"], "", f"{why}.", ""]
-    lines += [f"![{f}]({f})" for f in files] + [""]
     m = machine()
-    lines += ["Made by `ros2 run drill_studies scorecard "
-              f"{cut}{' --external' if page['mode'] == 'external' else ''}` in "
-              f"{page['wall_time_s']:.0f} s on {m.get('cpu', '?')} ({m.get('cores', '?')} cores), "
-              f"revision {git_revision()[:12]}.", ""]
+    text = TEMPLATE.format(
+        cut=cut, set_version=page["set_version"], description=score_set.description, mode=mode,
+        items="\n".join(lines), figures="".join(f"![{f}]({f})\n" for f in files),
+        external=" --external" if page["mode"] == "external" else "", wall=page["wall_time_s"],
+        cpu=m.get("cpu", "?"), cores=m.get("cores", "?"), revision=git_revision()[:12])
     md = out / "scorecard.md"
-    md.write_text("\n".join(lines))
+    md.write_text(text)
     (out / "scorecard.json").write_text(json.dumps(page, indent=1, sort_keys=False,
                                                    default=float) + "\n")
     return md
