@@ -11,6 +11,8 @@ from drill_tools.provenance import git_revision, machine
 
 from .sensing_study import CASES, LAWS
 
+#: the page's prose; its tables and numbers are format fields
+TEMPLATE = (Path(__file__).resolve().parent / "templates" / "sensing.md").read_text()
 NAMES = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "soft_torque": "SoftTorque",
          "stiff_pi": "stiff PI", "z_torque": "Z-Torque"}
 
@@ -48,51 +50,16 @@ def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, Any], wall
     """Write sensing.md from the study's rows, the atlas speed and the graph runs."""
     labels = [c[0] for c in CASES]
     fig = figure(out, rows)
-    lines = ["# Sensing: the controllers on what a rig can measure", "",
-             "The paper assumes every state it needs is measured and names an observer as the "
-             "practical need (Section 3, after Eq. 12). This page runs the controllers on what a "
-             "rig knows: the surface sensors (top-drive angle, speed, drive torque at the control "
-             "rate; `drill_plant/sensors.py`), downhole telemetry (`drill_plant/telemetry.py`) "
-             "and an observer (`drill_controller/observer.py`: a Kalman filter on the string the "
-             "controller may know, the nominal string with the Table-2 estimates, the bit torque "
-             "as a random-walk unknown input, delayed frames applied at their sample by filtering "
-             "again from there). The table is given to the law as read, every other body as "
-             "estimated (`drill_controller/sensing.py`). Fig. 9's timeline throughout: constant "
-             "3,300 N m (stick-slip), the law switched on at 33 s, 3 rad/s, 30 kN, 200 s, offline "
-             "through the Python-sampled loop.", "",
-             "Defaults (FIELD.md ranges): surface speed noise 0.005 rad/s, a 4,096-count encoder, "
-             "drive torque noise 50 N m in 10 N m steps; mud-pulse frames of 100 bits, 10 of them "
-             "the bit speed over 0-25 rad/s (0.024 rad/s), sampled when the frame starts, 3,000 m "
-             "at 1,300 m/s and 0.2 s decoding: the value is 2.5 s plus one frame time old when it "
-             "arrives, and refreshed every frame time (100, 33 and 8 s at 1, 3, 12 bit/s); wired "
-             "pipe 57,600 bit/s, 64-bit frames, 10 ms, one frame per control period.", "",
-             "## 1. The estimate against the truth (SMC-III runs)", "",
-             "| sensing | bit-speed RMS error in stick-slip (10-33 s) [rad/s] | in steady "
-             "drilling (last 20 s) | converged (end of the last 2 s with RMS error > 0.1 rad/s) "
-             "[s] | frames |", "|---|---|---|---|---|"]
+    estimate = []
     for label in labels[1:]:
         r = _nominal(rows, "smc3", label)
-        lines.append(f"| {label} | {r['rms_stick_slip']:.3f} | {r['rms_steady']:.4f} | "
-                     f"{r['converged_at']:.1f} | {r['frames']} |")
-    lines += ["", f"![estimate against truth]({fig})", "",
-              "## 2. Who settles on what (nominal string)", "",
-              "| law | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
-    for law in LAWS:
-        lines.append(f"| {NAMES[law]} | " + " | ".join(_cell(_nominal(rows, law, c))
-                                                       for c in labels) + " |")
-    lines += ["", "Settled: bit and table within 0.01 and 0.05 rad/s of the target over the last "
-              "20 s (settling time from switch-on); otherwise the stick-slip index of the last 20 "
-              "s. SoftTorque, the stiff PI and Z-Torque read the table speed and the drive torque "
-              "only: on every observer case they run on the surface readings as read; Z-Torque (1 "
-              "ms) is run on the truth and the surface only.", "",
-              "## 3. Sensor noise (SMC-III, surface)", "", "| surface sensors | settled |",
-              "|---|---|", f"| defaults | {_cell(_nominal(rows, 'smc3', 'surface'))} |"]
-    for r in rows:
-        if r["law"] == "smc3" and r["sensors"]:
-            lines.append(
-                f"| {', '.join(f'{k} {v:g}' for k, v in r['sensors'].items())} | {_cell(r)} |")
-    lines += ["", "## 4. Monte Carlo (1x and 2x the Table-2 bounds, bit friction +-10 %)", "",
-              "| law | sensing | 1x settled | 2x settled |", "|---|---|---|---|"]
+        estimate.append(f"| {label} | {r['rms_stick_slip']:.3f} | {r['rms_steady']:.4f} | "
+                        f"{r['converged_at']:.1f} | {r['frames']} |")
+    settle = [f"| {NAMES[law]} | " + " | ".join(_cell(_nominal(rows, law, c)) for c in labels)
+              + " |" for law in LAWS]
+    noise = "".join(f"\n| {', '.join(f'{k} {v:g}' for k, v in r['sensors'].items())} | "
+                    f"{_cell(r)} |" for r in rows if r["law"] == "smc3" and r["sensors"])
+    monte_carlo = []
     for law in ("smc3", "soft_torque"):
         for label in ("truth", "surface", "wired pipe"):
             cells = []
@@ -100,38 +67,28 @@ def write_doc(out: Path, rows: list[dict[str, Any]], speed: dict[str, Any], wall
                 rs = [r for r in rows if r["law"] == law and r["case"] == label
                       and r["bounds"] == b]
                 cells.append(f"{sum(r['settled'] for r in rs)}/{len(rs)}")
-            lines.append(f"| {NAMES[law]} | {label} | {cells[0]} | {cells[1]} |")
-    lines += ["", "## 5. In the atlas", "",
-              "An atlas grid takes `sensing: [truth, surface, mud_pulse, wired_pipe]` (CSV "
-              "column `sensing`) and any setting of the link or the sensors as an axis of its "
-              "own (`telemetry.bit_rate: [1.0, 3.0, 12.0]`, `telemetry.depth`, "
-              "`telemetry.signal_speed`, `sensors.speed_noise`, ...; CSV column = the key); the "
-              "chain is on the cell's nominal string, and the runs of a cell share one filter "
-              "covariance, each keeping its own estimate (`drill_controller/sensed_batch.py`; "
-              "the same filter as the observer node's). Speed, SMC-III on Fig. 9 through the "
-              f"atlas's chunk function, one core, a chunk of {speed['runs']} Monte Carlo strings, "
-              "measured in this run (the `bench` stage `sensing_atlas`; a cell's first chunk "
-              "computes the covariance, the next one replays its gains):", "",
-              "| loop | simulated s per wall s | vs full state |", "|---|---|---|",
-              f"| full state, compiled batch | {speed['full_state']:,.0f} | 1 |"]
-    for mode in ("surface", "mud_pulse", "wired_pipe"):
-        lines += [f"| {mode}, first chunk / next chunk | {speed[mode]['first_chunk']:,.0f} / "
+            monte_carlo.append(f"| {NAMES[law]} | {label} | {cells[0]} | {cells[1]} |")
+    speed_rows = [f"| {mode}, first chunk / next chunk | {speed[mode]['first_chunk']:,.0f} / "
                   f"{speed[mode]['next_chunk']:,.0f} | "
-                  f"{speed[mode]['first_chunk'] / speed['full_state']:.2f} |"]
-    lines += ["| surface, run by run through the sampled loop (the observer node's path) | "
-              f"{speed['run_by_run_surface']:,.0f} | "
-              f"{speed['run_by_run_surface'] / speed['full_state']:.4f} |", "",
-              "A frame filters again from its sample step (wired pipe: a frame every control "
-              "period, two periods old when it arrives; mud pulse: one per 33 s, about 36 s old), "
-              "compiled like every other step; wired pipe pays that pass at every step. Against "
-              "the 5,000 simulated s per wall s of issue 25: " + _against_target(speed) + ".",
-              "", "## Findings", ""]
-    lines += findings(rows) + [""] + graph_section(out, graph)
+                  f"{speed[mode]['first_chunk'] / speed['full_state']:.2f} |"
+                  for mode in ("surface", "mud_pulse", "wired_pipe")]
+    speed_rows.append("| surface, run by run through the sampled loop (the observer node's path) "
+                      f"| {speed['run_by_run_surface']:,.0f} | "
+                      f"{speed['run_by_run_surface'] / speed['full_state']:.4f} |")
     m = machine()
-    lines += [f"Made by `{command}` in {wall:.0f} s on {m['cpu']} ({m['cores']} cores), revision "
-              f"{git_revision()[:12]}.", ""]
+    rest = findings(rows) + [""] + graph_section(out, graph) + [
+        f"Made by `{command}` in {wall:.0f} s on {m['cpu']} ({m['cores']} cores), revision "
+        f"{git_revision()[:12]}."]
+    text = TEMPLATE.format(
+        estimate_rows="\n".join(estimate), figure=fig,
+        settle_header="| law | " + " | ".join(labels) + " |",
+        settle_separator="|---|" + "---|" * len(labels), settle_rows="\n".join(settle),
+        surface_default=_cell(_nominal(rows, "smc3", "surface")), noise_rows=noise,
+        monte_carlo_rows="\n".join(monte_carlo), runs=speed["runs"],
+        full_state=speed["full_state"], speed_rows="\n".join(speed_rows),
+        against_target=_against_target(speed), rest="\n".join(rest))
     path = out / "sensing.md"
-    path.write_text("\n".join(lines))
+    path.write_text(text)
     return path
 
 
