@@ -13,6 +13,10 @@ from .sensing_study import CASES, LAWS
 
 #: the page's prose; its tables and numbers are format fields
 TEMPLATE = (Path(__file__).resolve().parent / "templates" / "sensing.md").read_text()
+GRAPH_TEMPLATE = (Path(__file__).resolve().parent / "templates"
+                  / "sensing_graph.md").read_text().rstrip("\n") + "\n"
+GRAPH_RUNS_TEMPLATE = (Path(__file__).resolve().parent / "templates"
+                       / "sensing_graph_runs.md").read_text()
 NAMES = {"smc1": "SMC-I", "smc2": "SMC-II", "smc3": "SMC-III", "soft_torque": "SoftTorque",
          "stiff_pi": "stiff PI", "z_torque": "Z-Torque"}
 
@@ -105,44 +109,24 @@ def graph_figure(out: Path, row: dict[str, Any]) -> str:
 
 
 def graph_section(out: Path, graph: list[dict[str, Any]] | None) -> list[str]:
-    """Section 6 of sensing.md: the sensing chain through the graph."""
-    lines = ["## 6. Through the graph", "",
-             "The same chain as nodes (docs/ros_graph.md, \"Sensing\"): the plant publishes the "
-             "surface sensors on `/drill/surface` beside the true `/drill/state`; `ros2 run "
-             "drill_plant telemetry` samples the bit downhole and publishes each decoded frame on "
-             "`/drill/telemetry` when it reaches the surface; `ros2 run drill_controller "
-             "observer` reads those two only and publishes `/drill/state_estimate` (a DrillState, "
-             "same sequence and stamp) and `/drill/state_estimate/uncertainty`; a controller "
-             "started with `-p input:=estimate` runs on it. A scenario's `sensing:` key starts "
-             "all of it (`ros2 run drill_bringup scenario fig9_smc3_mud_pulse`). The observer "
-             "waits for the frames the link's schedule says are due by each instant, so a "
-             "lockstep run is its offline run bit for bit.", ""]
+    """Section 6 of sensing.md: the sensing chain through the graph
+    (``templates/sensing_graph.md``, ``templates/sensing_graph_runs.md``)."""
+    lines = GRAPH_TEMPLATE.split("\n")
     if not graph:
         return lines + ["(Not run by this invocation: `--no-graph`.)", ""]
-    lines += ["| scenario | wall [s] | max abs bit speed, graph - offline [rad/s] | max abs "
-              "estimate, graph - offline | frames | least delay / transit / latency [s] | least "
-              "sample spacing / frame time [s] | estimates with a fault | settled (offline) "
-              "|", "|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for r in graph:
         m = r["metrics"]
-        settled = f"yes, {m['settling_time']:.0f} s" if m.get("settling_time") is not None else \
-            f"**no**, SSI {m['ssi_last_window']:.2f}"
-        lines.append(f"| `{r['scenario']}` | {r['wall']:.0f} | {r['bit_speed_diff']:.1e} | "
-                     f"{r['estimate_diff']:.1e} | {r['frames']} | {r['min_delay']:.3f} / "
-                     f"{r['transit']:.3f} / {r['latency']:.3f} | {r['min_spacing']:.3f} / "
-                     f"{r['frame_time']:.4f} | {r['faults']} | {settled} |")
-    counts = graph[0]["counts"]
-    lines += ["", f"Each bag holds every stream: `{graph[0]['scenario']}` has "
-              + ", ".join(f"{n:,} on `{t}`" for t, n in counts.items()) + ". Every frame arrived "
-              "at least its transit time (depth / signal speed) after its sample, and frames were "
-              "sampled no closer than one frame time less one control period (a frame is sampled "
-              "at the first control instant of its slot; a wired-pipe frame takes 1.1 ms: one per "
-              "10 ms control period).", "",
-              f"![through the graph]({graph_figure(out, graph[0])})", "",
-              "## Not built yet", "",
-              "A friction-aware observer (the bit torque is a random walk here, not the "
-              "stick/slip law).", ""]
-    return lines
+        settled = (f"yes, {m['settling_time']:.0f} s" if m.get("settling_time") is not None
+                   else f"**no**, SSI {m['ssi_last_window']:.2f}")
+        rows.append(f"| `{r['scenario']}` | {r['wall']:.0f} | {r['bit_speed_diff']:.1e} | "
+                    f"{r['estimate_diff']:.1e} | {r['frames']} | {r['min_delay']:.3f} / "
+                    f"{r['transit']:.3f} / {r['latency']:.3f} | {r['min_spacing']:.3f} / "
+                    f"{r['frame_time']:.4f} | {r['faults']} | {settled} |")
+    counts = ", ".join(f"{n:,} on `{t}`" for t, n in graph[0]["counts"].items())
+    return lines + GRAPH_RUNS_TEMPLATE.format(
+        rows="\n".join(rows), scenario=graph[0]["scenario"], counts=counts,
+        figure=graph_figure(out, graph[0])).split("\n")
 
 
 def _against_target(speed: dict[str, Any], target: float = 5000.0) -> str:
