@@ -23,6 +23,8 @@ ELEMENTS = (40.0, 20.0, 10.0, 5.0)
 #: the prose of the model and validation sections, with this run's numbers as placeholders
 MODEL_TEMPLATE = (Path(__file__).resolve().parent / "templates" / "strings_model.md").read_text()
 #: the prose of the studies on field strings (wave arrival to the controllers on well_a)
+FIELD_ATLAS_TEMPLATE = (Path(__file__).resolve().parent / "templates"
+                        / "strings_field_atlas.md").read_text()
 STUDIES_TEMPLATE = (Path(__file__).resolve().parent / "templates"
                     / "strings_studies.md").read_text()
 
@@ -251,18 +253,7 @@ def field_atlas_section(figdir: Path, plt, save, workers: int | None = None) -> 
     rows = read_rows(folder / "atlas.csv")
     errors, speeds = spec.grid["estimate_error"], spec.grid["target_speed"]
     fig, axes = plt.subplots(1, len(speeds), figsize=(3.2 * len(speeds), 3.2), sharey=True)
-    L = ["## Robustness on `well_a`: estimate error x target speed (atlas `field`)", "",
-         "`ros2 run drill_studies atlas field` (spec `drill_studies/atlases/field.yaml`, here "
-         f"through a Dask LocalCluster, {result['wall_s']:.0f} s wall): the `field_well_a` "
-         "timeline (stiff PI in stick-slip until 30 s, then the controller under test, a WOB "
-         "step to 120 kN at 60 s, 90 s), every law's model inputs derived from the string and "
-         "then all off by `estimate_error`. Each cell: runs (of the three target speeds) whose "
-         "stick-slip index over the last 20 s is below 0.5, then those settled by the atlas "
-         "criterion (bit and table inside their bands around the target, "
-         "docs/robustness.md).", "",
-         "| controller | " + " | ".join(f"error {e:+.0%}" for e in errors) + " |",
-         "|---|" + "---|" * len(errors)]
-    calm = {}
+    calm, table = {}, []
     for name in spec.controllers:
         cells = []
         for e in errors:
@@ -271,7 +262,7 @@ def field_atlas_section(figdir: Path, plt, save, workers: int | None = None) -> 
             quiet = sum(float(r["ssi_last_window"]) < 0.5 for r in mine)
             calm[(name, e)] = quiet
             cells.append(f"{quiet}/{n} calm, {ok} settled")
-        L.append(f"| {name} | " + " | ".join(cells) + " |")
+        table.append(f"| {name} | " + " | ".join(cells) + " |")
     for ax, w in zip(np.atleast_1d(axes), speeds):
         for name in spec.controllers:
             ssi = [float(next(r["ssi_last_window"] for r in rows if r["controller"] == name
@@ -290,19 +281,16 @@ def field_atlas_section(figdir: Path, plt, save, workers: int | None = None) -> 
                 if any(float(r["ssi_last_window"]) < 0.5 for r in rows if r["controller"] == name
                        and float(r["target_speed"]) == w
                        and (not exact_only or float(r["estimate_error"]) == 0.0))]
-    L += ["", "Calm with exact inputs: " + "; ".join(
-              f"{w:g} rad/s: {', '.join(calm_at(w, True)) or 'none'}"
-              for w in speeds) + ". Calm at some error: "
-          + "; ".join(f"{w:g} rad/s: {', '.join(calm_at(w, False)) or 'none'}"
-                      for w in speeds) + ". This timeline is harder than the start from rest "
-          "above: the string is already in stick-slip under the stiff PI when the law takes "
-          "over, and the WOB rises to 120 kN at 60 s. At the higher target the bit friction's "
-          "velocity weakening is weaker (Eq. (2) decays with bit speed), which is where the laws "
-          f"calm it. {settled_count(rows)[0]} of {len(rows)} runs settle by the atlas criterion: "
-          "its bands were set on the paper's string, and a 2.5 km string keeps a small "
-          "oscillation.", "",
-          "![stick-slip index vs estimate error](figures/strings/atlas_field_ssi.png)", ""]
-    return L
+    text = FIELD_ATLAS_TEMPLATE.format(
+        wall=result["wall_s"],
+        header="| controller | " + " | ".join(f"error {e:+.0%}" for e in errors) + " |",
+        separator="|---|" + "---|" * len(errors), rows="\n".join(table),
+        calm_exact="; ".join(f"{w:g} rad/s: {', '.join(calm_at(w, True)) or 'none'}"
+                             for w in speeds),
+        calm_some="; ".join(f"{w:g} rad/s: {', '.join(calm_at(w, False)) or 'none'}"
+                            for w in speeds),
+        settled=settled_count(rows)[0], runs=len(rows))
+    return text.split("\n")
 
 
 
