@@ -174,6 +174,39 @@ def test_every_request_of_a_burst_gets_one_answer(rig):
             and logged.count(": accepted: ") >= outcomes["applied"])
 
 
+def test_a_request_waits_for_the_plants_service_and_without_a_plant_is_refused(tmp_path):
+    """A plant's services are discovered apart from its streams (later under load): a request
+    waits for them up to SERVICE_WAIT; a request no plant could take is refused after it."""
+    from drill_tools.live_view import SERVICE_WAIT
+    with Graph(tmp_path) as g:
+        live = g.start("live", "drill_tools", "live", "--port", "0")
+        client = FoxgloveClient(wait_for_live_url(lambda: g.log("live"), live))
+        try:
+            client.wait_for(lambda: client.server_info is not None, 20, "serverInfo")
+            client.subscribe(["/drill/live/requests"])
+            wob = client.advertise("/drill/wob", "std_msgs/msg/Float64")
+
+            def answers():
+                return [m for _, m in client.received("/drill/live/requests")]
+
+            sent = time.monotonic()
+            client.publish(wob, {"data": 41000.0})
+            client.wait_for(lambda: answers(), 3 * SERVICE_WAIT, "the answer with no plant")
+            waited = time.monotonic() - sent
+            assert answers()[0]["outcome"] == "refused" and "no plant" in answers()[0]["message"]
+            assert waited >= SERVICE_WAIT - 0.5, f"refused after {waited:.1f} s, not waited"
+            # a request sent while the plant starts (its service not discovered yet) is answered
+            g.start("smc3", "drill_controller", "smc3")
+            g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
+                    "initial_controller:=smc3")
+            client.publish(wob, {"data": 42000.0})
+            client.wait_for(lambda: len(answers()) >= 2, 3 * SERVICE_WAIT,
+                            "the answer once a plant runs")
+            assert answers()[1]["outcome"] == "applied", answers()[1]
+        finally:
+            client.close()
+
+
 def test_live_on_a_port_in_use_says_so_in_one_line(tmp_path):
     import socket
     with socket.socket() as s, Graph(tmp_path) as g:

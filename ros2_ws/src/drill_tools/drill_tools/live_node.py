@@ -302,14 +302,14 @@ class LiveNode(Node):
                          f"for the plant (limit {view.MAX_PENDING_REQUESTS}): send fewer, or wait "
                          "for the answers")
             return
-        self._pending.append((topic, shown, req))
+        self._pending.append((topic, shown, req, time.monotonic()))
         self._send_next()
 
     def _send_next(self) -> None:
         """Send the oldest waiting request, once the previous one is answered (the plant's order is
         ours)."""
         while self._in_flight is None and self._pending:
-            topic, shown, req = self._pending.popleft()
+            topic, shown, req, queued = self._pending[0]
             if isinstance(req, view.WobRequest):
                 client = self._service_clients["/drill/set_weight_on_bit"]
                 msg = SetWeightOnBit.Request(weight_on_bit=req.weight_on_bit, at_time=req.at_time)
@@ -320,9 +320,14 @@ class LiveNode(Node):
                     strictness=SwitchController.Request.STRICT if req.strict
                     else SwitchController.Request.BEST_EFFORT)
             if not client.service_is_ready():
-                self._report(topic, shown, "refused",
-                             f"no plant: {client.srv_name} is not available")
+                # the request waits for the plant's service (the timer tries again)
+                if time.monotonic() - queued < view.SERVICE_WAIT:
+                    return
+                self._pending.popleft()
+                self._report(topic, shown, "refused", f"no plant: {client.srv_name} is not "
+                             f"available within {view.SERVICE_WAIT:g} s")
                 continue
+            self._pending.popleft()
             future = client.call_async(msg)
             self._in_flight = (future, client, topic, shown, time.monotonic())
             future.add_done_callback(lambda fut, flight=self._in_flight: self._answered(flight))
@@ -341,7 +346,12 @@ class LiveNode(Node):
         self._send_next()
 
     def _expire_request(self) -> None:
-        if self._in_flight is None or time.monotonic() - self._in_flight[4] < view.REQUEST_TIMEOUT:
+        """The request timer: a request waiting for the plant's service is sent once it is there;
+        one sent and unanswered for REQUEST_TIMEOUT is refused."""
+        if self._in_flight is None:
+            self._send_next()
+            return
+        if time.monotonic() - self._in_flight[4] < view.REQUEST_TIMEOUT:
             return
         future, client, topic, shown, _sent = self._in_flight
         self._in_flight = None

@@ -106,6 +106,9 @@ STREAM_CHANNELS = ({"/drill/state": ("/drill/state", "/drill/stick_slip_index",
 MAX_PENDING_REQUESTS = 64
 #: wall seconds a request may wait for the plant's answer before it is reported as unanswered
 REQUEST_TIMEOUT = 5.0
+#: wall seconds a request may wait for the plant's service to be discovered (a plant's services
+#: are discovered apart from its streams, and later under load) before it is refused: no plant
+SERVICE_WAIT = 10.0
 
 #: topics a Foxglove client may publish on (JSON), and what each one asks of the plant
 CLIENT_TOPICS = {
