@@ -27,7 +27,8 @@ from typing import Sequence
 import numpy as np
 
 from drill_plant.closed_loop import (LAW_PARAM_SIZE, LAW_STATE_SIZE, ClosedLoop, LoopSpec,
-                                     RunResult, period_index, require_core)
+                                     period_index, require_core)
+from drill_plant.run_result import RunResult
 from drill_plant.telemetry import TelemetryLink
 from drill_plant.timebase import wire_time
 

@@ -1,9 +1,10 @@
-"""The physics the robustness study states: where steady drilling is unstable without control."""
+"""The physics the robustness study states (drill_plant.linear_stability): where steady drilling
+is unstable without control."""
 import math
 
 import pytest
 
-from drill_studies.robustness import critical_speed, friction_slope, open_loop_growth
+from drill_plant.linear_stability import critical_speed, friction_slope, open_loop_growth
 from drill_plant.parameters import load_parameters
 
 P = load_parameters("liu")
