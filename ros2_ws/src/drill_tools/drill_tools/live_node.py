@@ -97,15 +97,15 @@ class LiveNode(Node):
             (SetWeightOnBit, "/drill/set_weight_on_bit"),
             (SwitchController, "/drill/switch_controller"))}
         self._param_clients: dict[str, object] = {}
-        #: requests waiting for the plant, oldest first, and the one in flight (future, request,
-        #: sent at)
+        #: requests waiting for the plant, oldest first (topic, request, parsed, queued at), and
+        #: the one in flight (future, client, topic, request, sent at)
         self._pending: deque = deque()
         self._in_flight: tuple | None = None
         self.create_timer(0.1, self._expire_request)
 
         # the control streams are subscribed only while a client watches a channel made from them:
-        # an unwatched live view adds no reader to the loop's writers They are read by a poll timer
-        # from a node that is never spun: a fast lockstep run costs the view a raw take per
+        # an unwatched live view adds no reader to the loop's writers. They are read by a poll
+        # timer from a node that is never spun: a fast lockstep run costs the view a raw take per
         # message, not an executor round per message.
         self._watchers: Counter[str] = Counter()
         self._streams: dict[str, object] = {}
