@@ -12,6 +12,7 @@ from std_msgs.msg import Float64
 
 from drill_msgs.msg import DrillState, RecorderStatus, TorqueCommand
 from drill_msgs.srv import SwitchController
+from drill_plant.qos import RECORD_QOS as RECORD
 from graph import LATCHED, QOS, Graph, Listener, stamp
 
 pytestmark = pytest.mark.ros
@@ -63,7 +64,16 @@ def test_plant_publishes_at_its_rate_and_clock_drives_sim_time(tmp_path, listene
         assert "compiled integrator" in g.log("plant")
 
 
-def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, listener):
+@pytest.fixture
+def received_listener():
+    """The plant's record of the commands it received (durable: late matching loses none)."""
+    lis = Listener({"/drill/record/torque_cmd": (TorqueCommand, RECORD)}, name="received_listener")
+    yield lis
+    lis.close()
+
+
+def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, listener,
+                                                                  received_listener):
     with Graph(tmp_path) as g:
         g.start("plant", "drill_plant", "plant", *PLANT_RT, "-p", "fallback:=constant",
                 "-p", "fallback_torque:=1000.0")
@@ -102,8 +112,16 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         # arrive late.
         listener.wait_for(in_fallback, 10, "the plant's fallback log")
         t_taken, k_last, t_fallback = (float(v) for v in fallbacks()[-1])
-        assert k_last >= max(m.state_sequence
-                             for m in listener.get("/drill/torque_cmd")), "an answer was lost"
+        # the plant took every answer it received (its record path has each command as received,
+        # published before the command is judged). Not every answer the listener saw: a writer
+        # killed between its sends to two readers reaches one and not the other, and the kill
+        # follows a sample the listener just got.
+        received_listener.wait_for(lambda: received_listener.get("/drill/record/torque_cmd"), 20,
+                                   "the plant's record of the commands")
+        received = [m.state_sequence for m in received_listener.get("/drill/record/torque_cmd")
+                    if m.controller == "constant"]
+        assert received and k_last >= max(received), ("an answer the plant received was lost",
+                                                      k_last, max(received))
         # silent once the state after its last answer has been out 0.03 s (+ half a period of tick
         # jitter) of wall time, judged at a step: the step at t_taken + 0.04 on time, a late tick a
         # period later; an overrun step (the plant's own stall) starts the wait again from its end:
