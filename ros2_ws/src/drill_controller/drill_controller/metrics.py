@@ -128,3 +128,80 @@ def compute_metrics(time: np.ndarray, table_speed: np.ndarray, bit_speed: np.nda
         out["max_abs_s_last_window"] = float(np.nanmax(s[last])) if np.isfinite(
             s[last]).any() else float("nan")
     return out
+
+
+def batch_window_metrics(time: np.ndarray, table_speed: np.ndarray, bit_speed: np.ndarray,
+                         torque: np.ndarray, phase: np.ndarray, target_speed: np.ndarray,
+                         switch_on: np.ndarray, window: float = 20.0) -> dict[str, np.ndarray]:
+    """The atlas's metrics of B runs on one time base, each an array (B,).
+
+    The same values as :func:`compute_metrics`, :func:`settled` and :func:`undershoot_ratio` give
+    run by run (the same operations on the same samples, so equal to the last bit), for runs that
+    completed (no NaN row) and have a finite target speed.
+
+    Parameters
+    ----------
+    time : ndarray (T,)
+        Sample times [s], shared by the runs.
+    table_speed, bit_speed : ndarray (B, T)
+        Rotary-table and bit speed [rad/s] (strided views are fine: nothing is copied whole).
+    torque : ndarray (B, T)
+        Applied torque [N m].
+    phase : ndarray (B, T)
+        Bit friction phase (``PHASE_STICK`` = stuck).
+    target_speed, switch_on : ndarray (B,)
+        Target speed [rad/s] and switch-on time [s] of each run.
+    window : float
+        The last window [s].
+
+    Returns
+    -------
+    dict of ndarray
+        ``settled`` (bool), ``settling_time`` (float, NaN where :func:`compute_metrics` gives
+        None), ``stick_events_after_switch_on`` (int), ``ssi_last_window``, ``utr``,
+        ``bit_speed_mean_last_window``, ``torque_peak_to_peak``,
+        ``torque_total_variation_per_s``.
+    """
+    time = np.asarray(time, dtype=float)
+    target = np.asarray(target_speed, dtype=float)[:, None]
+    on = np.asarray(switch_on, dtype=float)
+    last = time >= time[-1] - window
+    after = time[None, :] >= on[:, None]
+
+    def settling(speed: np.ndarray, band: float) -> np.ndarray:
+        error = np.subtract(speed, target)  # one temporary of (B, T), worked in place
+        np.abs(error, out=error)
+        bad = np.greater_equal(error, band)
+        bad &= after
+        rev_first = np.argmax(bad[:, ::-1], axis=1)
+        idx = time.size - 1 - rev_first  # last violation
+        nxt = np.minimum(idx + 1, time.size - 1)
+        out = time[nxt] - on
+        out[~bad.any(axis=1)] = 0.0
+        out[bad[:, -1]] = np.nan  # ends outside the band
+        return out
+
+    ts = settling(table_speed, TABLE_BAND)
+    tb = settling(bit_speed, BIT_BAND)
+    stuck = np.asarray(phase) == PHASE_STICK
+    bit_last = bit_speed[:, last]
+    tq = np.asarray(torque, dtype=float)[:, last]
+    # sums row by row: a reduction along an axis adds in another order than one over a 1-D array
+    mean = np.array([np.mean(row) for row in bit_last])
+    spread = np.max(bit_last, axis=1) - np.min(bit_last, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ssi = np.where(mean > 0, spread / (2 * mean), math.inf)
+    span = float(time[last][-1] - time[last][0]) or 1.0
+    return {
+        "settled": (np.all(np.abs(bit_last - target) < BIT_BAND, axis=1)
+                    & np.all(np.abs(table_speed[:, last] - target) < TABLE_BAND, axis=1)),
+        "settling_time": np.maximum(ts, tb),
+        "stick_events_after_switch_on": np.sum(stuck[:, 1:] & ~stuck[:, :-1] & after[:, 1:],
+                                               axis=1),
+        "ssi_last_window": ssi,
+        "utr": (target[:, 0] - np.min(bit_last, axis=1)) / target[:, 0],
+        "bit_speed_mean_last_window": mean,
+        "torque_peak_to_peak": np.ptp(tq, axis=1),
+        "torque_total_variation_per_s": np.array(
+            [np.sum(row) for row in np.abs(np.diff(tq, axis=1))]) / span,
+    }

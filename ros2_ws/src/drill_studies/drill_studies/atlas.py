@@ -30,15 +30,19 @@ from pathlib import Path
 from typing import Any, Sequence
 
 
-from drill_controller.metrics import run_metrics, settled, undershoot_ratio
+import numpy as np
+
+from drill_controller.metrics import batch_window_metrics, run_metrics, settled, undershoot_ratio
 from drill_controller.registry import make_law
 from drill_controller.sampled import needs_sampling, run_sampled_spec
 from drill_plant.closed_loop import LoopSpec, run_batch
-from drill_plant.run_result import RunResult
+from drill_plant.run_result import BatchResult, RunResult
 from drill_plant.progress import Progress
 
 from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec
-from .atlas_table import chunk_is_sound, read_rows, summary, write_rows
+from .atlas_dask import (SCHEDULER_TIMEOUT, TASK_RETRIES, AtlasRunError, AtlasUnreachable,
+                         client_of, completed)
+from .atlas_table import SuccessCounter, chunk_is_sound, merged_rows, write_rows
 from drill_tools.provenance import git_revision, machine
 from drill_plant.tool_main import interruptible, tool_description
 
@@ -47,22 +51,6 @@ METRICS = ["settled", "settling_time", "stick_events_after_switch_on", "ssi_last
            "bit_speed_mean_last_window", "torque_peak_to_peak", "torque_total_variation_per_s",
            "diverged"]
 DEFAULT_CHUNK = 50
-
-
-class AtlasRunError(RuntimeError):
-    """An atlas could not run (no workers, a task failed on every retry); the message says why."""
-
-
-class AtlasUnreachable(AtlasRunError):
-    """The scheduler named by ``--scheduler`` cannot be reached (exit 2: a bad argument)."""
-
-
-#: wall time to connect to a running scheduler [s]
-SCHEDULER_TIMEOUT = 10.0
-#: times a task is run again when the worker running it is lost
-TASK_RETRIES = 3
-#: wall time without any worker before an atlas gives up [s]
-WORKER_TIMEOUT = 60.0
 
 
 # -- one run ---------------------------------------------------------------------
@@ -108,9 +96,15 @@ def run_row(spec: AtlasSpec, run: dict[str, Any], result: RunResult, target: flo
     return row
 
 
-def _simulate(spec: AtlasSpec,
-              runs: Sequence[dict[str, Any]]) -> list[tuple[RunResult, float, float]]:
-    """(result, target speed, switch-on) of runs of one string size, through one batch."""
+def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]], records: bool = True
+              ) -> tuple[list[RunResult | None], list[tuple[LoopSpec, float, float]],
+                         tuple[BatchResult, list[int]] | None]:
+    """Runs of one string size through one batch: (results, (LoopSpec, target speed, switch-on)
+    of each run, (batch, the runs it holds) or None).
+
+    With ``records`` every run has its :class:`RunResult`; without, the runs of the compiled
+    batch are left in the batch (``results`` None there) for :func:`_batch_rows`.
+    """
     built = [loop_spec_of(spec, r) for r in runs]
     base = spec.base
     period = float(runs[0]["control_period"])  # a chunk holds one period (chunks_of)
@@ -131,9 +125,11 @@ def _simulate(spec: AtlasSpec,
     elif truth:
         batch = run_batch([built[i][0] for i in truth], base.duration, period, base.step,
                           record_every=every)
+        if not records:
+            return results, built, (batch, truth)
         for j, i in enumerate(truth):
             results[i] = batch.run(j)
-    return [(res, b[1], b[2]) for res, b in zip(results, built)]
+    return results, built, None
 
 
 def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):
@@ -159,25 +155,63 @@ def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):
 
 def simulate_runs(spec: AtlasSpec, runs: Sequence[dict[str, Any]]) -> list[RunResult]:
     """Full records of some runs (one batch): for example figures and tests."""
-    return [res for res, _t, _s in _simulate(spec, runs)]
+    return _simulate(spec, runs)[0]
 
 
 def rows_and_records(spec: AtlasSpec,
                      runs: Sequence[dict[str, Any]]) -> list[tuple[dict[str, Any], RunResult]]:
     """(CSV row, full record) of runs of one string size and period (one batch): the
     scorecard's."""
-    return [(run_row(spec, r, *out), out[0]) for r, out in zip(runs, _simulate(spec, runs))]
+    results, built, _ = _simulate(spec, runs)
+    return [(run_row(spec, r, res, b[1], b[2]), res) for r, res, b in zip(runs, results, built)]
+
+
+def _batch_rows(spec: AtlasSpec, runs: Sequence[dict[str, Any]],
+                built: list[tuple[LoopSpec, float, float]], batch: BatchResult,
+                held: list[int]) -> dict[int, dict[str, Any]]:
+    """The rows of the runs ``held`` of a compiled batch (run ``held[j]`` is the batch's run j),
+    from the batch's arrays: the completed runs with a target speed all at once
+    (:func:`batch_window_metrics`, the values :func:`run_row` gives), the others run by run."""
+    target = np.array([built[i][1] for i in held], dtype=float)
+    switch_on = np.array([built[i][2] for i in held], dtype=float)
+    with np.errstate(invalid="ignore"):  # a diverged run's NaN rows: its row is made below
+        m = batch_window_metrics(batch.time, batch.table_speed, batch.bit_speed,
+                                 batch.applied_torque, batch.phase, target, switch_on, WINDOW)
+    out = {}
+    for j, i in enumerate(held):
+        if batch.status[j] != 0 or not math.isfinite(target[j]):
+            out[i] = run_row(spec, runs[i], batch.run(j), target[j], switch_on[j])
+            continue
+        row = {k: v for k, v in runs[i].items() if k != "cell"}
+        settling = float(m["settling_time"][j])
+        row.update({"settled": bool(m["settled"][j]),
+                    "settling_time": None if math.isnan(settling) else settling,
+                    "stick_events_after_switch_on": int(m["stick_events_after_switch_on"][j]),
+                    **{k: float(m[k][j]) for k in ("ssi_last_window", "utr",
+                                                   "bit_speed_mean_last_window",
+                                                   "torque_peak_to_peak",
+                                                   "torque_total_variation_per_s")},
+                    "diverged": False})
+        out[i] = row
+    return out
 
 
 def run_chunk(spec: AtlasSpec, runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """A Dask task: the rows of a chunk of runs (all of one string size), through one batch.
 
     ``spec`` is the client's parsed spec, presets included: a worker reads no file of the client's.
+    The compiled batch's rows come from its arrays (no per-run record is built).
     """
-    return [run_row(spec, r, *out) for r, out in zip(runs, _simulate(spec, runs))]
+    results, built, held = _simulate(spec, runs, records=False)
+    from_batch = _batch_rows(spec, runs, built, *held) if held else {}
+    return [from_batch[i] if i in from_batch else run_row(spec, r, results[i], *built[i][1:])
+            for i, r in enumerate(runs)]
 
 
 # -- chunks and files ------------------------------------------------------------
+Ranges = list[tuple[int, int]]
+
+
 def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]],
               size: int) -> list[list[dict[str, Any]]]:
     """Runs grouped by string size and control period (a batch needs one of each), then cut into
@@ -193,96 +227,96 @@ def chunks_of(spec: AtlasSpec, runs: list[dict[str, Any]],
     return out
 
 
+def chunk_ranges(spec: AtlasSpec, size: int) -> list[Ranges]:
+    """The chunks of :func:`chunks_of` of every run of the spec, each as run-id ranges
+    [start, stop), made without the runs: an atlas of any size is planned in the memory of its
+    chunk count."""
+    cells, per = spec.cells(), max(spec.samples, 1)
+    groups: dict[tuple[int, float], Ranges] = {}
+    for i, name in enumerate(spec.controllers):
+        period = float(spec.control_period(name))
+        for ci, cell in enumerate(cells):
+            start = (i * len(cells) + ci) * per
+            groups.setdefault((spec.plant_parameters(cell).n_bodies, period), []).append(
+                (start, start + per))
+    out: list[Ranges] = []
+    for key in sorted(groups):
+        chunk: Ranges = []
+        room = size
+        for start, stop in groups[key]:
+            while start < stop:
+                take = min(room, stop - start)
+                if chunk and chunk[-1][1] == start:
+                    chunk[-1] = (chunk[-1][0], start + take)
+                else:
+                    chunk.append((start, start + take))
+                start, room = start + take, room - take
+                if not room:
+                    out.append(chunk)
+                    chunk, room = [], size
+        if chunk:
+            out.append(chunk)
+    return out
+
+
+def run_ids(ranges: Ranges) -> list[int]:
+    """The run ids of a chunk's ranges, in order."""
+    return [i for start, stop in ranges for i in range(start, stop)]
+
+
+def run_chunk_ranges(spec: AtlasSpec, ranges: Ranges) -> list[dict[str, Any]]:
+    """A Dask task: the rows of the runs of a chunk given by its run-id ranges (the worker makes
+    the runs: a task carries two integers a range)."""
+    return run_chunk(spec, spec.runs_in(ranges))
+
+
 def columns_of(spec: AtlasSpec) -> list[str]:
     """The CSV columns of a spec's rows: identity, grid keys, sample, drawn parameters, metrics."""
     return ["run_id", "controller", "control_period", *spec.grid_keys, "sample",
             *spec.sampled_parameters(), *METRICS]
 
 
-def write_chunk(cdir: Path, index: int, columns: list[str], runs: list[dict[str, Any]],
+def write_chunk(cdir: Path, index: int, columns: list[str], ids: list[int],
                 rows: list[dict[str, Any]]) -> None:
     """A chunk's rows, then its seal (row count, run ids, SHA-256): a resume trusts a chunk only
     when the file matches its seal and the seal the runs the spec gives the chunk."""
-    if [int(r["run_id"]) for r in rows] != [r["run_id"] for r in runs]:
+    if [int(r["run_id"]) for r in rows] != ids:
         raise AtlasRunError(f"chunk {index}: a task returned runs "
-                            f"{[r['run_id'] for r in rows][:5]}..., expected "
-                            f"{[r['run_id'] for r in runs][:5]}...")
-    digest = write_rows(cdir / f"chunk_{index:05d}.csv", columns, rows)
-    seal = {"rows": len(rows), "run_ids": [r["run_id"] for r in runs], "sha256": digest}
+                            f"{[r['run_id'] for r in rows][:5]}..., expected {ids[:5]}...")
+    digest, _ = write_rows(cdir / f"chunk_{index:05d}.csv", columns, rows)
+    seal = {"rows": len(rows), "run_ids": ids, "sha256": digest}
     tmp = cdir / f"chunk_{index:05d}.seal.tmp"
     tmp.write_text(json.dumps(seal))
     os.replace(tmp, cdir / f"chunk_{index:05d}.seal")
 
 
+def _sorted_streams(chunks: list[Ranges]) -> list[list[int]]:
+    """The chunks cut into streams whose run ids increase (a string size's chunks, in order), for
+    a merge that holds one row of each."""
+    streams: list[list[int]] = []
+    last = None
+    for i, ranges in enumerate(chunks):
+        if last is None or ranges[0][0] < last:
+            streams.append([])
+        streams[-1].append(i)
+        last = ranges[-1][1]
+    return streams
+
+
 # -- running -----------------------------------------------------------------------
-def _client(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT):
-    from distributed import Client, LocalCluster
-    if scheduler:
-        try:
-            return Client(scheduler, timeout=timeout), None
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise AtlasUnreachable(f"cannot reach the Dask scheduler {scheduler!r} within "
-                                   f"{timeout:g} s: {exc}") from None
-    n = workers or os.cpu_count() or 1
-    # loopback only: the cluster's scheduler and workers never listen beyond this machine
-    # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
-    try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0",
-                               worker_dashboard_address="127.0.0.1:0", silence_logs=40)
-    except KeyboardInterrupt:
-        # a signal during start-up leaves a half-built cluster that Dask's exit hook cannot close
-        # (its workers end with this process): the hook would only print a traceback
-        import atexit
-
-        from distributed.deploy.spec import close_clusters
-        atexit.unregister(close_clusters)
-        raise
-    return Client(cluster), cluster
-
-
-def _completed(client, futures: dict, scheduler: str | None):
-    """Futures as they finish; AtlasRunError once no worker has been connected for WORKER_TIMEOUT
-    (a lost worker's task is retried on another, but with none left nothing would ever finish)."""
-    from distributed import wait
-    pending, alone_since = set(futures), None
-    while pending:
-        try:
-            done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
-        except TimeoutError:  # nothing finished within the second: look at the workers, wait again
-            done = set()
-        # any error here means the client gave up on its scheduler
-        except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001
-            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} "
-                                f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); "
-                                "--resume finishes the atlas") from None
-        yield from done
-        try:
-            workers = len(client.scheduler_info().get("workers", {}))
-        except (OSError, TimeoutError) as exc:
-            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'}: {exc}; "
-                                f"--resume finishes the atlas") from None
-        if workers:
-            alone_since = None
-        elif alone_since is None:
-            alone_since = time.monotonic()
-        elif time.monotonic() - alone_since > WORKER_TIMEOUT:
-            raise AtlasRunError(f"no Dask worker connected to {scheduler or 'the local cluster'} "
-                                f"for {WORKER_TIMEOUT:g} s with {len(pending)} chunk(s) to go; "
-                                "--resume finishes the atlas")
-
-
 def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler: str | None = None,
               resume: bool = False, chunk_size: int = DEFAULT_CHUNK, progress: bool = True,
               stop_after: int | None = None,
               scheduler_timeout: float = SCHEDULER_TIMEOUT) -> dict[str, Any]:
     """Run (or finish) an atlas into ``out``; return the summary written to atlas.json.
 
-    ``stop_after`` ends after that many chunks have been written (an interrupted atlas, for tests).
+    The client holds the chunks' run-id ranges and one chunk's rows at a time: rows go to sealed
+    chunk files as tasks finish, and ``atlas.csv`` and the success rates are made by a streamed
+    merge of those files. ``stop_after`` ends after that many chunks have been written (an
+    interrupted atlas, for tests).
     """
     t0 = time.perf_counter()
-    runs = spec.runs()
-    chunks = chunks_of(spec, runs, chunk_size)
+    chunks = chunk_ranges(spec, chunk_size)
     columns = columns_of(spec)
     cdir = out / "chunks"
     marker = out / "atlas_spec.json"
@@ -302,10 +336,10 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
                                  f"{spec.digest()}); start afresh without --resume")
     # a chunk is trusted only when it matches its seal; anything else is computed again
     todo = [i for i in range(len(chunks))
-            if not (resume and chunk_is_sound(cdir, i, chunks[i], columns))]
+            if not (resume and chunk_is_sound(cdir, i, run_ids(chunks[i]), columns))]
     # the scheduler is reached before anything is written: an unreachable one leaves no folder
     # behind
-    client, cluster = _client(workers, scheduler, scheduler_timeout) if todo else (None, None)
+    client, cluster = client_of(workers, scheduler, scheduler_timeout) if todo else (None, None)
     if not resume and cdir.exists():
         shutil.rmtree(cdir)
     cdir.mkdir(parents=True, exist_ok=True)
@@ -314,8 +348,10 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
     for i in todo:
         for suffix in (".csv", ".seal"):
             (cdir / f"chunk_{i:05d}{suffix}").unlink(missing_ok=True)
-    done_runs = sum(len(c) for i, c in enumerate(chunks) if i not in set(todo))
-    bar = Progress("atlas", len(runs), "runs", done_runs) if progress else None
+    sizes = [sum(stop - start for start, stop in c) for c in chunks]
+    pending = set(todo)
+    bar = Progress("atlas", sum(sizes), "runs",
+                   sum(n for i, n in enumerate(sizes) if i not in pending)) if progress else None
     written = 0
     if todo:
         try:
@@ -324,13 +360,13 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
             except (TimeoutError, OSError) as exc:
                 raise AtlasRunError(f"no Dask worker joined {scheduler or 'the local cluster'} "
                                     "within 120 s") from exc
-            # the spec is sent once (scattered), each task names its chunk; a lost worker's task
-            # runs again
+            # the spec is sent once (scattered), each task names its chunk's run-id ranges; a lost
+            # worker's task runs again
             spec_future = client.scatter(spec, broadcast=True)
-            futures = {client.submit(run_chunk, spec_future, chunks[i], pure=False,
+            futures = {client.submit(run_chunk_ranges, spec_future, chunks[i], pure=False,
                                      retries=TASK_RETRIES): i for i in todo}
-            for fut in _completed(client, futures, scheduler):
-                i = futures[fut]
+            for fut in completed(client, futures, scheduler):
+                i = futures.pop(fut)
                 try:
                     rows = fut.result()
                 # any error of a task is reported in one line
@@ -344,10 +380,11 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
                     raise AtlasRunError(f"chunk {i} failed after {TASK_RETRIES} retries ({why}); "
                                         "the chunks written so far stay, --resume finishes the "
                                         "atlas") from None
-                write_chunk(cdir, i, columns, chunks[i], rows)
+                write_chunk(cdir, i, columns, run_ids(chunks[i]), rows)
+                del rows, fut  # a finished chunk is on disk: the client keeps nothing of it
                 written += 1
                 if bar:
-                    bar.advance(len(chunks[i]))
+                    bar.advance(sizes[i])
                 if stop_after is not None and written >= stop_after:
                     for f in futures:
                         f.cancel()
@@ -356,14 +393,15 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
             client.close()
             if cluster is not None:
                 cluster.close()
-    rows = [r for i in range(len(chunks)) for r in read_rows(cdir / f"chunk_{i:05d}.csv")]
-    rows.sort(key=lambda r: int(r["run_id"]))
-    write_rows(out / "atlas.csv", columns, rows)
-    result = {"name": spec.name, "spec": spec.source, "runs": len(rows), "chunks": len(chunks),
+    counter = SuccessCounter(spec)
+    rows = merged_rows([[cdir / f"chunk_{i:05d}.csv" for i in stream]
+                        for stream in _sorted_streams(chunks)])
+    n_rows = write_rows(out / "atlas.csv", columns, counter.counted(rows))[1]
+    result = {"name": spec.name, "spec": spec.source, "runs": n_rows, "chunks": len(chunks),
               "chunk_size": chunk_size, "wall_s": time.perf_counter() - t0,
               "workers": workers or (None if scheduler else os.cpu_count()),
               "scheduler": scheduler, "git_revision": git_revision(), "machine": machine(),
-              "controllers": summary(spec, rows)}
+              "controllers": counter.summary()}
     (out / "atlas.json").write_text(json.dumps(result, indent=1, default=str))
     return result
 

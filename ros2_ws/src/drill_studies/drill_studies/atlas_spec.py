@@ -44,7 +44,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -120,17 +120,29 @@ class AtlasSpec:
             return []
         return sorted(set(UNCERTAIN if self.bounds_scale > 0 else []) | set(self.relative))
 
+    @property
+    def n_runs(self) -> int:
+        """Number of runs: controllers x cells x samples (one run a cell without uncertainty)."""
+        return len(self.controllers) * len(self.cells()) * max(self.samples, 1)
+
     def runs(self) -> list[dict[str, Any]]:
         """Every run: controllers x cells x samples (-1 without uncertainty)."""
+        return self.runs_in([(0, self.n_runs)])
+
+    def runs_in(self, ranges: Sequence[tuple[int, int]]) -> list[dict[str, Any]]:
+        """The runs with ids in the ranges [start, stop), as :meth:`runs` numbers them
+        (controller, then cell, then sample): a chunk's runs, made where they run."""
+        cells, names, per = self.cells(), list(self.controllers), max(self.samples, 1)
+        periods = {name: self.control_period(name) for name in names}
         out = []
-        cells = self.cells()
-        samples = range(self.samples) if self.samples else [-1]
-        for name in self.controllers:
-            for ci, cell in enumerate(cells):
-                for s in samples:
-                    out.append({"run_id": len(out), "controller": name,
-                                "control_period": self.control_period(name), "cell": ci, **cell,
-                                "sample": s, **self.draw(ci, s, cell)})
+        for start, stop in ranges:
+            for run_id in range(start, stop):
+                block, s = divmod(run_id, per)
+                name, ci = names[block // len(cells)], block % len(cells)
+                s = s if self.samples else -1
+                out.append({"run_id": run_id, "controller": name,
+                            "control_period": periods[name], "cell": ci, **cells[ci],
+                            "sample": s, **self.draw(ci, s, cells[ci])})
         return out
 
     def draw(self, cell_index: int, sample: int, cell: Mapping[str, Any]) -> dict[str, float]:
@@ -212,9 +224,9 @@ def _preset(name: str) -> DrillStringParameters:
     return load_parameters(name)
 
 
-#: most runs in one atlas (controllers x cells x samples): checked before anything is built or
-#: written
-MAX_RUNS = 200_000
+#: most runs in one atlas (controllers x cells x samples; the client streams them, see run_atlas):
+#: checked before anything is built or written
+MAX_RUNS = 1_000_000
 #: most uncertainty samples per cell
 MAX_SAMPLES = 10_000
 #: largest |target speed| a grid may ask [rad/s] (about 480 rpm: above any rotary drive's range)

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import heapq
 import io
 import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -32,34 +33,48 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def write_rows(path: Path, columns: list[str], rows: Iterable[dict[str, Any]]) -> str:
-    """CSV written whole to a temporary file, then renamed: a chunk file is complete or absent.
+def write_rows(path: Path, columns: list[str], rows: Iterable[dict[str, Any]]) -> tuple[str, int]:
+    """CSV streamed to a temporary file, then renamed: a file is complete or absent, and rows
+    that come from a merge are never held together.
 
-    Returns the SHA-256 of what was written.
+    Returns the SHA-256 of what was written and the number of rows.
     """
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([_fmt(r.get(c)) for c in columns])
-    data = buf.getvalue().encode()
+    digest = hashlib.sha256()
     tmp = path.with_suffix(".tmp")
-    tmp.write_bytes(data)
+    count = 0
+    with open(tmp, "wb") as f:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+
+        def flush() -> None:
+            data = buf.getvalue().encode()
+            digest.update(data)
+            f.write(data)
+            buf.seek(0)
+            buf.truncate()
+        w.writerow(columns)
+        for r in rows:
+            w.writerow([_fmt(r.get(c)) for c in columns])
+            count += 1
+            if count % 4096 == 0:
+                flush()
+        flush()
     os.replace(tmp, path)
-    return hashlib.sha256(data).hexdigest()
+    return digest.hexdigest(), count
 
 
-def chunk_is_sound(cdir: Path, index: int, runs: list[dict[str, Any]], columns: list[str]) -> bool:
-    """The chunk file is there, equals its seal, and holds exactly ``runs`` with ``columns``."""
+def chunk_is_sound(cdir: Path, index: int, run_ids: list[int], columns: list[str]) -> bool:
+    """The chunk file is there, equals its seal, and holds exactly the runs ``run_ids`` with
+    ``columns``."""
     path, seal_path = cdir / f"chunk_{index:05d}.csv", cdir / f"chunk_{index:05d}.seal"
     try:
         seal = json.loads(seal_path.read_text())
         data = path.read_bytes()
         if (hashlib.sha256(data).hexdigest() != seal["sha256"]
-                or seal["run_ids"] != [r["run_id"] for r in runs]):
+                or seal["run_ids"] != run_ids):
             return False
         rows = list(csv.DictReader(io.StringIO(data.decode())))
-        return (len(rows) == seal["rows"] == len(runs)
+        return (len(rows) == seal["rows"] == len(run_ids)
                 and [int(r["run_id"]) for r in rows] == seal["run_ids"]
                 and bool(rows) and list(rows[0]) == columns)
     except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
@@ -70,6 +85,18 @@ def read_rows(path: Path) -> list[dict[str, str]]:
     """The rows of an atlas CSV (a chunk or ``atlas.csv``), as written (strings)."""
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
+
+
+def _stream(paths: Sequence[Path]) -> Iterator[dict[str, str]]:
+    for path in paths:
+        with open(path, newline="") as f:
+            yield from csv.DictReader(f)
+
+
+def merged_rows(streams: Sequence[Sequence[Path]]) -> Iterator[dict[str, str]]:
+    """The rows of chunk files in run-id order, streamed: each stream is files whose rows follow
+    each other in increasing run id; one file of each stream is open at a time."""
+    return heapq.merge(*(_stream(paths) for paths in streams), key=lambda r: int(r["run_id"]))
 
 
 def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -90,21 +117,53 @@ def settled_count(rows: list[dict[str, str]], **where: Any) -> tuple[int, int]:
     return sum(r["settled"] == "true" for r in sel), len(sel)
 
 
-def summary(spec: AtlasSpec, rows: list[dict[str, str]]) -> dict[str, Any]:
+class SuccessCounter:
+    """Success rates (settled) with Wilson intervals, per controller and per controller and cell,
+    counted in one pass over rows as written (a merge's stream: no row is kept).
+
+    A row belongs to the cell whose values it shows as written (``settled_count``'s rule).
+    """
+
+    def __init__(self, spec: AtlasSpec) -> None:
+        self.keys = spec.grid_keys
+        self.cells = {tuple(_fmt(c[k]) for k in self.keys): json.dumps(c, sort_keys=True)
+                      for c in spec.cells()}
+        #: controller -> [runs, settled, diverged]; (controller, cell) -> the same
+        self.totals = {name: [0, 0, 0] for name in spec.controllers}
+        self.by_cell = {name: {cell: [0, 0, 0] for cell in self.cells.values()}
+                        for name in spec.controllers}
+
+    def count(self, row: dict[str, str]) -> None:
+        """Count one row."""
+        name = row["controller"]
+        if name not in self.totals:
+            return
+        add = (1, row["settled"] == "true", row["diverged"] == "true")
+        cell = self.cells.get(tuple(row[k] for k in self.keys))
+        for tally in (self.totals[name], *((self.by_cell[name][cell],) if cell else ())):
+            for j, v in enumerate(add):
+                tally[j] += v
+
+    def counted(self, rows: Iterable[dict[str, str]]) -> Iterator[dict[str, str]]:
+        """The rows, each counted as it passes."""
+        for row in rows:
+            self.count(row)
+            yield row
+
+    def summary(self) -> dict[str, Any]:
+        """The rates of the rows counted so far (:func:`summary`'s form)."""
+        def rate(n: int, k: int, diverged: int) -> dict[str, Any]:
+            return {"runs": n, "settled": k, "rate": k / n if n else math.nan,
+                    "wilson95": list(wilson(k, n)), "diverged": diverged}
+        return {name: {**rate(*self.totals[name]),
+                       "cells": {cell: rate(*t) for cell, t in self.by_cell[name].items()}}
+                for name in self.totals}
+
+
+def summary(spec: AtlasSpec, rows: Iterable[dict[str, str]]) -> dict[str, Any]:
     """Success rates (settled) with Wilson intervals, per controller and per controller and
     cell."""
-    out: dict[str, Any] = {}
-    for name in spec.controllers:
-        mine = [r for r in rows if r["controller"] == name]
-        ok, n = settled_count(mine)
-        cells = {}
-        for cell in spec.cells():
-            k, nc = settled_count(mine, **cell)
-            cells[json.dumps(cell, sort_keys=True)] = {
-                "runs": nc, "settled": k, "rate": k / nc if nc else math.nan,
-                "wilson95": list(wilson(k, nc)),
-                "diverged": settled_count([r for r in mine if r["diverged"] == "true"], **cell)[1]}
-        out[name] = {"runs": n, "settled": ok, "rate": ok / n if n else math.nan,
-                     "wilson95": list(wilson(ok, n)),
-                     "diverged": sum(r["diverged"] == "true" for r in mine), "cells": cells}
-    return out
+    counter = SuccessCounter(spec)
+    for row in rows:
+        counter.count(row)
+    return counter.summary()

@@ -1,4 +1,6 @@
 """Atlas specs: validation names the key; expansion is fixed by the spec alone."""
+import json
+
 import pytest
 
 from drill_studies.atlas import chunks_of
@@ -67,7 +69,7 @@ def test_a_law_runs_at_its_design_period_in_chunks_of_its_own():
      r"grid.target_speed: values must be within \+-50 rad/s"),
     ({"grid": {"weight_on_bit": [float(w) for w in range(0, 400000, 40)],
                "target_speed": [0.01 * k for k in range(1000)]}},
-     "6e\\+07 runs .* an atlas has at most 200000"),
+     "6e\\+07 runs .* an atlas has at most 1000000"),
     ({"uncertainty": {"relative": {"warp": 0.1}}},
      "uncertainty.relative.warp: not a plant parameter"),
     ({"base": "nope"}, "base: unknown scenario 'nope'"),
@@ -107,3 +109,36 @@ def test_an_estimate_error_of_minus_one_is_refused():
     with pytest.raises(AtlasSpecError, match="estimate_error"):
         parse_spec({"name": "e", "base": "fig9_smc3", "controllers": ["smc3"],
                     "grid": {"estimate_error": [-1.0]}})
+
+
+@pytest.mark.parametrize("change", [{}, {"uncertainty": None}, {"controllers": {
+    "smc3": {"law": "smc3"}, "z_torque": {"law": "z_torque", "control_period": 0.001}}}])
+@pytest.mark.parametrize("size", [1, 4, 5, 7, 100])
+def test_chunk_ranges_are_the_chunks_of_the_runs_without_making_them(change, size):
+    from drill_studies.atlas import chunk_ranges, run_ids
+    src = {k: v for k, v in {**GOOD, **change}.items() if v is not None}
+    spec = parse_spec(src)
+    chunks = chunks_of(spec, spec.runs(), size)
+    ranges = chunk_ranges(spec, size)
+    assert [[r["run_id"] for r in c] for c in chunks] == [run_ids(c) for c in ranges]
+    assert [spec.runs_in(c) for c in ranges] == chunks
+    assert spec.n_runs == len(spec.runs())
+
+
+def test_the_success_counter_counts_each_row_in_its_cell():
+    from drill_studies.atlas_table import _fmt, summary
+    spec = parse_spec(GOOD)
+    rows = [{"controller": r["controller"], **{k: _fmt(r[k]) for k in spec.grid_keys},
+             "settled": "true" if r["run_id"] % 3 else "false",
+             "diverged": "true" if r["run_id"] % 7 == 0 else "false"} for r in spec.runs()]
+    got = summary(spec, iter(rows))
+    for name in spec.controllers:
+        mine = [r for r in rows if r["controller"] == name]
+        assert got[name]["runs"] == len(mine) == 12
+        assert got[name]["settled"] == sum(r["settled"] == "true" for r in mine)
+        assert got[name]["diverged"] == sum(r["diverged"] == "true" for r in mine)
+        for cell in spec.cells():
+            sel = [r for r in mine if all(r[k] == _fmt(v) for k, v in cell.items())]
+            c = got[name]["cells"][json.dumps(cell, sort_keys=True)]
+            assert (c["runs"], c["settled"]) == (len(sel), sum(r["settled"] == "true" for r in sel))
+            assert len(sel) == 3

@@ -1,0 +1,84 @@
+"""The atlas on Dask ``distributed``: the client of an embedded LocalCluster (one worker process
+per core, loopback only) or of a running scheduler, and the wait for its tasks that notices a
+cluster left without workers.
+"""
+from __future__ import annotations
+
+import asyncio
+import os
+import time
+
+
+class AtlasRunError(RuntimeError):
+    """An atlas could not run (no workers, a task failed on every retry); the message says why."""
+
+
+class AtlasUnreachable(AtlasRunError):
+    """The scheduler named by ``--scheduler`` cannot be reached (exit 2: a bad argument)."""
+
+
+#: wall time to connect to a running scheduler [s]
+SCHEDULER_TIMEOUT = 10.0
+#: times a task is run again when the worker running it is lost
+TASK_RETRIES = 3
+#: wall time without any worker before an atlas gives up [s]
+WORKER_TIMEOUT = 60.0
+
+
+def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT):
+    """(client, cluster): of the running ``scheduler``, or of a new LocalCluster of ``workers``
+    processes (default: one per core); cluster None for a running scheduler."""
+    from distributed import Client, LocalCluster
+    if scheduler:
+        try:
+            return Client(scheduler, timeout=timeout), None
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise AtlasUnreachable(f"cannot reach the Dask scheduler {scheduler!r} within "
+                                   f"{timeout:g} s: {exc}") from None
+    n = workers or os.cpu_count() or 1
+    # loopback only: the cluster's scheduler and workers never listen beyond this machine
+    # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0",
+                               worker_dashboard_address="127.0.0.1:0", silence_logs=40)
+    except KeyboardInterrupt:
+        # a signal during start-up leaves a half-built cluster that Dask's exit hook cannot close
+        # (its workers end with this process): the hook would only print a traceback
+        import atexit
+
+        from distributed.deploy.spec import close_clusters
+        atexit.unregister(close_clusters)
+        raise
+    return Client(cluster), cluster
+
+
+def completed(client, futures, scheduler: str | None):
+    """Futures as they finish; AtlasRunError once no worker has been connected for WORKER_TIMEOUT
+    (a lost worker's task is retried on another, but with none left nothing would ever finish)."""
+    from distributed import wait
+    pending, alone_since = set(futures), None
+    while pending:
+        try:
+            done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+        except TimeoutError:  # nothing finished within the second: look at the workers, wait again
+            done = set()
+        # any error here means the client gave up on its scheduler
+        except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001
+            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'} "
+                                f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); "
+                                "--resume finishes the atlas") from None
+        yield from done
+        try:
+            workers = len(client.scheduler_info().get("workers", {}))
+        except (OSError, TimeoutError) as exc:
+            raise AtlasRunError(f"lost the Dask scheduler {scheduler or '(local)'}: {exc}; "
+                                f"--resume finishes the atlas") from None
+        if workers:
+            alone_since = None
+        elif alone_since is None:
+            alone_since = time.monotonic()
+        elif time.monotonic() - alone_since > WORKER_TIMEOUT:
+            raise AtlasRunError(f"no Dask worker connected to {scheduler or 'the local cluster'} "
+                                f"for {WORKER_TIMEOUT:g} s with {len(pending)} chunk(s) to go; "
+                                "--resume finishes the atlas")
