@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from drill_studies.atlas import run_atlas
+from drill_studies.atlas_dask import start_scheduler_and_workers
 from drill_studies.atlas_spec import parse_spec
 from drill_bringup.processes import find_executable, node_env
 from drill_bringup.scenario import load_scenario, run_offline
@@ -89,26 +90,11 @@ def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path):
     from drill_bringup import processes
     out2, _ = two_workers
     with processes.Group(tmp_path / "logs") as g:
-        addr = _scheduler_and_worker(g)
+        addr = start_scheduler_and_workers(g)
         run_atlas(parse_spec(TINY), tmp_path / "out", scheduler=addr, chunk_size=3, progress=False)
         listening = _listening_beyond_loopback({p.pid for p in g.procs.values()})
     assert _csv(tmp_path / "out") == _csv(out2)
     assert not listening, f"Dask processes listening beyond loopback: {listening}"
-
-
-def _scheduler_and_worker(g):
-    """A `dask scheduler` and one `dask worker` (loopback only) started in group ``g``; the
-    address."""
-    import socket
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    addr = f"tcp://127.0.0.1:{port}"
-    g.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port",
-                   str(port), "--dashboard-address", "127.0.0.1:0")
-    g.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1", "--nworkers",
-                   "1", "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0")
-    return addr
 
 
 def _listening_beyond_loopback(pids):
@@ -221,7 +207,7 @@ def test_a_task_carries_everything_a_worker_needs(tmp_path):
         os.chdir(cwd)
     shutil.rmtree(client_files)
     with processes.Group(tmp_path / "logs") as g:
-        addr = _scheduler_and_worker(g)
+        addr = start_scheduler_and_workers(g)
         summary = run_atlas(spec, tmp_path / "out", scheduler=addr, chunk_size=1, progress=False)
     assert summary["runs"] == 2
     local = run_atlas(spec, tmp_path / "local", workers=1, chunk_size=1, progress=False)
@@ -242,7 +228,7 @@ def test_a_scheduler_killed_mid_run_is_one_line_and_the_atlas_resumes(two_worker
     spec.write_text(yaml.safe_dump(TINY))
     out = tmp_path / "out"
     with processes.Group(tmp_path / "logs") as g:
-        addr = _scheduler_and_worker(g)
+        addr = start_scheduler_and_workers(g)
         atlas = subprocess.Popen([str(find_executable("drill_studies", "atlas")), str(
             spec), "--out", str(out), "--scheduler", addr, "--chunk-size", "1", "--no-figures"],
                                  env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,

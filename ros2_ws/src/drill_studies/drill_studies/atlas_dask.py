@@ -82,3 +82,20 @@ def completed(client, futures, scheduler: str | None):
             raise AtlasRunError(f"no Dask worker connected to {scheduler or 'the local cluster'} "
                                 f"for {WORKER_TIMEOUT:g} s with {len(pending)} chunk(s) to go; "
                                 "--resume finishes the atlas")
+
+
+def start_scheduler_and_workers(group, workers: int = 1) -> str:
+    """A ``dask scheduler`` and a ``dask worker`` of ``workers`` processes (one thread each),
+    loopback only, started in ``group`` (a :class:`drill_bringup.processes.Group`, which stops
+    them by PID); the scheduler's address."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    group.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                       "--port", str(port), "--dashboard-address", "127.0.0.1:0")
+    group.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1",
+                       "--nworkers", str(workers), "--host", "127.0.0.1",
+                       "--dashboard-address", "127.0.0.1:0")
+    return addr

@@ -1,5 +1,5 @@
-"""Benchmark stages of the offline engine: the closed loop against its references, the atlas, Fig.
-4."""
+"""Benchmark stages of the offline engine: the closed loop against its references, Fig. 4, the
+atlas with the observer in the loop."""
 from __future__ import annotations
 
 import subprocess
@@ -126,42 +126,6 @@ def bench_offline(smoke: bool) -> dict:
     res["open_loop_batch"] = {"batch": bo, "duration_s": dur_o,
                               "sim_s_per_wall_s": bo * dur_o / wall_o}
     return res
-
-
-def bench_atlas(smoke: bool, out: Path) -> dict:
-    """An SMC-III atlas of 10,000 Monte Carlo runs (Liu, 200 s, 10 ms) on a 2-worker LocalCluster,
-    start-up included.
-
-    Baselines in the same run: the same runs one at a time through the compiled single-run path
-    (a batch of one each) and through the Python-sampled path, each timed on a subset and scaled.
-    """
-    from .atlas import loop_spec_of, run_atlas
-    from .atlas_spec import parse_spec
-    n = 200 if smoke else 10000
-    spec = parse_spec({"name": "bench_atlas", "base": "fig9_smc3", "controllers": ["smc3"],
-                       "uncertainty": {"samples": n, "seed": 5, "bounds_scale": 1.0}})
-    t0 = time.perf_counter()
-    summary = run_atlas(spec, out / "bench_atlas", workers=2, progress=False)
-    wall = time.perf_counter() - t0
-    runs = spec.runs()
-    subset = runs[:10 if smoke else 40]
-    base = spec.base
-    t0 = time.perf_counter()
-    for r in subset:
-        run_batch([loop_spec_of(spec, r)[0]], base.duration, base.control_period, base.step)
-    single = (time.perf_counter() - t0) / len(subset)
-    few = subset[:3]
-    t0 = time.perf_counter()
-    for r in few:
-        ls = loop_spec_of(spec, r)[0]
-        law = ls.laws[1]
-        simulate(ls.params, _python_sampled(law), base.duration, base.control_period)
-    python_single = (time.perf_counter() - t0) / len(few)
-    return {"runs": n, "workers": 2, "wall_s": wall, "runs_per_s": n / wall,
-            "settled": summary["controllers"]["smc3"]["settled"],
-            "single_compiled_s_per_run": single, "single_python_sampled_s_per_run": python_single,
-            "ratio_vs_single_compiled": single * n / wall,
-            "ratio_vs_single_python_sampled": python_single * n / wall}
 
 
 def bench_fig4(smoke: bool, out: Path) -> dict:

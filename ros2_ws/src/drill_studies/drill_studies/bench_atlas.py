@@ -1,0 +1,195 @@
+"""Benchmark stages of the atlas: its throughput against one core on the same runs, its scaling
+over the worker processes of a running ``dask scheduler``, the per-task overhead, and the memory
+of a 1,000,000-run atlas streamed to disk, interrupted and resumed.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from drill_bringup import processes
+
+#: the benchmark's atlas: SMC-III on Fig. 9 over Monte Carlo strings within the Table-2 bounds
+ATLAS = {"name": "bench_atlas", "base": "fig9_smc3", "controllers": ["smc3"],
+         "uncertainty": {"seed": 5, "bounds_scale": 1.0}}
+#: worker processes of the scaling rows (4 is oversubscribed on 2 cores: said in the doc)
+SCALING_WORKERS = (1, 2, 4)
+
+
+def _spec(samples: int):
+    from .atlas_spec import parse_spec
+    return parse_spec({**ATLAS, "uncertainty": {**ATLAS["uncertainty"], "samples": samples}})
+
+
+def _noop(i: int) -> int:
+    return i
+
+
+def _one_core(spec, chunks) -> float:
+    """Wall time [s] of ``chunks`` through the atlas's task function, one after another in this
+    process: the one-core batched baseline."""
+    from .atlas import run_chunk_ranges
+    run_chunk_ranges(spec, chunks[0])  # warm-up: imports, presets
+    t0 = time.perf_counter()
+    for c in chunks:
+        run_chunk_ranges(spec, c)
+    return time.perf_counter() - t0
+
+
+def bench_atlas(smoke: bool, out: Path) -> dict:
+    """The atlas of 10,000 runs on a LocalCluster of 2 workers, start-up included; the same kind
+    of runs on a running scheduler with 1, 2 and 4 worker processes; the per-task overhead.
+
+    Baseline in the same run: the atlas's task function over chunks of the same runs, one core,
+    in this process (the batched compiled loop with the rows made from its arrays).
+    """
+    from distributed import Client
+
+    from .atlas import DEFAULT_CHUNK, chunk_ranges, run_atlas
+    n = 200 if smoke else 10000
+    n_scaling = 100 if smoke else 4000
+    spec = _spec(n)
+    chunks = chunk_ranges(spec, DEFAULT_CHUNK)
+    base_chunks = chunks[:2 if smoke else 40]
+    base_runs = sum(b - a for c in base_chunks for a, b in c)
+    one_core_s = _one_core(spec, base_chunks)
+    one_core_rate = base_runs / one_core_s
+    t0 = time.perf_counter()
+    summary = run_atlas(spec, out / "bench_atlas", workers=2, progress=False)
+    wall = time.perf_counter() - t0
+    res = {"runs": n, "workers": 2, "wall_s": wall, "runs_per_s": n / wall,
+           "settled": summary["controllers"]["smc3"]["settled"],
+           "one_core_runs": base_runs, "one_core_runs_per_s": one_core_rate,
+           "ratio_vs_one_core": (n / wall) / one_core_rate,
+           "chunk_size": DEFAULT_CHUNK, "scaling_runs": n_scaling, "scaling": []}
+    sub = _spec(n_scaling)
+    for workers in SCALING_WORKERS:
+        with processes.Group(out / f"dask_{workers}") as g:
+            from .atlas_dask import start_scheduler_and_workers
+            addr = start_scheduler_and_workers(g, workers)
+            with Client(addr, timeout=60) as client:
+                client.wait_for_workers(workers, timeout=120)
+                overhead = None
+                if workers == 1:
+                    # per task: submit, schedule, run nothing, return, gather (200 of them)
+                    client.gather(client.map(_noop, range(20), pure=False))
+                    t1 = time.perf_counter()
+                    client.gather(client.map(_noop, range(200), pure=False))
+                    overhead = (time.perf_counter() - t1) / 200
+                t1 = time.perf_counter()
+                run_atlas(sub, out / f"scaling_{workers}", scheduler=addr, progress=False)
+                w = time.perf_counter() - t1
+            res["scaling"].append({"workers": workers, "wall_s": w, "runs_per_s": n_scaling / w,
+                                   "ratio_vs_one_core": (n_scaling / w) / one_core_rate,
+                                   **({"per_task_overhead_ms": overhead * 1e3}
+                                      if overhead is not None else {})})
+    one = res["scaling"][0]
+    # what the atlas adds to each chunk on one worker, beyond the compute of its runs
+    n_chunks = len(chunk_ranges(sub, DEFAULT_CHUNK))
+    res["atlas_overhead_per_chunk_ms"] = (
+        (one["wall_s"] - n_scaling / one_core_rate) / n_chunks * 1e3)
+    return res
+
+
+# -- memory of a 1,000,000-run atlas ------------------------------------------------------------
+#: a short base scenario (SMC-III from t = 0, 1 s): many runs in little time, every part of the
+#: atlas's path per run and per chunk exercised
+SHORT_BASE = {"name": "bench_short", "description": "SMC-III from t = 0 for 1 s (atlas memory)",
+              "plant": {"preset": "liu", "step": 0.01}, "duration": 1.0, "control_period": 0.01,
+              "controllers": {"smc3": {"law": "smc3", "params": {
+                  "target_speed": 3.0, "surface_gain": 0.3, "delta1": 0.01, "delta2": 0.00001,
+                  "kappa": 1.0}}},
+              "timeline": [{"time": 0.0, "activate": "smc3"}]}
+
+
+def _memory_spec(folder: Path, runs: int) -> Path:
+    """A spec of ``runs`` short runs: 100 WOB cells x runs/100 Monte Carlo strings."""
+    base = folder / "bench_short.yaml"
+    base.write_text(yaml.safe_dump(SHORT_BASE))
+    cells = 100
+    spec = {"name": f"memory_{runs}", "base": str(base), "controllers": ["smc3"],
+            "grid": {"weight_on_bit": [20000.0 + 500.0 * i for i in range(cells)]},
+            "uncertainty": {"samples": runs // cells, "seed": 9, "bounds_scale": 1.0}}
+    path = folder / f"memory_{runs}.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def _watched(argv: list[str], log: Path, interrupt_at=None) -> dict:
+    """Run the atlas command; sample the RSS of it (the client) and of its descendants (the
+    workers) every 0.2 s; send SIGINT once ``interrupt_at()`` is true. Peak RSS [MiB], wall
+    time, exit code."""
+    import psutil
+    t0 = time.perf_counter()
+    with open(log, "w") as f:
+        proc = processes.start_command(argv, log=f)
+    peak_client = peak_workers = 0
+    interrupted = False
+    try:
+        ps = psutil.Process(proc.pid)
+        while proc.poll() is None:
+            try:
+                peak_client = max(peak_client, ps.memory_info().rss)
+                kids = ps.children(recursive=True)
+                peak_workers = max([peak_workers, *(k.memory_info().rss for k in kids)])
+            except psutil.Error:
+                pass
+            if interrupt_at and not interrupted and interrupt_at():
+                proc.send_signal(signal.SIGINT)
+                interrupted = True
+            try:
+                proc.wait(0.2)
+            except subprocess.TimeoutExpired:
+                pass
+    finally:
+        processes.stop(proc)
+    return {"exit_code": proc.returncode, "wall_s": time.perf_counter() - t0,
+            "client_peak_rss_mib": peak_client / 2**20,
+            "worker_peak_rss_mib": peak_workers / 2**20, "interrupted": interrupted}
+
+
+def bench_atlas_memory(smoke: bool, out: Path) -> dict:
+    """Peak RSS of the atlas client and its workers over an atlas of 10,000 and of 1,000,000
+    short runs (2 workers); the large one interrupted (SIGINT) at half its chunks and finished by
+    ``--resume``; the rows of its ``atlas.csv`` counted."""
+    from .atlas import DEFAULT_CHUNK
+    exe = str(processes.find_executable("drill_studies", "atlas"))
+    folder = Path(tempfile.mkdtemp(prefix="atlas_memory_", dir=out))
+    sizes = (1000, 4000) if smoke else (10_000, 1_000_000)
+    res: dict = {"chunk_size": DEFAULT_CHUNK, "duration_s": SHORT_BASE["duration"], "sizes": []}
+    for runs in sizes:
+        spec = _memory_spec(folder, runs)
+        dest = folder / f"out_{runs}"
+        argv = [exe, str(spec), "--out", str(dest), "--workers", "2", "--no-figures"]
+        n_chunks = -(-runs // DEFAULT_CHUNK)
+        row: dict = {"runs": runs}
+        if runs == sizes[-1]:
+            def half() -> bool:
+                try:
+                    return sum(1 for _ in (dest / "chunks").glob("*.seal")) >= n_chunks // 2
+                except OSError:
+                    return False
+            row["first"] = _watched(argv, folder / f"atlas_{runs}_first.log", half)
+            row["resumed"] = _watched([*argv, "--resume"], folder / f"atlas_{runs}_resume.log")
+            parts = (row["first"], row["resumed"])
+        else:
+            row["first"] = _watched(argv, folder / f"atlas_{runs}.log")
+            parts = (row["first"],)
+        row["client_peak_rss_mib"] = max(p["client_peak_rss_mib"] for p in parts)
+        row["worker_peak_rss_mib"] = max(p["worker_peak_rss_mib"] for p in parts)
+        row["wall_s"] = sum(p["wall_s"] for p in parts)
+        try:
+            summary = json.loads((dest / "atlas.json").read_text())
+            with open(dest / "atlas.csv") as f:
+                row["csv_rows"] = sum(1 for _ in f) - 1
+            row["atlas_json_runs"] = summary["runs"]
+        except (OSError, ValueError, KeyError) as exc:
+            row["error"] = f"{type(exc).__name__}: {exc}"
+        res["sizes"].append(row)
+    return res
