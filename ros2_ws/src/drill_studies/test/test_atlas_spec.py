@@ -140,5 +140,6 @@ def test_the_success_counter_counts_each_row_in_its_cell():
         for cell in spec.cells():
             sel = [r for r in mine if all(r[k] == _fmt(v) for k, v in cell.items())]
             c = got[name]["cells"][json.dumps(cell, sort_keys=True)]
-            assert (c["runs"], c["settled"]) == (len(sel), sum(r["settled"] == "true" for r in sel))
+            settled = sum(r["settled"] == "true" for r in sel)
+            assert (c["runs"], c["settled"]) == (len(sel), settled)
             assert len(sel) == 3
