@@ -13,6 +13,7 @@ from .node_main import ConfigurationError, Param, check_name
 from .pacing import OVERRUN_POLICIES
 from .parameters import load_parameters
 from .qos import STREAM_DEPTH
+from .realtime_options import RealtimeOptionError, check_realtime_options
 from .requests import MAX_WEIGHT_ON_BIT
 from .runtime import PlantRuntime, Realism, Watchdog
 from .sensing_parameters import SENSOR_PARAMETERS
@@ -81,7 +82,33 @@ PARAMETERS = {
     "noise_seed": Param(0, "seed of the sensor noise"),
     "speed_quantum": Param(0.0, "speed sensor resolution [rad/s]"),
     "angle_quantum": Param(0.0, "angle encoder resolution [rad]"),
+    "cpu_affinity": Param("", "realtime option: comma-separated CPUs the plant runs on ('' : "
+                              "any)"),
+    "realtime_priority": Param(0, "realtime option: SCHED_FIFO at this priority, 1-99 (needs root "
+                                  "or CAP_SYS_NICE; refused, the run goes on with a warning); 0: "
+                                  "off", minimum=0, maximum=99),
+    "gc": Param("default", "realtime option: the garbage collector during the run: default, "
+                           "freeze (start-up objects never scanned again) or off"),
 }
+
+
+def cpu_affinity(p: dict) -> list[int]:
+    """The CPUs of parameter ``cpu_affinity`` (empty: any).
+
+    Raises
+    ------
+    ConfigurationError
+        Not a comma-separated list of CPU numbers of this machine.
+    """
+    text = str(p["cpu_affinity"]).strip()
+    try:
+        cpus = [int(c) for c in text.split(",")] if text else []
+        check_realtime_options(cpus, int(p["realtime_priority"]), p["gc"])
+    except ValueError as exc:  # RealtimeOptionError too
+        raise ConfigurationError(f"parameter {exc}" if isinstance(exc, RealtimeOptionError) else
+                                 f"parameter cpu_affinity must list CPU numbers (0,1), got "
+                                 f"{text!r}") from None
+    return cpus
 
 
 def _positive(p: dict, *names: str) -> None:
@@ -121,6 +148,7 @@ def validate(p: dict) -> None:
     if not math.isfinite(p["initial_torque"]):
         raise ConfigurationError(
             f"parameter initial_torque must be finite, got {p['initial_torque']!r}")
+    cpu_affinity(p)
     for name in ("initial_controller",) + (("recorder",) if p["recorder"] else ()):
         reason = check_name(f"parameter {name}", p[name])
         if reason:

@@ -28,13 +28,14 @@ from drill_msgs.srv import SetWeightOnBit, SwitchController
 from .command_guard import CommandGuard, command_filter, filter_expression
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
-from .plant_config import PARAMETERS, build_runtime, describe, validate
+from .plant_config import PARAMETERS, build_runtime, cpu_affinity, describe, validate
 from .recorder_gate import RecorderGate
 from .qos import (CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, RECORD_STREAM_QOS, RECORD_TOPICS,
                   STREAM_QOS, quiet_publisher, quiet_subscription)
 from .plant_inputs import PlantInputs
 from .plant_lifecycle import PlantLifecycle
 from .pacing import AnswerDeadline, AnswerWait, RealtimePacer
+from .realtime_options import apply_realtime_options
 from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
 from .sensing_parameters import sensors_from
 from .surface_stream import SurfaceStream
@@ -127,6 +128,13 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         self.publish_status(RunStatus.STATE_WAITING, "waiting for the active controller"
                             + (f" and recorder {self.recorder!r}" if self.recorder else ""))
         self.get_logger().info(describe(p, self.rt))
+        # last: the options see every start-up object (gc freeze) and hold for the whole run
+        applied, refused = apply_realtime_options(cpu_affinity(p), p["realtime_priority"],
+                                                  p["gc"])
+        for line in applied:
+            self.get_logger().info(f"realtime option: {line}")
+        for line in refused:
+            self.get_logger().warning(f"realtime option: {line}")
 
     def publish_status(self, phase: int, reason: str = "") -> None:
         """Publish the run's phase with its reason, last sequence and counters (latched)."""

@@ -23,6 +23,9 @@ SCHEDULER_TIMEOUT = 10.0
 TASK_RETRIES = 3
 #: wall time without any worker before an atlas gives up [s]
 WORKER_TIMEOUT = 60.0
+#: most tasks submitted and not yet finished: the client's and the scheduler's memory do not grow
+#: with the atlas (the next chunk is submitted as one finishes)
+IN_FLIGHT = 1024
 
 
 def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT):
@@ -53,14 +56,16 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
     return Client(cluster), cluster
 
 
-def completed(client, futures, scheduler: str | None):
-    """Futures as they finish; AtlasRunError once no worker has been connected for WORKER_TIMEOUT
-    (a lost worker's task is retried on another, but with none left nothing would ever finish)."""
+def completed(client, futures: dict, scheduler: str | None):
+    """Futures of ``futures`` as they finish (the caller removes each one it is given and may add
+    new ones: the wait is on what the dict holds); AtlasRunError once no worker has been
+    connected for WORKER_TIMEOUT (a lost worker's task is retried on another, but with none left
+    nothing would ever finish)."""
     from distributed import wait
-    pending, alone_since = set(futures), None
-    while pending:
+    alone_since = None
+    while futures:
         try:
-            done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+            done, _ = wait(list(futures), timeout=1.0, return_when="FIRST_COMPLETED")
         except TimeoutError:  # nothing finished within the second: look at the workers, wait again
             done = set()
         # any error here means the client gave up on its scheduler
@@ -80,7 +85,7 @@ def completed(client, futures, scheduler: str | None):
             alone_since = time.monotonic()
         elif time.monotonic() - alone_since > WORKER_TIMEOUT:
             raise AtlasRunError(f"no Dask worker connected to {scheduler or 'the local cluster'} "
-                                f"for {WORKER_TIMEOUT:g} s with {len(pending)} chunk(s) to go; "
+                                f"for {WORKER_TIMEOUT:g} s, {len(futures)} chunk(s) in flight; "
                                 "--resume finishes the atlas")
 
 

@@ -193,11 +193,17 @@ class AtlasSpec:
         if "estimate_error" in cell:
             params = with_model_inputs(spec["law"], params, self.plant_parameters(cell),
                                        cell["estimate_error"])
-        known = set(law_parameters(spec["law"]))
+        known = _parameter_names(spec["law"])
         for key, value in cell.items():
             if key in known and key not in PLANT_FIELDS | DRIVE_KEYS | {"preset"}:
                 params[key] = value
         return spec["law"], params
+
+
+@functools.lru_cache(maxsize=None)
+def _parameter_names(law: str) -> frozenset[str]:
+    """The parameter names of a law (made once per process: a chunk asks it for every run)."""
+    return frozenset(law_parameters(law))
 
 
 @functools.lru_cache(maxsize=None)

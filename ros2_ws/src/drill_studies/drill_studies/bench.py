@@ -16,15 +16,16 @@ from pathlib import Path
 
 from drill_plant.progress import Progress
 
-from drill_tools.provenance import machine
+from drill_tools.provenance import git_revision, machine
 from drill_plant.tool_main import interruptible, tool_description
 
 
+from .bench_atlas import bench_atlas, bench_atlas_memory
 from .bench_graph import (ViewHeardNoStates, bench_lockstep, bench_live,  # noqa: F401
-                          bench_memory, bench_realtime, bench_recorder, bench_report,
-                          bench_strings)
-from .bench_offline import (bench_atlas, bench_fig4, bench_offline,  # noqa: F401
-                            bench_sensing_atlas, spread, timed)
+                          bench_memory, bench_realtime, bench_realtime_options, bench_recorder,
+                          bench_report, bench_strings)
+from .bench_offline import (bench_fig4, bench_offline, bench_sensing_atlas, spread,  # noqa: F401
+                            timed)
 
 
 TARGETS = [
@@ -33,14 +34,29 @@ TARGETS = [
     ("one SMC-III run, 200 s at 1 kHz [s]",
      lambda r: r["offline"]["1000 Hz smc3"]["ours_s"]["median"], "<= 1 s", lambda v: v <= 1.0),
     ("atlas of 10,000 SMC-III runs, 2 workers, start-up included [s]",
-     lambda r: r["atlas"]["wall_s"], "<= 180 s", lambda v: v <= 180.0),
+     lambda r: r["atlas"]["wall_s"], "<= 25 s", lambda v: v <= 25.0),
+    ("atlas on a running scheduler, 2 worker processes / one core, the same runs [x]",
+     lambda r: r["atlas"]["scaling"][1]["ratio_vs_one_core"], ">= 1.8", lambda v: v >= 1.8),
+    ("atlas of 1,000,000 runs (interrupted, resumed): rows in atlas.csv",
+     lambda r: r["atlas_memory"]["sizes"][-1].get("csv_rows", 0), "1,000,000",
+     lambda v: v == 1_000_000),
+    ("atlas client peak RSS, 1,000,000 runs / 10,000 runs [x]",
+     lambda r: (r["atlas_memory"]["sizes"][-1]["client_peak_rss_mib"]
+                / r["atlas_memory"]["sizes"][0]["client_peak_rss_mib"]), "<= 1.25",
+     lambda v: v <= 1.25),
     ("default Fig. 4 diagram", lambda r: r["fig4"]["wall_s"], "<= 120 s", lambda v: v <= 120.0),
     ("atlas with the observer in the loop: SMC-III on the surface estimate, a cell's first chunk, "
      "one core [sim s / wall "
      "s]", lambda r: r["sensing_atlas"]["surface"]["first_chunk"], ">= 5000", lambda v: v >= 5000),
     ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"],
      ">= 1000", lambda v: v >= 1000),
-    ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.5", lambda v: v >= 0.5),
+    ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.9", lambda v: v >= 0.9),
+    ("1 kHz realtime, quiet, best options: the plant's write period jitter p99 [ms]",
+     lambda r: _best_realtime(r)["publication_jitter_ms"]["p99"], "<= 0.5 ms",
+     lambda v: v <= 0.5),
+    ("1 kHz realtime, quiet, best options: the plant's write period jitter max [ms]",
+     lambda r: _best_realtime(r)["publication_jitter_ms"]["max"], "<= 2 ms",
+     lambda v: v <= 2.0),
     ("recorder loss at 1 kHz (states)", lambda r: r["recorder"]["lost"], "0", lambda v: v == 0),
     ("lockstep slowdown with `live`, no client", lambda r: r["live"]["cost_idle"], "<= 10 %",
      lambda v: v <= 0.10),
@@ -52,6 +68,12 @@ TARGETS = [
      lambda r: r["strings"]["realtime_well_a"]["publication_jitter_ms"]["p99"], "< 2 ms",
      lambda v: v < 2.0),
 ]
+
+
+def _best_realtime(r: dict) -> dict:
+    """The quiet 1 kHz realtime run with the lowest p99 write-period jitter."""
+    quiet = [x for x in r["realtime_options"] if x["load"] == "quiet"]
+    return min(quiet, key=lambda x: x["publication_jitter_ms"]["p99"])
 
 
 #: the page's prose; its numbers are format fields filled from the results
@@ -105,6 +127,27 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     elements = [f"| {el} | {e['bodies']} | {e['wall_s_per_sim_s'] * 1e3:.2f} | "
                 f"{e['real_time_factor']:.0f}x | {e['ratio_vs_liu']:.0f}x slower |"
                 for el, e in st["elements"].items()]
+    at = r["atlas"]
+    scaling = [f"| {x['workers']}{' (oversubscribed: 2 cores)' if x['workers'] > 2 else ''} | "
+               f"{x['wall_s']:.1f} | {x['runs_per_s']:.0f} | {x['ratio_vs_one_core']:.2f}x |"
+               for x in at["scaling"]]
+    am = r["atlas_memory"]
+    atlas_memory = []
+    for x in am["sizes"]:
+        how = " (SIGINT at half its chunks, then `--resume`)" if "resumed" in x else ""
+        atlas_memory.append(f"| {x['runs']:,}{how} | {x['wall_s']:.0f} | "
+                            f"{x['client_peak_rss_mib']:.0f} | {x['worker_peak_rss_mib']:.0f} | "
+                            f"{x.get('csv_rows', 'none'):,} |")
+    options = []
+    for x in r["realtime_options"]:
+        pj, j = x["publication_jitter_ms"], x["period_jitter_ms"]
+        options.append(f"| {x['options']} | {x['load']} | {x['achieved_hz']:.1f} Hz | "
+                       f"{pj['p50']:.3f} / {pj['p99']:.3f} / {pj['max']:.3f} | "
+                       f"{j['p99']:.3f} / {j['max']:.3f} | {x['overrun_states']} | "
+                       f"{x['cpu_percent']['plant']:.0f} % |")
+    history = [f"| {h['date']} | {h.get('git_revision') or '?'} | {', '.join(h['stages'])} | "
+               + "; ".join(f"{k}: {v:.4g}" for k, v in h["figures"].items()) + " |"
+               for h in r.get("history", [])[-10:]]
     mem = r["memory"]
     memory = [f"| {tag} | {mem[tag]['peak_rss_mb']:.1f} | "
               f"{mem[tag]['growth_mb_per_sim_minute']:.3f} |"
@@ -113,8 +156,10 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     text = TEMPLATE.format(
         smoke=" (SMOKE RUN: tiny sizes, not representative)" if smoke else "", command=command,
         m=m, stages=stages, target_rows="\n".join(targets), offline_rows="\n".join(offline),
-        b=o["batch"], ol=o["open_loop_batch"], r=r, at=r["atlas"],
-        atlas_single_ms=r["atlas"]["single_compiled_s_per_run"] * 1e3, sa=sa,
+        b=o["batch"], ol=o["open_loop_batch"], r=r, at=at, scaling_rows="\n".join(scaling),
+        am=am, atlas_memory_rows="\n".join(atlas_memory), options_rows="\n".join(options),
+        history_rows="\n".join(history), task_ms=at["scaling"][0]["per_task_overhead_ms"],
+        sa=sa,
         sensing_rows="\n".join(sensing), ls=r["lockstep"], rec=r["recorder"], lv=r["live"],
         ss=r["live"]["steps_per_s"], realtime_rows="\n".join(realtime), st=st,
         liu_ms=st["liu_wall_s"]["median"] * 1e3, element_rows="\n".join(elements), rw=rw,
@@ -124,6 +169,24 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     path = out / ("benchmarks_smoke.md" if smoke else "benchmarks.md")
     path.write_text(text.rstrip("\n") + "\n")
     return path
+
+
+def _history(json_path: Path, r: dict, stages: list[str], smoke: bool) -> list[dict]:
+    """The history of the target figures: the earlier runs' (from the JSON there) and this one's
+    (its date, git revision, the stages it measured and every target figure)."""
+    try:
+        previous = json.loads(json_path.read_text()).get("history", [])
+    except (OSError, ValueError):
+        previous = []
+    figures = {}
+    for name, get, _target, _ok in TARGETS:
+        try:
+            figures[name] = float(get(r))
+        except (KeyError, IndexError, TypeError, ZeroDivisionError):
+            continue  # a stage this JSON does not have yet
+    entry = {"date": r["machine"].get("date"), "git_revision": git_revision(),
+             "stages": stages, "smoke": smoke, "figures": figures}
+    return [*previous, entry]
 
 
 @interruptible("bench", "its processes are stopped")
@@ -146,8 +209,10 @@ def main(argv: list[str] | None = None) -> int:
              ("fig4", lambda: bench_fig4(args.smoke, work)),
              ("lockstep", lambda: bench_lockstep(args.smoke, work)),
              ("live", lambda: bench_live(args.smoke, work)),
+             ("atlas_memory", lambda: bench_atlas_memory(args.smoke, work)),
              ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work)
                                    for hz in (100.0, 1000.0)]),
+             ("realtime_options", lambda: bench_realtime_options(args.smoke, work)),
              ("recorder", lambda: bench_recorder(args.smoke, work)),
              ("report", lambda: bench_report(args.smoke, work)),
              ("memory", lambda: bench_memory(args.smoke, work)),
@@ -173,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
         if not bar.enabled:  # a log: one line per stage instead of the bar
             print(f"[bench] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     command = "ros2 run drill_studies bench" + (" --smoke" if args.smoke else "") + " (make bench)"
+    r["history"] = _history(json_path, r, [n for n, _ in steps], args.smoke)
     json_path.write_text(json.dumps(r, indent=1))
     print(write_doc(r, out, args.smoke, command))
     return 0

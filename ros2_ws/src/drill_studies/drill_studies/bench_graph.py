@@ -123,22 +123,23 @@ def bench_live(smoke: bool, log_dir: Path) -> dict:
 
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "liu",
-                   torque: float = 3300.0) -> dict:
+                   torque: float = 3300.0, plant_args: tuple[str, ...] = (),
+                   label: str = "") -> dict:
     """A realtime plant at ``rate`` [Hz] with a constant controller: achieved rate, jitter,
-    latency, CPU."""
+    latency, CPU (``plant_args``: more ``-p name:=value`` of the plant)."""
     from drill_msgs.msg import DrillState, TorqueCommand
     from drill_plant.qos import WATCH_QOS
     from drill_tools.listener import Listener
     pr = processes.Group(log_dir)
     lis = Listener({"/drill/state": (DrillState, WATCH_QOS),
                     "/drill/torque_cmd": (TorqueCommand, WATCH_QOS)}, name="bench_listener")
-    tag = f"{preset}_{rate:g}"
+    tag = f"{preset}_{rate:g}{label}"
     try:
         c = pr.start(f"constant_{tag}", "drill_controller", "constant", "--ros-args", "-p",
                      f"torque:={torque!r}")
         p = (pr.start(f"plant_{tag}", "drill_plant", "plant", "--ros-args", "-p",
                       f"publish_rate:={rate}", "-p", f"initial_torque:={torque!r}", "-p",
-                      f"preset:={preset}"))
+                      f"preset:={preset}", *plant_args))
         # measured once the loop runs: a second of states answered after the first answer
         lis.wait_for(lambda: len(lis.get("/drill/torque_cmd")) > rate, 60,
                      "a second of answered states")
@@ -152,6 +153,10 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
                            lis.write_times("/drill/state")):
             states.setdefault(m.sequence, t)
             sent.setdefault(m.sequence, w)
+        # the states the plant flagged as taken late (its own overruns), in the window
+        overruns = sum(1 for m, t in zip(lis.get("/drill/state"),
+                                         lis.receive_times("/drill/state"))
+                       if w0 <= t <= w1 and m.faults & DrillState.FAULT_OVERRUN)
         for m, t in zip(lis.get("/drill/torque_cmd"), lis.receive_times("/drill/torque_cmd")):
             cmds.setdefault(m.state_sequence, t)
         seqs = sorted(s for s, t in states.items() if w0 <= t <= w1)
@@ -170,6 +175,7 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
         pr.close()
     wall = w1 - w0
     return {"preset": preset, "rate_hz": rate, "achieved_hz": achieved,
+            "overrun_states": overruns,
             "listener_received_fraction": received,
             "period_jitter_ms": {"p50": float(np.percentile(jitter, 50)), "p99": float(
                 np.percentile(jitter, 99)), "max": float(jitter.max())},
@@ -179,6 +185,35 @@ def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "li
             "state_to_command_ms": {"p50": float(np.percentile(lat, 50)),
                                     "p99": float(np.percentile(lat, 99))}, "cpu_percent": {
                                         k: 100 * (cpu1[k] - cpu0[k]) / wall for k in cpu0}}
+
+
+#: the realtime options measured at 1 kHz: (label, plant parameters)
+REALTIME_OPTIONS = (("none", ()), ("cpu_affinity 1", ("-p", "cpu_affinity:=1")),
+                    ("gc freeze", ("-p", "gc:=freeze")),
+                    ("SCHED_FIFO 50", ("-p", "realtime_priority:=50")),
+                    ("all three", ("-p", "cpu_affinity:=1", "-p", "gc:=freeze", "-p",
+                                   "realtime_priority:=50")))
+
+
+def bench_realtime_options(smoke: bool, log_dir: Path) -> list[dict]:
+    """The 1 kHz realtime plant with each option of :data:`REALTIME_OPTIONS`, on a quiet machine,
+    then without and with all of them while one core is kept busy (``while True: pass``)."""
+    import subprocess
+    import sys
+    seconds = 2.0 if smoke else 10.0
+    out = []
+    for label, args in REALTIME_OPTIONS:
+        out.append({"options": label, "load": "quiet", **bench_realtime(
+            1000.0, seconds, log_dir, plant_args=args, label="_" + label.replace(" ", "_"))})
+    for label, args in (REALTIME_OPTIONS[0], REALTIME_OPTIONS[-1]):
+        hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        try:
+            out.append({"options": label, "load": "one core busy", **bench_realtime(
+                1000.0, seconds, log_dir, plant_args=args,
+                label="_busy_" + label.replace(" ", "_"))})
+        finally:
+            processes.stop(hog)
+    return out
 
 
 #: field strings, closed loop offline at 100 Hz: SMC-III with model inputs from the string
