@@ -107,6 +107,59 @@ def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
             "ratio": rate / ping}
 
 
+#: where a lockstep plant's time goes: (category, test on a profile entry's file and function)
+PROFILE_CATEGORIES = (
+    ("publishing (rmw write of the state, its record, /clock, its record, the command's record)",
+     lambda f, n: "publish" in n and ("rclpy" in f or f == "~")),
+    ("waiting in rcl (for the controller's answer, and the watch timer)",
+     lambda f, n: f == "~" and n.endswith("._rclpy_pybind11.wait>")),
+    ("rclpy's executor in Python (the wait set rebuilt each spin, callback dispatch)",
+     lambda f, n: "rclpy" in f and ("executors.py" in f or "callback_groups.py" in f
+                                    or "guard_condition.py" in f or "context.py" in f
+                                    or "timer.py" in f or "task.py" in f)
+     or "contextlib.py" in f),
+    ("serialization and messages",
+     lambda f, n: "serialize" in n or "_msg" in f or "drill_msgs" in f
+     or "builtin_interfaces" in f or "rosgraph_msgs" in f),
+    ("the plant's step (runtime, integrator, compiled core)",
+     lambda f, n: "runtime.py" in f or "integrator.py" in f or "_hybrid_core" in n
+     or "numpy" in f),
+    ("the plant node's own Python (inputs, pacing, guards, status)",
+     lambda f, n: "drill_plant" in f),
+)
+
+
+def bench_lockstep_profile(smoke: bool, log_dir: Path) -> dict:
+    """The lockstep plant of :func:`bench_lockstep` under ``cProfile``: the time of its process
+    (first state to exit) by category, per step. cProfile adds its own cost to every Python call,
+    so the Python categories read high; the shares say where the time goes."""
+    import pstats
+    steps = 300 if smoke else 3000
+    prof = log_dir / "lockstep_plant.prof"
+    pr = processes.Group(log_dir)
+    try:
+        pr.start("constant_prof", "drill_controller", "constant")
+        plant = pr.start_module("plant_prof", "cProfile", "-o", str(prof), "-m",
+                                "drill_plant.plant_node", "--ros-args", "-p",
+                                "clock_mode:=lockstep", "-p", f"duration:={steps * 0.01}", "-p",
+                                "initial_torque:=3300.0")
+        plant.wait(240)
+    finally:
+        pr.close()
+    stats = pstats.Stats(str(prof)).stats
+    total = sum(v[2] for v in stats.values())  # tottime of every entry: the process's time
+    spent = {name: 0.0 for name, _ in PROFILE_CATEGORIES}
+    for (f, _line, n), v in stats.items():
+        for name, test in PROFILE_CATEGORIES:
+            if test(f, n):
+                spent[name] += v[2]
+                break
+    return {"steps": steps, "profiled_s": total,
+            "per_step_us": {**{k: v / steps * 1e6 for k, v in spent.items()},
+                            "everything else (start-up imports, discovery, logging)":
+                                (total - sum(spent.values())) / steps * 1e6}}
+
+
 def bench_live(smoke: bool, log_dir: Path) -> dict:
     """The lockstep loop without ``live``, with it and no client, with one client; interleaved
     repetitions."""
