@@ -22,8 +22,8 @@ from drill_plant.tool_main import interruptible, tool_description
 
 from .bench_atlas import bench_atlas, bench_atlas_memory
 from .bench_graph import (ViewHeardNoStates, bench_lockstep, bench_live,  # noqa: F401
-                          bench_memory, bench_realtime, bench_realtime_options, bench_recorder,
-                          bench_report, bench_strings)
+                          bench_lockstep_profile, bench_memory, bench_realtime,
+                          bench_realtime_options, bench_recorder, bench_report, bench_strings)
 from .bench_offline import (bench_fig4, bench_offline, bench_sensing_atlas, spread,  # noqa: F401
                             timed)
 
@@ -68,6 +68,12 @@ TARGETS = [
      lambda r: r["strings"]["realtime_well_a"]["publication_jitter_ms"]["p99"], "< 2 ms",
      lambda v: v < 2.0),
 ]
+
+
+#: the figures of the history table: (column, target name); every target is in the JSON
+HISTORY_COLUMNS = [("atlas 10k [s]", TARGETS[2][0]), ("2 workers / one core", TARGETS[3][0]),
+                   ("lockstep / ping-pong", "lockstep / ping-pong"),
+                   ("1 kHz write jitter p99 [ms]", TARGETS[10][0])]
 
 
 def _best_realtime(r: dict) -> dict:
@@ -145,9 +151,13 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
                        f"{pj['p50']:.3f} / {pj['p99']:.3f} / {pj['max']:.3f} | "
                        f"{j['p99']:.3f} / {j['max']:.3f} | {x['overrun_states']} | "
                        f"{x['cpu_percent']['plant']:.0f} % |")
-    history = [f"| {h['date']} | {h.get('git_revision') or '?'} | {', '.join(h['stages'])} | "
-               + "; ".join(f"{k}: {v:.4g}" for k, v in h["figures"].items()) + " |"
-               for h in r.get("history", [])[-10:]]
+    lp = r["lockstep_profile"]
+    profile = [f"| {k} | {v:.0f} |" for k, v in lp["per_step_us"].items()]
+    history = [f"| {h['date']} | {(h.get('git_revision') or '?')[:10]} | "
+               f"{', '.join(h['stages'])} | "
+               + " | ".join(f"{h['figures'][name]:.4g}" if name in h["figures"] else ""
+                            for _, name in HISTORY_COLUMNS) + " |"
+               for h in r.get("history", [])[-10:] if not h.get("smoke")]
     mem = r["memory"]
     memory = [f"| {tag} | {mem[tag]['peak_rss_mb']:.1f} | "
               f"{mem[tag]['growth_mb_per_sim_minute']:.3f} |"
@@ -158,7 +168,10 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         m=m, stages=stages, target_rows="\n".join(targets), offline_rows="\n".join(offline),
         b=o["batch"], ol=o["open_loop_batch"], r=r, at=at, scaling_rows="\n".join(scaling),
         am=am, atlas_memory_rows="\n".join(atlas_memory), options_rows="\n".join(options),
-        history_rows="\n".join(history), task_ms=at["scaling"][0]["per_task_overhead_ms"],
+        history_rows="\n".join(history), lp=lp,
+        history_header=" | ".join(c for c, _ in HISTORY_COLUMNS),
+        history_rule="|".join("---" for _ in HISTORY_COLUMNS), profile_rows="\n".join(profile),
+        task_ms=at["scaling"][0]["per_task_overhead_ms"],
         sa=sa,
         sensing_rows="\n".join(sensing), ls=r["lockstep"], rec=r["recorder"], lv=r["live"],
         ss=r["live"]["steps_per_s"], realtime_rows="\n".join(realtime), st=st,
@@ -174,19 +187,25 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
 def _history(json_path: Path, r: dict, stages: list[str], smoke: bool) -> list[dict]:
     """The history of the target figures: the earlier runs' (from the JSON there) and this one's
     (its date, git revision, the stages it measured and every target figure)."""
+    def figures(results: dict) -> dict[str, float]:
+        out = {}
+        for name, get, _target, _ok in TARGETS:
+            try:
+                out[name] = float(get(results))
+            except (KeyError, IndexError, TypeError, ZeroDivisionError):
+                continue  # a stage those results do not have
+        return out
     try:
-        previous = json.loads(json_path.read_text()).get("history", [])
+        old = json.loads(json_path.read_text())
     except (OSError, ValueError):
-        previous = []
-    figures = {}
-    for name, get, _target, _ok in TARGETS:
-        try:
-            figures[name] = float(get(r))
-        except (KeyError, IndexError, TypeError, ZeroDivisionError):
-            continue  # a stage this JSON does not have yet
+        old = {}
+    previous = old.get("history")
+    if previous is None and old:  # results from before the history was kept: its first entry
+        previous = [{"date": old.get("machine", {}).get("date"), "git_revision": None,
+                     "stages": ["all"], "smoke": smoke, "figures": figures(old)}]
     entry = {"date": r["machine"].get("date"), "git_revision": git_revision(),
-             "stages": stages, "smoke": smoke, "figures": figures}
-    return [*previous, entry]
+             "stages": stages, "smoke": smoke, "figures": figures(r)}
+    return [*(previous or []), entry]
 
 
 @interruptible("bench", "its processes are stopped")
@@ -208,6 +227,7 @@ def main(argv: list[str] | None = None) -> int:
              ("sensing_atlas", lambda: bench_sensing_atlas(args.smoke)),
              ("fig4", lambda: bench_fig4(args.smoke, work)),
              ("lockstep", lambda: bench_lockstep(args.smoke, work)),
+             ("lockstep_profile", lambda: bench_lockstep_profile(args.smoke, work)),
              ("live", lambda: bench_live(args.smoke, work)),
              ("atlas_memory", lambda: bench_atlas_memory(args.smoke, work)),
              ("realtime", lambda: [bench_realtime(hz, 2.0 if args.smoke else 10.0, work)

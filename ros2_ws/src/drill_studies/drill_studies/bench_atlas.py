@@ -31,6 +31,12 @@ def _noop(i: int) -> int:
     return i
 
 
+def _warm() -> None:
+    """A worker's imports of the atlas's modules (done before the scaling rows' clock: the
+    LocalCluster row pays them)."""
+    import drill_studies.atlas  # noqa: F401
+
+
 def _one_core(spec, chunks) -> float:
     """Wall time [s] of ``chunks`` through the atlas's task function, one after another in this
     process: the one-core batched baseline."""
@@ -75,6 +81,7 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
             addr = start_scheduler_and_workers(g, workers)
             with Client(addr, timeout=60) as client:
                 client.wait_for_workers(workers, timeout=120)
+                client.run(_warm)
                 overhead = None
                 if workers == 1:
                     # per task: submit, schedule, run nothing, return, gather (200 of them)
