@@ -29,3 +29,22 @@ def test_live_costs_are_relative_to_the_loop_without_the_view(monkeypatch, tmp_p
     r = bench.bench_live(True, tmp_path)
     assert r["cost_idle"] == pytest.approx(0.01)
     assert r["cost_client"] == pytest.approx(0.2)
+
+
+def test_the_history_keeps_every_run_and_starts_from_results_kept_without_one(tmp_path):
+    import json
+
+    from drill_studies.bench import TARGETS, _history
+    old = {"machine": {"date": "2026-12-15 16:42:19"}, "lockstep": {"ratio": 0.78}}
+    path = tmp_path / "benchmarks.json"
+    path.write_text(json.dumps(old))
+    now = {"machine": {"date": "2026-12-18 12:00:00"}, "lockstep": {"ratio": 0.81}}
+    history = _history(path, now, ["lockstep"], False)
+    assert [h["date"] for h in history] == ["2026-12-15 16:42:19", "2026-12-18 12:00:00"]
+    assert history[0]["figures"] == {"lockstep / ping-pong": 0.78}
+    assert history[1]["figures"] == {"lockstep / ping-pong": 0.81}
+    assert history[1]["stages"] == ["lockstep"] and history[0]["git_revision"] is None
+    # the next run appends to what the JSON holds
+    path.write_text(json.dumps({**now, "history": history}))
+    assert len(_history(path, now, ["lockstep"], False)) == 3
+    assert "lockstep / ping-pong" in {t[0] for t in TARGETS}
