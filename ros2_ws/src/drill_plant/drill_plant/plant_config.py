@@ -82,8 +82,7 @@ PARAMETERS = {
     "noise_seed": Param(0, "seed of the sensor noise"),
     "speed_quantum": Param(0.0, "speed sensor resolution [rad/s]"),
     "angle_quantum": Param(0.0, "angle encoder resolution [rad]"),
-    "cpu_affinity": Param("", "realtime option: comma-separated CPUs the plant runs on ('' : "
-                              "any)"),
+    "cpu_affinity": Param(-1, "realtime option: the CPU the plant runs on (-1: any)", minimum=-1),
     "realtime_priority": Param(0, "realtime option: SCHED_FIFO at this priority, 1-99 (needs root "
                                   "or CAP_SYS_NICE; refused, the run goes on with a warning); 0: "
                                   "off", minimum=0, maximum=99),
@@ -93,21 +92,18 @@ PARAMETERS = {
 
 
 def cpu_affinity(p: dict) -> list[int]:
-    """The CPUs of parameter ``cpu_affinity`` (empty: any).
+    """The CPUs of parameter ``cpu_affinity`` (empty: any), the other realtime options checked.
 
     Raises
     ------
     ConfigurationError
-        Not a comma-separated list of CPU numbers of this machine.
+        A CPU this machine lacks, a priority or gc mode no process could take.
     """
-    text = str(p["cpu_affinity"]).strip()
+    cpus = [int(p["cpu_affinity"])] if int(p["cpu_affinity"]) >= 0 else []
     try:
-        cpus = [int(c) for c in text.split(",")] if text else []
         check_realtime_options(cpus, int(p["realtime_priority"]), p["gc"])
-    except ValueError as exc:  # RealtimeOptionError too
-        raise ConfigurationError(f"parameter {exc}" if isinstance(exc, RealtimeOptionError) else
-                                 f"parameter cpu_affinity must list CPU numbers (0,1), got "
-                                 f"{text!r}") from None
+    except RealtimeOptionError as exc:
+        raise ConfigurationError(f"parameter {exc}") from None
     return cpus
 
 

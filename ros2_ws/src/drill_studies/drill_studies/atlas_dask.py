@@ -23,6 +23,9 @@ SCHEDULER_TIMEOUT = 10.0
 TASK_RETRIES = 3
 #: wall time without any worker before an atlas gives up [s]
 WORKER_TIMEOUT = 60.0
+#: the Dask setting that turns the workers' statistical profiler off (environment of a ``dask
+#: worker``: DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False)
+NO_PROFILER = {"distributed.worker.profile.enabled": False}
 #: most tasks submitted and not yet finished: the client's and the scheduler's memory do not grow
 #: with the atlas (the next chunk is submitted as one finishes)
 IN_FLIGHT = 1024
@@ -31,6 +34,7 @@ IN_FLIGHT = 1024
 def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT):
     """(client, cluster): of the running ``scheduler``, or of a new LocalCluster of ``workers``
     processes (default: one per core); cluster None for a running scheduler."""
+    import dask
     from distributed import Client, LocalCluster
     if scheduler:
         try:
@@ -42,9 +46,12 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
     # loopback only: the cluster's scheduler and workers never listen beyond this machine
     # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0",
-                               worker_dashboard_address="127.0.0.1:0", silence_logs=40)
+        # the workers' statistical profiler samples every thread's stack every 10 ms: measured, it
+        # cost a worker a tenth of its throughput (docs/benchmarks.md); the atlas does not use it
+        with dask.config.set(NO_PROFILER):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                   worker_dashboard_address="127.0.0.1:0", silence_logs=40)
     except KeyboardInterrupt:
         # a signal during start-up leaves a half-built cluster that Dask's exit hook cannot close
         # (its workers end with this process): the hook would only print a traceback
@@ -90,9 +97,9 @@ def completed(client, futures: dict, scheduler: str | None):
 
 
 def start_scheduler_and_workers(group, workers: int = 1) -> str:
-    """A ``dask scheduler`` and a ``dask worker`` of ``workers`` processes (one thread each),
-    loopback only, started in ``group`` (a :class:`drill_bringup.processes.Group`, which stops
-    them by PID); the scheduler's address."""
+    """A ``dask scheduler`` and a ``dask worker`` of ``workers`` processes (one thread each, no
+    profiler: :data:`NO_PROFILER`), loopback only, started in ``group`` (a
+    :class:`drill_bringup.processes.Group`, which stops them by PID); the scheduler's address."""
     import socket
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -102,5 +109,6 @@ def start_scheduler_and_workers(group, workers: int = 1) -> str:
                        "--port", str(port), "--dashboard-address", "127.0.0.1:0")
     group.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1",
                        "--nworkers", str(workers), "--host", "127.0.0.1",
-                       "--dashboard-address", "127.0.0.1:0")
+                       "--dashboard-address", "127.0.0.1:0",
+                       env={"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"})
     return addr

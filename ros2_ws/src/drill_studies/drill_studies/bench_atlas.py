@@ -96,11 +96,20 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
                                    "ratio_vs_one_core": (n_scaling / w) / one_core_rate,
                                    **({"per_task_overhead_ms": overhead * 1e3}
                                       if overhead is not None else {})})
+    # the one-core baseline again after the rows: this machine's speed drifts over minutes; the
+    # ratios use the mean of the two
+    after_s = _one_core(spec, base_chunks)
+    res["one_core_runs_per_s_after"] = base_runs / after_s
+    mean_rate = 0.5 * (one_core_rate + res["one_core_runs_per_s_after"])
+    res["one_core_runs_per_s_mean"] = mean_rate
+    res["ratio_vs_one_core"] = (n / wall) / mean_rate
+    for x in res["scaling"]:
+        x["ratio_vs_one_core"] = x["runs_per_s"] / mean_rate
     one = res["scaling"][0]
     # what the atlas adds to each chunk on one worker, beyond the compute of its runs
     n_chunks = len(chunk_ranges(sub, DEFAULT_CHUNK))
     res["atlas_overhead_per_chunk_ms"] = (
-        (one["wall_s"] - n_scaling / one_core_rate) / n_chunks * 1e3)
+        (one["wall_s"] - n_scaling / mean_rate) / n_chunks * 1e3)
     return res
 
 

@@ -197,7 +197,7 @@ CASES = [
     Case("flags", "plant with a NaN publish rate", "drill_plant", "plant",
          ("--ros-args", "-p", "publish_rate:=.nan"), "publish_rate"),
     Case("flags", "plant pinned to a CPU the machine lacks", "drill_plant", "plant",
-         ("--ros-args", "-p", "cpu_affinity:=0,64"), "parameter cpu_affinity: CPU(s) [64] not on"),
+         ("--ros-args", "-p", "cpu_affinity:=64"), "parameter cpu_affinity: CPU(s) [64] not on"),
     # -- sensing -----------------------------------------------------------------------------
     Case("sensing", "SMC-III on the surface sensors alone", "drill_controller", "smc3",
          ("--ros-args", "-p", "input:=surface"),
