@@ -140,7 +140,13 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     am = r["atlas_memory"]
     atlas_memory = []
     for x in am["sizes"]:
-        how = " (SIGINT at half its chunks, then `--resume`)" if "resumed" in x else ""
+        how = ""
+        if "resumed" in x:
+            first = x["first"]
+            how = (" (SIGINT at half its chunks: exit 130; then `--resume`)"
+                   if first["exit_code"] == 130 else
+                   f" (SIGINT sent at half its chunks and not acted on: the atlas ran to the end, "
+                   f"exit {first['exit_code']}; `--resume` then found every chunk sound)")
         atlas_memory.append(f"| {x['runs']:,}{how} | {x['wall_s']:.0f} | "
                             f"{x['client_peak_rss_mib']:.0f} | {x['worker_peak_rss_mib']:.0f} | "
                             f"{x.get('csv_rows', 'none'):,} |")
