@@ -208,7 +208,8 @@ def _history(json_path: Path, r: dict, stages: list[str], smoke: bool) -> list[d
     previous = old.get("history")
     if previous is None and old:  # results from before the history was kept: its first entry
         previous = [{"date": old.get("machine", {}).get("date"), "git_revision": None,
-                     "stages": ["all"], "smoke": smoke, "figures": figures(old)}]
+                     "stages": ["not recorded"], "smoke": smoke,
+                     "figures": figures(old)}]
     entry = {"date": r["machine"].get("date"), "git_revision": git_revision(),
              "stages": stages, "smoke": smoke, "figures": figures(r)}
     return [*(previous or []), entry]

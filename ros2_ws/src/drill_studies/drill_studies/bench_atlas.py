@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,6 +21,12 @@ ATLAS = {"name": "bench_atlas", "base": "fig9_smc3", "controllers": ["smc3"],
          "uncertainty": {"seed": 5, "bounds_scale": 1.0}}
 #: worker processes of the scaling rows (4 is oversubscribed on 2 cores: said in the doc)
 SCALING_WORKERS = (1, 2, 4)
+#: runs a command with SIGINT at its default disposition: a shell's background job (``make bench
+#: &``, nohup) ignores SIGINT, its children inherit that, and Python then installs no
+#: KeyboardInterrupt, so the interruption below would not be the Ctrl-C a user gives
+SIGINT_DEFAULT = [sys.executable, "-c",
+                  "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+                  "os.execv(sys.argv[1], sys.argv[1:])"]
 
 
 def _spec(samples: int):
@@ -144,7 +151,7 @@ def _watched(argv: list[str], log: Path, interrupt_at=None) -> dict:
     import psutil
     t0 = time.perf_counter()
     with open(log, "w") as f:
-        proc = processes.start_command(argv, log=f)
+        proc = processes.start_command([*SIGINT_DEFAULT, *argv], log=f)
     peak_client = peak_workers = 0
     interrupted = False
     try:
