@@ -44,6 +44,7 @@ def test_the_history_keeps_every_run_and_starts_from_results_kept_without_one(tm
     assert history[0]["figures"] == {"lockstep / ping-pong": 0.78}
     assert history[1]["figures"] == {"lockstep / ping-pong": 0.81}
     assert history[1]["stages"] == ["lockstep"] and history[0]["git_revision"] is None
+    assert history[0]["stages"] == ["not recorded"]
     # the next run appends to what the JSON holds
     path.write_text(json.dumps({**now, "history": history}))
     assert len(_history(path, now, ["lockstep"], False)) == 3
