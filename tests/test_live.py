@@ -56,12 +56,18 @@ def test_client_sees_the_states_the_plant_published(rig):
     for topic, schema in CHANNELS.items():
         assert (topics[topic]["encoding"] == "json"
                 and json.loads(topics[topic]["schema"]) == schema)
-    client.subscribe(["/drill/state", "/drill/torque_cmd", "/drill/stick_slip_index"])
+    client.subscribe(["/drill/state", "/drill/torque_cmd", "/drill/stick_slip_index",
+                      "/drill/live/streams"])
     listener.wait_for(lambda: len(listener.get("/drill/state")) > 20, 30, "states at the listener")
     client.wait_for(lambda: len(client.messages["/drill/state"]) > 20, 30, "states at the client")
-    # what a script starting a run after the view waits for (the plant does not wait for a viewer)
-    g.wait_log("live", "/drill/state: 1 publisher(s) matched", 10)
-    g.wait_log("live", "/drill/torque_cmd: 2 publisher(s) matched", 10)
+    # what a script starting a run after the view waits for (the plant does not wait for a
+    # viewer): the view's status of the streams it reads, and the same in its log
+    client.wait_for(lambda: client.stream_publishers("/drill/state") == 1
+                    and client.stream_publishers("/drill/torque_cmd") == 2, 10,
+                    "the view matched to the plant and both controllers")
+    assert client.stream_publishers("/drill/state_estimate") == 0
+    assert ("/drill/state: 1 publisher(s) matched" in g.log("live")
+            and "/drill/torque_cmd: 2 publisher(s) matched" in g.log("live"))
     start = listener.get("/drill/state")[-1].sequence
     listener.wait_for(lambda: listener.get("/drill/state")[-1].sequence >= start + 200, 30,
                       "2 s of states")

@@ -174,11 +174,19 @@ def test_replay_refuses_what_it_cannot_send_in_one_line(tmp_path, make, args, ma
 def test_replay_announces_a_long_gap_and_ends_on_sigterm_within_it(tmp_path):
     import signal
     _bag_of_states(tmp_path / "bag", [0.0, 0.01, 1e6])
-    with Graph(tmp_path / "replay") as g:
-        p = g.start("replay", "drill_tools", "replay", str(tmp_path / "bag"))
-        g.wait_log("replay", "s away (a gap in the bag's log times", 60)
-        t0 = time.monotonic()
-        p.send_signal(signal.SIGTERM)
-        assert p.wait(10) == 0
-        assert time.monotonic() - t0 < 5
-        assert "Traceback" not in g.log("replay")
+    lis = Listener({"/drill/state": (DrillState, QOS)})
+    try:
+        with Graph(tmp_path / "replay") as g:
+            p = g.start("replay", "drill_tools", "replay", str(tmp_path / "bag"),
+                        "--wait-subscribers", "1")
+            # the second state sent: the replay's next step is the gap of 1e6 s
+            lis.wait_for(lambda: len(lis.get("/drill/state")) >= 2, 60, "states before the gap")
+            t0 = time.monotonic()
+            p.send_signal(signal.SIGTERM)
+            assert p.wait(10) == 0
+            assert time.monotonic() - t0 < 5
+            log = g.log("replay")
+            assert "s away (a gap in the bag's log times; Ctrl-C ends the replay)" in log, log
+            assert "Traceback" not in log
+    finally:
+        lis.close()

@@ -144,15 +144,6 @@ class Group:
             f.flush()
         return (self.log_dir / f"{tag}.log").read_text()
 
-    def wait_log(self, tag: str, text: str, timeout: float) -> None:
-        """Wait until process ``tag`` logs ``text`` (its log is how it says it is ready)."""
-        deadline = time.monotonic() + timeout
-        while text not in self.log(tag):
-            if time.monotonic() > deadline or self.procs[tag].poll() is not None:
-                raise RuntimeError(
-                    f"{tag} did not log {text!r} within {timeout:g} s: {self.log(tag)[-500:]}")
-            time.sleep(0.02)
-
     def close(self) -> None:
         """Stop every process (last started first, by PID) and close the logs."""
         stop_all(list(self.procs.values())[::-1])

@@ -43,6 +43,7 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
 
     from drill_tools.foxglove_client import FoxgloveClient, wait_for_live_url
     from drill_tools.listener import Listener
+    from drill_tools.live_view import CHANNELS
     pr = processes.Group(log_dir)
     client = None
     try:
@@ -52,11 +53,14 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
             url = wait_for_live_url(lambda: pr.log(f"live{tag}"), proc)
             if live == "client":
                 client = FoxgloveClient(url)
-                client.wait_for(lambda: len(client.channels) >= 8, 30, "the advertised channels")
+                client.wait_for(lambda: set(client.topics()) >= set(CHANNELS), 30,
+                                "the advertised channels")
                 client.subscribe(sorted(client.topics()))
                 # the view reads the states once it has handled the subscription: only then the
                 # plant
-                pr.wait_log(f"live{tag}", "reading /drill/state", 30)
+                client.wait_for(lambda: any(m["stream"] == "/drill/state" and m["reading"]
+                                            for _, m in client.received("/drill/live/streams")),
+                                30, "the view reading /drill/state")
         # the plant waits for its controller, not for a spectator: a 0.5 s run once ended, with one
         # core busy, before the view had matched the new plant's state writer (it sent on commands
         # and no state). With a client the run starts once the view says it reads the plant's
@@ -66,7 +70,8 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
                           "clock_mode:=lockstep", "-p", f"duration:={steps * 0.01}", "-p",
                           "initial_torque:=3300.0", *waiting))
         if client is not None:
-            pr.wait_log(f"live{tag}", "/drill/state: 1 publisher(s) matched", 60)
+            client.wait_for(lambda: client.stream_publishers("/drill/state") == 1, 60,
+                            "the view matched to the plant's states")
             starter = Listener({}, name="bench_starter")
             try:
                 if not starter.start_plant():

@@ -113,6 +113,12 @@ class FoxgloveClient:
         with self._lock:
             return list(self.messages[topic])
 
+    def stream_publishers(self, stream: str) -> int:
+        """What ``live`` last said of ``stream`` on ``/drill/live/streams``: the publishers its
+        reader is matched to (0 while it does not read the stream). Subscribe to that channel."""
+        said = [m for _, m in self.received("/drill/live/streams") if m["stream"] == stream]
+        return said[-1]["publishers"] if said and said[-1]["reading"] else 0
+
     def advertise(self, topic: str, schema_name: str = "", encoding: str = "json") -> int:
         """Advertise a client channel; return its id."""
         with self._lock:

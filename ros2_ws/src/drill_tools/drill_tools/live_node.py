@@ -133,10 +133,12 @@ class LiveNode(Node):
                     typ, stream, lambda _msg: None, STREAM_READ_QOS, raw=True,
                     event_callbacks=quiet_subscription())
                 self.get_logger().info(f"reading {stream}: a client watches it")
+                self._log_stream(stream)
             elif not watched and stream in self._streams:
                 self._stream_node.destroy_subscription(self._streams.pop(stream))
                 self._matched.pop(stream, None)
                 self.get_logger().info(f"stopped reading {stream}: no client watches it")
+                self._log_stream(stream)
                 if stream == "/drill/state":
                     # a gap in the stream: the window starts anew
                     self.window = view.StickSlipWindow()
@@ -147,12 +149,19 @@ class LiveNode(Node):
             self._poll_timer = None
 
     def _report_matches(self) -> None:
-        """Log each change of the publishers a read stream is matched to (off the polling path)."""
+        """Log and send on ``/drill/live/streams`` each change of the publishers a read stream is
+        matched to (off the polling path)."""
         for stream, sub in self._streams.items():
             if (matched := sub.get_publisher_count()) != self._matched.get(stream):
-                # who starts a short run after the view reads it waits for this line
+                # who starts a short run after the view reads it waits for this status
                 self._matched[stream] = matched
                 self.get_logger().info(f"{stream}: {matched} publisher(s) matched")
+                self._log_stream(stream)
+
+    def _log_stream(self, stream: str) -> None:
+        """Send one stream's status: read or not, and the publishers its reader is matched to."""
+        self._log("/drill/live/streams", {"stream": stream, "reading": stream in self._streams,
+                                          "publishers": self._matched.get(stream, 0)})
 
     def _log(self, topic: str, message: dict, log_time: int | None = None) -> None:
         self.channels[topic].log(message, log_time=self.sim_ns if log_time is None else log_time)
@@ -275,6 +284,10 @@ class LiveNode(Node):
             if kind == "watch":
                 self._watchers[key] += event[2]
                 self._update_streams()
+                if key == "/drill/live/streams" and event[2] > 0:
+                    # a status channel: a client that subscribes gets the current status
+                    for stream in view.STREAM_CHANNELS:
+                        self._log_stream(stream)
             elif kind == "advertise":
                 topic, encoding = event[2], event[3]
                 self._client_channels[key] = (topic, encoding)

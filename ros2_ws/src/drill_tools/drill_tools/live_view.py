@@ -93,6 +93,10 @@ CHANNELS: dict[str, dict] = {
         "topic": {"type": "string"}, "request": {"type": "string"}, "ok": {"type": "boolean"},
         "outcome": {"type": "string", "enum": ["applied", "refused", "dropped"]},
         "message": {"type": "string"}}),
+    "/drill/live/streams": _schema("drill.LiveStream", {
+        "stream": {"type": "string"}, "reading": {"type": "boolean"},
+        "publishers": _number("integer", "-; the stream's writers this view's reader is matched "
+                                         "to")}),
 }
 
 #: the control stream each channel is made from (the live view subscribes to a stream while a
