@@ -13,8 +13,8 @@ so the node says what it runs with.
   the others 5 % of each second).
 * ``gc``: ``default``; ``freeze`` moves every object alive after start-up to a permanent
   generation (``gc.freeze``), so a collection during the run scans only what the run made;
-  ``off`` disables the automatic collector for the run (the plant's steady state makes no
-  reference cycles; a ``gc.collect`` runs at the end).
+  ``off`` disables the automatic collector for the run (one ``gc.collect`` runs just before;
+  the plant's steady state makes no reference cycles, and the process ends with the run).
 """
 from __future__ import annotations
 
