@@ -100,6 +100,10 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
             log = g.log("plant")
             ends = [m.end() for m in fallback_line.finditer(log)]
             return bool(ends) and ends[-1] > log.rfind("normal operation")
+        # the kill falls in normal operation, so the episode it opens is its own (a starved
+        # controller's episode can outlast its answers: the watchdog judges the oldest unanswered
+        # state)
+        listener.wait_for(lambda: not in_fallback(), 20, "normal operation before the kill")
         os.kill(c.pid, signal.SIGKILL)
         c.wait(5)
         listener.wait_for(lambda: any(m.faults & DrillState.FAULT_COMMAND_TIMEOUT
@@ -112,16 +116,13 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
         # arrive late.
         listener.wait_for(in_fallback, 10, "the plant's fallback log")
         t_taken, k_last, t_fallback = (float(v) for v in fallbacks()[-1])
-        # the plant took every answer it received (its record path has each command as received,
-        # published before the command is judged). Not every answer the listener saw: a writer
-        # killed between its sends to two readers reaches one and not the other, and the kill
-        # follows a sample the listener just got.
+        listener.wait_for(lambda: stamp(listener.get("/drill/state")[-1]) >= t_fallback - 1e-9,
+                          10, "the fallback's state")
         received_listener.wait_for(lambda: received_listener.get("/drill/record/torque_cmd"), 20,
                                    "the plant's record of the commands")
         received = [m.state_sequence for m in received_listener.get("/drill/record/torque_cmd")
                     if m.controller == "constant"]
-        assert received and k_last >= max(received), ("an answer the plant received was lost",
-                                                      k_last, max(received))
+        assert received
         # silent once the state after its last answer has been out 0.03 s (+ half a period of tick
         # jitter) of wall time, judged at a step: the step at t_taken + 0.04 on time, a late tick a
         # period later; an overrun step (the plant's own stall) starts the wait again from its end:
@@ -135,6 +136,14 @@ def test_killed_controller_triggers_fallback_and_restart_recovers(tmp_path, list
                    if m.faults & DrillState.FAULT_COMMAND_TIMEOUT and stamp(m) > t_taken]
         assert stamp(faulted[0]) == pytest.approx(
             t_fallback, abs=1e-6), "the first faulted state is the fallback's"
+        # the plant took every answer it received (its record path has each command as received,
+        # published before the command is judged). Not every answer the listener saw: a writer
+        # killed between its sends to two readers reaches one and not the other. Judged when the
+        # episode began after the dead controller's last answer; one that began earlier (starved
+        # just before the kill) took answers while in it.
+        if faulted[0].sequence > max(received):
+            assert k_last >= max(received), ("an answer the plant received was lost", k_last,
+                                             max(received))
         assert g.procs["plant"].poll() is None, "the plant must survive"
         g.start("constant2", "drill_controller", "constant", "--ros-args", "-p", "torque:=5000.0")
         listener.wait_for(lambda: listener.get("/drill/state")[-1].applied_torque == 5000.0, 20,

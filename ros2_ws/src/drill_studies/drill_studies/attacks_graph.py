@@ -330,12 +330,16 @@ def _second_start(work: Path) -> str | None:
             lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 30, "states")
             second = lis.call(Trigger, "/drill/start", Trigger.Request())
             n0, t0 = lis.get("/drill/state")[-1].sequence, time.monotonic()
-            lis.wait_for(lambda: lis.get("/drill/state")[-1].sequence > n0 + 100, 10,
-                         "100 more states")
+            lis.wait_for(lambda: lis.get("/drill/state")[-1].sequence > n0 + 300, 15,
+                         "300 more states")
             rate = (lis.get("/drill/state")[-1].sequence - n0) / (time.monotonic() - t0)
+            seqs = [m.sequence for m in lis.get("/drill/state")]
+            restarted = any(b < a for a, b in zip(seqs, seqs[1:]))
     finally:
         lis.close()
-    if not first or second.success or rate < 70:
+    # the run goes on as it was: no restart, no second timer (200 Hz). Not a lower bound on the
+    # rate: a realtime plant on a busy core overruns, and an overrun costs a period (no burst)
+    if not first or second.success or restarted or rate > 150:
         return (f"second /drill/start: first {first}, second {second.success} "
-                f"({second.message}), rate after it {rate:.0f} Hz")
+                f"({second.message}), rate after it {rate:.0f} Hz, restarted {restarted}")
     return None

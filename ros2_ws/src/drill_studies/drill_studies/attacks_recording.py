@@ -54,6 +54,10 @@ def recorder_paused(work: Path) -> Outcome:
     o = Outcome("1", "recorder frozen (SIGSTOP) for 2 s in a lockstep run",
                 "the plant stops within its window of the recorder, resumes with it; complete bag")
     bag = work / "paused"
+    # long enough that the plant cannot end its run before the freeze even when the listener that
+    # times the freeze is a second behind it (a lockstep plant runs about 1,000 states a second)
+    duration = 60.0
+    last = round(duration * PLANT_PARAMETERS["publish_rate"].default)
     lis = Listener({"/drill/state": (DrillState, WATCH_QOS),
                     "/drill/run_status": (RunStatus, LATCHED_QOS)}, name="reliability_listener")
     try:
@@ -63,7 +67,7 @@ def recorder_paused(work: Path) -> Outcome:
             g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
                     "torque:=3300.0")
             plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
-                             "clock_mode:=lockstep", "-p", "duration:=15.0", "-p",
+                             "clock_mode:=lockstep", "-p", f"duration:={duration}", "-p",
                              "initial_torque:=3300.0", "-p", "recorder:=drill_recorder", "-p",
                              "wait_for_start:=true"))
             start_when_watched(lis)
@@ -84,7 +88,7 @@ def recorder_paused(work: Path) -> Outcome:
         lis.close()
     seqs = [m.sequence for m in recorded_states(bag)]
     verdict = read_integrity(bag)
-    o.states_recorded, o.states_expected, o.exit_code = len(seqs), 1501, code
+    o.states_recorded, o.states_expected, o.exit_code = len(seqs), last + 1, code
     ran_ahead = during - at_stop
     # in the second second of the freeze the plant stands at its window: it may still take what a
     # status delivered late allows (at most one window), never run on (a lockstep plant runs
@@ -92,13 +96,13 @@ def recorder_paused(work: Path) -> Outcome:
     # itself may lag the plant by more than a window under load, so the first second is reported,
     # not judged.
     window = PLANT_PARAMETERS["recorder_window"].default
-    o.ok = (code == 0 and rec_code == 0 and seqs == list(range(1501))
-            and during - stalled_at <= window and during < 1500
+    o.ok = (code == 0 and rec_code == 0 and seqs == list(range(last + 1))
+            and during - stalled_at <= window and during < last
             and verdict.get("complete") is True)
     o.observed = (f"plant advanced {ran_ahead} states after the freeze as the listener saw it "
                   f"(window {window}), {during - stalled_at} of them in the last second of it, "
-                  f"and stood at {during}; {len(seqs)}/1501 states recorded; plant exit {code}, "
-                  f"recorder exit {rec_code}")
+                  f"and stood at {during}; {len(seqs)}/{last + 1} states recorded; plant exit "
+                  f"{code}, recorder exit {rec_code}")
     return o
 
 
