@@ -188,7 +188,10 @@ def test_a_request_waits_for_the_plants_service_and_without_a_plant_is_refused(t
         live = g.start("live", "drill_tools", "live", "--port", "0")
         client = FoxgloveClient(wait_for_live_url(lambda: g.log("live"), live))
         try:
-            client.wait_for(lambda: client.server_info is not None, 20, "serverInfo")
+            # the server advertises its channels after its serverInfo
+            client.wait_for(lambda: client.server_info is not None
+                            and "/drill/live/requests" in client.topics(), 20,
+                            "serverInfo and the requests channel")
             client.subscribe(["/drill/live/requests"])
             wob = client.advertise("/drill/wob", "std_msgs/msg/Float64")
 
