@@ -136,9 +136,11 @@ def test_a_foreign_clock_is_flagged_recorded_and_fails_the_run(tmp_path):
                          "the fake clock")
         finally:
             lis.close()
+        # the plant knows only the writers its own discovery has found, which on a busy machine
+        # lags the listener's by a second or more: it listens to the graph for 5 s before state 0
         with pytest.raises(
             RunFailed, match="FAULT_FOREIGN_CLOCK: a node other than the plant published /clock"):
-            run_scenario(sc, "lockstep", tmp_path / "run")
+            run_scenario(sc, "lockstep", tmp_path / "run", plant_extra={"discovery_time": 5.0})
     flagged = [m.sequence for m in states_of(tmp_path / "run") if m.faults & 128]
     assert len(flagged) > 150, "states while the fake clock ran are not flagged"
     # named once discovery has its name (an endpoint may be seen before its node's name)
