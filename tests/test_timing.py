@@ -130,22 +130,28 @@ def test_a_plant_that_overruns_step_after_step_still_finds_a_dead_controller(tmp
             try:
                 lis.wait_for(lambda: sum(bool(m.faults & FAULT_OVERRUN) for m in lis.get(
                     "/drill/state")) > 20, 30, "steps that overran")
+                killed = time.time()
                 os.kill(c.pid, signal.SIGKILL)
                 c.wait(5)
-                pattern = (
-                    r"no valid command from 'constant' since t = ([\d.]+) s .*from t = ([\d.]+) s")
+                pattern = (r"\[WARN\] \[([\d.]+)\] \[drill_plant\]: no valid command from "
+                           r"'constant' since t = ([\d.]+) s .*from t = ([\d.]+) s")
                 lis.wait_for(lambda: re.search(pattern, g.log("plant")), 30,
                              "the plant's fallback")
             finally:  # the plant running again before it is stopped
                 stop.set()
                 stalls.join(2)
                 os.kill(plant.pid, signal.SIGCONT)
-            t_taken, t_fallback = (float(v) for v in re.findall(pattern, g.log("plant"))[-1])
+            logged, t_taken, t_fallback = (
+                float(v) for v in re.findall(pattern, g.log("plant"))[-1])
     finally:
         lis.close()
-    # the stalls are forgiven for at most 0.5 s of wall time (about 20 of these steps), the silence
-    # is not
-    assert 0.03 < t_fallback - t_taken <= 0.3, (t_taken, t_fallback)
+    # the stalls are forgiven: not the first overrun step after the last answer taken (the command
+    # timeout is 3 periods, 0.03 s)
+    assert t_fallback - t_taken > 0.03, (t_taken, t_fallback)
+    # but for at most 0.5 s of wall time: the silence is found within about half a second of the
+    # kill (0.5 s + the command timeout + a stalled tick; wall time on this host's clock, since how
+    # many steps fit in it depends on how the stalls and the load fall)
+    assert logged - killed <= 1.0, (killed, logged, t_taken, t_fallback)
 
 
 def test_a_realtime_plant_sharing_its_core_with_a_busy_loop_still_never_bursts(tmp_path):
