@@ -3,7 +3,12 @@
 ``run_node`` builds the node (a bad configuration exits with code 2 and one line
 naming the parameter), spins it until shutdown or until ``done(node)``, catches
 Ctrl-C and SIGTERM (``KeyboardInterrupt`` / ``ExternalShutdownException``), and
-shuts the executor down before rclpy (otherwise the process aborts on exit). Once
+shuts the executor down before rclpy (otherwise the process aborts on exit). A node with a
+``hot_path`` has what it waits for each step waited for without the executor while it is active
+(:mod:`drill_plant.hot_path`: the lockstep plant's commands and a controller's states, each in a
+wait set of its own; a realtime plant's steps at their due times), and the executor spun for
+everything else at least every ``FULL_SPIN_PERIOD`` of wall time and whenever the hot path is
+idle for that long. Once
 shutting down, further SIGINT/SIGTERM are ignored (a recorder finishes its bag). The exit
 code is the node's ``exit_code`` attribute (0 if it has none).
 
@@ -26,6 +31,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from .hot_path import FULL_SPIN_PERIOD
 from .names import NAME_PATTERN, check_name  # noqa: F401 - the nodes' name rule, re-exported
 
 #: a controller (node) name: what ROS accepts as a node name, and short enough to copy into every
@@ -176,8 +182,7 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
         return code
     executor.add_node(node)
     try:
-        while rclpy.ok() and not done(node):
-            executor.spin_once(timeout_sec=0.1)
+        spin(executor, node, done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -191,12 +196,30 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
         _ignore_signals()
         if on_exit is not None:
             on_exit(node, executor)
+        if getattr(node, "hot_path", None) is not None:
+            node.hot_path.close()
         executor.shutdown()
         code = int(getattr(node, "exit_code", 0))
         node.destroy_node()
         rclpy.try_shutdown()
         _ignore_signals()  # rclpy restores the handlers it found when it installed its own
     return code
+
+
+def spin(executor: SingleThreadedExecutor, node: Node, done: Callable[[Node], bool]) -> None:
+    """Spin ``node`` until its context shuts down or ``done(node)``; its ``hot_path``, while
+    active, is waited on alone between the executor's spins (module docstring)."""
+    last_full_spin = time.monotonic()
+    while node.context.ok() and not done(node):
+        hot = getattr(node, "hot_path", None)
+        timeout = 0.1
+        if hot is not None and hot.active():
+            left = FULL_SPIN_PERIOD - (time.monotonic() - last_full_spin)
+            if left > 0 and hot.wait(left):
+                continue
+            timeout = hot.spin_timeout(time.monotonic())
+        executor.spin_once(timeout_sec=timeout)
+        last_full_spin = time.monotonic()
 
 
 def _ignore_signals() -> None:

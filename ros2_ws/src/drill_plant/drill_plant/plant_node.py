@@ -26,6 +26,7 @@ from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .command_guard import CommandGuard, command_filter, filter_expression
+from .hot_path import HotSubscription, PacedSteps
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
 from .plant_config import PARAMETERS, build_runtime, cpu_affinity, describe, validate
@@ -88,6 +89,13 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
                                                 self.on_command, CONTROL_QOS,
                                                 content_filter_options=command_filter(
                                                     [self.rt.active_controller]), raw=True)
+        #: what the loop waits for without the executor (drill_plant.hot_path): in lockstep the
+        #: answer to the state out, in realtime the next step's due time
+        self.hot_path = HotSubscription(
+            self.cmd_sub, self.context,
+            active=lambda: self.wait.awaiting and self._phase == RunStatus.STATE_RUNNING,
+            take=self._take_received_commands) if self.lockstep else PacedSteps(
+            self.pacer.due, self.on_realtime_tick, self._paced, self.pacer.wall_period)
         self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS,
                                  event_callbacks=quiet_subscription())
         if self.recorder:
@@ -124,7 +132,8 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         self._guard = UniqueNameGuard(self, "drill_plant", self.on_duplicate)
         self.create_timer(WATCH_PERIOD, self.on_watch)
         if not self.lockstep:
-            self.create_timer(period / p["real_time_factor"], self.on_realtime_tick)
+            self._realtime_timer = self.create_timer(period / p["real_time_factor"],
+                                                     self.on_realtime_timer)
         self.publish_status(RunStatus.STATE_WAITING, "waiting for the active controller"
                             + (f" and recorder {self.recorder!r}" if self.recorder else ""))
         self.get_logger().info(describe(p, self.rt))
@@ -247,6 +256,19 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         if self.gate.update(msg, time.monotonic()) and self._blocked_since is not None \
                 and not self.gate.behind(self.rt.k):
             self.begin_cycle()
+
+    def _paced(self) -> bool:
+        """The run's steps are paced by the node's loop (:class:`.hot_path.PacedSteps`)."""
+        return (self._phase == RunStatus.STATE_RUNNING and self._final_deadline is None
+                and not self._first_answer_pending and self.pacer.started)
+
+    def on_realtime_timer(self) -> None:
+        """The realtime timer: starts the pacer; once it has, the steps are the loop's
+        (``run_node``) and the timer stops."""
+        if self._paced():
+            self._realtime_timer.cancel()
+            return
+        self.on_realtime_tick()
 
     def on_realtime_tick(self) -> None:
         """The realtime timer: at most one step per wall period; an overrun is counted, not caught

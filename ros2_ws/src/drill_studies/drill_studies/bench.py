@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 
 from drill_plant.progress import Progress
 
@@ -50,7 +51,8 @@ TARGETS = [
      "s]", lambda r: r["sensing_atlas"]["surface"]["first_chunk"], ">= 5000", lambda v: v >= 5000),
     ("lockstep control steps per second", lambda r: r["lockstep"]["lockstep_steps_per_s"],
      ">= 1000", lambda v: v >= 1000),
-    ("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"], ">= 0.9", lambda v: v >= 0.9),
+    ("lockstep / ping-pong (both waiting on a wait set)",
+     lambda r: r["lockstep"]["ratio_wait_set"], ">= 0.9", lambda v: v >= 0.9),
     ("1 kHz realtime, quiet, best options: the plant's write period jitter p99 [ms]",
      lambda r: _best_realtime(r)["publication_jitter_ms"]["p99"], "<= 0.5 ms",
      lambda v: v <= 0.5),
@@ -70,9 +72,14 @@ TARGETS = [
 ]
 
 
+#: figures kept in the history beside the targets: (name, how to get it); "lockstep / ping-pong"
+#: is the name the ratio against the executor's ping-pong had when it was the target
+HISTORY_EXTRA = [("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"])]
+
 #: the figures of the history table: (column, target name); every target is in the JSON
 HISTORY_COLUMNS = [("atlas 10k [s]", TARGETS[2][0]), ("2 workers / one core", TARGETS[3][0]),
-                   ("lockstep / ping-pong", "lockstep / ping-pong"),
+                   ("lockstep / executor ping-pong", "lockstep / ping-pong"),
+                   ("lockstep / wait-set ping-pong", TARGETS[9][0]),
                    ("1 kHz write jitter p99 [ms]", TARGETS[10][0])]
 
 
@@ -90,6 +97,24 @@ def _med(stage: dict, key: str) -> str:
     """A stage's median with its min-max."""
     x = stage["spread"][key]
     return f"{x['median']:,.0f} [{x['min']:,.0f}-{x['max']:,.0f}]"
+
+
+def _lockstep_text(ls: dict) -> str:
+    """The lockstep paragraph's figures: medians, spreads, both ping-pongs."""
+    def rate(key: str) -> str:
+        runs = ls["runs"][key]
+        return f"{np.median(runs):.0f} [{min(runs):.0f}-{max(runs):.0f}]"
+    reps = len(ls["runs"]["lockstep"])
+    return (
+        f"Lockstep (plant + constant controller, {ls['steps']} steps; {reps} interleaved "
+        f"repetitions of each loop, medians, min-max in brackets): "
+        f"**{rate('lockstep')} steps/s**. Bare two-process ping-pong with the same messages, "
+        "each side waiting on a wait set of its one subscription (the cheapest wait rclpy "
+        "offers; `drill_plant.hot_path`, how the lockstep plant and the controllers wait for "
+        f"their step's message): {rate('wait_set')} round trips/s; ratio "
+        f"**{ls['ratio_wait_set']:.2f}**. "
+        f"The same ping-pong waiting through rclpy's executor on both sides: "
+        f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f}).")
 
 
 def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
@@ -179,7 +204,8 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         history_rule="|".join("---" for _ in HISTORY_COLUMNS), profile_rows="\n".join(profile),
         task_ms=at["scaling"][0]["per_task_overhead_ms"],
         sa=sa,
-        sensing_rows="\n".join(sensing), ls=r["lockstep"], rec=r["recorder"], lv=r["live"],
+        sensing_rows="\n".join(sensing), ls=r["lockstep"],
+        lockstep_text=_lockstep_text(r["lockstep"]), rec=r["recorder"], lv=r["live"],
         ss=r["live"]["steps_per_s"], realtime_rows="\n".join(realtime), st=st,
         liu_ms=st["liu_wall_s"]["median"] * 1e3, element_rows="\n".join(elements), rw=rw,
         pj=rw["publication_jitter_ms"], aj=rw["period_jitter_ms"],
@@ -195,7 +221,7 @@ def _history(json_path: Path, r: dict, stages: list[str], smoke: bool) -> list[d
     (its date, git revision, the stages it measured and every target figure)."""
     def figures(results: dict) -> dict[str, float]:
         out = {}
-        for name, get, _target, _ok in TARGETS:
+        for name, get, *_ in [*TARGETS, *HISTORY_EXTRA]:
             try:
                 out[name] = float(get(results))
             except (KeyError, IndexError, TypeError, ZeroDivisionError):

@@ -97,19 +97,34 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
     return float(found.group(1))
 
 
-def bench_lockstep(smoke: bool, log_dir: Path) -> dict:
-    """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong."""
-    steps = 300 if smoke else 3000
-    rate = _lockstep_rate(log_dir, steps)
-    pong = processes.start_module("drill_studies.pingpong", ["pong"])
+def _pingpong(steps: int, wait: str) -> float:
+    """Round trips per second of the bare ping-pong (:mod:`drill_studies.pingpong`)."""
+    pong = processes.start_module("drill_studies.pingpong", ["pong", wait])
     try:
-        out = subprocess.run([sys.executable, "-m", "drill_studies.pingpong", "ping", str(steps)],
-                             capture_output=True, text=True, env=processes.node_env(), timeout=120)
-        ping = float(out.stdout.strip().splitlines()[-1])
+        out = subprocess.run([sys.executable, "-m", "drill_studies.pingpong", "ping", str(steps),
+                              wait], capture_output=True, text=True, env=processes.node_env(),
+                             timeout=120)
+        return float(out.stdout.strip().splitlines()[-1])
     finally:
         processes.stop(pong)
-    return {"steps": steps, "lockstep_steps_per_s": rate, "pingpong_round_trips_per_s": ping,
-            "ratio": rate / ping}
+
+
+def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 3) -> dict:
+    """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong of the
+    same messages waited for by rclpy's executor and by a wait set of the one subscription;
+    ``repetitions`` interleaved runs of each, medians and spreads."""
+    steps = 300 if smoke else 3000
+    runs: dict[str, list[float]] = {"lockstep": [], "executor": [], "wait_set": []}
+    for rep in range(1 if smoke else repetitions):
+        runs["lockstep"].append(_lockstep_rate(log_dir, steps, f"_rep{rep}"))
+        for wait in ("executor", "wait_set"):
+            runs[wait].append(_pingpong(steps, wait))
+    med = {k: float(np.median(v)) for k, v in runs.items()}
+    return {"steps": steps, "runs": runs, "lockstep_steps_per_s": med["lockstep"],
+            "pingpong_round_trips_per_s": med["executor"],
+            "pingpong_wait_set_round_trips_per_s": med["wait_set"],
+            "ratio": med["lockstep"] / med["executor"],
+            "ratio_wait_set": med["lockstep"] / med["wait_set"]}
 
 
 #: where a lockstep plant's time goes: (category, test on a profile entry's file and function)

@@ -1,8 +1,11 @@
 """Bare two-process ping-pong with the drill message types: the ceiling of a lockstep loop.
 
-``python -m drill_studies.pingpong pong`` echoes every DrillState as a TorqueCommand;
-``ping N`` sends N states one at a time, each after the answer to the previous one, and
-prints the round trips per second.
+``python -m drill_studies.pingpong pong [WAIT]`` echoes every DrillState as a TorqueCommand;
+``ping N [WAIT]`` sends N states one at a time, each after the answer to the previous one, and
+prints the round trips per second. ``WAIT`` is how each side waits for the other's message:
+``executor`` (rclpy's ``SingleThreadedExecutor``, the default) or ``wait_set`` (a wait set of the
+one subscription, built once: :class:`drill_plant.hot_path.HotSubscription`, how the lockstep
+plant and the controllers wait), the cheapest wait rclpy offers.
 """
 from __future__ import annotations
 
@@ -14,10 +17,13 @@ from rclpy.executors import SingleThreadedExecutor
 
 from drill_msgs.msg import DrillState, TorqueCommand
 
+from drill_plant.hot_path import HotSubscription
 from drill_plant.qos import RECORD_QOS
 
+WAITS = ("executor", "wait_set")
 
-def pong() -> None:
+
+def pong(wait: str = "executor") -> None:
     """The pong side: answer every state with a command, until stopped."""
     rclpy.init()
     node = rclpy.create_node("bench_pong")
@@ -27,26 +33,30 @@ def pong() -> None:
         out = TorqueCommand()
         out.header, out.state_sequence, out.torque = m.header, m.sequence, 1.0
         pub.publish(out)
-    node.create_subscription(DrillState, "/bench/state", answer, RECORD_QOS)
+    sub = node.create_subscription(DrillState, "/bench/state", answer, RECORD_QOS)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
+    hot = HotSubscription(sub, node.context) if wait == "wait_set" else None
     try:
         while rclpy.ok():
-            ex.spin_once(timeout_sec=0.1)
+            if hot is not None:
+                hot.wait(0.1)
+            else:
+                ex.spin_once(timeout_sec=0.1)
     except Exception:
         pass
     finally:
         rclpy.try_shutdown()
 
 
-def ping(n: int, bodies: int = 4) -> float:
+def ping(n: int, bodies: int = 4, wait: str = "executor") -> float:
     """The ping side: ``n`` state-command round trips; round trips per second."""
     rclpy.init()
     node = rclpy.create_node("bench_ping")
     pub = node.create_publisher(DrillState, "/bench/state", RECORD_QOS)
     got = []
-    node.create_subscription(TorqueCommand, "/bench/cmd", lambda m: got.append(m.state_sequence),
-                             RECORD_QOS)
+    sub = node.create_subscription(TorqueCommand, "/bench/cmd",
+                                   lambda m: got.append(m.state_sequence), RECORD_QOS)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + 20
@@ -56,12 +66,16 @@ def ping(n: int, bodies: int = 4) -> float:
     time.sleep(0.5)
     msg = DrillState()
     msg.angles, msg.velocities = [0.0] * bodies, [0.0] * bodies
+    hot = HotSubscription(sub, node.context) if wait == "wait_set" else None
     t0 = time.perf_counter()
     for k in range(n):
         msg.sequence = k
         pub.publish(msg)
         while not got or got[-1] != k:
-            ex.spin_once(timeout_sec=1.0)
+            if hot is not None:
+                hot.wait(1.0)
+            else:
+                ex.spin_once(timeout_sec=1.0)
     rate = n / (time.perf_counter() - t0)
     rclpy.try_shutdown()
     return rate
@@ -69,6 +83,6 @@ def ping(n: int, bodies: int = 4) -> float:
 
 if __name__ == "__main__":
     if sys.argv[1] == "pong":
-        pong()
+        pong(*sys.argv[2:3])
     else:
-        print(ping(int(sys.argv[2])))
+        print(ping(int(sys.argv[2]), wait=(sys.argv[3:4] or ["executor"])[0]))

@@ -34,18 +34,22 @@ def test_live_costs_are_relative_to_the_loop_without_the_view(monkeypatch, tmp_p
 def test_the_history_keeps_every_run_and_starts_from_results_kept_without_one(tmp_path):
     import json
 
-    from drill_studies.bench import TARGETS, _history
+    from drill_studies.bench import HISTORY_COLUMNS, HISTORY_EXTRA, TARGETS, _history
     old = {"machine": {"date": "2026-12-15 16:42:19"}, "lockstep": {"ratio": 0.78}}
     path = tmp_path / "benchmarks.json"
     path.write_text(json.dumps(old))
-    now = {"machine": {"date": "2026-12-18 12:00:00"}, "lockstep": {"ratio": 0.81}}
+    now = {"machine": {"date": "2026-12-18 12:00:00"},
+           "lockstep": {"ratio": 0.81, "ratio_wait_set": 0.74}}
     history = _history(path, now, ["lockstep"], False)
     assert [h["date"] for h in history] == ["2026-12-15 16:42:19", "2026-12-18 12:00:00"]
     assert history[0]["figures"] == {"lockstep / ping-pong": 0.78}
-    assert history[1]["figures"] == {"lockstep / ping-pong": 0.81}
+    # "ratio" is the one against the executor's ping-pong, under the name it always had
+    assert history[1]["figures"] == {"lockstep / ping-pong": 0.81,
+                                     "lockstep / ping-pong (both waiting on a wait set)": 0.74}
     assert history[1]["stages"] == ["lockstep"] and history[0]["git_revision"] is None
     assert history[0]["stages"] == ["not recorded"]
     # the next run appends to what the JSON holds
     path.write_text(json.dumps({**now, "history": history}))
     assert len(_history(path, now, ["lockstep"], False)) == 3
-    assert "lockstep / ping-pong" in {t[0] for t in TARGETS}
+    names = {t[0] for t in [*TARGETS, *HISTORY_EXTRA]}
+    assert {name for _, name in HISTORY_COLUMNS} <= names
