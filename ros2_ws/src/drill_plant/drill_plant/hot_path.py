@@ -1,15 +1,15 @@
-"""What a node's loop waits for each step, waited for without the executor.
+"""What a node's loop waits for each step, waited for without rclpy's executor.
 
 rclpy's ``SingleThreadedExecutor`` builds its wait set anew on every spin from every entity of
 the node (services, timers, QoS-event handlers, guard conditions), in Python, and wakes once more
-after each callback (the callback's guard condition). A lockstep step is one message each way, so
-that cost is paid on both sides of every step. A :class:`HotSubscription` waits on the step's
-subscription in a wait set of its own, built once, and hands what it takes to the node directly.
-A realtime plant's steps are :class:`PacedSteps`: the loop sleeps until the pacer's next due time
-and takes the step itself, instead of an rclpy timer ticking through the executor at whatever
-phase it has against the pacer's grid. :func:`drill_plant.node_main.spin` alternates either with
-the executor so that every other entity is still served within :data:`FULL_SPIN_PERIOD` of wall
-time (module docstring there).
+after each callback (the callback's guard condition). A realtime plant's steps are
+:class:`PacedSteps`: the loop sleeps until the pacer's next due time and takes the step itself,
+instead of an rclpy timer ticking through the executor at whatever phase it has against the
+pacer's grid. :class:`HotSubscription` waits on one subscription in a wait set of its own, built
+once, and hands what it takes to the node: a controller's states, and both sides of the
+benchmark's bare ping-pong (the cheapest wait rclpy offers: the transport's limit).
+:func:`drill_plant.node_main.spin` alternates a node's ``hot_path`` with the executor so that
+every other entity is still served within :data:`FULL_SPIN_PERIOD` of wall time.
 """
 from __future__ import annotations
 
@@ -31,15 +31,15 @@ class HotSubscription:
     Parameters
     ----------
     subscription : rclpy.subscription.Subscription
-        The subscription of the step (the plant's commands, a controller's states).
+        The subscription of the step (a controller's states).
     context : rclpy.context.Context
         The node's context.
     active : callable
-        True while the node waits for this subscription above all (a lockstep plant with a state
-        out); otherwise the loop is the executor's alone.
+        True while the node waits for this subscription above all; otherwise the loop is the
+        executor's alone.
     take : callable, optional
-        Takes and handles the messages that arrived (the plant reads its commands itself);
-        default: one message to the subscription's callback.
+        Takes and handles the messages that arrived; default: one message to the subscription's
+        callback.
     """
 
     def __init__(self, subscription: Subscription, context: Any,
@@ -129,3 +129,6 @@ class PacedSteps:
             time.sleep(left)
         self._step()
         return True
+
+    def close(self) -> None:
+        """Nothing to release (the loop's ``hot_path`` protocol)."""

@@ -26,7 +26,7 @@ from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .command_guard import CommandGuard, command_filter, filter_expression
-from .hot_path import HotSubscription, PacedSteps
+from .hot_path import PacedSteps
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
 from .plant_config import PARAMETERS, build_runtime, cpu_affinity, describe, validate
@@ -89,12 +89,8 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
                                                 self.on_command, CONTROL_QOS,
                                                 content_filter_options=command_filter(
                                                     [self.rt.active_controller]), raw=True)
-        #: what the loop waits for without the executor (drill_plant.hot_path): in lockstep the
-        #: answer to the state out, in realtime the next step's due time
-        self.hot_path = HotSubscription(
-            self.cmd_sub, self.context,
-            active=lambda: self.wait.awaiting and self._phase == RunStatus.STATE_RUNNING,
-            take=self._take_received_commands) if self.lockstep else PacedSteps(
+        #: realtime: the loop sleeps to each step's due time and takes it (drill_plant.hot_path)
+        self.hot_path = None if self.lockstep else PacedSteps(
             self.pacer.due, self.on_realtime_tick, self._paced, self.pacer.wall_period)
         self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS,
                                  event_callbacks=quiet_subscription())

@@ -110,8 +110,8 @@ def _lockstep_text(ls: dict) -> str:
         f"repetitions of each loop, medians, min-max in brackets): "
         f"**{rate('lockstep')} steps/s**. Bare two-process ping-pong with the same messages, "
         "each side waiting on a wait set of its one subscription (the cheapest wait rclpy "
-        "offers; `drill_plant.hot_path`, how the lockstep plant and the controllers wait for "
-        f"their step's message): {rate('wait_set')} round trips/s; ratio "
+        "offers, `drill_plant.hot_path.HotSubscription`, how a controller waits for its states): "
+        f"{rate('wait_set')} round trips/s; ratio "
         f"**{ls['ratio_wait_set']:.2f}**. "
         f"The same ping-pong waiting through rclpy's executor on both sides: "
         f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f}).")

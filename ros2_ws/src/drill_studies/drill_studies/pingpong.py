@@ -4,8 +4,8 @@
 ``ping N [WAIT]`` sends N states one at a time, each after the answer to the previous one, and
 prints the round trips per second. ``WAIT`` is how each side waits for the other's message:
 ``executor`` (rclpy's ``SingleThreadedExecutor``, the default) or ``wait_set`` (a wait set of the
-one subscription, built once: :class:`drill_plant.hot_path.HotSubscription`, how the lockstep
-plant and the controllers wait), the cheapest wait rclpy offers.
+one subscription, built once: :class:`drill_plant.hot_path.HotSubscription`), the cheapest wait
+rclpy offers.
 """
 from __future__ import annotations
 
