@@ -19,7 +19,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
 from drill_msgs.msg import DrillState, RunStatus, SurfaceMeasurement, TorqueCommand
-from drill_plant.hot_path import HotSubscription
 from drill_plant.node_main import (ConfigurationError, LogThrottle, Param, check_name,
                                    declare_parameters, run_node)
 from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
@@ -212,8 +211,6 @@ class ControllerNode(Node):
             return
         self._startup.cancel()
         self.pub = self.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
-        # each state is waited for alone between the executor's spins (drill_plant.hot_path)
-        self.hot_path = HotSubscription(self._state_sub, self.context)
         self.get_logger().info(
             f"{self.law_name} controller {self.name_!r} ready (hears a plant's states)")
 

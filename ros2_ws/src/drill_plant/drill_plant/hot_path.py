@@ -6,8 +6,8 @@ after each callback (the callback's guard condition). A realtime plant's steps a
 :class:`PacedSteps`: the loop sleeps until the pacer's next due time and takes the step itself,
 instead of an rclpy timer ticking through the executor at whatever phase it has against the
 pacer's grid. :class:`HotSubscription` waits on one subscription in a wait set of its own, built
-once, and hands what it takes to the node: a controller's states, and both sides of the
-benchmark's bare ping-pong (the cheapest wait rclpy offers: the transport's limit).
+once, and hands what it takes to the node: both sides of the benchmark's bare ping-pong (the
+cheapest wait rclpy offers: the transport's limit).
 :func:`drill_plant.node_main.spin` alternates a node's ``hot_path`` with the executor so that
 every other entity is still served within :data:`FULL_SPIN_PERIOD` of wall time.
 """
@@ -31,7 +31,7 @@ class HotSubscription:
     Parameters
     ----------
     subscription : rclpy.subscription.Subscription
-        The subscription of the step (a controller's states).
+        The subscription of the step (the ping-pong's states or commands).
     context : rclpy.context.Context
         The node's context.
     active : callable

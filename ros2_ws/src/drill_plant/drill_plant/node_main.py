@@ -5,10 +5,9 @@ naming the parameter), spins it until shutdown or until ``done(node)``, catches
 Ctrl-C and SIGTERM (``KeyboardInterrupt`` / ``ExternalShutdownException``), and
 shuts the executor down before rclpy (otherwise the process aborts on exit). A node with a
 ``hot_path`` has what it waits for each step waited for without the executor while it is active
-(:mod:`drill_plant.hot_path`: a realtime plant's steps at their due times, a controller's states
-on a wait set of their own), and the executor spun for everything else at least every
-``FULL_SPIN_PERIOD`` of wall time and whenever the hot path is idle for that long. Once shutting
-down, further SIGINT/SIGTERM are ignored (a recorder finishes its bag). The exit
+(:mod:`drill_plant.hot_path`: a realtime plant's steps at their due times), and the executor spun
+for everything else at least every ``FULL_SPIN_PERIOD`` of wall time and whenever the hot path is
+idle for that long. Once shutting down, further SIGINT/SIGTERM are ignored (a recorder finishes its bag). The exit
 code is the node's ``exit_code`` attribute (0 if it has none).
 
 ``declare_parameters`` declares every parameter with a descriptor (description,

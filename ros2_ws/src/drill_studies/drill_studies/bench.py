@@ -110,7 +110,7 @@ def _lockstep_text(ls: dict) -> str:
         f"repetitions of each loop, medians, min-max in brackets): "
         f"**{rate('lockstep')} steps/s**. Bare two-process ping-pong with the same messages, "
         "each side waiting on a wait set of its one subscription (the cheapest wait rclpy "
-        "offers, `drill_plant.hot_path.HotSubscription`, how a controller waits for its states): "
+        "offers, `drill_plant.hot_path.HotSubscription`): "
         f"{rate('wait_set')} round trips/s; ratio "
         f"**{ls['ratio_wait_set']:.2f}**. "
         f"The same ping-pong waiting through rclpy's executor on both sides: "
