@@ -7,8 +7,8 @@ shuts the executor down before rclpy (otherwise the process aborts on exit). A n
 ``hot_path`` has what it waits for each step waited for without the executor while it is active
 (:mod:`drill_plant.hot_path`: a realtime plant's steps at their due times), and the executor spun
 for everything else at least every ``FULL_SPIN_PERIOD`` of wall time and whenever the hot path is
-idle for that long. Once shutting down, further SIGINT/SIGTERM are ignored (a recorder finishes its bag). The exit
-code is the node's ``exit_code`` attribute (0 if it has none).
+idle for that long. Once shutting down, further SIGINT/SIGTERM are ignored (a recorder finishes
+its bag). The exit code is the node's ``exit_code`` attribute (0 if it has none).
 
 ``declare_parameters`` declares every parameter with a descriptor (description,
 range, read-only) and accepts an integer where a float is declared, as users
