@@ -84,16 +84,28 @@ def test_the_command_refuses_a_bad_spec_and_writes_nothing(tmp_path):
     assert p.returncode == 2 and "broken YAML" in p.stderr and not out.exists()
 
 
-def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path):
+def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path, monkeypatch):
     """`--scheduler`: a `dask scheduler` and a `dask worker` started as processes (loopback
-    only)."""
+    only); called, as from a notebook, inside the user's own client of that scheduler, the atlas
+    waits on its own client's futures (on the user's, each result would wait for the timeout)."""
+    import distributed
     from drill_bringup import processes
     out2, _ = two_workers
+    waits = []
+    real_wait = distributed.wait
+
+    def wait(fs, *args, **kwargs):
+        waits.append({f.client for f in fs} == {distributed.default_client()})
+        return real_wait(fs, *args, **kwargs)
+    monkeypatch.setattr(distributed, "wait", wait)
     with processes.Group(tmp_path / "logs") as g:
         addr = start_scheduler_and_workers(g)
-        run_atlas(parse_spec(TINY), tmp_path / "out", scheduler=addr, chunk_size=3, progress=False)
+        with distributed.Client(addr, timeout=30):
+            run_atlas(parse_spec(TINY), tmp_path / "out", scheduler=addr, chunk_size=3,
+                      progress=False)
         listening = _listening_beyond_loopback({p.pid for p in g.procs.values()})
     assert _csv(tmp_path / "out") == _csv(out2)
+    assert waits and all(waits), f"waits through the atlas's own client: {waits}"
     assert not listening, f"Dask processes listening beyond loopback: {listening}"
 
 

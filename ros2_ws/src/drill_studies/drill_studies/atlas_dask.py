@@ -68,11 +68,16 @@ def completed(client, futures: dict, scheduler: str | None):
     new ones: the wait is on what the dict holds); AtlasRunError once no worker has been
     connected for WORKER_TIMEOUT (a lost worker's task is retried on another, but with none left
     nothing would ever finish)."""
-    from distributed import wait
+    import distributed
     alone_since = None
     while futures:
         try:
-            done, _ = wait(list(futures), timeout=1.0, return_when="FIRST_COMPLETED")
+            # distributed.wait waits through the current client: inside a caller's own `with
+            # Client(...)` that is the caller's, which these futures never wake (each result
+            # would then wait for the timeout)
+            with client.as_current():
+                done, _ = distributed.wait(list(futures), timeout=1.0,
+                                           return_when="FIRST_COMPLETED")
         except TimeoutError:  # nothing finished within the second: look at the workers, wait again
             done = set()
         # any error here means the client gave up on its scheduler

@@ -162,6 +162,18 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     scaling = [f"| {x['workers']}{' (oversubscribed: 2 cores)' if x['workers'] > 2 else ''} | "
                f"{x['wall_s']:.1f} | {x['runs_per_s']:.0f} | {x['ratio_vs_one_core']:.2f}x |"
                for x in at["scaling"]]
+    pc = at.get("parallel_ceiling")
+    if pc:
+        scaling.append(f"| {pc['processes']} processes without Dask (the baseline in each at "
+                       f"once: what the cores give) | {pc['wall_s']:.1f} | "
+                       f"{pc['runs_per_s']:.0f} | {pc['ratio_vs_one_core']:.2f}x |")
+    ceiling_text = ""
+    if pc:
+        share = at["scaling"][1]["runs_per_s"] / pc["runs_per_s"]
+        ceiling_text = (f" The 2-worker row reaches {share:.0%} of what {pc['processes']} "
+                        "processes give without Dask; the rest is each worker's first chunk (not "
+                        "warmed up, as the baseline's is), the scheduler and the client on the "
+                        "same cores, and the last chunks' imbalance.")
     am = r["atlas_memory"]
     atlas_memory = []
     for x in am["sizes"]:
@@ -202,7 +214,7 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         history_rows="\n".join(history), lp=lp,
         history_header=" | ".join(c for c, _ in HISTORY_COLUMNS),
         history_rule="|".join("---" for _ in HISTORY_COLUMNS), profile_rows="\n".join(profile),
-        task_ms=at["scaling"][0]["per_task_overhead_ms"],
+        task_ms=at["scaling"][0]["per_task_overhead_ms"], ceiling_text=ceiling_text,
         sa=sa,
         sensing_rows="\n".join(sensing), ls=r["lockstep"],
         lockstep_text=_lockstep_text(r["lockstep"]), rec=r["recorder"], lv=r["live"],

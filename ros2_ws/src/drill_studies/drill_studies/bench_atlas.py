@@ -55,12 +55,53 @@ def _one_core(spec, chunks) -> float:
     return time.perf_counter() - t0
 
 
+def _ceiling_child(samples: int, n_chunks: int) -> None:
+    """One process of :func:`_parallel_ceiling`: warm up, say ``ready``, wait for a line on stdin,
+    run the chunks, print their wall time [s]."""
+    from .atlas import DEFAULT_CHUNK, chunk_ranges, run_chunk_ranges
+    spec = _spec(samples)
+    chunks = chunk_ranges(spec, DEFAULT_CHUNK)[:n_chunks]
+    run_chunk_ranges(spec, chunks[0])
+    print("ready", flush=True)
+    sys.stdin.readline()
+    t0 = time.perf_counter()
+    for c in chunks:
+        run_chunk_ranges(spec, c)
+    print(time.perf_counter() - t0, flush=True)
+
+
+def _parallel_ceiling(samples: int, n_chunks: int, runs: int, processes_n: int = 2) -> dict:
+    """What the machine gives without Dask: the one-core baseline's chunks in ``processes_n``
+    processes started together (warmed up first); their runs over the wall time until the last
+    ends [runs/s]."""
+    code = (f"from drill_studies.bench_atlas import _ceiling_child; "
+            f"_ceiling_child({samples}, {n_chunks})")
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True) for _ in range(processes_n)]
+    try:
+        for p in procs:
+            if p.stdout.readline().strip() != "ready":
+                raise RuntimeError("a ceiling process ended before its run")
+        t0 = time.perf_counter()
+        for p in procs:
+            p.stdin.write("\n")
+            p.stdin.flush()
+        each = [float(p.stdout.readline()) for p in procs]
+        wall = time.perf_counter() - t0
+    finally:
+        for p in procs:
+            processes.stop(p)
+    return {"processes": processes_n, "wall_s": wall, "each_s": each,
+            "runs_per_s": processes_n * runs / wall}
+
+
 def bench_atlas(smoke: bool, out: Path) -> dict:
     """The atlas of 10,000 runs on a LocalCluster of 2 workers, start-up included; the same kind
     of runs on a running scheduler with 1, 2 and 4 worker processes; the per-task overhead.
 
     Baseline in the same run: the atlas's task function over chunks of the same runs, one core,
-    in this process (the batched compiled loop with the rows made from its arrays).
+    in this process (the batched compiled loop with the rows made from its arrays); and what 2
+    cores give without Dask: that baseline in 2 processes at once (:func:`_parallel_ceiling`).
     """
     from distributed import Client
 
@@ -73,6 +114,7 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
     base_runs = sum(b - a for c in base_chunks for a, b in c)
     one_core_s = _one_core(spec, base_chunks)
     one_core_rate = base_runs / one_core_s
+    ceiling = _parallel_ceiling(n, len(base_chunks), base_runs)
     t0 = time.perf_counter()
     summary = run_atlas(spec, out / "bench_atlas", workers=2, progress=False)
     wall = time.perf_counter() - t0
@@ -112,6 +154,7 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
     res["ratio_vs_one_core"] = (n / wall) / mean_rate
     for x in res["scaling"]:
         x["ratio_vs_one_core"] = x["runs_per_s"] / mean_rate
+    res["parallel_ceiling"] = {**ceiling, "ratio_vs_one_core": ceiling["runs_per_s"] / mean_rate}
     one = res["scaling"][0]
     # what the atlas adds to each chunk on one worker, beyond the compute of its runs
     n_chunks = len(chunk_ranges(sub, DEFAULT_CHUNK))
