@@ -87,17 +87,26 @@ def test_the_command_refuses_a_bad_spec_and_writes_nothing(tmp_path):
 def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path, monkeypatch):
     """`--scheduler`: a `dask scheduler` and a `dask worker` started as processes (loopback
     only); called, as from a notebook, inside the user's own client of that scheduler, the atlas
-    waits on its own client's futures (on the user's, each result would wait for the timeout)."""
+    waits on its own client's futures (on the user's, each result would wait for the timeout),
+    and holds at most 4 chunks per worker thread in flight (here at least 2: fewer than its 6)."""
     import distributed
     from drill_bringup import processes
+    from drill_studies import atlas, atlas_dask
     out2, _ = two_workers
-    waits = []
-    real_wait = distributed.wait
+    waits, in_flight = [], []
+    real_wait, real_completed = distributed.wait, atlas.completed
 
     def wait(fs, *args, **kwargs):
         waits.append({f.client for f in fs} == {distributed.default_client()})
         return real_wait(fs, *args, **kwargs)
+
+    def completed(client, futures, scheduler):
+        for fut in real_completed(client, futures, scheduler):
+            in_flight.append(len(futures))
+            yield fut
     monkeypatch.setattr(distributed, "wait", wait)
+    monkeypatch.setattr(atlas, "completed", completed)
+    monkeypatch.setattr(atlas_dask, "MIN_IN_FLIGHT", 2)
     with processes.Group(tmp_path / "logs") as g:
         addr = start_scheduler_and_workers(g)
         with distributed.Client(addr, timeout=30):
@@ -106,6 +115,7 @@ def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path, monkeypatc
         listening = _listening_beyond_loopback({p.pid for p in g.procs.values()})
     assert _csv(tmp_path / "out") == _csv(out2)
     assert waits and all(waits), f"waits through the atlas's own client: {waits}"
+    assert max(in_flight) == 4, f"chunks in flight as each finished: {in_flight}"
     assert not listening, f"Dask processes listening beyond loopback: {listening}"
 
 

@@ -40,8 +40,8 @@ from drill_plant.run_result import BatchResult, RunResult
 from drill_plant.progress import Progress
 
 from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec
-from .atlas_dask import (IN_FLIGHT, SCHEDULER_TIMEOUT, TASK_RETRIES, AtlasRunError,
-                         AtlasUnreachable, client_of, completed)
+from .atlas_dask import (SCHEDULER_TIMEOUT, TASK_RETRIES, AtlasRunError,
+                         AtlasUnreachable, client_of, completed, in_flight_limit)
 from .atlas_table import SuccessCounter, chunk_is_sound, merged_rows, write_rows
 from drill_tools.provenance import git_revision, machine
 from drill_plant.tool_main import interruptible, tool_description
@@ -361,7 +361,7 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
                 raise AtlasRunError(f"no Dask worker joined {scheduler or 'the local cluster'} "
                                     "within 120 s") from exc
             # the spec is sent once (scattered), each task names its chunk's run-id ranges; a lost
-            # worker's task runs again; at most IN_FLIGHT tasks are out at a time
+            # worker's task runs again; at most in_flight_limit() tasks are out at a time
             spec_future = client.scatter(spec, broadcast=True)
             queue, futures = iter(todo), {}
 
@@ -370,7 +370,7 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
                 if i is not None:
                     futures[client.submit(run_chunk_ranges, spec_future, chunks[i], pure=False,
                                           retries=TASK_RETRIES)] = i
-            for _ in range(IN_FLIGHT):
+            for _ in range(in_flight_limit(client)):
                 submit_next()
             for fut in completed(client, futures, scheduler):
                 i = futures.pop(fut)

@@ -5,6 +5,7 @@ cluster left without workers.
 from __future__ import annotations
 
 import asyncio
+import math
 import os
 import time
 
@@ -26,9 +27,13 @@ WORKER_TIMEOUT = 60.0
 #: the Dask setting that turns the workers' statistical profiler off (environment of a ``dask
 #: worker``: DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False)
 NO_PROFILER = {"distributed.worker.profile.enabled": False}
-#: most tasks submitted and not yet finished: the client's and the scheduler's memory do not grow
-#: with the atlas (the next chunk is submitted as one finishes)
-IN_FLIGHT = 1024
+#: tasks submitted and not yet finished, per worker thread the cluster has when the atlas starts,
+#: and at least MIN_IN_FLIGHT: each worker has its next chunks queued, and the client's and the
+#: scheduler's memory do not grow with the atlas (the next chunk is submitted as one finishes)
+IN_FLIGHT_PER_THREAD = 4
+MIN_IN_FLIGHT = 32
+#: wall time between looks at the scheduler's workers [s] (each look is a round trip to it)
+WORKER_CHECK_PERIOD = 1.0
 
 
 def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT):
@@ -63,6 +68,12 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
     return Client(cluster), cluster
 
 
+def in_flight_limit(client) -> int:
+    """Most chunks in flight at once on the client's cluster as it is now
+    (:data:`IN_FLIGHT_PER_THREAD` per worker thread, at least :data:`MIN_IN_FLIGHT`)."""
+    return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * sum(client.nthreads().values()))
+
+
 def completed(client, futures: dict, scheduler: str | None):
     """Futures of ``futures`` as they finish (the caller removes each one it is given and may add
     new ones: the wait is on what the dict holds); AtlasRunError once no worker has been
@@ -70,6 +81,7 @@ def completed(client, futures: dict, scheduler: str | None):
     nothing would ever finish)."""
     import distributed
     alone_since = None
+    checked = -math.inf
     while futures:
         try:
             # distributed.wait waits through the current client: inside a caller's own `with
@@ -86,6 +98,9 @@ def completed(client, futures: dict, scheduler: str | None):
                                 f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); "
                                 "--resume finishes the atlas") from None
         yield from done
+        if time.monotonic() - checked < WORKER_CHECK_PERIOD:
+            continue
+        checked = time.monotonic()
         try:
             workers = len(client.scheduler_info().get("workers", {}))
         except (OSError, TimeoutError) as exc:
