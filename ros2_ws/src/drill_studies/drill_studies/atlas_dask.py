@@ -71,7 +71,11 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
 def in_flight_limit(client) -> int:
     """Most chunks in flight at once on the client's cluster as it is now
     (:data:`IN_FLIGHT_PER_THREAD` per worker thread, at least :data:`MIN_IN_FLIGHT`)."""
-    return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * sum(client.nthreads().values()))
+    try:
+        threads = sum(client.nthreads().values())
+    except (OSError, TimeoutError):  # a lost scheduler: the wait on the tasks reports it
+        threads = 0
+    return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * threads)
 
 
 def completed(client, futures: dict, scheduler: str | None):
