@@ -163,12 +163,11 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
                f"{x['wall_s']:.1f} | {x['runs_per_s']:.0f} | {x['ratio_vs_one_core']:.2f}x |"
                for x in at["scaling"]]
     pc = at.get("parallel_ceiling")
+    ceiling_text = ""
     if pc:
         scaling.append(f"| {pc['processes']} processes without Dask (the baseline in each at "
                        f"once: what the cores give) | {pc['wall_s']:.1f} | "
                        f"{pc['runs_per_s']:.0f} | {pc['ratio_vs_one_core']:.2f}x |")
-    ceiling_text = ""
-    if pc:
         share = at["scaling"][1]["runs_per_s"] / pc["runs_per_s"]
         ceiling_text = (f" The 2-worker row reaches {share:.0%} of what {pc['processes']} "
                         "processes give without Dask; the rest is each worker's first chunk (not "

@@ -44,11 +44,14 @@ def _warm() -> None:
     import drill_studies.atlas  # noqa: F401
 
 
-def _one_core(spec, chunks) -> float:
+def _one_core(spec, chunks, before_clock=None) -> float:
     """Wall time [s] of ``chunks`` through the atlas's task function, one after another in this
-    process: the one-core batched baseline."""
+    process: the one-core batched baseline (``before_clock()``, if given, runs between the
+    warm-up and the clock)."""
     from .atlas import run_chunk_ranges
     run_chunk_ranges(spec, chunks[0])  # warm-up: imports, presets
+    if before_clock is not None:
+        before_clock()
     t0 = time.perf_counter()
     for c in chunks:
         run_chunk_ranges(spec, c)
@@ -56,18 +59,15 @@ def _one_core(spec, chunks) -> float:
 
 
 def _ceiling_child(samples: int, n_chunks: int) -> None:
-    """One process of :func:`_parallel_ceiling`: warm up, say ``ready``, wait for a line on stdin,
-    run the chunks, print their wall time [s]."""
-    from .atlas import DEFAULT_CHUNK, chunk_ranges, run_chunk_ranges
+    """One process of :func:`_parallel_ceiling`: the one-core baseline, saying ``ready`` after
+    its warm-up and starting its clock at a line on stdin; prints its wall time [s]."""
+    from .atlas import DEFAULT_CHUNK, chunk_ranges
     spec = _spec(samples)
-    chunks = chunk_ranges(spec, DEFAULT_CHUNK)[:n_chunks]
-    run_chunk_ranges(spec, chunks[0])
-    print("ready", flush=True)
-    sys.stdin.readline()
-    t0 = time.perf_counter()
-    for c in chunks:
-        run_chunk_ranges(spec, c)
-    print(time.perf_counter() - t0, flush=True)
+
+    def ready() -> None:
+        print("ready", flush=True)
+        sys.stdin.readline()
+    print(_one_core(spec, chunk_ranges(spec, DEFAULT_CHUNK)[:n_chunks], ready), flush=True)
 
 
 def _parallel_ceiling(samples: int, n_chunks: int, runs: int, processes_n: int = 2) -> dict:
