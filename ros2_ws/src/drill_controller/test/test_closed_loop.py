@@ -73,6 +73,32 @@ def test_the_batch_holds_what_each_run_does(batch):
     assert batch.run(0).active[0] == "constant" and batch.run(0).active[-1] == "smc3"
 
 
+@pytest.mark.parametrize("every", [1, 7])
+def test_the_lean_record_holds_the_full_records_values(batch, every):
+    """Speeds, applied torque and phase of every run, the diverged one included, equal to the
+    last bit; the rows a diverged run never reached are NaN and phase -1 in both."""
+    full = batch if every == 1 else run_batch(_specs(), 60.0, 0.01, record_every=every)
+    lean = run_batch(_specs(), 60.0, 0.01, record_every=every, lean=True)
+    assert lean.speeds.shape == (6, full.time.size, 2) and lean.phase.dtype == np.int8
+    np.testing.assert_array_equal(lean.time, full.time)
+    np.testing.assert_array_equal(lean.table_speed, full.table_speed)
+    np.testing.assert_array_equal(lean.bit_speed, full.bit_speed)
+    np.testing.assert_array_equal(lean.applied_torque, full.applied_torque)
+    np.testing.assert_array_equal(lean.phase, full.phase)
+    np.testing.assert_array_equal(lean.status, full.status)
+    np.testing.assert_array_equal(lean.stop_time, full.stop_time)
+    for i in range(6):
+        assert lean.rows(i) == slice(0, len(full.run(i).time))
+    assert lean.rows(4).stop < full.time.size and (lean.phase[4, lean.rows(4).stop:] == -1).all()
+
+
+def test_a_lean_record_is_refused_records_of_another_size():
+    loop = ClosedLoop(_specs()[:2], 0.01, 0.01)
+    rec = loop._records(11)  # full records where lean ones are due
+    with pytest.raises(ValueError, match="rec_states must be"):
+        loop._cycle(10, 1, rec, 0, lean=True)
+
+
 def test_resuming_a_loop_equals_one_long_run():
     spec = _specs()[0]
     whole = run_batch([spec], 50.0, 0.01).run(0)

@@ -575,7 +575,9 @@ PyDoc_STRVAR(closed_loop_doc,
 "Each cycle at period index k: WOB events due, controller activation due (reset\n"
 "from the measurement and the torque acting), the active law's command, drive\n"
 "saturation, record (every record_every periods), integration of one period with\n"
-"that torque held. A run whose state stops being finite is rolled back to its last\n"
+"that torque held. With lean, a row holds only what the atlas's metrics read: rec_states\n"
+"two columns (table speed, bit speed), rec_applied and rec_phase; the other records are\n"
+"empty arrays and not written. A run whose state stops being finite is rolled back to its last\n"
 "state, marked diverged and stopped; the others go on. The GIL is released.");
 
 static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
@@ -590,18 +592,18 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         "status", "stop_index", "overflows",
         "rec_states", "rec_command", "rec_applied", "rec_bit_torque", "rec_wob", "rec_diag",
         "rec_phase", "rec_active", "rec_flags", "last_out", "resume", "rec_rows", "rec_offset",
-        "delay_periods", "delay_first", "delay_buf", "delay_cap", NULL};
-    int n, batch, n_wob, n_law, n_act, resume;
+        "delay_periods", "delay_first", "delay_buf", "delay_cap", "lean", NULL};
+    int n, batch, n_wob, n_law, n_act, resume, lean = 0;
     long rec_rows, rec_offset, delay_cap;
     long n_periods, k_start, rec_every;
     double period, max_step;
     PyObject *o[37];
     if (!PyArg_ParseTupleAndKeywords(
-            args, kwds, "iillddliii" "OOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOpll" "OOOl", kwlist,
+            args, kwds, "iillddliii" "OOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOOpll" "OOOl|p", kwlist,
             &n, &batch, &n_periods, &k_start, &period, &max_step, &rec_every, &n_wob, &n_law, &n_act,
             &o[0], &o[1], &o[2], &o[3], &o[4], &o[5], &o[6], &o[7], &o[8], &o[9], &o[10], &o[11], &o[12],
             &o[13], &o[14], &o[15], &o[16], &o[17], &o[18], &o[19], &o[20], &o[21], &o[22], &o[23], &o[24],
-            &o[25], &o[26], &o[27], &o[28], &o[29], &o[30], &o[31], &o[32], &o[33], &resume, &rec_rows, &rec_offset, &o[34], &o[35], &o[36], &delay_cap))
+            &o[25], &o[26], &o[27], &o[28], &o[29], &o[30], &o[31], &o[32], &o[33], &resume, &rec_rows, &rec_offset, &o[34], &o[35], &o[36], &delay_cap, &lean))
         return NULL;
     if (n < 3 || batch < 1 || n_periods < 0 || rec_every < 1 || n_wob < 0 || n_law < 1 || n_act < 0
         || !(period > 0.0) || !(max_step > 0.0) || !isfinite(period) || !isfinite(max_step)) {
@@ -613,6 +615,8 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         return NULL;
     }
     Py_ssize_t B = batch, N = n, M = 2 * n + 3, K = rec_rows;
+    /* a lean row: table and bit speed, applied torque, phase (full: every record) */
+    Py_ssize_t MR = lean ? 2 : M, KF = lean ? 0 : K;
     Py_ssize_t E = n_wob > 0 ? n_wob : 1, L = n_law, A = n_act > 0 ? n_act : 1;
     if (delay_cap < 1) {
         PyErr_SetString(PyExc_ValueError, "closed_loop: delay_cap must be >= 1");
@@ -629,11 +633,11 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
         {"law_state", o[16], "d", B * L * LAW_STATE_SIZE, 1}, {"active", o[17], "b", B, 1},
         {"act_index", o[18], "d", B * A, 0}, {"act_slot", o[19], "b", B * A, 0}, {"act_next", o[20], "d", B, 1},
         {"status", o[21], "b", B, 1}, {"stop_index", o[22], "d", B, 1}, {"overflows", o[23], "d", B, 1},
-        {"rec_states", o[24], "d", B * K * M, 1}, {"rec_command", o[25], "d", B * K, 1},
-        {"rec_applied", o[26], "d", B * K, 1}, {"rec_bit_torque", o[27], "d", B * K, 1},
-        {"rec_wob", o[28], "d", B * K, 1}, {"rec_diag", o[29], "d", B * K * 3, 1},
-        {"rec_phase", o[30], "b", B * K, 1}, {"rec_active", o[31], "b", B * K, 1},
-        {"rec_flags", o[32], "b", B * K, 1}, {"last_out", o[33], "d", B * 5, 1},
+        {"rec_states", o[24], "d", B * K * MR, 1}, {"rec_command", o[25], "d", B * KF, 1},
+        {"rec_applied", o[26], "d", B * K, 1}, {"rec_bit_torque", o[27], "d", B * KF, 1},
+        {"rec_wob", o[28], "d", B * KF, 1}, {"rec_diag", o[29], "d", B * KF * 3, 1},
+        {"rec_phase", o[30], "b", B * K, 1}, {"rec_active", o[31], "b", B * KF, 1},
+        {"rec_flags", o[32], "b", B * KF, 1}, {"last_out", o[33], "d", B * 5, 1},
         {"delay_periods", o[34], "d", B, 0}, {"delay_first", o[35], "d", B, 1},
         {"delay_buf", o[36], "d", B * delay_cap, 1},
     };
@@ -730,7 +734,13 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
                 }
                 md.rw = c.bit_radius * wob[b];
                 md.tau_s = c.tau_s_per_newton * wob[b];
-                if (j % rec_every == 0) {
+                if (j % rec_every == 0 && lean) {
+                    Py_ssize_t r = b * K + rec_offset + j / rec_every;
+                    r_states[2 * r] = x[N];
+                    r_states[2 * r + 1] = x[2 * N - 1];
+                    r_app[r] = u;
+                    r_phase[r] = phase[b];
+                } else if (j % rec_every == 0) {
                     Py_ssize_t r = b * K + rec_offset + j / rec_every;
                     memcpy(r_states + r * M, x, M * sizeof(double));
                     r_cmd[r] = out.torque;
@@ -769,7 +779,7 @@ static PyObject *py_closed_loop(PyObject *mod, PyObject *args, PyObject *kwds)
                 if (overflow) {
                     overflows[b] += (double)overflow;
                     long jn = j + 1;
-                    if (jn % rec_every == 0)
+                    if (jn % rec_every == 0 && !lean)
                         r_flags[b * K + rec_offset + jn / rec_every] |= FLAG_EVENTS_OVERFLOW;
                 }
                 phase[b] = (signed char)(md.stuck ? PHASE_STICK : (broke ? PHASE_STICK_TO_SLIP : PHASE_SLIP));

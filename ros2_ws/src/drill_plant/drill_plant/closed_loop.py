@@ -34,7 +34,7 @@ from .friction import PHASE_SLIP, PHASE_STICK
 from .integrator import HybridIntegrator, integration_step
 from .model import DrillStringModel
 from .parameters import DrillStringParameters
-from .run_result import BatchResult
+from .run_result import BatchResult, SpeedRecord
 
 try:
     from . import _hybrid_core as _core
@@ -232,10 +232,16 @@ class ClosedLoop:
         """t_k of the next cycle [s]."""
         return self.k * self.control_period
 
-    def _records(self, rows: int) -> dict[str, np.ndarray]:
+    def _records(self, rows: int, lean: bool = False) -> dict[str, np.ndarray]:
         # empty, not filled: the loop writes every row of a running run (filling first would touch
         # every page twice); rows a stopped run never reached are set by _blank_stopped
         b, m = self.batch, 2 * self.n_bodies + 3
+        if lean:  # speeds, applied torque, phase; the loop writes nothing else
+            none, none8 = np.empty(0), np.empty(0, dtype=np.int8)
+            return {"states": np.empty((b, rows, 2)), "command": none,
+                    "applied": np.empty((b, rows)), "bit_torque": none, "wob": none, "diag": none,
+                    "phase": np.empty((b, rows), dtype=np.int8), "active": none8,
+                    "flags": none8}
         return {"states": np.empty((b, rows, m)), "command": np.empty((b, rows)),
                 "applied": np.empty((b, rows)), "bit_torque": np.empty((b, rows)),
                 "wob": np.empty((b, rows)), "diag": np.empty((b, rows, 3)),
@@ -244,17 +250,19 @@ class ClosedLoop:
 
     def _blank_stopped(self, rec: dict[str, np.ndarray], k0: int, record_every: int) -> None:
         """NaN (phase and active -1) in the rows after the period where a run stopped."""
-        rows = rec["command"].shape[1]
+        rows = rec["phase"].shape[1]
         k_rows = k0 + np.arange(rows) * record_every
         for b in np.flatnonzero(self.status != 0):
             after = k_rows > self.stop_index[b]
             for name in ("states", "command", "applied", "bit_torque", "wob", "diag"):
-                rec[name][b, after] = np.nan
+                if rec[name].size:  # a lean record has no command, bit torque, WOB, diag
+                    rec[name][b, after] = np.nan
             rec["phase"][b, after] = -1
-            rec["active"][b, after] = -1
+            if rec["active"].size:
+                rec["active"][b, after] = -1
 
     def _cycle(self, n_periods: int, record_every: int, rec: dict[str, np.ndarray],
-               offset: int) -> None:
+               offset: int, lean: bool = False) -> None:
         """Cycles k .. k + n_periods into rows offset, offset + 1, ... of ``rec``; k advances."""
         self._core.closed_loop(
             n_bodies=self.n_bodies, batch=self.batch, n_periods=int(n_periods),
@@ -275,9 +283,10 @@ class ClosedLoop:
             rec_wob=rec["wob"], rec_diag=rec["diag"], rec_phase=rec["phase"],
             rec_active=rec["active"],
             rec_flags=rec["flags"], last_out=self.last_out, resume=self._resume,
-            rec_rows=rec["command"].shape[1], rec_offset=int(offset),
+            rec_rows=rec["phase"].shape[1], rec_offset=int(offset),
             delay_periods=self.delay_periods,
-            delay_first=self.delay_first, delay_buf=self.delay_buf, delay_cap=self.delay_cap)
+            delay_first=self.delay_first, delay_buf=self.delay_buf, delay_cap=self.delay_cap,
+            lean=lean)
         self._resume = True
         self.k += int(n_periods)
 
@@ -289,21 +298,38 @@ class ClosedLoop:
                            self.status.copy(), self.stop_index * self.control_period,
                            self.overflows.copy(), self.law_names, self.control_period, self.params)
 
+    @staticmethod
+    def _check_run(n_periods: int, record_every: int) -> None:
+        if not (isinstance(n_periods, (int, np.integer)) and n_periods >= 0):
+            raise ValueError(f"n_periods must be an integer >= 0, got {n_periods!r}")
+        if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
+            raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
+
     def run(self, n_periods: int, record_every: int = 1) -> BatchResult:
         """Run ``n_periods`` cycles from period k; record rows k, k+R, ..., k+n_periods.
 
         The last row is the cycle at k + n_periods *before* its integration; the next
         call continues from there (that cycle's command stands, it is not recomputed).
         """
-        if not (isinstance(n_periods, (int, np.integer)) and n_periods >= 0):
-            raise ValueError(f"n_periods must be an integer >= 0, got {n_periods!r}")
-        if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
-            raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
+        self._check_run(n_periods, record_every)
         rec = self._records(n_periods // record_every + 1)
         k0 = self.k
         self._cycle(n_periods, record_every, rec, 0)
         self._blank_stopped(rec, k0, record_every)
         return self._result(rec, k0, record_every)
+
+    def run_speeds(self, n_periods: int, record_every: int = 1) -> SpeedRecord:
+        """:meth:`run` with lean records: table and bit speed, applied torque and phase of each
+        row (the same values as :meth:`run` records; nothing else is kept)."""
+        self._check_run(n_periods, record_every)
+        rows = n_periods // record_every + 1
+        rec = self._records(rows, lean=True)
+        k0 = self.k
+        self._cycle(n_periods, record_every, rec, 0, lean=True)
+        self._blank_stopped(rec, k0, record_every)
+        time = (k0 + np.arange(rows) * record_every) * self.control_period
+        return SpeedRecord(time, rec["states"], rec["applied"], rec["phase"], self.status.copy(),
+                           self.stop_index * self.control_period, self.control_period)
 
     def run_sampled(self, torque: Callable[[int, np.ndarray], np.ndarray],
                     n_periods: int) -> BatchResult:
@@ -326,7 +352,8 @@ class ClosedLoop:
 
 
 def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float = 0.01,
-              step: float | None = None, record_every: int = 1) -> BatchResult:
+              step: float | None = None, record_every: int = 1,
+              lean: bool = False) -> BatchResult | SpeedRecord:
     """Run B independent closed loops for ``duration`` [s] (see the module docstring).
 
     Parameters
@@ -339,14 +366,18 @@ def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float 
         limit: :func:`drill_plant.integrator.integration_step`).
     record_every : int
         Keep every R-th cycle (the runs are computed at every cycle regardless).
+    lean : bool
+        Keep only the speeds, applied torque and phase (:meth:`ClosedLoop.run_speeds`).
 
     Returns
     -------
-    BatchResult
+    BatchResult, or SpeedRecord with ``lean``
     """
     duration = check_number("duration", duration, 0.0, strict=True)
     control_period = check_number("control_period", control_period, 0.0, strict=True)
     if step is not None:
         step = min(check_number("step", step, 0.0, strict=True), control_period)
     loop = ClosedLoop(specs, control_period, step)
-    return loop.run(int(round(duration / control_period)), record_every)
+    n_periods = int(round(duration / control_period))
+    return (loop.run_speeds(n_periods, record_every) if lean
+            else loop.run(n_periods, record_every))

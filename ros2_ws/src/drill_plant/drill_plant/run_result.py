@@ -1,7 +1,8 @@
 """The result types of runs: :class:`RunResult`, one run (offline, device or read from a bag),
 and :class:`BatchResult`, the records of a batch of runs of the closed loop, whose
-:meth:`BatchResult.run` is a :class:`RunResult`. SI units; the state layout of
-:mod:`drill_plant.model` (angles, velocities, then the energy terms).
+:meth:`BatchResult.run` is a :class:`RunResult`; :class:`SpeedRecord`, the lean records of a
+batch (speeds, applied torque, phase: what the atlas's metrics read). SI units; the state layout
+of :mod:`drill_plant.model` (angles, velocities, then the energy terms).
 """
 from __future__ import annotations
 
@@ -166,3 +167,48 @@ class BatchResult:
             status=status, message=message, control_period=self.control_period,
             params=self.params[i],
             event_overflows=int(self.event_overflows[i]))
+
+
+@dataclass
+class SpeedRecord:
+    """Lean records of B runs of the closed loop: what the atlas's metrics read, a sixth of the
+    memory of a :class:`BatchResult` on the 4-body string (SI units).
+
+    ``status[i]`` is 0 (completed) or 1 (diverged at ``stop_time[i]``, rows after it NaN and
+    phase -1), as in :class:`BatchResult`.
+
+    Attributes
+    ----------
+    time : ndarray (K,) [s]
+    speeds : ndarray (B, K, 2) [rad/s]
+        Rotary-table speed, then bit speed.
+    applied_torque : ndarray (B, K) [N m]
+    phase : ndarray (B, K) of int8
+    status : ndarray (B,) of int8
+    stop_time : ndarray (B,) [s]
+    control_period : float [s]
+    """
+
+    time: np.ndarray
+    speeds: np.ndarray
+    applied_torque: np.ndarray
+    phase: np.ndarray
+    status: np.ndarray
+    stop_time: np.ndarray
+    control_period: float
+
+    @property
+    def table_speed(self) -> np.ndarray:
+        """Rotary-table speed (B, K) [rad/s]."""
+        return self.speeds[:, :, 0]
+
+    @property
+    def bit_speed(self) -> np.ndarray:
+        """Bit speed (B, K) [rad/s]."""
+        return self.speeds[:, :, 1]
+
+    def rows(self, i: int) -> slice:
+        """The rows run ``i`` reached (all of them unless it diverged): the rows of
+        :meth:`BatchResult.run`."""
+        reached = np.isfinite(self.speeds[i, :, 0])
+        return slice(0, int(np.flatnonzero(reached)[-1]) + 1 if reached.any() else 0)

@@ -32,11 +32,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from drill_controller.metrics import batch_window_metrics, run_metrics, settled, undershoot_ratio
+from drill_controller.metrics import (batch_window_metrics, compute_metrics, settled,
+                                      undershoot_ratio)
 from drill_controller.registry import make_law
 from drill_controller.sampled import needs_sampling, run_sampled_spec
 from drill_plant.closed_loop import LoopSpec, run_batch
-from drill_plant.run_result import BatchResult, RunResult
+from drill_plant.run_result import RunResult, SpeedRecord
 from drill_plant.progress import Progress
 
 from .atlas_spec import AtlasSpec, AtlasSpecError, load_spec
@@ -80,15 +81,23 @@ def loop_spec_of(spec: AtlasSpec, run: dict[str, Any]) -> tuple[LoopSpec, float,
 def run_row(spec: AtlasSpec, run: dict[str, Any], result: RunResult, target: float,
             switch_on: float) -> dict:
     """The CSV row of one run: its identity, grid cell, sample, drawn parameters and metrics."""
-    m = run_metrics(result, target, switch_on, WINDOW)
-    diverged = result.status != "completed"
+    return _row(run, result.time, result.table_speed, result.bit_speed, result.applied_torque,
+                result.phase, result.status != "completed", target, switch_on)
+
+
+def _row(run: dict[str, Any], time: np.ndarray, table_speed: np.ndarray, bit_speed: np.ndarray,
+         applied_torque: np.ndarray, phase: np.ndarray, diverged: bool, target: float,
+         switch_on: float) -> dict:
+    """:func:`run_row` of a run's arrays (the rows it reached)."""
+    m = compute_metrics(time, table_speed, bit_speed, applied_torque, phase, target, switch_on,
+                        window=WINDOW)
     row = {k: v for k, v in run.items() if k != "cell"}
-    row.update({"settled": not diverged and settled(result.time, result.table_speed,
-                                                    result.bit_speed, target, WINDOW),
+    row.update({"settled": not diverged and settled(time, table_speed, bit_speed, target,
+                                                    WINDOW),
                 "settling_time": m["settling_time"] if not diverged else None,
                 "stick_events_after_switch_on": m["stick_events_after_switch_on"],
                 "ssi_last_window": m["ssi_last_window"],
-                "utr": undershoot_ratio(result.time, result.bit_speed, target, WINDOW),
+                "utr": undershoot_ratio(time, bit_speed, target, WINDOW),
                 "bit_speed_mean_last_window": m["bit_speed_mean_last_window"],
                 "torque_peak_to_peak": m["torque_peak_to_peak"],
                 "torque_total_variation_per_s": m["torque_total_variation_per_s"],
@@ -98,12 +107,13 @@ def run_row(spec: AtlasSpec, run: dict[str, Any], result: RunResult, target: flo
 
 def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]], records: bool = True
               ) -> tuple[list[RunResult | None], list[tuple[LoopSpec, float, float]],
-                         tuple[BatchResult, list[int]] | None]:
+                         tuple[SpeedRecord, list[int]] | None]:
     """Runs of one string size through one batch: (results, (LoopSpec, target speed, switch-on)
-    of each run, (batch, the runs it holds) or None).
+    of each run, (lean batch, the runs it holds) or None).
 
-    With ``records`` every run has its :class:`RunResult`; without, the runs of the compiled
-    batch are left in the batch (``results`` None there) for :func:`_batch_rows`.
+    With ``records`` every run has its :class:`RunResult`; without, the compiled batch keeps only
+    what the metrics read (:class:`SpeedRecord`) and its runs are left in it (``results`` None
+    there) for :func:`_batch_rows`.
     """
     built = [loop_spec_of(spec, r) for r in runs]
     base = spec.base
@@ -124,7 +134,7 @@ def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]], records: bool = T
             results[i] = run_sampled_spec(built[i][0], base.duration, period, base.step, every)
     elif truth:
         batch = run_batch([built[i][0] for i in truth], base.duration, period, base.step,
-                          record_every=every)
+                          record_every=every, lean=not records)
         if not records:
             return results, built, (batch, truth)
         for j, i in enumerate(truth):
@@ -167,7 +177,7 @@ def rows_and_records(spec: AtlasSpec,
 
 
 def _batch_rows(spec: AtlasSpec, runs: Sequence[dict[str, Any]],
-                built: list[tuple[LoopSpec, float, float]], batch: BatchResult,
+                built: list[tuple[LoopSpec, float, float]], batch: SpeedRecord,
                 held: list[int]) -> dict[int, dict[str, Any]]:
     """The rows of the runs ``held`` of a compiled batch (run ``held[j]`` is the batch's run j),
     from the batch's arrays: the completed runs with a target speed all at once
@@ -180,7 +190,10 @@ def _batch_rows(spec: AtlasSpec, runs: Sequence[dict[str, Any]],
     out = {}
     for j, i in enumerate(held):
         if batch.status[j] != 0 or not math.isfinite(target[j]):
-            out[i] = run_row(spec, runs[i], batch.run(j), target[j], switch_on[j])
+            s = batch.rows(j)
+            out[i] = _row(runs[i], batch.time[s], batch.table_speed[j, s], batch.bit_speed[j, s],
+                          batch.applied_torque[j, s], batch.phase[j, s], bool(batch.status[j]),
+                          target[j], switch_on[j])
             continue
         row = {k: v for k, v in runs[i].items() if k != "cell"}
         settling = float(m["settling_time"][j])
