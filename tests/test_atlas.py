@@ -3,7 +3,9 @@ import csv
 import json
 import os
 import subprocess
+import sys
 
+import cloudpickle
 import pytest
 import yaml
 
@@ -12,6 +14,9 @@ from drill_studies.atlas_dask import start_scheduler_and_workers
 from drill_studies.atlas_spec import parse_spec
 from drill_bringup.processes import find_executable, node_env
 from drill_bringup.scenario import load_scenario, run_offline
+
+# the helpers below run on Dask workers, which cannot import this file
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 TINY = {"name": "tiny", "base": "fig9_smc3", "controllers": ["smc3", "stiff_pi"],
         "grid": {"preset": ["liu", "liu_n4"], "target_speed": [3.0, 4.0]},
@@ -109,14 +114,51 @@ def test_the_same_atlas_on_a_running_scheduler(two_workers, tmp_path, monkeypatc
     monkeypatch.setattr(atlas_dask, "MIN_IN_FLIGHT", 2)
     with processes.Group(tmp_path / "logs") as g:
         addr = start_scheduler_and_workers(g)
-        with distributed.Client(addr, timeout=30):
+        with distributed.Client(addr, timeout=30) as user:
             run_atlas(parse_spec(TINY), tmp_path / "out", scheduler=addr, chunk_size=3,
                       progress=False)
+            settings = [user.run_on_scheduler(_intervals), *user.run(_intervals).values()]
         listening = _listening_beyond_loopback({p.pid for p in g.procs.values()})
+    assert settings == QUIET, settings
     assert _csv(tmp_path / "out") == _csv(out2)
     assert waits and all(waits), f"waits through the atlas's own client: {waits}"
     assert max(in_flight) == 4, f"chunks in flight as each finished: {in_flight}"
     assert not listening, f"Dask processes listening beyond loopback: {listening}"
+
+
+def _intervals(dask_worker=None, dask_scheduler=None):
+    """What a running Dask scheduler or worker does periodically: its event-loop health check and
+    system monitor [ms], its memory monitor [s] (a worker), whether it profiles; a worker's
+    allocator settings."""
+    server = dask_scheduler or dask_worker
+    calls = server.periodic_callbacks
+    out = {"tick": calls["tick"].callback_time, "monitor": calls["monitor"].callback_time,
+           "profile": "profile" in calls}
+    if hasattr(server, "memory_manager"):  # a worker
+        out["memory"] = server.memory_manager.memory_monitor_interval
+        out["allocator"] = {k: os.environ.get(k) for k in ("MALLOC_TRIM_THRESHOLD_",
+                                                          "MALLOC_MMAP_THRESHOLD_")}
+    return out
+
+
+#: :func:`_intervals` of a scheduler and a worker with the atlas's CLUSTER_SETTINGS
+QUIET = [{"tick": 1000.0, "monitor": 2000.0, "profile": False},
+         {"tick": 1000.0, "monitor": 2000.0, "profile": False, "memory": 1.0,
+          "allocator": {"MALLOC_TRIM_THRESHOLD_": "134217728",
+                        "MALLOC_MMAP_THRESHOLD_": "33554432"}}]
+
+
+def test_the_local_clusters_scheduler_and_workers_run_quiet():
+    """The embedded LocalCluster's scheduler and workers have the atlas's Dask settings (no
+    profiler, slow health checks and monitors)."""
+    from drill_studies.atlas_dask import client_of
+    client, cluster = client_of(1, None)
+    try:
+        settings = [client.run_on_scheduler(_intervals), *client.run(_intervals).values()]
+    finally:
+        client.close()
+        cluster.close()
+    assert settings == QUIET, settings
 
 
 def _listening_beyond_loopback(pids):

@@ -92,6 +92,22 @@ def test_the_lean_record_holds_the_full_records_values(batch, every):
     assert lean.rows(4).stop < full.time.size and (lean.phase[4, lean.rows(4).stop:] == -1).all()
 
 
+def test_a_workspace_is_written_again_with_the_same_values():
+    """The second call on a workspace writes the first call's arrays (no fresh memory) and gives
+    what a call without one gives; another batch size gets arrays of its own."""
+    ws = {}
+    first = run_batch(_specs(), 20.0, 0.01, lean=True, workspace=ws)
+    speeds = first.speeds.copy()
+    again = run_batch(_specs()[::-1], 20.0, 0.01, lean=True, workspace=ws)
+    assert again.speeds is first.speeds  # the same memory, rewritten
+    fresh = run_batch(_specs()[::-1], 20.0, 0.01, lean=True)
+    for name in ("speeds", "applied_torque", "phase", "status"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name), err_msg=name)
+    assert not np.array_equal(again.speeds, speeds, equal_nan=True)
+    other = run_batch(_specs()[:2], 20.0, 0.01, lean=True, workspace=ws)
+    assert other.speeds.shape[0] == 2 and other.speeds is not first.speeds
+
+
 def test_a_lean_record_is_refused_records_of_another_size():
     loop = ClosedLoop(_specs()[:2], 0.01, 0.01)
     rec = loop._records(11)  # full records where lean ones are due

@@ -232,16 +232,21 @@ class ClosedLoop:
         """t_k of the next cycle [s]."""
         return self.k * self.control_period
 
-    def _records(self, rows: int, lean: bool = False) -> dict[str, np.ndarray]:
+    def _records(self, rows: int, lean: bool = False,
+                 workspace: dict[str, Any] | None = None) -> dict[str, np.ndarray]:
         # empty, not filled: the loop writes every row of a running run (filling first would touch
         # every page twice); rows a stopped run never reached are set by _blank_stopped
         b, m = self.batch, 2 * self.n_bodies + 3
         if lean:  # speeds, applied torque, phase; the loop writes nothing else
+            if workspace is not None and workspace.get("shape") == (b, rows):
+                return workspace["records"]
             none, none8 = np.empty(0), np.empty(0, dtype=np.int8)
-            return {"states": np.empty((b, rows, 2)), "command": none,
-                    "applied": np.empty((b, rows)), "bit_torque": none, "wob": none, "diag": none,
-                    "phase": np.empty((b, rows), dtype=np.int8), "active": none8,
-                    "flags": none8}
+            rec = {"states": np.empty((b, rows, 2)), "command": none,
+                   "applied": np.empty((b, rows)), "bit_torque": none, "wob": none, "diag": none,
+                   "phase": np.empty((b, rows), dtype=np.int8), "active": none8, "flags": none8}
+            if workspace is not None:
+                workspace.update(shape=(b, rows), records=rec)
+            return rec
         return {"states": np.empty((b, rows, m)), "command": np.empty((b, rows)),
                 "applied": np.empty((b, rows)), "bit_torque": np.empty((b, rows)),
                 "wob": np.empty((b, rows)), "diag": np.empty((b, rows, 3)),
@@ -318,12 +323,21 @@ class ClosedLoop:
         self._blank_stopped(rec, k0, record_every)
         return self._result(rec, k0, record_every)
 
-    def run_speeds(self, n_periods: int, record_every: int = 1) -> SpeedRecord:
+    def run_speeds(self, n_periods: int, record_every: int = 1,
+                   workspace: dict[str, Any] | None = None) -> SpeedRecord:
         """:meth:`run` with lean records: table and bit speed, applied torque and phase of each
-        row (the same values as :meth:`run` records; nothing else is kept)."""
+        row (the same values as :meth:`run` records; nothing else is kept).
+
+        ``workspace``: a dict in which the record arrays are kept between calls and written
+        again when the next call's batch and rows are the same (each call otherwise maps fresh
+        memory and faults every page in: a tenth of a chunk's time in a Dask worker, whose
+        allocator returns freed memory at once). The record of an earlier call on the same
+        workspace is then overwritten: one workspace per thread, its record read before the
+        next call.
+        """
         self._check_run(n_periods, record_every)
         rows = n_periods // record_every + 1
-        rec = self._records(rows, lean=True)
+        rec = self._records(rows, lean=True, workspace=workspace)
         k0 = self.k
         self._cycle(n_periods, record_every, rec, 0, lean=True)
         self._blank_stopped(rec, k0, record_every)
@@ -352,8 +366,8 @@ class ClosedLoop:
 
 
 def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float = 0.01,
-              step: float | None = None, record_every: int = 1,
-              lean: bool = False) -> BatchResult | SpeedRecord:
+              step: float | None = None, record_every: int = 1, lean: bool = False,
+              workspace: dict[str, Any] | None = None) -> BatchResult | SpeedRecord:
     """Run B independent closed loops for ``duration`` [s] (see the module docstring).
 
     Parameters
@@ -368,6 +382,8 @@ def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float 
         Keep every R-th cycle (the runs are computed at every cycle regardless).
     lean : bool
         Keep only the speeds, applied torque and phase (:meth:`ClosedLoop.run_speeds`).
+    workspace : dict, optional
+        With ``lean``: the record arrays kept between calls (:meth:`ClosedLoop.run_speeds`).
 
     Returns
     -------
@@ -379,5 +395,5 @@ def run_batch(specs: Sequence[LoopSpec], duration: float, control_period: float 
         step = min(check_number("step", step, 0.0, strict=True), control_period)
     loop = ClosedLoop(specs, control_period, step)
     n_periods = int(round(duration / control_period))
-    return (loop.run_speeds(n_periods, record_every) if lean
+    return (loop.run_speeds(n_periods, record_every, workspace) if lean
             else loop.run(n_periods, record_every))

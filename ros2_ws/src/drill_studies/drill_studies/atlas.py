@@ -25,6 +25,7 @@ import math
 import os
 import shutil
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, Sequence
@@ -134,12 +135,24 @@ def _simulate(spec: AtlasSpec, runs: Sequence[dict[str, Any]], records: bool = T
             results[i] = run_sampled_spec(built[i][0], base.duration, period, base.step, every)
     elif truth:
         batch = run_batch([built[i][0] for i in truth], base.duration, period, base.step,
-                          record_every=every, lean=not records)
+                          record_every=every, lean=not records,
+                          workspace=None if records else _thread_workspace())
         if not records:
             return results, built, (batch, truth)
         for j, i in enumerate(truth):
             results[i] = batch.run(j)
     return results, built, None
+
+
+#: each thread's record arrays of the lean batch, written again chunk after chunk (a Dask worker
+#: may run tasks in several threads; a chunk's record is read before its thread's next chunk)
+_WORKSPACES = threading.local()
+
+
+def _thread_workspace() -> dict[str, Any]:
+    if not hasattr(_WORKSPACES, "records"):
+        _WORKSPACES.records = {}
+    return _WORKSPACES.records
 
 
 def _sensing_chain(spec: AtlasSpec, run: dict[str, Any], period: float):

@@ -24,9 +24,26 @@ SCHEDULER_TIMEOUT = 10.0
 TASK_RETRIES = 3
 #: wall time without any worker before an atlas gives up [s]
 WORKER_TIMEOUT = 60.0
-#: the Dask setting that turns the workers' statistical profiler off (environment of a ``dask
-#: worker``: DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False)
-NO_PROFILER = {"distributed.worker.profile.enabled": False}
+#: glibc's allocator in the worker processes: freed memory kept for the next chunk (up to 128 MiB
+#: free at the top of the heap) and arrays up to 32 MiB taken from the heap. Dask's nannies set
+#: MALLOC_TRIM_THRESHOLD_=65536, which returns memory to the system at once and maps every array
+#: over 128 KiB afresh: measured, a worker then faulted in about 4,600 pages a chunk, and each of
+#: its chunks took 7 % longer than in one process (docs/benchmarks.md)
+WORKER_ALLOCATOR = {"MALLOC_TRIM_THRESHOLD_": str(128 << 20),
+                    "MALLOC_MMAP_THRESHOLD_": str(32 << 20)}
+#: Dask settings of the atlas's cluster (:func:`cluster_environment` gives them as the environment
+#: of a ``dask scheduler`` or ``dask worker``). The workers' statistical profiler samples every
+#: thread's stack every 10 ms: measured, it cost a worker a tenth of its throughput. Each
+#: process's event-loop health check (every 20 ms), system monitor (500 ms) and the workers'
+#: memory monitor (100 ms) cost an idle cluster of 2 workers 7.9 % of a core, 1.5 % at these
+#: intervals (docs/benchmarks.md); the atlas reads none of them, and a chunk's records are tens
+#: of MB, so a memory check a second is enough. The workers' allocator: :data:`WORKER_ALLOCATOR`.
+CLUSTER_SETTINGS = {"distributed.worker.profile.enabled": False,
+                    "distributed.admin.tick.interval": "1s",
+                    "distributed.admin.system-monitor.interval": "2s",
+                    "distributed.worker.memory.monitor-interval": "1s",
+                    **{f"distributed.nanny.pre-spawn-environ.{name}": value
+                       for name, value in WORKER_ALLOCATOR.items()}}
 #: tasks submitted and not yet finished, per worker thread the cluster has when the atlas starts,
 #: and at least MIN_IN_FLIGHT: each worker has its next chunks queued, and the client's and the
 #: scheduler's memory do not grow with the atlas (the next chunk is submitted as one finishes)
@@ -34,6 +51,16 @@ IN_FLIGHT_PER_THREAD = 4
 MIN_IN_FLIGHT = 32
 #: wall time between looks at the scheduler's workers [s] (each look is a round trip to it)
 WORKER_CHECK_PERIOD = 1.0
+
+
+def cluster_environment() -> dict[str, str]:
+    """:data:`CLUSTER_SETTINGS` as the environment of a ``dask scheduler`` or ``dask worker``
+    (``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``, ..., and :data:`WORKER_ALLOCATOR`
+    itself: a nanny passes the variables of its own environment on to its worker)."""
+    env = {"DASK_" + key.upper().replace(".", "__").replace("-", "_"): str(value)
+           for key, value in CLUSTER_SETTINGS.items()
+           if not key.startswith("distributed.nanny.pre-spawn-environ.")}
+    return {**env, **WORKER_ALLOCATOR}
 
 
 def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT):
@@ -51,9 +78,7 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
     # loopback only: the cluster's scheduler and workers never listen beyond this machine
     # (the HTTP servers too: Dask starts them without a dashboard, on every interface unless told)
     try:
-        # the workers' statistical profiler samples every thread's stack every 10 ms: measured, it
-        # cost a worker a tenth of its throughput (docs/benchmarks.md); the atlas does not use it
-        with dask.config.set(NO_PROFILER):
+        with dask.config.set(CLUSTER_SETTINGS):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
                                    worker_dashboard_address="127.0.0.1:0", silence_logs=40)
@@ -120,19 +145,19 @@ def completed(client, futures: dict, scheduler: str | None):
                                 "--resume finishes the atlas")
 
 
-def start_scheduler_and_workers(group, workers: int = 1) -> str:
-    """A ``dask scheduler`` and a ``dask worker`` of ``workers`` processes (one thread each, no
-    profiler: :data:`NO_PROFILER`), loopback only, started in ``group`` (a
+def start_scheduler_and_workers(group, workers: int = 1, quiet: bool = True) -> str:
+    """A ``dask scheduler`` and a ``dask worker`` of ``workers`` processes (one thread each, with
+    :data:`CLUSTER_SETTINGS` unless not ``quiet``), loopback only, started in ``group`` (a
     :class:`drill_bringup.processes.Group`, which stops them by PID); the scheduler's address."""
     import socket
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     addr = f"tcp://127.0.0.1:{port}"
+    env = cluster_environment() if quiet else None
     group.start_module("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                       "--port", str(port), "--dashboard-address", "127.0.0.1:0")
+                       "--port", str(port), "--dashboard-address", "127.0.0.1:0", env=env)
     group.start_module("worker", "distributed.cli.dask_worker", addr, "--nthreads", "1",
                        "--nworkers", str(workers), "--host", "127.0.0.1",
-                       "--dashboard-address", "127.0.0.1:0",
-                       env={"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"})
+                       "--dashboard-address", "127.0.0.1:0", env=env)
     return addr

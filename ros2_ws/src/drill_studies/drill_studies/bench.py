@@ -173,6 +173,14 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
                         "processes give without Dask; the rest is each worker's first chunk (not "
                         "warmed up, as the baseline's is), the scheduler and the client on the "
                         "same cores, and the last chunks' imbalance.")
+    idle = at.get("idle_cluster_cpu_percent")
+    if idle:
+        ceiling_text += (
+            " An idle scheduler with 2 worker processes (their nannies and the `dask worker` "
+            f"process included) uses {idle['dask_defaults']:.1f} % of a core at Dask's defaults "
+            f"and {idle['quiet']:.1f} % with the atlas's `CLUSTER_SETTINGS`, with which "
+            "every row here runs (no profiler; event-loop health check, system monitor and memory "
+            f"monitor at 1 s, 2 s, 1 s; measured over {idle['window_s']:g} s each).")
     am = r["atlas_memory"]
     atlas_memory = []
     for x in am["sizes"]:

@@ -95,6 +95,33 @@ def _parallel_ceiling(samples: int, n_chunks: int, runs: int, processes_n: int =
             "runs_per_s": processes_n * runs / wall}
 
 
+#: wall time over which an idle cluster's CPU is measured [s]
+IDLE_WINDOW = 10.0
+
+
+def _idle_cluster_cpu(out: Path, quiet: bool, window: float) -> float:
+    """CPU [% of one core] that a running scheduler and 2 idle worker processes (nannies and the
+    ``dask worker`` process included) use over ``window`` seconds, with the atlas's
+    :data:`~drill_studies.atlas_dask.CLUSTER_SETTINGS` or Dask's defaults."""
+    import psutil
+    from distributed import Client
+
+    from .atlas_dask import start_scheduler_and_workers
+    with processes.Group(out) as g:
+        addr = start_scheduler_and_workers(g, 2, quiet=quiet)
+        with Client(addr, timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
+            client.run(_warm)
+            procs = [psutil.Process(p.pid) for p in g.procs.values()]
+            procs += [k for p in procs for k in p.children(recursive=True)]
+
+            def cpu() -> float:
+                return sum(sum(p.cpu_times()[:2]) for p in procs)
+            c0, t0 = cpu(), time.perf_counter()
+            time.sleep(window)  # a measurement window, nothing to wait for
+            return 100.0 * (cpu() - c0) / (time.perf_counter() - t0)
+
+
 def bench_atlas(smoke: bool, out: Path) -> dict:
     """The atlas of 10,000 runs on a LocalCluster of 2 workers, start-up included; the same kind
     of runs on a running scheduler with 1, 2 and 4 worker processes; the per-task overhead.
@@ -145,6 +172,11 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
                                    "ratio_vs_one_core": (n_scaling / w) / one_core_rate,
                                    **({"per_task_overhead_ms": overhead * 1e3}
                                       if overhead is not None else {})})
+    window = 2.0 if smoke else IDLE_WINDOW
+    res["idle_cluster_cpu_percent"] = {
+        "window_s": window,
+        "dask_defaults": _idle_cluster_cpu(out / "idle_defaults", False, window),
+        "quiet": _idle_cluster_cpu(out / "idle_quiet", True, window)}
     # the one-core baseline again after the rows: this machine's speed drifts over minutes; the
     # ratios use the mean of the two
     after_s = _one_core(spec, base_chunks)
