@@ -11,7 +11,7 @@ import yaml
 
 from drill_studies.atlas import run_atlas
 from drill_studies.atlas_dask import start_scheduler_and_workers
-from drill_studies.atlas_spec import parse_spec
+from drill_studies.atlas_spec import AtlasSpecError, parse_spec
 from drill_bringup.processes import find_executable, node_env
 from drill_bringup.scenario import load_scenario, run_offline
 
@@ -60,8 +60,11 @@ def test_a_resumed_atlas_equals_an_uninterrupted_one(two_workers, tmp_path):
     assert not (tmp_path / "atlas.csv").exists()
     partial = sorted(p.name for p in (tmp_path / "chunks").glob("chunk_*.csv"))
     assert 2 <= len(partial) < 6
-    run_atlas(spec, tmp_path, workers=2, chunk_size=3, progress=False, resume=True)
-    assert _csv(tmp_path) == _csv(out2)
+    with pytest.raises(AtlasSpecError, match="chunk size"):  # not the chunks it was started with
+        run_atlas(spec, tmp_path, workers=2, chunk_size=4, progress=False, resume=True)
+    # without a chunk size, a resume takes the atlas's own
+    summary = run_atlas(spec, tmp_path, workers=2, progress=False, resume=True)
+    assert summary["chunk_size"] == 3 and _csv(tmp_path) == _csv(out2)
 
 
 def test_the_nominal_fig9_point_settles_as_in_the_paper_reproduction(tmp_path):

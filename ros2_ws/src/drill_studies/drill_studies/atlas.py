@@ -52,7 +52,19 @@ WINDOW = 20.0
 METRICS = ["settled", "settling_time", "stick_events_after_switch_on", "ssi_last_window", "utr",
            "bit_speed_mean_last_window", "torque_peak_to_peak", "torque_total_variation_per_s",
            "diverged"]
-DEFAULT_CHUNK = 50
+#: most runs per task: a chunk of 100 of the benchmark's runs (200 s at 10 ms) is a third of a
+#: second of work, a hundred times what Dask's scheduler, client and worker spend on a task
+#: (measured: chunks of 100 gave 2 workers 1.90x one core where chunks of 50 gave 1.82x)
+DEFAULT_CHUNK = 100
+#: an atlas of few runs is cut into at least this many chunks (smaller ones), so that its runs
+#: spread over the workers: 4 chunks for each core of a 2-core machine
+MIN_CHUNKS = 8
+
+
+def default_chunk_size(spec: AtlasSpec) -> int:
+    """Runs per task when none is given: :data:`DEFAULT_CHUNK`, or fewer so that the atlas has
+    :data:`MIN_CHUNKS` chunks (a function of the spec alone: a resume finds the same chunks)."""
+    return max(1, min(DEFAULT_CHUNK, -(-spec.n_runs // MIN_CHUNKS)))
 
 
 # -- one run ---------------------------------------------------------------------
@@ -331,18 +343,18 @@ def _sorted_streams(chunks: list[Ranges]) -> list[list[int]]:
 
 # -- running -----------------------------------------------------------------------
 def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler: str | None = None,
-              resume: bool = False, chunk_size: int = DEFAULT_CHUNK, progress: bool = True,
+              resume: bool = False, chunk_size: int | None = None, progress: bool = True,
               stop_after: int | None = None,
               scheduler_timeout: float = SCHEDULER_TIMEOUT) -> dict[str, Any]:
     """Run (or finish) an atlas into ``out``; return the summary written to atlas.json.
 
     The client holds the chunks' run-id ranges and one chunk's rows at a time: rows go to sealed
     chunk files as tasks finish, and ``atlas.csv`` and the success rates are made by a streamed
-    merge of those files. ``stop_after`` ends after that many chunks have been written (an
+    merge of those files. ``chunk_size`` (runs per task) defaults to the resumed atlas's, else to
+    :func:`default_chunk_size`. ``stop_after`` ends after that many chunks have been written (an
     interrupted atlas, for tests).
     """
     t0 = time.perf_counter()
-    chunks = chunk_ranges(spec, chunk_size)
     columns = columns_of(spec)
     cdir = out / "chunks"
     marker = out / "atlas_spec.json"
@@ -354,12 +366,17 @@ def run_atlas(spec: AtlasSpec, out: Path, workers: int | None = None, scheduler:
         except (OSError, ValueError) as exc:
             raise AtlasSpecError(f"--resume: {marker} is not an atlas marker ({exc}); start "
                                  "afresh without --resume")
+        if chunk_size is None and isinstance(prev, dict):
+            chunk_size = prev.get("chunk_size")
         if (not isinstance(prev, dict) or prev.get("digest") != spec.digest()
-            or prev.get("chunk_size") != chunk_size):
+            or not isinstance(chunk_size, int) or prev.get("chunk_size") != chunk_size):
             raise AtlasSpecError(f"--resume: {out} holds an atlas of another spec, base scenario, "
                                  "preset, code version or chunk size (digest "
                                  f"{prev.get('digest') if isinstance(prev, dict) else None}, now "
                                  f"{spec.digest()}); start afresh without --resume")
+    if chunk_size is None:
+        chunk_size = default_chunk_size(spec)
+    chunks = chunk_ranges(spec, chunk_size)
     # a chunk is trusted only when it matches its seal; anything else is computed again
     todo = [i for i in range(len(chunks))
             if not (resume and chunk_is_sound(cdir, i, run_ids(chunks[i]), columns))]
@@ -456,7 +473,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scheduler-timeout", type=float, default=SCHEDULER_TIMEOUT, metavar="S",
                     help=f"longest wait to reach --scheduler [s] (default {SCHEDULER_TIMEOUT:g})")
     ap.add_argument("--resume", action="store_true", help="finish an interrupted atlas in --out")
-    ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per task")
+    ap.add_argument("--chunk-size", type=int, default=None,
+                    help=f"runs per task (default: {DEFAULT_CHUNK}, or fewer to make "
+                    f"{MIN_CHUNKS} chunks; with --resume, the atlas's own)")
     ap.add_argument("--no-figures", action="store_true")
     args = ap.parse_args(argv)
     # Dask logs a lost connection with its traceback (and its event loop, through asyncio and
@@ -467,7 +486,8 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("distributed", "distributed.client", "distributed.comm", "distributed.core",
                  "asyncio", "tornado.application"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
-    if args.workers is not None and args.workers < 1 or args.chunk_size < 1:
+    if (args.workers is not None and args.workers < 1
+            or args.chunk_size is not None and args.chunk_size < 1):
         print("atlas: --workers and --chunk-size must be >= 1", file=sys.stderr)
         return 2
     if args.workers is not None and args.scheduler:

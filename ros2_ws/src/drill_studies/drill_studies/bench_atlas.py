@@ -61,13 +61,14 @@ def _one_core(spec, chunks, before_clock=None) -> float:
 def _ceiling_child(samples: int, n_chunks: int) -> None:
     """One process of :func:`_parallel_ceiling`: the one-core baseline, saying ``ready`` after
     its warm-up and starting its clock at a line on stdin; prints its wall time [s]."""
-    from .atlas import DEFAULT_CHUNK, chunk_ranges
+    from .atlas import chunk_ranges, default_chunk_size
     spec = _spec(samples)
 
     def ready() -> None:
         print("ready", flush=True)
         sys.stdin.readline()
-    print(_one_core(spec, chunk_ranges(spec, DEFAULT_CHUNK)[:n_chunks], ready), flush=True)
+    print(_one_core(spec, chunk_ranges(spec, default_chunk_size(spec))[:n_chunks], ready),
+          flush=True)
 
 
 def _parallel_ceiling(samples: int, n_chunks: int, runs: int, processes_n: int = 2) -> dict:
@@ -132,12 +133,13 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
     """
     from distributed import Client
 
-    from .atlas import DEFAULT_CHUNK, chunk_ranges, run_atlas
+    from .atlas import chunk_ranges, default_chunk_size, run_atlas
     n = 200 if smoke else 10000
     n_scaling = 100 if smoke else 4000
     spec = _spec(n)
-    chunks = chunk_ranges(spec, DEFAULT_CHUNK)
-    base_chunks = chunks[:2 if smoke else 40]
+    chunk = default_chunk_size(spec)  # the atlas's own (the scaling rows' too)
+    chunks = chunk_ranges(spec, chunk)
+    base_chunks = chunks[:2 if smoke else 2000 // chunk]
     base_runs = sum(b - a for c in base_chunks for a, b in c)
     one_core_s = _one_core(spec, base_chunks)
     one_core_rate = base_runs / one_core_s
@@ -149,7 +151,7 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
            "settled": summary["controllers"]["smc3"]["settled"],
            "one_core_runs": base_runs, "one_core_runs_per_s": one_core_rate,
            "ratio_vs_one_core": (n / wall) / one_core_rate,
-           "chunk_size": DEFAULT_CHUNK, "scaling_runs": n_scaling, "scaling": []}
+           "chunk_size": chunk, "scaling_runs": n_scaling, "scaling": []}
     sub = _spec(n_scaling)
     for workers in SCALING_WORKERS:
         with processes.Group(out / f"dask_{workers}") as g:
@@ -189,7 +191,7 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
     res["parallel_ceiling"] = {**ceiling, "ratio_vs_one_core": ceiling["runs_per_s"] / mean_rate}
     one = res["scaling"][0]
     # what the atlas adds to each chunk on one worker, beyond the compute of its runs
-    n_chunks = len(chunk_ranges(sub, DEFAULT_CHUNK))
+    n_chunks = len(chunk_ranges(sub, default_chunk_size(sub)))
     res["atlas_overhead_per_chunk_ms"] = (
         (one["wall_s"] - n_scaling / mean_rate) / n_chunks * 1e3)
     return res
@@ -256,17 +258,20 @@ def bench_atlas_memory(smoke: bool, out: Path) -> dict:
     """Peak RSS of the atlas client and its workers over an atlas of 10,000 and of 1,000,000
     short runs (2 workers); the large one interrupted (SIGINT) at half its chunks and finished by
     ``--resume``; the rows of its ``atlas.csv`` counted."""
-    from .atlas import DEFAULT_CHUNK
+    from .atlas import default_chunk_size
+    from .atlas_spec import load_spec
     exe = str(processes.find_executable("drill_studies", "atlas"))
     folder = Path(tempfile.mkdtemp(prefix="atlas_memory_", dir=out))
     sizes = (1000, 4000) if smoke else (10_000, 1_000_000)
-    res: dict = {"chunk_size": DEFAULT_CHUNK, "duration_s": SHORT_BASE["duration"], "sizes": []}
+    res: dict = {"duration_s": SHORT_BASE["duration"], "sizes": []}
     for runs in sizes:
         spec = _memory_spec(folder, runs)
         dest = folder / f"out_{runs}"
         argv = [exe, str(spec), "--out", str(dest), "--workers", "2", "--no-figures"]
-        n_chunks = -(-runs // DEFAULT_CHUNK)
-        row: dict = {"runs": runs}
+        chunk = default_chunk_size(load_spec(str(spec)))
+        n_chunks = -(-runs // chunk)
+        row: dict = {"runs": runs, "chunk_size": chunk}
+        res["chunk_size"] = chunk
         if runs == sizes[-1]:
             def half() -> bool:
                 try:

@@ -143,6 +143,11 @@ def bench_fig4(smoke: bool, out: Path) -> dict:
 SENSING_MODES = ("surface", "mud_pulse", "wired_pipe")
 
 
+#: runs of the sensing atlas's chunk: 50 Monte Carlo strings of one cell (the figure's history
+#: was measured on 50)
+SENSING_CHUNK = 50
+
+
 def bench_sensing_atlas(smoke: bool) -> dict:
     """SMC-III on Fig. 9 through the atlas's chunk function, one core, one chunk of Monte Carlo
     strings (the atlas's default chunk size): on the full state (the compiled batch, the baseline)
@@ -153,10 +158,10 @@ def bench_sensing_atlas(smoke: bool) -> dict:
     from drill_controller.sampled import run_sampled_spec
     from drill_controller.sensed_batch import _PLANS
 
-    from .atlas import DEFAULT_CHUNK, _sensing_chain, loop_spec_of, run_chunk
+    from .atlas import _sensing_chain, loop_spec_of, run_chunk
     from .atlas_spec import parse_spec
     from .sensing_study import UNCERTAINTY
-    samples = 4 if smoke else DEFAULT_CHUNK
+    samples = 4 if smoke else SENSING_CHUNK
 
     def spec_of(mode: str | None):
         grid = {"target_speed": [3.0], **({"sensing": [mode]} if mode else {})}

@@ -143,3 +143,16 @@ def test_the_success_counter_counts_each_row_in_its_cell():
             settled = sum(r["settled"] == "true" for r in sel)
             assert (c["runs"], c["settled"]) == (len(sel), settled)
             assert len(sel) == 3
+
+
+def test_the_default_chunk_is_100_runs_or_fewer_to_make_8_chunks():
+    from drill_studies.atlas import DEFAULT_CHUNK, MIN_CHUNKS, default_chunk_size
+
+    def spec_of(samples):
+        return parse_spec({"name": "c", "base": "fig9_smc3", "controllers": ["smc3"],
+                           "uncertainty": {"samples": samples, "seed": 1}})
+    assert (DEFAULT_CHUNK, MIN_CHUNKS) == (100, 8)
+    assert default_chunk_size(spec_of(10_000)) == 100
+    assert default_chunk_size(spec_of(800)) == 100
+    assert default_chunk_size(spec_of(75)) == 10
+    assert default_chunk_size(spec_of(5)) == 1
