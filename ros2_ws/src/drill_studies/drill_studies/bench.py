@@ -203,6 +203,15 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
                        f"{x['cpu_percent']['plant']:.0f} % |")
     lp = r["lockstep_profile"]
     profile = [f"| {k} | {v:.0f} |" for k, v in lp["per_step_us"].items()]
+    ctl = lp.get("controller")
+    controller_profile = "" if ctl is None else (
+        f"\n| the constant controller's process ({ctl['profiled_s']:.1f} s) | per step [us] |\n"
+        "|---|---|\n" + "\n".join(f"| {k} | {v:.0f} |" for k, v in ctl["per_step_us"].items())
+        + "\n\nA step of the loop is the plant's work and the controller's one after the other, "
+          "and a message each way: beyond what a bare ping-pong does (one write and one take "
+          "each side), the plant writes four more messages a step (the record path's copies of "
+          "the state and the command, `/clock` and its copy), and both sides turn a message "
+          "into Python objects, run Python and go through rclpy's executor.\n")
     history = [f"| {h['date']} | {(h.get('git_revision') or '?')[:10]} | "
                f"{', '.join(h['stages'])} | "
                + " | ".join(f"{h['figures'][name]:.4g}" if name in h["figures"] else ""
@@ -221,6 +230,7 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         history_rows="\n".join(history), lp=lp,
         history_header=" | ".join(c for c, _ in HISTORY_COLUMNS),
         history_rule="|".join("---" for _ in HISTORY_COLUMNS), profile_rows="\n".join(profile),
+        controller_profile=controller_profile,
         task_ms=at["scaling"][0]["per_task_overhead_ms"], ceiling_text=ceiling_text,
         sa=sa,
         sensing_rows="\n".join(sensing), ls=r["lockstep"],

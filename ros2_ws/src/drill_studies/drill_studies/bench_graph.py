@@ -149,16 +149,49 @@ PROFILE_CATEGORIES = (
 )
 
 
-def bench_lockstep_profile(smoke: bool, log_dir: Path) -> dict:
-    """The lockstep plant of :func:`bench_lockstep` under ``cProfile``: the time of its process
-    (first state to exit) by category, per step. cProfile adds its own cost to every Python call,
-    so the Python categories read high; the shares say where the time goes."""
+#: where the constant controller's time goes in the same loop (as PROFILE_CATEGORIES)
+CONTROLLER_PROFILE_CATEGORIES = (
+    ("publishing (rmw write of the command, the plant's content filter evaluated on it)",
+     lambda f, n: "publish" in n and ("rclpy" in f or f == "~")),
+    ("waiting in rcl (for the plant's state, and its idle time before the first and after the "
+     "last)", lambda f, n: f == "~" and n.endswith("._rclpy_pybind11.wait>")),
+    PROFILE_CATEGORIES[2],
+    ("serialization and messages (the state taken as a Python message, the command built)",
+     PROFILE_CATEGORIES[3][1]),
+    ("the controller node's own Python and its law",
+     lambda f, n: "drill_controller" in f or "drill_plant" in f or "numpy" in f),
+)
+
+
+def _per_step(prof: Path, categories, steps: int) -> tuple[float, dict[str, float]]:
+    """(process time [s], time per step [us] by category) of a cProfile file."""
     import pstats
+    stats = pstats.Stats(str(prof)).stats
+    total = sum(v[2] for v in stats.values())  # tottime of every entry: the process's time
+    spent = {name: 0.0 for name, _ in categories}
+    for (f, _line, n), v in stats.items():
+        for name, test in categories:
+            if test(f, n):
+                spent[name] += v[2]
+                break
+    return total, {**{k: v / steps * 1e6 for k, v in spent.items()},
+                   "everything else (start-up imports, discovery, logging)":
+                       (total - sum(spent.values())) / steps * 1e6}
+
+
+def bench_lockstep_profile(smoke: bool, log_dir: Path) -> dict:
+    """The lockstep loop of :func:`bench_lockstep` with the plant and the controller each under
+    ``cProfile``: the time of each process by category, per step. cProfile adds its own cost to
+    every Python call, so the Python categories read high; the shares say where the time goes."""
     steps = 300 if smoke else 3000
-    prof = log_dir / "lockstep_plant.prof"
+    prof, ctl_prof = log_dir / "lockstep_plant.prof", log_dir / "lockstep_controller.prof"
+    # the controller's main() under cProfile: it returns on the SIGINT that stops it, and the
+    # profile is written then
+    code = ("import cProfile; from drill_controller.controller_node import main; "
+            f"cProfile.run('main(\"constant\", [\"constant\"])', {str(ctl_prof)!r})")
     pr = processes.Group(log_dir)
     try:
-        pr.start("constant_prof", "drill_controller", "constant")
+        pr.start_command("constant_prof", [sys.executable, "-c", code])
         plant = pr.start_module("plant_prof", "cProfile", "-o", str(prof), "-m",
                                 "drill_plant.plant_node", "--ros-args", "-p",
                                 "clock_mode:=lockstep", "-p", f"duration:={steps * 0.01}", "-p",
@@ -166,18 +199,12 @@ def bench_lockstep_profile(smoke: bool, log_dir: Path) -> dict:
         plant.wait(240)
     finally:
         pr.close()
-    stats = pstats.Stats(str(prof)).stats
-    total = sum(v[2] for v in stats.values())  # tottime of every entry: the process's time
-    spent = {name: 0.0 for name, _ in PROFILE_CATEGORIES}
-    for (f, _line, n), v in stats.items():
-        for name, test in PROFILE_CATEGORIES:
-            if test(f, n):
-                spent[name] += v[2]
-                break
-    return {"steps": steps, "profiled_s": total,
-            "per_step_us": {**{k: v / steps * 1e6 for k, v in spent.items()},
-                            "everything else (start-up imports, discovery, logging)":
-                                (total - sum(spent.values())) / steps * 1e6}}
+    total, per_step = _per_step(prof, PROFILE_CATEGORIES, steps)
+    out = {"steps": steps, "profiled_s": total, "per_step_us": per_step}
+    if ctl_prof.exists():
+        ctl_total, ctl_per_step = _per_step(ctl_prof, CONTROLLER_PROFILE_CATEGORIES, steps)
+        out["controller"] = {"profiled_s": ctl_total, "per_step_us": ctl_per_step}
+    return out
 
 
 def bench_live(smoke: bool, log_dir: Path) -> dict:
