@@ -50,7 +50,7 @@ def test_offline_run_of_the_paper_timeline_equals_the_device_run():
 
 
 def test_the_atlas_runs_the_plugin_beside_a_built_in_law():
-    from drill_studies.atlas import run_chunk
+    from drill_studies.atlas_runs import run_chunk
     from drill_studies.atlas_spec import parse_spec
     spec = parse_spec({"name": "plugin", "base": "fig9_smc3",
                        "controllers": {"damped_pi": {"law": "damped_pi"}, "smc3": {"law": "smc3"}},

@@ -9,7 +9,7 @@ import numpy as np
 
 from drill_plant.plotting import TORQUE_STYLE, plt, save
 
-from .atlas import simulate_runs
+from .atlas_runs import simulate_runs
 from .atlas_table import read_rows
 from .atlas_spec import AtlasSpec
 

@@ -158,7 +158,7 @@ def bench_sensing_atlas(smoke: bool) -> dict:
     from drill_controller.sampled import run_sampled_spec
     from drill_controller.sensed_batch import _PLANS
 
-    from .atlas import _sensing_chain, loop_spec_of, run_chunk
+    from .atlas_runs import _sensing_chain, loop_spec_of, run_chunk
     from .atlas_spec import parse_spec
     from .sensing_study import UNCERTAINTY
     samples = 4 if smoke else SENSING_CHUNK

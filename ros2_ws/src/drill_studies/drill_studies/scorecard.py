@@ -6,7 +6,8 @@ its controllers: the paper's Figs. 9 and 11, a WOB step series, actuator dead ti
 saturation, and the 1x and 2x Monte Carlo at the paper's operating points. Every item is run
 for the controller under test and the references (SMC-III, SoftTorque, Z-Torque at its design
 period, stiff PI) on the same strings, and scored with the atlas's row metrics
-(:func:`drill_studies.atlas.run_row`): settled, settling time, stick-slip index, torque effort.
+(:func:`drill_studies.atlas_runs.run_row`): settled, settling time, stick-slip index, torque
+effort.
 
 * ``NAME`` a law (built-in or a plugin of the entry-point group ``drill_controller.laws``): every
   run offline, through the atlas's batches (a plugin law through the Python-sampled path).
@@ -91,7 +92,8 @@ def item_spec(name: str, item: dict[str, Any], controllers: dict[str, dict[str, 
 def run_offline(spec) -> list[tuple[dict[str, Any], Any]]:
     """(row, record) of every run of an item, through the atlas's chunks (a ``sensing`` cell and a
     plugin law run by run through the sampled loop), in run order."""
-    from .atlas import chunks_of, rows_and_records
+    from .atlas import chunks_of
+    from .atlas_runs import rows_and_records
     out = []
     for chunk in chunks_of(spec, spec.runs(), 64):
         out += rows_and_records(spec, chunk)
@@ -135,7 +137,7 @@ def run_external(spec, node: str, target: float, bags: Path,
     from drill_bringup.scenario_runner import run_scenario
     from drill_tools.report import read_run
 
-    from .atlas import run_row
+    from .atlas_runs import run_row
     rows = []
     for run in external_runs(spec, node, target):
         sc = scenario_of(spec, run, node)

@@ -56,7 +56,7 @@ def run_case(law: str, case: int, sensors: dict | None = None, bounds: float = 0
     from drill_controller.sensing import Sensing, SensingChain
     from drill_plant.sensors import SurfaceSensors
 
-    from .atlas import loop_spec_of, run_row
+    from .atlas_runs import loop_spec_of, run_row
     label, mode, tel = CASES[case]
     spec = _spec(law, bounds, samples)
     run = next(r for r in spec.runs() if r["sample"] == sample)

@@ -2,8 +2,9 @@
 records, to the last bit of what the CSV holds."""
 import numpy as np
 
-from drill_studies.atlas import (_batch_rows, _simulate, chunks_of, columns_of, rows_and_records,
-                                 run_chunk, run_row, simulate_runs)
+from drill_studies.atlas import chunks_of, columns_of
+from drill_studies.atlas_runs import (_batch_rows, _simulate, rows_and_records, run_chunk, run_row,
+                                      simulate_runs)
 from drill_studies.atlas_spec import parse_spec
 from drill_studies.atlas_table import _fmt
 

@@ -23,7 +23,8 @@ def test_the_truth_case_has_no_estimate_error_and_the_plan_covers_every_law_and_
 
 
 def test_the_atlas_takes_sensing_as_a_grid_axis():
-    from drill_studies.atlas import columns_of, run_chunk
+    from drill_studies.atlas import columns_of
+    from drill_studies.atlas_runs import run_chunk
     from drill_studies.atlas_spec import AtlasSpecError, parse_spec
     spec = parse_spec({"name": "s", "base": "fig9_smc3", "controllers": {"smc3": {"law": "smc3"}},
                        "grid": {"sensing": ["truth", "surface"]}})
@@ -44,7 +45,7 @@ def test_an_atlas_cell_on_estimates_is_one_batch_and_agrees_with_its_runs_one_by
     """The runs of a sensing cell share one filter (drill_controller.sensed_batch): their rows
     agree with the same runs through the one-run sampled loop, verdict for verdict."""
     from drill_controller.sampled import run_sampled_spec
-    from drill_studies.atlas import _sensing_chain, loop_spec_of, run_chunk, run_row
+    from drill_studies.atlas_runs import _sensing_chain, loop_spec_of, run_chunk, run_row
     from drill_studies.atlas_spec import parse_spec
     spec = parse_spec({"name": "s", "base": "fig9_smc3", "controllers": {"smc3": {"law": "smc3"}},
                        "grid": {"sensing": ["mud_pulse"]},
@@ -64,7 +65,8 @@ def test_an_atlas_cell_on_estimates_is_one_batch_and_agrees_with_its_runs_one_by
 
 
 def test_the_atlas_takes_the_link_and_sensor_settings_as_grid_axes():
-    from drill_studies.atlas import _sensing_chain, columns_of
+    from drill_studies.atlas import columns_of
+    from drill_studies.atlas_runs import _sensing_chain
     from drill_studies.atlas_spec import AtlasSpecError, parse_spec
     spec = parse_spec({"name": "s", "base": "fig9_smc3", "controllers": {"smc3": {"law": "smc3"}},
                        "grid": {"sensing": ["surface", "mud_pulse"],
