@@ -62,3 +62,42 @@ def test_a_scenario_with_the_plugin_law_records_like_its_offline_run(tmp_path):
     assert list(run.active) == list(off.active) and "damped_pi" in set(run.active)
     np.testing.assert_allclose(run.bit_speed, off.bit_speed, rtol=0, atol=1e-6)
     np.testing.assert_allclose(run.applied_torque, off.applied_torque, rtol=1e-7, atol=1e-4)
+
+
+def test_a_controller_on_the_events_executor_drives_a_lockstep_run_cleanly(tmp_path):
+    """`executor:=events` (rclpy's EventsExecutor): SMC-III answers every state of a lockstep run
+    from t = 0, with no timeout or fallback, and the node stops on Ctrl-C with exit 0."""
+    from drill_bringup import processes
+    lis = Listener({"/drill/run_status": (RunStatus, LATCHED)}, name="events_watch")
+    try:
+        with Graph(tmp_path) as g:
+            ctl = g.start("smc3", "drill_controller", "smc3", "--ros-args", "-p",
+                          "executor:=events")
+            lis.wait_node("smc3", 60, subscribes="/drill/state")
+            plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
+                             "clock_mode:=lockstep", "-p", "duration:=2.0", "-p",
+                             "initial_controller:=smc3", "-p", "wait_for_start:=true"))
+            lis.wait_matched("/drill/run_status", 30)
+            assert lis.start_plant(), "the plant refused /drill/start"
+            assert plant.wait(120) == 0, g.log("plant")[-1500:]
+            lis.wait_for(lambda: (st := lis.get("/drill/run_status"))
+                         and st[-1].state == RunStatus.STATE_COMPLETED, 30,
+                         "the completed run status")
+            assert ctl.poll() is None, g.log("smc3")[-1500:]
+            assert processes.stop(ctl) == 0, g.log("smc3")[-1500:]
+    finally:
+        lis.close()
+    status = lis.get("/drill/run_status")[-1]
+    counters = json.loads(status.counters)
+    assert status.last_sequence == 200 and counters["commands"] == 200, counters
+    for key in ("fallback_steps", "timeouts", "commands_rejected", "commands_duplicate",
+                "commands_spoofed"):
+        assert counters.get(key, 0) == 0, (key, counters)
+
+
+def test_an_unknown_executor_is_refused_in_one_line(tmp_path):
+    with Graph(tmp_path) as g:
+        p = g.start("smc3", "drill_controller", "smc3", "--ros-args", "-p", "executor:=turbo")
+        assert p.wait(60) == 2
+        err = g.log("smc3").strip().splitlines()
+        assert err and "executor must be one of ['single_threaded', 'events']" in err[-1], err

@@ -19,7 +19,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
 from drill_msgs.msg import DrillState, RunStatus, SurfaceMeasurement, TorqueCommand
-from drill_plant.node_main import (ConfigurationError, LogThrottle, Param, check_name,
+from drill_plant.node_main import (EXECUTORS, ConfigurationError, LogThrottle, Param, check_name,
                                    declare_parameters, run_node)
 from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
 from drill_plant.timebase import from_stamp
@@ -119,11 +119,21 @@ class ControllerNode(Node):
                                     "drill_controller.model_inputs)"),
             "estimate_error": Param(
                 0.0, "with model_from: relative error of every model input (-0.1: 10 % low)"),
+            "executor": Param("single_threaded", "rclpy executor the node spins in: "
+                                                 "single_threaded, or events "
+                                                 "(rclpy.experimental.EventsExecutor: about half "
+                                                 "the controller's CPU per lockstep step, "
+                                                 "docs/benchmarks.md; experimental in rclpy)"),
             "input": Param("state", "what the law is given: state (/drill/state, the truth, as "
                                     "the paper assumes), estimate (/drill/state_estimate, the "
                                     "observer's) or surface (/drill/surface, the top drive's "
                                     "sensors; laws that read downhole values are refused)"),
         })
+        if fixed["executor"] not in EXECUTORS:
+            raise ConfigurationError(f"parameter executor must be one of {list(EXECUTORS)}, got "
+                                     f"{fixed['executor']!r}")
+        #: what run_node spins this node in (drill_plant.node_main.make_executor)
+        self.executor_kind = fixed["executor"]
         self.name_ = fixed["controller_name"]
         reason = check_name("parameter controller_name", self.name_)
         if reason:

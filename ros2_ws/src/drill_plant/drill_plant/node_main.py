@@ -150,6 +150,21 @@ def _float_parameters(node: Node) -> set[str]:
     return node._drill_float_parameters
 
 
+#: the executors a node may spin in (its ``executor_kind`` attribute; default single_threaded)
+EXECUTORS = ("single_threaded", "events")
+
+
+def make_executor(kind: str = "single_threaded"):
+    """The executor ``kind`` names: rclpy's ``SingleThreadedExecutor``, or ``events``: rclpy's
+    ``rclpy.experimental.EventsExecutor`` (its wait and dispatch in C++; experimental in rclpy)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if kind != "single_threaded":
+        raise ValueError(f"executor must be one of {list(EXECUTORS)}, got {kind!r}")
+    return SingleThreadedExecutor()
+
+
 def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (ValueError,),
              done: Callable[[Node], bool] = lambda node: False,
              on_exit: Callable[[Node, SingleThreadedExecutor], None] | None = None,
@@ -168,7 +183,7 @@ def run_node(make_node: Callable[[], Node], prog: str, config_errors: tuple = (V
     try:
         if not rclpy.ok():
             raise ExternalShutdownException()
-        executor = SingleThreadedExecutor()
+        executor = make_executor(getattr(node, "executor_kind", "single_threaded"))
     except Exception:
         if rclpy.ok():
             raise

@@ -70,3 +70,10 @@ def test_controller_names(name, ok):
 
 def test_a_long_name_is_shown_shortened():
     assert len(check_name("name", "x" * 100000)) < 200
+
+
+def test_an_unknown_executor_is_named():
+    from drill_plant.node_main import EXECUTORS, make_executor
+    assert EXECUTORS == ("single_threaded", "events")
+    with pytest.raises(ValueError, match="executor must be one of"):
+        make_executor("turbo")

@@ -114,7 +114,14 @@ def _lockstep_text(ls: dict) -> str:
         f"{rate('wait_set')} round trips/s; ratio "
         f"**{ls['ratio_wait_set']:.2f}**. "
         f"The same ping-pong waiting through rclpy's executor on both sides: "
-        f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f}).")
+        f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f})."
+        + ("" if "lockstep_events" not in ls["runs"] else
+           " The same lockstep loop with the controller on rclpy's EventsExecutor "
+           "(`executor:=events`, its wait and dispatch in C++; experimental in rclpy, off by "
+           f"default): {rate('lockstep_events')} steps/s, ratio to the wait-set ping-pong "
+           f"{ls['ratio_wait_set_events']:.2f}. The plant stays on the SingleThreadedExecutor: "
+           "its spin on the EventsExecutor fails in rclpy 9.1.2 (`SystemError: null argument to "
+           "internal routine`)."))
 
 
 def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:

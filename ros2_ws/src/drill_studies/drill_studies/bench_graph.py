@@ -33,11 +33,12 @@ class ViewHeardNoStates(RuntimeError):
     """The live view sent on (almost) none of a run's states while it sent on its commands."""
 
 
-def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> float:
+def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
+                   executor: str = "single_threaded") -> float:
     """Steps per second of a lockstep plant + constant controller (the plant times its own steps).
 
     ``live``: also run the live view, with no client (``"idle"``) or one client subscribed to
-    every channel (``"client"``).
+    every channel (``"client"``). ``executor``: the controller's (its ``executor`` parameter).
     """
     import re
 
@@ -47,7 +48,8 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> 
     pr = processes.Group(log_dir)
     client = None
     try:
-        pr.start(f"constant{tag}", "drill_controller", "constant")
+        pr.start(f"constant{tag}", "drill_controller", "constant", "--ros-args", "-p",
+                 f"executor:={executor}")
         if live:
             proc = pr.start(f"live{tag}", "drill_tools", "live", "--port", "0")
             url = wait_for_live_url(lambda: pr.log(f"live{tag}"), proc)
@@ -114,17 +116,22 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 3) -> dict:
     same messages waited for by rclpy's executor and by a wait set of the one subscription;
     ``repetitions`` interleaved runs of each, medians and spreads."""
     steps = 300 if smoke else 3000
-    runs: dict[str, list[float]] = {"lockstep": [], "executor": [], "wait_set": []}
+    runs: dict[str, list[float]] = {"lockstep": [], "lockstep_events": [], "executor": [],
+                                    "wait_set": []}
     for rep in range(1 if smoke else repetitions):
         runs["lockstep"].append(_lockstep_rate(log_dir, steps, f"_rep{rep}"))
+        runs["lockstep_events"].append(_lockstep_rate(log_dir, steps, f"_events{rep}",
+                                                      executor="events"))
         for wait in ("executor", "wait_set"):
             runs[wait].append(_pingpong(steps, wait))
     med = {k: float(np.median(v)) for k, v in runs.items()}
     return {"steps": steps, "runs": runs, "lockstep_steps_per_s": med["lockstep"],
+            "lockstep_events_steps_per_s": med["lockstep_events"],
             "pingpong_round_trips_per_s": med["executor"],
             "pingpong_wait_set_round_trips_per_s": med["wait_set"],
             "ratio": med["lockstep"] / med["executor"],
-            "ratio_wait_set": med["lockstep"] / med["wait_set"]}
+            "ratio_wait_set": med["lockstep"] / med["wait_set"],
+            "ratio_wait_set_events": med["lockstep_events"] / med["wait_set"]}
 
 
 #: where a lockstep plant's time goes: (category, test on a profile entry's file and function)
