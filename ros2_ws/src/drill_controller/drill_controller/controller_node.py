@@ -121,9 +121,9 @@ class ControllerNode(Node):
                 0.0, "with model_from: relative error of every model input (-0.1: 10 % low)"),
             "executor": Param("single_threaded", "rclpy executor the node spins in: "
                                                  "single_threaded, or events "
-                                                 "(rclpy.experimental.EventsExecutor: about half "
-                                                 "the controller's CPU per lockstep step, "
-                                                 "docs/benchmarks.md; experimental in rclpy)"),
+                                                 "(rclpy.experimental.EventsExecutor: its wait "
+                                                 "and dispatch in C++, docs/benchmarks.md; "
+                                                 "experimental in rclpy)"),
             "input": Param("state", "what the law is given: state (/drill/state, the truth, as "
                                     "the paper assumes), estimate (/drill/state_estimate, the "
                                     "observer's) or surface (/drill/surface, the top drive's "
