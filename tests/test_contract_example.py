@@ -4,7 +4,7 @@ import re
 from pathlib import Path
 
 from drill_msgs.msg import RunStatus
-from graph import LATCHED, Graph, Listener
+from graph import LATCHED, Graph, Listener, run_lockstep
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "drill_example_controller"
@@ -26,16 +26,7 @@ def test_the_contract_example_drives_a_lockstep_run_cleanly(tmp_path):
     try:
         with Graph(tmp_path) as g:
             ctl = g.start("my_pi", "drill_example_controller", "my_pi")
-            plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
-                             "clock_mode:=lockstep", "-p", "duration:=2.0", "-p",
-                             "initial_controller:=my_pi", "-p", "wait_for_start:=true"))
-            # the run is short: started once this listener hears the plant's latched status
-            lis.wait_matched("/drill/run_status", 30)
-            assert lis.start_plant(), "the plant refused /drill/start"
-            assert plant.wait(120) == 0, g.log("plant")[-1500:]
-            lis.wait_for(lambda: (st := lis.get("/drill/run_status"))
-                         and st[-1].state == RunStatus.STATE_COMPLETED, 30,
-                         "the completed run status")
+            run_lockstep(g, lis, "my_pi")
             assert ctl.poll() is None, "the example controller died"
     finally:
         lis.close()

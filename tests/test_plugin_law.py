@@ -3,7 +3,7 @@ damped_pi`."""
 import json
 
 from drill_msgs.msg import RunStatus
-from graph import LATCHED, Graph, Listener
+from graph import LATCHED, Graph, Listener, run_lockstep
 
 
 def test_the_plugin_law_node_drives_a_lockstep_run_cleanly(tmp_path):
@@ -13,15 +13,7 @@ def test_the_plugin_law_node_drives_a_lockstep_run_cleanly(tmp_path):
             ctl = g.start("damped_pi", "drill_controller", "law", "damped_pi", "--ros-args",
                           "-p", "target_speed:=3.0")
             lis.wait_node("damped_pi", 60, subscribes="/drill/state")
-            plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
-                             "clock_mode:=lockstep", "-p", "duration:=2.0", "-p",
-                             "initial_controller:=damped_pi", "-p", "wait_for_start:=true"))
-            lis.wait_matched("/drill/run_status", 30)
-            assert lis.start_plant(), "the plant refused /drill/start"
-            assert plant.wait(120) == 0, g.log("plant")[-1500:]
-            lis.wait_for(lambda: (st := lis.get("/drill/run_status"))
-                         and st[-1].state == RunStatus.STATE_COMPLETED, 30,
-                         "the completed run status")
+            run_lockstep(g, lis, "damped_pi")
             assert ctl.poll() is None, g.log("damped_pi")[-1500:]
     finally:
         lis.close()
@@ -74,15 +66,7 @@ def test_a_controller_on_the_events_executor_drives_a_lockstep_run_cleanly(tmp_p
             ctl = g.start("smc3", "drill_controller", "smc3", "--ros-args", "-p",
                           "executor:=events")
             lis.wait_node("smc3", 60, subscribes="/drill/state")
-            plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
-                             "clock_mode:=lockstep", "-p", "duration:=2.0", "-p",
-                             "initial_controller:=smc3", "-p", "wait_for_start:=true"))
-            lis.wait_matched("/drill/run_status", 30)
-            assert lis.start_plant(), "the plant refused /drill/start"
-            assert plant.wait(120) == 0, g.log("plant")[-1500:]
-            lis.wait_for(lambda: (st := lis.get("/drill/run_status"))
-                         and st[-1].state == RunStatus.STATE_COMPLETED, 30,
-                         "the completed run status")
+            run_lockstep(g, lis, "smc3")
             assert ctl.poll() is None, g.log("smc3")[-1500:]
             assert processes.stop(ctl) == 0, g.log("smc3")[-1500:]
     finally:
