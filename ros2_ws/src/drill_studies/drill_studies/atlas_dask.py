@@ -35,9 +35,10 @@ WORKER_ALLOCATOR = {"MALLOC_TRIM_THRESHOLD_": str(128 << 20),
 #: of a ``dask scheduler`` or ``dask worker``). The workers' statistical profiler samples every
 #: thread's stack every 10 ms: measured, it cost a worker a tenth of its throughput. Each
 #: process's event-loop health check (every 20 ms), system monitor (500 ms) and the workers'
-#: memory monitor (100 ms) cost an idle cluster of 2 workers 7.9 % of a core, 1.5 % at these
-#: intervals (docs/benchmarks.md); the atlas reads none of them, and a chunk's records are tens
-#: of MB, so a memory check a second is enough. The workers' allocator: :data:`WORKER_ALLOCATOR`.
+#: memory monitor (100 ms) cost an idle cluster of 2 workers 4.5-7.9 % of a core, 0.9-1.5 % at
+#: these intervals (docs/benchmarks.md, its idle-cluster figure); the atlas reads none of them,
+#: and a chunk's records are tens of MB, so a memory check a second is enough. The workers'
+#: allocator: :data:`WORKER_ALLOCATOR`.
 CLUSTER_SETTINGS = {"distributed.worker.profile.enabled": False,
                     "distributed.admin.tick.interval": "1s",
                     "distributed.admin.system-monitor.interval": "2s",

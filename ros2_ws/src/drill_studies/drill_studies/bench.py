@@ -21,6 +21,9 @@ from drill_tools.provenance import git_revision, machine
 from drill_plant.tool_main import interruptible, tool_description
 
 
+from dask.utils import parse_timedelta
+
+from .atlas_dask import CLUSTER_SETTINGS
 from .bench_atlas import bench_atlas, bench_atlas_memory
 from .bench_graph import (ViewHeardNoStates, bench_lockstep, bench_live,  # noqa: F401
                           bench_lockstep_profile, bench_memory, bench_realtime,
@@ -98,6 +101,10 @@ def _med(stage: dict, key: str) -> str:
     x = stage["spread"][key]
     return f"{x['median']:,.0f} [{x['min']:,.0f}-{x['max']:,.0f}]"
 
+
+#: the cluster's intervals the atlas section names (health check, system and memory monitor)
+INTERVAL_KEYS = ("distributed.admin.tick.interval", "distributed.admin.system-monitor.interval",
+                 "distributed.worker.memory.monitor-interval")
 
 def _lockstep_text(ls: dict) -> str:
     """The lockstep paragraph's figures: medians, spreads, both ping-pongs."""
@@ -177,17 +184,21 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
                        f"{pc['runs_per_s']:.0f} | {pc['ratio_vs_one_core']:.2f}x |")
         share = at["scaling"][1]["runs_per_s"] / pc["runs_per_s"]
         ceiling_text = (f" The 2-worker row reaches {share:.0%} of what {pc['processes']} "
-                        "processes give without Dask; the rest is each worker's first chunk (not "
-                        "warmed up, as the baseline's is), the scheduler and the client on the "
-                        "same cores, and the last chunks' imbalance.")
+                        "processes give without Dask; " + (
+                            "the rest is each worker's first chunk (not warmed up, as the "
+                            "baseline's is), the scheduler and the client on the same cores, and "
+                            "the last chunks' imbalance." if share < 1 else
+                            "more than all of it: the machine ran faster during the row than "
+                            "during the ceiling's measurement, which comes first."))
     idle = at.get("idle_cluster_cpu_percent")
+    intervals = ", ".join(f"{parse_timedelta(CLUSTER_SETTINGS[k]):g} s" for k in INTERVAL_KEYS)
     if idle:
         ceiling_text += (
             " An idle scheduler with 2 worker processes (their nannies and the `dask worker` "
             f"process included) uses {idle['dask_defaults']:.1f} % of a core at Dask's defaults "
             f"and {idle['quiet']:.1f} % with the atlas's `CLUSTER_SETTINGS`, with which "
             "every row here runs (no profiler; event-loop health check, system monitor and memory "
-            f"monitor at 1 s, 2 s, 1 s; measured over {idle['window_s']:g} s each).")
+            f"monitor at {intervals}; measured over {idle['window_s']:g} s each).")
     am = r["atlas_memory"]
     atlas_memory = []
     for x in am["sizes"]:
