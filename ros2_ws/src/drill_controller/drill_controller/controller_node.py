@@ -19,11 +19,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
 from drill_msgs.msg import DrillState, RunStatus, SurfaceMeasurement, TorqueCommand
+from drill_plant.hot_path import HotSubscription
 from drill_plant.node_main import (EXECUTORS, ConfigurationError, LogThrottle, Param, check_name,
                                    declare_parameters, run_node)
 from drill_plant.qos import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
-from drill_plant.timebase import from_stamp
 from drill_plant.uniqueness import UniqueNameGuard
+from drill_plant.wire import checked_codec
 
 from .base import Command, ConfigError, Measurement
 from .registry import LAWS, law_parameters, load_gains, make_law
@@ -172,7 +173,8 @@ class ControllerNode(Node):
         self._last_compute = -math.inf
         self._held: Command | None = None
         self._pending = None  # a validated law with new gains, taken at the next state
-        self._answer: TorqueCommand | None = None  # the last answer, for a repeated state
+        #: the last answer (its state's sequence, its bytes), for a repeated state
+        self._answer: tuple[int, bytes] | None = None
         #: the newest state of this run (sequence, stamp [ns]); a state before it starts a new run
         self._newest: tuple[int, int] | None = None
         self._input_throttle = LogThrottle(1.0)
@@ -181,6 +183,12 @@ class ControllerNode(Node):
         self._discovery_time = fixed["discovery_time"]
         self.pub = None
         self._state_sub = None
+        #: the states and the commands packed and unpacked without Python messages
+        #: (drill_plant.wire)
+        self.state_wire = checked_codec(DrillState, surface_as_state(SurfaceMeasurement(
+            sequence=3, table_angle=0.5, table_speed=1.25, active_controller=self.name_)))
+        self.command_wire = checked_codec(TorqueCommand, TorqueCommand(
+            state_sequence=3, torque=1.5, controller=self.name_, input_rejected=True))
         self._guard = UniqueNameGuard(self, self.name_, self.on_duplicate)
         self._startup = self.create_timer(0.05, self.on_startup)
 
@@ -204,9 +212,13 @@ class ControllerNode(Node):
             return
         if self._state_sub is None:
             topic, msg_type = INPUTS[self.input]
-            callback = self.on_state if msg_type is DrillState else (
-                lambda m: self.on_state(surface_as_state(m)))
-            self._state_sub = self.create_subscription(msg_type, topic, callback, CONTROL_QOS)
+            if msg_type is DrillState:  # taken as bytes, unpacked by the codec
+                self._state_sub = self.create_subscription(msg_type, topic, self.on_state_data,
+                                                           CONTROL_QOS, raw=True)
+            else:
+                self._state_sub = self.create_subscription(
+                    msg_type, topic, lambda m: self.on_state(self.state_wire.Fields._make(
+                        self.state_wire.values_of(surface_as_state(m)))), CONTROL_QOS)
             self.create_subscription(RunStatus, "/drill/run_status", self.on_run_status,
                                      LATCHED_QOS)
             self.get_logger().info(f"{self.law_name} controller {self.name_!r} joined: listening "
@@ -221,6 +233,9 @@ class ControllerNode(Node):
             return
         self._startup.cancel()
         self.pub = self.create_publisher(TorqueCommand, "/drill/torque_cmd", STREAM_QOS)
+        # each state is waited for on a wait set of the state subscription alone, the executor
+        # spun for everything else between (drill_plant.hot_path, node_main.spin)
+        self.hot_path = HotSubscription(self._state_sub, self.context)
         self.get_logger().info(
             f"{self.law_name} controller {self.name_!r} ready (hears a plant's states)")
 
@@ -261,12 +276,24 @@ class ControllerNode(Node):
         if msg.state == RunStatus.STATE_WAITING:
             self.new_run("the plant is waiting to start")
 
-    def on_state(self, msg: DrillState) -> None:
-        """Answer a state: one command per state, its sequence and stamp copied (the contract)."""
+    def on_state_data(self, data: bytes) -> None:
+        """A state's bytes: unpacked and answered (an unreadable one is logged and dropped)."""
+        try:
+            fields = self.state_wire.decode(data)
+        except ValueError as exc:
+            if self._input_throttle():
+                self.get_logger().warning(f"unreadable state dropped: {exc}")
+            return
+        self.on_state(fields)
+
+    def on_state(self, msg) -> None:
+        """Answer a state (its fields, :attr:`state_wire` ``.Fields``): one command per state, its
+        sequence and stamp copied (the contract)."""
         if self.done:
             return
         self._offer_commands()  # a state heard is a match, whatever the tick has seen
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp_ns = msg.header_stamp_sec * 1_000_000_000 + msg.header_stamp_nanosec
+        t = msg.header_stamp_sec + msg.header_stamp_nanosec * 1e-9
         if self._newest is not None and (msg.sequence, stamp_ns) < self._newest:
             self.new_run(f"state {msg.sequence} at t = {stamp_ns * 1e-9:.3f} s after state "
                          f"{self._newest[0]}")
@@ -277,18 +304,17 @@ class ControllerNode(Node):
             self.supervisor.retune(self.name_, new)
             self._held = None
             self.get_logger().info(f"gains {changes} in force from state {msg.sequence} "
-                                   f"(t = {from_stamp(msg.header.stamp):.3f} s)")
+                                   f"(t = {t:.3f} s)")
         if msg.active_controller != self.name_:
             if self.supervisor.active is not None:
-                self.get_logger().info(f"deactivated at t = {from_stamp(msg.header.stamp):.3f} s")
+                self.get_logger().info(f"deactivated at t = {t:.3f} s")
                 self.supervisor.deactivate()
                 self._answer = None
             return
-        if self._answer is not None and self._answer.state_sequence == msg.sequence:
+        if self._answer is not None and self._answer[0] == msg.sequence:
             # a repeated state (lockstep resend): the same answer again
-            self.pub.publish(self._answer)
+            self.pub.publish(self._answer[1])
             return
-        t = from_stamp(msg.header.stamp)
         m = Measurement(t, np.asarray(msg.angles), np.asarray(msg.velocities), msg.applied_torque)
         if (self.supervisor.active is None or self._held is None
             or t - self._last_compute >= self.period - 1e-9):
@@ -299,16 +325,14 @@ class ControllerNode(Node):
             if cmd.input_rejected and self._input_throttle():
                 self.get_logger().warning("non-finite measurement: holding the last torque")
         cmd = self._held
-        out = TorqueCommand()
-        out.header = msg.header
-        out.state_sequence = msg.sequence
-        out.torque = cmd.torque
-        out.controller = self.name_
-        out.sliding_surface, out.equivalent_torque, out.switching_torque = (
-            cmd.sliding_surface, cmd.equivalent, cmd.switching)
-        out.input_rejected = cmd.input_rejected
-        self._answer = out
-        self.pub.publish(out)
+        data = self.command_wire.encode(self.command_wire.Fields(
+            header_stamp_sec=msg.header_stamp_sec, header_stamp_nanosec=msg.header_stamp_nanosec,
+            header_frame_id=msg.header_frame_id, state_sequence=msg.sequence, torque=cmd.torque,
+            controller=self.name_, sliding_surface=cmd.sliding_surface,
+            equivalent_torque=cmd.equivalent, switching_torque=cmd.switching,
+            input_rejected=cmd.input_rejected))
+        self.pub.publish(data)
+        self._answer = (msg.sequence, data)
 
 
 def main(law: str | None = None, argv: list[str] | None = None) -> int:

@@ -11,17 +11,16 @@ from __future__ import annotations
 import math
 import time
 
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from drill_msgs.msg import RunStatus, TorqueCommand
+from drill_msgs.msg import RunStatus
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .command_guard import premature
 from .graph_view import controller_running, unmatched
 from .requests import switch_refusal
-from .timebase import from_stamp, stamp_nanoseconds, to_nanoseconds
+from .timebase import to_nanoseconds
 
 
 class PlantInputs:
@@ -39,11 +38,33 @@ class PlantInputs:
             self.on_command(*taken)
 
     def on_command(self, data: bytes, info) -> None:
-        """A torque command: recorded, then taken if it is the active controller's answer to the
-        state out (sender, sequence, stamp checked)."""
-        # the record has every command the plant received, as received
-        self.record_pubs["/drill/torque_cmd"].publish(data)
-        msg = deserialize_message(data, TorqueCommand)
+        """A torque command: recorded, and taken if it is the active controller's answer to the
+        state out (sender, sequence, stamp checked).
+
+        The record has every command the plant received, as received: written on return, or, when
+        the command ends a lockstep step, just after the next state (:meth:`publish_state`), so
+        that the state the controller waits for goes out first.
+        """
+        self._command_to_record = data
+        try:
+            self._judge_command(data, info)
+        finally:
+            self.record_received_command()
+
+    def record_received_command(self) -> None:
+        """Write the command received last to the record path, if it is not written yet."""
+        if self._command_to_record is not None:
+            data, self._command_to_record = self._command_to_record, None
+            self.record_pubs["/drill/torque_cmd"].publish(data)
+
+    def _judge_command(self, data: bytes, info) -> None:
+        """Take the command if it is the active controller's answer to the state out."""
+        try:
+            msg = self.command_wire.decode(data)
+        except ValueError as exc:
+            if self._throttle["rejected"]():
+                self.get_logger().warning(f"command rejected: unreadable ({exc})")
+            return
         rt = self.rt
         if msg.controller != rt.active_controller or self._phase != RunStatus.STATE_RUNNING:
             return  # the content filter's update is not instantaneous
@@ -58,7 +79,8 @@ class PlantInputs:
                 self.get_logger().warning(
                     f"command rejected: {reason} ({rt.counters['commands_spoofed']} so far)")
             return
-        if premature(msg.state_sequence, rt.k, stamp_nanoseconds(msg.header.stamp),
+        stamp_ns = msg.header_stamp_sec * 1_000_000_000 + msg.header_stamp_nanosec
+        if premature(msg.state_sequence, rt.k, stamp_ns,
                      to_nanoseconds(rt.time), info.get("received_timestamp") if info else None,
                      self._published_ns):
             reason = rt.reject_premature(msg.state_sequence)
@@ -71,7 +93,8 @@ class PlantInputs:
         if msg.state_sequence == rt.last_answered == self._resent_state:
             # the answer to our own resend of a state already answered: expected, not an attack
             return
-        reason = rt.submit_command(msg.torque, msg.controller, from_stamp(msg.header.stamp),
+        reason = rt.submit_command(msg.torque, msg.controller,
+                                   msg.header_stamp_sec + msg.header_stamp_nanosec * 1e-9,
                                    msg.state_sequence, exact=self.lockstep)
         if reason is not None:
             if (not reason.startswith("answer to state") or "not yet" in reason

@@ -17,7 +17,8 @@ import sys
 import time
 
 from rclpy.node import Node
-from rclpy.serialization import serialize_message
+from builtin_interfaces.msg import Time as TimeMsg
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -26,7 +27,7 @@ from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
 from .command_guard import CommandGuard, command_filter, filter_expression
-from .hot_path import PacedSteps
+from .hot_path import HotSubscription, PacedSteps
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
 from .plant_config import PARAMETERS, build_runtime, cpu_affinity, describe, validate
@@ -40,7 +41,8 @@ from .realtime_options import apply_realtime_options
 from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
 from .sensing_parameters import sensors_from
 from .surface_stream import SurfaceStream
-from .timebase import to_stamp
+from .timebase import stamp_parts, to_stamp
+from .wire import checked_codec
 from .uniqueness import UniqueNameGuard
 
 #: wall period of the plant's watch timer [s]: start-up, lockstep timeouts and resends, the end of
@@ -72,6 +74,10 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         self.done = False
         self.exit_code = 0
 
+        #: the state and the commands packed and unpacked without Python messages (.wire)
+        self.state_wire = checked_codec(DrillState, _sample_state())
+        self.command_wire = checked_codec(TorqueCommand, TorqueCommand(
+            controller=self.rt.active_controller, torque=1.0, state_sequence=3))
         self.state_pub = self.create_publisher(DrillState, "/drill/state", STREAM_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS,
                                                event_callbacks=quiet_publisher())
@@ -90,7 +96,10 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
                                                 content_filter_options=command_filter(
                                                     [self.rt.active_controller]), raw=True)
         #: realtime: the loop sleeps to each step's due time and takes it (drill_plant.hot_path)
-        self.hot_path = None if self.lockstep else PacedSteps(
+        self.hot_path = HotSubscription(
+            self.cmd_sub, self.context,
+            active=lambda: self.wait.awaiting and self._phase == RunStatus.STATE_RUNNING,
+            take=self._take_received_commands) if self.lockstep else PacedSteps(
             self.pacer.due, self.on_realtime_tick, self._paced, self.pacer.wall_period)
         self.create_subscription(Float64, "/drill/wob", self.on_wob, CONTROL_QOS,
                                  event_callbacks=quiet_subscription())
@@ -121,7 +130,10 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         self._foreign_clock: list[str] = []
         self._first_state_wall = time.monotonic()
         self._published_ns = 0
-        self._last_state: DrillState | None = None
+        #: the last state's bytes (a lockstep resend sends them again)
+        self._last_state: bytes | None = None
+        #: the command received last, until it is written to the record path (PlantInputs)
+        self._command_to_record: bytes | None = None
         self._resent_state = -1
         #: realtime: the clock starts when the active controller has answered state 0
         self._first_answer_pending = False
@@ -206,39 +218,41 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         self.begin_cycle()
 
     def publish_state(self) -> None:
-        """Publish the state of this step (and the clock, the record path, the surface reading)."""
+        """Publish the state of this step, then what only watches it: the clock, the record path,
+        the surface reading, and the record of the command that ended the last step.
+
+        The state is written first: the controller's answer is the next step's critical path, and
+        the plant does the rest while the controller computes (a lockstep step is the two sides'
+        work one after the other).
+        """
         rt = self.rt
         angles, velocities = rt.measurement()
-        msg = DrillState()
-        msg.header.stamp = to_stamp(rt.time)
-        msg.header.frame_id = "drill_string"
-        msg.sequence = rt.k
-        msg.angles, msg.velocities = angles.tolist(), velocities.tolist()
-        msg.table_speed, msg.bit_speed = float(velocities[0]), float(velocities[-1])
-        msg.bit_torque = rt.bit_torque()
-        msg.weight_on_bit = float(rt.weight_on_bit)
-        msg.commanded_torque = rt.commanded_torque
-        msg.applied_torque = rt.applied_torque
-        msg.friction_phase = rt.phase
-        msg.active_controller = rt.active_controller
-        msg.faults = rt.take_faults() | (FAULT_FOREIGN_CLOCK if self._foreign_clock else 0)
-        self._last_state = msg
-        clock = serialize_message(Clock(clock=msg.header.stamp))
-        self.clock_pub.publish(clock)
-        self.record_pubs["/clock"].publish(clock)
-        data = serialize_message(msg)
+        sec, nanosec = stamp_parts(rt.time)
+        data = self.state_wire.encode(self.state_wire.Fields(
+            header_stamp_sec=sec, header_stamp_nanosec=nanosec, header_frame_id="drill_string",
+            sequence=rt.k, angles=angles.tolist(), velocities=velocities.tolist(),
+            table_speed=float(velocities[0]), bit_speed=float(velocities[-1]),
+            bit_torque=rt.bit_torque(), weight_on_bit=float(rt.weight_on_bit),
+            commanded_torque=rt.commanded_torque, applied_torque=rt.applied_torque,
+            friction_phase=rt.phase, active_controller=rt.active_controller,
+            faults=rt.take_faults() | (FAULT_FOREIGN_CLOCK if self._foreign_clock else 0)))
+        self._last_state = data
         # this host's clock only: an answer this host received before the state was out is
         # premature (a sender's source timestamp is another host's clock and is never compared with
         # ours)
         self._published_ns = time.time_ns()
         self.state_pub.publish(data)
-        self.record_pubs["/drill/state"].publish(data)
-        if self.surface is not None:
-            self.surface.publish(msg)
         if not self.lockstep:
             written = time.monotonic()
             self.pacer.wrote(written)
             self.deadline.sent(rt.k, written)
+        self.record_received_command()
+        self.record_pubs["/drill/state"].publish(data)
+        clock = serialize_message(Clock(clock=TimeMsg(sec=sec, nanosec=nanosec)))
+        self.clock_pub.publish(clock)
+        self.record_pubs["/clock"].publish(clock)
+        if self.surface is not None:
+            self.surface.publish(deserialize_message(data, DrillState))
 
     def _update_filter(self) -> None:
         """Filter: the active controller and every controller a scheduled switch will activate."""
@@ -305,6 +319,16 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
                         f"overrun at t = {self.rt.time:.3f} s ({tick.lag * 1e3:.1f} ms late; "
                         f"{self.pacer.overruns} overrun(s), max_overruns "
                         f"{self.cfg['max_overruns']}; overrun_policy fail)", 1)
+
+
+def _sample_state() -> DrillState:
+    """A state of the plant's kind, for :func:`.wire.checked_codec`."""
+    msg = DrillState(sequence=7, table_speed=1.5, bit_speed=-0.25, friction_phase=2,
+                     active_controller="smc3", faults=3)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 500_000_000
+    msg.header.frame_id = "drill_string"
+    msg.angles, msg.velocities = [0.5, 1.0, 2.0], [0.25, 0.5, 1.0]
+    return msg
 
 
 def main(argv: list[str] | None = None) -> int:

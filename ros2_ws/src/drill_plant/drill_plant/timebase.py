@@ -30,6 +30,11 @@ def to_stamp(t: float) -> TimeMsg:
     return Time(nanoseconds=to_nanoseconds(t)).to_msg()
 
 
+def stamp_parts(t: float) -> tuple[int, int]:
+    """Seconds -> the (sec, nanosec) of :func:`to_stamp`, without building the message."""
+    return divmod(to_nanoseconds(t), 1_000_000_000)
+
+
 def from_stamp(stamp: TimeMsg) -> float:
     """``builtin_interfaces/Time`` -> seconds."""
     return stamp.sec + stamp.nanosec * 1e-9

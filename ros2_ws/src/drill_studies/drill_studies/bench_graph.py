@@ -134,20 +134,28 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 3) -> dict:
             "ratio_wait_set_events": med["lockstep_events"] / med["wait_set"]}
 
 
+def _is_wait(name: str) -> bool:
+    """A profile entry of rcl's wait: the executor's, or a wait set's own (the hot path)."""
+    return name.endswith("._rclpy_pybind11.wait>") or "'wait' of 'rclpy._rclpy_pybind11" in name
+
+
 #: where a lockstep plant's time goes: (category, test on a profile entry's file and function)
 PROFILE_CATEGORIES = (
     ("publishing (rmw write of the state, its record, /clock, its record, the command's record)",
      lambda f, n: "publish" in n and ("rclpy" in f or f == "~")),
     ("waiting in rcl (for the controller's answer, and the watch timer)",
-     lambda f, n: f == "~" and n.endswith("._rclpy_pybind11.wait>")),
-    ("rclpy's executor in Python (the wait set rebuilt each spin, callback dispatch)",
+     lambda f, n: f == "~" and _is_wait(n)),
+    ("the node's loop in Python (rclpy's executor: its wait set rebuilt each spin, callback "
+     "dispatch; the hot path's wait set)",
      lambda f, n: "rclpy" in f and ("executors.py" in f or "callback_groups.py" in f
                                     or "guard_condition.py" in f or "context.py" in f
                                     or "timer.py" in f or "task.py" in f)
-     or "contextlib.py" in f),
-    ("serialization and messages",
+     or "contextlib.py" in f or "hot_path.py" in f or "node_main.py" in f
+     or (f == "~" and "WaitSet" in n)),
+    ("serialization and messages (rclpy's, and drill_plant.wire's packing)",
      lambda f, n: "serialize" in n or "_msg" in f or "drill_msgs" in f
-     or "builtin_interfaces" in f or "rosgraph_msgs" in f),
+     or "builtin_interfaces" in f or "rosgraph_msgs" in f or "wire.py" in f
+     or (f == "~" and "_struct" in n)),
     ("the plant's step (runtime, integrator, compiled core)",
      lambda f, n: "runtime.py" in f or "integrator.py" in f or "_hybrid_core" in n
      or "numpy" in f),
@@ -161,9 +169,9 @@ CONTROLLER_PROFILE_CATEGORIES = (
     ("publishing (rmw write of the command, the plant's content filter evaluated on it)",
      lambda f, n: "publish" in n and ("rclpy" in f or f == "~")),
     ("waiting in rcl (for the plant's state, and its idle time before the first and after the "
-     "last)", lambda f, n: f == "~" and n.endswith("._rclpy_pybind11.wait>")),
+     "last)", lambda f, n: f == "~" and _is_wait(n)),
     PROFILE_CATEGORIES[2],
-    ("serialization and messages (the state taken as a Python message, the command built)",
+    ("serialization and messages (the state unpacked, the command packed: drill_plant.wire)",
      PROFILE_CATEGORIES[3][1]),
     ("the controller node's own Python and its law",
      lambda f, n: "drill_controller" in f or "drill_plant" in f or "numpy" in f),
