@@ -77,12 +77,15 @@ TARGETS = [
 
 #: figures kept in the history beside the targets: (name, how to get it); "lockstep / ping-pong"
 #: is the name the ratio against the executor's ping-pong had when it was the target
-HISTORY_EXTRA = [("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"])]
+HISTORY_EXTRA = [("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"]),
+                 ("lockstep / wait-set ping-pong through the plant's content filter",
+                  lambda r: r["lockstep"]["ratio_wait_set_filtered"])]
 
 #: the figures of the history table: (column, target name); every target is in the JSON
 HISTORY_COLUMNS = [("atlas 10k [s]", TARGETS[2][0]), ("2 workers / one core", TARGETS[3][0]),
                    ("lockstep / executor ping-pong", "lockstep / ping-pong"),
                    ("lockstep / wait-set ping-pong", TARGETS[9][0]),
+                   ("lockstep / filtered wait-set ping-pong", HISTORY_EXTRA[1][0]),
                    ("1 kHz write jitter p99 [ms]", TARGETS[10][0])]
 
 
@@ -120,6 +123,13 @@ def _lockstep_text(ls: dict) -> str:
         "offers, `drill_plant.hot_path.HotSubscription`): "
         f"{rate('wait_set')} round trips/s; ratio "
         f"**{ls['ratio_wait_set']:.2f}**. "
+        + ("" if "wait_set_filtered" not in ls["runs"] else
+           "The same wait-set ping-pong with the plant's DDS content filter on the ping's "
+           "command subscription (`controller = '<name>'`, evaluated by the pong's writer on "
+           "every command, as the controller's writer evaluates it for the plant): "
+           f"{rate('wait_set_filtered')} round trips/s; lockstep / it "
+           f"**{ls['ratio_wait_set_filtered']:.2f}**. ")
+        + 
         f"The same ping-pong waiting through rclpy's executor on both sides: "
         f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f})."
         + ("" if "lockstep_events" not in ls["runs"] else
@@ -226,10 +236,13 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         f"\n| the constant controller's process ({ctl['profiled_s']:.1f} s) | per step [us] |\n"
         "|---|---|\n" + "\n".join(f"| {k} | {v:.0f} |" for k, v in ctl["per_step_us"].items())
         + "\n\nA step of the loop is the plant's work and the controller's one after the other, "
-          "and a message each way: beyond what a bare ping-pong does (one write and one take "
-          "each side), the plant writes four more messages a step (the record path's copies of "
-          "the state and the command, `/clock` and its copy), and both sides turn a message "
-          "into Python objects, run Python and go through rclpy's executor.\n")
+          "and a message each way. Both wait on a wait set of their one subscription and pack "
+          "and unpack the two messages themselves (`drill_plant.wire`), as cheaply as the "
+          "ping-pong waits and cheaper than it converts. Beyond what the ping-pong does (one "
+          "write and one take each side), the plant integrates, judges the command and writes "
+          "four more messages a step (the record path's copies of the state and the command, "
+          "`/clock` and its copy: after the state, while the controller computes), the "
+          "controller runs its law, and its command passes the plant's content filter.\n")
     history = [f"| {h['date']} | {(h.get('git_revision') or '?')[:10]} | "
                f"{', '.join(h['stages'])} | "
                + " | ".join(f"{h['figures'][name]:.4g}" if name in h["figures"] else ""

@@ -99,13 +99,14 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
     return float(found.group(1))
 
 
-def _pingpong(steps: int, wait: str) -> float:
-    """Round trips per second of the bare ping-pong (:mod:`drill_studies.pingpong`)."""
+def _pingpong(steps: int, wait: str, filtered: bool = False) -> float:
+    """Round trips per second of the bare ping-pong (:mod:`drill_studies.pingpong`; ``filtered``:
+    the ping's commands through the plant's content filter)."""
     pong = processes.start_module("drill_studies.pingpong", ["pong", wait])
     try:
         out = subprocess.run([sys.executable, "-m", "drill_studies.pingpong", "ping", str(steps),
-                              wait], capture_output=True, text=True, env=processes.node_env(),
-                             timeout=120)
+                              wait, *(["filtered"] if filtered else [])], capture_output=True,
+                             text=True, env=processes.node_env(), timeout=120)
         return float(out.stdout.strip().splitlines()[-1])
     finally:
         processes.stop(pong)
@@ -113,17 +114,19 @@ def _pingpong(steps: int, wait: str) -> float:
 
 def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 3) -> dict:
     """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong of the
-    same messages waited for by rclpy's executor and by a wait set of the one subscription;
+    same messages waited for by rclpy's executor and by a wait set of the one subscription, and
+    the wait-set one with the plant's content filter on the commands;
     ``repetitions`` interleaved runs of each, medians and spreads."""
     steps = 300 if smoke else 3000
     runs: dict[str, list[float]] = {"lockstep": [], "lockstep_events": [], "executor": [],
-                                    "wait_set": []}
+                                    "wait_set": [], "wait_set_filtered": []}
     for rep in range(1 if smoke else repetitions):
         runs["lockstep"].append(_lockstep_rate(log_dir, steps, f"_rep{rep}"))
         runs["lockstep_events"].append(_lockstep_rate(log_dir, steps, f"_events{rep}",
                                                       executor="events"))
         for wait in ("executor", "wait_set"):
             runs[wait].append(_pingpong(steps, wait))
+        runs["wait_set_filtered"].append(_pingpong(steps, "wait_set", filtered=True))
     med = {k: float(np.median(v)) for k, v in runs.items()}
     return {"steps": steps, "runs": runs, "lockstep_steps_per_s": med["lockstep"],
             "lockstep_events_steps_per_s": med["lockstep_events"],
@@ -131,6 +134,8 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 3) -> dict:
             "pingpong_wait_set_round_trips_per_s": med["wait_set"],
             "ratio": med["lockstep"] / med["executor"],
             "ratio_wait_set": med["lockstep"] / med["wait_set"],
+            "pingpong_wait_set_filtered_round_trips_per_s": med["wait_set_filtered"],
+            "ratio_wait_set_filtered": med["lockstep"] / med["wait_set_filtered"],
             "ratio_wait_set_events": med["lockstep_events"] / med["wait_set"]}
 
 
