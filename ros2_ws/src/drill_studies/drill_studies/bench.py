@@ -122,19 +122,24 @@ def _lockstep_text(ls: dict) -> str:
         "each side waiting on a wait set of its one subscription (the cheapest wait rclpy "
         "offers, `drill_plant.hot_path.HotSubscription`): "
         f"{rate('wait_set')} round trips/s; ratio "
-        f"**{ls['ratio_wait_set']:.2f}**. "
+        f"**{ls['ratio_wait_set']:.2f}**"
+        + ("" if "ratio_wait_set_per_repetition" not in ls else
+           " (each repetition's own ratio, its loops run one after the other: "
+           f"{min(ls['ratio_wait_set_per_repetition']):.2f}-"
+           f"{max(ls['ratio_wait_set_per_repetition']):.2f})")
+        + ". "
         + ("" if "wait_set_filtered" not in ls["runs"] else
            "The same wait-set ping-pong with the plant's DDS content filter on the ping's "
            "command subscription (`controller = '<name>'`, evaluated by the pong's writer on "
            "every command, as the controller's writer evaluates it for the plant): "
            f"{rate('wait_set_filtered')} round trips/s; lockstep / it "
            f"**{ls['ratio_wait_set_filtered']:.2f}**. ")
-        + 
-        f"The same ping-pong waiting through rclpy's executor on both sides: "
+        + f"The same ping-pong waiting through rclpy's executor on both sides: "
         f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f})."
         + ("" if "lockstep_events" not in ls["runs"] else
-           " The same lockstep loop with the controller on rclpy's EventsExecutor "
-           "(`executor:=events`, its wait and dispatch in C++; experimental in rclpy, off by "
+           " The same lockstep loop with the controller's other entities (its timer, "
+           "services, the run status) on rclpy's EventsExecutor between its waits for states "
+           "(`executor:=events`, dispatch in C++; experimental in rclpy, off by "
            f"default): {rate('lockstep_events')} steps/s, ratio to the wait-set ping-pong "
            f"{ls['ratio_wait_set_events']:.2f}. The plant stays on the SingleThreadedExecutor: "
            "its spin on the EventsExecutor fails in rclpy 9.1.2 (`SystemError: null argument to "

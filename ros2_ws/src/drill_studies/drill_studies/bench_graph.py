@@ -112,7 +112,7 @@ def _pingpong(steps: int, wait: str, filtered: bool = False) -> float:
         processes.stop(pong)
 
 
-def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 3) -> dict:
+def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
     """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong of the
     same messages waited for by rclpy's executor and by a wait set of the one subscription, and
     the wait-set one with the plant's content filter on the commands;
@@ -134,6 +134,10 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 3) -> dict:
             "pingpong_wait_set_round_trips_per_s": med["wait_set"],
             "ratio": med["lockstep"] / med["executor"],
             "ratio_wait_set": med["lockstep"] / med["wait_set"],
+            # each repetition's loops run one after the other: their ratio cancels the drift of
+            # this machine's speed between repetitions
+            "ratio_wait_set_per_repetition": [a / b for a, b in zip(runs["lockstep"],
+                                                                    runs["wait_set"])],
             "pingpong_wait_set_filtered_round_trips_per_s": med["wait_set_filtered"],
             "ratio_wait_set_filtered": med["lockstep"] / med["wait_set_filtered"],
             "ratio_wait_set_events": med["lockstep_events"] / med["wait_set"]}
