@@ -16,8 +16,8 @@ import json
 import sys
 import time
 
-from rclpy.node import Node
 from builtin_interfaces.msg import Time as TimeMsg
+from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
@@ -42,8 +42,8 @@ from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
 from .sensing_parameters import sensors_from
 from .surface_stream import SurfaceStream
 from .timebase import stamp_parts, to_stamp
-from .wire import checked_codec
 from .uniqueness import UniqueNameGuard
+from .wire import checked_codec
 
 #: wall period of the plant's watch timer [s]: start-up, lockstep timeouts and resends, the end of
 #: a run
@@ -95,7 +95,8 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
                                                 self.on_command, CONTROL_QOS,
                                                 content_filter_options=command_filter(
                                                     [self.rt.active_controller]), raw=True)
-        #: realtime: the loop sleeps to each step's due time and takes it (drill_plant.hot_path)
+        #: what the loop waits for without the executor (drill_plant.hot_path): in lockstep the
+        #: answer to the state out, in realtime the next step's due time
         self.hot_path = HotSubscription(
             self.cmd_sub, self.context,
             active=lambda: self.wait.awaiting and self._phase == RunStatus.STATE_RUNNING,
