@@ -54,9 +54,10 @@ def recorder_paused(work: Path) -> Outcome:
     o = Outcome("1", "recorder frozen (SIGSTOP) for 2 s in a lockstep run",
                 "the plant stops within its window of the recorder, resumes with it; complete bag")
     bag = work / "paused"
-    # long enough that the plant cannot end its run before the freeze even when the listener that
-    # times the freeze is a second behind it (a lockstep plant runs about 1,000 states a second)
-    duration = 60.0
+    # the freeze comes once the listener has seen a few states: a listener sharing the two cores
+    # with the loop and the recorder lags the plant by seconds, and a lockstep plant with its
+    # recorder runs 1,000-3,000 states a second; the run is long enough to be mid-run then
+    duration = 90.0
     last = round(duration * PLANT_PARAMETERS["publish_rate"].default)
     lis = Listener({"/drill/state": (DrillState, WATCH_QOS),
                     "/drill/run_status": (RunStatus, LATCHED_QOS)}, name="reliability_listener")
@@ -71,7 +72,7 @@ def recorder_paused(work: Path) -> Outcome:
                              "initial_torque:=3300.0", "-p", "recorder:=drill_recorder", "-p",
                              "wait_for_start:=true"))
             start_when_watched(lis)
-            lis.wait_for(lambda: len(lis.get("/drill/state")) > 200, 60, "200 states")
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 20, 60, "20 states")
             os.kill(rec.pid, signal.SIGSTOP)
             at_stop = lis.get("/drill/state")[-1].sequence
             # the attack: the recorder is frozen for 2 s; by 1 s the plant must wait for it
@@ -122,11 +123,12 @@ def recorder_killed(work: Path) -> Outcome:
             g.start("constant", "drill_controller", "constant", "--ros-args", "-p",
                     "torque:=3300.0")
             plant = (g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
-                             "clock_mode:=lockstep", "-p", "duration:=100.0", "-p",
+                             "clock_mode:=lockstep", "-p", "duration:=200.0", "-p",
                              "initial_torque:=3300.0", "-p", "recorder:=drill_recorder", "-p",
                              "recorder_timeout:=2.0", "-p", "wait_for_start:=true"))
             start_when_watched(lis)
-            lis.wait_for(lambda: len(lis.get("/drill/state")) > 200, 60, "200 states")
+            # mid-run: the kill comes once the listener has seen a few states (as recorder_paused)
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 20, 60, "20 states")
             # no participant of ours outlives a node we SIGKILL: sending to its shared-memory port
             # afterwards can hang or crash inside Fast DDS (seen here)
             lis.close()
@@ -136,7 +138,7 @@ def recorder_killed(work: Path) -> Outcome:
     finally:
         lis.close()
     o.exit_code = code
-    o.states_expected = 10001
+    o.states_expected = 20001
     o.ok = code == 1 and "recorder 'drill_recorder' stopped" in log
     o.observed = f"plant exit {code}; " + next((ln.split("]: ", 1)[-1] for ln in log.splitlines()
                                                if "run failed" in ln), "no failure logged")[:160]
