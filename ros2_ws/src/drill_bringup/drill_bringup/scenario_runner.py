@@ -38,6 +38,10 @@ from drill_tools.provenance import git_revision, machine
 from .scenario import Scenario, ScenarioError, load_scenario
 from drill_plant.tool_main import interruptible, tool_description
 
+#: wall time between two strict switch requests the plant refused for a controller it has not
+#: discovered yet [s]
+SWITCH_RETRY = 0.1
+
 
 def _ros_value(v, keep_int: bool = False) -> str:
     """A ``-p name:=value`` value; numbers become doubles unless ``keep_int`` (the node declares
@@ -191,21 +195,32 @@ class TimelineClient(Node):
         self.wait_until(lambda: all(n in self.get_node_names() for n in names), timeout,
                         f"nodes {names} in the graph", procs)
 
-    def send_timeline(self, sc: Scenario, timeout: float = 20.0) -> None:
+    def offers_commands(self, name: str) -> bool:
+        """Whether this node's graph has a ``/drill/torque_cmd`` writer of node ``name`` (what a
+        plant counts as that controller running)."""
+        return any(info.node_name == name
+                   for info in self.get_publishers_info_by_topic("/drill/torque_cmd"))
+
+    def send_timeline(self, sc: Scenario, timeout: float = 20.0, procs=()) -> None:
         """Send the timeline's switches (strict, at their times) and WOB steps to the plant."""
         for ev in sc.timeline:
             if ev.activate and ev is not sc.activations[0]:
                 req = SwitchController.Request(activate_controller=ev.activate,
                                                strictness=SwitchController.Request.STRICT,
                                                activate_at=ev.time)
-                # the plant discovers a controller on its own schedule: a strict switch is refused
-                # until then
+                # a strict switch is refused until the controller offers commands: wait for its
+                # writer here, then for the plant's own discovery of it, asking again at most
+                # every SWITCH_RETRY
+                self.wait_until(lambda: self.offers_commands(ev.activate), timeout,
+                                f"controller {ev.activate!r} offering commands", procs)
                 deadline = time.monotonic() + timeout
                 while not (res := self.call(self.switch, req)).ok:
                     if "not running" not in res.message or time.monotonic() > deadline:
                         raise RunFailed(
                             f"switch to {ev.activate} at {ev.time} s refused: {res.message}")
-                    rclpy.spin_once(self, timeout_sec=0.1)
+                    again = time.monotonic() + SWITCH_RETRY
+                    while time.monotonic() < again:
+                        rclpy.spin_once(self, timeout_sec=max(0.0, again - time.monotonic()))
             if ev.weight_on_bit is not None:
                 res = self.call(self.wob, SetWeightOnBit.Request(weight_on_bit=ev.weight_on_bit,
                                                                  at_time=ev.time))
@@ -310,7 +325,7 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                                 f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}") from None
         plant = start("drill_plant", "plant", plant_args(sc, mode, extra, preset_file), "plant")
         client.wait_for_nodes(expected + external + ["drill_plant"], timeout=30.0, procs=procs)
-        client.send_timeline(sc)
+        client.send_timeline(sc, procs=procs)
         # the plant starts once its controller and the recorder are matched (it waits, not us)
         client.call(client.start, Trigger.Request())
         # lockstep: at least 100 steps per wall second, on any machine
