@@ -102,6 +102,9 @@ class Codec:
         self.Fields = namedtuple(f"{msg_class.__name__}Fields",  # type: ignore[misc]
                                  [name for name, _ in self._fields])
         self._segments = _segments(self._fields)
+        #: each flattened field's attribute path in the message (header_stamp_sec -> header,
+        #: stamp, sec), resolved once
+        self._paths = [_path(msg_class, name) for name, _ in self._fields]
         self._runs: dict[tuple[int, int], struct.Struct] = {}
         #: whole-message structs by the lengths of the strings and sequences (a stream has few)
         self._messages: dict[tuple[int, ...], struct.Struct] = {}
@@ -226,9 +229,9 @@ class Codec:
         if not isinstance(msg, self.msg_class):
             raise TypeError(f"not a {self.msg_class.__name__}: {type(msg).__name__}")
         out = []
-        for name, _ in self._fields:
+        for path in self._paths:
             value = msg
-            for part in _path(self.msg_class, name):
+            for part in path:
                 value = getattr(value, part)
             out.append(list(value) if hasattr(value, "tolist") else value)
         return tuple(out)
@@ -236,8 +239,7 @@ class Codec:
     def to_message(self, values: Sequence[Any]) -> Any:
         """The Python message of these field values (what :meth:`values_of` reads back)."""
         msg = self.msg_class()
-        for (name, _), value in zip(self._fields, values):
-            *parents, last = _path(self.msg_class, name)
+        for (*parents, last), value in zip(self._paths, values):
             target = msg
             for part in parents:
                 target = getattr(target, part)
