@@ -53,9 +53,15 @@ class HotSubscription:
             self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
 
     def spin_timeout(self, now: float) -> float:
-        """How long the executor may wait when it spins [s]: a message of this subscription
-        wakes it too."""
-        return 0.1
+        """How long the executor may wait when it spins while this subscription is awaited [s]:
+        not at all.
+
+        The executor's spin serves whatever else is ready and returns; the message awaited is
+        then taken here. Waiting in the executor instead would take it through the executor's
+        own wait and dispatch, which rebuild the wait set of every entity of the node (about
+        0.2 ms on the plant, measured): a lockstep step paid that every ``FULL_SPIN_PERIOD``.
+        """
+        return 0.0
 
     def wait(self, timeout: float) -> bool:
         """Wait at most ``timeout`` wall seconds for a message; True if one came and was handled.

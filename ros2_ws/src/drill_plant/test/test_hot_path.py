@@ -119,3 +119,30 @@ def test_the_executor_may_wait_until_shortly_before_the_next_step():
     assert fast.spin_timeout(now + 0.01) == 0.0  # late: no wait
     idle = PacedSteps(lambda: now + 5.0, lambda: None, lambda: True, wall_period=10.0)
     assert idle.spin_timeout(now) == 0.1
+
+
+def test_while_the_hot_subscription_is_awaited_the_executor_never_waits(context):
+    """The loop's executor spins serve what is ready and return: the awaited message is taken by
+    the hot path, not through the executor's wait and dispatch."""
+    node = _node(context, "awaiting")
+    sub = node.create_subscription(Int64, "/hot_test/awaited", lambda m: None, QOS)
+    node.hot_path = HotSubscription(sub, context)
+    ticks, timeouts = [], []
+    node.create_timer(0.01, lambda: ticks.append(1))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spin_once = executor.spin_once
+
+    def recorded(timeout_sec=None):
+        timeouts.append(timeout_sec)
+        spin_once(timeout_sec=timeout_sec)
+    executor.spin_once = recorded
+    try:
+        deadline = time.monotonic() + 30.0
+        spin(executor, node, lambda n: len(ticks) >= 5 or time.monotonic() > deadline)
+    finally:
+        node.hot_path.close()
+        executor.shutdown()
+        node.destroy_node()
+    assert len(ticks) >= 5  # the timer is still served
+    assert timeouts and set(timeouts) == {0.0}
