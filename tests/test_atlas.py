@@ -136,7 +136,10 @@ def _intervals(dask_worker=None, dask_scheduler=None):
     server = dask_scheduler or dask_worker
     calls = server.periodic_callbacks
     out = {"tick": calls["tick"].callback_time, "monitor": calls["monitor"].callback_time,
-           "profile": "profile" in calls}
+           "profile": "profile" in calls,
+           # the developer logs' length (the transition log, kept by each)
+           "log": (server.state.log if hasattr(server, "state")
+                   else server.transition_log).maxlen}
     if hasattr(server, "memory_manager"):  # a worker
         out["memory"] = server.memory_manager.memory_monitor_interval
         out["allocator"] = {k: os.environ.get(k) for k in ("MALLOC_TRIM_THRESHOLD_",
@@ -145,8 +148,8 @@ def _intervals(dask_worker=None, dask_scheduler=None):
 
 
 #: :func:`_intervals` of a scheduler and a worker with the atlas's CLUSTER_SETTINGS
-QUIET = [{"tick": 1000.0, "monitor": 2000.0, "profile": False},
-         {"tick": 1000.0, "monitor": 2000.0, "profile": False, "memory": 1.0,
+QUIET = [{"tick": 1000.0, "monitor": 2000.0, "profile": False, "log": 100},
+         {"tick": 1000.0, "monitor": 2000.0, "profile": False, "log": 100, "memory": 1.0,
           "allocator": {"MALLOC_TRIM_THRESHOLD_": "134217728",
                         "MALLOC_MMAP_THRESHOLD_": "33554432"}}]
 
@@ -158,10 +161,12 @@ def test_the_local_clusters_scheduler_and_workers_run_quiet():
     client, cluster = client_of(1, None)
     try:
         settings = [client.run_on_scheduler(_intervals), *client.run(_intervals).values()]
+        client_log = client.scheduler_comm.recent_message_log.maxlen
     finally:
         client.close()
         cluster.close()
     assert settings == QUIET, settings
+    assert client_log == 100  # the client's stream to the scheduler keeps as few messages
 
 
 def _listening_beyond_loopback(pids):

@@ -38,8 +38,13 @@ WORKER_ALLOCATOR = {"MALLOC_TRIM_THRESHOLD_": str(128 << 20),
 #: memory monitor (100 ms) cost an idle cluster of 2 workers 4.5-7.9 % of a core, 0.9-1.5 % at
 #: these intervals (docs/benchmarks.md, its idle-cluster figure); the atlas reads none of them,
 #: and a chunk's records are tens of MB, so a memory check a second is enough. The workers'
-#: allocator: :data:`WORKER_ALLOCATOR`.
+#: allocator: :data:`WORKER_ALLOCATOR`. Dask's developer logs (each process's transition log,
+#: event topics, and the recent messages of every batched stream, which hold each task's
+#: arguments: the chunk's run-id ranges) keep the last ``low-level-log-length`` entries, 1000 by
+#: default: bounded, but an atlas of 1,000 chunks and more fills them, and the client's RSS grew
+#: by 15-25 MiB from its 100th chunk to its 5,000th (docs/benchmarks.md, memory); 100 are kept.
 CLUSTER_SETTINGS = {"distributed.worker.profile.enabled": False,
+                    "distributed.admin.low-level-log-length": 100,
                     "distributed.admin.tick.interval": "1s",
                     "distributed.admin.system-monitor.interval": "2s",
                     "distributed.worker.memory.monitor-interval": "1s",
@@ -71,7 +76,8 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
     from distributed import Client, LocalCluster
     if scheduler:
         try:
-            return Client(scheduler, timeout=timeout), None
+            with dask.config.set(CLUSTER_SETTINGS):  # the client's own logs
+                return Client(scheduler, timeout=timeout), None
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise AtlasUnreachable(f"cannot reach the Dask scheduler {scheduler!r} within "
                                    f"{timeout:g} s: {exc}") from None
@@ -83,6 +89,7 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
                                    worker_dashboard_address="127.0.0.1:0", silence_logs=40)
+            client = Client(cluster)
     except KeyboardInterrupt:
         # a signal during start-up leaves a half-built cluster that Dask's exit hook cannot close
         # (its workers end with this process): the hook would only print a traceback
@@ -91,7 +98,7 @@ def client_of(workers: int | None, scheduler: str | None, timeout: float = SCHED
         from distributed.deploy.spec import close_clusters
         atexit.unregister(close_clusters)
         raise
-    return Client(cluster), cluster
+    return client, cluster
 
 
 def in_flight_limit(client) -> int:
