@@ -1,6 +1,7 @@
 """`ros2 run` after `source scripts/env.sh`, as the README says, with the pip-installed ROS 2 (no
 ros2cli)."""
 import os
+import re
 import signal
 import subprocess
 from pathlib import Path
@@ -8,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from drill_msgs.msg import RunStatus
+from drill_studies.bench_graph import step_split
 from graph import LATCHED, Listener
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,6 +31,16 @@ def test_ros2_run_runs_a_lockstep_plant_to_its_end():
         out, err = plant.communicate(timeout=120)
         assert plant.returncode == 0, err[-1500:]
         assert "run completed" in err or "completed" in err, err[-800:]
+        # the plant's split of its steps by its own clock (docs/ros_graph.md): the answer time
+        # and its own work add up to the wall time of a step
+        steps, wall = re.search(r"reached: (\d+) steps in ([\d.]+) s wall", err).groups()
+        split = step_split(err)
+        assert split, err[-800:]
+        per_step_us = float(wall) / int(steps) * 1e6
+        assert 0.8 < (split["answer_mean"] + split["own_mean"]) / per_step_us < 1.05, (
+            split, per_step_us)
+        assert 0 < split["own_p50"] <= split["own_p99"]
+        assert 0 < split["answer_p50"] <= split["answer_p99"]
     finally:
         for p in (plant, ctl):
             if p.poll() is None:

@@ -45,6 +45,7 @@ class PlantInputs:
         the command ends a lockstep step, just after the next state (:meth:`publish_state`), so
         that the state the controller waits for goes out first.
         """
+        self._command_seen = time.monotonic()
         self._command_to_record = data
         try:
             self._judge_command(data, info)
@@ -113,6 +114,7 @@ class PlantInputs:
             self.get_logger().info(
                 f"state 0 answered by {msg.controller!r}: realtime clock started")
         if self.lockstep and self.wait.awaiting:
+            self.step_timing.answer_seen(self._command_seen)
             self.end_cycle()
 
     def on_wob(self, msg: Float64) -> None:

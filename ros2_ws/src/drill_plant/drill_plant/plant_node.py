@@ -40,6 +40,7 @@ from .pacing import AnswerDeadline, AnswerWait, RealtimePacer
 from .realtime_options import apply_realtime_options
 from .runtime import FAULT_FOREIGN_CLOCK, FAULT_OVERRUN
 from .sensing_parameters import sensors_from
+from .step_timing import StepTiming
 from .surface_stream import SurfaceStream
 from .timebase import stamp_parts, to_stamp
 from .uniqueness import UniqueNameGuard
@@ -66,6 +67,10 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
             (self.rt.watchdog.command_timeout + 0.5 * period) / p["real_time_factor"])
         self.wait = AnswerWait(p["lockstep_timeout"], p["lockstep_resend"],
                                p["max_lockstep_timeouts"])
+        #: lockstep: each step's answer time and the plant's own work, by its own clock
+        self.step_timing = StepTiming()
+        #: when the plant first looked at the command received last [s, monotonic]
+        self._command_seen = 0.0
         self._throttle = {k: LogThrottle(5.0 if k == "plants" else 1.0)
                           for k in ("plants", "spoofed", "premature", "rejected", "overrun")}
         self.duration = float(p["duration"])
@@ -210,8 +215,9 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         if self.duration and self.rt.time >= self.duration - 1e-9:
             self.publish_state()
             wall = time.monotonic() - self._first_state_wall
+            timing = f"; {self.step_timing.describe()}" if self.lockstep else ""
             self.get_logger().info(f"duration {self.duration:g} s reached: {self.rt.k} steps in "
-                                   f"{wall:.3f} s wall ({self.rt.k / wall:.1f} steps/s)")
+                                   f"{wall:.3f} s wall ({self.rt.k / wall:.1f} steps/s){timing}")
             # the record must end with the last state and its answer: wait for both (bounded)
             self._final_deadline = time.monotonic() + self.cfg["final_timeout"]
             self._final_answered = False
@@ -243,8 +249,10 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         # ours)
         self._published_ns = time.time_ns()
         self.state_pub.publish(data)
-        if not self.lockstep:
-            written = time.monotonic()
+        written = time.monotonic()
+        if self.lockstep:
+            self.step_timing.state_written(written)
+        else:
             self.pacer.wrote(written)
             self.deadline.sent(rt.k, written)
         self.record_received_command()

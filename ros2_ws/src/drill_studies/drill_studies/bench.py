@@ -143,7 +143,26 @@ def _lockstep_text(ls: dict) -> str:
            f"default): {rate('lockstep_events')} steps/s, ratio to the wait-set ping-pong "
            f"{ls['ratio_wait_set_events']:.2f}. The plant stays on the SingleThreadedExecutor: "
            "its spin on the EventsExecutor fails in rclpy 9.1.2 (`SystemError: null argument to "
-           "internal routine`)."))
+           "internal routine`).")
+        + _step_split_text(ls))
+
+
+def _step_split_text(ls: dict) -> str:
+    """The lockstep step split by the plant's own clock (:mod:`drill_plant.step_timing`)."""
+    sp = ls.get("step_split_us") or {}
+    if not sp:
+        return ""
+    step = sp["answer_mean"] + sp["own_mean"]
+    round_trip = 1e6 / ls["pingpong_wait_set_round_trips_per_s"]
+    return (
+        " By the plant's own clock (no profiler; each run's figures, medians over the "
+        f"repetitions): the answer to a state came {sp['answer_mean']:.0f} us after it on average "
+        f"(median {sp['answer_p50']:.0f}, p99 {sp['answer_p99']:.0f}: the state's delivery, the "
+        "controller's wake and work, the command's delivery, the plant's own wake), and the "
+        f"plant's own work took {sp['own_mean']:.0f} us (median {sp['own_p50']:.0f}, p99 "
+        f"{sp['own_p99']:.0f}: the command judged, the period integrated, the state packed and "
+        f"written): {step:.0f} us a step, {sp['own_mean'] / step:.0%} of it the plant's. The "
+        f"wait-set ping-pong's median round trip is {round_trip:.0f} us.")
 
 
 def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
