@@ -147,6 +147,20 @@ def _lockstep_text(ls: dict) -> str:
         + _step_split_text(ls))
 
 
+def _live_cpu_text(lv: dict) -> str:
+    """What the view and its client used of the two cores while the loop ran."""
+    sh = lv.get("cpu_share") or {}
+    if "live_client" not in sh:
+        return ""
+    return (
+        " Over the plant's run (its start-up included; medians), the view's process used "
+        f"{sh['live_client']:.0%} of a core with the client and {sh['live_idle']:.0%} without "
+        f"one, and the benchmark's process, the client's, {sh['bench_client']:.0%} (against "
+        f"{sh['bench_without']:.0%} when it only waits for the plant), on the two cores the "
+        "loop's two processes run on: a step waits whenever one of them is runnable behind a "
+        "spectator.")
+
+
 def _step_split_text(ls: dict) -> str:
     """The lockstep step split by the plant's own clock (:mod:`drill_plant.step_timing`)."""
     sp = ls.get("step_split_us") or {}
@@ -290,6 +304,7 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         sa=sa,
         sensing_rows="\n".join(sensing), ls=r["lockstep"],
         lockstep_text=_lockstep_text(r["lockstep"]), rec=r["recorder"], lv=r["live"],
+        live_cpu_text=_live_cpu_text(r["live"]),
         ss=r["live"]["steps_per_s"], realtime_rows="\n".join(realtime), st=st,
         liu_ms=st["liu_wall_s"]["median"] * 1e3, element_rows="\n".join(elements), rw=rw,
         pj=rw["publication_jitter_ms"], aj=rw["period_jitter_ms"],

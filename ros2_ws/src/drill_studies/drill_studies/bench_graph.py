@@ -34,13 +34,17 @@ class ViewHeardNoStates(RuntimeError):
 
 
 def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
-                   executor: str = "single_threaded") -> float:
+                   executor: str = "single_threaded", cpu: dict | None = None) -> float:
     """Steps per second of a lockstep plant + constant controller (the plant times its own steps).
 
     ``live``: also run the live view, with no client (``"idle"``) or one client subscribed to
     every channel (``"client"``). ``executor``: the controller's (its ``executor`` parameter).
+    ``cpu``: filled with the CPU time [s] the view's process (``live``) and this process (the
+    client, ``bench``) used from the plant's start to its end, and that wall time (``wall``).
     """
     import re
+
+    import psutil
 
     from drill_tools.foxglove_client import FoxgloveClient, wait_for_live_url
     from drill_tools.listener import Listener
@@ -68,6 +72,9 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
         # and no state). With a client the run starts once the view says it reads the plant's
         # states.
         waiting = ["-p", "wait_for_start:=true"] if client is not None else []
+        used = {"live": psutil.Process(proc.pid) if live else None, "bench": psutil.Process()}
+        before = {k: sum(p.cpu_times()[:2]) for k, p in used.items() if p is not None}
+        wall0 = time.perf_counter()
         plant = (pr.start(f"plant{tag}", "drill_plant", "plant", "--ros-args", "-p",
                           "clock_mode:=lockstep", "-p", f"duration:={steps * 0.01}", "-p",
                           "initial_torque:=3300.0", *waiting))
@@ -81,6 +88,9 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
             finally:
                 starter.close()
         plant.wait(240)
+        if cpu is not None:
+            cpu.update({k: sum(used[k].cpu_times()[:2]) - v for k, v in before.items()},
+                       wall=time.perf_counter() - wall0)
         if client is not None:
             # what a viewer sees of the run: the states the view sent on, as they arrive
             try:
@@ -255,14 +265,21 @@ def bench_live(smoke: bool, log_dir: Path) -> dict:
     repetitions."""
     steps, reps = (300, 1) if smoke else (3000, 5)
     rates: dict[str, list[float]] = {"without": [], "idle": [], "client": []}
+    shares: dict[str, list[float]] = {}
     for rep in range(reps):
         for mode in rates:
+            cpu: dict = {}
             rates[mode].append(_lockstep_rate(log_dir, steps, f"_{mode}{rep}", ""
-                                              if mode == "without" else mode))
+                                              if mode == "without" else mode, cpu=cpu))
+            for who in ("live", "bench"):
+                if who in cpu:
+                    shares.setdefault(f"{who}_{mode}", []).append(cpu[who] / cpu["wall"])
     med = {k: float(np.median(v)) for k, v in rates.items()}
     return {"steps": steps, "reps": reps, "steps_per_s": {k: spread(v) for k, v in rates.items()},
             "cost_idle": 1.0 - med["idle"] / med["without"],
-            "cost_client": 1.0 - med["client"] / med["without"]}
+            "cost_client": 1.0 - med["client"] / med["without"],
+            # share of a core each used over the plant's run (its start-up included), medians
+            "cpu_share": {k: float(np.median(v)) for k, v in shares.items()}}
 
 
 def bench_realtime(rate: float, seconds: float, log_dir: Path, preset: str = "liu",
