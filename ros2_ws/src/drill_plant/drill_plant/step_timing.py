@@ -14,9 +14,9 @@ Nothing here reads a clock: the caller passes ``now`` (monotonic wall seconds).
 """
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
-
-import numpy as np
 
 
 class LogHistogram:
@@ -32,8 +32,8 @@ class LogHistogram:
 
     def __init__(self, low: float = 1e-7, high: float = 100.0, ratio: float = 1.02) -> None:
         self.low, self._log_ratio = float(low), math.log(ratio)
-        self.counts = np.zeros(int(math.ceil(math.log(high / low) / self._log_ratio)) + 1,
-                               dtype=np.int64)
+        # a list: two counts a step, each a plain int increment (a numpy element costs more)
+        self.counts = [0] * (int(math.ceil(math.log(high / low) / self._log_ratio)) + 1)
         self.count = 0
         self.total = 0.0
         self.min, self.max = math.inf, 0.0
@@ -51,7 +51,7 @@ class LogHistogram:
         largest duration counted; NaN with no counts."""
         if not self.count:
             return math.nan
-        i = int(np.searchsorted(np.cumsum(self.counts), q * self.count, side="left"))
+        i = bisect.bisect_left(list(itertools.accumulate(self.counts)), q * self.count)
         if i >= len(self.counts) - 1:  # the last bin holds everything past the range
             return self.max
         return min(max(self.low * math.exp((i + 0.5) * self._log_ratio), self.min), self.max)
