@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from drill_msgs.msg import RunStatus
-from drill_studies.bench_graph import step_split
+from drill_plant.step_timing import parse_described
 from graph import LATCHED, Listener
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,7 +34,7 @@ def test_ros2_run_runs_a_lockstep_plant_to_its_end():
         # the plant's split of its steps by its own clock (docs/ros_graph.md): the answer time
         # and its own work add up to the wall time of a step
         steps, wall = re.search(r"reached: (\d+) steps in ([\d.]+) s wall", err).groups()
-        split = step_split(err)
+        split = parse_described(err)
         assert split, err[-800:]
         per_step_us = float(wall) / int(steps) * 1e6
         assert 0.8 < (split["answer_mean"] + split["own_mean"]) / per_step_us < 1.05, (

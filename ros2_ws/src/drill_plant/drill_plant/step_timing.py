@@ -17,6 +17,7 @@ from __future__ import annotations
 import bisect
 import itertools
 import math
+import re
 
 
 class LogHistogram:
@@ -97,3 +98,19 @@ class StepTiming:
                 f"(p99 {s['answer_p99_us']:.0f}, mean {s['answer_mean_us']:.0f}), the plant's own "
                 f"work {s['own_p50_us']:.0f} us (p99 {s['own_p99_us']:.0f}, mean "
                 f"{s['own_mean_us']:.0f})")
+
+
+#: :meth:`StepTiming.describe` as it reads in a log
+_DESCRIBED = re.compile(r"the answer ([\d.]+) us after the state \(p99 ([\d.]+), mean ([\d.]+)\), "
+                        r"the plant's own work ([\d.]+) us \(p99 ([\d.]+), mean ([\d.]+)\)")
+
+
+def parse_described(text: str) -> dict[str, float]:
+    """The figures of the first :meth:`StepTiming.describe` line in ``text`` (a plant's log) [us]:
+    ``answer_p50``, ``answer_p99``, ``answer_mean``, ``own_p50``, ``own_p99``, ``own_mean``;
+    empty if there is none."""
+    found = _DESCRIBED.search(text)
+    if not found:
+        return {}
+    keys = ("answer_p50", "answer_p99", "answer_mean", "own_p50", "own_p99", "own_mean")
+    return dict(zip(keys, map(float, found.groups())))

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from drill_plant.step_timing import LogHistogram, StepTiming
+from drill_plant.step_timing import LogHistogram, StepTiming, parse_described
 
 
 def test_quantiles_of_the_histogram_are_within_a_bin_of_the_exact_ones():
@@ -44,6 +44,10 @@ def test_each_answered_step_is_split_at_the_answer():
     assert s["own_p50_us"] == pytest.approx(80, rel=0.01)
     assert s["answer_mean_us"] == pytest.approx(200) and s["own_mean_us"] == pytest.approx(80)
     assert "the answer 200 us after the state" in t.describe()
+    # the line reads back as its figures (what the benchmark and the tests take from a log)
+    read = parse_described(f"[INFO] duration reached: 100 steps; {t.describe()}")
+    assert read == {k.removesuffix("_us"): round(v) for k, v in s.items() if k != "answered_steps"}
+    assert parse_described("no such line") == {}
 
 
 def test_a_step_without_an_answer_counts_in_neither_part():

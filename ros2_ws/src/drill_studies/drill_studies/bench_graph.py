@@ -15,6 +15,7 @@ from drill_controller.registry import make_law
 from drill_plant.closed_loop import LoopSpec, run_batch
 from drill_plant.parameters import load_parameters
 from drill_plant.simulate import simulate
+from drill_plant.step_timing import parse_described
 
 from drill_bringup import processes
 
@@ -133,7 +134,8 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
     split: dict[str, list[float]] = {}
     for rep in range(1 if smoke else repetitions):
         runs["lockstep"].append(_lockstep_rate(log_dir, steps, f"_rep{rep}"))
-        for key, value in step_split((log_dir / f"plant_rep{rep}.log").read_text()).items():
+        plant_log = (log_dir / f"plant_rep{rep}.log").read_text()
+        for key, value in parse_described(plant_log).items():
             split.setdefault(key, []).append(value)
         runs["lockstep_events"].append(_lockstep_rate(log_dir, steps, f"_events{rep}",
                                                       executor="events"))
@@ -156,20 +158,6 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
             "ratio_wait_set_events": med["lockstep_events"] / med["wait_set"],
             # the plant's own clock: each step's answer time and own work, medians over the runs
             "step_split_us": {k: float(np.median(v)) for k, v in split.items()}}
-
-
-def step_split(plant_log: str) -> dict[str, float]:
-    """A lockstep plant's split of its steps [us], from its log line at the end of the run
-    (:meth:`drill_plant.step_timing.StepTiming.describe`): the answer time and the plant's own
-    work, median, p99 and mean of each; empty if the line is missing."""
-    import re
-    found = re.search(r"the answer ([\d.]+) us after the state \(p99 ([\d.]+), mean ([\d.]+)\), "
-                      r"the plant's own work ([\d.]+) us \(p99 ([\d.]+), mean ([\d.]+)\)",
-                      plant_log)
-    if not found:
-        return {}
-    keys = ("answer_p50", "answer_p99", "answer_mean", "own_p50", "own_p99", "own_mean")
-    return dict(zip(keys, map(float, found.groups())))
 
 
 def _is_wait(name: str) -> bool:

@@ -9,7 +9,8 @@ from drill_studies import bench_graph as bench
 def test_a_live_run_whose_view_heard_no_state_fails_the_benchmark(monkeypatch, tmp_path):
     calls = []
 
-    def fake_rate(log_dir: Path, steps: int, tag: str = "", live: str = "") -> float:
+    def fake_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
+                  cpu: dict | None = None) -> float:
         calls.append(tag)
         if live == "client":
             raise bench.ViewHeardNoStates("the view sent on 0 states and 115 commands of 301")
@@ -24,11 +25,19 @@ def test_a_live_run_whose_view_heard_no_state_fails_the_benchmark(monkeypatch, t
 
 def test_live_costs_are_relative_to_the_loop_without_the_view(monkeypatch, tmp_path):
     rates = {"": 1000.0, "idle": 990.0, "client": 800.0}
-    monkeypatch.setattr(bench, "_lockstep_rate", lambda log_dir, steps, tag="",
-                        live="": rates[live])
+    used = {"": 0.0, "idle": 0.05, "client": 0.3}  # the view's CPU time [s] over a 2 s run
+
+    def fake_rate(log_dir, steps, tag="", live="", cpu=None):
+        cpu.update({"bench": 0.1, "wall": 2.0}, **({"live": used[live]} if live else {}))
+        return rates[live]
+    monkeypatch.setattr(bench, "_lockstep_rate", fake_rate)
     r = bench.bench_live(True, tmp_path)
     assert r["cost_idle"] == pytest.approx(0.01)
     assert r["cost_client"] == pytest.approx(0.2)
+    # each process's CPU time as a share of a core over the run, per mode
+    assert r["cpu_share"] == pytest.approx({"live_idle": 0.025, "live_client": 0.15,
+                                            "bench_without": 0.05, "bench_idle": 0.05,
+                                            "bench_client": 0.05})
 
 
 def test_the_history_keeps_every_run_and_starts_from_results_kept_without_one(tmp_path):
