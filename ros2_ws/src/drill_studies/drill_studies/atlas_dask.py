@@ -42,7 +42,7 @@ WORKER_ALLOCATOR = {"MALLOC_TRIM_THRESHOLD_": str(128 << 20),
 #: event topics, and the recent messages of every batched stream, which hold each task's
 #: arguments: the chunk's run-id ranges) keep the last ``low-level-log-length`` entries, 1000 by
 #: default: bounded, but an atlas of 1,000 chunks and more fills them, and the client's RSS grew
-#: by 15-25 MiB from its 100th chunk to its 5,000th (docs/benchmarks.md, memory); 100 are kept.
+#: by 14 MiB over 2,000 chunks and 23 MiB over 5,000 (docs/benchmarks.md, memory); 100 are kept.
 CLUSTER_SETTINGS = {"distributed.worker.profile.enabled": False,
                     "distributed.admin.low-level-log-length": 100,
                     "distributed.admin.tick.interval": "1s",
