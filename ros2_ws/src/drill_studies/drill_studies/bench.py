@@ -161,6 +161,18 @@ def _live_cpu_text(lv: dict) -> str:
         "spectator.")
 
 
+def _baseline_texts(at: dict) -> dict[str, str]:
+    """The atlas stage's one-core baselines as the doc states them: their range over the run,
+    and the two around the 1-worker row (a run before the baselines were bracketed has one before
+    and one after every row)."""
+    series = at.get("one_core_runs_per_s_series") or [at["one_core_runs_per_s"],
+                                                      at["one_core_runs_per_s_after"]]
+    around = series[2:4] if len(series) > 3 else series
+    return {"baseline_range": f"{len(series)} measurements, {min(series):.0f}-{max(series):.0f} "
+                              "runs/s",
+            "one_worker_baselines": " and ".join(f"{v:.0f}" for v in around) + " runs/s"}
+
+
 def _step_split_text(ls: dict) -> str:
     """The lockstep step split by the plant's own clock (:mod:`drill_plant.step_timing`)."""
     sp = ls.get("step_split_us") or {}
@@ -233,11 +245,14 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         share = at["scaling"][1]["runs_per_s"] / pc["runs_per_s"]
         ceiling_text = (f" The 2-worker row reaches {share:.0%} of what {pc['processes']} "
                         "processes give without Dask; " + (
-                            "the rest is each worker's first chunk (not warmed up, as the "
-                            "baseline's is), the scheduler and the client on the same cores, and "
-                            "the last chunks' imbalance." if share < 1 else
+                            "the rest is the scheduler and the client on the same cores, Dask's "
+                            "work per task, and the last chunks' imbalance." if share < 1 else
                             "more than all of it: the machine ran faster during the row than "
                             "during the ceiling's measurement, which comes first."))
+    two = at["scaling"][1]
+    warm_text = (f" (the 2-worker row's warm-up: {two['warm_up_s']:.2f} s, against "
+                 f"{at['scaling_chunk_runs'] / two['baseline_runs_per_s']:.2f} s for a chunk "
+                 "at the baseline's rate)" if "warm_up_s" in two else "")
     idle = at.get("idle_cluster_cpu_percent")
     intervals = ", ".join(f"{parse_timedelta(CLUSTER_SETTINGS[k]):g} s" for k in INTERVAL_KEYS)
     if idle:
@@ -301,6 +316,7 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
         history_rule="|".join("---" for _ in HISTORY_COLUMNS), profile_rows="\n".join(profile),
         controller_profile=controller_profile,
         task_ms=at["scaling"][0]["per_task_overhead_ms"], ceiling_text=ceiling_text,
+        warm_text=warm_text, **_baseline_texts(at),
         sa=sa,
         sensing_rows="\n".join(sensing), ls=r["lockstep"],
         lockstep_text=_lockstep_text(r["lockstep"]), rec=r["recorder"], lv=r["live"],

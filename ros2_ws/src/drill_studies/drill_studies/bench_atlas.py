@@ -44,6 +44,20 @@ def _warm() -> None:
     import drill_studies.atlas  # noqa: F401
 
 
+def _warm_threads(client, spec, ranges) -> float:
+    """Each worker's task thread runs the chunk ``ranges`` once, before a scaling row's clock, as
+    the one-core baseline runs its first chunk before its own: the thread's record arrays are
+    mapped and faulted in (:func:`drill_studies.atlas_runs._thread_workspace`), and the first
+    touch of fresh memory on this VM costs a chunk about its own compute again. Returns the wall
+    time of the warm-up [s] (all workers at once)."""
+    from .atlas import run_chunk_ranges
+    t0 = time.perf_counter()
+    client.gather([client.submit(run_chunk_ranges, spec, ranges, workers=[w], pure=False,
+                                 allow_other_workers=False)
+                   for w in client.scheduler_info()["workers"]])
+    return time.perf_counter() - t0
+
+
 def _one_core(spec, chunks, before_clock=None) -> float:
     """Wall time [s] of ``chunks`` through the atlas's task function, one after another in this
     process: the one-core batched baseline (``before_clock()``, if given, runs between the
@@ -130,6 +144,9 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
     Baseline in the same run: the atlas's task function over chunks of the same runs, one core,
     in this process (the batched compiled loop with the rows made from its arrays); and what 2
     cores give without Dask: that baseline in 2 processes at once (:func:`_parallel_ceiling`).
+    This machine's speed drifts over minutes, so the baseline is measured before the first row
+    and again after each row, and each row's ratio is against the mean of the two measurements
+    around it.
     """
     from distributed import Client
 
@@ -141,18 +158,25 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
     chunks = chunk_ranges(spec, chunk)
     base_chunks = chunks[:2 if smoke else 2000 // chunk]
     base_runs = sum(b - a for c in base_chunks for a, b in c)
-    one_core_s = _one_core(spec, base_chunks)
-    one_core_rate = base_runs / one_core_s
+    baselines = [base_runs / _one_core(spec, base_chunks)]
+
+    def bracket() -> float:
+        """The baseline again; the mean of it and the one before it [runs/s]."""
+        baselines.append(base_runs / _one_core(spec, base_chunks))
+        return 0.5 * (baselines[-2] + baselines[-1])
     ceiling = _parallel_ceiling(n, len(base_chunks), base_runs)
+    ceiling["baseline_runs_per_s"] = bracket()
     t0 = time.perf_counter()
     summary = run_atlas(spec, out / "bench_atlas", workers=2, progress=False)
     wall = time.perf_counter() - t0
+    local_base = bracket()
     res = {"runs": n, "workers": 2, "wall_s": wall, "runs_per_s": n / wall,
            "settled": summary["controllers"]["smc3"]["settled"],
-           "one_core_runs": base_runs, "one_core_runs_per_s": one_core_rate,
-           "ratio_vs_one_core": (n / wall) / one_core_rate,
+           "one_core_runs": base_runs, "one_core_runs_per_s": local_base,
+           "ratio_vs_one_core": (n / wall) / local_base,
            "chunk_size": chunk, "scaling_runs": n_scaling, "scaling": []}
     sub = _spec(n_scaling)
+    sub_chunks = chunk_ranges(sub, default_chunk_size(sub))
     for workers in SCALING_WORKERS:
         with processes.Group(out / f"dask_{workers}") as g:
             from .atlas_dask import start_scheduler_and_workers
@@ -160,6 +184,7 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
             with Client(addr, timeout=60) as client:
                 client.wait_for_workers(workers, timeout=120)
                 client.run(_warm)
+                warm_s = _warm_threads(client, sub, sub_chunks[0])
                 overhead = None
                 if workers == 1:
                     # per task: submit, schedule, run nothing, return, gather (200 of them)
@@ -170,8 +195,11 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
                 t1 = time.perf_counter()
                 run_atlas(sub, out / f"scaling_{workers}", scheduler=addr, progress=False)
                 w = time.perf_counter() - t1
+                # the idle cluster stays up through its row's second baseline (1 % of a core)
+                base = bracket()
             res["scaling"].append({"workers": workers, "wall_s": w, "runs_per_s": n_scaling / w,
-                                   "ratio_vs_one_core": (n_scaling / w) / one_core_rate,
+                                   "warm_up_s": warm_s, "baseline_runs_per_s": base,
+                                   "ratio_vs_one_core": (n_scaling / w) / base,
                                    **({"per_task_overhead_ms": overhead * 1e3}
                                       if overhead is not None else {})})
     window = 2.0 if smoke else IDLE_WINDOW
@@ -179,21 +207,14 @@ def bench_atlas(smoke: bool, out: Path) -> dict:
         "window_s": window,
         "dask_defaults": _idle_cluster_cpu(out / "idle_defaults", False, window),
         "quiet": _idle_cluster_cpu(out / "idle_quiet", True, window)}
-    # the one-core baseline again after the rows: this machine's speed drifts over minutes; the
-    # ratios use the mean of the two
-    after_s = _one_core(spec, base_chunks)
-    res["one_core_runs_per_s_after"] = base_runs / after_s
-    mean_rate = 0.5 * (one_core_rate + res["one_core_runs_per_s_after"])
-    res["one_core_runs_per_s_mean"] = mean_rate
-    res["ratio_vs_one_core"] = (n / wall) / mean_rate
-    for x in res["scaling"]:
-        x["ratio_vs_one_core"] = x["runs_per_s"] / mean_rate
-    res["parallel_ceiling"] = {**ceiling, "ratio_vs_one_core": ceiling["runs_per_s"] / mean_rate}
+    res["one_core_runs_per_s_series"] = baselines
+    res["parallel_ceiling"] = {**ceiling, "ratio_vs_one_core": ceiling["runs_per_s"]
+                               / ceiling["baseline_runs_per_s"]}
     one = res["scaling"][0]
     # what the atlas adds to each chunk on one worker, beyond the compute of its runs
-    n_chunks = len(chunk_ranges(sub, default_chunk_size(sub)))
+    res["scaling_chunk_runs"] = sum(b - a for a, b in sub_chunks[0])
     res["atlas_overhead_per_chunk_ms"] = (
-        (one["wall_s"] - n_scaling / mean_rate) / n_chunks * 1e3)
+        (one["wall_s"] - n_scaling / one["baseline_runs_per_s"]) / len(sub_chunks) * 1e3)
     return res
 
 
