@@ -18,7 +18,7 @@ import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -79,8 +79,10 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         self.done = False
         self.exit_code = 0
 
-        #: the state and the commands packed and unpacked without Python messages (.wire)
+        #: the state, the clock and the commands packed and unpacked without Python messages
+        #: (.wire)
         self.state_wire = checked_codec(DrillState, _sample_state())
+        self.clock_wire = checked_codec(Clock, Clock(clock=TimeMsg(sec=1, nanosec=2)))
         self.command_wire = checked_codec(TorqueCommand, TorqueCommand(
             controller=self.rt.active_controller, torque=1.0, state_sequence=3))
         self.state_pub = self.create_publisher(DrillState, "/drill/state", STREAM_QOS)
@@ -257,7 +259,7 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
             self.deadline.sent(rt.k, written)
         self.record_received_command()
         self.record_pubs["/drill/state"].publish(data)
-        clock = serialize_message(Clock(clock=TimeMsg(sec=sec, nanosec=nanosec)))
+        clock = self.clock_wire.encode((sec, nanosec))
         self.clock_pub.publish(clock)
         self.record_pubs["/clock"].publish(clock)
         if self.surface is not None:

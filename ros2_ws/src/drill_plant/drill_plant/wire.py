@@ -108,6 +108,10 @@ class Codec:
         self._runs: dict[tuple[int, int], struct.Struct] = {}
         #: whole-message structs by the lengths of the strings and sequences (a stream has few)
         self._messages: dict[tuple[int, ...], struct.Struct] = {}
+        #: the layout of the message decoded last (its struct, and each segment's kind and
+        #: length): the next message of a stream most often has the same, and is then unpacked
+        #: with one struct call (:meth:`_decode_as_last`)
+        self._last_layout: tuple[struct.Struct, list[tuple[str, int]]] | None = None
 
     def _run(self, index: int, codes: tuple[str, ...], offset: int) -> struct.Struct:
         """The struct of a run of primitives starting at ``offset`` (mod 8), with its padding."""
@@ -144,13 +148,16 @@ class Codec:
             else:
                 flat.extend(item)
             i += 1
-        key = tuple(lengths)
-        st = self._messages.get(key)
+        return ENCAPSULATION + self._layout(tuple(lengths)).pack(*flat)
+
+    def _layout(self, lengths: tuple[int, ...]) -> struct.Struct:
+        """The kept struct of a whole message with these string and sequence lengths."""
+        st = self._messages.get(lengths)
         if st is None:
             if len(self._messages) >= MAX_LAYOUTS:
                 self._messages.clear()
-            st = self._messages[key] = self._message_struct(key)
-        return ENCAPSULATION + st.pack(*flat)
+            st = self._messages[lengths] = self._message_struct(lengths)
+        return st
 
     def _message_struct(self, lengths: tuple[int, ...]) -> struct.Struct:
         """The struct of a whole message whose strings (bytes) and sequences have these lengths,
@@ -195,8 +202,13 @@ class Codec:
                 raise ValueError(str(exc)) from None
         if data[:4] != ENCAPSULATION:
             raise ValueError(f"not little-endian CDR: encapsulation {bytes(data[:4])!r}")
+        body = memoryview(data)[4:]
+        fields = self._decode_as_last(body)
+        if fields is not None:
+            return fields
         values: list[Any] = []
-        offset, body = 0, memoryview(data)[4:]
+        lengths: list[int] = []
+        offset = 0
         try:
             for index, (kind, spec) in enumerate(self._segments):
                 if kind == "run":
@@ -210,6 +222,7 @@ class Codec:
                     if length < 1 or end > len(body):
                         raise ValueError("string runs past the message")
                     values.append(bytes(body[offset + 4:end - 1]).decode())
+                    lengths.append(length - 1)
                     offset = end
                 else:
                     offset += _pad(offset, 4)
@@ -219,9 +232,45 @@ class Codec:
                     if count:
                         offset += _pad(offset, size)
                     values.append(struct.unpack_from(f"<{count}{spec}", body, offset))
+                    lengths.append(count)
                     offset += size * count
         except struct.error as exc:
             raise ValueError(f"cut short: {exc}") from None
+        layout = iter(lengths)
+        self._last_layout = (self._layout(tuple(lengths)),
+                             [(kind, len(spec) if kind == "run" else next(layout))
+                              for kind, spec in self._segments])
+        return self.Fields._make(values)
+
+    def _decode_as_last(self, body: memoryview) -> Any:
+        """The fields of ``body`` if it has the layout of the message decoded last, else None.
+
+        Its string and sequence lengths are read with the rest and compared with that layout's:
+        when they agree, every field lies where :meth:`decode`'s walk would read it (the bytes
+        after the last field are ignored there too), so the values are the same.
+        """
+        if self._last_layout is None:
+            return None
+        st, plan = self._last_layout
+        if len(body) < st.size:
+            return None
+        flat = st.unpack_from(body)
+        values: list[Any] = []
+        i = 0
+        for kind, n in plan:
+            if kind == "run":
+                values.extend(flat[i:i + n])
+                i += n
+            elif kind == "string":
+                if flat[i] != n + 1:
+                    return None
+                values.append(flat[i + 1][:-1].decode())
+                i += 2
+            else:
+                if flat[i] != n:
+                    return None
+                values.append(flat[i + 1:i + 1 + n])
+                i += 1 + n
         return self.Fields._make(values)
 
     def values_of(self, msg: Any) -> tuple:

@@ -120,3 +120,38 @@ def test_a_message_of_a_nested_message_only_flattens():
 def _big_endian(st):
     import struct
     return struct.Struct(">" + st.format[1:])
+
+
+def _decoded(codec: Codec, data: bytes) -> str:
+    """What ``codec`` reads from ``data``, as text (a NaN is equal to itself there, -0.0 is not
+    0.0), or the error it raises."""
+    try:
+        return repr(codec.decode(data))
+    except ValueError as exc:
+        return repr(exc)
+
+
+@pytest.mark.parametrize("msg_class, make", [(DrillState, _state), (TorqueCommand, _command)])
+def test_a_message_of_the_last_layout_is_read_as_the_full_walk_reads_it(msg_class, make):
+    # the one-struct read of a message laid out as the last one (the stream's usual case) gives
+    # what the field-by-field walk of a codec that has read nothing gives: for the same layout,
+    # another one, any flipped byte, cut short or with bytes after the last field
+    rng = random.Random(5)
+    for _ in range(40):
+        primer, msg = make(rng), make(rng)
+        data = serialize_message(msg)
+        variants = [data, data[:-1], data + b"\x00" * 9, serialize_message(primer)]
+        for _ in range(30):
+            at = rng.randrange(4, len(data))
+            flipped = data[at] ^ (1 << rng.randrange(8))
+            variants.append(data[:at] + bytes([flipped]) + data[at + 1:])
+        for variant in variants:
+            primed = Codec(msg_class)
+            primed.decode(serialize_message(primer))
+            assert _decoded(primed, variant) == _decoded(Codec(msg_class), variant)
+    # and the one-struct read is what a stream of one layout takes
+    codec = Codec(msg_class)
+    msg = make(rng)
+    codec.decode(serialize_message(msg))
+    fields = codec._decode_as_last(memoryview(serialize_message(msg))[4:])
+    assert fields is not None and codec.to_message(fields) == msg
