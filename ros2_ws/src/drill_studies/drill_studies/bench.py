@@ -134,6 +134,7 @@ def _lockstep_text(ls: dict) -> str:
            "every command, as the controller's writer evaluates it for the plant): "
            f"{rate('wait_set_filtered')} round trips/s; lockstep / it "
            f"**{ls['ratio_wait_set_filtered']:.2f}**. ")
+        + _write_cost_text(ls)
         + f"The same ping-pong waiting through rclpy's executor on both sides: "
         f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f})."
         + ("" if "lockstep_events" not in ls["runs"] else
@@ -145,6 +146,20 @@ def _lockstep_text(ls: dict) -> str:
            "its spin on the EventsExecutor fails in rclpy 9.1.2 (`SystemError: null argument to "
            "internal routine`).")
         + _step_split_text(ls))
+
+
+def _write_cost_text(ls: dict) -> str:
+    """What the content filter costs the writer that evaluates it, per command."""
+    w = ls.get("command_write_us")
+    if not w:
+        return ""
+    return (
+        "A command's publish call, timed in its writer (one reader in another process, "
+        f"{w['none']['n']} runs each, medians of their medians): {w['none']['median']:.0f} us "
+        f"without a filter, {w['controller']['median']:.0f} us through the plant's filter, "
+        f"{w['sequence']['median']:.0f} us through a filter on a number field "
+        "(`state_sequence >= 0`): Fast DDS deserializes the whole sample to evaluate a filter, "
+        "whatever field it reads (`python -m drill_studies.pingpong reader|writes`). ")
 
 
 def _live_cpu_text(lv: dict) -> str:

@@ -123,6 +123,19 @@ def _pingpong(steps: int, wait: str, filtered: bool = False) -> float:
         processes.stop(pong)
 
 
+def _write_us(n: int, kind: str) -> float:
+    """Median time [us] of a command's publish call to a reader with the content filter ``kind``
+    in another process (:func:`drill_studies.pingpong.writes`)."""
+    reader = processes.start_module("drill_studies.pingpong", ["reader", kind])
+    try:
+        out = subprocess.run([sys.executable, "-m", "drill_studies.pingpong", "writes", str(n),
+                              kind], capture_output=True, text=True, env=processes.node_env(),
+                             timeout=120)
+        return float(out.stdout.strip().splitlines()[-1])
+    finally:
+        processes.stop(reader)
+
+
 def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
     """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong of the
     same messages waited for by rclpy's executor and by a wait set of the one subscription, and
@@ -142,8 +155,15 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
         for wait in ("executor", "wait_set"):
             runs[wait].append(_pingpong(steps, wait))
         runs["wait_set_filtered"].append(_pingpong(steps, "wait_set", filtered=True))
+    from .pingpong import FILTERS
+    writes: dict[str, list[float]] = {kind: [] for kind in FILTERS}
+    for _rep in range(1 if smoke else 3):
+        for kind in FILTERS:
+            writes[kind].append(_write_us(200 if smoke else 2000, kind))
     med = {k: float(np.median(v)) for k, v in runs.items()}
     return {"steps": steps, "runs": runs, "lockstep_steps_per_s": med["lockstep"],
+            # a command's publish call to one reader, by the reader's content filter [us]
+            "command_write_us": {k: spread(v) for k, v in writes.items()},
             "lockstep_events_steps_per_s": med["lockstep_events"],
             "pingpong_round_trips_per_s": med["executor"],
             "pingpong_wait_set_round_trips_per_s": med["wait_set"],

@@ -8,6 +8,11 @@ of the one subscription, built once: :class:`drill_plant.hot_path.HotSubscriptio
 wait rclpy offers. ``filtered``: the ping's command subscription carries the plant's DDS content
 filter (:func:`drill_plant.command_guard.command_filter`), which the pong's writer evaluates on
 every command, as a controller's writer does for the plant.
+
+``reader FILTER`` takes commands with a content filter (``none``, ``controller``: the plant's,
+``sequence``: one on a number field) until stopped; ``writes N FILTER`` publishes N commands to
+it one at a time and prints the median time of a publish call [us]: what a filter costs the
+writer that evaluates it.
 """
 from __future__ import annotations
 
@@ -90,7 +95,62 @@ def ping(n: int, bodies: int = 4, wait: str = "executor", filtered: bool = False
     return rate
 
 
+#: the content filters of ``reader``: none, the plant's (a string field), one on a number field
+FILTERS = ("none", "controller", "sequence")
+
+
+def _filter(kind: str):
+    from rclpy.subscription_content_filter_options import ContentFilterOptions
+    return {"none": None, "controller": command_filter([PONG]),
+            "sequence": ContentFilterOptions(filter_expression="state_sequence >= %0",
+                                             expression_parameters=["0"])}[kind]
+
+
+def reader(kind: str) -> None:
+    """Take commands through the content filter ``kind`` (:data:`FILTERS`), until stopped."""
+    rclpy.init()
+    node = rclpy.create_node("bench_filter_reader")
+    node.create_subscription(TorqueCommand, "/bench/filtered_cmd", lambda m: None, RECORD_QOS,
+                             content_filter_options=_filter(kind), raw=True)
+    try:
+        rclpy.spin(node)
+    except Exception:
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
+def writes(n: int, kind: str, gap: float = 0.0002) -> float:
+    """Median wall time [us] of one publish call of a serialized command to the ``reader`` of
+    filter ``kind`` (matched first; ``gap`` [s] between two publishes, so each finds the reader
+    idle, as a lockstep controller's does)."""
+    from rclpy.serialization import serialize_message
+    rclpy.init()
+    node = rclpy.create_node("bench_filter_writer")
+    pub = node.create_publisher(TorqueCommand, "/bench/filtered_cmd", RECORD_QOS)
+    deadline = time.monotonic() + 20
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # the filter reaches the writer with the match's discovery data
+    data = serialize_message(TorqueCommand(controller=PONG, torque=1.0, state_sequence=1))
+    took = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        pub.publish(data)
+        took.append(time.perf_counter() - t0)
+        time.sleep(gap)
+    rclpy.try_shutdown()
+    took.sort()
+    return took[len(took) // 2] * 1e6
+
+
 if __name__ == "__main__":
+    if sys.argv[1] == "reader":
+        reader(sys.argv[2])
+        sys.exit(0)
+    if sys.argv[1] == "writes":
+        print(writes(int(sys.argv[2]), sys.argv[3]))
+        sys.exit(0)
     if sys.argv[1] == "pong":
         pong(*sys.argv[2:3])
     else:
