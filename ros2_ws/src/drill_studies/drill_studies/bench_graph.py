@@ -3,7 +3,6 @@ the recorder, the report, memory. Each returns its measurements and the baseline
 run."""
 from __future__ import annotations
 
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -110,37 +109,13 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
     return float(found.group(1))
 
 
-def _pingpong(steps: int, wait: str, filtered: bool = False) -> float:
-    """Round trips per second of the bare ping-pong (:mod:`drill_studies.pingpong`; ``filtered``:
-    the ping's commands through the plant's content filter)."""
-    pong = processes.start_module("drill_studies.pingpong", ["pong", wait])
-    try:
-        out = subprocess.run([sys.executable, "-m", "drill_studies.pingpong", "ping", str(steps),
-                              wait, *(["filtered"] if filtered else [])], capture_output=True,
-                             text=True, env=processes.node_env(), timeout=120)
-        return float(out.stdout.strip().splitlines()[-1])
-    finally:
-        processes.stop(pong)
-
-
-def _write_us(n: int, kind: str) -> float:
-    """Median time [us] of a command's publish call to a reader with the content filter ``kind``
-    in another process (:func:`drill_studies.pingpong.writes`)."""
-    reader = processes.start_module("drill_studies.pingpong", ["reader", kind])
-    try:
-        out = subprocess.run([sys.executable, "-m", "drill_studies.pingpong", "writes", str(n),
-                              kind], capture_output=True, text=True, env=processes.node_env(),
-                             timeout=120)
-        return float(out.stdout.strip().splitlines()[-1])
-    finally:
-        processes.stop(reader)
-
-
 def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
     """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong of the
     same messages waited for by rclpy's executor and by a wait set of the one subscription, and
     the wait-set one with the plant's content filter on the commands;
-    ``repetitions`` interleaved runs of each, medians and spreads."""
+    ``repetitions`` interleaved runs of each, medians and spreads; and a command's publish call
+    by its reader's content filter (:func:`drill_studies.pingpong.write_us`)."""
+    from .pingpong import FILTERS, round_trips, write_us
     steps = 300 if smoke else 3000
     runs: dict[str, list[float]] = {"lockstep": [], "lockstep_events": [], "executor": [],
                                     "wait_set": [], "wait_set_filtered": []}
@@ -153,13 +128,12 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
         runs["lockstep_events"].append(_lockstep_rate(log_dir, steps, f"_events{rep}",
                                                       executor="events"))
         for wait in ("executor", "wait_set"):
-            runs[wait].append(_pingpong(steps, wait))
-        runs["wait_set_filtered"].append(_pingpong(steps, "wait_set", filtered=True))
-    from .pingpong import FILTERS
+            runs[wait].append(round_trips(steps, wait))
+        runs["wait_set_filtered"].append(round_trips(steps, "wait_set", filtered=True))
     writes: dict[str, list[float]] = {kind: [] for kind in FILTERS}
     for _rep in range(1 if smoke else 3):
         for kind in FILTERS:
-            writes[kind].append(_write_us(200 if smoke else 2000, kind))
+            writes[kind].append(write_us(200 if smoke else 2000, kind))
     med = {k: float(np.median(v)) for k, v in runs.items()}
     return {"steps": steps, "runs": runs, "lockstep_steps_per_s": med["lockstep"],
             # a command's publish call to one reader, by the reader's content filter [us]

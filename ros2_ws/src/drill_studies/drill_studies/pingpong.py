@@ -16,6 +16,7 @@ writer that evaluates it.
 """
 from __future__ import annotations
 
+import subprocess
 import sys
 import time
 
@@ -142,6 +143,33 @@ def writes(n: int, kind: str, gap: float = 0.0002) -> float:
     rclpy.try_shutdown()
     took.sort()
     return took[len(took) // 2] * 1e6
+
+
+def _against(server: list[str], client: list[str]) -> float:
+    """The last line of this module's ``client`` side, run while its ``server`` side runs in a
+    process of its own (both with the nodes' environment), as a number."""
+    from drill_bringup import processes
+    other = processes.start_module("drill_studies.pingpong", server)
+    try:
+        out = subprocess.run([sys.executable, "-m", "drill_studies.pingpong", *client],
+                             capture_output=True, text=True, env=processes.node_env(),
+                             timeout=120)
+        return float(out.stdout.strip().splitlines()[-1])
+    finally:
+        processes.stop(other)
+
+
+def round_trips(steps: int, wait: str, filtered: bool = False) -> float:
+    """Round trips per second of the ping-pong, its two sides in two processes (``filtered``: the
+    ping's commands through the plant's content filter)."""
+    return _against(["pong", wait], ["ping", str(steps), wait, *(["filtered"] if filtered
+                                                                 else [])])
+
+
+def write_us(n: int, kind: str) -> float:
+    """Median time [us] of a command's publish call to a ``reader`` with the content filter
+    ``kind`` (:data:`FILTERS`) in another process."""
+    return _against(["reader", kind], ["writes", str(n), kind])
 
 
 if __name__ == "__main__":
