@@ -178,11 +178,10 @@ def _live_cpu_text(lv: dict) -> str:
 
 def _baseline_texts(at: dict) -> dict[str, str]:
     """The atlas stage's one-core baselines as the doc states them: their range over the run,
-    and the two around the 1-worker row (a run before the baselines were bracketed has one before
-    and one after every row)."""
-    series = at.get("one_core_runs_per_s_series") or [at["one_core_runs_per_s"],
-                                                      at["one_core_runs_per_s_after"]]
-    around = series[2:4] if len(series) > 3 else series
+    and the two around the 1-worker row (the ones after the LocalCluster row and after the
+    1-worker row)."""
+    series = at["one_core_runs_per_s_series"]
+    around = series[2:4]
     return {"baseline_range": f"{len(series)} measurements, {min(series):.0f}-{max(series):.0f} "
                               "runs/s",
             "one_worker_baselines": " and ".join(f"{v:.0f}" for v in around) + " runs/s"}
@@ -267,7 +266,7 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
     two = at["scaling"][1]
     warm_text = (f" (the 2-worker row's warm-up: {two['warm_up_s']:.2f} s, against "
                  f"{at['scaling_chunk_runs'] / two['baseline_runs_per_s']:.2f} s for a chunk "
-                 "at the baseline's rate)" if "warm_up_s" in two else "")
+                 "at the baseline's rate)")
     idle = at.get("idle_cluster_cpu_percent")
     intervals = ", ".join(f"{parse_timedelta(CLUSTER_SETTINGS[k]):g} s" for k in INTERVAL_KEYS)
     if idle:
