@@ -122,6 +122,19 @@ def test_1khz_bag_has_every_message_and_opens_in_other_tools(tmp_path):
     assert meta["duration"]["nanoseconds"] == 5_000_000_000
 
 
+def test_a_companion_that_exits_is_logged_and_the_run_goes_on(tmp_path, capfd):
+    # a companion (an attacker of the reliability study) is not the system under test: its exit
+    # is no failure of the run, which ends complete. This one exits at once (a standard-library
+    # module refusing a missing file, long before the run's nodes are in the graph).
+    sc = scenario_from_dict({**SHORT, "duration": 2.0,
+                             "timeline": [{"time": 0.0, "activate": "constant"}]})
+    bag = run_scenario(sc, "lockstep", tmp_path / "run",
+                       companions=[("json.tool", ["/nonexistent/companion.json"])])
+    assert [m.sequence for m in states_of(bag)] == list(range(201))
+    assert "companion 'json.tool /nonexistent/companion.json' exited with 2" in \
+        capfd.readouterr().err
+
+
 def test_a_foreign_clock_is_flagged_recorded_and_fails_the_run(tmp_path):
     from drill_bringup.scenario_runner import RunFailed
     from rosgraph_msgs.msg import Clock

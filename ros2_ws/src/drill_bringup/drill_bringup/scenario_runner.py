@@ -250,7 +250,10 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
     """Run a scenario through the ROS graph; return the bag folder (None if not recorded).
 
     ``companions`` are extra ``python -m module args`` processes (tag from the module name)
-    started with the controllers and stopped with them (the reliability study's attackers).
+    started with the controllers and stopped with them (the reliability study's attackers). A
+    companion is not part of the system under test: its exit is logged, not a failure of the
+    run (what it did to the run is judged by the run itself: an attacker that is the active
+    controller and dies leaves the plant unanswered, and the plant fails the run).
 
     Raises
     ------
@@ -262,6 +265,7 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
     log_dir = Path(log_dir or (bag.parent / f"{bag.name}_logs"))
     log_dir.mkdir(parents=True, exist_ok=True)
     procs: list[subprocess.Popen] = []
+    attackers: list[subprocess.Popen] = []
     logs = []
 
     def start(pkg, exe, args, tag):
@@ -313,7 +317,7 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
         for module, args in companions:
             log = open(log_dir / f"{module.rsplit('.', 1)[-1]}_{len(logs)}.log", "w")
             logs.append(log)
-            procs.append(processes.start_module(module, list(args), log=log))
+            attackers.append(processes.start_module(module, list(args), log=log))
         external = [name for name in sc.controllers if sc.is_external(name)]
         if external:
             try:
@@ -364,12 +368,16 @@ def run_scenario(sc: Scenario, mode: str = "lockstep", bag: Path | None = None,
                 problems = '; '.join(verdict.get('problems', [])) or 'see the recorder log'
                 raise RunFailed(f"record incomplete (recorder exit code {code}): {problems} "
                                 f"(bag {bag}; logs {log_dir})")
+        for a in attackers:
+            if a.poll() is not None:
+                client.get_logger().warning(f"companion {' '.join(a.args[2:])!r} exited with "
+                                            f"{a.returncode} during the run")
     except RunFailed as exc:
         # stopped first, so the logs are complete; quoted, since a CI keeps only what it prints
-        processes.stop_all(procs[::-1])
+        processes.stop_all(procs[::-1] + attackers)
         raise RunFailed(f"{exc}{log_tails(log_dir)}") from None
     finally:
-        processes.stop_all(procs[::-1])
+        processes.stop_all(procs[::-1] + attackers)
         for log in logs:
             log.close()
         client.destroy_node()
