@@ -240,6 +240,38 @@ def test_live_switch_takes_effect_within_one_control_period(tmp_path, listener):
         assert "switch to 'smc3' completed" in g.log("plant")
 
 
+def test_a_lockstep_plant_filters_its_commands_once_a_second_writer_matches(tmp_path):
+    # docs/ros_graph.md: while the active controller is the one command writer, a lockstep plant
+    # reads the commands unfiltered (a filter costs every command's writer a deserialization, on
+    # the loop's critical path); a second writer, matched mid-run, puts the filter on, and the
+    # flood that follows never reaches the plant's queue
+    import json
+
+    from drill_msgs.msg import RunStatus
+    lis = Listener({**STATE, "/drill/run_status": (RunStatus, LATCHED)}, name="filter_watch")
+    try:
+        with Graph(tmp_path) as g:
+            g.start("constant", "drill_controller", "constant")
+            plant = g.start("plant", "drill_plant", "plant", "--ros-args", "-p",
+                            "clock_mode:=lockstep", "-p", "duration:=200.0", "-p",
+                            "initial_torque:=3300.0")
+            lis.wait_for(lambda: len(lis.get("/drill/state")) > 100, 60, "the running loop")
+            assert "command filter on" not in g.log("plant")
+            g.start_module("flooder", "drill_studies.attack_nodes", "flood", "--as", "idle",
+                           "--count", "2000")
+            assert plant.wait(240) == 0, g.log("plant")[-1500:]
+            lis.wait_for(lambda: (st := lis.get("/drill/run_status"))
+                         and st[-1].state == RunStatus.STATE_COMPLETED, 30, "the completed run")
+            counters = json.loads(lis.get("/drill/run_status")[-1].counters)
+            assert "flooded 2000 commands" in g.log("flooder"), g.log("flooder")[-800:]
+            assert ("command filter on (2 command writers matched): only constant reach the "
+                    "plant's queue") in g.log("plant")
+    finally:
+        lis.close()
+    assert counters["commands_ignored"] == 0, counters
+    assert counters["timeouts"] == counters["fallback_steps"] == 0, counters
+
+
 @pytest.mark.parametrize("args,match", [
     (["-p", "preset:=nope"], "unknown preset 'nope'"),
     (["-p", "clock_mode:=fast"], "clock_mode must be realtime or lockstep"),

@@ -59,6 +59,32 @@ def premature(answers: int, newest: int, stamp_ns: int, state_ns: int, received_
                                   or bool(received_ns and received_ns < published_ns))
 
 
+#: when the plant's command subscription carries its content filter (parameter command_filter)
+COMMAND_FILTER_MODES = ("auto", "always")
+
+
+def filtered_from_start(mode: str, lockstep: bool) -> bool:
+    """Whether the plant's command subscription is created with its content filter.
+
+    Fast DDS evaluates a reader's filter in the writer, deserializing every sample it writes: a
+    command's publish call takes about 35 us longer, on the lockstep loop's critical path
+    (docs/ros_graph.md). A realtime plant filters from the start: a flood must never push the
+    active controller's answer out of its queue, where a lost answer is a fallback. In ``auto``
+    a lockstep plant filters once there is something to keep out (:func:`needs_filter`): until
+    then its one command writer is the active controller, and a lost answer would be resent,
+    never a fallback.
+    """
+    return mode == "always" or not lockstep
+
+
+def needs_filter(writers_matched: int, controller: str | None = None,
+                 allowed: tuple[str, ...] = ()) -> bool:
+    """A plant without its filter needs it: more than one command writer is matched, or a command
+    came from a controller other than ``allowed`` (the active one and those a switch will
+    activate)."""
+    return writers_matched > 1 or (controller is not None and controller not in allowed)
+
+
 def filter_expression(names: list[str]) -> tuple[str, list[str]]:
     """DDS content filter (expression, parameters) passing the commands of ``names`` only (at most
     100)."""

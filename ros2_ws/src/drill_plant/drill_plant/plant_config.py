@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from .command_guard import COMMAND_FILTER_MODES
 from .node_main import ConfigurationError, Param, check_name
 from .pacing import OVERRUN_POLICIES
 from .parameters import load_parameters
@@ -46,6 +47,11 @@ PARAMETERS = {
                                     "run once there are more than max_overruns (fail)"),
     "max_overruns": Param(0, "realtime mode, overrun_policy fail: overruns tolerated before the "
                              "run fails", minimum=0),
+    "command_filter": Param("auto", "when the command subscription carries the DDS content "
+                                    "filter that keeps other controllers' commands out of the "
+                                    "plant's queue: always, or auto (realtime: always; lockstep: "
+                                    "once a second command writer matches or another "
+                                    "controller's command arrives)"),
     "lockstep_resend": Param(0.2, "lockstep mode: wall time after which an unanswered state is "
                                   "sent again, identical (a lost exchange need not become a "
                                   "timeout) [s]; 0: never"),
@@ -128,6 +134,9 @@ def validate(p: dict) -> None:
     if p["overrun_policy"] not in OVERRUN_POLICIES:
         raise ConfigurationError("parameter overrun_policy must be one of "
                                  f"{', '.join(OVERRUN_POLICIES)}, got {p['overrun_policy']!r}")
+    if p["command_filter"] not in COMMAND_FILTER_MODES:
+        raise ConfigurationError("parameter command_filter must be one of "
+                                 f"{', '.join(COMMAND_FILTER_MODES)}, got {p['command_filter']!r}")
     _positive(p, "publish_rate", "real_time_factor", "lockstep_timeout", "start_timeout",
               "recorder_timeout", "final_timeout")
     if not (math.isfinite(p["step"]) and p["step"] >= 0):

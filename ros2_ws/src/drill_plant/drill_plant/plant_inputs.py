@@ -67,8 +67,14 @@ class PlantInputs:
                 self.get_logger().warning(f"command rejected: unreadable ({exc})")
             return
         rt = self.rt
-        if msg.controller != rt.active_controller or self._phase != RunStatus.STATE_RUNNING:
-            return  # the content filter's update is not instantaneous
+        if msg.controller != rt.active_controller:
+            # the content filter's update is not instantaneous, and a lockstep plant may not have
+            # it yet
+            rt.counters["commands_ignored"] += 1
+            self.filter_if_needed(0, msg.controller)
+            return
+        if self._phase != RunStatus.STATE_RUNNING:
+            return
         gid = info.get("publisher_gid") if info else None
         sender = self.guard.sender(bytes(gid["data"]) if gid else None)
         if gid and sender != msg.controller:

@@ -17,6 +17,7 @@ import sys
 import time
 
 from builtin_interfaces.msg import Time as TimeMsg
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -26,7 +27,8 @@ from std_srvs.srv import Trigger
 from drill_msgs.msg import DrillState, RecorderStatus, RunStatus, TorqueCommand
 from drill_msgs.srv import SetWeightOnBit, SwitchController
 
-from .command_guard import CommandGuard, command_filter, filter_expression
+from .command_guard import (CommandGuard, command_filter, filter_expression,
+                            filtered_from_start, needs_filter)
 from .hot_path import HotSubscription, PacedSteps
 from .node_main import LogThrottle, declare_parameters, run_node
 from .parameters import ParameterError
@@ -98,10 +100,14 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
                                                 event_callbacks=quiet_publisher())
         self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS,
                                                 event_callbacks=quiet_publisher())
-        self.cmd_sub = self.create_subscription(TorqueCommand, "/drill/torque_cmd",
-                                                self.on_command, CONTROL_QOS,
-                                                content_filter_options=command_filter(
-                                                    [self.rt.active_controller]), raw=True)
+        #: the command subscription carries its content filter (.command_guard): from the start,
+        #: or from when a lockstep plant first needs it
+        self.command_filtered = filtered_from_start(p["command_filter"], self.lockstep)
+        self.cmd_sub = self.create_subscription(
+            TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS,
+            content_filter_options=command_filter([self.rt.active_controller])
+            if self.command_filtered else None,
+            event_callbacks=SubscriptionEventCallbacks(matched=self.on_command_writers), raw=True)
         #: what the loop waits for without the executor (drill_plant.hot_path): in lockstep the
         #: answer to the state out, in realtime the next step's due time
         self.hot_path = HotSubscription(
@@ -269,6 +275,23 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         """Filter: the active controller and every controller a scheduled switch will activate."""
         names = [self.rt.active_controller] + self.rt.scheduled_controllers()
         self.cmd_sub.set_content_filter(*filter_expression(names))
+        self.command_filtered = True
+
+    def filter_if_needed(self, writers_matched: int, controller: str | None = None) -> None:
+        """Put the content filter on a command subscription created without it, once it is
+        needed (:func:`.command_guard.needs_filter`); it stays on for the run."""
+        allowed = (self.rt.active_controller, *self.rt.scheduled_controllers())
+        if self.command_filtered or not needs_filter(writers_matched, controller, allowed):
+            return
+        self._update_filter()
+        why = (f"a command from {controller!r}" if controller is not None and controller
+               not in allowed else f"{writers_matched} command writers matched")
+        self.get_logger().info(f"command filter on ({why}): only {', '.join(allowed)} reach the "
+                               "plant's queue")
+
+    def on_command_writers(self, info) -> None:
+        """A command writer matched or left the command subscription."""
+        self.filter_if_needed(info.current_count)
 
     # -- recorder -----------------------------------------------------------
     def on_recorder_status(self, msg: RecorderStatus) -> None:

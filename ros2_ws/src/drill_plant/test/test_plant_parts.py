@@ -4,7 +4,8 @@ from types import SimpleNamespace as NS
 
 import pytest
 
-from drill_plant.command_guard import CommandGuard, premature
+from drill_plant.command_guard import (CommandGuard, filtered_from_start, needs_filter,
+                                        premature)
 from drill_plant.node_main import ConfigurationError
 from drill_plant.pacing import AnswerDeadline
 from drill_plant.plant_config import PARAMETERS, build_runtime, validate
@@ -30,6 +31,7 @@ def test_the_default_configuration_builds_the_papers_plant():
     ({"publish_rate": float("nan")}, "publish_rate must be a finite number > 0"),
     ({"initial_controller": "1bad"}, "initial_controller must be a node name"),
     ({"overrun_policy": "panic"}, "overrun_policy must be one of"),
+    ({"command_filter": "never"}, "command_filter must be one of auto, always"),
 ])
 def test_validate_names_the_parameter(change, match):
     with pytest.raises(ConfigurationError, match=match):
@@ -184,3 +186,11 @@ def test_log_lines_of_the_parts():
     gate = RecorderGate("rec", 4, True, 0.0)
     assert (gate.describe() == "recorder 'rec': it has states to -1, every answer to -1, matches "
                                "0 command publisher(s)")
+
+
+def test_a_realtime_plant_filters_from_the_start_a_lockstep_one_once_it_needs_to():
+    assert filtered_from_start("auto", lockstep=False) and filtered_from_start("always", True)
+    assert not filtered_from_start("auto", lockstep=True)
+    assert not needs_filter(1) and not needs_filter(0, "smc3", ("smc3", "pi"))
+    assert needs_filter(2), "a second command writer"
+    assert needs_filter(1, "flooder", ("smc3",)), "a command of a controller not allowed"

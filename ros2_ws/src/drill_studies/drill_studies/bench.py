@@ -26,8 +26,9 @@ from dask.utils import parse_timedelta
 from .atlas_dask import CLUSTER_SETTINGS
 from .bench_atlas import bench_atlas, bench_atlas_memory
 from .bench_graph import (ViewHeardNoStates, bench_lockstep, bench_live,  # noqa: F401
-                          bench_lockstep_profile, bench_memory, bench_realtime,
-                          bench_realtime_options, bench_recorder, bench_report, bench_strings)
+                          bench_memory, bench_realtime, bench_realtime_options, bench_recorder,
+                          bench_report, bench_strings)
+from .bench_profile import bench_lockstep_profile
 from .bench_offline import (bench_fig4, bench_offline, bench_sensing_atlas, spread,  # noqa: F401
                             timed)
 
@@ -79,7 +80,9 @@ TARGETS = [
 #: is the name the ratio against the executor's ping-pong had when it was the target
 HISTORY_EXTRA = [("lockstep / ping-pong", lambda r: r["lockstep"]["ratio"]),
                  ("lockstep / wait-set ping-pong through the plant's content filter",
-                  lambda r: r["lockstep"]["ratio_wait_set_filtered"])]
+                  lambda r: r["lockstep"]["ratio_wait_set_filtered"]),
+                 ("wait-set ping-pong through the plant's content filter / without it",
+                  lambda r: r["lockstep"]["filtered_pingpong_over_bare"])]
 
 #: the figures of the history table: (column, target name); every target is in the JSON
 HISTORY_COLUMNS = [("atlas 10k [s]", TARGETS[2][0]), ("2 workers / one core", TARGETS[3][0]),
@@ -118,7 +121,9 @@ def _lockstep_text(ls: dict) -> str:
     return (
         f"Lockstep (plant + constant controller, {ls['steps']} steps; {reps} interleaved "
         f"repetitions of each loop, medians, min-max in brackets): "
-        f"**{rate('lockstep')} steps/s**. Bare two-process ping-pong with the same messages, "
+        f"**{rate('lockstep')} steps/s**; the plant's one command writer is the active "
+        "controller, so it reads the commands without its content filter (`command_filter:=auto`, "
+        "docs/ros_graph.md). Bare two-process ping-pong with the same messages, "
         "each side waiting on a wait set of its one subscription (the cheapest wait rclpy "
         "offers, `drill_plant.hot_path.HotSubscription`): "
         f"{rate('wait_set')} round trips/s; ratio "
@@ -128,12 +133,16 @@ def _lockstep_text(ls: dict) -> str:
            f"{min(ls['ratio_wait_set_per_repetition']):.2f}-"
            f"{max(ls['ratio_wait_set_per_repetition']):.2f})")
         + ". "
-        + ("" if "wait_set_filtered" not in ls["runs"] else
-           "The same wait-set ping-pong with the plant's DDS content filter on the ping's "
-           "command subscription (`controller = '<name>'`, evaluated by the pong's writer on "
-           "every command, as the controller's writer evaluates it for the plant): "
-           f"{rate('wait_set_filtered')} round trips/s; lockstep / it "
-           f"**{ls['ratio_wait_set_filtered']:.2f}**. ")
+        + "The same loop with the plant's content filter on from the start "
+        "(`command_filter:=always`: what a lockstep run with a second command writer pays, and "
+        f"every realtime run): {rate('lockstep_filtered')} steps/s, "
+        f"{ls['filtered_loop_over_loop']:.2f} of the loop without it and "
+        f"{ls['ratio_filtered_wait_set']:.2f} of the wait-set ping-pong. The wait-set ping-pong "
+        "with the plant's DDS content filter on the ping's command subscription "
+        "(`controller = '<name>'`, evaluated by the pong's writer on every command, as the "
+        f"controller's writer evaluates it for the plant): {rate('wait_set_filtered')} round "
+        f"trips/s, {ls['filtered_pingpong_over_bare']:.2f} of the bare one; the filtered loop / "
+        f"it **{ls['ratio_wait_set_filtered']:.2f}**. "
         + _write_cost_text(ls)
         + f"The same ping-pong waiting through rclpy's executor on both sides: "
         f"{rate('executor')} round trips/s (lockstep / it: {ls['ratio']:.2f})."
@@ -308,8 +317,9 @@ def write_doc(r: dict, out: Path, smoke: bool, command: str) -> Path:
           "ping-pong waits and cheaper than it converts. Beyond what the ping-pong does (one "
           "write and one take each side), the plant integrates, judges the command and writes "
           "four more messages a step (the record path's copies of the state and the command, "
-          "`/clock` and its copy: after the state, while the controller computes), the "
-          "controller runs its law, and its command passes the plant's content filter.\n")
+          "`/clock` and its copy: after the state, while the controller computes), and the "
+          "controller runs its law. No content filter is evaluated: the plant's one command "
+          "writer is the active controller (`command_filter:=auto`).\n")
     history = [f"| {h['date']} | {(h.get('git_revision') or '?')[:10]} | "
                f"{', '.join(h['stages'])} | "
                + " | ".join(f"{h['figures'][name]:.4g}" if name in h["figures"] else ""

@@ -3,7 +3,6 @@ the recorder, the report, memory. Each returns its measurements and the baseline
 run."""
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
@@ -34,13 +33,15 @@ class ViewHeardNoStates(RuntimeError):
 
 
 def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
-                   executor: str = "single_threaded", cpu: dict | None = None) -> float:
+                   executor: str = "single_threaded", cpu: dict | None = None,
+                   command_filter: str = "auto") -> float:
     """Steps per second of a lockstep plant + constant controller (the plant times its own steps).
 
     ``live``: also run the live view, with no client (``"idle"``) or one client subscribed to
     every channel (``"client"``). ``executor``: the controller's (its ``executor`` parameter).
     ``cpu``: filled with the CPU time [s] the view's process (``live``) and this process (the
     client, ``bench``) used from the plant's start to its end, and that wall time (``wall``).
+    ``command_filter``: the plant's parameter (``always``: its content filter from the start).
     """
     import re
 
@@ -77,7 +78,8 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
         wall0 = time.perf_counter()
         plant = (pr.start(f"plant{tag}", "drill_plant", "plant", "--ros-args", "-p",
                           "clock_mode:=lockstep", "-p", f"duration:={steps * 0.01}", "-p",
-                          "initial_torque:=3300.0", *waiting))
+                          "initial_torque:=3300.0", "-p", f"command_filter:={command_filter}",
+                          *waiting))
         if client is not None:
             client.wait_for(lambda: client.stream_publishers("/drill/state") == 1, 60,
                             "the view matched to the plant's states")
@@ -111,14 +113,16 @@ def _lockstep_rate(log_dir: Path, steps: int, tag: str = "", live: str = "",
 
 def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
     """Lockstep plant + constant controller, nothing else listening, vs a bare ping-pong of the
-    same messages waited for by rclpy's executor and by a wait set of the one subscription, and
-    the wait-set one with the plant's content filter on the commands;
+    same messages waited for by rclpy's executor and by a wait set of the one subscription; the
+    same loop with the plant's content filter on from the start (``command_filter:=always``, what
+    a run with a second command writer pays) vs the wait-set ping-pong with that filter;
     ``repetitions`` interleaved runs of each, medians and spreads; and a command's publish call
     by its reader's content filter (:func:`drill_studies.pingpong.write_us`)."""
     from .pingpong import FILTERS, round_trips, write_us
     steps = 300 if smoke else 3000
     runs: dict[str, list[float]] = {"lockstep": [], "lockstep_events": [], "executor": [],
-                                    "wait_set": [], "wait_set_filtered": []}
+                                    "wait_set": [], "lockstep_filtered": [],
+                                    "wait_set_filtered": []}
     split: dict[str, list[float]] = {}
     for rep in range(1 if smoke else repetitions):
         runs["lockstep"].append(_lockstep_rate(log_dir, steps, f"_rep{rep}"))
@@ -129,6 +133,8 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
                                                       executor="events"))
         for wait in ("executor", "wait_set"):
             runs[wait].append(round_trips(steps, wait))
+        runs["lockstep_filtered"].append(_lockstep_rate(log_dir, steps, f"_filtered{rep}",
+                                                        command_filter="always"))
         runs["wait_set_filtered"].append(round_trips(steps, "wait_set", filtered=True))
     writes: dict[str, list[float]] = {kind: [] for kind in FILTERS}
     for _rep in range(1 if smoke else 3):
@@ -148,98 +154,17 @@ def bench_lockstep(smoke: bool, log_dir: Path, repetitions: int = 5) -> dict:
             "ratio_wait_set_per_repetition": [a / b for a, b in zip(runs["lockstep"],
                                                                     runs["wait_set"])],
             "pingpong_wait_set_filtered_round_trips_per_s": med["wait_set_filtered"],
-            "ratio_wait_set_filtered": med["lockstep"] / med["wait_set_filtered"],
+            "lockstep_filtered_steps_per_s": med["lockstep_filtered"],
+            # the filtered loop against the filtered ping-pong: like with like
+            "ratio_wait_set_filtered": med["lockstep_filtered"] / med["wait_set_filtered"],
+            # the ping-pong through the plant's filter against the bare one
+            "filtered_pingpong_over_bare": med["wait_set_filtered"] / med["wait_set"],
+            # the loop with its filter on against the loop without it
+            "filtered_loop_over_loop": med["lockstep_filtered"] / med["lockstep"],
+            "ratio_filtered_wait_set": med["lockstep_filtered"] / med["wait_set"],
             "ratio_wait_set_events": med["lockstep_events"] / med["wait_set"],
             # the plant's own clock: each step's answer time and own work, medians over the runs
             "step_split_us": {k: float(np.median(v)) for k, v in split.items()}}
-
-
-def _is_wait(name: str) -> bool:
-    """A profile entry of rcl's wait: the executor's, or a wait set's own (the hot path)."""
-    return name.endswith("._rclpy_pybind11.wait>") or "'wait' of 'rclpy._rclpy_pybind11" in name
-
-
-#: where a lockstep plant's time goes: (category, test on a profile entry's file and function)
-PROFILE_CATEGORIES = (
-    ("publishing (rmw write of the state, its record, /clock, its record, the command's record)",
-     lambda f, n: "publish" in n and ("rclpy" in f or f == "~")),
-    ("waiting in rcl (for the controller's answer, and the watch timer)",
-     lambda f, n: f == "~" and _is_wait(n)),
-    ("the node's loop in Python (rclpy's executor: its wait set rebuilt each spin, callback "
-     "dispatch; the hot path's wait set)",
-     lambda f, n: "rclpy" in f and ("executors.py" in f or "callback_groups.py" in f
-                                    or "guard_condition.py" in f or "context.py" in f
-                                    or "timer.py" in f or "task.py" in f)
-     or "contextlib.py" in f or "hot_path.py" in f or "node_main.py" in f
-     or (f == "~" and "WaitSet" in n)),
-    ("serialization and messages (rclpy's, and drill_plant.wire's packing)",
-     lambda f, n: "serialize" in n or "_msg" in f or "drill_msgs" in f
-     or "builtin_interfaces" in f or "rosgraph_msgs" in f or "wire.py" in f
-     or (f == "~" and "_struct" in n)),
-    ("the plant's step (runtime, integrator, compiled core)",
-     lambda f, n: "runtime.py" in f or "integrator.py" in f or "_hybrid_core" in n
-     or "numpy" in f),
-    ("the plant node's own Python (inputs, pacing, guards, status)",
-     lambda f, n: "drill_plant" in f),
-)
-
-
-#: where the constant controller's time goes in the same loop (as PROFILE_CATEGORIES)
-CONTROLLER_PROFILE_CATEGORIES = (
-    ("publishing (rmw write of the command, the plant's content filter evaluated on it)",
-     lambda f, n: "publish" in n and ("rclpy" in f or f == "~")),
-    ("waiting in rcl (for the plant's state, and its idle time before the first and after the "
-     "last)", lambda f, n: f == "~" and _is_wait(n)),
-    PROFILE_CATEGORIES[2],
-    ("serialization and messages (the state unpacked, the command packed: drill_plant.wire)",
-     PROFILE_CATEGORIES[3][1]),
-    ("the controller node's own Python and its law",
-     lambda f, n: "drill_controller" in f or "drill_plant" in f or "numpy" in f),
-)
-
-
-def _per_step(prof: Path, categories, steps: int) -> tuple[float, dict[str, float]]:
-    """(process time [s], time per step [us] by category) of a cProfile file."""
-    import pstats
-    stats = pstats.Stats(str(prof)).stats
-    total = sum(v[2] for v in stats.values())  # tottime of every entry: the process's time
-    spent = {name: 0.0 for name, _ in categories}
-    for (f, _line, n), v in stats.items():
-        for name, test in categories:
-            if test(f, n):
-                spent[name] += v[2]
-                break
-    return total, {**{k: v / steps * 1e6 for k, v in spent.items()},
-                   "everything else (start-up imports, discovery, logging)":
-                       (total - sum(spent.values())) / steps * 1e6}
-
-
-def bench_lockstep_profile(smoke: bool, log_dir: Path) -> dict:
-    """The lockstep loop of :func:`bench_lockstep` with the plant and the controller each under
-    ``cProfile``: the time of each process by category, per step. cProfile adds its own cost to
-    every Python call, so the Python categories read high; the shares say where the time goes."""
-    steps = 300 if smoke else 3000
-    prof, ctl_prof = log_dir / "lockstep_plant.prof", log_dir / "lockstep_controller.prof"
-    # the controller's main() under cProfile: it returns on the SIGINT that stops it, and the
-    # profile is written then
-    code = ("import cProfile; from drill_controller.controller_node import main; "
-            f"cProfile.run('main(\"constant\", [\"constant\"])', {str(ctl_prof)!r})")
-    pr = processes.Group(log_dir)
-    try:
-        pr.start_command("constant_prof", [sys.executable, "-c", code])
-        plant = pr.start_module("plant_prof", "cProfile", "-o", str(prof), "-m",
-                                "drill_plant.plant_node", "--ros-args", "-p",
-                                "clock_mode:=lockstep", "-p", f"duration:={steps * 0.01}", "-p",
-                                "initial_torque:=3300.0")
-        plant.wait(240)
-    finally:
-        pr.close()
-    total, per_step = _per_step(prof, PROFILE_CATEGORIES, steps)
-    out = {"steps": steps, "profiled_s": total, "per_step_us": per_step}
-    if ctl_prof.exists():
-        ctl_total, ctl_per_step = _per_step(ctl_prof, CONTROLLER_PROFILE_CATEGORIES, steps)
-        out["controller"] = {"profiled_s": ctl_total, "per_step_us": ctl_per_step}
-    return out
 
 
 def bench_live(smoke: bool, log_dir: Path) -> dict:
