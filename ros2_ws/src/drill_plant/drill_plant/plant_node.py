@@ -100,13 +100,12 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
                                                 event_callbacks=quiet_publisher())
         self.status_pub = self.create_publisher(RunStatus, "/drill/run_status", LATCHED_QOS,
                                                 event_callbacks=quiet_publisher())
-        #: the command subscription carries its content filter (.command_guard): from the start,
-        #: or from when a lockstep plant first needs it
-        self.command_filtered = filtered_from_start(p["command_filter"], self.lockstep)
+        # the command subscription carries its content filter (.command_guard) from the start, or
+        # from when a lockstep plant first needs it (filter_if_needed)
         self.cmd_sub = self.create_subscription(
             TorqueCommand, "/drill/torque_cmd", self.on_command, CONTROL_QOS,
             content_filter_options=command_filter([self.rt.active_controller])
-            if self.command_filtered else None,
+            if filtered_from_start(p["command_filter"], self.lockstep) else None,
             event_callbacks=SubscriptionEventCallbacks(matched=self.on_command_writers), raw=True)
         #: what the loop waits for without the executor (drill_plant.hot_path): in lockstep the
         #: answer to the state out, in realtime the next step's due time
@@ -275,17 +274,16 @@ class PlantNode(PlantLifecycle, PlantInputs, Node):
         """Filter: the active controller and every controller a scheduled switch will activate."""
         names = [self.rt.active_controller] + self.rt.scheduled_controllers()
         self.cmd_sub.set_content_filter(*filter_expression(names))
-        self.command_filtered = True
 
     def filter_if_needed(self, writers_matched: int, controller: str | None = None) -> None:
         """Put the content filter on a command subscription created without it, once it is
         needed (:func:`.command_guard.needs_filter`); it stays on for the run."""
         allowed = (self.rt.active_controller, *self.rt.scheduled_controllers())
-        if self.command_filtered or not needs_filter(writers_matched, controller, allowed):
+        if self.cmd_sub.is_cft_enabled or not needs_filter(writers_matched, controller, allowed):
             return
         self._update_filter()
-        why = (f"a command from {controller!r}" if controller is not None and controller
-               not in allowed else f"{writers_matched} command writers matched")
+        why = (f"{writers_matched} command writers matched" if writers_matched > 1
+               else f"a command from {controller!r}")
         self.get_logger().info(f"command filter on ({why}): only {', '.join(allowed)} reach the "
                                "plant's queue")
 
